@@ -1,0 +1,5 @@
+import sys
+
+from vdanim.cli import main
+
+sys.exit(main())
