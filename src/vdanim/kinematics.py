@@ -1,0 +1,66 @@
+"""Forward kinematics over arrays: a skeleton as ``parents (J,)`` and ``rest_local (J, 4, 4)``,
+a pose as ``root (3,)`` and exponential-map joint rotations ``rotations (J, 3)``.
+
+World transform of joint i (column vectors)::
+
+    W[i] = W[parents[i]] @ rest_local[i] @ Rot(rotations[i])      (i > 0)
+    W[0] = Trans(root) @ Rot_rest[0] @ Rot(rotations[0])          (root: its position is `root`)
+
+so ``rotations[i]`` turns joint i about its own rest frame, relative to the rest pose.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vdanim.rotations import expmap_to_matrix
+
+__all__ = ["forward_kinematics", "local_transforms"]
+
+
+def local_transforms(rest_local: np.ndarray, root: np.ndarray, rotations: np.ndarray) -> np.ndarray:
+    """Posed local transforms (J, 4, 4): ``rest_local[i] @ Rot(rotations[i])``, root at ``root``."""
+    J = rest_local.shape[0]
+    rot = np.zeros((J, 4, 4))
+    rot[:, :3, :3] = expmap_to_matrix(rotations)
+    rot[:, 3, 3] = 1.0
+    local = rest_local @ rot
+    local[0, :3, 3] = root
+    return local
+
+
+def forward_kinematics(
+    parents: np.ndarray, rest_local: np.ndarray, root: np.ndarray, rotations: np.ndarray
+) -> np.ndarray:
+    """World transforms (J, 4, 4) of every joint.
+
+    parents: (J,) int, topological (``parents[i] < i``), root −1.
+    rest_local: (J, 4, 4) rest transforms relative to the parent (root: relative to world).
+    root: (3,) world position of the root joint, metres.
+    rotations: (J, 3) exponential maps, radians, relative to the rest frames.
+
+    The per-joint products are batched by depth: one matrix product per tree level, so the
+    cost is O(depth) numpy calls, not O(J).
+    """
+    local = local_transforms(rest_local, root, rotations)
+    world = local.copy()
+    for idx in _levels(tuple(int(p) for p in parents))[1:]:
+        world[idx] = world[parents[idx]] @ local[idx]
+    return world
+
+
+_LEVEL_CACHE: dict[tuple[int, ...], list[np.ndarray]] = {}
+
+
+def _levels(parents: tuple[int, ...]) -> list[np.ndarray]:
+    """Joint indices grouped by depth in the tree (cached per parents tuple)."""
+    levels = _LEVEL_CACHE.get(parents)
+    if levels is None:
+        depth = np.zeros(len(parents), dtype=int)
+        for i, p in enumerate(parents):
+            depth[i] = 0 if p < 0 else depth[p] + 1
+        levels = [np.flatnonzero(depth == d) for d in range(int(depth.max()) + 1)]
+        if len(_LEVEL_CACHE) > 64:
+            _LEVEL_CACHE.clear()
+        _LEVEL_CACHE[parents] = levels
+    return levels
