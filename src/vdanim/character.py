@@ -1,0 +1,564 @@
+"""``Character``: a triangle mesh ``V (V, 3)`` / ``F (F, 3)`` with an embedded :class:`Skeleton`,
+optional skin weights, and named points on the mesh surface.
+
+Conventions (DESIGN.md; pinned by ``test_convention_*`` tests)
+--------------------------------------------------------------
+- **World**: +Y up, metres, the character facing +Z, its left on +X (glTF's frame). Loaders
+  convert assets into this frame and say so in their docstrings.
+- **Rest mesh**: ``vertices`` are the rest positions *consistent with*
+  ``skeleton.rest_world``: skinning with the rest pose is the identity, and for a pose
+  ``x′ = Σ_b w_b · W_b(pose) · W_b(rest)⁻¹ · x`` (:meth:`Character.skinned_vertices`,
+  :func:`vdanim.skinning.linear_blend`). For a glTF skin the rest mesh is the mesh skinned by
+  the node rest pose, ``x = Σᵢ wᵢ · jointWorldᵢ · inverseBindᵢ · x_bind`` (glTF 2.0 §3.7.3),
+  so that the formula above reproduces the asset's own skinning for any pose of its joints.
+  Downstream code (lattice, IK, export) relies on this.
+- **Skin**: ``skin_joints (V, K) int`` index joints (a *bone* is the joint whose frame it moves
+  with); ``skin_weights (V, K) float`` are ≥ 0 and each row sums to 1. Artificial joints carry
+  no weight. ``inverse_bind_matrices`` (J, 4, 4) are derived, ``W_b(rest)⁻¹``: with them and
+  ``vertices`` as bind positions, glTF's formula gives exactly :meth:`skinned_vertices`.
+- **Surface points**: named ``(face, barycentric)`` points on the mesh (``surface_points``),
+  the paper's "point on the base mesh itself" used as a correspondence; they move with
+  whatever vertex positions you evaluate them on.
+
+Editing
+-------
+A ``Character`` is treated as immutable: the embedding-tool edits (:meth:`add_joint`,
+:meth:`move_joint`, :meth:`rename_joint`, :meth:`reparent`, :meth:`remove_joint`,
+:meth:`add_artificial_joint`, :meth:`add_surface_point`, …) return a **new** Character whose
+skin indices follow the new joint order; the mesh never moves. They delegate to the
+:class:`~vdanim.skeleton.Skeleton` edits of the same names.
+
+(Another engineer adds the tetrahedral ``lattice`` and the lattice-based ``posed_vertices``;
+they are deliberately absent here.)
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vdanim.errors import AssetError, InputError, as_points
+from vdanim.pose import Pose
+from vdanim.skeleton import Skeleton
+from vdanim.skinning import linear_blend
+
+__all__ = [
+    "Character",
+    "SurfacePoints",
+    "load_character",
+    "check_skin",
+    "closest_surface_point",
+    "WEIGHT_SUM_TOL",
+]
+
+#: rows of ``skin_weights`` must sum to 1 within this (loaders renormalise first)
+WEIGHT_SUM_TOL = 1e-6
+
+
+# ----------------------------------------------------------------------------------------
+# surface points
+# ----------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class SurfacePoints:
+    """Named points on the mesh surface: ``names`` (M), ``faces (M,) int`` triangle indices,
+    ``barycentric (M, 3) float`` coordinates in those triangles (rows sum to 1)."""
+
+    names: tuple[str, ...] = ()
+    faces: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    barycentric: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "names", tuple(str(n) for n in self.names))
+        faces = np.asarray(self.faces, dtype=np.int64).reshape(-1)
+        bary = np.asarray(self.barycentric, dtype=np.float64).reshape(-1, 3)
+        object.__setattr__(self, "faces", faces)
+        object.__setattr__(self, "barycentric", bary)
+        M = len(self.names)
+        if faces.shape != (M,) or bary.shape != (M, 3):
+            raise AssetError(
+                f"surface points need one face and one barycentric triple per name ({M}); "
+                f"got faces {faces.shape}, barycentric {bary.shape}"
+            )
+        if len(set(self.names)) != M:
+            dup = next(n for n in self.names if self.names.count(n) > 1)
+            raise AssetError(f"surface point name {dup!r} appears twice")
+        for i in range(M):
+            b = bary[i]
+            if not np.all(np.isfinite(b)) or np.any(b < -1e-9) or abs(b.sum() - 1) > 1e-9:
+                raise AssetError(
+                    f"surface point {self.names[i]!r}: barycentric coordinates {b.tolist()} "
+                    "must be ≥ 0 and sum to 1"
+                )
+
+    def __len__(self) -> int:
+        return len(self.names)
+
+    def index(self, name: str) -> int:
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise InputError(
+                f"no surface point named {name!r}; there are: {', '.join(self.names) or 'none'}"
+            ) from None
+
+    def positions(self, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+        """(M, 3) positions of the points on a mesh with these ``vertices (V, 3)``/``faces``."""
+        tri = np.asarray(vertices, dtype=np.float64)[np.asarray(faces)[self.faces]]  # (M,3,3)
+        return np.einsum("mk,mkd->md", self.barycentric, tri)
+
+    def added(self, name: str, face: int, barycentric: Sequence[float]) -> SurfacePoints:
+        return SurfacePoints(
+            self.names + (name,),
+            np.append(self.faces, int(face)),
+            np.vstack([self.barycentric, np.asarray(barycentric, dtype=np.float64)[None]]),
+        )
+
+    def removed(self, name: str) -> SurfacePoints:
+        i = self.index(name)
+        keep = np.arange(len(self)) != i
+        return SurfacePoints(
+            tuple(n for n, k in zip(self.names, keep, strict=True) if k),
+            self.faces[keep],
+            self.barycentric[keep],
+        )
+
+
+def closest_surface_point(
+    vertices: np.ndarray, faces: np.ndarray, point: np.ndarray
+) -> tuple[int, np.ndarray, float]:
+    """The point of the triangle mesh nearest to ``point (3,)``.
+
+    vertices: (V, 3) float; faces: (F, 3) int. Returns ``(face, barycentric (3,), distance)``.
+    Vectorised over all triangles (closest point on a triangle by its Voronoi regions,
+    Ericson, *Real-Time Collision Detection* §5.1.5); degenerate triangles are skipped.
+    """
+    V = np.asarray(vertices, dtype=np.float64)
+    F = np.asarray(faces, dtype=np.int64)
+    p = as_points("point", point, (3,))
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    ab, ac, ap = b - a, c - a, p - a
+    d1 = np.einsum("ij,ij->i", ab, ap)
+    d2 = np.einsum("ij,ij->i", ac, ap)
+    bp = p - b
+    d3 = np.einsum("ij,ij->i", ab, bp)
+    d4 = np.einsum("ij,ij->i", ac, bp)
+    cp = p - c
+    d5 = np.einsum("ij,ij->i", ab, cp)
+    d6 = np.einsum("ij,ij->i", ac, cp)
+    va = d3 * d6 - d5 * d4
+    vb = d5 * d2 - d1 * d6
+    vc = d1 * d4 - d3 * d2
+    n = len(F)
+    # start from the interior solution, then overwrite region by region (later wins)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        denom = va + vb + vc
+        v = vb / denom
+        w = vc / denom
+        u = 1 - v - w
+        bary = np.stack([u, v, w], axis=1)
+
+        def put(mask: np.ndarray, uu, vv, ww) -> None:
+            bary[mask] = np.stack(
+                [np.broadcast_to(x, (n,))[mask] for x in (uu, vv, ww)], axis=1
+            )
+
+        t_bc = (d4 - d3) / ((d4 - d3) + (d5 - d6))
+        put((va <= 0) & (d4 - d3 >= 0) & (d5 - d6 >= 0), 0.0, 1 - t_bc, t_bc)
+        t_ac = d2 / (d2 - d6)
+        put((vb <= 0) & (d2 >= 0) & (d6 <= 0), 1 - t_ac, 0.0, t_ac)
+        t_ab = d1 / (d1 - d3)
+        put((vc <= 0) & (d1 >= 0) & (d3 <= 0), 1 - t_ab, t_ab, 0.0)
+        put((d6 >= 0) & (d5 <= d6), 0.0, 0.0, 1.0)
+        put((d3 >= 0) & (d4 <= d3), 0.0, 1.0, 0.0)
+        put((d1 <= 0) & (d2 <= 0), 1.0, 0.0, 0.0)
+    q = bary[:, :1] * a + bary[:, 1:2] * b + bary[:, 2:] * c
+    dist = np.linalg.norm(q - p, axis=1)
+    dist[~np.all(np.isfinite(bary), axis=1)] = np.inf
+    f = int(np.argmin(dist))
+    if not np.isfinite(dist[f]):
+        raise InputError("the mesh has no non-degenerate triangle to put a surface point on")
+    bf = np.clip(bary[f], 0.0, 1.0)
+    return f, bf / bf.sum(), float(dist[f])
+
+
+# ----------------------------------------------------------------------------------------
+# skin validation
+# ----------------------------------------------------------------------------------------
+def _rows(idx: np.ndarray) -> str:
+    shown = ", ".join(str(int(i)) for i in idx[:8])
+    return shown + (f" … ({idx.size} in all)" if idx.size > 8 else "")
+
+
+def check_skin(
+    skeleton: Skeleton, n_vertices: int, joints: np.ndarray, weights: np.ndarray
+) -> None:
+    """Raise :class:`AssetError` naming the vertices/joints when a skin is unusable.
+
+    joints: (V, K) int, weights: (V, K) float. Checks shape, finiteness, joint range,
+    non-negative weights, rows that are all zero, rows not summing to 1
+    (±:data:`WEIGHT_SUM_TOL`), and weight on artificial joints.
+    """
+    if joints.shape != weights.shape or joints.ndim != 2 or joints.shape[0] != n_vertices:
+        raise AssetError(
+            f"skin_joints {joints.shape} and skin_weights {weights.shape} must both be "
+            f"(V, K) with V = {n_vertices} vertices"
+        )
+    if not np.all(np.isfinite(weights)):
+        raise AssetError(
+            f"skin weights of vertices {_rows(np.unique(np.argwhere(~np.isfinite(weights))[:, 0]))}"
+            " are NaN or inf"
+        )
+    J = skeleton.n_joints
+    out = ((joints < 0) | (joints >= J)) & (weights != 0)
+    if np.any(out):
+        v = np.unique(np.argwhere(out)[:, 0])
+        bad = int(joints[out][0])
+        raise AssetError(
+            f"vertices {_rows(v)} are weighted to joint {bad}, which does not exist "
+            f"(the skeleton has joints 0..{J - 1})"
+        )
+    if np.any(weights < 0):
+        v = np.unique(np.argwhere(weights < 0)[:, 0])
+        raise AssetError(f"vertices {_rows(v)} have negative skin weights")
+    s = weights.sum(axis=1)
+    zero = np.flatnonzero(s == 0)
+    if zero.size:
+        raise AssetError(
+            f"vertices {_rows(zero)} have all-zero skin weights; every vertex needs a bone"
+        )
+    off = np.flatnonzero(np.abs(s - 1) > WEIGHT_SUM_TOL)
+    if off.size:
+        raise AssetError(
+            f"skin weights of vertices {_rows(off)} sum to {s[off[0]]:.6g}, not 1"
+        )
+    art = skeleton.artificial[np.clip(joints, 0, J - 1)] & (weights > 0)
+    if np.any(art):
+        j = int(joints[art][0])
+        raise AssetError(
+            f"artificial joint {skeleton.names[j]!r} carries skin weight; artificial joints "
+            "are marks on a bone and must not move vertices"
+        )
+
+
+# ----------------------------------------------------------------------------------------
+# the character
+# ----------------------------------------------------------------------------------------
+@dataclass(eq=False)
+class Character:
+    """vertices: (V, 3) float64 rest positions, metres, world (+Y up, facing +Z).
+    faces: (F, 3) int64 triangles. skeleton: the embedded :class:`Skeleton`.
+    skin_joints / skin_weights: (V, K) int64 / float64, or both ``None`` (no skin).
+    surface_points: named (face, barycentric) points. name: a label; source: file it came from.
+    meta: loader notes (e.g. what was converted), informational only.
+    """
+
+    vertices: np.ndarray
+    faces: np.ndarray
+    skeleton: Skeleton
+    skin_joints: np.ndarray | None = None
+    skin_weights: np.ndarray | None = field(default=None, repr=False)
+    surface_points: SurfacePoints = field(default_factory=SurfacePoints)
+    name: str = "character"
+    source: str | None = None
+    meta: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        try:
+            self.vertices = as_points("vertices", self.vertices, (None, 3)).copy()
+        except InputError as exc:
+            raise AssetError(str(exc)) from None
+        faces = np.asarray(self.faces)
+        if faces.ndim != 2 or faces.shape[1] != 3 or (faces.size and faces.dtype.kind not in "iu"):
+            raise AssetError(f"faces must be an (F, 3) int array, got {faces.dtype} {faces.shape}")
+        self.faces = faces.astype(np.int64)
+        V = self.vertices.shape[0]
+        if self.faces.size and (self.faces.min() < 0 or self.faces.max() >= V):
+            bad = np.flatnonzero((self.faces < 0).any(1) | (self.faces >= V).any(1))
+            raise AssetError(f"faces {_rows(bad)} reference vertices outside 0..{V - 1}")
+        if not isinstance(self.skeleton, Skeleton):
+            raise AssetError(f"skeleton must be a Skeleton, got {type(self.skeleton).__name__}")
+        if (self.skin_joints is None) != (self.skin_weights is None):
+            raise AssetError("give both skin_joints and skin_weights, or neither")
+        if self.skin_joints is not None:
+            j = np.asarray(self.skin_joints)
+            if j.dtype.kind not in "iu":
+                raise AssetError(f"skin_joints must be integers, got {j.dtype}")
+            self.skin_joints = j.astype(np.int64)
+            self.skin_weights = np.asarray(self.skin_weights, dtype=np.float64)
+            check_skin(self.skeleton, V, self.skin_joints, self.skin_weights)
+            # zero-weight slots may hold any index; make them valid for gathering
+            self.skin_joints = np.where(self.skin_weights > 0, self.skin_joints, 0)
+        if self.surface_points.faces.size and self.surface_points.faces.max() >= len(self.faces):
+            raise AssetError("a surface point references a face that does not exist")
+        clash = set(self.surface_points.names) & set(self.skeleton.names)
+        if clash:
+            raise AssetError(
+                f"surface point {sorted(clash)[0]!r} has the name of a joint; names of marks "
+                "must be unique across joints and surface points"
+            )
+
+    # -- basic properties --------------------------------------------------------------
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    @property
+    def has_skin(self) -> bool:
+        return self.skin_weights is not None
+
+    @property
+    def inverse_bind_matrices(self) -> np.ndarray:
+        """(J, 4, 4) ``W_b(rest)⁻¹``: glTF inverse bind matrices for ``vertices`` as bind mesh."""
+        return _rigid_inverse(self.skeleton.rest_world)
+
+    def bounds(self) -> np.ndarray:
+        """(2, 3) min and max corner of the rest mesh, metres."""
+        return np.stack([self.vertices.min(axis=0), self.vertices.max(axis=0)])
+
+    # -- skinning ----------------------------------------------------------------------
+    def skinned_vertices(self, pose: Pose) -> np.ndarray:
+        """(V, 3) vertices in ``pose`` by linear blend skinning with the asset's own weights:
+        ``x′ = Σ_b w_b · W_b(pose) · W_b(rest)⁻¹ · x`` (:func:`vdanim.skinning.linear_blend`)."""
+        if not self.has_skin:
+            raise InputError(
+                f"character {self.name!r} has no skin weights (its file had none); pose its "
+                "mesh through the lattice instead, or load an asset with a skin"
+            )
+        return linear_blend(
+            self.vertices, self.skin_joints, self.skin_weights, self.skeleton.bone_transforms(pose)
+        )
+
+    # -- marks (correspondence points) ----------------------------------------------------
+    def surface_point_positions(self, vertices: np.ndarray | None = None) -> np.ndarray:
+        """(M, 3) positions of the surface points on ``vertices`` (default: the rest mesh),
+        e.g. ``ch.surface_point_positions(ch.skinned_vertices(pose))``."""
+        verts = self.vertices if vertices is None else as_points(
+            "vertices", vertices, (self.n_vertices, 3)
+        )
+        return self.surface_points.positions(verts, self.faces)
+
+    def marker_positions(
+        self,
+        names: Sequence[str],
+        pose: Pose | None = None,
+        vertices: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """(N, 3) world positions of named marks — joints (incl. artificial joints) and surface
+        points — in ``pose`` (default: rest). Surface points are evaluated on ``vertices`` if
+        given (e.g. lattice-posed vertices), else on the skinned mesh in ``pose``."""
+        pose = Pose.rest(self.skeleton) if pose is None else pose
+        joints = None
+        surf = None
+        out = np.zeros((len(names), 3))
+        for k, n in enumerate(names):
+            if n in self.surface_points.names:
+                if surf is None:
+                    verts = vertices
+                    if verts is None:
+                        at_rest = np.allclose(pose.rotations, 0) and np.allclose(
+                            pose.root, self.skeleton.rest_positions[0]
+                        )
+                        verts = self.vertices if at_rest else self.skinned_vertices(pose)
+                    surf = self.surface_point_positions(verts)
+                out[k] = surf[self.surface_points.index(n)]
+            else:
+                if joints is None:
+                    joints = self.skeleton.joint_positions(pose)
+                out[k] = joints[self.skeleton.index(n)]
+        return out
+
+    # -- saving --------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Save losslessly to a vdanim character file ``.npz`` (atomic write); see
+        :mod:`vdanim.io.character_npz`. Reload with :func:`load_character`."""
+        from vdanim.io.character_npz import save_character
+
+        return save_character(self, path)
+
+    # -- editing (each returns a new Character) -----------------------------------------
+    def _with_skeleton(self, skeleton: Skeleton, old_to_new: np.ndarray | None = None,
+                       fallback: np.ndarray | None = None) -> Character:
+        """A copy on ``skeleton``; skin indices mapped through ``old_to_new`` (−1 = removed,
+        whose weight moves to ``fallback[old]``, the new index of an ancestor)."""
+        joints = self.skin_joints
+        if joints is not None and old_to_new is not None:
+            mapped = old_to_new[joints]
+            if fallback is not None:
+                mapped = np.where(mapped < 0, fallback[joints], mapped)
+            joints = mapped
+        return replace(self, skeleton=skeleton, skin_joints=joints,
+                       skin_weights=None if self.skin_weights is None else self.skin_weights.copy())
+
+    def add_joint(self, name: str, parent: str | int, position: Sequence[float]) -> Character:
+        """New Character with a joint ``name`` under ``parent`` at world rest ``position``
+        (appended last; it carries no skin weight). See :meth:`Skeleton.add_joint`."""
+        return self._with_skeleton(self.skeleton.add_joint(name, parent, position))
+
+    def add_artificial_joint(
+        self,
+        name: str,
+        bone: str | int,
+        position: Sequence[float] | None = None,
+        *,
+        along: float | None = None,
+        toward: str | int | None = None,
+    ) -> Character:
+        """New Character with an artificial joint (a mark fixed on ``bone``); see
+        :meth:`Skeleton.add_artificial_joint`."""
+        self._check_mark_name(name)
+        return self._with_skeleton(
+            self.skeleton.add_artificial_joint(name, bone, position, along=along, toward=toward)
+        )
+
+    def move_joint(
+        self, joint: str | int, position: Sequence[float], *, children: str = "keep"
+    ) -> Character:
+        """New Character with ``joint`` moved to world rest ``position``; the mesh stays put
+        and the skin weights are unchanged. See :meth:`Skeleton.move_joint`."""
+        return self._with_skeleton(self.skeleton.move_joint(joint, position, children=children))
+
+    def rename_joint(self, joint: str | int, new_name: str) -> Character:
+        """New Character with ``joint`` renamed (``new_name`` must be unused by joints and
+        surface points)."""
+        self._check_mark_name(new_name)
+        return self._with_skeleton(self.skeleton.rename_joint(joint, new_name))
+
+    def reparent(self, joint: str | int, new_parent: str | int) -> tuple[Character, np.ndarray]:
+        """``(new Character, old_to_new (J,) int)``: ``joint`` (with its subtree) moved under
+        ``new_parent``, joints reordered topologically, skin indices remapped."""
+        sk, old_to_new = self.skeleton.reparent(joint, new_parent)
+        return self._with_skeleton(sk, old_to_new), old_to_new
+
+    def remove_joint(self, joint: str | int) -> tuple[Character, np.ndarray]:
+        """``(new Character, old_to_new (J,) int, −1 for the removed joint)``. The removed
+        joint's children move to its parent; its skin weight goes to its parent (to its only
+        child if it was the root)."""
+        i = self.skeleton.index(joint)
+        sk, old_to_new = self.skeleton.remove_joint(i)
+        heir = int(self.skeleton.parents[i])
+        if heir < 0:
+            heir = self.skeleton.children(i)[0]
+        fallback = np.full(self.skeleton.n_joints, -1, dtype=np.int64)
+        fallback[i] = old_to_new[heir]
+        return self._with_skeleton(sk, old_to_new, fallback), old_to_new
+
+    def add_surface_point(
+        self,
+        name: str,
+        face: int | None = None,
+        barycentric: Sequence[float] | None = None,
+        *,
+        near: Sequence[float] | None = None,
+    ) -> Character:
+        """New Character with a named surface point, given either as ``face`` + ``barycentric``
+        (3,) or as the mesh point nearest to ``near`` (3,) on the rest mesh."""
+        self._check_mark_name(name)
+        if near is not None:
+            if face is not None or barycentric is not None:
+                raise InputError("give either face and barycentric, or near — not both")
+            face, bary, _ = closest_surface_point(self.vertices, self.faces, np.asarray(near))
+        else:
+            if face is None or barycentric is None:
+                raise InputError("add_surface_point needs face and barycentric, or near=")
+            if not 0 <= int(face) < len(self.faces):
+                raise InputError(f"face {face} out of range 0..{len(self.faces) - 1}")
+            bary = as_points("barycentric", barycentric, (3,))
+        try:
+            points = self.surface_points.added(name, int(face), bary)
+        except AssetError as exc:
+            raise InputError(str(exc)) from None
+        return replace(self, surface_points=points)
+
+    def remove_surface_point(self, name: str) -> Character:
+        return replace(self, surface_points=self.surface_points.removed(name))
+
+    def _check_mark_name(self, name: str) -> None:
+        if name in self.surface_points.names or name in self.skeleton.names:
+            raise InputError(f"the name {name!r} is already used by a joint or surface point")
+
+
+def _rigid_inverse(T: np.ndarray) -> np.ndarray:
+    """Inverse of rigid transforms (..., 4, 4): [Rᵀ | −Rᵀ t]."""
+    out = np.zeros_like(T)
+    R = np.swapaxes(T[..., :3, :3], -1, -2)
+    out[..., :3, :3] = R
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R, T[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# loading
+# ----------------------------------------------------------------------------------------
+def load_character(
+    source: str | os.PathLike[str],
+    *,
+    skeleton: str | os.PathLike[str] | Skeleton | None = None,
+    skin: int | str | None = None,
+    name: str | None = None,
+) -> Character:
+    """Load a character.
+
+    source:
+        ``"mannequin"`` — the bundled wooden mannequin (:mod:`vdanim.io.mannequin`);
+        a ``.glb``/``.gltf`` path — a skinned glTF 2.0 asset (:mod:`vdanim.io.gltf`; pick a
+        skin with ``skin=`` when the file has several);
+        an ``.obj``/``.ply`` path — a mesh, with ``skeleton=`` a skeleton JSON path or a
+        :class:`Skeleton` (:mod:`vdanim.io.skeleton_json`); no skin weights;
+        a ``.npz`` path — a character saved by :meth:`Character.save`.
+    name: optional label (default: the file's stem).
+
+    Raises :class:`AssetError` (naming the file and the joint/node/vertex) for a bad asset and
+    :class:`InputError` for an unknown source or a missing file.
+    """
+    if isinstance(source, str) and source.strip().lower() in ("mannequin", "mannequin:wooden"):
+        from vdanim.io.mannequin import load_mannequin
+
+        if skeleton is not None:
+            raise InputError("the mannequin has its own skeleton; do not pass skeleton=")
+        ch = load_mannequin()
+        return ch if name is None else replace(ch, name=name)
+
+    path = Path(source)
+    suffix = path.suffix.lower()
+    known = (".glb", ".gltf", ".obj", ".ply", ".npz")
+    if suffix not in known:
+        raise InputError(
+            f"cannot load a character from {str(source)!r}: use 'mannequin' or a file ending "
+            f"in {', '.join(known)}"
+        )
+    if not path.is_file():
+        raise InputError(f"no such file: {path}")
+    if suffix in (".glb", ".gltf"):
+        from vdanim.io.gltf import load_gltf
+
+        if skeleton is not None:
+            raise InputError("a glTF file carries its own skeleton; do not pass skeleton=")
+        return load_gltf(path, skin=skin, name=name)
+    if suffix == ".npz":
+        from vdanim.io.character_npz import load_character_npz
+
+        ch = load_character_npz(path)
+        return ch if name is None else replace(ch, name=name)
+    # mesh + skeleton JSON
+    from vdanim.io.meshfile import read_mesh
+    from vdanim.io.skeleton_json import load_skeleton
+
+    if skeleton is None:
+        raise InputError(
+            f"{path.name} is a bare mesh: pass its skeleton, "
+            "load_character(mesh_path, skeleton='skeleton.json')"
+        )
+    sk = skeleton if isinstance(skeleton, Skeleton) else load_skeleton(skeleton)
+    V, F = read_mesh(path)
+    try:
+        return Character(V, F, sk, name=name or path.stem, source=str(path),
+                         meta={"skeleton": None if isinstance(skeleton, Skeleton)
+                               else str(skeleton)})
+    except AssetError as exc:
+        raise AssetError(f"{path}: {exc}") from None

@@ -1,0 +1,66 @@
+"""Skinning: moving mesh vertices ``(V, 3)`` with the bones of a skeleton.
+
+Weights are stored sparsely, K influences per vertex: ``joints (V, K) int`` indexes the bone
+(= the joint whose frame it moves with, see :mod:`vdanim.skeleton`), ``weights (V, K) float``
+are the matching weights, each row summing to 1. Bone transforms are ``(J, 4, 4)`` matrices
+acting on homogeneous column vectors.
+
+Linear blend skinning, written once, in glTF's terms (glTF 2.0 spec §3.7.3 "Skins"; three.js
+``SkinnedMesh.applyBoneTransform``)::
+
+    x′ = Σₖ weights[v, k] · bone_transforms[joints[v, k]] · x
+
+For a :class:`~vdanim.character.Character` the bone transforms are the rest → posed motions
+``W_b(pose) · W_b(rest)⁻¹`` (:meth:`vdanim.skeleton.Skeleton.bone_transforms`), and the vertices
+are the rest positions. For a glTF skin they are ``jointWorld_b · inverseBind_b`` and the
+vertices are the bind positions — the same formula. Every other skinning path (lattice
+skinning, export, the JS runtime) must agree with this one.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vdanim.errors import InputError, as_points
+
+__all__ = ["linear_blend"]
+
+
+def linear_blend(
+    vertices: np.ndarray,
+    joints: np.ndarray,
+    weights: np.ndarray,
+    bone_transforms: np.ndarray,
+) -> np.ndarray:
+    """Linear blend skinning: ``x′ᵥ = Σₖ weights[v,k] · bone_transforms[joints[v,k]] · xᵥ``.
+
+    vertices: (V, 3) float, positions the transforms apply to (metres).
+    joints: (V, K) int, bone indices into ``bone_transforms``.
+    weights: (V, K) float, bone weights; rows are expected to sum to 1 (not renormalised
+        here: a row summing to s scales the result by s, as in glTF).
+    bone_transforms: (J, 4, 4) float, homogeneous transforms (need not be rigid).
+
+    Returns (V, 3) float64 skinned positions. The blend is done on the 3×4 matrices, one
+    influence column at a time, so the temporary memory is O(V), not O(V·K·16).
+    """
+    x = as_points("vertices", vertices, (None, 3))
+    T = as_points("bone_transforms", bone_transforms, (None, 4, 4))
+    w = as_points("weights", weights, (x.shape[0], None))
+    j = np.asarray(joints)
+    if j.shape != w.shape or j.dtype.kind not in "iu":
+        raise InputError(
+            f"joints must be an int array of the same shape as weights {w.shape}, "
+            f"got {j.dtype} {j.shape}"
+        )
+    if j.size and (j.min() < 0 or j.max() >= T.shape[0]):
+        raise InputError(
+            f"joints index bones 0..{T.shape[0] - 1} but contain {int(j.min())}..{int(j.max())}"
+        )
+    A = T[:, :3, :]  # (J, 3, 4)
+    blended = np.zeros((x.shape[0], 3, 4))
+    for k in range(w.shape[1]):
+        wk = w[:, k]
+        if not np.any(wk):
+            continue
+        blended += wk[:, None, None] * A[j[:, k]]
+    return np.einsum("vij,vj->vi", blended[:, :, :3], x) + blended[:, :, 3]
