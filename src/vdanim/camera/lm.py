@@ -1,0 +1,85 @@
+"""A small Levenberg–Marquardt solver for the camera refinements (a handful of parameters).
+
+The state may live on a manifold (a rotation, a unit-norm camera): the caller gives
+``fun(state) -> (r, J)`` with residuals ``r`` (m,) and Jacobian ``J`` (m, k) with respect to a
+local step ``h`` (k,), and ``step(state, h) -> state``. Damping follows Madsen, Nielsen &
+Tingleff, *Methods for Non-Linear Least Squares Problems* (2004), Alg. 3.16 (the gain-ratio
+update of μ). Written with plain numpy: for 4–12 parameters scipy's wrappers cost more than
+the whole solve.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = ["LMResult", "levenberg_marquardt"]
+
+
+@dataclass(frozen=True)
+class LMResult:
+    state: Any
+    cost: float  #: ‖r‖² at ``state``
+    iterations: int
+    converged: bool
+
+
+def levenberg_marquardt(
+    fun: Callable[[Any], tuple[np.ndarray, np.ndarray]],
+    state: Any,
+    step: Callable[[Any, np.ndarray], Any],
+    *,
+    max_iterations: int = 100,
+    ftol: float = 1e-12,
+    xtol: float = 1e-12,
+    gtol: float = 1e-15,
+    tau: float = 1e-3,
+) -> LMResult:
+    """Minimise ‖r(state)‖² from ``state``.
+
+    Stops (converged) when the gradient ‖Jᵀr‖∞ ≤ gtol, the step ‖h‖ ≤ xtol (parameters are
+    expected to be O(1), e.g. in normalised coordinates), or an accepted step lowers the cost
+    by less than ftol relative. A non-finite residual counts as an infinitely bad step.
+    """
+    r, J = fun(state)
+    cost = float(r @ r)
+    if not np.isfinite(cost):
+        return LMResult(state, cost, 0, False)
+    A = J.T @ J
+    g = J.T @ r
+    k = A.shape[0]
+    eye = np.eye(k)
+    mu = tau * max(float(A.diagonal().max()), 1e-300)
+    nu = 2.0
+    for it in range(1, max_iterations + 1):
+        if np.abs(g).max() <= gtol:
+            return LMResult(state, cost, it - 1, True)
+        try:
+            h = np.linalg.solve(A + mu * eye, -g)
+        except np.linalg.LinAlgError:
+            mu *= nu
+            nu *= 2.0
+            continue
+        if np.sqrt(h @ h) <= xtol:
+            return LMResult(state, cost, it - 1, True)
+        new_state = step(state, h)
+        r_new, J_new = fun(new_state)
+        cost_new = float(r_new @ r_new)
+        predicted = float(h @ (mu * h - g))
+        rho = (cost - cost_new) / predicted if predicted > 0 else -1.0
+        if np.isfinite(cost_new) and rho > 0:
+            decrease = cost - cost_new
+            state, cost, J = new_state, cost_new, J_new
+            A = J.T @ J
+            g = J.T @ r_new
+            mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+            nu = 2.0
+            if decrease <= ftol * cost_new:
+                return LMResult(state, cost, it, True)
+        else:
+            mu *= nu
+            nu *= 2.0
+    return LMResult(state, cost, max_iterations, False)

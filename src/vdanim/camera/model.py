@@ -1,0 +1,319 @@
+"""The :class:`Camera`: a (3, 4) matrix ``P`` with its model name, image size and fit quality.
+
+The class is thin: the maths lives in :mod:`vdanim.camera.geometry` (projection, centre,
+viewpoint, back-projection, Eq. 4) and :mod:`vdanim.camera.decompose` (K, R, t).
+
+Camera models (paper §4.2; Hartley & Zisserman ch. 6):
+
+==================  ===================================  ==========  ====  ================
+model               form of P                            min. marks  dof   3D points
+==================  ===================================  ==========  ====  ================
+``projective``      K [R | t], general 3×4, finite       6           11    not coplanar
+``affine``          [M₂ₓ₃ | t; 0 0 0 1]                  4           8     not coplanar
+``weak_perspective``[s·R₂ | t; 0 0 0 1], R₂ orthonormal  3           6     not collinear
+``orthographic``    [s·R₂ | t; 0 0 0 1], s given         3           5     not collinear
+==================  ===================================  ==========  ====  ================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vdanim.camera import decompose as _decompose
+from vdanim.camera import geometry as _geometry
+from vdanim.camera.fit import CameraFit
+from vdanim.errors import DegenerateInputError, InputError, as_points
+from vdanim.tolerances import tol
+
+__all__ = ["Camera", "MODELS", "AFFINE_MODELS", "MIN_POINTS", "DOF", "check_model"]
+
+MODELS: tuple[str, ...] = ("projective", "affine", "weak_perspective", "orthographic")
+AFFINE_MODELS: frozenset[str] = frozenset({"affine", "weak_perspective", "orthographic"})
+#: the fewest marks each model can be recovered from
+MIN_POINTS: Mapping[str, int] = {
+    "projective": 6, "affine": 4, "weak_perspective": 3, "orthographic": 3,
+}
+#: degrees of freedom d of each model (the d of Hartley & Zisserman's Result 5.2)
+DOF: Mapping[str, int] = {"projective": 11, "affine": 8, "weak_perspective": 6, "orthographic": 5}
+
+_FORMAT = "vdanim.camera"
+_VERSION = 1
+
+
+def check_model(model: object) -> str:
+    """Return ``model`` if it is one of :data:`MODELS`, else raise :class:`InputError`."""
+    if not isinstance(model, str) or model not in MODELS:
+        raise InputError(
+            f"unknown camera model {model!r}; choose one of " + ", ".join(map(repr, MODELS))
+        )
+    return model
+
+
+def _check_image_size(image_size: object) -> tuple[int, int] | None:
+    if image_size is None:
+        return None
+    try:
+        w, h = (int(v) for v in image_size)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InputError(
+            f"image_size must be (width, height) in pixels, got {image_size!r}"
+        ) from None
+    if w <= 0 or h <= 0:
+        raise InputError(f"image_size must be positive (width, height), got {(w, h)}")
+    return (w, h)
+
+
+def _check_P(P: np.ndarray, model: str) -> np.ndarray:
+    """Validate the structure ``model`` imposes on ``P`` (3, 4); return a read-only copy."""
+    P = np.array(P, dtype=np.float64)
+    norm = np.abs(P).max()
+    if model in AFFINE_MODELS:
+        if np.abs(P[2, :3]).max() > tol.rank * norm or abs(P[2, 3]) <= tol.zero * norm:
+            raise InputError(
+                f"an {model} camera's last row must be (0, 0, 0, 1), got {P[2].tolist()}"
+            )
+        P /= P[2, 3]
+        P[2, :3] = 0.0
+        m1, m2 = P[0, :3], P[1, :3]
+        if np.linalg.norm(np.cross(m1, m2)) <= tol.rank * max(m1 @ m1, m2 @ m2, tol.zero):
+            raise DegenerateInputError(
+                f"the first two rows of this {model} camera are parallel: it sees a line"
+            )
+        if model != "affine":
+            n1, n2 = np.linalg.norm(m1), np.linalg.norm(m2)
+            if abs(n1 - n2) > 1e-6 * n1 or abs(m1 @ m2) > 1e-6 * n1 * n2:
+                raise InputError(
+                    f"a {model} camera is [s·R₂ | t]: its first two rows must be orthogonal "
+                    "and of equal length; use model='affine' for a general affine camera"
+                )
+    else:
+        M = P[:, :3]  # compare det M with its Hadamard bound, the product of the row norms
+        if abs(np.linalg.det(M)) <= tol.rank * np.prod(np.linalg.norm(M, axis=1)):
+            raise DegenerateInputError(
+                "this projective camera has its centre at infinity (det M = 0); "
+                "use an affine model for it"
+            )
+    P.setflags(write=False)
+    return P
+
+
+@dataclass(frozen=True, eq=False)
+class Camera:
+    """A camera ``P`` (3, 4): homogeneous world points → homogeneous pixels (x right, y down).
+
+    Attributes
+    ----------
+    P : (3, 4) float, read-only. Affine models have last row (0, 0, 0, 1); a projective P is
+        only defined up to scale (sign included) and every method is invariant to it.
+    model : one of :data:`MODELS`.
+    image_size : (width, height) in pixels, or None when unknown.
+    fit : how well the camera fits the marks it was recovered from (None if built by hand).
+    """
+
+    P: np.ndarray
+    model: str = "projective"
+    image_size: tuple[int, int] | None = None
+    fit: CameraFit | None = None
+
+    def __post_init__(self) -> None:
+        model = check_model(self.model)
+        P = _check_P(as_points("P", self.P, (3, 4)), model)
+        object.__setattr__(self, "P", P)
+        object.__setattr__(self, "image_size", _check_image_size(self.image_size))
+
+    # -- properties -------------------------------------------------------------------------
+    @property
+    def is_affine(self) -> bool:
+        """True for the affine, weak perspective and orthographic models (centre at infinity)."""
+        return self.model in AFFINE_MODELS
+
+    # -- geometry (delegates to vdanim.camera.geometry) -------------------------------------
+    def project(self, points3d: object) -> np.ndarray:
+        """Pixels (N, 2) of world points ``points3d`` (N, 3) (or (2,) for one (3,) point)."""
+        X = np.asarray(points3d, dtype=np.float64)
+        if X.ndim == 1:
+            return _geometry.project(self.P, as_points("points3d", X, (3,))[None])[0]
+        return _geometry.project(self.P, as_points("points3d", X, (None, 3)))
+
+    def center(self) -> np.ndarray:
+        """Homogeneous camera centre (4,): (C, 1) for a projective camera; for affine cameras
+        the point at infinity (v, 0) with v the unit direction toward the camera."""
+        return _geometry.center(self.P, self.is_affine)
+
+    def viewpoint(self, target: object = (0.0, 0.0, 0.0)) -> np.ndarray:
+        """Unit vector (3,) from ``target`` (3,) (e.g. the skeleton root) toward the camera."""
+        return _geometry.viewpoint(self.P, as_points("target", target, (3,)), self.is_affine)
+
+    def forward(self) -> np.ndarray:
+        """Unit viewing direction (3,): the camera's +z axis in world coordinates."""
+        return _geometry.forward(self.P, self.is_affine)
+
+    def ray(self, points2d: object) -> tuple[np.ndarray, np.ndarray]:
+        """Back-projected rays (paper Eq. 3) of pixels ``points2d`` (N, 2).
+
+        Returns ``(origins, directions)``, both (N, 3): unit directions point away from the
+        camera into the scene. A projective camera's origins are its centre; an affine
+        camera's rays are parallel and their origins are the points of the rays nearest the
+        world origin.
+        """
+        return _geometry.rays(self.P, as_points("points2d", points2d, (None, 2)), self.is_affine)
+
+    def closest_on_ray(self, pixel: object, point: object) -> np.ndarray:
+        """Paper Eq. 4: the point that ``P`` projects onto ``pixel`` nearest to ``point``.
+
+        ``pixel`` (2,) with ``point`` (3,) gives (3,); (N, 2) with (N, 3) gives (N, 3)
+        (either side may also be a single row, which is broadcast).
+        """
+        x = np.asarray(pixel, dtype=np.float64)
+        E = np.asarray(point, dtype=np.float64)
+        single = x.ndim == 1 and E.ndim == 1
+        x = as_points("pixel", x, (2,))[None] if x.ndim == 1 else as_points("pixel", x, (None, 2))
+        E = as_points("point", E, (3,))[None] if E.ndim == 1 else as_points("point", E, (None, 3))
+        if len(x) != len(E) and 1 not in (len(x), len(E)):
+            raise InputError(
+                f"pixel and point must have the same number of rows, got {len(x)} and {len(E)}"
+            )
+        out = _geometry.closest_on_ray(self.P, x, E)
+        return out[0] if single else out
+
+    def decompose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``K, R, t`` — see :func:`vdanim.camera.decompose.decompose_projective` and, for the
+        affine models, :func:`vdanim.camera.decompose.decompose_affine`."""
+        if self.is_affine:
+            return _decompose.decompose_affine(self.P)
+        return _decompose.decompose_projective(self.P)
+
+    # -- constructors -----------------------------------------------------------------------
+    @classmethod
+    def from_KRt(
+        cls,
+        K: object,
+        R: object,
+        t: object,
+        image_size: Sequence[int] | None = None,
+    ) -> Camera:
+        """Projective camera ``P = K [R | t]``: ``K`` (3, 3) upper triangular with positive
+        diagonal (pixels), ``R`` (3, 3) world→camera rotation, ``t`` (3,) world units."""
+        K = as_points("K", K, (3, 3))
+        R = as_points("R", R, (3, 3))
+        t = as_points("t", t, (3,))
+        if np.abs(np.tril(K, -1)).max() > 0 or np.any(np.diag(K) <= 0):
+            raise InputError("K must be upper triangular with a positive diagonal")
+        _check_rotation(R)
+        return cls(K @ np.column_stack([R, t]), "projective", image_size)
+
+    @classmethod
+    def look_at(
+        cls,
+        eye: object,
+        target: object = (0.0, 0.0, 0.0),
+        up: object = (0.0, 1.0, 0.0),
+        focal_px: float = 1000.0,
+        image_size: Sequence[int] = (1024, 1024),
+    ) -> Camera:
+        """Projective camera at ``eye`` (3,) looking at ``target`` (3,), world units.
+
+        Image up is as close to ``up`` (3,) as possible; focal length ``focal_px`` in pixels;
+        the principal point is the centre of ``image_size`` (width, height) pixels.
+        """
+        eye = as_points("eye", eye, (3,))
+        R = _look_rotation(as_points("target", target, (3,)) - eye, as_points("up", up, (3,)))
+        size = _check_image_size(image_size)
+        if not focal_px > 0:
+            raise InputError(f"focal_px must be positive, got {focal_px}")
+        K = np.array([[focal_px, 0, size[0] / 2], [0, focal_px, size[1] / 2], [0, 0, 1.0]])
+        return cls.from_KRt(K, R, -R @ eye, size)
+
+    @classmethod
+    def affine_look_at(
+        cls,
+        direction: object,
+        target: object = (0.0, 0.0, 0.0),
+        up: object = (0.0, 1.0, 0.0),
+        scale: float = 100.0,
+        image_size: Sequence[int] = (1024, 1024),
+        model: str = "orthographic",
+    ) -> Camera:
+        """Scaled orthographic camera ``[scale·R₂ | t]`` seen from ``direction`` (3,).
+
+        ``direction`` is the viewpoint: from ``target`` toward the camera (it is normalised).
+        ``target`` projects onto the centre of ``image_size``; ``scale`` is pixels per world
+        unit. ``model`` is 'orthographic', 'weak_perspective' or 'affine' (the same matrix,
+        labelled for the model that will use it).
+        """
+        check_model(model)
+        if model not in AFFINE_MODELS:
+            raise InputError(f"affine_look_at makes affine cameras, not {model!r}")
+        target = as_points("target", target, (3,))
+        R = _look_rotation(-as_points("direction", direction, (3,)), as_points("up", up, (3,)))
+        size = _check_image_size(image_size)
+        if not scale > 0:
+            raise InputError(f"scale must be positive (pixels per world unit), got {scale}")
+        P = np.zeros((3, 4))
+        P[:2, :3] = scale * R[:2]
+        P[:2, 3] = np.array(size, dtype=np.float64) / 2 - scale * R[:2] @ target
+        P[2, 3] = 1.0
+        return cls(P, model, size)
+
+    # -- serialisation ----------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-safe dict (lists and floats) that :meth:`from_dict` turns back into this."""
+        return {
+            "format": _FORMAT,
+            "version": _VERSION,
+            "model": self.model,
+            "P": self.P.tolist(),
+            "image_size": None if self.image_size is None else list(self.image_size),
+            "fit": None if self.fit is None else self.fit.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Camera:
+        """Rebuild a camera from :meth:`to_dict`; errors name the field that is wrong."""
+        if not isinstance(data, Mapping):
+            raise InputError(f"a camera must be a JSON object, got {type(data).__name__}")
+        if data.get("format", _FORMAT) != _FORMAT:
+            raise InputError(f"camera.format must be {_FORMAT!r}, got {data.get('format')!r}")
+        if data.get("version", _VERSION) != _VERSION:
+            raise InputError(
+                f"camera.version {data.get('version')!r} is not supported (expected {_VERSION})"
+            )
+        for key in ("model", "P"):
+            if key not in data:
+                raise InputError(f"camera.{key} is missing")
+        fit = data.get("fit")
+        return cls(
+            as_points("camera.P", data["P"], (3, 4)),
+            data["model"],
+            data.get("image_size"),
+            None if fit is None else CameraFit.from_dict(fit),
+        )
+
+
+def _look_rotation(forward: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """World→camera rotation (3, 3) whose rows are the camera's x (right), y (down) and
+    z (forward, along ``forward``) axes in world coordinates, image up nearest ``up``."""
+    f_norm = np.linalg.norm(forward)
+    if not f_norm > tol.zero:
+        raise DegenerateInputError(
+            "the viewing direction is zero (eye == target, or direction (0, 0, 0))"
+        )
+    f = forward / f_norm
+    right = np.cross(f, up)
+    r_norm = np.linalg.norm(right)
+    if not r_norm > tol.rank * max(np.linalg.norm(up), tol.zero):
+        raise DegenerateInputError(
+            "up is parallel to the viewing direction; pick another up vector"
+        )
+    right /= r_norm
+    down = np.cross(f, right)
+    return np.stack([right, down, f])
+
+
+def _check_rotation(R: np.ndarray) -> None:
+    if np.abs(R @ R.T - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0:
+        raise InputError("R must be a rotation matrix (orthonormal, det R = +1)")

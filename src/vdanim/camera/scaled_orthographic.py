@@ -1,0 +1,160 @@
+"""Scaled orthographic resection — the weak perspective camera ``[s·R₂ | t; 0 0 0 1]`` (s, a
+rotation and t: 6 dof) and the orthographic camera, the same with s given (5 dof) — from marks
+``x`` (N, 2) pixels and world points ``X`` (N, 3), N ≥ 3, not collinear.
+
+In normalised coordinates (similarities, which keep the camera scaled orthographic) both
+centroids are at the origin, and for any s and R the least-squares t maps centroid onto
+centroid, so t̃ = 0 exactly: only s and R are optimised, on residuals s·R₂X̃ᵢ − x̃ᵢ.
+
+Starting guesses, each refined by Levenberg–Marquardt (rotation updated as exp([ω]×)·R,
+scale as s·eʰ), the lowest cost winning:
+
+1. N ≥ 4, not coplanar: the affine Gold Standard M̃ = UΣVᵀ projected to the nearest scaled
+   orthographic camera s·U·Vᵀ, s = (σ₁ + σ₂)/2 (ALGORITHMS.md).
+2. Always (this is what makes N = 3 and coplanar marks work): fit the points' best plane,
+   with in-plane coordinates aᵢ (2,), and solve x̃ᵢ = A aᵢ for A (2, 2) by least squares.
+   A = s·C where C is the upper-left block of a rotation expressed in the plane's frame:
+   s = σ₁(A), C = A/s = U diag(1, ρ) Vᵀ, and the missing column q with C Cᵀ + q qᵀ = I is
+   q = ±√(1 − ρ²)·u₂ — two mirror-image solutions (the Necker reversal; Huttenlocher &
+   Ullman 1990 for the 3-point case).
+
+For coplanar points (and so for exactly 3 marks) both signs project every point identically:
+the camera is genuinely two-fold ambiguous. The solver then returns the better one (the
+first, on a tie) and reports the other as ``alternative``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vdanim.camera.affine import affine_rows
+from vdanim.camera.fit import SolverResult
+from vdanim.camera.lm import levenberg_marquardt
+from vdanim.camera.normalize import denormalize_camera, normalize_points
+from vdanim.errors import DegenerateInputError
+from vdanim.rotations import expmap_to_matrix
+from vdanim.tolerances import tol
+
+__all__ = ["resect_scaled_orthographic"]
+
+_TIE = 1e-6  #: relative cost difference below which two mirror solutions count as tied
+
+
+def _rotation_from_rows(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
+    return np.stack([r1, r2, np.cross(r1, r2)])
+
+
+def _affine_start(xn: np.ndarray, Xn: np.ndarray) -> tuple[np.ndarray, float]:
+    """Nearest scaled orthographic camera (R (3, 3), s) to the affine Gold Standard."""
+    U2, S2, V2t = np.linalg.svd(affine_rows(xn, Xn), full_matrices=False)
+    R2 = U2 @ V2t
+    return _rotation_from_rows(R2[0], R2[1]), float(S2.mean())
+
+
+def _planar_starts(
+    xn: np.ndarray, Xn: np.ndarray, basis: np.ndarray
+) -> list[tuple[np.ndarray, float]]:
+    """The two mirror-image cameras (R, s) that fit the points' best plane (module doc, 2).
+    ``basis`` (3, 3): rows = two in-plane axes and the normal, right-handed."""
+    a = Xn @ basis[:2].T  # (N, 2) in-plane coordinates
+    A = np.linalg.lstsq(a, xn, rcond=None)[0].T  # x̃ ≈ A a
+    Ua, Sa, Vat = np.linalg.svd(A)
+    if not Sa[0] > tol.zero:
+        raise DegenerateInputError("the marks do not move with the 3D points (all at one pixel)")
+    C = A / Sa[0]
+    q = np.sqrt(max(0.0, 1.0 - (Sa[1] / Sa[0]) ** 2)) * Ua[:, 1]
+    starts = []
+    for sign in (1.0, -1.0):
+        W = np.column_stack([C, sign * q])  # (2, 3), orthonormal rows, plane frame
+        R2 = W @ basis
+        starts.append((_rotation_from_rows(R2[0], R2[1]), float(Sa[0])))
+    return starts
+
+
+def _residuals(
+    state: tuple[np.ndarray, float], Xn: np.ndarray, xn: np.ndarray, fixed_scale: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """Residuals (2N,) s·(R X̃ᵢ)[:2] − x̃ᵢ and the Jacobian (2N, 3 or 4) w.r.t. the rotation
+    step ω (∂(RX)/∂ω = −[RX]×) and, unless the scale is fixed, log s."""
+    R, s = state
+    n = len(Xn)
+    Y = Xn @ R.T
+    r = np.concatenate([s * Y[:, 0] - xn[:, 0], s * Y[:, 1] - xn[:, 1]])
+    J = np.zeros((2 * n, 3 if fixed_scale else 4))
+    J[:n, 1] = s * Y[:, 2]
+    J[:n, 2] = -s * Y[:, 1]
+    J[n:, 0] = -s * Y[:, 2]
+    J[n:, 2] = s * Y[:, 0]
+    if not fixed_scale:
+        J[:n, 3] = s * Y[:, 0]
+        J[n:, 3] = s * Y[:, 1]
+    return r, J
+
+
+def _step(state: tuple[np.ndarray, float], h: np.ndarray) -> tuple[np.ndarray, float]:
+    R, s = state
+    return expmap_to_matrix(h[:3]) @ R, (s * float(np.exp(h[3])) if len(h) > 3 else s)
+
+
+def resect_scaled_orthographic(
+    x: np.ndarray,
+    X: np.ndarray,
+    scale: float | None = None,
+    refine: bool = True,
+    max_iterations: int = 100,
+) -> SolverResult:
+    """Weak perspective camera (``scale`` None) or orthographic camera with ``scale`` pixels
+    per world unit, from ``x`` (N, 2) pixels and ``X`` (N, 3), N ≥ 3 not collinear."""
+    T, xn = normalize_points(x, "marks")
+    U, Xn = normalize_points(X, "3D points")
+    _, sv, Vt = np.linalg.svd(Xn, full_matrices=False)
+    if sv[1] <= tol.rank * sv[0]:
+        raise DegenerateInputError(
+            "the 3D points are collinear, so the rotation about their line is undetermined; "
+            "add a mark off that line"
+        )
+    coplanar = len(Xn) < 4 or sv[2] <= tol.rank * sv[0]
+    basis = _rotation_from_rows(Vt[0], Vt[1])
+    starts = [] if coplanar else [_affine_start(xn, Xn)]
+    starts += _planar_starts(xn, Xn, basis)
+    fixed = scale is not None
+    if fixed:
+        s_fixed = float(scale) * T[0, 0] / U[0, 0]  # pixels per world unit, normalised
+        starts = [(R, s_fixed) for R, _ in starts]
+
+    def fun(state: tuple[np.ndarray, float]) -> tuple[np.ndarray, np.ndarray]:
+        return _residuals(state, Xn, xn, fixed)
+
+    solutions = []  # (cost, R, s, iterations, converged)
+    for start in starts:
+        if refine:
+            res = levenberg_marquardt(fun, start, _step, max_iterations=max_iterations)
+            solutions.append((res.cost, *res.state, res.iterations, res.converged))
+        else:
+            r, _ = fun(start)
+            solutions.append((float(r @ r), *start, 0, True))
+
+    def camera(R: np.ndarray, s: float) -> np.ndarray:
+        Pn = np.zeros((3, 4))
+        Pn[:2, :3] = s * R[:2]
+        Pn[2, 3] = 1.0
+        return denormalize_camera(Pn, T, U)
+
+    order = sorted(range(len(solutions)), key=lambda i: solutions[i][0])
+    best = solutions[order[0]]
+    alternative = None
+    for i in order[1:]:
+        other = solutions[i]
+        tied = other[0] - best[0] <= _TIE * max(best[0], other[0]) + tol.zero**2 * len(xn)
+        distinct = np.abs(other[1][2] - best[1][2]).max() > np.sqrt(tol.rank)
+        if tied and distinct:
+            alternative = camera(other[1], other[2])
+            break
+    iterations = sum(sol[3] for sol in solutions)
+    return SolverResult(
+        camera(best[1], best[2]),
+        camera(*starts[0]),
+        iterations,
+        bool(best[4]),
+        alternative,
+    )
