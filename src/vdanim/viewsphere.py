@@ -1,0 +1,392 @@
+"""The view sphere (Rademacher 1999; paper §5): key viewpoints ``(K, 3)`` unit vectors, and the
+blending weights they give any view direction.
+
+The key viewpoints are normalised to the unit sphere and triangulated by their 3D convex hull
+(Qhull, through :class:`scipy.spatial.ConvexHull`). A direction ``d`` leaves the hull through
+one triangle (a, b, c); its weights are the barycentric coordinates of the point where it does,
+``w = [a b c]⁻¹ d`` normalised to sum 1, and paper Eq. 5 blends the three key deformations
+with them. Weights may be sharpened exponentially (Rademacher 1999): ``wᵢ ← wᵢ^α / Σ wⱼ^α``.
+
+Rules for key sets the hull cannot triangulate (each continuous over the whole sphere, exact at
+every key viewpoint, weights a partition of unity; see ``docs/animation.md``):
+
+===================  ===========================================================================
+``kind``             rule
+===================  ===========================================================================
+``"single"``         1 key: weight 1 everywhere.
+``"pair"``           2 keys a, b: ``w_b = θ_a / (θ_a + θ_b)`` with θ the angle to each key, so
+                     the weight runs linearly in arc length along the great circle through them.
+``"hull"``           ≥ 3 keys whose hull holds the centre by at least sin 1°: the paper's rule.
+``"great_circle"``   ≥ 3 keys within 1° of one great circle (e.g. 4 views on the equator): two
+                     *virtual* viewpoints at the circle's poles, and one at the middle of the
+                     largest gap between keys if that gap comes within 1° of 180°.
+``"one_sided"``      otherwise (the keys lie in one hemisphere, or within 1° of it; this
+                     includes 3 keys not on a great circle): one virtual viewpoint opposite the
+                     keys' mean direction.
+===================  ===========================================================================
+
+Virtual viewpoints carry the *base* model (the undeformed pose): a direction that falls in a
+triangle with a virtual corner gives that corner's weight to the base, so the key weights sum to
+``1 − rest``. Inside the spherical polygon spanned by the keys the weights are the paper's; the
+base fades in only over the directions no key covers.
+
+Two key viewpoints closer than ``min_separation_deg`` (default 0.5°) are an error: two key
+deformations that close together would switch within a fraction of a degree of camera motion,
+which reads as a jump. Merge the two sketches or drop one.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+from vdanim.errors import DegenerateInputError, InputError, as_points
+
+__all__ = [
+    "ViewSphere",
+    "SphereWeights",
+    "triangulate_viewpoints",
+    "sharpen",
+    "MIN_SEPARATION_DEG",
+    "DEGENERATE_DEG",
+]
+
+#: key viewpoints closer than this (degrees) are an error
+MIN_SEPARATION_DEG = 0.5
+#: the one angular margin (degrees) of the degenerate cases: keys within it of a great circle
+#: are "great_circle"; a hull whose centre is less than sin(it) inside is "one_sided"; a gap
+#: between keys on a great circle within it of 180° is uncovered
+DEGENERATE_DEG = 1.0
+#: barycentric weights within this of 0 or 1 are snapped, so a key viewpoint gives its key exactly
+_SNAP = 1e-12
+
+
+def sharpen(w: np.ndarray, alpha: float) -> np.ndarray:
+    """Exponentially sharpened weights (Rademacher 1999): ``wᵢ^α / Σⱼ wⱼ^α`` along the last axis.
+
+    w: (..., n) non-negative weights, each row summing to 1. alpha > 0; ``np.inf`` gives the
+    one-hot of the largest weight (the first on ties). Computed as (wᵢ / max w)^α, which stays
+    finite for any α.
+    """
+    w = np.asarray(w, dtype=np.float64)
+    if alpha == 1.0:
+        return w
+    wmax = w.max(axis=-1, keepdims=True)
+    if np.isinf(alpha):
+        out = np.zeros_like(w)
+        np.put_along_axis(out, np.argmax(w, axis=-1)[..., None], 1.0, axis=-1)
+        return out
+    r = np.power(w / wmax, alpha)
+    return r / r.sum(axis=-1, keepdims=True)
+
+
+def _check_sharpness(alpha: object) -> float:
+    try:
+        a = float(alpha)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"sharpness must be a positive number, got {alpha!r}") from None
+    if not a > 0:
+        raise InputError(
+            f"sharpness must be > 0 (1 is the paper's blend, larger is sharper), got {alpha!r}"
+        )
+    return a
+
+
+def _unit_rows(name: str, v: object) -> np.ndarray:
+    v = as_points(name, v, (None, 3))
+    n = np.linalg.norm(v, axis=1)
+    if np.any(n < 1e-12):
+        bad = int(np.argmax(n < 1e-12))
+        raise InputError(f"{name}[{bad}] is the zero vector; a view direction needs a length")
+    return v / n[:, None]
+
+
+def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles (radians) between unit vectors along the last axis, accurate near 0 and π."""
+    return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+@dataclass(frozen=True)
+class SphereWeights:
+    """Batched view-sphere weights for N directions.
+
+    idx: (N, 3) int key indices, −1 where the corner is virtual (the base model) or unused.
+    w: (N, 3) float their weights (0 where idx is −1).
+    rest: (N,) float the base model's weight, ``1 − w.sum(1)``.
+    """
+
+    idx: np.ndarray
+    w: np.ndarray
+    rest: np.ndarray
+
+    def dense(self, n_keys: int) -> np.ndarray:
+        """(N, n_keys) weights of every key (zeros for keys not in the triangle)."""
+        out = np.zeros((self.idx.shape[0], n_keys))
+        rows = np.repeat(np.arange(self.idx.shape[0]), 3)
+        ok = self.idx.reshape(-1) >= 0
+        np.add.at(out, (rows[ok], self.idx.reshape(-1)[ok]), self.w.reshape(-1)[ok])
+        return out
+
+
+@dataclass(frozen=True)
+class Triangulation:
+    """The view-sphere triangulation: ``points`` (P, 3) unit vectors, the K keys first and
+    then the virtual viewpoints; ``simplices`` (F, 3) triangles of point indices; ``kind`` the
+    rule used (see the module docstring)."""
+
+    points: np.ndarray
+    n_keys: int
+    simplices: np.ndarray
+    kind: str
+    inverse: np.ndarray  #: (F, 3, 3) inverses of [a b c] (columns), barycentrics = inverse @ d
+    clearance: float  #: distance of the centre from the nearest hull face
+
+    @property
+    def virtual(self) -> np.ndarray:
+        """(P − K, 3) the virtual viewpoints (they carry the base model)."""
+        return self.points[self.n_keys:]
+
+
+def _hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Triangles, their (outward normal, offset) and the centre's clearance, or None when
+    Qhull finds the points flat. Degenerate (zero-area) triangles from Qhull's triangulated
+    output are dropped."""
+    try:
+        hull = ConvexHull(points)
+    except QhullError:
+        return None
+    simp = hull.simplices.astype(np.int64)
+    eq = hull.equations  # n·x + c ≤ 0 inside, n outward unit
+    det = np.linalg.det(np.transpose(points[simp], (0, 2, 1)))
+    keep = np.abs(det) > 1e-12
+    simp, eq = simp[keep], eq[keep]
+    clearance = float(np.min(-eq[:, 3])) if len(eq) else -np.inf
+    return simp, eq, clearance
+
+
+def _great_circle_virtuals(keys: np.ndarray, normal: np.ndarray, margin: float) -> np.ndarray:
+    """The poles ±normal, plus the middle of the largest gap between keys if it is ≥ π − margin."""
+    e1 = keys[0] - normal * (keys[0] @ normal)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    ang = np.sort(np.arctan2(keys @ e2, keys @ e1))
+    gaps = np.diff(np.concatenate([ang, ang[:1] + 2 * np.pi]))
+    g = int(np.argmax(gaps))
+    virt = [normal, -normal]
+    if gaps[g] >= np.pi - margin:
+        mid = ang[g] + gaps[g] / 2
+        virt.append(np.cos(mid) * e1 + np.sin(mid) * e2)
+    return np.array(virt)
+
+
+def triangulate_viewpoints(
+    viewpoints: np.ndarray, *, min_separation_deg: float = MIN_SEPARATION_DEG
+) -> Triangulation:
+    """Triangulate key viewpoints (K, 3) (any length, normalised here), K ≥ 3, by the rules
+    of the module docstring. Raises :class:`DegenerateInputError` for near-duplicate keys."""
+    keys = _unit_rows("viewpoints", viewpoints)
+    K = keys.shape[0]
+    if K < 3:
+        raise InputError("triangulate_viewpoints needs at least 3 viewpoints")
+    margin = np.radians(DEGENERATE_DEG)
+    # a great circle? the best plane through the centre is the smallest right singular vector
+    normal = np.linalg.svd(keys)[2][-1]
+    if np.max(np.abs(keys @ normal)) < np.sin(margin):
+        kind = "great_circle"
+        virt = _great_circle_virtuals(keys, normal, margin)
+    else:
+        h = _hull(keys)
+        if h is not None and h[2] >= np.sin(margin):
+            kind, virt = "hull", np.zeros((0, 3))
+        else:
+            kind = "one_sided"
+            c = keys.mean(axis=0)
+            if np.linalg.norm(c) < 1e-9:  # keys balanced on a plane: use its side
+                c = normal * np.sign(np.sum(keys @ normal))
+            virt = -(c / np.linalg.norm(c))[None, :]
+    points = np.vstack([keys, virt])
+    _check_separation(points, K, min_separation_deg)
+    h = _hull(points)
+    if h is None or h[2] < 1e-9:
+        raise DegenerateInputError(
+            f"could not triangulate the {K} key viewpoints (rule {kind!r}); this is a bug: "
+            "please report the viewpoints"
+        )
+    simp, eq, clearance = h
+    used = np.unique(simp)
+    if used.size != points.shape[0]:
+        missing = sorted(set(range(points.shape[0])) - set(used.tolist()))
+        raise DegenerateInputError(
+            f"Qhull dropped viewpoints {missing} from the view-sphere hull (near-duplicates?); "
+            "remove or move them"
+        )
+    M = np.transpose(points[simp], (0, 2, 1))  # columns a, b, c
+    inverse = np.linalg.inv(M)
+    return Triangulation(points, K, simp, kind, inverse, clearance)
+
+
+def _check_separation(points: np.ndarray, n_keys: int, min_separation_deg: float) -> None:
+    ang = np.degrees(_angle(points[:, None, :], points[None, :, :]))
+    np.fill_diagonal(ang, np.inf)
+    i, j = np.unravel_index(np.argmin(ang), ang.shape)
+    i, j = min(i, j), max(i, j)
+    if ang[i, j] >= min_separation_deg:
+        return
+    if j < n_keys:
+        raise DegenerateInputError(
+            f"key viewpoints {i} and {j} are {ang[i, j]:.3g}° apart, less than "
+            f"min_separation_deg={min_separation_deg}°; merge the two sketches or remove one"
+        )
+    raise DegenerateInputError(
+        f"key viewpoint {i} is {ang[i, j]:.3g}° from the virtual viewpoint the fallback rule "
+        "needs there; add a key viewpoint on the uncovered side of the sphere"
+    )
+
+
+class ViewSphere:
+    """Blending weights (and, with models, blended meshes) over the view sphere.
+
+    models: sequence of K objects with a ``viewpoint`` (3,) (e.g. :class:`ViewDependentModel`),
+    K ≥ 1. sharpness: α > 0 of Rademacher's exponential sharpening (1 = the paper's blend,
+    ``np.inf`` = nearest key by barycentric weight). min_separation_deg: closer key viewpoints
+    are an error. base: the model given to directions no key covers (see the module docstring);
+    mesh blending uses its ``vertices``; it defaults to the first model's rest (undeformed) mesh
+    when the models provide one.
+
+    The triangulation is built once here; :meth:`weights` and :meth:`deform` are per-frame.
+    """
+
+    def __init__(
+        self,
+        models: Sequence[Any],
+        sharpness: float = 1.0,
+        *,
+        min_separation_deg: float = MIN_SEPARATION_DEG,
+        base: Any = None,
+    ) -> None:
+        models = list(models)
+        if not models:
+            raise InputError("a ViewSphere needs at least one key viewpoint")
+        try:
+            vps = np.array([np.asarray(m.viewpoint, dtype=np.float64) for m in models])
+        except AttributeError:
+            raise InputError(
+                "ViewSphere models need a .viewpoint; for bare directions use "
+                "ViewSphere.from_viewpoints(dirs)"
+            ) from None
+        self.models = models
+        self.base = base
+        self.sharpness = _check_sharpness(sharpness)
+        self.viewpoints = _unit_rows("viewpoints", vps)
+        self.n_keys = self.viewpoints.shape[0]
+        if self.n_keys >= 3:
+            self.triangulation: Triangulation | None = triangulate_viewpoints(
+                self.viewpoints, min_separation_deg=min_separation_deg
+            )
+            self.kind = self.triangulation.kind
+        else:
+            self.triangulation = None
+            self.kind = "single" if self.n_keys == 1 else "pair"
+            if self.n_keys == 2:
+                _check_separation(self.viewpoints, 2, min_separation_deg)
+
+    @classmethod
+    def from_viewpoints(
+        cls, viewpoints: np.ndarray, sharpness: float = 1.0, **kwargs: Any
+    ) -> ViewSphere:
+        """A weights-only sphere from key directions (K, 3) (tests, export)."""
+        vps = as_points("viewpoints", viewpoints, (None, 3))
+        return cls([_Viewpoint(v) for v in vps], sharpness, **kwargs)
+
+    # -- weights ---------------------------------------------------------------------------
+    def weights_batch(self, directions: np.ndarray) -> SphereWeights:
+        """Weights for directions (N, 3) (any length; unit vectors from the target toward the
+        camera, as :meth:`Camera.viewpoint` gives them)."""
+        d = _unit_rows("directions", directions)
+        N = d.shape[0]
+        if self.n_keys == 1:
+            idx = np.full((N, 3), -1)
+            idx[:, 0] = 0
+            w = np.zeros((N, 3))
+            w[:, 0] = 1.0
+            return SphereWeights(idx, w, np.zeros(N))
+        if self.n_keys == 2:
+            ta = _angle(d, self.viewpoints[0])
+            tb = _angle(d, self.viewpoints[1])
+            w2 = np.stack([tb, ta], axis=1) / (ta + tb)[:, None]
+            w2 = _snap(sharpen(w2, self.sharpness))
+            idx = np.tile(np.array([0, 1, -1]), (N, 1))
+            w = np.concatenate([w2, np.zeros((N, 1))], axis=1)
+            return SphereWeights(idx, w, np.zeros(N))
+        tri = self.triangulation
+        assert tri is not None
+        f, bary = _locate(tri.inverse, d)
+        np.maximum(bary, 0.0, out=bary)
+        bary /= bary.sum(axis=1, keepdims=True)
+        bary = _snap(sharpen(bary, self.sharpness))
+        corners = tri.simplices[f]
+        virtual = corners >= tri.n_keys
+        idx = np.where(virtual, -1, corners)
+        w = np.where(virtual, 0.0, bary)
+        return SphereWeights(idx, w, np.where(virtual, bary, 0.0).sum(axis=1))
+
+    def weights(self, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The (up to 3) keys and their weights for one direction (3,).
+
+        Returns ``idx`` (m,) int indices into the models and ``w`` (m,) their non-negative
+        weights, m ≤ 3, summing to ``1 − rest_weight(direction)`` (1 wherever a key covers the
+        direction). Virtual (base) corners are left out.
+        """
+        d = as_points("direction", direction, (3,))
+        sw = self.weights_batch(d[None, :])
+        keep = sw.idx[0] >= 0
+        return sw.idx[0][keep], sw.w[0][keep]
+
+    def rest_weight(self, direction: np.ndarray) -> float:
+        """The base model's weight for one direction (3,): 0 wherever keys cover it."""
+        d = as_points("direction", direction, (3,))
+        return float(self.weights_batch(d[None, :]).rest[0])
+
+    def weight_matrix(self, directions: np.ndarray) -> np.ndarray:
+        """(N, K) dense key weights for directions (N, 3); the rest of each row is the base's."""
+        return self.weights_batch(directions).dense(self.n_keys)
+
+
+def _locate(inverse: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The triangle (N,) whose cone holds each direction d (N, 3), and the unnormalised
+    barycentric coordinates (N, 3) there.
+
+    The cones of the hull triangles partition space (the hull holds the centre), so exactly
+    one triangle gives coordinates ``[a b c]⁻¹ d`` that are all ≥ 0; it is found as the one
+    whose smallest coordinate is largest. (The ray's exit plane alone is not enough: Qhull
+    splits a planar face of 4+ viewpoints into triangles that share one plane.)
+    """
+    F = inverse.shape[0]
+    f = np.empty(d.shape[0], dtype=np.int64)
+    chunk = max(1, 2_000_000 // (3 * F))
+    for s in range(0, d.shape[0], chunk):
+        b = np.einsum("fij,nj->nfi", inverse, d[s:s + chunk])
+        f[s:s + chunk] = np.argmax(b.min(axis=2), axis=1)
+    return f, np.einsum("nij,nj->ni", inverse[f], d)
+
+
+@dataclass(frozen=True)
+class _Viewpoint:
+    viewpoint: np.ndarray
+
+
+def _snap(w: np.ndarray) -> np.ndarray:
+    """Weights within _SNAP of 0 become 0 and rows within _SNAP of a one-hot become it, so a
+    key viewpoint reproduces its key deformation exactly (to the last bit)."""
+    w = np.where(w < _SNAP, 0.0, w)
+    w /= w.sum(axis=-1, keepdims=True)
+    hot = w.max(axis=-1, keepdims=True) > 1.0 - _SNAP
+    if np.any(hot):
+        one = np.zeros_like(w)
+        np.put_along_axis(one, np.argmax(w, axis=-1)[..., None], 1.0, axis=-1)
+        w = np.where(hot, one, w)
+    return w
