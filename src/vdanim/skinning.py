@@ -23,7 +23,7 @@ import numpy as np
 
 from vdanim.errors import InputError, as_points
 
-__all__ = ["linear_blend"]
+__all__ = ["linear_blend", "dual_quaternion_blend"]
 
 
 def linear_blend(
@@ -64,3 +64,63 @@ def linear_blend(
             continue
         blended += wk[:, None, None] * A[j[:, k]]
     return np.einsum("vij,vj->vi", blended[:, :, :3], x) + blended[:, :, 3]
+
+
+def dual_quaternion_blend(
+    vertices: np.ndarray,
+    joints: np.ndarray,
+    weights: np.ndarray,
+    bone_transforms: np.ndarray,
+) -> np.ndarray:
+    """Dual-quaternion skinning (Kavan, Collins, Žára & O'Sullivan, *Geometric skinning with
+    approximate dual quaternion blending*, ACM TOG 2008, Alg. 1).
+
+    Same arguments and result as :func:`linear_blend`, but ``bone_transforms`` (J, 4, 4) must
+    be rigid. Each transform [R | t] becomes the unit dual quaternion q₀ + ε q_ε with
+    q₀ = quat(R) (w, x, y, z) and q_ε = ½ (0, t) ⊗ q₀. Per vertex the dual quaternions are
+    flipped into the hemisphere of its first influence's q₀ (shortest path), summed with the
+    weights, divided by the norm of the real part, and applied:
+    x′ = x + 2 r × (r × x + w x) + 2 (w e − e_w r + r × e) for c₀ = (w, r), c_ε = (e_w, e).
+    A rigid motion stays rigid (no candy-wrapper collapse), and when every influence has the
+    same transform the result is that transform, exactly.
+    """
+    from vdanim.rotations import matrix_to_quat
+
+    x = as_points("vertices", vertices, (None, 3))
+    T = as_points("bone_transforms", bone_transforms, (None, 4, 4))
+    w = as_points("weights", weights, (x.shape[0], None))
+    j = np.asarray(joints)
+    if j.shape != w.shape or j.dtype.kind not in "iu":
+        raise InputError(
+            f"joints must be an int array of the same shape as weights {w.shape}, "
+            f"got {j.dtype} {j.shape}"
+        )
+    if j.size and (j.min() < 0 or j.max() >= T.shape[0]):
+        raise InputError(
+            f"joints index bones 0..{T.shape[0] - 1} but contain {int(j.min())}..{int(j.max())}"
+        )
+    q0 = matrix_to_quat(T[:, :3, :3])                              # (J, 4) real parts
+    t = T[:, :3, 3]
+    qe = 0.5 * np.concatenate(                                     # ½ (0, t) ⊗ q₀
+        [-np.einsum("ji,ji->j", t, q0[:, 1:])[:, None],
+         q0[:, :1] * t + np.cross(t, q0[:, 1:])], axis=1)
+    pivot = q0[j[:, 0]]
+    b0 = np.zeros((x.shape[0], 4))
+    be = np.zeros((x.shape[0], 4))
+    for k in range(w.shape[1]):                                    # O(V) temporaries
+        wk = w[:, k]
+        if not np.any(wk):
+            continue
+        r = q0[j[:, k]]
+        s = np.where(np.einsum("vi,vi->v", r, pivot) < 0, -wk, wk)
+        b0 += s[:, None] * r
+        be += s[:, None] * qe[j[:, k]]
+    n = np.linalg.norm(b0, axis=1, keepdims=True)
+    if np.any(n <= 0):
+        bad = np.flatnonzero(n[:, 0] <= 0)
+        raise InputError(f"vertices {bad[:8].tolist()} have zero total weight or opposing "
+                         "rotations that cancel; dual-quaternion blending is undefined there")
+    b0, be = b0 / n, be / n
+    wr, r = b0[:, :1], b0[:, 1:]
+    ew, e = be[:, :1], be[:, 1:]
+    return x + 2.0 * np.cross(r, np.cross(r, x) + wr * x) + 2.0 * (wr * e - ew * r + np.cross(r, e))

@@ -1,0 +1,304 @@
+"""Point location in tetrahedral lattices and the barycentric binding of a mesh to one.
+
+Array forms: points ``(N, 3)`` metres; lattice ``vertices (L, 3)`` and ``tets (T, 4)``;
+barycentric coordinates ``bary (N, 4)`` in the order of each cell's vertices; the binding
+matrix ``B (V, L)`` (scipy.sparse CSR, ≤ 4 entries per row, rows sum to 1), so that the mesh
+is ``B @ lattice_vertices`` (paper §4.3.1; HHK92's parametrisation with a tetrahedral basis).
+
+Two locators:
+
+- **Kuhn grid, O(1)** (ALGORITHMS.md "Lattice"): the cube is ⌊(p − origin)/h⌋; for the local
+  coordinates f sorted in descending order f_π1 ≥ f_π2 ≥ f_π3 the sort order names the
+  tetrahedron and its barycentric coordinates are (1 − f_π1, f_π1 − f_π2, f_π2 − f_π3, f_π3).
+- **General**: a k-d tree on the cell centroids proposes the k nearest cells; each is tested
+  with λ = [b−a, c−a, d−a]⁻¹ (p − a), λ₀ = 1 − Σλ (inside when every λ ≥ −tol.inside). A point
+  no proposal contains is tested against every cell whose centroid lies within the largest
+  centroid-to-vertex distance of any cell, which is exact: a point inside a cell is that close
+  to its centroid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import TYPE_CHECKING
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.spatial import cKDTree
+
+from vdanim.errors import DegenerateInputError, as_points
+from vdanim.tolerances import tol
+
+if TYPE_CHECKING:
+    from vdanim.lattice import GridInfo, Lattice
+
+__all__ = [
+    "Binding",
+    "OutsideLatticeError",
+    "TetLocator",
+    "barycentric",
+    "bind",
+    "locate",
+    "locate_grid",
+]
+
+# permutation code π1·3 + π2 → Kuhn tetrahedron number (see vdanim.lattice.KUHN_PERMUTATIONS)
+_CODE_TO_KUHN = np.full(9, -1, dtype=np.int64)
+for _k, (_a, _b) in enumerate([(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]):
+    _CODE_TO_KUHN[_a * 3 + _b] = _k
+_KUHN_ODD = np.array([False, True, True, False, False, True])
+
+
+class OutsideLatticeError(DegenerateInputError):
+    """Some points lie in no lattice cell. ``indices`` (N,) and ``positions`` (N, 3) say which."""
+
+    def __init__(self, indices: np.ndarray, positions: np.ndarray, n_points: int) -> None:
+        self.indices = indices
+        self.positions = positions
+        shown = ", ".join(
+            f"{int(i)} at ({p[0]:.3g}, {p[1]:.3g}, {p[2]:.3g})"
+            for i, p in zip(indices[:5], positions[:5], strict=False))
+        more = " …" if indices.size > 5 else ""
+        super().__init__(
+            f"{indices.size} of {n_points} points lie outside every lattice cell: {shown}{more}; "
+            "rebuild the lattice around them (more dilation, or include them), or bind with "
+            "clamp=True to snap them to the nearest cell"
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Binding:
+    """Each bound point's cell and barycentric coordinates in it.
+
+    cells: (V,) int cell of each point. bary: (V, 4) barycentric coordinates (rows sum to 1,
+    all ≥ 0 up to rounding). corners: (V, 4) int the lattice vertices of each point's cell.
+    n_lattice: L. clamped: (V,) bool, the points that lay outside and were snapped.
+    """
+
+    cells: np.ndarray
+    bary: np.ndarray
+    corners: np.ndarray
+    n_lattice: int
+    clamped: np.ndarray
+
+    @property
+    def n_points(self) -> int:
+        return int(self.cells.shape[0])
+
+    @cached_property
+    def matrix(self) -> sp.csr_matrix:
+        """(V, L) sparse barycentric matrix B: mesh = B @ lattice vertices."""
+        V = self.n_points
+        return sp.csr_matrix(
+            (self.bary.ravel(), self.corners.ravel(), np.arange(0, 4 * V + 1, 4)),
+            shape=(V, self.n_lattice))
+
+    def apply(self, lattice_positions: np.ndarray) -> np.ndarray:
+        """(V, 3) bound points carried by lattice vertices at ``lattice_positions`` (L, 3)."""
+        Lp = as_points("lattice_positions", lattice_positions, (self.n_lattice, 3))
+        return np.einsum("vk,vkd->vd", self.bary, Lp[self.corners])
+
+    def rows(self, indices: np.ndarray) -> sp.csr_matrix:
+        """(N, L) the rows of B for points ``indices`` (N,)."""
+        return self.matrix[np.asarray(indices, dtype=np.int64)]
+
+
+def bind(lattice: Lattice, points: np.ndarray, *, clamp: bool = False) -> Binding:
+    """Bind ``points`` (V, 3) to ``lattice``: each point's cell and barycentric coordinates.
+
+    Points in no cell raise :class:`OutsideLatticeError` (it counts and locates them) unless
+    ``clamp``: then each goes to the nearest cell (of the 16 with the nearest centroids), its
+    barycentric coordinates clamped to ≥ 0 and renormalised.
+    """
+    pts = as_points("points", points, (None, 3))
+    cells, bary, outside = locate(lattice.vertices, lattice.tets, pts, grid=lattice.grid,
+                                  locator=lambda: lattice_locator(lattice))
+    if np.any(outside):
+        out = np.flatnonzero(outside)
+        if not clamp:
+            raise OutsideLatticeError(out, pts[out], pts.shape[0])
+        c, b = lattice_locator(lattice).nearest(pts[out])
+        cells[out], bary[out] = c, b
+    return Binding(cells, bary, lattice.tets[cells], lattice.n_vertices, outside)
+
+
+def lattice_locator(lattice: Lattice) -> TetLocator:
+    """The general locator of ``lattice``, built once and kept on it."""
+    loc = lattice._cache.get("locator")
+    if loc is None:
+        loc = TetLocator(lattice.vertices, lattice.tets)
+        lattice._cache["locator"] = loc
+    return loc
+
+
+def locate(
+    vertices: np.ndarray,
+    tets: np.ndarray,
+    points: np.ndarray,
+    *,
+    grid: GridInfo | None = None,
+    locator: TetLocator | None | object = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Cell, barycentric coordinates and outside flag of each point (N, 3).
+
+    Returns ``cells (N,)`` int (0 where outside), ``bary (N, 4)`` and ``outside (N,)`` bool.
+    With ``grid`` (an intact Kuhn-grid lattice) location is O(1) per point; points it leaves
+    unresolved (outside, or on the lattice's boundary within tolerance) go to the general
+    locator (``locator`` or a callable returning one; built here when None).
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    n = pts.shape[0]
+    cells = np.zeros(n, dtype=np.int64)
+    bary = np.zeros((n, 4))
+    todo = np.ones(n, dtype=bool)
+    if grid is not None and n:
+        c, b, ok = locate_grid(grid, pts)
+        cells[ok], bary[ok] = c[ok], b[ok]
+        todo = ~ok
+    outside = np.zeros(n, dtype=bool)
+    if np.any(todo):
+        loc = locator() if callable(locator) else locator
+        if loc is None:
+            loc = TetLocator(vertices, tets)
+        idx = np.flatnonzero(todo)
+        c, b, out = loc.locate(pts[idx])
+        cells[idx], bary[idx], outside[idx] = c, b, out
+    return cells, bary, outside
+
+
+def locate_grid(grid: GridInfo, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """O(1) location in a Kuhn-grid lattice: ``cells (N,)``, ``bary (N, 4)``, ``found (N,)``."""
+    f = (points - grid.origin) / grid.spacing
+    c = np.floor(f).astype(np.int64)
+    local = f - c
+    inside = np.all((c >= 0) & (c < grid.shape), axis=1)
+    cube = np.full(points.shape[0], -1, dtype=np.int64)
+    cube[inside] = grid.cube_lookup[tuple(c[inside].T)]
+    found = cube >= 0
+    perm = np.argsort(-local, axis=1, kind="stable")               # descending: π1, π2, π3
+    s = np.take_along_axis(local, perm, axis=1)
+    k = _CODE_TO_KUHN[perm[:, 0] * 3 + perm[:, 1]]
+    bary = np.stack([1.0 - s[:, 0], s[:, 0] - s[:, 1], s[:, 1] - s[:, 2], s[:, 2]], axis=1)
+    odd = _KUHN_ODD[k]
+    bary[odd] = bary[odd][:, [0, 1, 3, 2]]                          # stored corner order
+    cells = np.where(found, 6 * cube + k, 0)
+    return cells, bary, found
+
+
+def barycentric(points: np.ndarray, corners: np.ndarray) -> np.ndarray:
+    """(N, 4) barycentric coordinates of ``points`` (N, 3) in tetrahedra ``corners`` (N, 4, 3):
+    λ₁₂₃ = [b−a, c−a, d−a]⁻¹ (p − a), λ₀ = 1 − λ₁ − λ₂ − λ₃. Flat tetrahedra raise."""
+    p = as_points("points", points, (None, 3))
+    C = as_points("corners", corners, (p.shape[0], 4, 3))
+    E = np.swapaxes(C[:, 1:] - C[:, :1], 1, 2)                      # columns b−a, c−a, d−a
+    det = np.linalg.det(E)
+    scale = np.abs(E).max(axis=(1, 2)) ** 3 + tol.zero
+    if np.any(np.abs(det) <= tol.zero * scale):
+        raise DegenerateInputError("a tetrahedron has zero volume; barycentric coordinates "
+                                   "are undefined")
+    lam = np.linalg.solve(E, (p - C[:, 0])[..., None])[..., 0]
+    return np.concatenate([1.0 - lam.sum(axis=1, keepdims=True), lam], axis=1)
+
+
+class TetLocator:
+    """General point location in any tetrahedral mesh (see the module docstring).
+
+    vertices: (L, 3); tets: (T, 4) cells of non-zero volume. Precomputes the cell centroids'
+    k-d tree and the inverse edge matrices once; :meth:`locate` is then vectorised.
+    """
+
+    K_NEAREST = 8
+    K_CLAMP = 16
+
+    def __init__(self, vertices: np.ndarray, tets: np.ndarray) -> None:
+        V = np.asarray(vertices, dtype=np.float64)
+        T = np.asarray(tets, dtype=np.int64)
+        if T.shape[0] == 0:
+            raise DegenerateInputError("the lattice has no cells")
+        C = V[T]
+        self.tets = T
+        self.corners = C
+        self.a = C[:, 0]
+        E = np.swapaxes(C[:, 1:] - C[:, :1], 1, 2)
+        det = np.linalg.det(E)
+        flat = np.flatnonzero(np.abs(det) <= tol.zero * (np.abs(E).max(axis=(1, 2)) ** 3
+                                                          + tol.zero))
+        if flat.size:
+            raise DegenerateInputError(
+                f"{flat.size} lattice cells have zero volume (first: "
+                f"{', '.join(str(int(i)) for i in flat[:6])})")
+        self.inv = np.linalg.inv(E)                                # (T, 3, 3)
+        self.centroids = C.mean(axis=1)
+        self.radius = float(np.linalg.norm(C - self.centroids[:, None], axis=2).max())
+        self.tree = cKDTree(self.centroids)
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.tets.shape[0])
+
+    def _bary(self, points: np.ndarray, cand: np.ndarray) -> np.ndarray:
+        """(N, k, 4) barycentric coordinates of points (N, 3) in candidate cells (N, k)."""
+        lam = np.einsum("nkij,nkj->nki", self.inv[cand], points[:, None, :] - self.a[cand])
+        return np.concatenate([1.0 - lam.sum(axis=2, keepdims=True), lam], axis=2)
+
+    def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``cells (N,)``, ``bary (N, 4)``, ``outside (N,)`` of points (N, 3)."""
+        pts = np.asarray(points, dtype=np.float64)
+        n = pts.shape[0]
+        cells = np.zeros(n, dtype=np.int64)
+        bary = np.zeros((n, 4))
+        if n == 0:
+            return cells, bary, np.zeros(0, dtype=bool)
+        k = min(self.K_NEAREST, self.n_cells)
+        _, cand = self.tree.query(pts, k=k)
+        cand = cand.reshape(n, k)
+        b = self._bary(pts, cand)
+        score = b.min(axis=2)                                      # ≥ −tol: inside
+        best = np.argmax(score, axis=1)
+        rows = np.arange(n)
+        found = score[rows, best] >= -tol.inside
+        cells[found] = cand[rows, best][found]
+        bary[found] = b[rows, best][found]
+        miss = np.flatnonzero(~found)
+        if miss.size:
+            lists = self.tree.query_ball_point(pts[miss], r=self.radius * (1 + 1e-9))
+            lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=miss.size)
+            if lengths.sum():
+                owner = np.repeat(np.arange(miss.size), lengths)
+                tid = np.concatenate([np.asarray(x, dtype=np.int64) for x in lists if len(x)])
+                bb = self._bary(pts[miss][owner], tid[:, None])[:, 0]
+                sc = bb.min(axis=1)
+                # per point, the candidate with the largest score
+                order = np.lexsort((-sc, owner))
+                first = np.r_[0, np.flatnonzero(np.diff(owner[order])) + 1]
+                pick = order[first]
+                pts_with = owner[pick]
+                ok = sc[pick] >= -tol.inside
+                sel = miss[pts_with[ok]]
+                cells[sel] = tid[pick[ok]]
+                bary[sel] = bb[pick[ok]]
+                found[sel] = True
+        b_clean = bary[found]
+        bary[found] = np.clip(b_clean, 0.0, None) / np.clip(b_clean, 0.0, None).sum(
+            axis=1, keepdims=True)
+        return cells, bary, ~found
+
+    def nearest(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Clamp points (N, 3) to a nearby cell: of the cells with the 16 nearest centroids,
+        the one whose clamped, renormalised barycentric point lies closest. Returns
+        ``cells (N,)`` and ``bary (N, 4)`` (all ≥ 0, rows summing to 1)."""
+        pts = np.asarray(points, dtype=np.float64)
+        n = pts.shape[0]
+        if n == 0:
+            return np.zeros(0, dtype=np.int64), np.zeros((0, 4))
+        k = min(self.K_CLAMP, self.n_cells)
+        _, cand = self.tree.query(pts, k=k)
+        cand = cand.reshape(n, k)
+        b = np.clip(self._bary(pts, cand), 0.0, None)
+        b /= b.sum(axis=2, keepdims=True)
+        q = np.einsum("nki,nkid->nkd", b, self.corners[cand])
+        d = np.linalg.norm(q - pts[:, None], axis=2)
+        best = np.argmin(d, axis=1)
+        rows = np.arange(n)
+        return cand[rows, best], b[rows, best]

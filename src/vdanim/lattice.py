@@ -1,0 +1,860 @@
+"""``Lattice``: the tetrahedral cells that enclose a character's mesh and carry it with the
+skeleton (paper §4.3.1), built, edited, posed and saved.
+
+Array forms (glossary in :mod:`vdanim`):
+
+- ``vertices`` (L, 3) float64: lattice vertex rest positions, world, metres.
+- ``tets`` (T, 4) int64: cells, indices into ``vertices``, positively oriented.
+- ``cell_bones`` (T,) int64: the one bone (joint number) each cell is associated with.
+- ``weights`` (L, J) float64: bone weights of every lattice vertex, rows sum to 1; their
+  compact form ``influences`` is ``joints (L, K)`` int and ``weights (L, K)`` float.
+
+The default lattice is a **sparse Kuhn/Freudenthal grid**: the cubes of a regular grid that
+the mesh's surface touches, dilated by whole cubes and with the enclosed interior filled, each
+cube split into the 6 tetrahedra of the Kuhn subdivision (Kuhn 1960; Freudenthal 1942). That
+works on any triangle soup (the bundled mannequin is 29 intersecting pieces), the cells are
+conforming, and a point is located in O(1) (:mod:`vdanim.binding`). See docs/lattice.md.
+
+A lattice is immutable: its edits (:meth:`Lattice.moved`, :meth:`Lattice.with_cell_bones`,
+:meth:`Lattice.refined`) return a new lattice, so bindings cached on it stay valid.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import scipy.sparse as sp
+from scipy import ndimage
+from scipy.spatial import cKDTree
+
+from vdanim.errors import AssetError, DegenerateInputError, InputError, as_points
+from vdanim.io.atomic import atomic_write_bytes
+from vdanim.rotations import matrix_to_quat, quat_to_matrix
+from vdanim.skinning import dual_quaternion_blend, linear_blend
+from vdanim.tolerances import tol
+
+if TYPE_CHECKING:
+    from vdanim.binding import Binding
+    from vdanim.pose import Pose
+    from vdanim.skeleton import Skeleton
+
+__all__ = [
+    "Lattice",
+    "GridInfo",
+    "build_lattice",
+    "lattice_from_tetrahedra",
+    "cell_weights",
+    "skin_lattice",
+    "lattice_rotations",
+    "character_lattice",
+    "posed_vertices",
+    "load_lattice",
+    "DEFAULT_RESOLUTION",
+    "BLENDS",
+]
+
+#: cubes along the longest side of the mesh's bounding box (default lattice resolution)
+DEFAULT_RESOLUTION = 24
+#: whole cubes of margin added around the surface cubes
+DEFAULT_DILATION = 1
+#: bones kept per lattice vertex after blending and smoothing
+DEFAULT_MAX_INFLUENCES = 4
+#: the blends that pose lattice vertices
+BLENDS = ("linear", "dual_quaternion")
+#: a dense occupancy grid larger than this (voxels) is refused: ask for a coarser resolution
+MAX_GRID_VOXELS = 64_000_000
+LATTICE_FORMAT = "vdanim-lattice"
+LATTICE_VERSION = 1
+
+# --- Kuhn / Freudenthal subdivision of the unit cube ----------------------------------------
+# One tetrahedron per permutation π of the axes: corners 0, e_π1, e_π1 + e_π2, (1, 1, 1)
+# (Kuhn 1960, "Some combinatorial lemmas in topology"; Freudenthal 1942). All cubes use the
+# same split, so neighbouring cubes share their faces' triangulation: the lattice conforms.
+# The orientation det[e_π1, e_π2, e_π3] = sign(π); odd permutations swap their last two
+# corners so every stored tetrahedron has positive volume.
+KUHN_PERMUTATIONS = np.array(
+    [[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]], dtype=np.int64
+)
+_PARITY_ODD = np.array([False, True, True, False, False, True])
+
+
+def _kuhn_corner_offsets() -> np.ndarray:
+    """(6, 4, 3) int corner offsets of the 6 Kuhn tetrahedra in stored (oriented) order."""
+    out = np.zeros((6, 4, 3), dtype=np.int64)
+    eye = np.eye(3, dtype=np.int64)
+    for k, perm in enumerate(KUHN_PERMUTATIONS):
+        c1 = eye[perm[0]]
+        c2 = c1 + eye[perm[1]]
+        corners = [np.zeros(3, np.int64), c1, c2, np.ones(3, np.int64)]
+        if _PARITY_ODD[k]:
+            corners[2], corners[3] = corners[3], corners[2]
+        out[k] = corners
+    return out
+
+
+KUHN_CORNERS = _kuhn_corner_offsets()
+
+
+@dataclass(frozen=True, eq=False)
+class GridInfo:
+    """Where a grid lattice's cubes are, for O(1) point location.
+
+    origin: (3,) world position of grid corner (0, 0, 0), metres. spacing: cube edge, metres.
+    shape: (3,) number of cubes along x, y, z. cubes: (C, 3) int grid coordinates of the
+    occupied cubes; cube c holds cells ``6c … 6c + 5`` in :data:`KUHN_PERMUTATIONS` order.
+    """
+
+    origin: np.ndarray
+    spacing: float
+    shape: np.ndarray
+    cubes: np.ndarray
+
+    @cached_property
+    def cube_lookup(self) -> np.ndarray:
+        """Dense (nx, ny, nz) int array: cube number at each grid position, −1 if empty."""
+        lookup = np.full(tuple(int(s) for s in self.shape), -1, dtype=np.int64)
+        lookup[tuple(self.cubes.T)] = np.arange(self.cubes.shape[0])
+        return lookup
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"origin": self.origin.tolist(), "spacing": float(self.spacing),
+                "shape": self.shape.tolist()}
+
+
+@dataclass(frozen=True, eq=False)
+class Lattice:
+    """A tetrahedral lattice whose cells each belong to one bone (paper §4.3.1).
+
+    vertices: (L, 3) rest positions, metres. tets: (T, 4) int cells, positively oriented.
+    cell_bones: (T,) int joint number of each cell. weights: (L, J) bone weights of the
+    lattice vertices, rows summing to 1. bone_names: the J joint names the bones refer to.
+    grid: the regular grid the cells came from (O(1) point location), or None once the cells
+    are no longer a Kuhn grid (user-supplied, moved or refined lattices).
+    smoothing, max_influences: how ``weights`` were derived from ``cell_bones`` (kept so that
+    edits can derive them again the same way).
+    """
+
+    vertices: np.ndarray
+    tets: np.ndarray
+    cell_bones: np.ndarray
+    weights: np.ndarray
+    bone_names: tuple[str, ...]
+    grid: GridInfo | None = None
+    smoothing: int = 0
+    max_influences: int = DEFAULT_MAX_INFLUENCES
+    #: bindings and the general locator, computed on demand (never saved)
+    _cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        V = np.ascontiguousarray(as_points("lattice vertices", self.vertices, (None, 3)))
+        T = np.ascontiguousarray(np.asarray(self.tets, dtype=np.int64))
+        if T.ndim != 2 or T.shape[1] != 4:
+            raise InputError(f"lattice tets must have shape (T, 4), got {T.shape}")
+        if T.size and (T.min() < 0 or T.max() >= V.shape[0]):
+            raise AssetError(
+                f"lattice tets index vertices 0..{V.shape[0] - 1}; found index "
+                f"{int(T.min()) if T.min() < 0 else int(T.max())}"
+            )
+        cb = np.ascontiguousarray(np.asarray(self.cell_bones, dtype=np.int64).reshape(-1))
+        J = len(self.bone_names)
+        if cb.shape != (T.shape[0],):
+            raise InputError(f"cell_bones must have one entry per cell ({T.shape[0]}), "
+                             f"got {cb.shape}")
+        if cb.size and (cb.min() < 0 or cb.max() >= J):
+            raise AssetError(f"cell bones must be joint numbers 0..{J - 1}")
+        W = np.ascontiguousarray(as_points("lattice weights", self.weights, (V.shape[0], J)))
+        for name, arr in (("vertices", V), ("tets", T), ("cell_bones", cb), ("weights", W)):
+            arr.setflags(write=False)
+            object.__setattr__(self, name, arr)
+        object.__setattr__(self, "bone_names", tuple(str(n) for n in self.bone_names))
+
+    # -- sizes -----------------------------------------------------------------------------
+    @property
+    def n_vertices(self) -> int:
+        return int(self.vertices.shape[0])
+
+    @property
+    def n_cells(self) -> int:
+        return int(self.tets.shape[0])
+
+    @property
+    def n_bones(self) -> int:
+        return len(self.bone_names)
+
+    # -- derived geometry ------------------------------------------------------------------
+    @cached_property
+    def volumes(self) -> np.ndarray:
+        """(T,) signed cell volumes, cubic metres (positive for every valid cell)."""
+        return tet_volumes(self.vertices, self.tets)
+
+    @cached_property
+    def centroids(self) -> np.ndarray:
+        """(T, 3) cell centroids, metres."""
+        return self.vertices[self.tets].mean(axis=1)
+
+    @cached_property
+    def cell_size(self) -> float:
+        """Typical cell size, metres: the grid spacing, or the median cell edge length."""
+        if self.grid is not None:
+            return float(self.grid.spacing)
+        e = self.vertices[self.tets[:, [1, 2, 3, 2, 3, 3]]] - self.vertices[
+            self.tets[:, [0, 0, 0, 1, 1, 2]]]
+        return float(np.median(np.linalg.norm(e, axis=-1)))
+
+    @cached_property
+    def influences(self) -> tuple[np.ndarray, np.ndarray]:
+        """Compact bone weights: ``joints (L, K)`` int and ``weights (L, K)`` float, the
+        non-zero weights of each lattice vertex, largest first (padded with weight 0)."""
+        return compact_weights(self.weights)
+
+    def local_coordinates(self, skeleton: Skeleton) -> np.ndarray:
+        """(L, K, 3) each lattice vertex in the rest frame of each of its bones
+        (``W_rest[j]⁻¹ · x``), the paper's per-bone coordinates (§4.3.1).
+
+        Bones blending then reads ``x' = Σ_k w_k · W_pose[j_k] · local[k]``, which equals
+        :func:`skin_lattice` with ``blend="linear"``.
+        """
+        self.check_skeleton(skeleton)
+        joints, _ = self.influences
+        inv = np.linalg.inv(skeleton.rest_world)[joints]           # (L, K, 4, 4)
+        xh = np.concatenate([self.vertices, np.ones((self.n_vertices, 1))], axis=1)
+        return np.einsum("lkij,lj->lki", inv, xh)[..., :3]
+
+    def check_skeleton(self, skeleton: Skeleton) -> None:
+        """Raise :class:`InputError` unless ``skeleton`` has this lattice's bones."""
+        if tuple(skeleton.names) != self.bone_names:
+            raise InputError(
+                f"the lattice was built for a skeleton with {self.n_bones} joints "
+                f"({', '.join(self.bone_names[:4])} …) but got one with {skeleton.n_joints} "
+                f"({', '.join(skeleton.names[:4])} …); rebuild the lattice for this skeleton"
+            )
+
+    # -- binding ---------------------------------------------------------------------------
+    def bind(self, points: np.ndarray, *, clamp: bool = False) -> Binding:
+        """Barycentric binding of ``points`` (V, 3) (see :func:`vdanim.binding.bind`),
+        cached on this lattice for the same points."""
+        from vdanim.binding import bind
+
+        pts = as_points("points", points, (None, 3))
+        key = (hashlib.blake2b(np.ascontiguousarray(pts).tobytes(), digest_size=16).digest(),
+               pts.shape[0], bool(clamp))
+        cached = self._cache.get(key)
+        if cached is None:
+            cached = bind(self, pts, clamp=clamp)
+            old = [k for k in self._cache if k != "locator"]
+            if len(old) >= 8:
+                for k in old:
+                    del self._cache[k]
+            self._cache[key] = cached
+        return cached
+
+    # -- edits: each returns a new lattice --------------------------------------------------
+    def moved(self, indices: np.ndarray, positions: np.ndarray) -> Lattice:
+        """The lattice with vertices ``indices`` (N,) moved to ``positions`` (N, 3), metres.
+
+        This edits the rest lattice (the paper's lattice tool); mesh bindings are recomputed
+        against the new cells. Raises :class:`DegenerateInputError` naming the cells that the
+        move would flatten or turn inside out.
+        """
+        idx = _as_index_array("indices", indices, self.n_vertices)
+        pos = as_points("positions", positions, (idx.shape[0], 3))
+        V = self.vertices.copy()
+        V[idx] = pos
+        vol = tet_volumes(V, self.tets)
+        bad = np.flatnonzero(vol <= tol.zero * max(self.cell_size, 1e-300) ** 3)
+        if bad.size:
+            raise DegenerateInputError(
+                f"moving these lattice vertices would flatten or invert {bad.size} cells "
+                f"(first: {', '.join(str(int(b)) for b in bad[:6])}); move them less far"
+            )
+        return Lattice(V, self.tets, self.cell_bones, self.weights, self.bone_names, None,
+                       self.smoothing, self.max_influences)
+
+    def with_cell_bones(self, cells: np.ndarray, bone: int | str | np.ndarray,
+                        skeleton: Skeleton | None = None) -> Lattice:
+        """The lattice with ``cells`` (N,) reassigned to ``bone`` (a joint number or name, or
+        (N,) numbers), vertex weights derived again from the cells (paper §4.3.1)."""
+        idx = _as_index_array("cells", cells, self.n_cells)
+        if isinstance(bone, str):
+            if skeleton is None:
+                if bone not in self.bone_names:
+                    raise InputError(f"no bone named {bone!r} in the lattice's skeleton")
+                bone = self.bone_names.index(bone)
+            else:
+                bone = skeleton.index(bone)
+        b = np.broadcast_to(np.asarray(bone, dtype=np.int64), idx.shape)
+        if b.size and (b.min() < 0 or b.max() >= self.n_bones):
+            raise InputError(f"bone must be a joint number 0..{self.n_bones - 1}")
+        cb = self.cell_bones.copy()
+        cb[idx] = b
+        W = cell_weights(self.vertices, self.tets, cb, self.n_bones,
+                         smoothing=self.smoothing, max_influences=self.max_influences)
+        return Lattice(self.vertices, self.tets, cb, W, self.bone_names, self.grid,
+                       self.smoothing, self.max_influences)
+
+    def with_weights(self, weights: np.ndarray) -> Lattice:
+        """The lattice with explicit vertex bone weights (L, J) (normalised per row)."""
+        W = as_points("weights", weights, (self.n_vertices, self.n_bones))
+        return Lattice(self.vertices, self.tets, self.cell_bones, _normalise_rows(W),
+                       self.bone_names, self.grid, self.smoothing, self.max_influences)
+
+    def refined(self, region: np.ndarray | tuple, rounds: int = 3) -> Lattice:
+        """The lattice with the cells of ``region`` subdivided by longest-edge bisection.
+
+        region: (T,) bool mask or (N,) cell numbers, or ``(centre (3,), radius)`` in metres
+        (cells whose centroid lies within the ball). Each round bisects the longest edge of
+        every cell still in the region; splitting an edge splits *every* cell around it, so
+        the lattice stays conforming with no hanging vertices. For Kuhn cells, 3 rounds
+        halve the cell size. New cells keep their parent's bone; new vertices' weights are
+        derived from the cells again.
+        """
+        mask = self._region_mask(region)
+        if rounds < 1:
+            raise InputError(f"rounds must be ≥ 1, got {rounds}")
+        V, T, cb = self.vertices, self.tets, self.cell_bones
+        marked = mask.copy()
+        for _ in range(int(rounds)):
+            V, T, cb, parent = _bisect_marked(V, T, cb, marked)
+            marked = marked[parent]
+        W = cell_weights(V, T, cb, self.n_bones, smoothing=self.smoothing,
+                         max_influences=self.max_influences)
+        return Lattice(V, T, cb, W, self.bone_names, None, self.smoothing, self.max_influences)
+
+    def _region_mask(self, region: np.ndarray | tuple) -> np.ndarray:
+        if isinstance(region, tuple) and len(region) == 2 and np.ndim(region[1]) == 0:
+            centre = as_points("region centre", region[0], (3,))
+            radius = float(region[1])
+            if not radius > 0:
+                raise InputError(f"region radius must be > 0 metres, got {radius}")
+            return np.linalg.norm(self.centroids - centre, axis=1) <= radius
+        arr = np.asarray(region)
+        if arr.dtype == bool:
+            if arr.shape != (self.n_cells,):
+                raise InputError(f"region mask must have shape ({self.n_cells},), got {arr.shape}")
+            return arr.copy()
+        mask = np.zeros(self.n_cells, dtype=bool)
+        mask[_as_index_array("region cells", arr, self.n_cells)] = True
+        return mask
+
+    # -- files -----------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write the lattice to ``path`` (.npz) atomically (temp file + ``os.replace``)."""
+        header = {
+            "format": LATTICE_FORMAT, "version": LATTICE_VERSION,
+            "bone_names": list(self.bone_names), "smoothing": int(self.smoothing),
+            "max_influences": int(self.max_influences),
+            "grid": None if self.grid is None else self.grid.to_dict(),
+        }
+        arrays = {"vertices": self.vertices, "tets": self.tets, "cell_bones": self.cell_bones,
+                  "weights": self.weights}
+        if self.grid is not None:
+            arrays["grid_cubes"] = self.grid.cubes
+        buf = io.BytesIO()
+        np.savez_compressed(buf, header=np.array(json.dumps(header)), **arrays)
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        return atomic_write_bytes(path, buf.getvalue())
+
+
+def load_lattice(path: str | os.PathLike) -> Lattice:
+    """Read a lattice written by :meth:`Lattice.save`; :class:`AssetError` names what is wrong."""
+    path = Path(path)
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise InputError(f"no lattice file at {path}") from None
+    except (OSError, ValueError) as exc:
+        raise AssetError(f"{path} is not a lattice file ({exc})") from None
+    try:
+        header = json.loads(str(arrays.pop("header")))
+    except (KeyError, json.JSONDecodeError):
+        raise AssetError(f"{path} has no valid lattice header") from None
+    if header.get("format") != LATTICE_FORMAT:
+        raise AssetError(f"{path} is not a vdanim lattice (format {header.get('format')!r})")
+    if int(header.get("version", 0)) > LATTICE_VERSION:
+        raise AssetError(f"{path} is lattice version {header['version']}; this vdanim reads "
+                         f"up to {LATTICE_VERSION}: upgrade vdanim")
+    for name in ("vertices", "tets", "cell_bones", "weights"):
+        if name not in arrays:
+            raise AssetError(f"{path} is missing the lattice field {name!r}")
+    grid = None
+    if header.get("grid") is not None:
+        g = header["grid"]
+        grid = GridInfo(np.asarray(g["origin"], float), float(g["spacing"]),
+                        np.asarray(g["shape"], np.int64), arrays["grid_cubes"].astype(np.int64))
+    return Lattice(arrays["vertices"], arrays["tets"], arrays["cell_bones"], arrays["weights"],
+                   tuple(header["bone_names"]), grid, int(header.get("smoothing", 0)),
+                   int(header.get("max_influences", DEFAULT_MAX_INFLUENCES)))
+
+
+# --- construction ---------------------------------------------------------------------------
+def build_lattice(
+    vertices: np.ndarray,
+    skeleton: Skeleton,
+    *,
+    faces: np.ndarray | None = None,
+    skin_joints: np.ndarray | None = None,
+    skin_weights: np.ndarray | None = None,
+    resolution: int = DEFAULT_RESOLUTION,
+    cell_size: float | None = None,
+    dilation: int = DEFAULT_DILATION,
+    fill: bool = True,
+    cell_bones: str = "auto",
+    smoothing: int = 0,
+    max_influences: int = DEFAULT_MAX_INFLUENCES,
+) -> Lattice:
+    """Build a sparse Kuhn-grid lattice that encloses every mesh vertex.
+
+    vertices: (V, 3) mesh rest positions, metres. faces: (F, 3) int triangles, optional;
+    with faces the whole surface is voxelised (big triangles are sampled at spacing ≤ h/2),
+    without them only the vertices are. resolution: cubes along the longest side of the
+    bounding box, unless ``cell_size`` (metres) is given. dilation: whole cubes of margin
+    (26-neighbourhood) around the surface cubes. fill: also fill the cubes the surface
+    encloses (6-connected flood from outside), so the lattice is solid.
+
+    cell_bones: ``"skin"`` — the dominant bone of the mesh vertices inside the cell (summed
+    skin weights; empty cells take the nearest mesh vertex's), needs ``skin_joints`` and
+    ``skin_weights`` (V, K); ``"nearest"`` — the nearest bone segment to the cell centroid;
+    ``"auto"`` — ``"skin"`` when skin arrays are given, else ``"nearest"``.
+    smoothing, max_influences: see :func:`cell_weights`.
+    """
+    V = as_points("vertices", vertices, (None, 3))
+    if V.shape[0] == 0:
+        raise DegenerateInputError("cannot build a lattice around a mesh with no vertices")
+    if int(dilation) < 0:
+        raise InputError(f"dilation must be ≥ 0 cubes, got {dilation}")
+    F = None if faces is None else _as_faces(faces, V.shape[0])
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    extent = float((hi - lo).max())
+    if cell_size is None:
+        if int(resolution) < 1:
+            raise InputError(f"resolution must be ≥ 1 cube, got {resolution}")
+        if extent <= tol.zero:
+            raise DegenerateInputError(
+                "the mesh has zero extent; give cell_size (metres) to build a lattice")
+        h = extent / int(resolution)
+    else:
+        h = float(cell_size)
+        if not np.isfinite(h) or h <= 0:
+            raise InputError(f"cell_size must be a positive length in metres, got {cell_size}")
+    pad = int(dilation) + 1
+    origin = lo - pad * h
+    shape = np.floor((hi - origin) / h).astype(np.int64) + pad + 1
+    if int(np.prod(shape)) > MAX_GRID_VOXELS:
+        raise InputError(
+            f"a cell size of {h:.4g} m needs a {shape.tolist()} grid "
+            f"(> {MAX_GRID_VOXELS} cubes); choose a coarser resolution")
+
+    occ = np.zeros(tuple(shape), dtype=bool)
+    samples = V if F is None else np.concatenate([V, _surface_samples(V, F, h / 2.0)])
+    ijk = np.clip(np.floor((samples - origin) / h).astype(np.int64), 0, shape - 1)
+    occ[tuple(ijk.T)] = True
+    if dilation:
+        occ = ndimage.binary_dilation(occ, structure=np.ones((3, 3, 3), bool),
+                                      iterations=int(dilation))
+    if fill:
+        occ = ndimage.binary_fill_holes(occ)
+    cubes = np.argwhere(occ).astype(np.int64)
+    grid = GridInfo(origin, h, shape, cubes)
+    L, T = _kuhn_cells(cubes, shape)
+    Lpos = origin + L * h
+
+    lat_bones = _assign_cell_bones(
+        Lpos, T, skeleton, V, skin_joints, skin_weights, cell_bones, grid=grid)
+    W = cell_weights(Lpos, T, lat_bones, skeleton.n_joints, smoothing=smoothing,
+                     max_influences=max_influences)
+    return Lattice(Lpos, T, lat_bones, W, tuple(skeleton.names), grid, int(smoothing),
+                   int(max_influences))
+
+
+def lattice_from_tetrahedra(
+    nodes: np.ndarray,
+    tets: np.ndarray,
+    skeleton: Skeleton,
+    *,
+    cell_bones: np.ndarray | str = "auto",
+    vertices: np.ndarray | None = None,
+    skin_joints: np.ndarray | None = None,
+    skin_weights: np.ndarray | None = None,
+    smoothing: int = 0,
+    max_influences: int = DEFAULT_MAX_INFLUENCES,
+) -> Lattice:
+    """A lattice from user-supplied tetrahedra (e.g. TetGen's ``.node``/``.ele``).
+
+    nodes: (L, 3) metres. tets: (T, 4) int (either orientation; stored positively).
+    cell_bones: (T,) joint numbers, or a rule as in :func:`build_lattice` (``"skin"`` needs
+    the mesh ``vertices`` and skin arrays). Cells of zero volume are an error that names them.
+    Point location is general (k-d tree on cell centroids + barycentric test).
+    """
+    Lp = as_points("nodes", nodes, (None, 3))
+    T = np.asarray(tets, dtype=np.int64)
+    if T.ndim != 2 or T.shape[1] != 4:
+        raise InputError(f"tets must have shape (T, 4), got {T.shape}")
+    if T.size == 0:
+        raise DegenerateInputError("a lattice needs at least one tetrahedron")
+    if T.min() < 0 or T.max() >= Lp.shape[0]:
+        raise AssetError(f"tets index nodes 0..{Lp.shape[0] - 1}; found "
+                         f"{int(T.min()) if T.min() < 0 else int(T.max())}")
+    vol = tet_volumes(Lp, T)
+    scale = float(np.ptp(Lp, axis=0).max()) or 1.0
+    flat = np.flatnonzero(np.abs(vol) <= tol.zero * scale**3)
+    if flat.size:
+        raise DegenerateInputError(
+            f"{flat.size} tetrahedra have zero volume (first: "
+            f"{', '.join(str(int(i)) for i in flat[:6])}); remove or fix them")
+    T = T.copy()
+    neg = vol < 0
+    T[neg, 2], T[neg, 3] = T[neg, 3].copy(), T[neg, 2].copy()
+    if isinstance(cell_bones, str):
+        V = None if vertices is None else as_points("vertices", vertices, (None, 3))
+        cb = _assign_cell_bones(Lp, T, skeleton, V, skin_joints, skin_weights, cell_bones)
+    else:
+        cb = np.asarray(cell_bones, dtype=np.int64).reshape(-1)
+    W = cell_weights(Lp, T, cb, skeleton.n_joints, smoothing=smoothing,
+                     max_influences=max_influences)
+    return Lattice(Lp, T, cb, W, tuple(skeleton.names), None, int(smoothing),
+                   int(max_influences))
+
+
+def cell_weights(
+    vertices: np.ndarray,
+    tets: np.ndarray,
+    cell_bones: np.ndarray,
+    n_bones: int,
+    *,
+    smoothing: int = 0,
+    max_influences: int = DEFAULT_MAX_INFLUENCES,
+) -> np.ndarray:
+    """(L, J) bone weights of lattice vertices from the bones of the cells that share them.
+
+    Paper §4.3.1: a lattice vertex shared by cells of several bones is influenced by each of
+    them; its weight for bone j is the volume of its cells of bone j over the volume of all
+    its cells (on a uniform grid: the fraction of its cells). ``smoothing`` rounds of
+    ``W ← ½ W + ½ mean(W of edge neighbours)`` then widen the blend; finally each row keeps
+    its ``max_influences`` largest weights and is renormalised.
+    """
+    L = vertices.shape[0]
+    T = tets.shape[0]
+    vol = np.abs(tet_volumes(vertices, tets))
+    rows = tets.ravel()
+    cols = np.repeat(cell_bones, 4)
+    W = sp.coo_matrix((np.repeat(vol, 4), (rows, cols)), shape=(L, n_bones)).toarray()
+    if T == 0:
+        return W
+    if smoothing:
+        A = _vertex_adjacency(tets, L)
+        deg = np.asarray(A.sum(axis=1)).ravel()
+        deg[deg == 0] = 1.0
+        W = _normalise_rows(W)
+        for _ in range(int(smoothing)):
+            W = 0.5 * W + 0.5 * (A @ W) / deg[:, None]
+    W = _normalise_rows(W)
+    if max_influences and max_influences < n_bones:
+        k = int(max_influences)
+        drop = np.argsort(-W, axis=1, kind="stable")[:, k:]
+        np.put_along_axis(W, drop, 0.0, axis=1)
+        W = _normalise_rows(W)
+    return W
+
+
+# --- lattice skinning (bones blending) ------------------------------------------------------
+def skin_lattice(lattice: Lattice, bone_transforms: np.ndarray,
+                 blend: str = "linear") -> np.ndarray:
+    """(L, 3) posed lattice vertices: bones blending of their rest positions.
+
+    bone_transforms: (J, 4, 4) rest → posed world motions (``Skeleton.bone_transforms``).
+    blend: ``"linear"`` — x′ = Σ_k w_k M_{j_k} x, the bones blending of [KZ03] in its linear
+    form, through :func:`vdanim.skinning.linear_blend` (the one skinning formula);
+    ``"dual_quaternion"`` — Kavan et al. 2008, through
+    :func:`vdanim.skinning.dual_quaternion_blend`. Both keep a rigid motion of the whole
+    skeleton rigid, exactly.
+    """
+    M = _check_transforms(bone_transforms, lattice.n_bones)
+    joints, weights = lattice.influences
+    if blend == "linear":
+        return linear_blend(lattice.vertices, joints, weights, M)
+    if blend == "dual_quaternion":
+        return dual_quaternion_blend(lattice.vertices, joints, weights, M)
+    raise InputError(f"unknown blend {blend!r}; choose one of {', '.join(BLENDS)}")
+
+
+def lattice_rotations(lattice: Lattice, bone_transforms: np.ndarray) -> np.ndarray:
+    """(L, 3, 3) the blended bone rotation of each lattice vertex.
+
+    The unit quaternions of the bones' rotations, flipped into the hemisphere of the vertex's
+    dominant bone, summed with the vertex's weights and normalised (ALGORITHMS.md, "Blending
+    rotations"; this is also the rotation part of the dual-quaternion blend). It is what
+    carries a key deformation's offsets with the skeleton (:mod:`vdanim.deform`).
+    """
+    M = _check_transforms(bone_transforms, lattice.n_bones)
+    joints, weights = lattice.influences
+    q = matrix_to_quat(M[:, :3, :3])[joints]                     # (L, K, 4)
+    sign = np.sign(np.einsum("lki,li->lk", q, q[:, 0]))
+    sign[sign == 0] = 1.0
+    b = np.einsum("lk,lki->li", weights * sign, q)
+    return quat_to_matrix(b)
+
+
+# --- the character's lattice ------------------------------------------------------------------
+def character_lattice(character: Any, **build_options: Any) -> Lattice:
+    """The lattice ``character`` holds, built with defaults (and stored on it) on first use.
+
+    The character needs ``vertices`` (V, 3), ``faces`` (F, 3), ``skeleton`` and optionally
+    ``skin_joints``/``skin_weights`` (V, K); its ``lattice`` attribute is read and set.
+    """
+    lat = getattr(character, "lattice", None)
+    if lat is None:
+        lat = build_lattice(
+            character.vertices, character.skeleton, faces=getattr(character, "faces", None),
+            skin_joints=getattr(character, "skin_joints", None),
+            skin_weights=getattr(character, "skin_weights", None), **build_options)
+        character.lattice = lat
+    lat.check_skeleton(character.skeleton)
+    return lat
+
+
+def posed_vertices(character: Any, pose: Pose, blend: str = "linear") -> np.ndarray:
+    """(V, 3) the paper's *posed mesh model*: the mesh carried by the lattice as the skeleton
+    takes ``pose`` — bones blending of the lattice vertices, then the mesh by its barycentric
+    coordinates (§4.3.1)."""
+    lat = character_lattice(character)
+    binding = lat.bind(character.vertices)
+    return binding.apply(skin_lattice(lat, character.skeleton.bone_transforms(pose), blend))
+
+
+# --- helpers --------------------------------------------------------------------------------
+def tet_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
+    """(T,) signed volumes det[b−a, c−a, d−a] / 6 of tetrahedra (a, b, c, d)."""
+    P = vertices[tets]
+    E = P[:, 1:] - P[:, :1]
+    return np.linalg.det(np.swapaxes(E, 1, 2)) / 6.0 if tets.shape[0] else np.zeros(0)
+
+
+def compact_weights(W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(L, J) dense weights → ``joints (L, K)``, ``weights (L, K)``, largest first."""
+    K = max(int((W > 0).sum(axis=1).max(initial=1)), 1)
+    order = np.argsort(-W, axis=1, kind="stable")[:, :K]
+    w = np.take_along_axis(W, order, axis=1)
+    joints = np.where(w > 0, order, order[:, :1]).astype(np.int64)
+    return joints, w
+
+
+def _normalise_rows(W: np.ndarray) -> np.ndarray:
+    s = W.sum(axis=1, keepdims=True)
+    if np.any(s <= 0):
+        bad = np.flatnonzero(s[:, 0] <= 0)
+        raise DegenerateInputError(
+            f"{bad.size} lattice vertices have no bone weight (first: "
+            f"{', '.join(str(int(b)) for b in bad[:6])}); every vertex needs a cell")
+    return W / s
+
+
+def _as_index_array(name: str, idx: Any, n: int) -> np.ndarray:
+    arr = np.asarray(idx)
+    if arr.dtype.kind not in "iu":
+        if arr.size == 0:
+            arr = arr.astype(np.int64)
+        else:
+            raise InputError(f"{name} must be integers, got {arr.dtype}")
+    arr = arr.astype(np.int64).reshape(-1)
+    if arr.size and (arr.min() < 0 or arr.max() >= n):
+        raise InputError(f"{name} must lie in 0..{n - 1}")
+    return arr
+
+
+def _as_faces(faces: Any, n_vertices: int) -> np.ndarray:
+    F = np.asarray(faces)
+    if F.ndim != 2 or F.shape[1] != 3 or F.dtype.kind not in "iu":
+        raise InputError(f"faces must be an (F, 3) int array, got {F.shape} {F.dtype}")
+    F = F.astype(np.int64)
+    if F.size and (F.min() < 0 or F.max() >= n_vertices):
+        raise InputError(f"faces index vertices 0..{n_vertices - 1}")
+    return F
+
+
+def _check_transforms(M: Any, J: int) -> np.ndarray:
+    return as_points("bone_transforms", M, (J, 4, 4))
+
+
+def _surface_samples(V: np.ndarray, F: np.ndarray, spacing: float) -> np.ndarray:
+    """Points on every triangle no further apart than ``spacing`` (vertices excluded).
+
+    A triangle whose longest edge is e is split into n = ⌈e / spacing⌉ rows; triangles with
+    n = 1 add nothing beyond their vertices. Grouped by n, so the loop is over distinct n.
+    """
+    if F.shape[0] == 0:
+        return np.zeros((0, 3))
+    P = V[F]
+    e = np.linalg.norm(P - np.roll(P, 1, axis=1), axis=2).max(axis=1)
+    n = np.maximum(np.ceil(e / spacing).astype(np.int64), 1)
+    out = [np.zeros((0, 3))]
+    for m in np.unique(n[n > 1]):
+        i, j = np.meshgrid(np.arange(m + 1), np.arange(m + 1), indexing="ij")
+        keep = (i + j) <= m
+        bary = np.stack([i[keep], j[keep], m - i[keep] - j[keep]], axis=1) / m  # (S, 3)
+        tri = P[n == m]                                                       # (G, 3, 3)
+        out.append(np.einsum("sk,gkd->gsd", bary, tri).reshape(-1, 3))
+    return np.concatenate(out)
+
+
+def _kuhn_cells(cubes: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Lattice vertices (L, 3) int grid corners and tets (6C, 4) for occupied ``cubes``."""
+    cshape = shape + 1
+    corners = (cubes[:, None, :] + KUHN_CORNERS.reshape(1, 24, 3))       # (C, 24, 3)
+    keys = np.ravel_multi_index(tuple(corners.reshape(-1, 3).T), tuple(cshape))
+    uniq, inv = np.unique(keys, return_inverse=True)
+    L = np.stack(np.unravel_index(uniq, tuple(cshape)), axis=1).astype(np.float64)
+    T = inv.reshape(-1, 4).astype(np.int64)
+    return L, T
+
+
+def _segments(skeleton: Skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bone segments (S, 3) starts, (S, 3) ends, (S,) bone: joint i → each child; a leaf
+    continues its parent's direction for half the parent's length (a point for a lone root).
+    Artificial joints (marks only) carry no segment and are not children."""
+    P = skeleton.rest_positions
+    par = skeleton.parents
+    art = skeleton.artificial
+    starts, ends, bones = [], [], []
+    real = ~art
+    child_of = {int(i): [] for i in range(skeleton.n_joints)}
+    for c in range(1, skeleton.n_joints):
+        if real[c] and real[par[c]]:
+            child_of[int(par[c])].append(c)
+    for i in np.flatnonzero(real):
+        kids = child_of[int(i)]
+        if kids:
+            for c in kids:
+                starts.append(P[i])
+                ends.append(P[c])
+                bones.append(i)
+        else:
+            p = par[i]
+            d = P[i] - P[p] if p >= 0 else np.zeros(3)
+            starts.append(P[i])
+            ends.append(P[i] + 0.5 * d)
+            bones.append(i)
+    return np.array(starts), np.array(ends), np.array(bones, dtype=np.int64)
+
+
+def nearest_bones(points: np.ndarray, skeleton: Skeleton) -> np.ndarray:
+    """(N,) the joint whose bone segment is nearest each point (N, 3)."""
+    a, b, bone = _segments(skeleton)
+    d = b - a
+    dd = np.einsum("sd,sd->s", d, d)
+    dd_safe = np.where(dd > 0, dd, 1.0)
+    out = np.empty(points.shape[0], dtype=np.int64)
+    step = max(1, 2_000_000 // max(a.shape[0], 1))
+    for s in range(0, points.shape[0], step):       # chunks bound the (N, S) memory
+        p = points[s:s + step]
+        t = np.clip(np.einsum("nsd,sd->ns", p[:, None] - a[None], d) / dd_safe, 0.0, 1.0)
+        t = np.where(dd > 0, t, 0.0)
+        q = a[None] + t[..., None] * d[None]
+        dist = np.einsum("nsd,nsd->ns", p[:, None] - q, p[:, None] - q)
+        out[s:s + step] = bone[np.argmin(dist, axis=1)]
+    return out
+
+
+def _assign_cell_bones(
+    Lpos: np.ndarray, T: np.ndarray, skeleton: Skeleton, mesh: np.ndarray | None,
+    skin_joints: np.ndarray | None, skin_weights: np.ndarray | None, rule: str,
+    grid: GridInfo | None = None,
+) -> np.ndarray:
+    if rule not in ("auto", "skin", "nearest"):
+        raise InputError(f"unknown cell_bones rule {rule!r}; choose 'auto', 'skin' or 'nearest'")
+    have_skin = skin_joints is not None and skin_weights is not None and mesh is not None
+    if rule == "skin" and not have_skin:
+        raise InputError("cell_bones='skin' needs the mesh vertices, skin_joints and "
+                         "skin_weights; use 'nearest' for a mesh without a skin")
+    centroids = Lpos[T].mean(axis=1)
+    if rule == "nearest" or not have_skin:
+        return nearest_bones(centroids, skeleton)
+    assert mesh is not None
+    sj = np.asarray(skin_joints, dtype=np.int64)
+    sw = as_points("skin_weights", skin_weights, (mesh.shape[0], None))
+    if sj.shape != sw.shape:
+        raise InputError(f"skin_joints {sj.shape} and skin_weights {sw.shape} must match")
+    if sj.size and (sj.min() < 0 or sj.max() >= skeleton.n_joints):
+        raise InputError(f"skin_joints must be joint numbers 0..{skeleton.n_joints - 1}")
+    from vdanim.binding import locate
+
+    cells, _, outside = locate(Lpos, T, mesh, grid=grid)
+    inside = ~outside
+    J = skeleton.n_joints
+    acc = sp.coo_matrix(
+        (sw[inside].ravel(), (np.repeat(cells[inside], sj.shape[1]), sj[inside].ravel())),
+        shape=(T.shape[0], J)).toarray()
+    bones = np.argmax(acc, axis=1)
+    empty = acc.max(axis=1) <= 0
+    if np.any(empty):
+        _, nearest = cKDTree(mesh).query(centroids[empty])
+        dom = sj[nearest, np.argmax(sw[nearest], axis=1)]
+        bones[empty] = dom
+    return bones.astype(np.int64)
+
+
+def _vertex_adjacency(tets: np.ndarray, L: int) -> sp.csr_matrix:
+    """(L, L) 0/1 symmetric adjacency of lattice vertices joined by a cell edge."""
+    a = tets[:, [0, 0, 0, 1, 1, 2]].ravel()
+    b = tets[:, [1, 2, 3, 2, 3, 3]].ravel()
+    A = sp.coo_matrix((np.ones(a.size * 2), (np.r_[a, b], np.r_[b, a])), shape=(L, L)).tocsr()
+    A.data[:] = 1.0
+    return A
+
+
+_EDGE_PAIRS = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
+
+
+def _bisect_marked(V: np.ndarray, T: np.ndarray, cb: np.ndarray, marked: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One round of conforming longest-edge bisection (after Rivara 1984).
+
+    Every marked cell picks its longest edge (ties broken by vertex numbers, so cells that
+    share an edge agree). A set of those edges no two of which lie in one cell is split at
+    their midpoints, and *every* cell around a split edge, marked or not, is cut in two, so no
+    hanging vertex arises. Marked cells not yet cut pick again, until each has been cut once.
+    Returns the new vertices, cells, cell bones, and each new cell's parent in the input.
+    """
+    parent = np.arange(T.shape[0])
+    todo = marked.copy()
+    big = np.iinfo(np.int64).max
+    while np.any(todo):
+        nV = V.shape[0]
+        ends = T[:, _EDGE_PAIRS]                                   # (T, 6, 2)
+        P = V[T]
+        lens = np.round(np.linalg.norm(P[:, _EDGE_PAIRS[:, 0]] - P[:, _EDGE_PAIRS[:, 1]],
+                                       axis=2), 12)
+        key = ends.min(axis=2) * nV + ends.max(axis=2)             # (T, 6), one per edge
+        longest = np.where(lens == lens.max(axis=1, keepdims=True), key, big).min(axis=1)
+        chosen = np.unique(longest[todo])
+        is_chosen = np.isin(key, chosen)
+        # an edge waits if a cell holds it together with a chosen edge of smaller key
+        masked = np.where(is_chosen, key, big)
+        waiting = np.unique(masked[is_chosen & (masked != masked.min(axis=1, keepdims=True))])
+        split = np.setdiff1d(chosen, waiting, assume_unique=True)  # never empty: holds min
+        is_split = np.isin(key, split)
+        cut = is_split.any(axis=1)
+        V = np.concatenate([V, 0.5 * (V[split // nV] + V[split % nV])])
+        tc = np.flatnonzero(cut)
+        e = np.argmax(is_split[tc], axis=1)
+        mid = nV + np.searchsorted(split, key[tc, e])
+        rows = np.arange(tc.size)
+        child_a = T[tc].copy()
+        child_b = T[tc].copy()
+        child_a[rows, _EDGE_PAIRS[e, 1]] = mid                     # keeps the edge's end a
+        child_b[rows, _EDGE_PAIRS[e, 0]] = mid                     # keeps the edge's end b
+        keep = ~cut
+        T = np.concatenate([T[keep], child_a, child_b])
+        cb = np.concatenate([cb[keep], cb[tc], cb[tc]])
+        parent = np.concatenate([parent[keep], parent[tc], parent[tc]])
+        todo = np.concatenate([todo[keep], np.zeros(2 * tc.size, dtype=bool)])
+    return V, T, cb, parent
