@@ -71,8 +71,11 @@ def _check_P(P: np.ndarray, model: str) -> np.ndarray:
     """Validate the structure ``model`` imposes on ``P`` (3, 4); return a read-only copy."""
     P = np.array(P, dtype=np.float64)
     norm = np.abs(P).max()
+    if not norm > 0:
+        raise InputError("P is all zeros, which is not a camera")
+    Pu = P / norm  # the structural checks below run at unit scale (no overflow)
     if model in AFFINE_MODELS:
-        if np.abs(P[2, :3]).max() > tol.rank * norm or abs(P[2, 3]) <= tol.zero * norm:
+        if np.abs(Pu[2, :3]).max() > tol.rank or abs(Pu[2, 3]) <= tol.zero:
             raise InputError(
                 f"an {model} camera's last row must be (0, 0, 0, 1), got {P[2].tolist()}"
             )
@@ -91,7 +94,7 @@ def _check_P(P: np.ndarray, model: str) -> np.ndarray:
                     "and of equal length; use model='affine' for a general affine camera"
                 )
     else:
-        M = P[:, :3]  # compare det M with its Hadamard bound, the product of the row norms
+        M = Pu[:, :3]  # compare det M with its Hadamard bound, the product of the row norms
         if abs(np.linalg.det(M)) <= tol.rank * np.prod(np.linalg.norm(M, axis=1)):
             raise DegenerateInputError(
                 "this projective camera has its centre at infinity (det M = 0); "

@@ -93,6 +93,7 @@ def gold_standard(
 
 def _canonical(P: np.ndarray) -> np.ndarray:
     """Scale ``P`` so that det M > 0 and ‖m₃‖ = 1: then P₃·(X, 1) is the depth in world units."""
+    P = P / np.abs(P).max()  # first to O(1), so that det M cannot overflow or underflow
     return P * (np.sign(np.linalg.det(P[:, :3])) / np.linalg.norm(P[2, :3]))
 
 

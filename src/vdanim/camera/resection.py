@@ -28,6 +28,9 @@ from vdanim.tolerances import tol
 __all__ = ["recover"]
 
 _NEEDS = ", ".join(f"{m} {k}" for m, k in MIN_POINTS.items())
+#: marks are pixels and points are metres: anything beyond this is a units mistake (and would
+#: push the normalised solve toward the limits of float64)
+_MAX_COORDINATE = 1e12
 
 
 def recover(
@@ -83,6 +86,12 @@ def recover(
             f"points2d and points3d must have the same length (one mark per 3D point), got "
             f"{len(x)} and {len(X)}"
         )
+    for name, arr in (("points2d", x), ("points3d", X)):
+        if arr.size and np.abs(arr).max() > _MAX_COORDINATE:
+            raise InputError(
+                f"{name} has coordinates beyond {_MAX_COORDINATE:.0e}; marks are pixels and "
+                "points are metres — check the units"
+            )
     scale = _check_scale(model, scale)
     need = MIN_POINTS[model]
     if len(x) < need:
