@@ -44,7 +44,7 @@ import numpy as np
 
 from vdanim.errors import AssetError, InputError, as_points
 from vdanim.pose import Pose
-from vdanim.skeleton import Skeleton
+from vdanim.skeleton import Skeleton, rigid_inverse
 from vdanim.skinning import linear_blend
 
 __all__ = [
@@ -314,7 +314,7 @@ class Character:
     @property
     def inverse_bind_matrices(self) -> np.ndarray:
         """(J, 4, 4) ``W_b(rest)⁻¹``: glTF inverse bind matrices for ``vertices`` as bind mesh."""
-        return _rigid_inverse(self.skeleton.rest_world)
+        return rigid_inverse(self.skeleton.rest_world)
 
     def bounds(self) -> np.ndarray:
         """(2, 3) min and max corner of the rest mesh, metres."""
@@ -480,16 +480,6 @@ class Character:
     def _check_mark_name(self, name: str) -> None:
         if name in self.surface_points.names or name in self.skeleton.names:
             raise InputError(f"the name {name!r} is already used by a joint or surface point")
-
-
-def _rigid_inverse(T: np.ndarray) -> np.ndarray:
-    """Inverse of rigid transforms (..., 4, 4): [Rᵀ | −Rᵀ t]."""
-    out = np.zeros_like(T)
-    R = np.swapaxes(T[..., :3, :3], -1, -2)
-    out[..., :3, :3] = R
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", R, T[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
 
 
 # ----------------------------------------------------------------------------------------
