@@ -266,6 +266,9 @@ class Character:
     name: str = "character"
     source: str | None = None
     meta: dict[str, Any] = field(default_factory=dict, repr=False)
+    #: the tetrahedral :class:`~vdanim.lattice.Lattice` that carries the mesh (paper §4.3.1);
+    #: None until first needed, then built with defaults by :meth:`posed_vertices`
+    lattice: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         try:
@@ -332,6 +335,15 @@ class Character:
         return linear_blend(
             self.vertices, self.skin_joints, self.skin_weights, self.skeleton.bone_transforms(pose)
         )
+
+    def posed_vertices(self, pose: Pose, blend: str = "linear") -> np.ndarray:
+        """(V, 3) the paper's *posed mesh model*: the mesh carried by the lattice as the
+        skeleton takes ``pose`` (bones blending of the lattice vertices, ``blend`` "linear" or
+        "dual_quaternion", then barycentric coordinates). Uses :attr:`lattice`, building one
+        with defaults on first use; see :func:`vdanim.lattice.posed_vertices`."""
+        from vdanim.lattice import posed_vertices
+
+        return posed_vertices(self, pose, blend)
 
     # -- marks (correspondence points) ----------------------------------------------------
     def surface_point_positions(self, vertices: np.ndarray | None = None) -> np.ndarray:
