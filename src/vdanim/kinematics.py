@@ -7,6 +7,9 @@ World transform of joint i (column vectors)::
     W[0] = Trans(root) @ Rot_rest[0] @ Rot(rotations[0])          (root: its position is `root`)
 
 so ``rotations[i]`` turns joint i about its own rest frame, relative to the rest pose.
+
+Also small pure helpers over the tree ``parents (J,)``: ancestors, depths and descendant
+masks, used by the IK layer to validate and decompose chains.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import numpy as np
 
 from vdanim.rotations import expmap_to_matrix
 
-__all__ = ["forward_kinematics", "local_transforms"]
+__all__ = ["forward_kinematics", "local_transforms", "ancestors", "depths", "descendants_mask"]
 
 
 def local_transforms(rest_local: np.ndarray, root: np.ndarray, rotations: np.ndarray) -> np.ndarray:
@@ -64,3 +67,33 @@ def _levels(parents: tuple[int, ...]) -> list[np.ndarray]:
             _LEVEL_CACHE.clear()
         _LEVEL_CACHE[parents] = levels
     return levels
+
+
+def ancestors(parents: np.ndarray, joint: int) -> list[int]:
+    """Strict ancestors of ``joint``, nearest first (parent, grandparent, …, root)."""
+    out = []
+    j = int(parents[joint])
+    while j >= 0:
+        out.append(j)
+        j = int(parents[j])
+    return out
+
+
+def depths(parents: np.ndarray) -> np.ndarray:
+    """(J,) int, the number of bones between each joint and the root (root 0)."""
+    depth = np.zeros(len(parents), dtype=np.int64)
+    for i, p in enumerate(parents):
+        depth[i] = 0 if p < 0 else depth[p] + 1
+    return depth
+
+
+def descendants_mask(parents: np.ndarray) -> np.ndarray:
+    """(J, J) bool, ``mask[a, j]`` true when j is in the subtree of a (a itself included).
+
+    One pass in reverse topological order (children after parents, ``parents[i] < i``).
+    """
+    J = len(parents)
+    mask = np.eye(J, dtype=bool)
+    for i in range(J - 1, 0, -1):
+        mask[parents[i]] |= mask[i]
+    return mask

@@ -1,15 +1,20 @@
 """Rotations: exponential maps ``(..., 3)``, unit quaternions ``(..., 4)`` in (w, x, y, z)
-order, and rotation matrices ``(..., 3, 3)`` acting on column vectors.
+order, and rotation matrices ``(..., 3, 3)`` acting on column vectors (``x' = R @ x``).
 
-All functions are vectorised over leading axes. Exponential maps follow Grassia, *Practical
-parameterization of rotations using the exponential map* (JGT 1998): Taylor series near 0,
-reparametrisation near |v| = π.
+All functions are vectorised over leading axes and work in radians. Exponential maps follow
+Grassia, *Practical parameterization of rotations using the exponential map* (JGT 1998):
+Taylor series near 0, reparametrisation near |v| = π. Interpolation follows Shoemake,
+*Animating rotation with quaternion curves* (SIGGRAPH 1985).
+
+Every conversion accepts any exponential map, also |v| > π; those that return one return
+|v| ≤ π (the short way round).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from vdanim.errors import InputError
 from vdanim.tolerances import tol
 
 __all__ = [
@@ -21,11 +26,29 @@ __all__ = [
     "quat_to_expmap",
     "matrix_to_expmap",
     "reparametrize",
+    "left_jacobian",
+    "expmap_and_left_jacobian",
+    "quat_multiply",
+    "quat_conjugate",
+    "quat_normalize",
+    "quat_angle",
+    "quat_slerp",
+    "quat_blend",
 ]
+
+_SMALL = tol.small_angle ** 0.5  # below this |v| the Taylor series are exact to rounding
+
+# skew(v).reshape(9) = v @ _SKEW_BASIS: the cross-product matrix as one product
+_SKEW_BASIS = np.array([
+    [0, 0, 0, 0, 0, -1, 0, 1, 0],
+    [0, 0, 1, 0, 0, 0, -1, 0, 0],
+    [0, -1, 0, 1, 0, 0, 0, 0, 0],
+], dtype=np.float64)
+_EYE9 = np.eye(3).reshape(9)
 
 
 def skew(v: np.ndarray) -> np.ndarray:
-    """The cross-product matrix ``[v]×`` (..., 3, 3) of vectors ``v`` (..., 3)."""
+    """The cross-product matrix ``[v]×`` (..., 3, 3) of vectors ``v`` (..., 3): [v]× x = v × x."""
     v = np.asarray(v, dtype=np.float64)
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
@@ -35,45 +58,73 @@ def skew(v: np.ndarray) -> np.ndarray:
 
 
 def _half_angle_terms(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """cos(θ/2) and sin(θ/2)/θ, the latter by Taylor series near 0 (Grassia 1998, §3)."""
-    small = theta < tol.small_angle ** 0.5
-    safe = np.where(small, 1.0, theta)
-    sinc_half = np.where(small, 0.5 - theta**2 / 48.0, np.sin(safe / 2.0) / safe)
-    return np.cos(theta / 2.0), sinc_half
+    """cos(θ/2) and sin(θ/2)/θ (Grassia 1998, §3). sin(t/2)/t has no cancellation, so it is
+    accurate for every θ > 0 (→ ½, the Taylor limit, as θ → 0); θ = 0 is evaluated at 1e-100.
+    """
+    t = np.maximum(theta, 1e-100)
+    return np.cos(0.5 * theta), np.sin(0.5 * t) / t
 
 
 def expmap_to_quat(v: np.ndarray) -> np.ndarray:
-    """Unit quaternions (..., 4) (w, x, y, z) of exponential maps ``v`` (..., 3), radians."""
+    """Unit quaternions (..., 4) (w, x, y, z) of exponential maps ``v`` (..., 3), radians.
+
+    q = (cos θ/2, sin(θ/2)/θ · v) with θ = |v| (Grassia 1998, Eq. 2); w < 0 when θ > π.
+    """
     v = np.asarray(v, dtype=np.float64)
     theta = np.linalg.norm(v, axis=-1)
     c, s = _half_angle_terms(theta)
     return np.concatenate([c[..., None], s[..., None] * v], axis=-1)
 
 
+def _quat_outer_basis() -> np.ndarray:
+    """C (16, 9): R.flat = I.flat + (q qᵀ).flat @ C for a unit quaternion q = (w, x, y, z)."""
+    C = np.zeros((4, 4, 3, 3))
+    w, x, y, z = range(4)
+    # R = I + 2 [[−yy−zz, xy−wz, xz+wy], [xy+wz, −xx−zz, yz−wx], [xz−wy, yz+wx, −xx−yy]]
+    terms = {
+        (0, 0): [(y, y, -2), (z, z, -2)], (0, 1): [(x, y, 2), (w, z, -2)],
+        (0, 2): [(x, z, 2), (w, y, 2)], (1, 0): [(x, y, 2), (w, z, 2)],
+        (1, 1): [(x, x, -2), (z, z, -2)], (1, 2): [(y, z, 2), (w, x, -2)],
+        (2, 0): [(x, z, 2), (w, y, -2)], (2, 1): [(y, z, 2), (w, x, 2)],
+        (2, 2): [(x, x, -2), (y, y, -2)],
+    }
+    for (r, c), lst in terms.items():
+        for i, j, k in lst:
+            C[i, j, r, c] += k
+    return C.reshape(16, 9)
+
+
+_QUAT_BASIS = _quat_outer_basis()
+
+
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of quaternions ``q`` (..., 4) (w, x, y, z); normalises."""
+    """Rotation matrices (..., 3, 3) of quaternions ``q`` (..., 4) (w, x, y, z); normalises.
+
+    R = I + 2 [[−y²−z², xy−wz, xz+wy], [xy+wz, −x²−z², yz−wx], [xz−wy, yz+wx, −x²−y²]],
+    evaluated as one product of the outer products q qᵀ with a constant (16, 9) basis.
+    """
     q = np.asarray(q, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - w * z)
-    out[..., 0, 2] = 2 * (x * z + w * y)
-    out[..., 1, 0] = 2 * (x * y + w * z)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - w * x)
-    out[..., 2, 0] = 2 * (x * z - w * y)
-    out[..., 2, 1] = 2 * (y * z + w * x)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
+    lead = q.shape[:-1]
+    q = q.reshape(-1, 4)
+    q = q / np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    Q = (q[:, :, None] * q[:, None, :]).reshape(-1, 16)
+    return (_EYE9 + Q @ _QUAT_BASIS).reshape(lead + (3, 3))
 
 
 def expmap_to_matrix(v: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of exponential maps ``v`` (..., 3).
+    """Rotation matrices (..., 3, 3) of exponential maps ``v`` (..., 3), any |v|.
 
-    Computed through the quaternion, which is exact to rounding at every angle.
+    Rodrigues: R = I + (sinθ/θ) [v]× + ((1 − cosθ)/θ²) [v]×², with 1 − cosθ = 2 sin²(θ/2)
+    (no cancellation) and Taylor series near 0 — exact to rounding at every angle.
     """
-    return quat_to_matrix(expmap_to_quat(v))
+    v = np.asarray(v, dtype=np.float64)
+    lead = v.shape[:-1]
+    v2 = v.reshape(-1, 3)
+    t2 = np.einsum("ij,ij->i", v2, v2)
+    a, b = _series_ab(np.sqrt(t2))
+    K = v2 @ _SKEW_BASIS
+    K2 = (v2[:, :, None] * v2[:, None, :]).reshape(-1, 9) - t2[:, None] * _EYE9
+    return (_EYE9 + a[:, None] * K + b[:, None] * K2).reshape(lead + (3, 3))
 
 
 def matrix_to_quat(R: np.ndarray) -> np.ndarray:
@@ -109,7 +160,10 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
 
 
 def quat_to_expmap(q: np.ndarray) -> np.ndarray:
-    """Exponential maps (..., 3), |v| ≤ π, of quaternions ``q`` (..., 4) (w, x, y, z)."""
+    """Exponential maps (..., 3), |v| ≤ π, of quaternions ``q`` (..., 4) (w, x, y, z).
+
+    θ = 2·atan2(|q_xyz|, w), accurate at every angle; θ/sin(θ/2) by Taylor series near 0.
+    """
     q = np.asarray(q, dtype=np.float64)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     q = np.where(q[..., :1] < 0, -q, q)  # the short way round: θ ∈ [0, π]
@@ -127,10 +181,168 @@ def matrix_to_expmap(R: np.ndarray) -> np.ndarray:
 
 
 def reparametrize(v: np.ndarray) -> np.ndarray:
-    """The same rotations with |v| ≤ π: v ← (1 − 2π/θ) v where θ = |v| > π (Grassia 1998)."""
+    """The same rotations with |v| ≤ π: v ← (1 − 2π/θ) v where θ = |v| > π (Grassia 1998, §4).
+
+    Vectors several turns long are reduced modulo 2π first. Grassia reparametrises a joint
+    whenever an update leaves |v| > π, which keeps the map away from its singular shell at
+    |v| = 2π; the IK solvers here do so after every step.
+    """
     v = np.asarray(v, dtype=np.float64)
     theta = np.linalg.norm(v, axis=-1, keepdims=True)
-    # reduce θ modulo 2π first so that vectors several turns long come back too
     turns = np.floor((theta + np.pi) / (2 * np.pi))
     scale = np.where(theta > np.pi, 1.0 - 2 * np.pi * turns / np.where(theta == 0, 1, theta), 1.0)
     return v * scale
+
+
+def _series_ab(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """a = sinθ/θ and b = (1 − cosθ)/θ² = 2 sin²(θ/2)/θ² (θ ≥ 0).
+
+    The half-angle form has no cancellation, so both are accurate to rounding for every
+    θ > 0, however small (sin t / t = 1 and 2 sin²(t/2)/t² = ½ in floating point once t is
+    tiny — their Taylor limits); θ = 0 is evaluated at 1e-100 instead, giving those limits.
+    """
+    t = np.maximum(theta, 1e-100)
+    h = np.sin(0.5 * t)
+    return np.sin(t) / t, 2.0 * h * h / (t * t)
+
+
+def _series_abc(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """a, b as in :func:`_series_ab` and c = (θ − sinθ)/θ³, by its Taylor series
+    1/6 − θ²/120 below 1e-3 rad (truncation error < θ⁴/5040 ≈ 2e-16), where θ − sinθ would
+    cancel."""
+    t = np.maximum(theta, 1e-100)
+    s, h = np.sin(t), np.sin(0.5 * t)
+    t2 = t * t
+    c = (t - s) / (t2 * t)
+    if t.min() < _SMALL:
+        c = np.where(t < _SMALL, 1.0 / 6.0 - t2 / 120.0, c)
+    return s / t, 2.0 * h * h / t2, c
+
+
+def left_jacobian(v: np.ndarray) -> np.ndarray:
+    """The SO(3) left Jacobian J_l(v) (..., 3, 3) of exponential maps ``v`` (..., 3).
+
+    J_l(v) = I + ((1 − cosθ)/θ²) [v]× + ((θ − sinθ)/θ³) [v]×²  (e.g. Barfoot, *State
+    Estimation for Robotics*, Eq. 7.77). For R = exp(v), d(exp(v)) = [J_l(v) dv]× R: a change
+    dv turns the rotated frame at angular velocity ω = J_l(v) dv in the frame R is expressed in.
+    """
+    return expmap_and_left_jacobian(v)[1]
+
+
+def expmap_and_left_jacobian(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation matrices exp(v) and left Jacobians J_l(v), both (..., 3, 3), in one pass.
+
+    Rodrigues: R = I + (sinθ/θ) [v]× + ((1 − cosθ)/θ²) [v]×²; J_l as in :func:`left_jacobian`.
+    The two share [v]× and [v]×² = v vᵀ − θ² I, which is why the IK solvers ask for both
+    (written with few numpy calls: it runs once per IK iteration). Valid for any |v|.
+    """
+    v = np.asarray(v, dtype=np.float64)
+    lead = v.shape[:-1]
+    v2 = v.reshape(-1, 3)
+    t2 = np.einsum("ij,ij->i", v2, v2)
+    a, b, c = _series_abc(np.sqrt(t2))
+    K = v2 @ _SKEW_BASIS                                           # (n, 9)
+    K2 = (v2[:, :, None] * v2[:, None, :]).reshape(-1, 9) - t2[:, None] * _EYE9
+    R = _EYE9 + a[:, None] * K + b[:, None] * K2
+    Jl = _EYE9 + b[:, None] * K + c[:, None] * K2
+    return R.reshape(lead + (3, 3)), Jl.reshape(lead + (3, 3))
+
+
+# -- quaternion algebra ------------------------------------------------------------------
+
+def quat_multiply(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
+    """Hamilton products q1 ⊗ q2 (..., 4), (w, x, y, z): the rotation q2 first, then q1,
+    so that ``quat_to_matrix(q1 ⊗ q2) == quat_to_matrix(q1) @ quat_to_matrix(q2)``."""
+    q1 = np.asarray(q1, dtype=np.float64)
+    q2 = np.asarray(q2, dtype=np.float64)
+    w1, x1, y1, z1 = np.moveaxis(q1, -1, 0)
+    w2, x2, y2, z2 = np.moveaxis(q2, -1, 0)
+    return np.stack([
+        w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+        w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+        w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+        w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2,
+    ], axis=-1)
+
+
+def quat_conjugate(q: np.ndarray) -> np.ndarray:
+    """Conjugates (w, −x, −y, −z) (..., 4): the inverse rotation of a unit quaternion."""
+    q = np.asarray(q, dtype=np.float64)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def quat_normalize(q: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4); raises :class:`InputError` for (near-)zero ones."""
+    q = np.asarray(q, dtype=np.float64)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    if np.any(n < tol.zero):
+        raise InputError("a quaternion has zero length; it does not describe a rotation")
+    return q / n
+
+
+def quat_angle(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    """Rotation angles (...,) in [0, π] between unit quaternions, the short way round.
+
+    Uses 2·atan2(|q1 − q0|, |q1 + q0|) after flipping q1 into q0's hemisphere, accurate for tiny
+    angles where arccos(q0·q1) is not.
+    """
+    q0 = np.asarray(q0, dtype=np.float64)
+    q1 = np.asarray(q1, dtype=np.float64)
+    q1 = np.where(np.sum(q0 * q1, axis=-1, keepdims=True) < 0, -q1, q1)
+    return 4.0 * np.arctan2(np.linalg.norm(q1 - q0, axis=-1), np.linalg.norm(q1 + q0, axis=-1))
+
+
+def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray | float) -> np.ndarray:
+    """Spherical linear interpolation (Shoemake 1985), the short way round.
+
+    q0, q1: (..., 4) unit quaternions (w, x, y, z); t: scalar or array broadcasting against
+    the leading axes (t = 0 gives q0, t = 1 gives ±q1). Returns (..., 4) unit quaternions.
+
+    slerp(q0, q1; t) = sin((1−t)Ω)/sinΩ · q0 + sin(tΩ)/sinΩ · q1 with cosΩ = q0·q1, q1 flipped
+    first when q0·q1 < 0; normalised lerp when Ω < 1e-6 (where the two agree to ~Ω²).
+    The angular velocity is constant: the angle from q0 is t times the full angle.
+    """
+    q0 = quat_normalize(q0)
+    q1 = quat_normalize(q1)
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    q1 = np.where(np.sum(q0 * q1, axis=-1, keepdims=True) < 0, -q1, q1)
+    # Ω (half the rotation angle between them), accurate also when tiny
+    omega = 2.0 * np.arctan2(np.linalg.norm(q1 - q0, axis=-1, keepdims=True),
+                             np.linalg.norm(q1 + q0, axis=-1, keepdims=True))
+    small = omega < tol.small_angle
+    so = np.sin(np.where(small, 1.0, omega))
+    w0 = np.where(small, 1.0 - t, np.sin((1.0 - t) * omega) / so)
+    w1 = np.where(small, t, np.sin(t * omega) / so)
+    q = w0 * q0 + w1 * q1
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def quat_blend(q: np.ndarray, weights: np.ndarray, *, method: str = "hemisphere") -> np.ndarray:
+    """Weighted average of K unit quaternions (typically 2–3), ``q`` (K, ..., 4), weights (K,)
+    or (K, ...), non-negative and not all zero. Returns (..., 4), w ≥ 0 not guaranteed.
+
+    method="hemisphere": flip every qᵢ into q₀'s hemisphere, sum wᵢ qᵢ and normalise
+    (exact at the vertices, smooth inside, good for nearby rotations).
+    method="eigen": the eigenvector of M = Σ wᵢ qᵢ qᵢᵀ with the largest eigenvalue, the
+    rotation minimising the weighted chordal distance (Markley et al., *Averaging quaternions*,
+    JGCD 2007); sign-free, returned with w ≥ 0.
+    """
+    q = quat_normalize(q)
+    if q.ndim < 2:
+        raise InputError(f"quat_blend needs q of shape (K, ..., 4), got {q.shape}")
+    w = np.asarray(weights, dtype=np.float64)
+    w = w.reshape(w.shape + (1,) * (q.ndim - 1 - w.ndim))
+    if w.shape[0] != q.shape[0]:
+        raise InputError(f"quat_blend: {q.shape[0]} quaternions but {w.shape[0]} weights")
+    if np.any(w < 0) or np.any(np.sum(w, axis=0) <= 0):
+        raise InputError("quat_blend weights must be non-negative and not all zero")
+    if method == "hemisphere":
+        sign = np.where(np.sum(q * q[:1], axis=-1, keepdims=True) < 0, -1.0, 1.0)
+        s = np.sum(w * sign * q, axis=0)
+        return s / np.linalg.norm(s, axis=-1, keepdims=True)
+    if method == "eigen":
+        M = np.einsum("k...i,k...j->...ij", w * q, q)
+        _, vecs = np.linalg.eigh(M)
+        out = vecs[..., :, -1]
+        return np.where(out[..., :1] < 0, -out, out)
+    raise InputError(f"unknown quat_blend method {method!r}; use 'hemisphere' or 'eigen'")

@@ -1,0 +1,669 @@
+"""Inverse kinematics on simple kinematic chains by damped least squares through the SVD.
+
+A **chain** is a run of joints ``[c₀, c₁, …, c_k]`` (names or indices), each the parent of
+the next, with no branch in between: ``c₀`` is the chain root, ``c_k`` the end effector (not
+necessarily a leaf). Its **rotating joints** are ``c₀ … c_{k−1}``: turning the effector itself
+does not move its position. A **goal** is a target position (3,) for the effector, in world
+metres — or, with a direction, the line through that point (the error is then the distance to
+the line; this is how a back-projected ray is used as a goal).
+
+The state is the pose's exponential maps ``v`` (J, 3) (Grassia 1998). For a rotating joint i
+whose parent frame has world rotation G (parent world rotation × rest rotation), a change dvᵢ
+turns it at world angular velocity ω = G J_l(vᵢ) dvᵢ, so an effector at p moves by
+ω × (p − oᵢ), oᵢ the joint's origin:
+
+    ∂p/∂vᵢ = −[p − oᵢ]× G J_l(vᵢ)          (ALGORITHMS.md; J_l the SO(3) left Jacobian)
+
+Each iteration solves J Δθ = e by damped least squares through the SVD J = U Σ Vᵀ
+(Wampler 1986; Buss, *Introduction to inverse kinematics …*, 2004, Eq. 11 and §5):
+
+    Δθ = Σᵢ σᵢ / (σᵢ² + λ²) · vᵢ uᵢᵀ e
+
+with λ chosen by numerical filtering (Maciejewski & Klein 1988): λ² = λ_max² (1 − (σ_min/ε)²)
+when σ_min < ε, else 0 — pure Gauss–Newton away from singularities, bounded steps near them —
+plus a Levenberg–Marquardt term that grows when a step would increase the error, so that every
+accepted step decreases it. The error e is clamped per goal (Buss 2004, §7 "clamping the
+target"), the step per joint, and |v| is reparametrised to ≤ π after every step
+(Grassia 1998). Several chains reaching several goals are solved at once by stacking their
+Jacobians over the union of their rotating joints ([BMW87]); a joint's columns are filled for
+every goal it actually moves.
+
+Precomputation is split from the solve: :class:`ChainSet` is built once for a set of chains
+(indices, the joints whose transforms must be recomputed, dependency masks) and then solves
+for any pose and targets; :func:`solve_chain` and :func:`solve_chains` do both in one call.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vdanim.errors import InputError, as_points
+from vdanim.kinematics import ancestors
+from vdanim.pose import Pose
+from vdanim.rotations import (
+    _SKEW_BASIS,
+    expmap_and_left_jacobian,
+    expmap_to_matrix,
+    reparametrize,
+)
+from vdanim.skeleton import Skeleton
+from vdanim.tolerances import tol as _tol
+
+_EYE4 = np.eye(4)
+
+__all__ = [
+    "JointLimits",
+    "IKResult",
+    "ChainSet",
+    "validate_chain",
+    "solve_chain",
+    "solve_chains",
+]
+
+ChainSpec = Sequence[str | int]
+
+
+# -- joint limits --------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class JointLimits:
+    """Optional limits on the exponential maps ``v`` (J, 3), relative to the rest frames.
+
+    max_angle: (J,) radians, the largest rotation angle |vᵢ| from rest (a cone-and-twist
+        bound, a ball in exp-map space); ``inf`` = free.
+    lower, upper: (J, 3) radians, a box on the exp-map components in the joint's rest frame,
+        ``lower ≤ vᵢ ≤ upper`` (``∓inf`` = free). Near rest the components are rotations
+        about the joint's own x, y, z axes, so a hinge-like knee is e.g.
+        lower = (0, −0.05, −0.05), upper = (2.6, 0.05, 0.05).
+
+    The rest pose (v = 0) must satisfy every limit. The solvers keep every iterate inside:
+    box axes that a step would leave are frozen at their bound and the step recomputed for
+    the remaining ones (Baerlocher 2001's clamping loop); the angle bound is kept by scaling
+    vᵢ back onto the ball.
+    """
+
+    max_angle: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.max_angle, dtype=np.float64).reshape(-1)
+        J = a.shape[0]
+        lo = np.asarray(self.lower, dtype=np.float64).reshape(J, 3)
+        hi = np.asarray(self.upper, dtype=np.float64).reshape(J, 3)
+        if np.any(np.isnan(a)) or np.any(a < 0):
+            raise InputError("JointLimits.max_angle must be ≥ 0 (inf for a free joint)")
+        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > 0) or np.any(hi < 0):
+            bad = int(np.argwhere((lo > 0) | (hi < 0) | np.isnan(lo) | np.isnan(hi))[0, 0])
+            raise InputError(
+                f"JointLimits: joint {bad} has a box that excludes its rest pose (lower must "
+                "be ≤ 0 ≤ upper on every axis)"
+            )
+        for name, val in (("max_angle", a), ("lower", lo), ("upper", hi)):
+            val.setflags(write=False)
+            object.__setattr__(self, name, val)
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.max_angle.shape[0])
+
+    @classmethod
+    def free(cls, n_joints: int) -> JointLimits:
+        """No limit on any of ``n_joints`` joints."""
+        return cls(np.full(n_joints, np.inf), np.full((n_joints, 3), -np.inf),
+                   np.full((n_joints, 3), np.inf))
+
+    @classmethod
+    def from_dict(cls, skeleton: Skeleton, spec: Mapping[str | int, Mapping[str, Any]]) -> (
+            JointLimits):
+        """Limits from ``{joint: {"max_angle": rad, "lower": (3,), "upper": (3,)}}``; joints
+        not named are free, and each key of a joint's entry is optional."""
+        lim = cls.free(skeleton.n_joints)
+        a, lo, hi = lim.max_angle.copy(), lim.lower.copy(), lim.upper.copy()
+        for joint, entry in spec.items():
+            i = skeleton.index(joint)
+            unknown = set(entry) - {"max_angle", "lower", "upper"}
+            if unknown:
+                raise InputError(
+                    f"unknown joint-limit key(s) {sorted(unknown)} for {skeleton.names[i]!r}; "
+                    "use max_angle, lower, upper"
+                )
+            if "max_angle" in entry:
+                a[i] = float(entry["max_angle"])
+            if "lower" in entry:
+                lo[i] = as_points(f"limits[{skeleton.names[i]!r}].lower", entry["lower"], (3,),
+                                  finite=False)
+            if "upper" in entry:
+                hi[i] = as_points(f"limits[{skeleton.names[i]!r}].upper", entry["upper"], (3,),
+                                  finite=False)
+        return cls(a, lo, hi)
+
+    def violation(self, rotations: np.ndarray) -> float:
+        """Largest amount (radians) by which ``rotations`` (J, 3) exceed the limits (0 if none)."""
+        v = np.asarray(rotations, dtype=np.float64)
+        over_box = np.maximum(self.lower - v, v - self.upper).max(initial=0.0)
+        over_ang = (np.linalg.norm(v, axis=1) - self.max_angle).max(initial=0.0)
+        return float(max(over_box, over_ang, 0.0))
+
+    def project(self, joints: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``v`` (D, 3) of ``joints`` (D,) moved into the limits: clipped to the box, then
+        scaled onto the angle ball (which stays inside the box, since the box holds 0)."""
+        v = np.clip(v, self.lower[joints], self.upper[joints])
+        n = np.linalg.norm(v, axis=1)
+        amax = self.max_angle[joints]
+        over = n > amax
+        if np.any(over):
+            v[over] *= (amax[over] / n[over])[:, None]
+        return v
+
+
+# -- results -------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class IKResult:
+    """What an IK solve returns.
+
+    pose: the solved :class:`~vdanim.pose.Pose` (only the chains' rotating joints changed).
+    errors: (G,) metres, distance of each effector from its goal (from its line, for goals
+        with a direction) at the end.
+    effectors: (G,) int, the effector joint of each goal; positions: (G, 3) their final world
+        positions, metres; targets: (G, 3) the goals.
+    iterations: the number of solver iterations.
+    converged: every error ≤ the tolerance.
+    reachable: (G,) bool — whether each goal lies within its chain's reach, the spherical
+        shell r_min ≤ ‖goal − chain root‖ ≤ Σ segment lengths that ball joints can reach
+        (ignoring joint limits and the other chains). An unreachable goal is reached toward:
+        its error is then the distance from the shell, e.g. distance − reach.
+    reach: (G,) metres, each chain's reach Σ segment lengths.
+    """
+
+    pose: Pose
+    errors: np.ndarray
+    effectors: np.ndarray
+    positions: np.ndarray
+    targets: np.ndarray
+    iterations: int
+    converged: bool
+    reachable: np.ndarray
+    reach: np.ndarray
+
+    @property
+    def error(self) -> float:
+        """The largest goal error, metres."""
+        return float(self.errors.max(initial=0.0))
+
+
+# -- chains --------------------------------------------------------------------------------
+
+def validate_chain(skeleton: Skeleton, chain: ChainSpec) -> np.ndarray:
+    """Joint indices (k+1,) of ``chain`` (names or indices, chain root first, effector last),
+    or :class:`InputError` naming the joints when it is not a parent→child run of ≥ 2 joints.
+    """
+    if isinstance(chain, str | bytes) or not isinstance(chain, Sequence | np.ndarray):
+        raise InputError(
+            f"a chain must be a list of joint names from chain root to end effector, got "
+            f"{chain!r}"
+        )
+    idx = [skeleton.index(j) for j in chain]
+    if len(idx) < 2:
+        raise InputError(
+            f"chain {list(chain)!r} has {len(idx)} joint(s); it needs a chain root and an end "
+            "effector (at least 2 joints, each the parent of the next)"
+        )
+    names = skeleton.names
+    for a, b in zip(idx[:-1], idx[1:], strict=True):
+        p = int(skeleton.parents[b])
+        if p != a:
+            parent = "it is the root" if p < 0 else f"its parent is {names[p]!r}"
+            raise InputError(
+                f"chain {[names[i] for i in idx]}: {names[a]!r} is not the parent of "
+                f"{names[b]!r} ({parent}); a chain must be a run of joints, each the parent "
+                "of the next, from chain root to end effector"
+            )
+    return np.asarray(idx, dtype=np.int64)
+
+
+@dataclass(eq=False)
+class ChainSet:
+    """Precomputed data for solving a fixed set of chains (build once, solve many times).
+
+    Build with :meth:`build`. ``chains`` (list of (kᵢ+1,) int arrays), ``effectors`` (G,),
+    ``dofs`` (D,) the union of rotating joints in topological order, ``dep`` (G, D) bool
+    whether dof d moves effector g, ``reach`` (G,) and ``r_min`` (G,) the chains' shells.
+    """
+
+    skeleton: Skeleton
+    chains: list[np.ndarray]
+    effectors: np.ndarray
+    dofs: np.ndarray
+    dep: np.ndarray
+    reach: np.ndarray
+    r_min: np.ndarray
+    _nodes: np.ndarray = field(repr=False)
+    _node_parent: list[int] = field(repr=False)
+    _node_dof: list[int] = field(repr=False)
+    _eff_node: np.ndarray = field(repr=False)
+    _dof_node: np.ndarray = field(repr=False)
+    _anc: np.ndarray = field(repr=False)
+    _anc_parent: list[int] = field(repr=False)
+    _top_base: list[int] = field(repr=False)
+    _nondof: np.ndarray = field(repr=False)
+    _fixed: np.ndarray = field(repr=False)
+    _chain_root: np.ndarray = field(repr=False)
+    _all_dep: bool = field(repr=False)
+
+    @classmethod
+    def build(cls, skeleton: Skeleton, chains: Sequence[ChainSpec]) -> ChainSet:
+        """Validate ``chains`` (lists of joint names/indices) and precompute their solve."""
+        skel = skeleton.skeleton if hasattr(skeleton, "skeleton") else skeleton
+        if not isinstance(skel, Skeleton):
+            raise InputError(f"expected a Skeleton or a character with .skeleton, got "
+                             f"{type(skeleton).__name__}")
+        chain_list = list(chains) if not isinstance(chains, str) else [chains]
+        if not chain_list:
+            raise InputError("no chains given; pass at least one chain of joint names")
+        idx = [validate_chain(skel, c) for c in chain_list]
+        parents = skel.parents
+        effectors = np.array([c[-1] for c in idx], dtype=np.int64)
+        if len(set(effectors.tolist())) != len(effectors):
+            dup = [skel.names[e] for e in effectors if (effectors == e).sum() > 1]
+            raise InputError(f"two chains end at the same effector {dup[0]!r}; give each "
+                             "effector one chain (one goal)")
+        dofs = np.array(sorted({int(j) for c in idx for j in c[:-1]}), dtype=np.int64)
+        anc_sets = [set(ancestors(parents, int(e))) for e in effectors]
+        dep = np.array([[int(d) in a for d in dofs] for a in anc_sets], dtype=bool)
+        # nodes: every joint on a path from a dof down to an effector it moves
+        nodes: set[int] = set()
+        for e, a in zip(effectors, anc_sets, strict=True):
+            nodes.add(int(e))
+            moving = [d for d in dofs if int(d) in a]
+            if moving:
+                top = min(moving)
+                j = int(e)
+                while j != top:
+                    j = int(parents[j])
+                    nodes.add(j)
+        nodes_arr = np.array(sorted(nodes), dtype=np.int64)
+        pos = {int(n): k for k, n in enumerate(nodes_arr)}
+        node_parent = [pos.get(int(parents[n]), -1) for n in nodes_arr]
+        dof_pos = {int(d): k for k, d in enumerate(dofs)}
+        node_dof = [dof_pos.get(int(n), -1) for n in nodes_arr]
+        # fixed ancestors of the top nodes: their world transforms are computed once per solve
+        tops = [int(n) for n, p in zip(nodes_arr, node_parent, strict=True) if p < 0]
+        anc: set[int] = set()
+        for t in tops:
+            anc.update(ancestors(parents, t))
+        anc_arr = np.array(sorted(anc), dtype=np.int64)
+        apos = {int(a): k for k, a in enumerate(anc_arr)}
+        anc_parent = [apos.get(int(parents[a]), -1) for a in anc_arr]
+        # per node: index of its fixed parent in anc, −1 for the skeleton root, −2 when the
+        # parent is itself a node
+        top_base = [-2 if p >= 0 else (apos[int(parents[n])] if parents[n] >= 0 else -1)
+                    for n, p in zip(nodes_arr, node_parent, strict=True)]
+        nondof = np.array([k for k, d in enumerate(node_dof) if d < 0], dtype=np.int64)
+        fixed = np.concatenate([anc_arr, nodes_arr[nondof]]).astype(np.int64)
+        seg = np.linalg.norm(skel.rest_local[:, :3, 3], axis=1)
+        reach = np.array([seg[c[1:]].sum() for c in idx])
+        r_min = np.array([max(0.0, 2 * seg[c[1:]].max() - seg[c[1:]].sum()) for c in idx])
+        return cls(
+            skel, idx, effectors, dofs, dep, reach, r_min,
+            nodes_arr, node_parent, node_dof,
+            np.array([pos[int(e)] for e in effectors], dtype=np.int64),
+            np.array([pos[int(d)] for d in dofs], dtype=np.int64),
+            anc_arr, anc_parent, top_base, nondof, fixed,
+            np.array([c[0] for c in idx], dtype=np.int64),
+            bool(dep.all()),
+        )
+
+    @property
+    def n_goals(self) -> int:
+        return int(self.effectors.shape[0])
+
+    # -- per-solve set-up ------------------------------------------------------------------
+    def _prepare(self, pose: Pose) -> tuple[list, np.ndarray, np.ndarray]:
+        """For one solve: the fixed parent transform (4, 4) of each top node (None for the
+        others), the nodes' local transforms (N, 4, 4) with the non-dof rotations applied,
+        and the dofs' rest rotations (D, 3, 3) that their exp-maps multiply."""
+        RL = self.skeleton.rest_local
+        v = pose.rotations
+        na = len(self._anc)
+        Rf = expmap_to_matrix(v[self._fixed])
+        # world transforms of the fixed ancestors, root first
+        A = RL[self._anc]
+        A[:, :3, :3] = A[:, :3, :3] @ Rf[:na]
+        anc: list[np.ndarray] = []
+        for k, p in enumerate(self._anc_parent):
+            if p < 0:  # the skeleton root: W₀ = Trans(root) · Rot_rest₀ · Rot(v₀)
+                A[k, :3, 3] = pose.root
+                anc.append(A[k])
+            else:
+                anc.append(anc[p] @ A[k])
+        L = RL[self._nodes]
+        if len(self._nondof):
+            L[self._nondof, :3, :3] = L[self._nondof, :3, :3] @ Rf[na:]
+        if self._nodes[0] == 0:
+            L[0, :3, 3] = pose.root
+        base = [None if b == -2 else (_EYE4 if b < 0 else anc[b]) for b in self._top_base]
+        return base, L, RL[self.dofs, :3, :3]
+
+    # -- the solve -------------------------------------------------------------------------
+    def solve(
+        self,
+        pose: Pose,
+        targets: np.ndarray,
+        *,
+        directions: np.ndarray | None = None,
+        weights: np.ndarray | None = None,
+        limits: JointLimits | None = None,
+        tol: float = 1e-6,
+        max_iter: int = 100,
+        damping: float = 0.1,
+        max_step: float = 0.5,
+        clamp: float = 0.5,
+    ) -> IKResult:
+        """Move the chains' effectors to ``targets`` (G, 3), world metres, from ``pose``.
+
+        directions: optional (G, 3) — goal g is then the line through targets[g] along
+            directions[g] (normalised here); a zero row keeps goal g a point.
+        weights: optional (G,) positive importance of each goal in the stacked solve.
+        limits: optional :class:`JointLimits` for the rotating joints.
+        tol: metres; a goal is met when its error is below it.
+        max_iter: iteration limit.
+        damping: λ_max and the filtering threshold ε as a fraction of the largest reach
+            (metres per radian, like the singular values of J).
+        max_step: radians, the largest change of any joint's exp-map in one step.
+        clamp: the largest error per goal in one step, as a fraction of the chain's reach.
+
+        The solver stops when every goal is met, when steps no longer decrease the error
+        (an unreachable goal, or a limit), or at ``max_iter``.
+        """
+        skel = self.skeleton
+        pose.check_matches(skel)
+        G, D = self.n_goals, len(self.dofs)
+        t = as_points("targets", targets, (G, 3)).copy()
+        proj = None
+        if directions is not None:
+            d = as_points("directions", directions, (G, 3))
+            n = np.linalg.norm(d, axis=1, keepdims=True)
+            d = np.where(n > _tol.zero, d / np.where(n > _tol.zero, n, 1.0), 0.0)
+            proj = np.eye(3) - d[:, :, None] * d[:, None, :]  # (G, 3, 3) I − d dᵀ
+        sw = None
+        if weights is not None:
+            w = as_points("weights", weights, (G,))
+            if np.any(w <= 0):
+                raise InputError("IK goal weights must be positive")
+            sw = np.repeat(np.sqrt(w), 3)
+        if limits is not None and limits.n_joints != skel.n_joints:
+            raise InputError(f"limits are for {limits.n_joints} joints, the skeleton has "
+                             f"{skel.n_joints}")
+        scale = float(max(self.reach.max(initial=0.0), _tol.zero))
+        lam_max = damping * scale
+        clamp_len = np.maximum(clamp * self.reach, 10 * tol)
+        clamp_min = float(clamp_len.min())
+
+        base, L4, rest_R = self._prepare(pose)
+        node_parent = self._node_parent
+        N = len(self._nodes)
+        eff_node, dof_node = self._eff_node, self._dof_node
+        dof_parent = [node_parent[k] for k in dof_node.tolist()]
+        dof_base = [base[k] for k in dof_node.tolist()]
+        dep4 = None if self._all_dep else self.dep[:, :, None, None]
+
+        def evaluate(vd: np.ndarray) -> tuple:
+            """FK of the chain nodes only; the effectors (G, 3), their residuals (G, 3) and
+            errors (G,), the cost, the stacked Jacobian (3G, 3D), the dofs' world origins
+            (D, 3) and G·J_l (D, 3, 3)."""
+            Rd, Jl = expmap_and_left_jacobian(vd)
+            L4[dof_node, :3, :3] = rest_R @ Rd
+            W: list = [None] * N
+            for k in range(N):  # W[k] = W[parent] @ L[k], one 4×4 product per joint
+                pk = node_parent[k]
+                W[k] = (base[k] if pk < 0 else W[pk]) @ L4[k]
+            Ws = np.array(W)                                       # (N, 4, 4)
+            P = Ws[eff_node, :3, 3]                                # (G, 3)
+            O = Ws[dof_node, :3, 3]                                # (D, 3)
+            # the frame each dof's rotation is expressed in: G = W[parent] · R_rest
+            Wp = np.array([dof_base[i] if pk < 0 else W[pk] for i, pk in
+                           enumerate(dof_parent)])[:, :3, :3]
+            M = Wp @ (rest_R @ Jl)                                 # (D, 3, 3) G J_l(v)
+            # ∂p/∂vᵢ = −[p − oᵢ]× G J_l(vᵢ) = [oᵢ − p]× M
+            Kr = ((O[None, :, :] - P[:, None, :]).reshape(-1, 3) @ _SKEW_BASIS).reshape(
+                G, D, 3, 3)
+            C = Kr @ M
+            if dep4 is not None:
+                C = C * dep4
+            Jac = C.transpose(0, 2, 1, 3).reshape(3 * G, 3 * D)
+            e = t - P
+            if proj is not None:
+                e = np.einsum("gij,gj->gi", proj, e)
+                Jac = np.einsum("gij,gjk->gik", proj, Jac.reshape(G, 3, 3 * D)).reshape(
+                    3 * G, 3 * D)
+            e2 = np.einsum("ij,ij->i", e, e)
+            cost = float(e2.sum() if sw is None else np.dot(sw * sw, (e * e).ravel()))
+            return P, e, np.sqrt(e2), cost, Jac, O, M
+
+        vd = pose.rotations[self.dofs].copy()
+        if limits is not None:
+            vd = limits.project(self.dofs, vd)
+        P, e, errs, cost, Jac, O, M = evaluate(vd)
+        mu2, nu = 0.0, 2.0  # Levenberg–Marquardt term λ_LM² (m²) and its growth factor
+        kicked = D < 2
+        it = 0
+        stall = 0
+        while it < max_iter:
+            if errs.max() <= tol:
+                break
+            it += 1
+            # a straight chain aimed past its goal has no descent direction along itself
+            # (J's stretch singular value is 0): bend its inner joints a little, once
+            if not kicked:
+                kicked = True
+                vd_k = self._kick(vd, P, O, M, t, errs, tol, proj)
+                if vd_k is not None:
+                    if limits is not None:
+                        vd_k = limits.project(self.dofs, vd_k)
+                    vd = vd_k
+                    P, e, errs, cost, Jac, O, M = evaluate(vd)
+            # clamped, weighted task-space error (Buss 2004, §7)
+            b = e
+            if errs.max() > clamp_min:
+                b = e * np.minimum(1.0, clamp_len / np.maximum(errs, 1e-300))[:, None]
+            b = b.ravel()
+            A = Jac
+            if sw is not None:
+                A = A * sw[:, None]
+                b = b * sw
+            # the filter's damping fades with the error (cf. Sugihara 2011, λ² ∝ ‖e‖²), so
+            # that the last steps toward a reachable goal are Gauss–Newton (quadratic)
+            lam_f = lam_max * min(1.0, np.sqrt(cost) / lam_max) if lam_max > 0 else 0.0
+            step = _dls_step(A, b, lam_f, mu2, vd, self.dofs, limits)
+            big = float(np.einsum("ij,ij->i", step, step).max())
+            if big > max_step * max_step:
+                step *= max_step / np.sqrt(big)
+            cand = vd + step
+            if float(np.einsum("ij,ij->i", cand, cand).max()) > np.pi ** 2:
+                cand = reparametrize(cand)
+            if limits is not None:
+                cand = limits.project(self.dofs, cand)
+            res = evaluate(cand)
+            if res[3] < cost:
+                # gain ratio ρ = actual / predicted decrease of ‖e‖² (Nielsen 1999's update
+                # of the Levenberg–Marquardt term: shrink it when the model predicts well)
+                Ad = A @ step.ravel()
+                ew = e.ravel() if sw is None else e.ravel() * sw
+                pred = float(2.0 * ew @ Ad - Ad @ Ad)
+                rho = (cost - res[3]) / pred if pred > 0 else 1.0
+                mu2 *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                nu = 2.0
+                # stalled: the error no longer decreases measurably (unreachable goal, limit)
+                stall = stall + 1 if np.sqrt(cost) - np.sqrt(res[3]) < 1e-2 * tol else 0
+                vd = cand
+                P, e, errs, cost, Jac, O, M = res
+                if stall >= 2:
+                    break
+            else:
+                mu2 = max(nu * mu2, lam_max ** 2 if lam_max > 0 else _tol.zero)
+                nu *= 2.0
+                if mu2 > (1e4 * scale) ** 2:
+                    break  # no step decreases the error: a (local) minimum
+        v = pose.rotations.copy()
+        v[self.dofs] = vd
+        return self._result(Pose(pose.root, v), P, O, t, errs, it, tol, proj)
+
+    def _kick(self, vd: np.ndarray, P: np.ndarray, O: np.ndarray, M: np.ndarray,
+              t: np.ndarray, errs: np.ndarray, tol: float,
+              proj: np.ndarray | None) -> np.ndarray | None:
+        """Bend straight chains whose goal lies inside their reach, or None if there is none.
+
+        At full extension J has no column that shortens the chain (its stretch singular
+        value is 0), so J e = 0 for a goal along the arm and no DLS step can start bending
+        it. Each inner rotating joint is turned by 0.2 rad about the axis perpendicular to
+        the arm and to the goal's offset (any perpendicular when the goal is on the arm).
+        """
+        out = None
+        dpos = {int(d): k for k, d in enumerate(self.dofs)}
+        for g, c in enumerate(self.chains):
+            if len(c) < 3 or errs[g] <= tol:
+                continue
+            o = O[dpos[int(c[0])]]
+            arm = P[g] - o
+            length = float(np.linalg.norm(arm))
+            if length < self.reach[g] * (1 - 1e-9) or length <= _tol.zero:
+                continue  # not straight
+            a = arm / length
+            off = t[g] - o
+            if proj is not None:  # nearest point of the goal line to the effector
+                off = P[g] + proj[g] @ (t[g] - P[g]) - o
+            if float(np.linalg.norm(off)) >= self.reach[g] - tol:
+                continue  # goal beyond reach: straight is right
+            perp = np.cross(a, off - (off @ a) * a)
+            if np.linalg.norm(perp) < 1e-6 * max(length, 1.0):
+                perp = np.cross(a, [1.0, 0.0, 0.0])
+                if np.linalg.norm(perp) < 0.1:
+                    perp = np.cross(a, [0.0, 0.0, 1.0])
+            perp = perp / np.linalg.norm(perp)
+            if out is None:
+                out = vd.copy()
+            for j in c[1:-1]:
+                k = dpos[int(j)]
+                # world angular velocity ω = G J_l(v) dv  ⇒  dv = (G J_l)⁻¹ ω
+                out[k] = out[k] + 0.2 * np.linalg.solve(M[k], perp)
+        return out
+
+    def _result(self, pose, P, O, t, errs, it, tol, proj) -> IKResult:
+        origins = O[np.searchsorted(self.dofs, self._chain_root)]
+        if proj is None:
+            dist = np.linalg.norm(t - origins, axis=1)
+            reachable = (dist <= self.reach + tol) & (dist >= self.r_min - tol)
+        else:
+            # a line goal is reachable when the line passes within reach of the chain root
+            dperp = np.linalg.norm(np.einsum("gij,gj->gi", proj, t - origins), axis=1)
+            reachable = dperp <= self.reach + tol
+        for a in (errs, P, t, reachable):
+            a.setflags(write=False)
+        return IKResult(
+            pose=pose, errors=errs, effectors=self.effectors, positions=P,
+            targets=t, iterations=int(it), converged=bool(errs.max() <= tol),
+            reachable=reachable, reach=self.reach,
+        )
+
+
+def _dls_free(A: np.ndarray, b: np.ndarray, lam_max: float, mu2: float) -> np.ndarray:
+    """Δθ = Σ σᵢ/(σᵢ² + λ²) vᵢ uᵢᵀ b through the SVD A = U Σ Vᵀ (Buss 2004, Eq. 11), with
+    λ² = μ² + λ_max² (1 − (σ_min/λ_max)²) when σ_min < λ_max (numerical filtering,
+    Maciejewski & Klein 1988)."""
+    U, S, Vt = np.linalg.svd(A, full_matrices=False)
+    smin = S[-1] if S.size else 0.0
+    lam2 = mu2
+    if lam_max > 0 and smin < lam_max:
+        lam2 += lam_max ** 2 * (1.0 - (smin / lam_max) ** 2)
+    denom = S * S + lam2
+    f = np.where(denom > 1e-300, S / np.where(denom > 1e-300, denom, 1.0), 0.0)
+    return Vt.T @ (f * (U.T @ b))
+
+
+def _dls_step(
+    A: np.ndarray,
+    b: np.ndarray,
+    lam_max: float,
+    mu2: float,
+    vd: np.ndarray,
+    dofs: np.ndarray,
+    limits: JointLimits | None,
+) -> np.ndarray:
+    """Damped least-squares step (D, 3) for A Δθ ≈ b. With box limits, the axes a step would
+    take out of the box are moved to their bound, frozen, and the step recomputed for the
+    others, so that the free joints make up for them (Baerlocher 2001's clamping loop)."""
+    D = len(dofs)
+    step = _dls_free(A, b, lam_max, mu2).reshape(D, 3)
+    if limits is None:
+        return step
+    lo, hi = limits.lower[dofs], limits.upper[dofs]
+    free = np.ones((D, 3), dtype=bool)
+    fixed = np.zeros((D, 3))
+    for _ in range(4):
+        cand = vd + step
+        out = free & ((cand < lo) | (cand > hi))
+        if not out.any():
+            break
+        fixed[out] = np.clip(cand, lo, hi)[out] - vd[out]
+        free &= ~out
+        mask = free.ravel().astype(np.float64)
+        rest = _dls_free(A * mask, b - A @ fixed.ravel(), lam_max, mu2).reshape(D, 3)
+        step = np.where(free, rest, fixed)
+    return step
+
+
+# -- one-call helpers ----------------------------------------------------------------------
+
+def _skeleton_of(obj: object) -> Skeleton:
+    skel = getattr(obj, "skeleton", obj)
+    if not isinstance(skel, Skeleton):
+        raise InputError(
+            f"expected a Skeleton or a character with .skeleton, got {type(obj).__name__}"
+        )
+    return skel
+
+
+def solve_chain(
+    skeleton: Skeleton | Any,
+    pose: Pose | None,
+    chain: ChainSpec,
+    target: np.ndarray,
+    **options: Any,
+) -> IKResult:
+    """Move the end effector of one ``chain`` (joint names/indices, chain root first) to
+    ``target`` (3,), world metres, starting from ``pose`` (rest pose if None).
+
+    Options as in :meth:`ChainSet.solve` (``limits``, ``tol``, ``max_iter``, ``damping``,
+    ``max_step``, ``clamp``, ``directions``).
+    """
+    skel = _skeleton_of(skeleton)
+    pose = Pose.rest(skel) if pose is None else pose
+    cs = ChainSet.build(skel, [chain])
+    d = options.pop("direction", None)
+    if d is not None:
+        options["directions"] = np.asarray(d, dtype=np.float64).reshape(1, 3)
+    return cs.solve(pose, as_points("target", target, (3,))[None], **options)
+
+
+def solve_chains(
+    skeleton: Skeleton | Any,
+    pose: Pose | None,
+    chains: Sequence[ChainSpec],
+    targets: np.ndarray,
+    **options: Any,
+) -> IKResult:
+    """Several chains reaching several goals at once, by one stacked solve ([BMW87]).
+
+    chains: list of G chains (each a list of joint names/indices); targets: (G, 3) metres.
+    The chains may share joints or hang below one another; each joint's columns are filled
+    for every goal it moves. Options as in :meth:`ChainSet.solve` (``weights`` too).
+    """
+    skel = _skeleton_of(skeleton)
+    pose = Pose.rest(skel) if pose is None else pose
+    return ChainSet.build(skel, chains).solve(pose, targets, **options)
