@@ -33,16 +33,18 @@ def levenberg_marquardt(
     step: Callable[[Any, np.ndarray], Any],
     *,
     max_iterations: int = 100,
-    ftol: float = 1e-12,
+    ftol: float = 1e-10,
     xtol: float = 1e-12,
     gtol: float = 1e-15,
-    tau: float = 1e-3,
+    tau: float = 1e-6,
 ) -> LMResult:
     """Minimise ‖r(state)‖² from ``state``.
 
     Stops (converged) when the gradient ‖Jᵀr‖∞ ≤ gtol, the step ‖h‖ ≤ xtol (parameters are
-    expected to be O(1), e.g. in normalised coordinates), or an accepted step lowers the cost
-    by less than ftol relative. A non-finite residual counts as an infinitely bad step.
+    expected to be O(1), e.g. in normalised coordinates), or the cost decrease that the
+    linear model predicts for the next step, or that an accepted step achieved, is below
+    ftol relative. A non-finite residual counts as an infinitely bad step. The small initial
+    damping (``tau`` × max diag JᵀJ) suits starts near the optimum, like a DLT.
     """
     r, J = fun(state)
     cost = float(r @ r)
@@ -63,13 +65,13 @@ def levenberg_marquardt(
             mu *= nu
             nu *= 2.0
             continue
-        if np.sqrt(h @ h) <= xtol:
+        predicted = float(h @ (mu * h - g))  # cost decrease the linear model expects
+        if np.sqrt(h @ h) <= xtol or predicted <= ftol * cost:
             return LMResult(state, cost, it - 1, True)
         new_state = step(state, h)
         r_new, J_new = fun(new_state)
         cost_new = float(r_new @ r_new)
-        predicted = float(h @ (mu * h - g))
-        rho = (cost - cost_new) / predicted if predicted > 0 else -1.0
+        rho = (cost - cost_new) / predicted
         if np.isfinite(cost_new) and rho > 0:
             decrease = cost - cost_new
             state, cost, J = new_state, cost_new, J_new

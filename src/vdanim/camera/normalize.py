@@ -18,25 +18,17 @@ __all__ = ["normalize_points", "denormalize_camera"]
 
 
 def normalize_points(points: np.ndarray, what: str) -> tuple[np.ndarray, np.ndarray]:
-    """Normalise ``points`` (N, k), k = 2 or 3, for resection.
+    """Normalise ``points`` (N, k), k = 2 or 3, for resection (finite, and far below the
+    float limit: :func:`vdanim.camera.recover` bounds the coordinates).
 
     Returns ``(T, normalized)``: ``T`` is the (k+1, k+1) homogeneous similarity that maps the
     points to ``normalized`` (N, k), centroid 0 and mean distance √k. ``what`` names the
     points in the error raised when they all coincide.
     """
     k = points.shape[1]
-    with np.errstate(over="ignore", invalid="ignore"):
-        centroid = points.mean(axis=0)
-        centred = points - centroid
-        extent = np.abs(centred).max()
-        # distances in units of the extent, so that squaring cannot overflow
-        unit = centred / extent if extent > 0 else centred
-        mean_dist = np.sqrt((unit * unit).sum(axis=1)).mean() * extent
-    if not np.all(np.isfinite(centred)) or not np.isfinite(mean_dist):
-        raise DegenerateInputError(
-            f"the {what} are too far apart to compute with (coordinates near the float limit); "
-            "use pixels and metres"
-        )
+    centroid = points.mean(axis=0)
+    centred = points - centroid
+    mean_dist = np.sqrt((centred * centred).sum(axis=1)).mean()
     if not mean_dist > tol.zero * (1.0 + np.abs(centroid).max()):
         raise DegenerateInputError(
             f"all {what} are at the same place; they must be spread out to fix a camera"

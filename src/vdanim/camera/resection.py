@@ -186,9 +186,9 @@ def _check_duplicates(X: np.ndarray) -> None:
     r = tol.merge * max(size, tol.zero)
     if n <= 256:
         d = X[:, None, :] - X[None, :, :]
-        close = (d * d).sum(axis=2) <= r * r
-        close[np.diag_indices(n)] = False
-        pairs = np.argwhere(np.triu(close))
+        d2 = np.einsum("ijk,ijk->ij", d, d)
+        d2.flat[:: n + 1] = np.inf  # a point is not its own duplicate
+        pairs = np.argwhere(np.triu(d2 <= r * r)) if d2.min() <= r * r else ()
     else:
         from scipy.spatial import cKDTree
 

@@ -68,15 +68,16 @@ def random_points(rng: np.random.Generator, n: int, size: float = 1.0) -> np.nda
 
 
 def closeup_camera(rng: np.random.Generator, target: np.ndarray,
-                   image_size: tuple[int, int] = (1024, 1024)) -> Camera:
+                   image_size: tuple[int, int] = (1024, 1024), max_skew: float = 2.0) -> Camera:
     """A perspective close-up: 1.5–3 m from ``target`` (3,), focal 600–1000 px, a slightly
-    off-centre principal point and unequal focal lengths (a general 11-dof camera)."""
+    off-centre principal point, unequal focal lengths and a skew up to ``max_skew`` pixels
+    (a general 11-dof camera; ``max_skew=0`` for a 10-dof one)."""
     eye = target + rng.uniform(1.5, 3.0) * random_direction(rng)
     base = Camera.look_at(eye, target, (0, 1, 0), 1000.0, image_size)
     K, R, t = base.decompose()
     f = rng.uniform(600.0, 1000.0)
     K = np.array([
-        [f, rng.uniform(-2.0, 2.0), image_size[0] / 2 + rng.uniform(-30, 30)],
+        [f, rng.uniform(-max_skew, max_skew), image_size[0] / 2 + rng.uniform(-30, 30)],
         [0.0, f * rng.uniform(0.95, 1.05), image_size[1] / 2 + rng.uniform(-30, 30)],
         [0.0, 0.0, 1.0],
     ])

@@ -1,0 +1,134 @@
+"""Camera recovery: vdanim.camera.recover beside OpenCV's calibrateCamera, and recovery time
+against the number of marks for every model.
+
+Baseline: ``cv2.calibrateCamera`` on the same 12 marks of one view, with
+CALIB_USE_INTRINSIC_GUESS (a generic guess: f = image width, principal point at the image
+centre), no distortion (K1–K3 fixed, tangential zero): a 10-dof pinhole fit (fx, fy, cx, cy and
+the pose). vdanim fits the full 11-dof projective camera (normalised DLT + Gold Standard),
+including its input checks. Scenes are seeded perspective close-ups (1.5–3 m, focal
+600–1000 px, no skew so that both models are exact), σ = 1 px noise.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from _common import row, time_call
+from vdanim.camera import MIN_POINTS, MODELS, recover
+from vdanim.camera.synthetic import closeup_camera, distant_camera, random_points
+
+IMAGE = (1024, 1024)
+N_MARKS = 12
+SIGMA = 1.0
+
+
+def _cv2():
+    try:
+        import cv2
+    except ImportError as exc:  # the bench extra: pip install -e '.[bench]'
+        raise RuntimeError(
+            "OpenCV is the baseline of this benchmark: pip install -e '.[bench]'"
+        ) from exc
+    return cv2
+
+
+def _closeup(rng: np.random.Generator, n: int):
+    X = random_points(rng, n)
+    target = X.mean(axis=0)
+    cam = closeup_camera(rng, target, IMAGE, max_skew=0.0)
+    x = cam.project(X) + rng.normal(0.0, SIGMA, (n, 2))
+    return cam, X, x, target
+
+
+def _opencv_fit(cv2, X: np.ndarray, x: np.ndarray):
+    flags = (cv2.CALIB_USE_INTRINSIC_GUESS | cv2.CALIB_ZERO_TANGENT_DIST | cv2.CALIB_FIX_K1
+             | cv2.CALIB_FIX_K2 | cv2.CALIB_FIX_K3)
+    obj = [X.astype(np.float32)]
+    img = [x.astype(np.float32)]
+    guess = np.array([[IMAGE[0], 0.0, IMAGE[0] / 2], [0.0, IMAGE[0], IMAGE[1] / 2],
+                      [0.0, 0.0, 1.0]])
+    dist = np.zeros(5)
+
+    def fit():
+        return cv2.calibrateCamera(obj, img, IMAGE, guess.copy(), dist.copy(), flags=flags)
+
+    return fit
+
+
+def _opencv_viewpoint(cv2, result, target: np.ndarray) -> np.ndarray:
+    _, _, _, rvecs, tvecs = result
+    R, _ = cv2.Rodrigues(rvecs[0])
+    C = -R.T @ np.asarray(tvecs[0], dtype=np.float64).ravel()
+    d = C - target
+    return d / np.linalg.norm(d)
+
+
+def _angle_deg(u: np.ndarray, v: np.ndarray) -> float:
+    return float(np.degrees(np.arccos(np.clip(u @ v, -1.0, 1.0))))
+
+
+def _versus_opencv() -> list[dict]:
+    cv2 = _cv2()
+    rng = np.random.default_rng(20240)
+    t_ours, t_cv, e_ours, e_cv, r_ours, r_cv = [], [], [], [], [], []
+    for trial in range(100):
+        truth, X, x, target = _closeup(rng, N_MARKS)
+        fit_cv = _opencv_fit(cv2, X, x)
+        cam = recover(x, X)
+        res = fit_cv()
+        true_v = truth.viewpoint(target)
+        e_ours.append(_angle_deg(cam.viewpoint(target), true_v))
+        e_cv.append(_angle_deg(_opencv_viewpoint(cv2, res, target), true_v))
+        r_ours.append(cam.fit.rms)
+        r_cv.append(float(res[0]))
+        if trial < 20:  # time on the first 20 scenes
+            t_ours.append(time_call(lambda x=x, X=X: recover(x, X), repeat=40).median)
+            t_cv.append(time_call(fit_cv, repeat=40).median)
+    ms_ours, ms_cv = 1e3 * np.median(t_ours), 1e3 * np.median(t_cv)
+    note = f"{N_MARKS} marks, sigma {SIGMA:g} px, median over scenes"
+    return [
+        row("camera: projective recover (11 dof) vs cv2.calibrateCamera (10 dof)", ms_ours,
+            "ms", ms_cv, note + "; per-scene median of 40 calls, 20 scenes"),
+        row("camera: viewpoint error, vdanim vs OpenCV", float(np.median(e_ours)), "deg",
+            float(np.median(e_cv)), note + ", 100 scenes"),
+        row("camera: reprojection RMS, vdanim vs OpenCV", float(np.median(r_ours)), "px",
+            float(np.median(r_cv)), note + ", 100 scenes (RMS per mark)"),
+    ]
+
+
+def _scaling() -> list[dict]:
+    rows = []
+    for model in MODELS:
+        for n in (6, 12, 25, 50, 100):
+            if n < MIN_POINTS[model]:
+                continue
+            rng = np.random.default_rng(n)
+            X = random_points(rng, n)
+            target = X.mean(axis=0)
+            if model == "projective":
+                cam = closeup_camera(rng, target, IMAGE)
+            else:
+                cam = distant_camera(rng, target, model, IMAGE)
+            x = cam.project(X) + rng.normal(0.0, SIGMA, (n, 2))
+            kw = {"scale": float(np.linalg.norm(cam.P[0, :3]))} if model == "orthographic" else {}
+            t = time_call(lambda x=x, X=X, kw=kw, model=model: recover(x, X, model, **kw),
+                          repeat=30)
+            rows.append(row(f"camera: {model} recover, N={n}", t.median_ms, "ms",
+                            note=f"min {t.min_ms:.3f} ms"))
+    rng = np.random.default_rng(5)
+    _, X, x, _ = _closeup(rng, 20)
+    x[[2, 11]] += 80.0
+    t = time_call(lambda: recover(x, X, robust=True), repeat=10)
+    rows.append(row("camera: projective recover robust=True, N=20, 2 mis-clicks", t.median_ms,
+                    "ms", note=f"min {t.min_ms:.3f} ms"))
+    return rows
+
+
+def run() -> list[dict]:
+    return _versus_opencv() + _scaling()
+
+
+if __name__ == "__main__":
+    from _common import format_table
+
+    print(format_table(run()))
