@@ -51,6 +51,7 @@ __all__ = [
     "GridInfo",
     "build_lattice",
     "lattice_from_tetrahedra",
+    "lattice_from_file",
     "cell_weights",
     "skin_lattice",
     "lattice_rotations",
@@ -523,6 +524,31 @@ def lattice_from_tetrahedra(
                      max_influences=max_influences)
     return Lattice(Lp, T, cb, W, tuple(skeleton.names), None, int(smoothing),
                    int(max_influences))
+
+
+def lattice_from_file(
+    path: str | os.PathLike,
+    skeleton: Skeleton,
+    *,
+    cell_bones: str = "auto",
+    **options: Any,
+) -> Lattice:
+    """A lattice from a tetrahedral mesh file: TetGen ``.node``/``.ele`` (or their stem), or
+    any volume mesh meshio reads (optional). ``cell_bones="attribute"`` takes each cell's bone
+    from the file's region attribute (TetGen) or ``bone`` cell data; other values and
+    ``options`` are as in :func:`lattice_from_tetrahedra`."""
+    from vdanim.io.tetgen import read_tetrahedra
+
+    nodes, tets, attrs = read_tetrahedra(path)
+    if cell_bones == "attribute":
+        if attrs is None:
+            raise AssetError(f"{path} has no per-cell attribute to take the bones from; "
+                             "use cell_bones='auto'")
+        if not np.all(attrs == np.round(attrs)):
+            raise AssetError(f"{path}: cell attributes must be joint numbers (integers)")
+        return lattice_from_tetrahedra(nodes, tets, skeleton, cell_bones=attrs.astype(np.int64),
+                                       **options)
+    return lattice_from_tetrahedra(nodes, tets, skeleton, cell_bones=cell_bones, **options)
 
 
 def cell_weights(

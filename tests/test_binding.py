@@ -1,0 +1,130 @@
+"""Binding: O(1) Kuhn-grid location, general location, the sparse B, outside points."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from lattice_helpers import make_arm
+from vdanim.binding import (
+    OutsideLatticeError,
+    TetLocator,
+    barycentric,
+    bind,
+    locate,
+    locate_grid,
+)
+from vdanim.errors import DegenerateInputError
+from vdanim.lattice import build_lattice
+
+
+@pytest.fixture(scope="module")
+def arm():
+    return make_arm()
+
+
+@pytest.fixture(scope="module")
+def lat(arm):
+    return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
+                         skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
+                         resolution=12)
+
+
+def inside_points(lat, n, seed=0):
+    """Random points inside random cells (uniform barycentric)."""
+    rng = np.random.default_rng(seed)
+    cells = rng.integers(0, lat.n_cells, n)
+    b = rng.dirichlet(np.ones(4), n)
+    return np.einsum("nk,nkd->nd", b, lat.vertices[lat.tets[cells]]), cells, b
+
+
+def test_barycentric_of_a_known_tetrahedron():
+    C = np.array([[[0, 0, 0], [2, 0, 0], [0, 2, 0], [0, 0, 2]]], float)
+    b = barycentric(np.array([[0.5, 0.5, 0.5]]), C)
+    np.testing.assert_allclose(b, [[0.25, 0.25, 0.25, 0.25]])
+    with pytest.raises(DegenerateInputError):
+        barycentric(np.zeros((1, 3)), np.zeros((1, 4, 3)))
+
+
+def test_grid_location_finds_the_cell_and_coordinates(lat):
+    p, cells, b = inside_points(lat, 2000)
+    c, bb, found = locate_grid(lat.grid, p)
+    assert found.all()
+    np.testing.assert_array_equal(c, cells)
+    np.testing.assert_allclose(bb, b, atol=1e-12)
+
+
+def test_general_location_agrees_with_the_grid(lat):
+    p, _, _ = inside_points(lat, 2000, seed=1)
+    c1, b1, o1 = locate(lat.vertices, lat.tets, p, grid=lat.grid)
+    c2, b2, o2 = locate(lat.vertices, lat.tets, p)
+    assert not o1.any() and not o2.any()
+    for c, b in ((c1, b1), (c2, b2)):
+        assert np.all(b >= 0)
+        np.testing.assert_allclose(b.sum(1), 1.0)
+        np.testing.assert_allclose(np.einsum("nk,nkd->nd", b, lat.vertices[lat.tets[c]]), p,
+                                   atol=1e-12)
+
+
+def test_points_on_lattice_vertices_and_faces_are_found(lat):
+    interior = np.flatnonzero(np.bincount(lat.tets.ravel()) == 24)  # vertices inside the grid
+    p = lat.vertices[interior[:50]]
+    mid = 0.5 * (lat.vertices[lat.tets[:50, 0]] + lat.vertices[lat.tets[:50, 1]])
+    for pts in (p, mid):
+        c, b, out = locate(lat.vertices, lat.tets, pts, grid=lat.grid)
+        assert not out.any()
+        np.testing.assert_allclose(np.einsum("nk,nkd->nd", b, lat.vertices[lat.tets[c]]), pts,
+                                   atol=1e-12)
+
+
+def test_binding_matrix(arm, lat):
+    b = lat.bind(arm.vertices)
+    B = b.matrix
+    assert sp.issparse(B) and B.shape == (arm.vertices.shape[0], lat.n_vertices)
+    assert np.diff(B.indptr).max() <= 4
+    np.testing.assert_allclose(np.asarray(B.sum(axis=1)).ravel(), 1.0)
+    np.testing.assert_allclose(B @ lat.vertices, arm.vertices, atol=1e-12)
+    assert lat.bind(arm.vertices) is b                             # cached on the lattice
+    np.testing.assert_allclose(b.rows([3, 5]).toarray(), B[[3, 5]].toarray())
+
+
+def test_outside_points_are_counted_and_located(arm, lat):
+    far = np.array([[5.0, 0.0, 0.0], [0.3, 2.0, 0.0], [0.1, 0.0, -3.0]])
+    pts = np.concatenate([arm.vertices[:10], far])
+    with pytest.raises(OutsideLatticeError, match="3 of 13 points") as info:
+        bind(lat, pts)
+    np.testing.assert_array_equal(info.value.indices, [10, 11, 12])
+    np.testing.assert_allclose(info.value.positions, far)
+    assert isinstance(info.value, ValueError)
+
+
+def test_clamping_snaps_outside_points_to_the_nearest_cell(arm, lat):
+    top = arm.vertices[:, 1].argmax()
+    just_out = arm.vertices[top] + [0.0, 0.2, 0.0]                 # above the lattice
+    b = bind(lat, np.stack([arm.vertices[0], just_out]), clamp=True)
+    assert b.clamped.tolist() == [False, True]
+    assert np.all(b.bary >= 0)
+    np.testing.assert_allclose(b.bary.sum(1), 1.0)
+    q = b.apply(lat.vertices)[1]
+    top_of_lattice = lat.vertices[:, 1].max()
+    assert q[1] == pytest.approx(top_of_lattice, abs=1e-9)          # snapped onto the boundary
+    assert np.linalg.norm(q[[0, 2]] - just_out[[0, 2]]) < lat.cell_size
+
+
+def test_general_locator_on_a_refined_lattice(arm, lat):
+    fine = lat.refined((np.array([0.3, 0.0, 0.0]), 0.06), rounds=2)
+    loc = TetLocator(fine.vertices, fine.tets)
+    p, _, _ = inside_points(fine, 3000, seed=4)
+    c, b, out = loc.locate(p)
+    assert not out.any()
+    np.testing.assert_allclose(np.einsum("nk,nkd->nd", b, fine.vertices[fine.tets[c]]), p,
+                               atol=1e-12)
+    _, _, out = loc.locate(np.array([[9.0, 9.0, 9.0]]))
+    assert out.all()
+
+
+def test_binding_a_larger_mesh(lat):
+    p, _, _ = inside_points(lat, 200_000, seed=5)
+    b = lat.bind(p)
+    np.testing.assert_allclose(b.apply(lat.vertices), p, atol=1e-12)
