@@ -253,11 +253,16 @@ class ViewSphere:
     models: sequence of K objects with a ``viewpoint`` (3,) (e.g. :class:`ViewDependentModel`),
     K ≥ 1. sharpness: α > 0 of Rademacher's exponential sharpening (1 = the paper's blend,
     ``np.inf`` = nearest key by barycentric weight). min_separation_deg: closer key viewpoints
-    are an error. base: the model given to directions no key covers (see the module docstring);
-    mesh blending uses its ``vertices``; it defaults to the first model's rest (undeformed) mesh
-    when the models provide one.
+    are an error. character: the :class:`~vdanim.character.Character` the models deform
+    (needed by :meth:`deform`, not by the weights). base: the undeformed :class:`Pose` that
+    directions no key covers blend toward (see the module docstring; default the rest pose),
+    posed without offsets. dtype: float64 or float32 for the blended meshes (float32 halves
+    the bytes a frame moves).
 
-    The triangulation is built once here; :meth:`weights` and :meth:`deform` are per-frame.
+    Models for :meth:`deform` need ``pose`` (a :class:`Pose`) and ``deformation`` (a
+    :class:`~vdanim.deform.KeyDeformation`, or None for the posed mesh alone), as
+    :class:`vdanim.vdd.ViewDependentModel` has. The triangulation is built here and the key
+    meshes / rig on the first :meth:`deform`; each call after that only blends.
     """
 
     def __init__(
@@ -266,7 +271,9 @@ class ViewSphere:
         sharpness: float = 1.0,
         *,
         min_separation_deg: float = MIN_SEPARATION_DEG,
+        character: Any = None,
         base: Any = None,
+        dtype: Any = np.float64,
     ) -> None:
         models = list(models)
         if not models:
@@ -279,7 +286,11 @@ class ViewSphere:
                 "ViewSphere.from_viewpoints(dirs)"
             ) from None
         self.models = models
+        self.character = character
         self.base = base
+        self.dtype = np.dtype(dtype)
+        if self.dtype not in (np.float32, np.float64):
+            raise InputError(f"dtype must be float32 or float64, got {self.dtype}")
         self.sharpness = _check_sharpness(sharpness)
         self.viewpoints = _unit_rows("viewpoints", vps)
         self.n_keys = self.viewpoints.shape[0]
@@ -293,6 +304,8 @@ class ViewSphere:
             self.kind = "single" if self.n_keys == 1 else "pair"
             if self.n_keys == 2:
                 _check_separation(self.viewpoints, 2, min_separation_deg)
+        self._vertex: Any = None
+        self._layered: Any = None
 
     @classmethod
     def from_viewpoints(
@@ -354,6 +367,88 @@ class ViewSphere:
     def weight_matrix(self, directions: np.ndarray) -> np.ndarray:
         """(N, K) dense key weights for directions (N, 3); the rest of each row is the base's."""
         return self.weights_batch(directions).dense(self.n_keys)
+
+
+    # -- meshes ----------------------------------------------------------------------------
+    def _rig(self) -> Any:
+        from vdanim.blending import LatticeRig
+
+        if self.character is None:
+            raise InputError("ViewSphere.deform needs the character: ViewSphere(models, "
+                             "character=ch)")
+        rig = getattr(self, "_rig_cache", None)
+        if rig is None:
+            blends = {m.deformation.blend for m in self.models
+                      if getattr(m, "deformation", None) is not None}
+            if len(blends) > 1:
+                raise InputError("the key deformations mix lattice blends "
+                                 f"{sorted(blends)}; make them with one blend")
+            rig = LatticeRig(self.character, blend=blends.pop() if blends else "linear",
+                             dtype=self.dtype)
+            self._rig_cache = rig
+        return rig
+
+    def vertex_blender(self) -> Any:
+        """The precomputed key meshes of the "vertex" mode (:class:`vdanim.blending.KeyMeshes`),
+        built on first use: each model's deformed mesh at its key pose, and the base mesh."""
+        if self._vertex is None:
+            from vdanim.blending import KeyMeshes
+
+            rig = self._rig()
+            meshes = [rig.mesh(_model_pose(m), _model_keys(m)) for m in self.models]
+            self._vertex = KeyMeshes(np.stack(meshes), rig.mesh(self._base_pose()),
+                                     dtype=self.dtype)
+        return self._vertex
+
+    def layered_blender(self) -> Any:
+        """The precomputed key poses and offsets of the "layered" mode
+        (:class:`vdanim.blending.KeyLayers`), built on first use."""
+        if self._layered is None:
+            from vdanim.blending import KeyLayers
+
+            self._layered = KeyLayers(self._rig(), [_model_pose(m) for m in self.models],
+                                      [getattr(m, "deformation", None) for m in self.models],
+                                      self._base_pose())
+        return self._layered
+
+    def _base_pose(self) -> Any:
+        from vdanim.pose import Pose
+
+        if self.base is not None:
+            return self.base
+        return Pose.rest(self.character.skeleton)
+
+    def deform(self, direction: np.ndarray, mode: str = "vertex",
+               out: np.ndarray | None = None) -> np.ndarray:
+        """The blended mesh (V, 3) for a view direction (3,).
+
+        mode: "vertex" — paper Eq. 5, each vertex the weighted sum of the key deformed meshes
+        (and the base mesh for its weight); "layered" — the key poses blended as rotations
+        (quaternions, :func:`vdanim.rotations.quat_blend`), the skeleton-relative lattice
+        offsets blended linearly, then the mesh posed and deformed through the lattice, which
+        keeps limbs from shrinking when key poses differ a lot. out: optional preallocated
+        (V, 3) array of the sphere's dtype (C-contiguous), filled and returned.
+        """
+        idx, w = self.weights(direction)
+        rest = max(0.0, 1.0 - float(w.sum()))
+        if mode == "vertex":
+            return self.vertex_blender().blend(idx, w, rest, out=out)
+        if mode == "layered":
+            return self.layered_blender().mesh(idx, w, rest, out=out)
+        raise InputError(f"unknown blend mode {mode!r}; use 'vertex' or 'layered'")
+
+
+def _model_pose(m: Any) -> Any:
+    try:
+        return m.pose
+    except AttributeError:
+        raise InputError("ViewSphere.deform needs models with a .pose (ViewDependentModel); "
+                         "a sphere from bare viewpoints has only weights") from None
+
+
+def _model_keys(m: Any) -> list[tuple[float, Any]]:
+    d = getattr(m, "deformation", None)
+    return [] if d is None else [(1.0, d)]
 
 
 def _locate(inverse: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
