@@ -1,0 +1,100 @@
+"""The OpenGL context: one offscreen EGL context per process, created on first use.
+
+EGL needs no display server. On a machine without a GPU, Mesa's llvmpipe rasterises on the
+CPU; where a GPU and its EGL driver are installed, EGL's default device is the GPU. Set
+``GLCONTEXT_DEVICE_INDEX`` (read by moderngl's ``glcontext``) to choose another EGL device.
+
+When the Python package or the system libraries are missing, :func:`gl_context` raises
+:class:`RenderBackendError` with the command that fixes it, never a traceback from inside the
+driver.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from vdanim.errors import VdanimError
+
+__all__ = ["RenderBackendError", "APT_PACKAGES", "gl_context", "programs"]
+
+#: Debian/Ubuntu packages that provide EGL and Mesa's drivers (llvmpipe on CPU).
+APT_PACKAGES = ("libegl1", "libegl-mesa0", "libgl1-mesa-dri", "libgl1")
+
+_INSTALL_HINT = (
+    "install the system libraries with `sudo apt-get install " + " ".join(APT_PACKAGES) + "` "
+    "(or run scripts/install-system-deps.sh from the repository)"
+)
+
+
+class RenderBackendError(VdanimError, RuntimeError):
+    """OpenGL cannot be used here: a Python package or a system library is missing.
+
+    The message says what to install.
+    """
+
+
+_context: Any = None
+_programs: dict[str, Any] = {}
+
+
+def gl_context() -> Any:
+    """Return the process's shared ``moderngl.Context`` (EGL, OpenGL ≥ 3.3 core), creating it.
+
+    Not thread-safe: render from one thread.
+    """
+    global _context
+    if _context is not None:
+        return _context
+    try:
+        import moderngl
+    except ImportError as exc:
+        raise RenderBackendError(
+            f"the renderer needs the Python package moderngl ({exc}); "
+            "install it with `pip install moderngl`"
+        ) from None
+    try:
+        ctx = moderngl.create_standalone_context(backend="egl", require=330)
+    except Exception as exc:  # glcontext raises bare Exceptions for missing libraries
+        raise RenderBackendError(
+            f"could not create an offscreen OpenGL 3.3 context through EGL ({exc}); "
+            + _INSTALL_HINT
+        ) from None
+    _context = ctx
+    return ctx
+
+
+def programs() -> dict[str, Any]:
+    """The compiled shader programs, by name, compiled once per process.
+
+    ``mesh``, ``background``, ``lines``, ``dots``, and ``composite:OI`` for O (outline) and
+    I (background image) in {0, 1}.
+    """
+    if _programs:
+        return _programs
+    from vdanim.render import shaders as s
+
+    ctx = gl_context()
+    _programs["mesh"] = ctx.program(vertex_shader=s.MESH_VS, fragment_shader=s.MESH_FS)
+    for outline in (False, True):
+        for image in (False, True):
+            header = "#version 330\n#extension GL_ARB_texture_gather : enable\n"
+            header += "#define OUTLINE\n" if outline else ""
+            header += "#define BACKGROUND_IMAGE\n" if image else ""
+            _programs[f"composite:{int(outline)}{int(image)}"] = ctx.program(
+                vertex_shader=s.FULLSCREEN_VS, fragment_shader=header + s.COMPOSITE_FS
+            )
+    _programs["background"] = ctx.program(
+        vertex_shader=s.FULLSCREEN_VS, fragment_shader=s.BACKGROUND_FS
+    )
+    _programs["lines"] = ctx.program(
+        vertex_shader=s.OVERLAY_VS, geometry_shader=s.LINES_GS, fragment_shader=s.LINES_FS
+    )
+    _programs["dots"] = ctx.program(
+        vertex_shader=s.OVERLAY_VS, geometry_shader=s.DOTS_GS, fragment_shader=s.DOTS_FS
+    )
+    return _programs
+
+
+def renderer_name() -> str:
+    """The OpenGL renderer string, e.g. ``'llvmpipe (LLVM 15.0.6, 256 bits)'``."""
+    return str(gl_context().info["GL_RENDERER"])

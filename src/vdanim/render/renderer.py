@@ -1,0 +1,511 @@
+"""Offscreen frames of a mesh ``V (V, 3)``, ``F (F, 3)`` seen through a camera ``P (3, 4)``.
+
+:class:`Renderer` owns the GPU buffers and framebuffers for one frame size and reuses them
+across frames: per frame it recomputes normals (:mod:`vdanim.render.normals`), uploads the
+vertex buffer, draws the geometry pass, the composite/outline pass and the overlays, and reads
+the frame back as an ``(H, W, 3)`` uint8 array in numpy row order (row 0 = top).
+
+Looks (``style``):
+
+- ``"toon"``: cel shading in three tone bands (shadow, mid, lit) plus a small specular band,
+  with dark silhouette, inner-contour and crease outlines of ``outline_px`` pixels.
+- ``"plain"``: smooth Lambert + hemisphere + Blinn shading, no outlines (silhouette softened).
+
+The key light sits above-left of the camera, toward the viewer, so the lighting reads the same
+from every viewpoint. Overlays (always in front): the skeleton (bones as lines, joints as
+dots), the lattice (edges), and a background image — the sketch, with the model semi-
+transparent (``overlay_alpha``) or outline-only (``overlay_alpha=0``) over it.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from vdanim.errors import InputError, as_points
+from vdanim.render.camera_gl import GLCamera, camera_matrix, gl_camera
+from vdanim.render.gl import gl_context, programs, renderer_name
+from vdanim.render.normals import vertex_face_matrix, vertex_normals
+
+__all__ = ["Renderer", "STYLES", "PALETTE"]
+
+STYLES = ("toon", "plain")
+
+#: Default colours, linear 0–1 RGB(A).
+PALETTE: dict[str, tuple[float, ...]] = {
+    "model": (0.96, 0.68, 0.47),         # warm apricot
+    "shadow_tint": (0.60, 0.50, 0.68),   # cool violet shadows (multiplies the model colour)
+    "outline": (0.10, 0.08, 0.11),
+    "background": (0.95, 0.94, 0.91),    # warm paper
+    "bone": (0.12, 0.40, 0.82, 0.95),
+    "joint_fill": (1.0, 1.0, 1.0, 1.0),
+    "joint_edge": (0.12, 0.40, 0.82, 1.0),
+    "lattice": (0.10, 0.58, 0.40, 0.75),
+}
+
+#: overlay sizes, pixels
+BONE_HALFWIDTH = 1.25
+JOINT_RADIUS = 4.0
+JOINT_BORDER = 1.5
+LATTICE_HALFWIDTH = 0.6
+#: inner contour when the depth jumps by more than this fraction of the mesh's diagonal
+DEPTH_JUMP_FRACTION = 0.02
+#: model opacity over a background image when ``overlay_alpha`` is not given
+DEFAULT_OVERLAY_ALPHA = 0.55
+
+
+def _rgb(name: str, value: object, n: int | None = None) -> np.ndarray:
+    """A colour (3,) or per-vertex colours (n, 3), floats in [0, 1] (uint8 is scaled by 1/255)."""
+    arr = np.asarray(value)
+    scale = 1.0 / 255.0 if arr.dtype == np.uint8 else 1.0
+    if arr.ndim == 1:
+        out = as_points(name, arr, (3,)) * scale
+    else:
+        out = as_points(name, arr, (n, 3)) * scale
+    if out.min() < 0.0 or out.max() > 1.0:
+        raise InputError(f"{name} must be RGB in [0, 1] (or uint8 0–255); got values outside")
+    return out
+
+
+def _background_image(value: np.ndarray) -> np.ndarray:
+    """An (H, W, 3) uint8 contiguous image from (H, W), (H, W, 3) or (H, W, 4) uint8/float."""
+    img = np.asarray(value)
+    if img.ndim == 2:
+        img = img[:, :, None].repeat(3, axis=2)
+    if img.ndim != 3 or img.shape[2] not in (3, 4) or min(img.shape[:2]) < 1:
+        raise InputError(
+            "background must be an RGB colour (3,) or an image (H, W), (H, W, 3) or (H, W, 4); "
+            f"got shape {img.shape}"
+        )
+    if img.dtype != np.uint8:
+        f = np.asarray(img, dtype=np.float64)
+        if not np.all(np.isfinite(f)) or f.min() < 0.0 or f.max() > 1.0:
+            raise InputError("a float background image must hold values in [0, 1]")
+        img = np.round(f * 255.0).astype(np.uint8)
+    if img.shape[2] == 4:  # over white paper
+        a = img[:, :, 3:4].astype(np.float32) / 255.0
+        img = np.round(img[:, :, :3] * a + 255.0 * (1.0 - a)).astype(np.uint8)
+    return np.ascontiguousarray(img)
+
+
+def _skeleton_arrays(skeleton: object) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        positions, parents = skeleton  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise InputError("skeleton must be a pair (positions (J, 3), parents (J,))") from None
+    X = as_points("skeleton positions", positions, (None, 3))
+    par = np.asarray(parents)
+    if par.shape != (X.shape[0],) or par.dtype.kind not in "iu":
+        raise InputError(
+            f"skeleton parents must be ints of shape ({X.shape[0]},), got {par.dtype} {par.shape}"
+        )
+    if par.size and (par.min() < -1 or par.max() >= X.shape[0]):
+        raise InputError("skeleton parents must be −1 (root) or a joint index")
+    child = np.nonzero(par >= 0)[0]
+    return X, np.stack([par[child], child], axis=1).astype(np.int64)
+
+
+def _lattice_arrays(lattice: object) -> tuple[np.ndarray, np.ndarray]:
+    try:
+        points, edges = lattice  # type: ignore[misc]
+    except (TypeError, ValueError):
+        raise InputError("lattice must be a pair (points (L, 3), edges (E, 2))") from None
+    X = as_points("lattice points", points, (None, 3))
+    E = np.asarray(edges)
+    if E.ndim != 2 or E.shape[1] != 2 or (E.size and E.dtype.kind not in "iu"):
+        raise InputError(f"lattice edges must be ints of shape (E, 2), got {E.dtype} {E.shape}")
+    if E.size and (E.min() < 0 or E.max() >= X.shape[0]):
+        raise InputError(f"lattice edges must index the {X.shape[0]} lattice points")
+    return X, E.astype(np.int64).reshape(-1, 2)
+
+
+class Renderer:
+    """Renders frames of ``width × height`` pixels; reuse one instance for a whole animation.
+
+    ``outline_px``: total width of toon outlines, pixels (default 2). The GL context is shared
+    by every renderer in the process (:func:`vdanim.render.gl.gl_context`); raises
+    :class:`vdanim.render.gl.RenderBackendError` when OpenGL is unavailable. Call
+    :meth:`close` (or use ``with``) to free the GPU memory.
+    """
+
+    def __init__(self, width: int = 1280, height: int = 720, *, outline_px: float = 2.0):
+        if int(width) != width or int(height) != height or width < 1 or height < 1:
+            raise InputError(f"frame size must be positive integers, got {width}×{height}")
+        if not 0.0 <= outline_px <= 2.0:
+            raise InputError(f"outline_px must be in [0, 2] pixels, got {outline_px}")
+        self.width, self.height = int(width), int(height)
+        self.outline_px = float(outline_px)
+        ctx = gl_context()
+        limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
+        if max(self.width, self.height) > limit:
+            raise InputError(f"frame size {width}×{height} exceeds this GPU's limit of {limit}")
+        self._ctx = ctx
+        self._prog = programs()
+        size = (self.width, self.height)
+        self._col = ctx.texture(size, 4)
+        self._depth = ctx.depth_texture(size)
+        self._depth.compare_func = ""  # sample raw depth values, no shadow comparison
+        self._geom_fbo = ctx.framebuffer([self._col], self._depth)
+        self._out = ctx.renderbuffer(size, 4)
+        self._out_fbo = ctx.framebuffer([self._out])
+        self._col.filter = (ctx.LINEAR, ctx.LINEAR)
+        self._depth.filter = (ctx.NEAREST, ctx.NEAREST)
+        for tex in (self._col, self._depth):
+            tex.repeat_x = tex.repeat_y = False
+        self._bg_tex: Any = None
+        self._background_vao = ctx.vertex_array(self._prog["background"], [])
+        self._fullscreen = {
+            name: ctx.vertex_array(prog, [])
+            for name, prog in self._prog.items() if name.startswith("composite:")
+        }
+        # mesh buffers, grown on demand
+        self._vbo = ctx.buffer(reserve=24)
+        self._cbo = ctx.buffer(reserve=12)
+        self._ibo = ctx.buffer(reserve=12)
+        self._mesh_vao = ctx.vertex_array(
+            self._prog["mesh"],
+            [(self._vbo, "3f 3f", "in_pos", "in_nrm"), (self._cbo, "3f", "in_col")],
+            self._ibo,
+        )
+        self._faces: np.ndarray | None = None
+        self._incidence: Any = None
+        self._colors: np.ndarray | None = None
+        # overlay buffers
+        self._ovbo = ctx.buffer(reserve=12)
+        self._oibo = ctx.buffer(reserve=8)
+        self._line_vao = ctx.vertex_array(
+            self._prog["lines"], [(self._ovbo, "3f", "in_pos")], self._oibo
+        )
+        self._dot_vao = ctx.vertex_array(self._prog["dots"], [(self._ovbo, "3f", "in_pos")])
+        self.last_camera: GLCamera | None = None
+
+    # ------------------------------------------------------------------ public API
+
+    @property
+    def info(self) -> str:
+        """The OpenGL renderer in use (``llvmpipe …`` on CPU, the GPU's name otherwise)."""
+        return renderer_name()
+
+    def render(
+        self,
+        vertices: object,
+        faces: object,
+        camera: object,
+        *,
+        style: str = "toon",
+        color: object = None,
+        background: object = None,
+        overlay_alpha: float | None = None,
+        skeleton: object = None,
+        lattice: object = None,
+        outline: bool | None = None,
+        image_size: tuple[int, int] | None = None,
+        near: float | None = None,
+        far: float | None = None,
+    ) -> np.ndarray:
+        """Render one frame; returns an (H, W, 3) uint8 image, row 0 at the top.
+
+        ``vertices``: (V, 3) world positions, metres. ``faces``: (F, 3) int (F may be 0).
+        ``camera``: a ``Camera`` (anything with ``.P``) or a (3, 4) matrix, homogeneous world →
+        homogeneous pixels of an image of ``image_size`` (w, h) pixels; that image is what the
+        frame shows, scaled to the renderer's size. ``image_size`` defaults to the background
+        image's size when one is given, else to the renderer's (width, height); its aspect
+        ratio must match the renderer's.
+        ``style``: ``"toon"`` or ``"plain"``. ``color``: RGB (3,) or per-vertex (V, 3) in
+        [0, 1]; default :data:`PALETTE` ``["model"]``. ``background``: None (paper colour), an
+        RGB colour (3,), or an image (h, w[, 3|4]) uint8 or float in [0, 1] — the sketch.
+        ``overlay_alpha``: opacity of the model's fill, 0 (outline only) – 1 (opaque); default 1,
+        or 0.55 over a background image. ``skeleton``: (positions (J, 3), parents (J,)) drawn as
+        joints and bones. ``lattice``: (points (L, 3), edges (E, 2)) drawn as edges.
+        ``outline``: draw outlines (default: True for toon, False for plain).
+        ``near``/``far``: depth range override (see :func:`vdanim.render.camera_gl.depth_range`).
+        """
+        if style not in STYLES:
+            raise InputError(f"style must be one of {STYLES}, got {style!r}")
+        V = as_points("vertices", vertices, (None, 3))
+        F = self._check_faces(faces, V.shape[0])
+        P = camera_matrix(camera)
+        col = _rgb("color", PALETTE["model"] if color is None else color, V.shape[0])
+        bg_img = None
+        bg_col = np.asarray(PALETTE["background"])
+        if background is not None:
+            b = np.asarray(background)
+            if b.ndim == 1:
+                bg_col = _rgb("background", b)
+            else:
+                bg_img = _background_image(b)
+        if image_size is None:
+            image_size = (
+                (bg_img.shape[1], bg_img.shape[0]) if bg_img is not None
+                else (self.width, self.height)
+            )
+        iw, ih = int(image_size[0]), int(image_size[1])
+        if iw < 1 or ih < 1:
+            raise InputError(f"image_size must be positive, got {image_size}")
+        if abs(iw * self.height - ih * self.width) > 0.01 * iw * self.height:
+            raise InputError(
+                f"image_size {iw}×{ih} has another aspect ratio than the frame "
+                f"{self.width}×{self.height}; the picture would be stretched. Use a renderer "
+                f"of the image's aspect, e.g. Renderer({self.width}, "
+                f"{max(1, round(self.width * ih / iw))})"
+            )
+        if overlay_alpha is None:
+            overlay_alpha = DEFAULT_OVERLAY_ALPHA if bg_img is not None else 1.0
+        if not 0.0 <= float(overlay_alpha) <= 1.0:
+            raise InputError(f"overlay_alpha must be in [0, 1], got {overlay_alpha}")
+        if outline is None:
+            outline = style == "toon"
+        skel = None if skeleton is None else _skeleton_arrays(skeleton)
+        latt = None if lattice is None else _lattice_arrays(lattice)
+
+        drawn = [V] + [a[0] for a in (skel, latt) if a is not None]
+        cam = gl_camera(P, (iw, ih), np.concatenate(drawn, axis=0), near, far)
+        self.last_camera = cam
+
+        self._draw_mesh(V, F, col, cam, style)
+        self._composite(
+            cam, V if F.shape[0] else V[:0], bg_img, bg_col, float(overlay_alpha), bool(outline)
+        )
+        self._draw_overlays(cam, skel, latt)
+        buf = bytearray(self.width * self.height * 3)
+        self._out_fbo.read_into(buf, components=3)
+        return np.frombuffer(buf, dtype=np.uint8).reshape(self.height, self.width, 3)
+
+    def close(self) -> None:
+        """Free this renderer's GPU objects (the shared context stays)."""
+        for obj in (
+            self._mesh_vao, self._line_vao, self._dot_vao, *self._fullscreen.values(),
+            self._background_vao, self._vbo,
+            self._cbo, self._ibo, self._ovbo, self._oibo, self._geom_fbo, self._out_fbo,
+            self._col, self._depth, self._out, self._bg_tex,
+        ):
+            if obj is not None:
+                obj.release()
+        self._bg_tex = None
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ passes
+
+    def _check_faces(self, faces: object, n_vertices: int) -> np.ndarray:
+        F = np.asarray(faces)
+        if F.ndim != 2 or F.shape[1] != 3 or (F.size and F.dtype.kind not in "iu"):
+            raise InputError(f"faces must be ints of shape (F, 3), got {F.dtype} {F.shape}")
+        cached = self._faces
+        if (
+            cached is not None and cached.shape == F.shape and self._incidence is not None
+            and self._incidence.shape[0] == n_vertices and np.array_equal(cached, F)
+        ):
+            return cached
+        if F.size and (F.min() < 0 or F.max() >= n_vertices):
+            raise InputError(f"faces must index the {n_vertices} vertices (0 … {n_vertices - 1})")
+        F = np.ascontiguousarray(F, dtype=np.int32)
+        self._faces = F
+        self._incidence = vertex_face_matrix(F, n_vertices)
+        _write(self._ibo, F)
+        self._colors = None
+        return F
+
+    def _draw_mesh(
+        self, V: np.ndarray, F: np.ndarray, col: np.ndarray, cam: GLCamera, style: str
+    ) -> None:
+        ctx = self._ctx
+        self._geom_fbo.use()
+        self._geom_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        if F.shape[0] == 0:
+            return
+        nrm = vertex_normals(V, F, self._incidence)
+        vb = np.empty((V.shape[0], 6), dtype=np.float32)
+        vb[:, :3] = V
+        vb[:, 3:] = nrm
+        _write(self._vbo, vb)
+        col32 = np.broadcast_to(col.astype(np.float32), (V.shape[0], 3))
+        if self._colors is None or self._colors.shape != col32.shape or not np.array_equal(
+            self._colors, col32
+        ):
+            _write(self._cbo, np.ascontiguousarray(col32))
+            self._colors = col32.copy()
+        prog = self._prog["mesh"]
+        prog["u_clip"].write(cam.clip.T.astype("f4").tobytes())
+        prog["u_eye"].value = tuple(cam.eye)
+        prog["u_toon"].value = 1 if style == "toon" else 0
+        prog["u_light"].value = tuple(_key_light(cam))
+        prog["u_shadow_tint"].value = PALETTE["shadow_tint"]
+        ctx.enable_only(ctx.DEPTH_TEST)
+        self._mesh_vao.render(vertices=F.size)
+
+    def _composite(
+        self,
+        cam: GLCamera,
+        V: np.ndarray,
+        bg_img: np.ndarray | None,
+        bg_col: np.ndarray,
+        fill_alpha: float,
+        outline: bool,
+    ) -> None:
+        ctx = self._ctx
+        hw = 0.5 * self.outline_px
+        outline = outline and hw > 0.0
+        name = f"composite:{int(outline)}{int(bg_img is not None)}"
+        prog = self._prog[name]
+        self._out_fbo.use()
+        ctx.enable_only(0)
+        ctx.scissor = None
+        if bg_img is not None:
+            h, w = bg_img.shape[:2]
+            if self._bg_tex is None or self._bg_tex.size != (w, h):
+                if self._bg_tex is not None:
+                    self._bg_tex.release()
+                self._bg_tex = ctx.texture((w, h), 3)
+                self._bg_tex.filter = (ctx.LINEAR, ctx.LINEAR)
+                self._bg_tex.repeat_x = self._bg_tex.repeat_y = False
+            self._bg_tex.write(bg_img.tobytes())
+            self._bg_tex.use(2)
+            bgp = self._prog["background"]
+            bgp["u_bg"].value = 2
+            bgp["u_viewport"].value = (float(self.width), float(self.height))
+            self._background_vao.render(vertices=3)
+        else:
+            self._out_fbo.clear(*(float(c) for c in bg_col), 1.0)
+        # the outline pass costs ~10 ns a pixel on llvmpipe: run it only where the model is
+        rect = self._screen_rect(cam, V)
+        if rect is None:
+            return
+        ctx.scissor = rect
+        self._col.use(0)
+        self._depth.use(1)
+        _set(prog, "u_col", 0)
+        _set(prog, "u_z", 1)
+        _set(prog, "u_bg", 2)
+        _set(prog, "u_bg_color", tuple(float(c) for c in bg_col))
+        _set(prog, "u_fill_alpha", fill_alpha)
+        # opacity of a pixel whose differing neighbour is at distance 1 (4-neighbour) or √2:
+        # the coverage of a band of half-width hw centred on an edge that lies about half a
+        # pixel short of that neighbour, i.e. clamp(hw + 1 − distance)
+        _set(prog, "u_outline_weight", (
+            float(np.clip(hw, 0.0, 1.0)), float(np.clip(hw + 1.0 - np.sqrt(2.0), 0.0, 1.0))
+        ))
+        _set(prog, "u_outline_color", PALETTE["outline"])
+        _set(prog, "u_dzdd", tuple(_depth_slope_coefficients(cam)))
+        if V.shape[0]:
+            diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+        else:
+            diag = 1.0
+        _set(prog, "u_depth_jump", DEPTH_JUMP_FRACTION * max(diag, 1e-9))
+        self._fullscreen[name].render(vertices=3)
+        ctx.scissor = None
+
+    def _screen_rect(self, cam: GLCamera, V: np.ndarray) -> tuple[int, int, int, int] | None:
+        """Scissor box (x, y, w, h) in window pixels (y = image row) around the projected
+        vertices, grown by the outline's reach; the whole frame if some vertex is at or behind
+        the plane of a projective camera; None when nothing is drawn."""
+        if V.shape[0] == 0:
+            return None
+        full = (0, 0, self.width, self.height)
+        C = cam.clip[[0, 1, 3]]
+        clip = V @ C[:, :3].T + C[:, 3]
+        w = clip[:, 2]
+        if not np.all(w > 1e-9):
+            return full
+        ndc = clip[:, :2] / w[:, None]
+        size = np.array([self.width, self.height], dtype=np.float64)
+        lo = np.floor((ndc.min(axis=0) + 1.0) * 0.5 * size) - 3
+        hi = np.ceil((ndc.max(axis=0) + 1.0) * 0.5 * size) + 3
+        lo = np.clip(lo, 0, size).astype(int)
+        hi = np.clip(hi, 0, size).astype(int)
+        if np.any(hi <= lo):
+            return None
+        return (int(lo[0]), int(lo[1]), int(hi[0] - lo[0]), int(hi[1] - lo[1]))
+
+    def _draw_overlays(
+        self,
+        cam: GLCamera,
+        skel: tuple[np.ndarray, np.ndarray] | None,
+        latt: tuple[np.ndarray, np.ndarray] | None,
+    ) -> None:
+        if skel is None and latt is None:
+            return
+        ctx = self._ctx
+        pts = [a[0] for a in (latt, skel) if a is not None]
+        X = np.concatenate(pts, axis=0).astype(np.float32)
+        n_latt = 0 if latt is None else latt[0].shape[0]
+        edges = []
+        if latt is not None:
+            edges.append(latt[1])
+        if skel is not None:
+            edges.append(skel[1] + n_latt)
+        E = np.concatenate(edges, axis=0).astype(np.int32)
+        n_latt_edges = 0 if latt is None else latt[1].shape[0]
+        if X.shape[0] == 0:
+            return
+        _write(self._ovbo, X)
+        if E.size:
+            _write(self._oibo, E)
+        ctx.enable_only(ctx.BLEND)
+        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
+        clip = cam.clip.T.astype("f4").tobytes()
+        viewport = (float(self.width), float(self.height))
+        lines = self._prog["lines"]
+        lines["u_clip"].write(clip)
+        lines["u_viewport"].value = viewport
+        if latt is not None and n_latt_edges:
+            lines["u_halfwidth"].value = LATTICE_HALFWIDTH
+            lines["u_color"].value = PALETTE["lattice"]
+            self._line_vao.render(self._ctx.LINES, vertices=2 * n_latt_edges, first=0)
+        if skel is not None:
+            n_bones = skel[1].shape[0]
+            if n_bones:
+                lines["u_halfwidth"].value = BONE_HALFWIDTH
+                lines["u_color"].value = PALETTE["bone"]
+                self._line_vao.render(
+                    self._ctx.LINES, vertices=2 * n_bones, first=2 * n_latt_edges
+                )
+            dots = self._prog["dots"]
+            dots["u_clip"].write(clip)
+            dots["u_viewport"].value = viewport
+            dots["u_radius"].value = JOINT_RADIUS
+            dots["u_border"].value = JOINT_BORDER
+            dots["u_fill"].value = PALETTE["joint_fill"]
+            dots["u_edge"].value = PALETTE["joint_edge"]
+            self._dot_vao.render(self._ctx.POINTS, vertices=skel[0].shape[0], first=n_latt)
+        ctx.enable_only(0)
+
+
+def _write(buffer: Any, array: np.ndarray) -> None:
+    """Write ``array`` into ``buffer``, growing it (same GL name) when it is too small."""
+    data = np.ascontiguousarray(array).tobytes()
+    if len(data) > buffer.size:
+        buffer.orphan(max(len(data), 2 * buffer.size))
+    buffer.write(data)
+
+
+def _set(prog: Any, name: str, value: Any) -> None:
+    """Set a uniform if the program uses it (the GLSL compiler drops unused ones)."""
+    if name in prog:
+        prog[name].value = value
+
+
+def _depth_slope_coefficients(cam: GLCamera) -> np.ndarray:
+    """(κ, α, β) with dz/dd = κ (α z + β)² at window depth z ∈ [0, 1], d the camera depth.
+
+    From the depth row of :func:`~vdanim.render.camera_gl.clip_from_camera`. Projective:
+    ``2z − 1 = A + B/d`` (A = (f + n)/(f − n), B = −2fn/(f − n)), so ``1/d = (2z − 1 − A)/B``
+    and ``dz/dd = −B/(2d²) = −(2z − 1 − A)²/(2B)``. Affine: ``z = (d − n)/(f − n)``.
+    """
+    n, f = cam.near, cam.far
+    if cam.affine:
+        return np.array([1.0 / (f - n), 0.0, 1.0])
+    A = (f + n) / (f - n)
+    B = -2.0 * f * n / (f - n)
+    return np.array([-1.0 / (2.0 * B), 2.0, -(1.0 + A)])
+
+
+def _key_light(cam: GLCamera) -> np.ndarray:
+    """Unit vector toward the key light: above-left of the camera, toward the viewer."""
+    d = -0.45 * cam.right - 0.6 * cam.down - 0.66 * cam.forward
+    return d / np.linalg.norm(d)
