@@ -1,0 +1,122 @@
+"""The VDD pipeline: sketch → camera → pose → deformation, each stage replaceable."""
+
+import numpy as np
+import pytest
+
+from vdanim.camera import Camera
+from vdanim.character import load_character
+from vdanim.deform import KeyDeformation
+from vdanim.errors import InputError
+from vdanim.lattice import character_lattice
+from vdanim.pose import Pose
+from vdanim.vdd import Sketch, ViewDependentModel, build_model, model_from_pose
+
+RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
+         "R_Collar", "Head"]
+
+
+@pytest.fixture(scope="module")
+def ch():
+    return load_character("mannequin")
+
+
+def _scene(ch, eye=(0.8, 0.4, 3.0), noise=0.0, seed=0):
+    root = ch.skeleton.rest_positions[0]
+    cam = Camera.look_at(root + np.asarray(eye), root, focal_px=1200, image_size=(800, 800))
+    x = cam.project(ch.marker_positions(RIGID))
+    x = x + np.random.default_rng(seed).normal(scale=noise, size=x.shape)
+    return cam, dict(zip(RIGID, x, strict=True))
+
+
+def test_camera_stage_recovers_the_key_viewpoint(ch):
+    cam, rigid = _scene(ch)
+    m = build_model(ch, Sketch((800, 800), rigid))
+    root = ch.skeleton.rest_positions[0]
+    np.testing.assert_allclose(m.viewpoint, cam.viewpoint(root), atol=1e-6)
+    assert m.results["camera"].rms < 1e-6
+    assert m.deformation is None  # no point marks: the posed mesh is the key deformation
+    np.testing.assert_array_equal(m.pose.rotations, 0)
+
+
+def test_noisy_marks_give_a_nearby_viewpoint(ch):
+    cam, rigid = _scene(ch, noise=0.5, seed=3)
+    m = build_model(ch, Sketch((800, 800), rigid))
+    ang = np.degrees(np.arccos(np.clip(m.viewpoint @ cam.viewpoint(
+        ch.skeleton.rest_positions[0]), -1, 1)))
+    assert ang < 3.0
+    assert 0.1 < m.results["camera"].rms < 1.0
+
+
+def test_deformation_stage_meets_the_point_marks(ch):
+    cam, rigid = _scene(ch)
+    vi = [200, 6000, 15000]
+    px = cam.project(ch.vertices[vi]) + np.array([[4.0, 0], [0, 5.0], [-3.0, 2.0]])
+    m = build_model(ch, Sketch((800, 800), rigid, point_marks=list(zip(vi, px, strict=True))))
+    assert isinstance(m.deformation, KeyDeformation)
+    assert m.results["deformation"].max_residual < 1e-3
+    mesh = m.mesh(ch)
+    np.testing.assert_allclose(m.camera.project(mesh[vi]), px, atol=1e-3)
+    # skipping the stage on purpose keeps the posed mesh
+    m0 = build_model(ch, Sketch((800, 800), rigid, point_marks=list(zip(vi, px, strict=True))),
+                     deformation=False)
+    assert m0.deformation is None
+
+
+def test_every_stage_can_be_replaced_by_a_hand_corrected_result(ch):
+    cam, rigid = _scene(ch)
+    hand_cam = Camera.look_at(ch.skeleton.rest_positions[0] + [3.0, 0.0, 0.0],
+                              ch.skeleton.rest_positions[0])
+    pose = Pose.rest(ch.skeleton)
+    pose.rotations[ch.skeleton.index("R_Elbow")] = [0.5, 0, 0]
+    key = KeyDeformation.zero(character_lattice(ch))
+    m = build_model(ch, Sketch((800, 800), rigid, {"R_Wrist": (1.0, 2.0)}, [(5, (1.0, 1.0))]),
+                    camera=hand_cam, pose=pose, deformation=key)
+    assert m.camera is hand_cam and m.deformation is key and m.results == {}
+    np.testing.assert_allclose(m.viewpoint, [1.0, 0, 0], atol=1e-12)
+    np.testing.assert_array_equal(m.pose.rotations, pose.rotations)
+
+
+def test_model_from_pose(ch):
+    pose = Pose.rest(ch.skeleton)
+    cam = Camera.look_at(pose.root + [0, 0, 4.0], pose.root)
+    m = model_from_pose(pose, camera=cam)
+    np.testing.assert_allclose(m.viewpoint, [0, 0, 1.0], atol=1e-12)
+    m2 = model_from_pose(pose, [0, 0, 2.0])
+    np.testing.assert_allclose(m2.viewpoint, [0, 0, 1.0])
+    with pytest.raises(InputError, match="viewpoint or a camera"):
+        model_from_pose(pose)
+
+
+def test_sketch_round_trip():
+    s = Sketch((640, 480), {"Pelvis": (1, 2)}, {"L_Wrist": (3.5, 4)}, [(7, (5, 6)),
+                                                                      ("nose", (1, 1))],
+               "affine", image="sketches/a.png")
+    t = Sketch.from_dict(s.to_dict())
+    assert t == s
+    assert t.rigid_marks["Pelvis"] == (1.0, 2.0)
+
+
+@pytest.mark.parametrize(
+    "make, match",
+    [
+        (lambda: Sketch((0, 10)), "positive"),
+        (lambda: Sketch("big"), "width, height"),
+        (lambda: Sketch((10, 10), camera_model="fisheye"), "camera model"),
+        (lambda: Sketch((10, 10), {"Pelvis": (1, 2, 3)}), "shape"),
+        (lambda: Sketch((10, 10), [("Pelvis", (1, 2))]), "map"),
+        (lambda: Sketch((10, 10), point_marks=[5]), "point_marks"),
+        (lambda: Sketch.from_dict({}), "size"),
+        (lambda: ViewDependentModel([0, 0, 0], Pose(np.zeros(3), np.zeros((2, 3)))), "non-zero"),
+        (lambda: ViewDependentModel([0, 0, 1], "pose"), "Pose"),
+    ],
+)
+def test_bad_inputs(make, match):
+    with pytest.raises(InputError, match=match):
+        make()
+
+
+def test_build_model_needs_rigid_marks_or_a_camera(ch):
+    with pytest.raises(InputError, match="rigid marks"):
+        build_model(ch, Sketch((800, 800)))
+    with pytest.raises(InputError, match="Sketch"):
+        build_model(ch, {"size": (1, 1)})
