@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 
 from _common import row, time_call
-from vdanim.camera import MIN_POINTS, MODELS, recover
-from vdanim.camera.synthetic import closeup_camera, distant_camera, random_points
+from vdanim.camera import DOF, MIN_POINTS, MODELS, ml_residual, recover
+from vdanim.camera.synthetic import closeup_camera, distant_camera, make_scene, random_points
 
 IMAGE = (1024, 1024)
 N_MARKS = 12
@@ -124,8 +124,34 @@ def _scaling() -> list[dict]:
     return rows
 
 
+def _accuracy() -> list[dict]:
+    """HZ Result 5.2 and viewpoint error against n, 200 seeded scenes per cell, σ = 1 px.
+    Projective: close-ups; affine: general affine cameras; weak perspective / orthographic:
+    scaled orthographic cameras (each model fitted to data it can explain exactly)."""
+    rows = []
+    for model in MODELS:
+        for n in (8, 12, 25, 50, 100):
+            rng = np.random.default_rng(1000 + n)
+            eps, errs = [], []
+            for _ in range(200):
+                sc = make_scene(rng, n, model, SIGMA)
+                kw = ({"scale": float(np.linalg.norm(sc.camera.P[0, :3]))}
+                      if model == "orthographic" else {})
+                cam = recover(sc.marks, sc.points3d, model, **kw)
+                eps.append(cam.fit.rms_per_coordinate)
+                errs.append(_angle_deg(cam.viewpoint(sc.target), sc.camera.viewpoint(sc.target)))
+            expected = ml_residual(SIGMA, n, DOF[model])
+            pooled = float(np.sqrt(np.mean(np.square(eps))))
+            rows.append(row(f"camera: {model} residual per coordinate, n={n}", pooled, "px",
+                            expected, f"baseline = ML sigma*sqrt(1-d/2n), d={DOF[model]}; "
+                            f"mean per-trial ratio {np.mean(np.array(eps) / expected):.3f}"))
+            rows.append(row(f"camera: {model} viewpoint error, n={n}", float(np.median(errs)),
+                            "deg", note=f"median of 200; 90th pct {np.percentile(errs, 90):.3f}"))
+    return rows
+
+
 def run() -> list[dict]:
-    return _versus_opencv() + _scaling()
+    return _versus_opencv() + _scaling() + _accuracy()
 
 
 if __name__ == "__main__":
