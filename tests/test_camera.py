@@ -385,3 +385,23 @@ def test_no_linalg_error_escapes(model: str) -> None:
             except VdanimError:
                 continue
             assert np.all(np.isfinite(cam.P))
+
+
+# ----------------------------------------------------------------------------- demo
+def test_demo_recovers_the_view_and_rejects_the_misclick(capsys: pytest.CaptureFixture) -> None:
+    import json
+
+    from vdanim.demo import MISCLICK, run_demo
+
+    assert run_demo(json_output=True) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(report["models"]) == set(MODELS)
+    assert report["models"]["projective"]["viewpoint_error_deg"] < 1.0
+    assert report["models"]["projective"]["rms_px"] < 1.5
+    for model in MODELS:  # 4 m away: every model finds the view within a few degrees
+        assert report["models"][model]["viewpoint_error_deg"] < 5.0
+    assert report["misclicked_robust"]["rejected"] == [MISCLICK[0]]
+    assert (report["misclicked_robust"]["viewpoint_error_deg"]
+            < report["misclicked_plain"]["viewpoint_error_deg"])
+    assert run_demo() == 0
+    assert "robust=True" in capsys.readouterr().out

@@ -50,7 +50,8 @@ class CameraFit:
     rms : float, pixels — RMS of ``residuals`` over the inliers, √(mean ‖x̂ᵢ − xᵢ‖²): how far
         a mark typically is from where the camera puts it.
     inliers : (N,) bool — marks the camera was fitted to (all True unless ``robust=True``).
-    iterations : Levenberg–Marquardt iterations (0 for the linear affine Gold Standard).
+    iterations : Levenberg–Marquardt iterations (0 for the linear affine Gold Standard;
+        summed over the starting guesses for weak perspective and orthographic).
     converged : whether the refinement met its tolerance (True for closed-form fits).
     dof : d, the number of camera parameters fitted (11, 8, 6 or 5).
     initial_rms : float, pixels — the inlier RMS of the linear start, before refinement.
