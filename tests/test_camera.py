@@ -349,6 +349,8 @@ def test_robust_needs_spare_marks_and_a_positive_threshold() -> None:
         recover(x[:6], X[:6], robust=True)
     with pytest.raises(InputError, match="threshold"):
         recover(x, X, robust=True, threshold=-1.0)
+    with pytest.raises(InputError, match="pass robust=True"):
+        recover(x, X, threshold=5.0)
 
 
 def test_robust_without_consensus() -> None:

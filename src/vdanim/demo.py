@@ -73,7 +73,6 @@ def run_demo(json_output: bool = False) -> int:
     """Run the demo; print a readable report (or JSON with ``json_output``). Returns 0."""
     names, X, truth, marks, ortho_scale = _example()
     root = X[0]
-    clean = recover(marks, X)  # before the mis-click, for reference
     bad = marks.copy()
     bad[names.index(MISCLICK[0])] += MISCLICK[1]
     results = {}
@@ -94,7 +93,6 @@ def run_demo(json_output: bool = False) -> int:
         "models": results,
         "misclicked_plain": misclicked,
         "misclicked_robust": robust,
-        "clean_rms_px": clean.fit.rms,
     }
     if json_output:
         print(json.dumps(report, indent=2))

@@ -5,14 +5,14 @@ viewpoint, back-projection, Eq. 4) and :mod:`vdanim.camera.decompose` (K, R, t).
 
 Camera models (paper §4.2; Hartley & Zisserman ch. 6):
 
-==================  ===================================  ==========  ====  ================
-model               form of P                            min. marks  dof   3D points
-==================  ===================================  ==========  ====  ================
-``projective``      K [R | t], general 3×4, finite       6           11    not coplanar
-``affine``          [M₂ₓ₃ | t; 0 0 0 1]                  4           8     not coplanar
-``weak_perspective``[s·R₂ | t; 0 0 0 1], R₂ orthonormal  3           6     not collinear
-``orthographic``    [s·R₂ | t; 0 0 0 1], s given         3           5     not collinear
-==================  ===================================  ==========  ====  ================
+======================  =====================================  =====  ===  ==============
+model                   form of P                              marks  dof  3D points
+======================  =====================================  =====  ===  ==============
+``projective``          K [R | t], general 3×4, finite centre  ≥ 6    11   not coplanar
+``affine``              [M₂ₓ₃ | t; 0 0 0 1]                    ≥ 4    8    not coplanar
+``weak_perspective``    [s·R₂ | t; 0 0 0 1], R₂ orthonormal    ≥ 3    6    not collinear
+``orthographic``        [s·R₂ | t; 0 0 0 1], s given           ≥ 3    5    not collinear
+======================  =====================================  =====  ===  ==============
 """
 
 from __future__ import annotations

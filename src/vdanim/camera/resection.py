@@ -101,6 +101,8 @@ def recover(
         )
     _check_duplicates(X)
     _check_spread(X, model)
+    if threshold is not None and not robust:
+        raise InputError("threshold= is the robust inlier threshold; pass robust=True with it")
     solve = partial(_solve, model=model, scale=scale, max_iterations=max_iterations)
     n = len(x)
     try:
