@@ -257,7 +257,8 @@ class ViewSphere:
     (needed by :meth:`deform`, not by the weights). base: the undeformed :class:`Pose` that
     directions no key covers blend toward (see the module docstring; default the rest pose),
     posed without offsets. dtype: float64 or float32 for the blended meshes (float32 halves
-    the bytes a frame moves).
+    the bytes a frame moves). rig: a :class:`vdanim.blending.LatticeRig` to share (else
+    one is built for the character on first use).
 
     Models for :meth:`deform` need ``pose`` (a :class:`Pose`) and ``deformation`` (a
     :class:`~vdanim.deform.KeyDeformation`, or None for the posed mesh alone), as
@@ -274,6 +275,7 @@ class ViewSphere:
         character: Any = None,
         base: Any = None,
         dtype: Any = np.float64,
+        rig: Any = None,
     ) -> None:
         models = list(models)
         if not models:
@@ -306,6 +308,7 @@ class ViewSphere:
                 _check_separation(self.viewpoints, 2, min_separation_deg)
         self._vertex: Any = None
         self._layered: Any = None
+        self._rig_cache = rig
 
     @classmethod
     def from_viewpoints(
@@ -376,7 +379,7 @@ class ViewSphere:
         if self.character is None:
             raise InputError("ViewSphere.deform needs the character: ViewSphere(models, "
                              "character=ch)")
-        rig = getattr(self, "_rig_cache", None)
+        rig = self._rig_cache
         if rig is None:
             blends = {m.deformation.blend for m in self.models
                       if getattr(m, "deformation", None) is not None}

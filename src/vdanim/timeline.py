@@ -1,0 +1,320 @@
+"""The view-dependent animation (VDA) timeline (paper §5): normal (IK) and view-dependent
+segments one after the other, under one camera path, with transitions that do not jump.
+
+Segments cover consecutive time intervals ``[start, end]``; a time on a boundary belongs to
+the later segment (both give the same mesh there).
+
+- :class:`IKSegment` — a :class:`~vdanim.animation.PoseTrack` (per-joint slerp, Shoemake 1985);
+  the mesh is the posed mesh model, which does not respond to the view.
+- :class:`ViewDependentSegment` — *animated view-dependent models* (Rademacher 1999): a view
+  sphere per keyframe ``(time, models)``; at time t the spheres of the two keyframes around t
+  are each evaluated at the current view and the results interpolated in time (held before
+  the first keyframe and after the last). One keyframe is a static view-dependent model.
+
+Transitions (paper §5):
+
+- **IK → view-dependent**: the last IK pose becomes a key deformation of the following
+  segment's first sphere, at the viewpoint of the camera at the boundary (or, given
+  ``entry_sketch``, of the camera recovered from it, which must then agree with the camera
+  path there). At the boundary the view is exactly on that key, so the mesh is the IK pose's.
+  It is also the segment's default *base* pose, which fills directions no key covers.
+- **view-dependent → IK**: the view-dependent result at the boundary becomes the first IK key:
+  its blended pose is keyed at the boundary, and what the pose does not explain (the blended
+  offsets in "layered" mode, the mesh difference in "vertex" mode) fades out linearly until
+  the track's next key (or over ``fade`` seconds).
+
+The view direction of a frame is the camera path's viewpoint (unit vector from its target to
+its eye); aim the path at the character's root. Everything is precomputed when the timeline is
+built (hulls, lattice binding, key meshes); :meth:`Timeline.frame` only blends.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vdanim.animation import PoseKey, PoseTrack
+from vdanim.blending import LatticeRig, blend_vertices
+from vdanim.camera import Camera
+from vdanim.camerapath import CameraPath
+from vdanim.errors import DegenerateInputError, InputError
+from vdanim.pose import Pose, interpolate_poses
+from vdanim.vdd import Sketch, ViewDependentModel, model_from_pose, recover_sketch_camera
+from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere
+
+__all__ = ["IKSegment", "ViewDependentSegment", "Timeline", "Frame", "MODES"]
+
+MODES = ("vertex", "layered")
+#: the camera recovered from an entry sketch must agree with the path this well (radians)
+_VIEW_MATCH = 1e-6
+
+
+@dataclass
+class IKSegment:
+    """Normal animation over [start, end]: the poses of ``track`` (absolute times)."""
+
+    start: float
+    end: float
+    track: PoseTrack
+
+
+@dataclass
+class ViewDependentSegment:
+    """View-dependent animation over [start, end].
+
+    keyframes: [(time, [ViewDependentModel, …]), …] — one view sphere per keyframe of the
+    character's motion (absolute times); a single keyframe is a static view-dependent model.
+    sharpness: Rademacher's α for every sphere. base: the pose that directions no key covers
+    fall back to (default: the previous IK segment's last pose, else the rest pose).
+    entry_sketch: a sketch of the previous IK segment's last pose: its recovered camera gives
+    the transition key's viewpoint.
+    """
+
+    start: float
+    end: float
+    keyframes: Sequence[tuple[float, Sequence[ViewDependentModel]]]
+    sharpness: float = 1.0
+    base: Pose | None = None
+    entry_sketch: Sketch | None = None
+    min_separation_deg: float = MIN_SEPARATION_DEG
+
+
+@dataclass(frozen=True)
+class Frame:
+    """One frame: time (s), camera, vertices (V, 3) (the posed, deformed mesh), the view
+    direction (3,), the index of its segment and that segment's kind ("ik" or
+    "view_dependent")."""
+
+    time: float
+    camera: Camera
+    vertices: np.ndarray = field(repr=False)
+    viewpoint: np.ndarray
+    segment: int
+    kind: str
+
+
+class _IK:
+    def __init__(self, seg: IKSegment) -> None:
+        self.seg = seg
+        self.track = seg.track
+        self.fade_keys: list[tuple[float, Any]] = []   # layered leftovers: (weight, key)
+        self.fade_mesh: np.ndarray | None = None       # vertex leftovers (V, 3)
+        self.fade_end = seg.start
+
+    def fade(self, t: float) -> float:
+        if self.fade_end <= self.seg.start:
+            return 0.0
+        return float(np.clip(1.0 - (t - self.seg.start) / (self.fade_end - self.seg.start),
+                             0.0, 1.0))
+
+
+class _VD:
+    def __init__(self, seg: ViewDependentSegment, spheres: list[ViewSphere],
+                 times: np.ndarray) -> None:
+        self.seg = seg
+        self.spheres = spheres
+        self.times = times
+
+    def around(self, t: float) -> tuple[int, int, float]:
+        n = len(self.times)
+        if n == 1 or t <= self.times[0]:
+            return 0, 0, 0.0
+        if t >= self.times[-1]:
+            return n - 1, n - 1, 0.0
+        i = int(np.searchsorted(self.times, t, side="right") - 1)
+        return i, i + 1, float((t - self.times[i]) / (self.times[i + 1] - self.times[i]))
+
+
+class Timeline:
+    """Segments (consecutive, ≥ 1) under one camera path.
+
+    character: the :class:`~vdanim.character.Character`. camera: a
+    :class:`~vdanim.camerapath.CameraPath`. mode: "vertex" (paper Eq. 5) or "layered" (see
+    :mod:`vdanim.blending`). dtype: float64 or float32 meshes. fade: seconds over which a
+    view-dependent → IK transition's leftover deformation fades (default: until the IK
+    track's next key).
+    """
+
+    def __init__(self, character: Any, segments: Sequence[IKSegment | ViewDependentSegment],
+                 camera: CameraPath, *, mode: str = "vertex", dtype: Any = np.float64,
+                 fade: float | None = None) -> None:
+        if mode not in MODES:
+            raise InputError(f"unknown blend mode {mode!r}; use 'vertex' or 'layered'")
+        segments = list(segments)
+        if not segments:
+            raise InputError("a Timeline needs at least one segment")
+        if not isinstance(camera, CameraPath):
+            raise InputError(f"camera must be a CameraPath, got {type(camera).__name__}")
+        for i, s in enumerate(segments):
+            if not isinstance(s, IKSegment | ViewDependentSegment):
+                raise InputError(f"segment {i} is a {type(s).__name__}, not a segment")
+            if not s.end > s.start:
+                raise InputError(f"segment {i} ends ({s.end}) before it starts ({s.start})")
+            if i and abs(s.start - segments[i - 1].end) > 1e-9:
+                raise InputError(f"segment {i} starts at {s.start} but segment {i - 1} ends at "
+                                 f"{segments[i - 1].end}; segments must be consecutive")
+        self.character = character
+        self.camera = camera
+        self.mode = mode
+        self.dtype = np.dtype(dtype)
+        self.rig = LatticeRig(character, dtype=self.dtype)
+        self.segments = segments
+        self.starts = np.array([s.start for s in segments])
+        self.start, self.end = float(segments[0].start), float(segments[-1].end)
+        self._parts: list[_IK | _VD] = []
+        for i, s in enumerate(segments):
+            prev = self._parts[i - 1] if i else None
+            if isinstance(s, IKSegment):
+                part: _IK | _VD = self._build_ik(s, prev, fade)
+            else:
+                part = self._build_vd(i, s, prev)
+            self._parts.append(part)
+
+    # -- building -----------------------------------------------------------------------------
+    def _build_vd(self, i: int, seg: ViewDependentSegment, prev: _IK | _VD | None) -> _VD:
+        kfs = sorted(((float(t), list(ms)) for t, ms in seg.keyframes), key=lambda k: k[0])
+        if not kfs or any(not ms for _, ms in kfs):
+            raise InputError(f"view-dependent segment {i} needs keyframes with ≥ 1 model each")
+        times = np.array([t for t, _ in kfs])
+        if np.any(np.diff(times) <= 0):
+            raise InputError(f"view-dependent segment {i}: keyframe times must be distinct")
+        base = seg.base
+        if isinstance(prev, _IK) and times[0] < seg.start - 1e-12:
+            raise InputError(
+                f"view-dependent segment {i} follows an IK segment, so its first keyframe "
+                f"(t={times[0]}) must not come before its start ({seg.start}): the last IK "
+                "pose joins the first keyframe's sphere")
+        if isinstance(prev, _IK):
+            last = prev.track.pose(seg.start)
+            path_vp = self.camera.viewpoint(seg.start)
+            vp = path_vp
+            cam = None
+            if seg.entry_sketch is not None:
+                cam = recover_sketch_camera(self.character, seg.entry_sketch)
+                vp = cam.viewpoint(last.root)
+                ang = float(np.arccos(np.clip(vp @ path_vp, -1.0, 1.0)))
+                if ang > _VIEW_MATCH:
+                    raise DegenerateInputError(
+                        f"at t={seg.start} the camera path looks from {np.round(path_vp, 4)} "
+                        f"but the entry sketch's camera from {np.round(vp, 4)} "
+                        f"({np.degrees(ang):.3g}° apart): key the path to the recovered camera "
+                        "(path.with_key(CameraKey.from_camera(t, camera, root)))")
+            kfs[0][1].insert(0, model_from_pose(last, vp, camera=cam))
+            if base is None:
+                base = last
+        spheres = []
+        for t, ms in kfs:
+            try:
+                sph = ViewSphere(ms, seg.sharpness, character=self.character, base=base,
+                                 dtype=self.dtype, rig=self.rig,
+                                 min_separation_deg=seg.min_separation_deg)
+            except DegenerateInputError as exc:
+                extra = (" (key 0 is the previous IK segment's last pose, added as the "
+                         "transition key at the camera's viewpoint)") if isinstance(prev, _IK) \
+                    and t == kfs[0][0] else ""
+                raise DegenerateInputError(
+                    f"view-dependent segment {i}, keyframe t={t}: {exc}{extra}") from None
+            if self.mode == "vertex":
+                sph.vertex_blender()
+            else:
+                sph.layered_blender()
+            spheres.append(sph)
+        return _VD(seg, spheres, times)
+
+    def _build_ik(self, seg: IKSegment, prev: _IK | _VD | None, fade: float | None) -> _IK:
+        part = _IK(seg)
+        if isinstance(prev, _VD):
+            T = seg.start
+            d = self.camera.viewpoint(T)
+            pose, keys = self._vd_state(prev, T, d)
+            track = seg.track.with_key(PoseKey(T, pose))
+            part.track = track
+            later = track.times[track.times > T + 1e-12]
+            part.fade_end = T + fade if fade is not None else (
+                float(later[0]) if later.size else seg.end)
+            if self.mode == "layered":
+                part.fade_keys = keys
+            else:
+                mesh = self._vd_mesh(prev, T, d, None)
+                part.fade_mesh = mesh - self.rig.mesh(pose)
+        return part
+
+    # -- evaluating ----------------------------------------------------------------------------
+    def _sphere_state(self, sph: ViewSphere, d: np.ndarray
+                      ) -> tuple[Pose, list[tuple[float, Any]]]:
+        idx, w = sph.weights(d)
+        rest = max(0.0, 1.0 - float(w.sum()))
+        return sph.layered_blender().state(idx, w, rest)
+
+    def _vd_state(self, part: _VD, t: float, d: np.ndarray
+                  ) -> tuple[Pose, list[tuple[float, Any]]]:
+        """Layered result: the blended pose and weighted key deformations at time t, view d."""
+        i, j, s = part.around(t)
+        p0, k0 = self._sphere_state(part.spheres[i], d)
+        if s == 0.0:
+            return p0, k0
+        p1, k1 = self._sphere_state(part.spheres[j], d)
+        return (interpolate_poses(p0, p1, s),
+                [((1 - s) * w, k) for w, k in k0] + [(s * w, k) for w, k in k1])
+
+    def _vd_mesh(self, part: _VD, t: float, d: np.ndarray, out: np.ndarray | None
+                 ) -> np.ndarray:
+        if self.mode == "layered":
+            pose, keys = self._vd_state(part, t, d)
+            return self.rig.mesh(pose, keys, out=out)
+        i, j, s = part.around(t)
+        meshes, ws = [], []
+        for k, f in ((i, 1.0 - s), (j, s)):
+            if f == 0.0:
+                continue
+            sph = part.spheres[k]
+            km = sph.vertex_blender()
+            idx, w = sph.weights(d)
+            for a, b in zip(idx, w, strict=True):
+                if b != 0:
+                    meshes.append(km.meshes[int(a)])
+                    ws.append(f * float(b))
+            rest = 1.0 - float(w.sum())
+            if rest > 1e-15:
+                meshes.append(km.base)
+                ws.append(f * rest)
+        if out is None:
+            out = np.empty((self.rig.n_vertices, 3), dtype=self.dtype)
+        return blend_vertices(meshes, ws, out)
+
+    def segment_at(self, t: float) -> int:
+        """Index of the segment holding t (a boundary belongs to the later segment)."""
+        return int(np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0,
+                           len(self.segments) - 1))
+
+    def frame(self, t: float, out: np.ndarray | None = None) -> Frame:
+        """The camera and the posed, deformed mesh at time t (clamped to [start, end]).
+        out: optional preallocated (V, 3) array of the timeline's dtype."""
+        t = float(np.clip(t, self.start, self.end))
+        k = self.segment_at(t)
+        part = self._parts[k]
+        state = self.camera.state(t)
+        d = state.viewpoint
+        if isinstance(part, _VD):
+            mesh = self._vd_mesh(part, t, d, out)
+            kind = "view_dependent"
+        else:
+            pose = part.track.pose(t)
+            c = part.fade(t)
+            keys = [(c * w, key) for w, key in part.fade_keys] if c > 0 else []
+            mesh = self.rig.mesh(pose, keys, out=out)
+            if part.fade_mesh is not None and c > 0:
+                mesh += (c * part.fade_mesh).astype(self.dtype, copy=False)
+            kind = "ik"
+        return Frame(t, state.camera(), mesh, d, k, kind)
+
+    def frames(self, fps: float = 24.0) -> Iterator[Frame]:
+        """Frames at ``fps`` from start to end (inclusive of the start)."""
+        if not fps > 0:
+            raise InputError(f"fps must be positive, got {fps}")
+        n = int(np.floor((self.end - self.start) * fps + 1e-9)) + 1
+        for i in range(n):
+            yield self.frame(self.start + i / fps)
