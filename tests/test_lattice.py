@@ -352,3 +352,21 @@ def test_mannequin_default_lattice_and_artist_skin_fidelity(mannequin):
         d = np.linalg.norm(ch.posed_vertices(pose) - ch.skinned_vertices(pose), axis=1)
         means.append(d.mean() / height)
     assert np.mean(means) < 0.01                                   # < 1 % of the height
+
+
+def test_refining_where_bones_meet_follows_the_artist_skin_closer(mannequin):
+    ch = mannequin
+    kw = dict(faces=ch.faces, skin_joints=ch.skin_joints, skin_weights=ch.skin_weights,
+              resolution=12)
+    coarse = build_lattice(ch.vertices, ch.skeleton, **kw)
+    fine = build_lattice(ch.vertices, ch.skeleton, refine_boundaries=1, **kw)
+    assert fine.grid is None and fine.n_cells > coarse.n_cells
+    assert np.all(fine.volumes > 0) and face_multiplicity(fine.tets).max() == 2
+    rng = np.random.default_rng(5)
+    pose = Pose.rest(ch.skeleton)
+    pose.rotations[:] = rng.normal(0.0, 0.2, size=pose.rotations.shape)
+    M = ch.skeleton.bone_transforms(pose)
+    ref = ch.skinned_vertices(pose)
+    err = [np.linalg.norm(lat.bind(ch.vertices).apply(skin_lattice(lat, M)) - ref, axis=1).mean()
+           for lat in (coarse, fine)]
+    assert err[1] < 0.7 * err[0]

@@ -63,7 +63,7 @@ __all__ = [
 ]
 
 #: cubes along the longest side of the mesh's bounding box (default lattice resolution)
-DEFAULT_RESOLUTION = 24
+DEFAULT_RESOLUTION = 16
 #: whole cubes of margin added around the surface cubes
 DEFAULT_DILATION = 1
 #: bones kept per lattice vertex after blending and smoothing
@@ -412,6 +412,7 @@ def build_lattice(
     cell_bones: str = "auto",
     smoothing: int = 0,
     max_influences: int = DEFAULT_MAX_INFLUENCES,
+    refine_boundaries: int = 0,
 ) -> Lattice:
     """Build a sparse Kuhn-grid lattice that encloses every mesh vertex.
 
@@ -427,6 +428,11 @@ def build_lattice(
     ``skin_weights`` (V, K); ``"nearest"`` — the nearest bone segment to the cell centroid;
     ``"auto"`` — ``"skin"`` when skin arrays are given, else ``"nearest"``.
     smoothing, max_influences: see :func:`cell_weights`.
+    refine_boundaries: halve this many times the cells where bones meet (cells holding mesh
+    vertices whose corners blend several bones), each halving 3 rounds of longest-edge
+    bisection (:meth:`Lattice.refined`), then derive their bones and the weights again. It
+    narrows the band where bones blend (closer to a rigid or sharply skinned asset) at the
+    cost of more cells and of the O(1) grid location (the general locator is used).
     """
     V = as_points("vertices", vertices, (None, 3))
     if V.shape[0] == 0:
@@ -473,8 +479,24 @@ def build_lattice(
         Lpos, T, skeleton, V, skin_joints, skin_weights, cell_bones, grid=grid)
     W = cell_weights(Lpos, T, lat_bones, skeleton.n_joints, smoothing=smoothing,
                      max_influences=max_influences)
-    return Lattice(Lpos, T, lat_bones, W, tuple(skeleton.names), grid, int(smoothing),
-                   int(max_influences))
+    lat = Lattice(Lpos, T, lat_bones, W, tuple(skeleton.names), grid, int(smoothing),
+                  int(max_influences))
+    for _ in range(int(refine_boundaries)):
+        from vdanim.binding import bind
+
+        occupied = np.zeros(lat.n_cells, dtype=bool)
+        occupied[bind(lat, V).cells] = True
+        mixed = occupied & (lat.weights[lat.tets].max(axis=2) < 1.0 - 1e-12).any(axis=1)
+        if not mixed.any():
+            break
+        fine = lat.refined(mixed, rounds=3)
+        cb = _assign_cell_bones(fine.vertices, fine.tets, skeleton, V, skin_joints,
+                                skin_weights, cell_bones)
+        W = cell_weights(fine.vertices, fine.tets, cb, skeleton.n_joints, smoothing=smoothing,
+                         max_influences=max_influences)
+        lat = Lattice(fine.vertices, fine.tets, cb, W, lat.bone_names, None, int(smoothing),
+                      int(max_influences))
+    return lat
 
 
 def lattice_from_tetrahedra(
