@@ -1,0 +1,585 @@
+"""View-dependent posing (paper §4.3.1, Algorithm 1): pose a skeleton so that its joints,
+seen through a recovered camera, land on the joints marked on a sketch.
+
+Marks are ``{joint name: (x, y)}`` in pixels (x right, y down, origin top-left). For each
+simple kinematic chain (see :mod:`vdanim.ik`), the end effector's mark is back-projected
+through the camera into a ray (Eq. 3); the goal is the point of that ray nearest the effector's
+current position (Eq. 4, ``camera.closest_on_ray``), and IK moves the chain toward it. Because
+the effector lands where the goal was but the nearest point of the ray then moves with it, the
+back-project-and-reach step is repeated until the effector projects onto its mark or stops
+improving. The camera may be any of the four models: for the affine ones every ray is parallel
+to the viewing direction, which changes nothing here.
+
+Chain decomposition (``chains=None``, :func:`decompose_chains`): every marked joint except the
+skeleton root becomes the end effector of one short chain (≤ ``max_segments`` bones, 3 by
+default as the paper advises). Walking up from the effector, a joint is added as the chain's
+next rotating joint only while turning it moves no marked joint outside the effector's own
+subtree: so the walk stops at the nearest marked ancestor (which becomes the chain root: it
+turns, but does not move), and below a branch whose other branches carry marks (the branch
+joint is left alone, so posing one arm never disturbs the head or the other arm). A marked
+joint that no joint can move this way — e.g. a hip whose parent, the root, also carries the
+other hip and the spine — is *fixed*: its position is set by its ancestors and the camera (it
+is a rigid mark). Chains are processed from the root outward (by effector depth), so a chain
+is posed after every chain above it, and it never undoes them.
+
+With ``simultaneous=True`` all chains are solved at once by one stacked solve ([BMW87],
+:func:`vdanim.ik.solve_chains`). The decomposition then lets chains share unmarked joints
+above them (e.g. the spine under the head and both collars when only those are marked), which
+is what the stacked solve can use and the sequential one cannot: the walk stops at the first
+marked ancestor, at ``max_segments``, or below the skeleton root.
+
+:func:`pose_chain` re-runs one chain, :func:`tweak_joint` drags one joint (to a 3D point or a
+pixel) through IK by hand, and :func:`recover_camera_from_rigid_marks` recovers the camera
+from the marks that have not moved from the rest pose (§4.2), the root among them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vdanim.errors import DegenerateInputError, InputError, as_points
+from vdanim.ik import ChainSet, IKResult, JointLimits, validate_chain
+from vdanim.kinematics import depths, descendants_mask
+from vdanim.pose import Pose
+from vdanim.skeleton import Skeleton
+
+__all__ = [
+    "ChainPlan",
+    "PoseResult",
+    "RigidCameraResult",
+    "decompose_chains",
+    "chain_groups",
+    "pose_to_sketch",
+    "pose_chain",
+    "tweak_joint",
+    "recover_camera_from_rigid_marks",
+]
+
+_GOALS = ("nearest", "ray")
+
+
+# -- results -------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class ChainPlan:
+    """chains: the chains (joint names, chain root first) in the order they are posed.
+    fixed: marked joints that no chain moves (set by their ancestors and the camera)."""
+
+    chains: tuple[tuple[str, ...], ...]
+    fixed: tuple[str, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class PoseResult:
+    """What view-dependent posing returns.
+
+    pose: the :class:`~vdanim.pose.Pose`.
+    residuals: {joint name: pixels} — distance between each marked joint's mark and its
+        projection through the camera, every marked joint (fixed ones included).
+    chains: the chains posed, in order; fixed: the marked joints no chain moved.
+    converged: every chain's effector projects within ``pixel_tol`` of its mark.
+    rounds: back-project-and-reach rounds, summed over chains (Algorithm 1's repeat loop).
+    iterations: IK iterations, summed.
+    unreachable: effectors whose back-projected ray passes beyond their chain's reach (the
+        chain then points at the ray as nearly as it can; the residual says by how much).
+    """
+
+    pose: Pose
+    residuals: dict[str, float]
+    chains: tuple[tuple[str, ...], ...]
+    fixed: tuple[str, ...]
+    converged: bool
+    rounds: int
+    iterations: int
+    unreachable: tuple[str, ...] = ()
+
+    @property
+    def max_residual(self) -> float:
+        """Largest residual, pixels."""
+        return max(self.residuals.values(), default=0.0)
+
+    @property
+    def rms(self) -> float:
+        """RMS of the residuals, pixels."""
+        r = np.array(list(self.residuals.values()))
+        return float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+
+
+@dataclass(frozen=True, eq=False)
+class RigidCameraResult:
+    """camera: the recovered :class:`vdanim.camera.Camera`. used: the names of the marks it was
+    fitted to (the root first); residuals: {name: pixels} reprojection distance of each used
+    mark; rejected: used marks that a robust fit rejected as mis-clicks."""
+
+    camera: Any
+    used: tuple[str, ...]
+    residuals: dict[str, float]
+    rejected: tuple[str, ...] = ()
+
+    @property
+    def rms(self) -> float:
+        r = np.array([v for k, v in self.residuals.items() if k not in self.rejected])
+        return float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+
+
+# -- inputs --------------------------------------------------------------------------------
+
+def _skeleton_of(obj: object) -> Skeleton:
+    skel = getattr(obj, "skeleton", obj)
+    if not isinstance(skel, Skeleton):
+        raise InputError(
+            f"expected a character (with .skeleton) or a Skeleton, got {type(obj).__name__}"
+        )
+    return skel
+
+
+def _check_camera(camera: object) -> None:
+    for attr in ("project", "closest_on_ray"):
+        if not callable(getattr(camera, attr, None)):
+            raise InputError(
+                f"camera must be a vdanim.camera.Camera (it has no .{attr}); recover one with "
+                "vdanim.camera.recover or recover_camera_from_rigid_marks"
+            )
+
+
+def _joint_marks(skel: Skeleton, marks: Mapping[str, Any]) -> dict[int, np.ndarray]:
+    """{joint index: (2,) pixel} from ``marks``; names that are not joints are an error."""
+    if not isinstance(marks, Mapping):
+        raise InputError(f"marks must be a dict {{joint name: (x, y)}}, got {type(marks).__name__}")
+    out: dict[int, np.ndarray] = {}
+    unknown = [k for k in marks if isinstance(k, str) and k not in skel._index]
+    if unknown:
+        raise InputError(
+            f"marks name joint(s) the skeleton does not have: {', '.join(map(repr, unknown))}; "
+            "posing uses joint marks only (mesh-point marks belong to the DFFD layer)"
+        )
+    for name, xy in marks.items():
+        i = skel.index(name)
+        out[i] = as_points(f"marks[{skel.names[i]!r}]", xy, (2,))
+    return out
+
+
+# -- chain decomposition -------------------------------------------------------------------
+
+def decompose_chains(
+    skeleton: Skeleton | Any,
+    marked: Iterable[str | int],
+    *,
+    max_segments: int = 3,
+) -> ChainPlan:
+    """Split the marked skeleton into short simple chains, one per marked joint except the
+    root, ordered from the root outward (by the depth of their chain roots).
+
+    Walking up from each marked effector, its chain takes in the parent joint as a rotating
+    joint until it has ``max_segments`` bones, it has taken in a marked joint (the chain root,
+    which turns but does not move), or the next joint is the skeleton root while marks lie
+    outside the effector's subtree (the root's rotation is fixed by the camera's rigid marks),
+    or an artificial joint. A marked joint that cannot take in even its parent is *fixed*.
+
+    marked: joint names/indices with marks. max_segments: bones per chain (≥ 1).
+    """
+    skel = _skeleton_of(skeleton)
+    if int(max_segments) < 1:
+        raise InputError(f"max_segments must be ≥ 1, got {max_segments}")
+    J = skel.n_joints
+    is_marked = np.zeros(J, dtype=bool)
+    for m in marked:
+        is_marked[skel.index(m)] = True
+    parents = skel.parents
+    sub = descendants_mask(parents)                       # sub[a, j]: j in subtree(a)
+    depth = depths(parents)
+    found: list[list[int]] = []
+    fixed: list[str] = []
+    for e in np.flatnonzero(is_marked).tolist():
+        if parents[e] < 0:
+            continue  # the root is placed by the camera (and the pose's root position)
+        path = [e]
+        while len(path) - 1 < max_segments:
+            p = int(parents[path[-1]])
+            if p < 0 or skel.artificial[p]:
+                break
+            if parents[p] < 0 and (is_marked & ~sub[e]).sum() > int(is_marked[p]):
+                break  # the root, while marks lie outside e's subtree
+            path.append(p)
+            if is_marked[p]:
+                break
+        if len(path) < 2:
+            fixed.append(skel.names[e])
+        else:
+            found.append(path[::-1])
+    found.sort(key=lambda c: (depth[c[0]], depth[c[-1]], c[-1]))
+    return ChainPlan(tuple(tuple(skel.names[j] for j in c) for c in found), tuple(fixed))
+
+
+def chain_groups(skeleton: Skeleton | Any, chains: Sequence[Sequence[str | int]]) -> (
+        list[list[int]]):
+    """Partition ``chains`` into groups that share rotating joints (connected components),
+    each a list of positions into ``chains``, groups ordered by their first chain. A group
+    of one chain is the paper's single-chain step; a larger one (chains meeting at a branch,
+    e.g. the neck and both collars under the chest) is solved by one stacked solve."""
+    skel = _skeleton_of(skeleton)
+    rot = [set(validate_chain(skel, c)[:-1].tolist()) for c in chains]
+    label = list(range(len(chains)))
+
+    def find(i: int) -> int:
+        while label[i] != i:
+            label[i] = label[label[i]]
+            i = label[i]
+        return i
+
+    for i in range(len(chains)):
+        for j in range(i):
+            if rot[i] & rot[j]:
+                label[find(i)] = find(j)
+    groups: dict[int, list[int]] = {}
+    for i in range(len(chains)):
+        groups.setdefault(find(i), []).append(i)
+    return sorted(groups.values(), key=lambda g: g[0])
+
+
+# -- posing --------------------------------------------------------------------------------
+
+def _residuals(skel: Skeleton, camera: Any, pose: Pose, marks: dict[int, np.ndarray]) -> dict:
+    idx = np.array(sorted(marks), dtype=np.int64)
+    X = skel.joint_positions(pose)[idx]
+    x = np.asarray(camera.project(X)).reshape(-1, 2)
+    m = np.array([marks[i] for i in idx])
+    d = np.linalg.norm(x - m, axis=1)
+    return {skel.names[i]: float(r) for i, r in zip(idx, d, strict=True)}
+
+
+def _pixel_error(camera: Any, X: np.ndarray, m: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(np.asarray(camera.project(X)).reshape(-1, 2) - m, axis=1)
+
+
+def _solve_rounds(
+    cs: ChainSet,
+    camera: Any,
+    pose: Pose,
+    m: np.ndarray,
+    X0: np.ndarray,
+    *,
+    goal: str,
+    pixel_tol: float,
+    max_rounds: int,
+    ik: dict[str, Any],
+) -> tuple[Pose, np.ndarray, int, int]:
+    """Algorithm 1, steps 3–4, for the chains of ``cs`` (one, or several stacked) whose
+    effectors have marks ``m`` (G, 2) and current positions ``X0`` (G, 3).
+
+    goal="nearest": the goal is the point of each back-projected ray nearest the current
+    effector (Eq. 4); IK reaches for it; repeated while the pixel error decreases.
+    goal="ray": Eq. 4 re-applied at every IK iteration — the IK error is the distance from
+    the effector to its ray, so one solve lands on the ray.
+    Returns the pose, the effectors' pixel errors (G,), rounds and IK iterations.
+    """
+    err = _pixel_error(camera, X0, m)
+    X = X0
+    rounds = iters = 0
+    if goal == "ray" and err.max() > pixel_tol:
+        origins, dirs = camera.ray(m)
+        res: IKResult = cs.solve(pose, origins, directions=dirs, **ik)
+        new_err = _pixel_error(camera, res.positions, m)
+        if new_err.max() <= err.max():
+            pose, err = res.pose, new_err
+        return pose, err, 1, res.iterations
+    while rounds < max_rounds and err.max() > pixel_tol:
+        rounds += 1
+        target = np.asarray(camera.closest_on_ray(m, X)).reshape(-1, 3)
+        res = cs.solve(pose, target, **ik)
+        iters += res.iterations
+        new_err = _pixel_error(camera, res.positions, m)
+        if new_err.max() > err.max() * (1.0 - 1e-3):
+            if new_err.max() <= err.max():
+                pose, err = res.pose, new_err
+            break  # stopped improving
+        pose, X, err = res.pose, res.positions, new_err
+    return pose, err, rounds, iters
+
+
+def pose_to_sketch(
+    character: Any,
+    camera: Any,
+    marks: Mapping[str, Any],
+    pose: Pose | None = None,
+    chains: Sequence[Sequence[str | int]] | None = None,
+    *,
+    simultaneous: bool = False,
+    max_segments: int = 3,
+    goal: str = "ray",
+    limits: JointLimits | Mapping[str, Mapping[str, Any]] | None = None,
+    pixel_tol: float = 0.01,
+    max_rounds: int = 50,
+    max_passes: int = 3,
+    ik_options: Mapping[str, Any] | None = None,
+) -> PoseResult:
+    """Pose ``character`` (anything with ``.skeleton``, or a Skeleton) to the joint ``marks``
+    of a sketch seen through ``camera`` (paper Algorithm 1).
+
+    marks: {joint name: (x, y)} pixels. pose: the starting pose (default the rest pose; the
+        root position is kept — the camera was recovered for it).
+    chains: list of chains (joint names, chain root first, marked effector last), posed in
+        the order given; None decomposes the marked skeleton (:func:`decompose_chains`).
+        Chains that share rotating joints (they meet at a branch) are solved together, by one
+        stacked solve; the others one at a time, as in the paper.
+    simultaneous: solve every chain at once by one stacked solve ([BMW87]).
+    max_segments: bones per chain for the decomposition (the paper advises ≤ 3).
+    goal: "ray" (default) — Eq. 4 applied at every IK iteration: the goal is always the point
+        of the back-projected ray nearest the effector, so IK minimises the distance to the
+        ray and one solve per chain lands on it; "nearest" — Eq. 4 once per IK solve, as the
+        paper describes it, re-chosen each round until the effector stops improving (slower;
+        the same poses to within the tolerance where it converges).
+    limits: optional :class:`~vdanim.ik.JointLimits` or a dict for
+        :meth:`JointLimits.from_dict`.
+    pixel_tol: pixels; a chain is done when its effector projects this close to its mark.
+    max_rounds: "nearest" rounds per chain; max_passes: passes over all the chains (more than
+        one only helps when explicit chains disturb one another).
+    ik_options: passed to :meth:`vdanim.ik.ChainSet.solve` (tol, damping, max_iter, …).
+
+    Returns a :class:`PoseResult` (pose, per-mark pixel residuals, chains, …).
+    """
+    skel = _skeleton_of(character)
+    _check_camera(camera)
+    if goal not in _GOALS:
+        raise InputError(f"unknown goal {goal!r}; use 'ray' or 'nearest' (paper Eq. 4)")
+    jm = _joint_marks(skel, marks)
+    if not jm:
+        raise InputError("no marks given; mark the joints to pose on the sketch")
+    pose = Pose.rest(skel) if pose is None else pose.copy()
+    pose.check_matches(skel)
+    if isinstance(limits, Mapping):
+        limits = JointLimits.from_dict(skel, limits)
+    ik = {"tol": 1e-7 * _scale(skel), "limits": limits, **dict(ik_options or {})}
+
+    if chains is None:
+        plan = decompose_chains(skel, jm, max_segments=max_segments)
+    else:
+        plan = _explicit_plan(skel, chains, jm)
+    idx_chains = [[skel.index(j) for j in c] for c in plan.chains]
+    groups = ([list(range(len(idx_chains)))] if simultaneous
+              else chain_groups(skel, idx_chains)) if idx_chains else []
+    solvers = [ChainSet.build(skel, [idx_chains[i] for i in g]) for g in groups]
+    marks_of = [np.array([jm[idx_chains[i][-1]] for i in g]) for g in groups]
+    rounds = iters = 0
+    prev = np.inf
+    now = np.zeros(0)
+    for _ in range(max_passes if groups else 0):
+        for cs, m in zip(solvers, marks_of, strict=True):
+            X0 = skel.joint_positions(pose)[cs.effectors]
+            pose, _, r, n_it = _solve_rounds(
+                cs, camera, pose, m, X0, goal=goal, pixel_tol=pixel_tol,
+                max_rounds=max_rounds, ik=ik)
+            rounds, iters = rounds + r, iters + n_it
+        # later groups never move earlier effectors with the decomposition; explicit chains
+        # may, and then another pass helps
+        eff = np.array([c[-1] for c in idx_chains])
+        now = _pixel_error(camera, skel.joint_positions(pose)[eff],
+                           np.array([jm[e] for e in eff]))
+        if now.max() <= pixel_tol or now.max() > prev * (1 - 1e-2):
+            break
+        prev = float(now.max())
+    return PoseResult(
+        pose=pose, residuals=_residuals(skel, camera, pose, jm), chains=plan.chains,
+        fixed=plan.fixed, converged=bool(now.max(initial=0.0) <= pixel_tol), rounds=rounds,
+        iterations=iters, unreachable=_unreachable(skel, camera, pose, idx_chains, jm),
+    )
+
+
+def _unreachable(skel: Skeleton, camera: Any, pose: Pose, chains: list[list[int]],
+                 jm: dict[int, np.ndarray]) -> tuple[str, ...]:
+    """Effectors whose back-projected ray passes beyond their chain's reach from its root."""
+    if not chains:
+        return ()
+    X = skel.joint_positions(pose)
+    seg = np.linalg.norm(skel.rest_local[:, :3, 3], axis=1)
+    eff = [c[-1] for c in chains]
+    o, d = camera.ray(np.array([jm[e] for e in eff]))
+    roots = X[[c[0] for c in chains]]
+    w = roots - o
+    dist = np.linalg.norm(w - np.sum(w * d, axis=1, keepdims=True) * d, axis=1)
+    reach = np.array([seg[c[1:]].sum() for c in chains])
+    bad = dist > reach * (1 + 1e-9) + 1e-9
+    return tuple(skel.names[e] for e, b in zip(eff, bad, strict=True) if b)
+
+
+def _scale(skel: Skeleton) -> float:
+    """A length scale of the skeleton (its rest bounding-box diagonal), metres."""
+    X = skel.rest_positions
+    return float(max(np.linalg.norm(X.max(axis=0) - X.min(axis=0)), 1e-6))
+
+
+def _explicit_plan(skel: Skeleton, chains: Sequence[Sequence[str | int]],
+                   jm: dict[int, np.ndarray]) -> ChainPlan:
+    if isinstance(chains, str | bytes):
+        raise InputError("chains must be a list of chains (each a list of joint names)")
+    out = []
+    for c in chains:
+        idx = validate_chain(skel, c)
+        if int(idx[-1]) not in jm:
+            raise InputError(
+                f"chain {[skel.names[i] for i in idx]} ends at {skel.names[idx[-1]]!r}, which "
+                "has no mark; a chain's end effector must be a marked joint"
+            )
+        out.append(tuple(skel.names[i] for i in idx))
+    moved = {c[-1] for c in out}
+    fixed = tuple(skel.names[i] for i in sorted(jm) if skel.names[i] not in moved
+                  and skel.parents[i] >= 0)
+    return ChainPlan(tuple(out), fixed)
+
+
+def pose_chain(
+    character: Any,
+    camera: Any,
+    marks: Mapping[str, Any],
+    chain: Sequence[str | int],
+    pose: Pose | None = None,
+    **options: Any,
+) -> PoseResult:
+    """Re-run Algorithm 1 on one ``chain`` (joint names, chain root first): back-project its
+    effector's mark and reach for it, from ``pose``. Options as for :func:`pose_to_sketch`;
+    the residuals cover every mark in ``marks``."""
+    return pose_to_sketch(character, camera, marks, pose, [chain], **options)
+
+
+def tweak_joint(
+    character: Any,
+    pose: Pose,
+    joint: str | int,
+    target: Any,
+    *,
+    camera: Any = None,
+    chain: Sequence[str | int] | None = None,
+    max_segments: int = 3,
+    **ik_options: Any,
+) -> IKResult:
+    """Drag one joint by hand through the IK layer (the paper's interactive correction).
+
+    target: (3,) world point, metres — or (2,) pixel with ``camera``, which is back-projected
+        and the point of its ray nearest the joint taken as the goal (Eq. 4).
+    chain: the chain to move (ending at ``joint``); default: up to ``max_segments`` bones
+        above it, stopping below the skeleton root.
+    Returns the :class:`~vdanim.ik.IKResult` (its ``pose`` is the tweaked pose).
+    """
+    skel = _skeleton_of(character)
+    pose.check_matches(skel)
+    j = skel.index(joint)
+    if chain is None:
+        plan = decompose_chains(skel, [0, j], max_segments=max_segments)
+        if not plan.chains:
+            raise InputError(
+                f"joint {skel.names[j]!r} cannot be moved by a chain (it is the root or fixed "
+                "to it); give chain= explicitly"
+            )
+        chain = plan.chains[0]
+    idx = validate_chain(skel, chain)
+    if int(idx[-1]) != j:
+        raise InputError(f"chain {list(chain)!r} must end at the tweaked joint "
+                         f"{skel.names[j]!r}")
+    t = np.asarray(target, dtype=np.float64)
+    if t.shape == (2,):
+        if camera is None:
+            raise InputError("a pixel target (x, y) needs camera=; or give a 3D point (3,)")
+        _check_camera(camera)
+        here = skel.joint_positions(pose)[j]
+        t = np.asarray(camera.closest_on_ray(as_points("target", t, (2,)), here))
+    t = as_points("target", t, (3,))
+    ik_options.setdefault("tol", 1e-7 * _scale(skel))
+    return ChainSet.build(skel, [idx]).solve(pose, t[None], **ik_options)
+
+
+# -- camera from rigid marks ---------------------------------------------------------------
+
+def recover_camera_from_rigid_marks(
+    character: Any,
+    marks: Mapping[str, Any],
+    model: str = "projective",
+    rigid: Sequence[str] | str | None = None,
+    *,
+    points: Mapping[str, Any] | None = None,
+    **kw: Any,
+) -> RigidCameraResult:
+    """Recover the camera of a sketch from its *rigid* marks (paper §4.2): joints, artificial
+    joints or mesh points that have not moved from the rest pose, the root among them.
+
+    marks: {name: (x, y)} pixels; a name is a joint, a key of ``points``, or a named surface
+        point of the character (``character.surface_points``).
+    model: "projective", "affine", "weak_perspective" or "orthographic".
+    rigid: the names of the marks to use; None — the root, the marked joints that no chain
+        could move (:func:`decompose_chains`'s fixed joints, rigid with the root by
+        construction) and every mesh/3D point mark; "all" — every mark.
+    points: {name: (3,)} rest-pose world positions of extra marked points, metres.
+    kw: passed to :func:`vdanim.camera.recover` (refine, robust, scale, threshold, …).
+
+    The skeleton's root must be marked and used: it anchors the sketch to the skeleton
+    (the paper requires it to be the first mark). Raises :class:`DegenerateInputError` when
+    the rigid marks are too few for the model, naming them.
+    """
+    from vdanim.camera import MIN_POINTS, recover
+
+    skel = _skeleton_of(character)
+    if not isinstance(marks, Mapping):
+        raise InputError(f"marks must be a dict {{name: (x, y)}}, got {type(marks).__name__}")
+    root = skel.names[0]
+    if root not in marks:
+        raise InputError(
+            f"the root joint {root!r} is not marked; mark it first — it anchors the sketch to "
+            "the skeleton (paper §4.2)"
+        )
+    pts = {str(k): as_points(f"points[{k!r}]", v, (3,)) for k, v in (points or {}).items()}
+    surf = getattr(character, "surface_points", None)
+
+    def position(name: str) -> np.ndarray:
+        if name in pts:
+            return pts[name]
+        if name in skel._index:
+            return skel.rest_positions[skel._index[name]]
+        if surf is not None and name in getattr(surf, "names", ()):
+            k = surf.index(name)
+            tri = np.asarray(character.vertices)[np.asarray(character.faces)[surf.faces[k]]]
+            return surf.barycentric[k] @ tri
+        raise InputError(
+            f"mark {name!r} is neither a joint, a key of points=, nor a surface point of the "
+            "character; give its rest position in points={name: (x, y, z)}"
+        )
+
+    if rigid is None:
+        joint_marks = [n for n in marks if n in skel._index]
+        plan = decompose_chains(skel, joint_marks)
+        used = [root] + [n for n in plan.fixed if n != root]
+        used += [n for n in marks if n not in skel._index and n not in used]
+    elif isinstance(rigid, str):
+        if rigid != "all":
+            raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
+        used = [root] + [n for n in marks if n != root]
+    else:
+        missing = [n for n in rigid if n not in marks]
+        if missing:
+            raise InputError(f"rigid names marks that are not given: {missing}")
+        if root not in rigid:
+            raise InputError(
+                f"the rigid marks must include the root {root!r} (paper §4.2: the first mark "
+                "is the root)"
+            )
+        used = [root] + [str(n) for n in rigid if n != root]
+    need = MIN_POINTS.get(model)
+    if need is not None and len(used) < need:
+        raise DegenerateInputError(
+            f"only {len(used)} rigid mark(s) ({', '.join(used)}) but a {model} camera needs at "
+            f"least {need}; pass rigid=[…] naming the marks that have not moved from the rest "
+            "pose (artificial joints or mesh points count too)"
+        )
+    x = np.array([as_points(f"marks[{n!r}]", marks[n], (2,)) for n in used])
+    X = np.array([position(n) for n in used])
+    cam = recover(x, X, model=model, **kw)
+    res = np.linalg.norm(np.asarray(cam.project(X)) - x, axis=1)
+    rejected: tuple[str, ...] = ()
+    fit = getattr(cam, "fit", None)
+    if fit is not None and getattr(fit, "inliers", None) is not None:
+        rejected = tuple(n for n, ok in zip(used, fit.inliers, strict=True) if not ok)
+    return RigidCameraResult(cam, tuple(used), {n: float(r) for n, r in zip(used, res,
+                                                                           strict=True)},
+                             rejected)
