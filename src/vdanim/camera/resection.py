@@ -101,23 +101,21 @@ def recover(
         )
     _check_duplicates(X)
     _check_spread(X, model)
-    if threshold is not None and not robust:
+    n = len(x)
+    if robust:
+        threshold = default_threshold(x) if threshold is None else _check_threshold(threshold)
+        if n <= need:
+            raise DegenerateInputError(
+                f"robust=True needs more than {need} marks for model {model!r} to tell a "
+                f"mis-click from the rest, got {n}"
+            )
+    elif threshold is not None:
         raise InputError("threshold= is the robust inlier threshold; pass robust=True with it")
     solve = partial(_solve, model=model, scale=scale, max_iterations=max_iterations)
-    n = len(x)
     try:
         if robust:
-            if threshold is None:
-                threshold = default_threshold(x)
-            elif not (np.isfinite(threshold) and threshold > 0):
-                raise InputError(f"threshold must be a positive number of pixels, got {threshold}")
-            if n <= need:
-                raise DegenerateInputError(
-                    f"robust=True needs more than {need} marks for model {model!r} to tell a "
-                    f"mis-click from the rest, got {n}"
-                )
             sol, inliers, trials = ransac(
-                x, X, solve, need, float(threshold), seed=seed, max_trials=max_trials,
+                x, X, solve, need, threshold, seed=seed, max_trials=max_trials,
                 refine_samples=model == "orthographic",
             )
         else:
@@ -136,7 +134,7 @@ def recover(
         initial_rms=_rms(initial),
         ambiguous=sol.alternative is not None,
         alternative=sol.alternative,
-        threshold=float(threshold) if robust else None,
+        threshold=threshold,
         trials=trials,
     )
     return Camera(sol.P, model, image_size, fit)
@@ -179,6 +177,16 @@ def _check_scale(model: str, scale: object) -> float | None:
     if not (np.isfinite(s) and s > 0):
         raise InputError(f"scale must be positive and finite (pixels per world unit), got {s}")
     return s
+
+
+def _check_threshold(threshold: object) -> float:
+    try:
+        th = float(threshold)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        th = float("nan")
+    if not (np.isfinite(th) and th > 0):
+        raise InputError(f"threshold must be a positive number of pixels, got {threshold!r}")
+    return th
 
 
 def _check_duplicates(X: np.ndarray) -> None:
