@@ -262,8 +262,10 @@ class GltfFile:
         if bv_index is None or not 0 <= bv_index < len(views):
             raise self.error(f"{name}: bufferView {bv_index} does not exist")
         bv = views[bv_index]
-        if not 0 <= bv.buffer < len(self.buffers):
+        if bv.buffer is None or not 0 <= bv.buffer < len(self.buffers):
             raise self.error(f"bufferView {bv_index}: buffer {bv.buffer} does not exist")
+        if bv.byteLength is None:
+            raise self.error(f"bufferView {bv_index} has no byteLength")
         buf = self.buffers[bv.buffer]
         width = _WIDTH[type_]
         if type_.startswith("MAT"):
