@@ -256,3 +256,17 @@ def test_bad_skeleton_json_names_the_joint(tmp_path, joints, match):
     with pytest.raises(AssetError, match=match) as info:
         load_skeleton(path)
     assert "bad.json" in str(info.value)
+
+
+def test_skeleton_core_validation_names_the_joint():
+    rest = np.tile(np.eye(4), (3, 1, 1))
+    with pytest.raises(AssetError, match=r"'c' is a child of the artificial joint 'b'"):
+        Skeleton(["a", "b", "c"], [-1, 0, 1], rest, [False, True, False])
+    bad = rest.copy()
+    bad[2, 3] = (0, 0, 1, 1)
+    with pytest.raises(AssetError, match=r"joint 'c' is not affine"):
+        Skeleton(["a", "b", "c"], [-1, 0, 1], bad)
+    bad = rest.copy()
+    bad[1, 0, 3] = np.nan
+    with pytest.raises(AssetError, match=r"joint 'b' contains NaN"):
+        Skeleton(["a", "b", "c"], [-1, 0, 1], bad)

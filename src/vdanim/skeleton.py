@@ -71,6 +71,13 @@ class Skeleton:
         validate_tree(self.names, self.parents, self.rest_local)
         if self.artificial.shape != (J,):
             raise AssetError(f"artificial flags must have one entry per joint ({J})")
+        under = np.flatnonzero((self.parents >= 0) & self.artificial[np.maximum(self.parents, 0)])
+        if under.size:
+            c = int(under[0])
+            raise AssetError(
+                f"joint {self.names[c]!r} is a child of the artificial joint "
+                f"{self.names[self.parents[c]]!r}; artificial joints are marks and have no children"
+            )
 
     # -- derived -----------------------------------------------------------------------
     @property
@@ -517,6 +524,13 @@ def validate_tree(names: Sequence[str], parents: np.ndarray, rest_local: np.ndar
     if not np.all(np.isfinite(rest_local)):
         bad = int(np.argwhere(~np.isfinite(rest_local))[0, 0])
         raise AssetError(f"the rest transform of joint {names[bad]!r} contains NaN or inf")
+    last = np.abs(rest_local[:, 3] - (0.0, 0.0, 0.0, 1.0)).max(axis=1)
+    if np.any(last > 1e-12):
+        bad = int(np.argmax(last > 1e-12))
+        raise AssetError(
+            f"the rest transform of joint {names[bad]!r} is not affine (last row "
+            f"{rest_local[bad, 3].tolist()}, expected (0, 0, 0, 1))"
+        )
     R = rest_local[:, :3, :3]
     err = np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max(axis=(1, 2))
     if np.any(err > 1e-5) or np.any(np.linalg.det(R) < 0):
