@@ -53,6 +53,7 @@ __all__ = [
     "lattice_from_tetrahedra",
     "lattice_from_file",
     "cell_weights",
+    "split_unrelated_bones",
     "skin_lattice",
     "lattice_rotations",
     "character_lattice",
@@ -413,6 +414,7 @@ def build_lattice(
     smoothing: int = 0,
     max_influences: int = DEFAULT_MAX_INFLUENCES,
     refine_boundaries: int = 0,
+    split_unrelated: bool = False,
 ) -> Lattice:
     """Build a sparse Kuhn-grid lattice that encloses every mesh vertex.
 
@@ -433,6 +435,9 @@ def build_lattice(
     bisection (:meth:`Lattice.refined`), then derive their bones and the weights again. It
     narrows the band where bones blend (closer to a rigid or sharply skinned asset) at the
     cost of more cells and of the O(1) grid location (the general locator is used).
+    split_unrelated: give a lattice vertex one copy per group of its cells whose bones are
+    joined by parent–child links among them (:func:`split_unrelated_bones`), so limbs that
+    touch at rest (the legs of a T-pose, neighbouring fingers) do not drag each other.
     """
     V = as_points("vertices", vertices, (None, 3))
     if V.shape[0] == 0:
@@ -479,6 +484,10 @@ def build_lattice(
         Lpos, T, skeleton, V, skin_joints, skin_weights, cell_bones, grid=grid)
     W = cell_weights(Lpos, T, lat_bones, skeleton.n_joints, smoothing=smoothing,
                      max_influences=max_influences)
+    if split_unrelated:
+        Lpos, T = split_unrelated_bones(Lpos, T, lat_bones, skeleton.parents)
+        W = cell_weights(Lpos, T, lat_bones, skeleton.n_joints, smoothing=smoothing,
+                         max_influences=max_influences)
     lat = Lattice(Lpos, T, lat_bones, W, tuple(skeleton.names), grid, int(smoothing),
                   int(max_influences))
     for _ in range(int(refine_boundaries)):
@@ -546,6 +555,36 @@ def lattice_from_tetrahedra(
                      max_influences=max_influences)
     return Lattice(Lp, T, cb, W, tuple(skeleton.names), None, int(smoothing),
                    int(max_influences))
+
+
+def split_unrelated_bones(vertices: np.ndarray, tets: np.ndarray, cell_bones: np.ndarray,
+                          parents: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Cut the lattice between cells of unrelated bones.
+
+    At each lattice vertex, the bones of its cells are linked when one is the other's parent;
+    each connected group of them gets its own copy of the vertex (same position), and each
+    cell uses the copy of its bone's group. A vertex shared by the left and right thigh cells
+    (siblings) is thus split in two, unless a cell of their parent (the pelvis) meets them
+    there too. Returns the new vertices (L′, 3) and cells (T, 4); cell order is unchanged.
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    J = int(parents.shape[0])
+    v = tets.ravel()
+    b = np.repeat(cell_bones, 4)
+    uk, inv = np.unique(v * J + b, return_inverse=True)            # one node per (vertex, bone)
+    uv, ub = uk // J, uk % J
+    par = parents[ub]
+    pk = uv * J + np.where(par >= 0, par, 0)
+    pos = np.clip(np.searchsorted(uk, pk), 0, uk.size - 1)
+    linked = (par >= 0) & (uk[pos] == pk)
+    n = uk.size
+    G = sp.coo_matrix((np.ones(int(linked.sum())), (np.flatnonzero(linked), pos[linked])),
+                      shape=(n, n))
+    n_new, label = connected_components(G, directed=False)
+    out = np.zeros((n_new, 3))
+    out[label] = vertices[uv]
+    return out, label[inv].reshape(-1, 4).astype(np.int64)
 
 
 def lattice_from_file(
