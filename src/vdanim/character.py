@@ -396,7 +396,10 @@ class Character:
     def _with_skeleton(self, skeleton: Skeleton, old_to_new: np.ndarray | None = None,
                        fallback: np.ndarray | None = None) -> Character:
         """A copy on ``skeleton``; skin indices mapped through ``old_to_new`` (−1 = removed,
-        whose weight moves to ``fallback[old]``, the new index of an ancestor)."""
+        whose weight moves to ``fallback[old]``, the new index of an ancestor).
+
+        Every skeleton edit goes through here: anything else indexed by joint (e.g. a future
+        lattice's cell → bone map) must be remapped or rebuilt here too."""
         joints = self.skin_joints
         if joints is not None and old_to_new is not None:
             mapped = old_to_new[joints]

@@ -91,6 +91,10 @@ class Skeleton:
             self.parents, self.rest_local, self.rest_local[0, :3, 3], np.zeros((self.n_joints, 3))
         )
 
+    @cached_property
+    def _rest_inverse(self) -> np.ndarray:
+        return rigid_inverse(self.rest_world)
+
     @property
     def rest_positions(self) -> np.ndarray:
         """(J, 3) world positions of the joints at rest, metres."""
@@ -135,7 +139,7 @@ class Skeleton:
 
     def bone_transforms(self, pose: Pose) -> np.ndarray:
         """(J, 4, 4) rest → posed world motions ``W(pose) @ W(rest)⁻¹`` (what skinning uses)."""
-        return self.world_transforms(pose) @ rigid_inverse(self.rest_world)
+        return self.world_transforms(pose) @ self._rest_inverse
 
     def pose_from_world_transforms(self, world: np.ndarray) -> Pose:
         """The :class:`Pose` whose joint world rotations are those of ``world`` (J, 4, 4).
