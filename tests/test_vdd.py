@@ -120,3 +120,17 @@ def test_build_model_needs_rigid_marks_or_a_camera(ch):
         build_model(ch, Sketch((800, 800)))
     with pytest.raises(InputError, match="Sketch"):
         build_model(ch, {"size": (1, 1)})
+
+
+def test_pose_stage_reaches_the_joint_marks(ch):
+    cam, rigid = _scene(ch)
+    sk = ch.skeleton
+    target = Pose.rest(sk)
+    target.rotations[sk.index("L_Elbow")] = [0.0, 0.6, 0.0]
+    marks = {"L_Wrist": cam.project(sk.joint_positions(target)[sk.index("L_Wrist")])}
+    m = build_model(ch, Sketch((800, 800), rigid, marks))
+    res = m.results["pose"]
+    assert max(res.residuals.values()) < 0.05  # pixels
+    wrist = sk.joint_positions(m.pose)[sk.index("L_Wrist")]
+    np.testing.assert_allclose(cam.project(wrist), marks["L_Wrist"], atol=0.05)
+    assert np.abs(m.pose.rotations).max() > 0.05  # it did move the arm
