@@ -350,6 +350,69 @@ class ChainSet:
         base = [None if b == -2 else (_EYE4 if b < 0 else anc[b]) for b in self._top_base]
         return base, L, RL[self.dofs, :3, :3]
 
+    def _evaluator(self, pose: Pose, t: np.ndarray, proj: np.ndarray | None,
+                   sw: np.ndarray | None):
+        """The per-iteration function of one solve: exp-maps of the dofs (D, 3) → effectors,
+        residuals, errors, cost, Jacobian, dof origins and G·J_l (see ``evaluate``)."""
+        G, D = self.n_goals, len(self.dofs)
+        base, L4, rest_R = self._prepare(pose)
+        node_parent = self._node_parent
+        N = len(self._nodes)
+        eff_node, dof_node = self._eff_node, self._dof_node
+        dof_parent = [node_parent[k] for k in dof_node.tolist()]
+        dof_base = [base[k] for k in dof_node.tolist()]
+        dep4 = None if self._all_dep else self.dep[:, :, None, None]
+
+        def evaluate(vd: np.ndarray) -> tuple:
+            """FK of the chain nodes only; the effectors (G, 3), their residuals (G, 3) and
+            errors (G,), the cost, the stacked Jacobian (3G, 3D), the dofs' world origins
+            (D, 3) and G·J_l (D, 3, 3)."""
+            Rd, Jl = expmap_and_left_jacobian(vd)
+            L4[dof_node, :3, :3] = rest_R @ Rd
+            W: list = [None] * N
+            for k in range(N):  # W[k] = W[parent] @ L[k], one 4×4 product per joint
+                pk = node_parent[k]
+                W[k] = (base[k] if pk < 0 else W[pk]) @ L4[k]
+            Ws = np.array(W)                                       # (N, 4, 4)
+            P = Ws[eff_node, :3, 3]                                # (G, 3)
+            O = Ws[dof_node, :3, 3]                                # (D, 3)
+            # the frame each dof's rotation is expressed in: G = W[parent] · R_rest
+            Wp = np.array([dof_base[i] if pk < 0 else W[pk] for i, pk in
+                           enumerate(dof_parent)])[:, :3, :3]
+            M = Wp @ (rest_R @ Jl)                                 # (D, 3, 3) G J_l(v)
+            # ∂p/∂vᵢ = −[p − oᵢ]× G J_l(vᵢ) = [oᵢ − p]× M
+            Kr = ((O[None, :, :] - P[:, None, :]).reshape(-1, 3) @ _SKEW_BASIS).reshape(
+                G, D, 3, 3)
+            C = Kr @ M
+            if dep4 is not None:
+                C = C * dep4
+            Jac = C.transpose(0, 2, 1, 3).reshape(3 * G, 3 * D)
+            e = t - P
+            if proj is not None:
+                e = np.einsum("gij,gj->gi", proj, e)
+                Jac = np.einsum("gij,gjk->gik", proj, Jac.reshape(G, 3, 3 * D)).reshape(
+                    3 * G, 3 * D)
+            e2 = np.einsum("ij,ij->i", e, e)
+            cost = float(e2.sum() if sw is None else np.dot(sw * sw, (e * e).ravel()))
+            return P, e, np.sqrt(e2), cost, Jac, O, M
+
+        return evaluate
+
+    def jacobian(self, pose: Pose) -> np.ndarray:
+        """The stacked analytic Jacobian (3G, 3D) of the effector positions with respect to
+        the dofs' exp-maps at ``pose``: rows goal-major (x, y, z per goal), columns dof-major
+        in the order of ``dofs``. Block (g, i) is −[p_g − oᵢ]× G J_l(vᵢ), zero when dof i
+        does not move effector g."""
+        pose.check_matches(self.skeleton)
+        ev = self._evaluator(pose, np.zeros((self.n_goals, 3)), None, None)
+        return ev(pose.rotations[self.dofs].copy())[4]
+
+    def effector_positions(self, pose: Pose) -> np.ndarray:
+        """(G, 3) world positions of the effectors at ``pose`` (FK of the chains only)."""
+        pose.check_matches(self.skeleton)
+        ev = self._evaluator(pose, np.zeros((self.n_goals, 3)), None, None)
+        return ev(pose.rotations[self.dofs].copy())[0]
+
     # -- the solve -------------------------------------------------------------------------
     def solve(
         self,
@@ -405,46 +468,7 @@ class ChainSet:
         clamp_len = np.maximum(clamp * self.reach, 10 * tol)
         clamp_min = float(clamp_len.min())
 
-        base, L4, rest_R = self._prepare(pose)
-        node_parent = self._node_parent
-        N = len(self._nodes)
-        eff_node, dof_node = self._eff_node, self._dof_node
-        dof_parent = [node_parent[k] for k in dof_node.tolist()]
-        dof_base = [base[k] for k in dof_node.tolist()]
-        dep4 = None if self._all_dep else self.dep[:, :, None, None]
-
-        def evaluate(vd: np.ndarray) -> tuple:
-            """FK of the chain nodes only; the effectors (G, 3), their residuals (G, 3) and
-            errors (G,), the cost, the stacked Jacobian (3G, 3D), the dofs' world origins
-            (D, 3) and G·J_l (D, 3, 3)."""
-            Rd, Jl = expmap_and_left_jacobian(vd)
-            L4[dof_node, :3, :3] = rest_R @ Rd
-            W: list = [None] * N
-            for k in range(N):  # W[k] = W[parent] @ L[k], one 4×4 product per joint
-                pk = node_parent[k]
-                W[k] = (base[k] if pk < 0 else W[pk]) @ L4[k]
-            Ws = np.array(W)                                       # (N, 4, 4)
-            P = Ws[eff_node, :3, 3]                                # (G, 3)
-            O = Ws[dof_node, :3, 3]                                # (D, 3)
-            # the frame each dof's rotation is expressed in: G = W[parent] · R_rest
-            Wp = np.array([dof_base[i] if pk < 0 else W[pk] for i, pk in
-                           enumerate(dof_parent)])[:, :3, :3]
-            M = Wp @ (rest_R @ Jl)                                 # (D, 3, 3) G J_l(v)
-            # ∂p/∂vᵢ = −[p − oᵢ]× G J_l(vᵢ) = [oᵢ − p]× M
-            Kr = ((O[None, :, :] - P[:, None, :]).reshape(-1, 3) @ _SKEW_BASIS).reshape(
-                G, D, 3, 3)
-            C = Kr @ M
-            if dep4 is not None:
-                C = C * dep4
-            Jac = C.transpose(0, 2, 1, 3).reshape(3 * G, 3 * D)
-            e = t - P
-            if proj is not None:
-                e = np.einsum("gij,gj->gi", proj, e)
-                Jac = np.einsum("gij,gjk->gik", proj, Jac.reshape(G, 3, 3 * D)).reshape(
-                    3 * G, 3 * D)
-            e2 = np.einsum("ij,ij->i", e, e)
-            cost = float(e2.sum() if sw is None else np.dot(sw * sw, (e * e).ravel()))
-            return P, e, np.sqrt(e2), cost, Jac, O, M
+        evaluate = self._evaluator(pose, t, proj, sw)
 
         vd = pose.rotations[self.dofs].copy()
         if limits is not None:

@@ -331,7 +331,7 @@ def quat_blend(q: np.ndarray, weights: np.ndarray, *, method: str = "hemisphere"
     if q.ndim < 2:
         raise InputError(f"quat_blend needs q of shape (K, ..., 4), got {q.shape}")
     w = np.asarray(weights, dtype=np.float64)
-    w = w.reshape(w.shape + (1,) * (q.ndim - 1 - w.ndim))
+    w = w.reshape(w.shape + (1,) * (q.ndim - w.ndim))
     if w.shape[0] != q.shape[0]:
         raise InputError(f"quat_blend: {q.shape[0]} quaternions but {w.shape[0]} weights")
     if np.any(w < 0) or np.any(np.sum(w, axis=0) <= 0):

@@ -1,0 +1,277 @@
+"""IK layer: analytic Jacobian, damped least squares on chains, singularities, unreachable
+goals, stacked multi-chain solves, joint limits and chain validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _skeletons import humanoid, straight_chain
+from vdanim.errors import InputError
+from vdanim.ik import ChainSet, JointLimits, solve_chain, solve_chains, validate_chain
+from vdanim.pose import Pose
+
+ARM = ["L_Collar", "L_Shoulder", "L_Elbow", "L_Wrist"]
+TOL = 1e-6
+
+
+def _random_pose(sk, joints, scale, rng) -> Pose:
+    p = Pose.rest(sk)
+    p.rotations[joints] = rng.normal(scale=scale, size=(len(joints), 3))
+    return p
+
+
+@pytest.fixture(scope="module")
+def sk():
+    return humanoid(random_frames=True, seed=3)
+
+
+# -- Jacobian ------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("chains", [
+    [ARM],
+    [["Spine1", "Spine2", "Spine3", "Neck", "Head"]],
+    # chains that share joints and hang below one another
+    [["Spine2", "Spine3", "L_Collar", "L_Shoulder"], ["Spine3", "Neck", "Head"],
+     ["L_Shoulder", "L_Elbow", "L_Wrist"], ["R_Hip", "R_Knee", "R_Ankle"]],
+    [["Pelvis", "Spine1", "Spine2"]],  # through the skeleton root
+])
+def test_jacobian_matches_finite_differences(sk, chains):
+    rng = np.random.default_rng(0)
+    cs = ChainSet.build(sk, chains)
+    pose = _random_pose(sk, np.arange(sk.n_joints), 0.7, rng)
+    pose.root[:] = [0.3, 1.1, -0.2]
+    J = cs.jacobian(pose)
+    assert J.shape == (3 * cs.n_goals, 3 * len(cs.dofs))
+    h = 1e-6
+    fd = np.zeros_like(J)
+    for k, d in enumerate(cs.dofs):
+        for a in range(3):
+            plus, minus = pose.copy(), pose.copy()
+            plus.rotations[d, a] += h
+            minus.rotations[d, a] -= h
+            dp = (sk.joint_positions(plus)[cs.effectors] - sk.joint_positions(minus)[cs.effectors])
+            fd[:, 3 * k + a] = dp.ravel() / (2 * h)
+    np.testing.assert_allclose(J, fd, atol=1e-8)
+    np.testing.assert_allclose(cs.effector_positions(pose), sk.joint_positions(pose)[cs.effectors],
+                               atol=1e-14)
+
+
+# -- single chains -------------------------------------------------------------------------
+
+def test_reaches_reachable_goals(sk):
+    rng = np.random.default_rng(1)
+    cs = ChainSet.build(sk, [ARM])
+    rest = Pose.rest(sk)
+    for _ in range(40):
+        goal = sk.joint_positions(_random_pose(sk, cs.dofs, 0.5, rng))[cs.effectors]
+        r = cs.solve(rest, goal, tol=TOL)
+        assert r.converged and r.reachable.all()
+        assert r.error <= TOL
+        assert r.iterations <= 20
+        # the pose really puts the effector there, and only the chain moved
+        np.testing.assert_allclose(sk.joint_positions(r.pose)[cs.effectors], goal, atol=TOL)
+        others = np.setdiff1d(np.arange(sk.n_joints), cs.dofs)
+        assert np.all(r.pose.rotations[others] == 0)
+        assert np.all(np.linalg.norm(r.pose.rotations, axis=1) <= np.pi + 1e-12)
+
+
+def test_effector_need_not_be_a_leaf(sk):
+    rng = np.random.default_rng(2)
+    chain = ["L_Hip", "L_Knee", "L_Ankle"]  # L_Ankle has a child (L_Foot)
+    goal = sk.joint_positions(_random_pose(sk, sk.indices(chain[:-1]), 0.3, rng))[
+        sk.index("L_Ankle")]
+    r = solve_chain(sk, None, chain, goal, tol=TOL)
+    assert r.converged
+    np.testing.assert_allclose(sk.joint_positions(r.pose)[sk.index("L_Ankle")], goal, atol=TOL)
+
+
+def test_starting_pose_is_respected(sk):
+    rng = np.random.default_rng(4)
+    start = _random_pose(sk, np.arange(sk.n_joints), 0.3, rng)
+    cs = ChainSet.build(sk, [ARM])
+    goal = cs.effector_positions(start) + [0.05, -0.03, 0.02]
+    r = cs.solve(start, goal, tol=TOL)
+    assert r.converged
+    # the rest of the skeleton keeps the starting pose; the chain moves little
+    others = np.setdiff1d(np.arange(sk.n_joints), cs.dofs)
+    np.testing.assert_array_equal(r.pose.rotations[others], start.rotations[others])
+    assert np.abs(r.pose.rotations[cs.dofs] - start.rotations[cs.dofs]).max() < 0.5
+
+
+def test_straight_arm_singularity_does_not_blow_up():
+    sk = straight_chain(3, 1.0)
+    chain = ["j0", "j1", "j2", "j3"]
+    # goal beyond the tip, along the arm: the stretch direction is singular (σ = 0)
+    r = solve_chain(sk, None, chain, [5.0, 0.0, 0.0], tol=TOL)
+    assert np.all(np.isfinite(r.pose.rotations))
+    assert np.abs(r.pose.rotations).max() < 1e-9     # nothing to gain by moving
+    np.testing.assert_allclose(r.error, 2.0, atol=1e-12)
+    assert not r.converged and not r.reachable[0]
+    # goal inside the reach, on the arm's own line: the chain must bend to get there
+    r = solve_chain(sk, None, chain, [2.0, 0.0, 0.0], tol=TOL)
+    assert r.converged and r.reachable[0]
+    # goal just off the line, near full extension
+    r = solve_chain(sk, None, chain, [2.999, 0.01, 0.0], tol=TOL)
+    assert r.converged
+    assert np.abs(r.pose.rotations).max() < 0.2      # small, bounded joint motion
+
+
+@pytest.mark.parametrize("random_frames", [False, True])
+def test_unreachable_goal_reaches_toward_it(random_frames):
+    sk = straight_chain(3, 0.5, random_frames=random_frames, seed=5)
+    chain = ["j0", "j1", "j2", "j3"]
+    rng = np.random.default_rng(6)
+    for _ in range(5):
+        direction = rng.normal(size=3)
+        direction /= np.linalg.norm(direction)
+        goal = direction * rng.uniform(2.0, 4.0)
+        r = solve_chain(sk, None, chain, goal, tol=TOL)
+        assert not r.converged and not r.reachable[0]
+        np.testing.assert_allclose(r.reach, [1.5])
+        np.testing.assert_allclose(r.error, np.linalg.norm(goal) - 1.5, atol=1e-6)
+        # the arm points at the goal, straight
+        tip = r.positions[0]
+        np.testing.assert_allclose(tip / np.linalg.norm(tip), direction, atol=1e-5)
+        assert r.iterations < 60
+
+
+def test_goal_inside_minimum_reach_is_unreachable():
+    # segments 1.0 and 0.3: the effector can come no nearer than 0.7 to the chain root
+    from _skeletons import skeleton_from_world
+
+    sk = skeleton_from_world(["a", "b", "c"], [-1, 0, 1],
+                             np.array([[0, 0, 0], [1.0, 0, 0], [1.3, 0, 0]]))
+    r = solve_chain(sk, None, ["a", "b", "c"], [0.2, 0.1, 0.0], tol=TOL)
+    assert not r.reachable[0] and not r.converged
+    np.testing.assert_allclose(r.error, 0.7 - np.hypot(0.2, 0.1), atol=1e-5)
+
+
+def test_zero_length_segment_chain():
+    # the mannequin's wrist and hand coincide: turning the wrist cannot move the hand
+    from _skeletons import skeleton_from_world
+
+    sk = skeleton_from_world(["a", "b", "c"], [-1, 0, 1],
+                             np.array([[0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]]))
+    r = solve_chain(sk, None, ["b", "c"], [1.0, 0.5, 0.0], tol=TOL)
+    assert np.all(np.isfinite(r.pose.rotations))
+    assert not r.converged and not r.reachable[0]
+    np.testing.assert_allclose(r.error, 0.5, atol=1e-12)
+
+
+def test_line_goal_lands_on_the_line(sk):
+    cs = ChainSet.build(sk, [ARM])
+    rest = Pose.rest(sk)
+    origin = cs.effector_positions(rest) + [0.0, 0.2, 0.3]
+    direction = np.array([[0.3, -0.2, 1.0]])
+    r = cs.solve(rest, origin, directions=direction, tol=TOL)
+    assert r.converged
+    d = direction[0] / np.linalg.norm(direction[0])
+    w = r.positions[0] - origin[0]
+    assert np.linalg.norm(w - (w @ d) * d) <= TOL
+
+
+# -- several chains at once ----------------------------------------------------------------
+
+def test_multi_chain_stacked_solve(sk):
+    rng = np.random.default_rng(8)
+    chains = [["Spine2", "Spine3", "L_Collar", "L_Shoulder"],
+              ["Spine2", "Spine3", "R_Collar", "R_Shoulder"],
+              ["Spine2", "Spine3", "Neck", "Head"],
+              ["L_Shoulder", "L_Elbow", "L_Wrist"],
+              ["R_Hip", "R_Knee", "R_Ankle"]]
+    cs = ChainSet.build(sk, chains)
+    assert not cs.dep.all()  # the leg does not depend on the spine
+    truth = _random_pose(sk, cs.dofs, 0.3, rng)
+    goals = cs.effector_positions(truth)
+    r = solve_chains(sk, None, chains, goals, tol=TOL)
+    assert r.converged, r.errors
+    assert r.errors.shape == (5,) and r.reachable.all()
+    np.testing.assert_allclose(sk.joint_positions(r.pose)[cs.effectors], goals, atol=TOL)
+
+
+def test_multi_chain_weights_trade_off_conflicting_goals(sk):
+    # two goals that cannot both be met by the shared spine: the heavier wins
+    chains = [["Spine2", "Spine3", "L_Collar"], ["Spine2", "Spine3", "R_Collar"]]
+    cs = ChainSet.build(sk, chains)
+    here = cs.effector_positions(Pose.rest(sk))
+    goals = here + np.array([[0.0, 0.1, 0.0], [0.0, -0.1, 0.0]]) + [0.2, 0, 0]
+    light = cs.solve(Pose.rest(sk), goals, weights=[1.0, 1.0])
+    heavy = cs.solve(Pose.rest(sk), goals, weights=[100.0, 1.0])
+    assert heavy.errors[0] < light.errors[0]
+    assert heavy.errors[1] > light.errors[1]
+
+
+# -- joint limits --------------------------------------------------------------------------
+
+def test_box_limits_are_respected_and_others_make_up(sk):
+    rng = np.random.default_rng(9)
+    cs = ChainSet.build(sk, [ARM])
+    lim = JointLimits.from_dict(sk, {"L_Shoulder": {"lower": [-0.05, -0.05, -0.05],
+                                                    "upper": [0.05, 0.05, 0.05]}})
+    met = 0
+    for _ in range(10):
+        truth = _random_pose(sk, cs.dofs, 0.4, rng)
+        goal = cs.effector_positions(truth)
+        r = cs.solve(Pose.rest(sk), goal, limits=lim, tol=TOL)
+        assert lim.violation(r.pose.rotations) <= 1e-12
+        met += r.converged
+        # a goal made within the limits is always reachable within them
+        truth.rotations[sk.index("L_Shoulder")] = np.clip(
+            truth.rotations[sk.index("L_Shoulder")], -0.05, 0.05)
+        goal = cs.effector_positions(truth)
+        r = cs.solve(Pose.rest(sk), goal, limits=lim, tol=TOL)
+        assert lim.violation(r.pose.rotations) <= 1e-12
+        assert r.error < 1e-3
+    assert met >= 1
+
+
+def test_max_angle_limit(sk):
+    cs = ChainSet.build(sk, [["L_Shoulder", "L_Elbow", "L_Wrist"]])
+    lim = JointLimits.from_dict(sk, {"L_Shoulder": {"max_angle": 0.2},
+                                     "L_Elbow": {"max_angle": 0.3}})
+    # far away: the chain turns as far as its limits allow toward the goal
+    goal = cs.effector_positions(Pose.rest(sk)) + [-0.3, 0.4, 0.3]
+    r = cs.solve(Pose.rest(sk), goal, limits=lim, tol=TOL)
+    angles = np.linalg.norm(r.pose.rotations, axis=1)
+    assert angles[sk.index("L_Shoulder")] <= 0.2 + 1e-12
+    assert angles[sk.index("L_Elbow")] <= 0.3 + 1e-12
+    assert not r.converged
+    free = cs.solve(Pose.rest(sk), goal, tol=TOL)
+    assert free.error < r.error
+
+
+def test_joint_limits_validation(sk):
+    with pytest.raises(InputError, match="excludes its rest pose"):
+        JointLimits.from_dict(sk, {"L_Knee": {"lower": [0.1, 0, 0], "upper": [1, 1, 1]}})
+    with pytest.raises(InputError, match="unknown joint-limit key"):
+        JointLimits.from_dict(sk, {"L_Knee": {"min": 0}})
+    with pytest.raises(InputError, match="no joint named"):
+        JointLimits.from_dict(sk, {"Knee": {"max_angle": 1}})
+    with pytest.raises(InputError, match="limits are for 3 joints"):
+        solve_chain(sk, None, ARM, [0, 0, 0], limits=JointLimits.free(3))
+
+
+# -- chain validation ----------------------------------------------------------------------
+
+def test_chain_validation_names_the_joints(sk):
+    with pytest.raises(InputError, match="'L_Shoulder' is not the parent of 'L_Wrist'.*"
+                                         "its parent is 'L_Elbow'"):
+        validate_chain(sk, ["L_Shoulder", "L_Wrist"])
+    with pytest.raises(InputError, match="'L_Wrist' is not the parent of 'L_Elbow'"):
+        validate_chain(sk, ["L_Wrist", "L_Elbow"])
+    with pytest.raises(InputError, match="needs a chain root and an end effector"):
+        validate_chain(sk, ["L_Wrist"])
+    with pytest.raises(InputError, match="list of joint names"):
+        validate_chain(sk, "L_Wrist")
+    with pytest.raises(InputError, match="no joint named 'L_Wirst'"):
+        validate_chain(sk, ["L_Elbow", "L_Wirst"])
+    np.testing.assert_array_equal(validate_chain(sk, ARM), sk.indices(ARM))
+    with pytest.raises(InputError, match="same effector"):
+        ChainSet.build(sk, [ARM, ["L_Elbow", "L_Wrist"]])
+    with pytest.raises(InputError, match="no chains"):
+        ChainSet.build(sk, [])
+    with pytest.raises(InputError, match=r"targets must have shape \(1, 3\)"):
+        ChainSet.build(sk, [ARM]).solve(Pose.rest(sk), np.zeros((2, 3)))
+    with pytest.raises(InputError, match="NaN"):
+        solve_chain(sk, None, ARM, [np.nan, 0, 0])
