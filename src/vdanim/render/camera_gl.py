@@ -4,22 +4,23 @@ This is the one place where the project's camera convention meets OpenGL's. The 
 written out in ``docs/rendering.md``; in short:
 
 *Pixels.* ``P`` maps a world point ``X`` (homogeneous, (4,)) to pixels ``u = P₁X / P₃X``,
-``v = P₂X / P₃X`` with the origin at the top-left, x right, y down, and **pixel centres at
-integer coordinates** (pixel ``img[r, c]`` covers ``[c − ½, c + ½] × [r − ½, r + ½]``), the
-convention of Hartley & Zisserman and of numpy image arrays. An image of ``w × h`` pixels
-therefore spans ``u ∈ [−½, w − ½]``, ``v ∈ [−½, h − ½]``.
+``v = P₂X / P₃X`` with the origin at the top-left **corner** of the image, x right, y down:
+pixel ``img[r, c]`` covers ``[c, c + 1) × [r, r + 1)`` and its centre is ``(c + ½, r + ½)``.
+An image of ``w × h`` pixels spans ``u ∈ [0, w]``, ``v ∈ [0, h]``, and its centre is
+``(w/2, h/2)`` — where :meth:`vdanim.camera.Camera.look_at` puts the principal point, where a
+browser's mouse coordinates put a click, and OpenGL's own window convention.
 
 *Normalised device coordinates.* OpenGL keeps a fragment when ``−1 ≤ x_ndc, y_ndc, z_ndc ≤ 1``
 (``x_ndc = x_clip / w_clip`` …). We map the image rectangle onto that square with
 
-    x_ndc = (2u + 1) / w − 1,        y_ndc = (2v + 1) / h − 1,
+    x_ndc = 2u / w − 1,        y_ndc = 2v / h − 1,
 
 i.e. *without* flipping y. The framebuffer then holds the image in numpy row order: GL's
-window row 0 (which ``glReadPixels`` returns first) is image row 0 (the top of the picture).
-Reading back needs no flip, and a texture uploaded from a numpy image (row 0 first) lines up
-with the frame as it is. The price is that the picture is mirrored in GL's own y, which flips
-the apparent winding of triangles; the renderer never culls faces and lights both sides, so
-nothing depends on winding.
+window row 0 (which ``glReadPixels`` returns first) is image row 0 (the top of the picture),
+and GL's window coordinates equal our pixel coordinates. Reading back needs no flip, and a
+texture uploaded from a numpy image (row 0 first) lines up with the frame as it is. The price
+is that the picture is mirrored in GL's own y, which flips the apparent winding of triangles;
+the renderer never culls faces and lights both sides, so nothing depends on winding.
 
 *Projective cameras* (``P₃`` not ~ (0, 0, 0, ·)). ``P`` is defined up to a scale, sign
 included. Write ``P = [M | p₄]``; by Hartley & Zisserman (2nd ed., §6.2.3, eq. 6.15)
@@ -35,16 +36,16 @@ after which ``P₃X`` is that metric depth, positive in front of the camera. The
 with ``w_clip = P₃X = depth > 0`` in front, ``a = (f + n)/(f − n)``, ``b = −2fn/(f − n)``
 (OpenGL's perspective depth: ``z_ndc = a + b/depth`` maps depth ``n → −1`` and ``f → +1``,
 monotonic, so the depth test keeps the nearest surface) and ``N`` the pixel → NDC map above
-applied to the x and y rows (``x_clip = (2/w)·P₁X + (1/w − 1)·P₃X``, likewise for y).
+applied to the x and y rows (``x_clip = (2/w)·P₁X − P₃X``, likewise for y).
 
 *Affine cameras* (``P₃ = (0, 0, 0, p₃₄)``). We normalise ``P ← P / p₃₄``; then ``u = P₁X``,
-``v = P₂X`` directly. The camera looks along ``f = m¹ × m²`` (normalised; rows ``m¹, m²`` of
-the left 2×3 block, image x right and y down, so x × y = forward in a right-handed frame — the
-project's convention, ``shared/ALGORITHMS.md``). Depth is the orthographic ``d(X) = f·X``, and
+``v = P₂X`` directly. The camera looks along ``φ = m¹ × m²`` (normalised; ``m¹, m²`` the rows
+of the left 2×3 block; image x right and y down, so x × y is forward in a right-handed frame,
+as ``shared/ALGORITHMS.md`` states). Depth is orthographic, ``d(X) = φ·X``, and
 
-    C = N · [P₁; P₂; (2/(f − n))·(fᵀ, −n) − e₄ᵀ... ; e₄ᵀ]
+    C = N · [P₁; P₂; (2φᵀ, −(f + n)) / (f − n); e₄ᵀ],
 
-precisely: ``z_clip = (2 f·X − (f_far + n))/(f_far − n)``, ``w_clip = 1``.
+so ``z_ndc = (2d − (f + n))/(f − n)`` (n → −1, f → +1) and ``w_clip = 1``.
 
 *Depth range.* :func:`depth_range` picks ``near``/``far`` from the depths of the points to be
 drawn (the mesh, plus skeleton and lattice), with a margin, so nothing the user asked to see is
@@ -195,8 +196,8 @@ def clip_from_camera(
     """
     w, h = float(image_size[0]), float(image_size[1])
     n, f = float(near), float(far)
-    # pixel -> NDC, applied to homogeneous pixels (u·s, v·s, s): x_ndc = (2u + 1)/w − 1
-    N = np.array([[2.0 / w, 0.0, 1.0 / w - 1.0], [0.0, 2.0 / h, 1.0 / h - 1.0], [0.0, 0.0, 1.0]])
+    # pixel -> NDC, applied to homogeneous pixels (u·s, v·s, s): x_ndc = 2u/w − 1
+    N = np.array([[2.0 / w, 0.0, -1.0], [0.0, 2.0 / h, -1.0], [0.0, 0.0, 1.0]])
     C = np.zeros((4, 4))
     e4 = np.array([0.0, 0.0, 0.0, 1.0])
     if is_affine(P):

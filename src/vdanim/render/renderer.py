@@ -208,10 +208,11 @@ class Renderer:
 
         ``vertices``: (V, 3) world positions, metres. ``faces``: (F, 3) int (F may be 0).
         ``camera``: a ``Camera`` (anything with ``.P``) or a (3, 4) matrix, homogeneous world →
-        homogeneous pixels of an image of ``image_size`` (w, h) pixels; that image is what the
-        frame shows, scaled to the renderer's size. ``image_size`` defaults to the background
-        image's size when one is given, else to the renderer's (width, height); its aspect
-        ratio must match the renderer's.
+        homogeneous pixels of an image of ``image_size`` (w, h) pixels, origin at its top-left
+        corner; that image is what the frame shows, scaled to the renderer's size.
+        ``image_size`` defaults to ``camera.image_size`` if the camera has one, else to the
+        background image's size when one is given, else to the renderer's (width, height);
+        its aspect ratio must match the renderer's.
         ``style``: ``"toon"`` or ``"plain"``. ``color``: RGB (3,) or per-vertex (V, 3) in
         [0, 1]; default :data:`PALETTE` ``["model"]``. ``background``: None (paper colour), an
         RGB colour (3,), or an image (h, w[, 3|4]) uint8 or float in [0, 1] — the sketch.
@@ -235,6 +236,8 @@ class Renderer:
                 bg_col = _rgb("background", b)
             else:
                 bg_img = _background_image(b)
+        if image_size is None:
+            image_size = getattr(camera, "image_size", None)
         if image_size is None:
             image_size = (
                 (bg_img.shape[1], bg_img.shape[0]) if bg_img is not None

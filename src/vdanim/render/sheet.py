@@ -1,0 +1,208 @@
+"""Match sheets: each sketch beside the key model rendered through its recovered camera, with
+the residuals printed under them — the paper's Figure 6, made automatically.
+
+A sheet is a grid of *cells*, ``columns`` per row. A cell is a title line, then two panels of
+``panel_size`` pixels side by side (the sketch on the left, the render on the right; each
+image scaled to fit its panel, aspect kept, centred), then the cell's text lines::
+
+    ┌ margin ─────────────────────────────────────────────┐
+    │ sheet title (optional)                              │
+    │ ┌ cell ─────────────────┐ gap ┌ cell ─────────────┐ │
+    │ │ title                 │     │ …                 │ │
+    │ │ [sketch] pad [render] │     │                   │ │
+    │ │ text line 1           │     │                   │ │
+    │ │ text line 2           │     │                   │ │
+    │ └───────────────────────┘     └───────────────────┘ │
+    └─────────────────────────────────────────────────────┘
+
+:func:`sheet_layout` computes the geometry (pure arithmetic); :func:`render_match_sheet` draws
+it with Pillow and its default font.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vdanim.errors import InputError
+from vdanim.render.video import read_png, write_png
+
+__all__ = ["SheetLayout", "sheet_layout", "render_match_sheet"]
+
+#: sheet colours (0–255 RGB)
+PAPER = (250, 249, 246)
+PANEL = (236, 234, 228)
+INK = (40, 38, 44)
+FAINT = (110, 106, 116)
+
+
+@dataclass(frozen=True)
+class SheetLayout:
+    """Geometry of a match sheet, pixels. ``size`` is (width, height) of the whole sheet;
+    ``cell_size`` (w, h) of one cell; ``origin(i)`` the top-left of cell ``i``."""
+
+    columns: int
+    rows: int
+    panel_size: tuple[int, int]
+    line_height: int
+    text_lines: int
+    margin: int
+    gap: int
+    pad: int
+    header: int
+
+    @property
+    def cell_size(self) -> tuple[int, int]:
+        pw, ph = self.panel_size
+        return 2 * pw + self.pad, self.line_height + self.pad + ph + self.pad + (
+            self.text_lines * self.line_height
+        )
+
+    @property
+    def size(self) -> tuple[int, int]:
+        cw, ch = self.cell_size
+        w = 2 * self.margin + self.columns * cw + (self.columns - 1) * self.gap
+        h = 2 * self.margin + self.header + self.rows * ch + (self.rows - 1) * self.gap
+        return w, h
+
+    def origin(self, i: int) -> tuple[int, int]:
+        cw, ch = self.cell_size
+        r, c = divmod(i, self.columns)
+        return self.margin + c * (cw + self.gap), self.margin + self.header + r * (ch + self.gap)
+
+
+def sheet_layout(
+    n_entries: int,
+    text_lines: int,
+    *,
+    columns: int | None = None,
+    panel_size: tuple[int, int] = (320, 240),
+    line_height: int = 18,
+    title: bool = False,
+    margin: int = 16,
+    gap: int = 24,
+    pad: int = 8,
+) -> SheetLayout:
+    """The :class:`SheetLayout` for ``n_entries`` cells with up to ``text_lines`` lines each.
+
+    ``columns`` defaults to ``min(n, 2)`` (a sheet that reads top to bottom, two keys a row).
+    With ``title`` a header of ``line_height + gap`` pixels goes above the grid.
+    """
+    if n_entries < 1:
+        raise InputError("a match sheet needs at least one entry")
+    if columns is None:
+        columns = min(n_entries, 2)
+    if columns < 1:
+        raise InputError(f"columns must be ≥ 1, got {columns}")
+    pw, ph = int(panel_size[0]), int(panel_size[1])
+    if pw < 8 or ph < 8:
+        raise InputError(f"panel_size must be at least 8×8 pixels, got {panel_size}")
+    columns = min(columns, n_entries)
+    rows = math.ceil(n_entries / columns)
+    header = line_height + gap if title else 0
+    return SheetLayout(columns, rows, (pw, ph), line_height, text_lines, margin, gap, pad, header)
+
+
+def _font(size: int) -> Any:
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=size)
+    except (TypeError, OSError):  # Pillow without FreeType: the fixed bitmap font
+        return ImageFont.load_default()
+
+
+def _as_image(name: str, value: object) -> np.ndarray:
+    if isinstance(value, str | os.PathLike):
+        return read_png(value)
+    img = np.asarray(value)
+    if img.ndim == 2:
+        img = np.repeat(img[:, :, None], 3, axis=2)
+    if img.ndim != 3 or img.shape[2] not in (3, 4) or img.dtype != np.uint8:
+        raise InputError(
+            f"{name} must be an image path or a uint8 (H, W[, 3|4]) array, "
+            f"got {img.dtype} {img.shape}"
+        )
+    return img[:, :, :3]
+
+
+def _paste_fit(canvas: Any, img: np.ndarray, box: tuple[int, int, int, int]) -> None:
+    """Scale ``img`` to fit ``box`` (x, y, w, h) keeping its aspect, centred, on the panel."""
+    from PIL import Image, ImageDraw
+
+    x, y, w, h = box
+    ImageDraw.Draw(canvas).rectangle((x, y, x + w - 1, y + h - 1), fill=PANEL)
+    ih, iw = img.shape[:2]
+    s = min(w / iw, h / ih)
+    tw, th = max(1, round(iw * s)), max(1, round(ih * s))
+    im = Image.fromarray(np.ascontiguousarray(img)).resize((tw, th), Image.Resampling.LANCZOS)
+    canvas.paste(im, (x + (w - tw) // 2, y + (h - th) // 2))
+
+
+def render_match_sheet(
+    entries: Sequence[tuple[object, object, str, Sequence[str]]],
+    path: str | os.PathLike[str] | None = None,
+    *,
+    columns: int | None = None,
+    panel_size: tuple[int, int] = (320, 240),
+    title: str | None = None,
+    font_size: int = 14,
+) -> np.ndarray:
+    """Lay out sketch/render pairs in a grid; returns the sheet (H, W, 3) uint8 and writes it
+    as a PNG to ``path`` if given.
+
+    ``entries``: a list of ``(sketch, render, title, lines)``: ``sketch`` an image path or a
+    uint8 array (H, W[, 3|4]), ``render`` a uint8 array (typically
+    ``Renderer.render(..., background=sketch)`` or a plain render through the recovered
+    camera), ``title`` a str, ``lines`` a list of str (e.g. ``"camera residual 1.4 px"``,
+    ``"pose residual 2.9 px"``). ``columns``, ``panel_size`` (w, h) pixels and ``title`` as in
+    :func:`sheet_layout`; the sheet's size is ``sheet_layout(...).size``.
+    """
+    from PIL import Image, ImageDraw
+
+    entries = list(entries)
+    checked = []
+    for i, e in enumerate(entries):
+        try:
+            sketch, render, name, lines = e
+        except (TypeError, ValueError):
+            raise InputError(
+                f"entry {i} must be (sketch, render, title, lines), got {type(e).__name__}"
+            ) from None
+        if isinstance(lines, str):
+            raise InputError(f"entry {i}: lines must be a list of strings, not one string")
+        checked.append((_as_image(f"entry {i} sketch", sketch),
+                        _as_image(f"entry {i} render", render), str(name),
+                        [str(s) for s in lines]))
+    font = _font(font_size)
+    bbox = font.getbbox("Hg")
+    line_height = int(bbox[3] - bbox[1]) + 6
+    layout = sheet_layout(
+        len(checked), max((len(c[3]) for c in checked), default=0), columns=columns,
+        panel_size=panel_size, line_height=line_height, title=title is not None,
+    )
+    canvas = Image.new("RGB", layout.size, PAPER)
+    draw = ImageDraw.Draw(canvas)
+    if title is not None:
+        draw.text((layout.margin, layout.margin), title, fill=INK, font=font)
+    pw, ph = layout.panel_size
+    for i, (sketch, render, name, lines) in enumerate(checked):
+        x, y = layout.origin(i)
+        draw.text((x, y), name, fill=INK, font=font)
+        top = y + layout.line_height + layout.pad
+        _paste_fit(canvas, sketch, (x, top, pw, ph))
+        _paste_fit(canvas, render, (x + pw + layout.pad, top, pw, ph))
+        ty = top + ph + layout.pad
+        for k, line in enumerate(lines):
+            draw.text((x, ty + k * layout.line_height), line, fill=FAINT if k else INK,
+                      font=font)
+    out = np.asarray(canvas)
+    if path is not None:
+        write_png(Path(path), out)
+    return out
