@@ -390,3 +390,11 @@ def test_splitting_unrelated_bones_separates_touching_limbs():
     cb[0] = 0                                                       # a parent cell joins them
     V3, _ = split_unrelated_bones(V, T, cb, parents)
     assert V3.shape[0] < V2.shape[0]
+
+
+def test_a_lattice_does_not_freeze_the_callers_arrays(arm):
+    nodes = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+    tets = np.array([[0, 1, 2, 3]])
+    lat = lattice_from_tetrahedra(nodes, tets, arm.skeleton, cell_bones=np.array([0]))
+    nodes[0, 0] = -0.5                                              # still writable
+    assert lat.vertices[0, 0] == 0.0

@@ -174,6 +174,7 @@ class Lattice:
             raise AssetError(f"cell bones must be joint numbers 0..{J - 1}")
         W = np.ascontiguousarray(as_points("lattice weights", self.weights, (V.shape[0], J)))
         for name, arr in (("vertices", V), ("tets", T), ("cell_bones", cb), ("weights", W)):
+            arr = arr.copy()                       # never freeze the caller's arrays
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
         object.__setattr__(self, "bone_names", tuple(str(n) for n in self.bone_names))
