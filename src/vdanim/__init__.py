@@ -10,26 +10,28 @@ Glossary of array names
 -----------------------
 Short names follow the papers; shapes are always given in the docstrings that use them.
 
-==========  =============  ==========================================================
-name        shape          meaning
-==========  =============  ==========================================================
-``V``       (V, 3) float   mesh vertex positions, world, metres
-``F``       (F, 3) int     triangle vertex indices
-``J``       int            number of joints; joint data is indexed by joint number
-``names``   list[str] (J)  joint names, beside every per-joint array
-``parents`` (J,) int       parent of each joint, ``parents[i] < i``, root −1
-``P``       (3, 4) float   camera matrix, homogeneous world → homogeneous pixels
-``K R t``   (3,3)(3,3)(3,) intrinsics, world→camera rotation, translation: P = K [R | t]
-``x``       (N, 2) float   image points, pixels (x right, y down, origin top-left)
-``X``       (N, 3) float   world points; ``Xh`` (N, 4) homogeneous
-``v``       (J, 3) float   exponential-map rotation vectors (Grassia 1998), radians
-``q``       (..., 4) float unit quaternions in (w, x, y, z) order
-``L``       (L, 3) float   lattice vertex positions
-``T``       (T, 4) int     tetrahedra (lattice cells), vertex indices into ``L``
-``B``       (V, L) sparse  barycentric binding of mesh vertices to lattice vertices
-``W``       (L, J) float   bone weights of lattice vertices (rows sum to 1)
-``bc``      (N, 4) float   barycentric coordinates in a tetrahedron
-==========  =============  ==========================================================
+================  ==================  ==================================================
+name              shape               meaning
+================  ==================  ==================================================
+``V``             (V, 3) float        mesh vertex positions, world, metres
+``F``             (F, 3) int          triangle vertex indices
+``J``             int                 number of joints; joint data is indexed by number
+``names``         list[str] (J)       joint names, beside every per-joint array
+``parents``       (J,) int            parent of each joint, ``parents[i] < i``, root −1
+``P``             (3, 4) float        camera, homogeneous world → homogeneous pixels
+``K, R, t``       (3,3) (3,3) (3,)    intrinsics, world→camera rotation, translation
+``x``             (N, 2) float        image points, pixels (x right, y down, top-left)
+``X``             (N, 3) float        world points; ``Xh`` (N, 4) homogeneous
+``v``             (J, 3) float        exponential-map rotation vectors, radians
+``q``             (..., 4) float      unit quaternions in (w, x, y, z) order
+``L``             (L, 3) float        lattice vertex positions
+``T``             (T, 4) int          tetrahedra (lattice cells), indices into ``L``
+``B``             (V, L) sparse       barycentric binding of mesh to lattice vertices
+``W``             (L, J) float        bone weights of lattice vertices (rows sum to 1)
+``skin_joints``   (V, K) int          the K joints (bones) that move each mesh vertex
+``skin_weights``  (V, K) float        their weights, ≥ 0, rows sum to 1
+``bc``            (N, 4) float        barycentric coordinates in a tetrahedron
+================  ==================  ==================================================
 
 Conventions (each pinned by a test named ``test_convention_*``)
 ---------------------------------------------------------------
