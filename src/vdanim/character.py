@@ -28,8 +28,12 @@ A ``Character`` is treated as immutable: the embedding-tool edits (:meth:`add_jo
 skin indices follow the new joint order; the mesh never moves. They delegate to the
 :class:`~vdanim.skeleton.Skeleton` edits of the same names.
 
-(Another engineer adds the tetrahedral ``lattice`` and the lattice-based ``posed_vertices``;
-they are deliberately absent here.)
+Lattice
+-------
+``lattice`` holds the tetrahedral :class:`~vdanim.lattice.Lattice` that carries the mesh
+(paper §4.3.1); :meth:`Character.posed_vertices` builds one with defaults on first use. A
+skeleton edit drops it (its cells index bones by joint number), so the next
+``posed_vertices`` rebuilds it for the edited skeleton.
 """
 
 from __future__ import annotations
@@ -398,15 +402,16 @@ class Character:
         """A copy on ``skeleton``; skin indices mapped through ``old_to_new`` (−1 = removed,
         whose weight moves to ``fallback[old]``, the new index of an ancestor).
 
-        Every skeleton edit goes through here: anything else indexed by joint (e.g. a future
-        lattice's cell → bone map) must be remapped or rebuilt here too."""
+        Every skeleton edit goes through here: anything else indexed by joint must be remapped
+        or rebuilt here too. The lattice (cell → bone map, per-bone coordinates) is dropped,
+        to be rebuilt on the edited skeleton by the next :meth:`posed_vertices`."""
         joints = self.skin_joints
         if joints is not None and old_to_new is not None:
             mapped = old_to_new[joints]
             if fallback is not None:
                 mapped = np.where(mapped < 0, fallback[joints], mapped)
             joints = mapped
-        return replace(self, skeleton=skeleton, skin_joints=joints,
+        return replace(self, skeleton=skeleton, skin_joints=joints, lattice=None,
                        skin_weights=None if self.skin_weights is None else self.skin_weights.copy())
 
     def add_joint(self, name: str, parent: str | int, position: Sequence[float]) -> Character:
