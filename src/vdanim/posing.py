@@ -4,29 +4,37 @@ seen through a recovered camera, land on the joints marked on a sketch.
 Marks are ``{joint name: (x, y)}`` in pixels (x right, y down, origin top-left). For each
 simple kinematic chain (see :mod:`vdanim.ik`), the end effector's mark is back-projected
 through the camera into a ray (Eq. 3); the goal is the point of that ray nearest the effector's
-current position (Eq. 4, ``camera.closest_on_ray``), and IK moves the chain toward it. Because
-the effector lands where the goal was but the nearest point of the ray then moves with it, the
-back-project-and-reach step is repeated until the effector projects onto its mark or stops
-improving. The camera may be any of the four models: for the affine ones every ray is parallel
-to the viewing direction, which changes nothing here.
+current position (Eq. 4, ``camera.closest_on_ray``), and IK moves the chain toward it. Two
+ways of repeating this are offered (``goal=``):
+
+- ``"nearest"`` — the paper as written: take the goal once, run IK to it, and repeat
+  back-project-and-reach until the effector projects onto its mark or stops improving
+  (the effector reaches the goal, but the nearest point of the ray moves with it).
+- ``"ray"`` (default) — Eq. 4 at every IK iteration: the IK error is the effector's offset
+  to the nearest point of its ray, (I − d dᵀ)(o − p), so one solve lands on the ray. It is
+  the limit of the rounds above and much faster where a bone lies nearly in the image plane,
+  where the ray grazes the sphere the effector can reach and the rounds crawl.
+
+The camera may be any of the four models: for the affine ones every ray is parallel to the
+viewing direction, which changes nothing here.
 
 Chain decomposition (``chains=None``, :func:`decompose_chains`): every marked joint except the
 skeleton root becomes the end effector of one short chain (≤ ``max_segments`` bones, 3 by
-default as the paper advises). Walking up from the effector, a joint is added as the chain's
-next rotating joint only while turning it moves no marked joint outside the effector's own
-subtree: so the walk stops at the nearest marked ancestor (which becomes the chain root: it
-turns, but does not move), and below a branch whose other branches carry marks (the branch
-joint is left alone, so posing one arm never disturbs the head or the other arm). A marked
-joint that no joint can move this way — e.g. a hip whose parent, the root, also carries the
-other hip and the spine — is *fixed*: its position is set by its ancestors and the camera (it
-is a rigid mark). Chains are processed from the root outward (by effector depth), so a chain
-is posed after every chain above it, and it never undoes them.
+default as the paper advises). Walking up from the effector, the chain takes in each parent as
+a rotating joint until it has taken in a marked joint (the chain root: it turns but does not
+move, so marks above it are never disturbed), or has ``max_segments`` bones, or the next joint
+is the skeleton root while other marks hang from it (the root's rotation belongs to the
+camera, recovered from the rigid marks), or an artificial joint. A marked joint that cannot
+take in even its parent — a hip whose parent, the root, also carries the other hip and the
+spine — is *fixed*: a rigid mark, placed by the camera. Chains are ordered from the root
+outward (by the depth of their chain roots).
 
-With ``simultaneous=True`` all chains are solved at once by one stacked solve ([BMW87],
-:func:`vdanim.ik.solve_chains`). The decomposition then lets chains share unmarked joints
-above them (e.g. the spine under the head and both collars when only those are marked), which
-is what the stacked solve can use and the sequential one cannot: the walk stops at the first
-marked ancestor, at ``max_segments``, or below the skeleton root.
+Chains that share rotating joints meet at a branch joint: e.g. the neck and both collars all
+turn the marked chest joint (Spine3). Turning it for one of them would move the other two, so
+such a group (:func:`chain_groups`) is solved together by one stacked solve ([BMW87]); every
+other chain is posed alone, exactly as in the paper. Groups are posed from the root outward,
+and a later group never moves an earlier group's effectors. With ``simultaneous=True`` all
+chains form one stacked solve.
 
 :func:`pose_chain` re-runs one chain, :func:`tweak_joint` drags one joint (to a 3D point or a
 pixel) through IK by hand, and :func:`recover_camera_from_rigid_marks` recovers the camera
@@ -458,8 +466,9 @@ def tweak_joint(
 ) -> IKResult:
     """Drag one joint by hand through the IK layer (the paper's interactive correction).
 
-    target: (3,) world point, metres — or (2,) pixel with ``camera``, which is back-projected
-        and the point of its ray nearest the joint taken as the goal (Eq. 4).
+    target: (3,) world point, metres — or (2,) pixel with ``camera``: the goal is then its
+        back-projected ray (Eq. 3), the joint moving to the ray's nearest reachable point
+        (Eq. 4 at every IK iteration, as ``goal="ray"`` in :func:`pose_to_sketch`).
     chain: the chain to move (ending at ``joint``); default: up to ``max_segments`` bones
         above it, stopping below the skeleton root.
     Returns the :class:`~vdanim.ik.IKResult` (its ``pose`` is the tweaked pose).
@@ -480,15 +489,16 @@ def tweak_joint(
         raise InputError(f"chain {list(chain)!r} must end at the tweaked joint "
                          f"{skel.names[j]!r}")
     t = np.asarray(target, dtype=np.float64)
+    ik_options.setdefault("tol", 1e-7 * _scale(skel))
+    cs = ChainSet.build(skel, [idx])
     if t.shape == (2,):
         if camera is None:
             raise InputError("a pixel target (x, y) needs camera=; or give a 3D point (3,)")
         _check_camera(camera)
-        here = skel.joint_positions(pose)[j]
-        t = np.asarray(camera.closest_on_ray(as_points("target", t, (2,)), here))
+        origin, direction = camera.ray(as_points("target", t, (2,))[None])
+        return cs.solve(pose, origin, directions=direction, **ik_options)
     t = as_points("target", t, (3,))
-    ik_options.setdefault("tol", 1e-7 * _scale(skel))
-    return ChainSet.build(skel, [idx]).solve(pose, t[None], **ik_options)
+    return cs.solve(pose, t[None], **ik_options)
 
 
 # -- camera from rigid marks ---------------------------------------------------------------

@@ -1,0 +1,300 @@
+"""View-dependent posing (Algorithm 1) and the camera from rigid marks, on seeded ground
+truth: pose the mannequin, project its joints with a known camera plus pixel noise, recover
+the camera from the rigid marks and the pose from all the marks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _skeletons import humanoid
+from vdanim.camera import Camera
+from vdanim.character import load_character
+from vdanim.errors import DegenerateInputError, InputError
+from vdanim.pose import Pose
+from vdanim.posing import (
+    chain_groups,
+    decompose_chains,
+    pose_chain,
+    pose_to_sketch,
+    recover_camera_from_rigid_marks,
+    tweak_joint,
+)
+
+MARKS = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Collar",
+         "R_Collar", "L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist",
+         "L_Knee", "R_Knee", "L_Ankle", "R_Ankle", "L_Foot", "R_Foot"]
+# the torso is left at rest in the ground truth, so these marks are rigid
+RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Collar", "R_Collar",
+         "L_Shoulder", "R_Shoulder"]
+POSED = ["L_Hip", "R_Hip", "L_Knee", "R_Knee", "L_Ankle", "R_Ankle", "L_Shoulder", "R_Shoulder",
+         "L_Elbow", "R_Elbow"]
+SIGMA = 0.3  # pixel noise per coordinate
+
+
+@pytest.fixture(scope="module")
+def mannequin():
+    return load_character("mannequin")
+
+
+def _cameras():
+    target = (0.0, 1.0, 0.0)
+    return {
+        "projective": Camera.look_at(eye=(1.5, 1.6, 3.0), target=target, focal_px=1200),
+        "affine": Camera.affine_look_at((0.4, 0.3, 1.0), target, scale=400, model="affine"),
+        "weak_perspective": Camera.affine_look_at((-0.6, 0.2, 1.0), target, scale=400,
+                                                  model="weak_perspective"),
+        "orthographic": Camera.affine_look_at((0.3, -0.1, 1.0), target, scale=400,
+                                              model="orthographic"),
+    }
+
+
+def _mesh_points(ch) -> dict[str, np.ndarray]:
+    """Rigid mesh points off the joints' near-plane: the front and back of the chest, the face."""
+    V = ch.vertices
+    torso = np.flatnonzero((V[:, 1] > 1.0) & (V[:, 1] < 1.45) & (np.abs(V[:, 0]) < 0.12))
+    head = np.flatnonzero(V[:, 1] > 1.5)
+    return {"chest": V[torso[np.argmax(V[torso, 2])]], "back": V[torso[np.argmin(V[torso, 2])]],
+            "face": V[head[np.argmax(V[head, 2])]]}
+
+
+def _ground_truth(sk, posed, scale, seed):
+    rng = np.random.default_rng(seed)
+    truth = Pose.rest(sk)
+    truth.rotations[sk.indices(posed)] = rng.normal(scale=scale, size=(len(posed), 3))
+    return truth, rng
+
+
+# -- ground truth ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("model", ["projective", "affine", "weak_perspective", "orthographic"])
+def test_mannequin_ground_truth(mannequin, model):
+    sk = mannequin.skeleton
+    cam_true = _cameras()[model]
+    truth, rng = _ground_truth(sk, POSED, 0.12, seed=1)
+    X = sk.joint_positions(truth)
+    pts = _mesh_points(mannequin)
+    marks = {n: cam_true.project(X[sk.index(n)]) + rng.normal(scale=SIGMA, size=2) for n in MARKS}
+    marks.update({k: cam_true.project(p) + rng.normal(scale=SIGMA, size=2)
+                  for k, p in pts.items()})
+
+    kw = {"scale": 400.0} if model == "orthographic" else {}
+    rc = recover_camera_from_rigid_marks(mannequin, marks, model=model, rigid=RIGID + list(pts),
+                                         points=pts, **kw)
+    assert rc.used == tuple(RIGID + list(pts))
+    assert rc.used[0] == "Pelvis"
+    assert rc.rms < 3 * SIGMA
+    assert set(rc.residuals) == set(rc.used)
+
+    result = pose_to_sketch(mannequin, rc.camera, {n: marks[n] for n in MARKS})
+    assert set(result.residuals) == set(MARKS)
+    # every chain solved alone lands its effector on its ray unless the ray passes out of
+    # its reach (chains solved together under the chest share 3 dofs among 6 constraints)
+    groups = chain_groups(mannequin, result.chains)
+    effectors = {result.chains[g[0]][-1] for g in groups if len(g) == 1}
+    for n in effectors - set(result.unreachable):
+        assert result.residuals[n] < 0.02, (n, result.residuals[n])
+    # and the rest are within the noise
+    assert result.max_residual < 5 * SIGMA
+    assert result.rms < 2 * SIGMA
+    # the recovered pose is close to the truth: small perturbations from rest, so the goals
+    # nearest the current effectors pick the right depth
+    Xr = sk.joint_positions(result.pose)
+    idx = sk.indices(MARKS)
+    err3d = np.linalg.norm(Xr[idx] - X[idx], axis=1)
+    assert err3d.max() < 0.05 and err3d.mean() < 0.02, err3d
+    # seen through the true camera, the recovered joints sit on the true ones
+    px = np.linalg.norm(cam_true.project(Xr[idx]) - cam_true.project(X[idx]), axis=1)
+    assert px.max() < 8 * SIGMA and px.mean() < 3 * SIGMA
+
+
+@pytest.mark.parametrize("random_frames", [False, True])
+def test_humanoid_exact_marks_pose_recovered(random_frames):
+    # no noise, true camera: the effectors land on their marks, up to the depth ambiguity of
+    # bones seen side-on (a chain's root a few mm off in depth makes the three chest marks
+    # slightly inconsistent for the joint they share)
+    sk = humanoid(random_frames=random_frames, seed=2)
+    marks_names = [n for n in sk.names if n not in ("L_Hand", "R_Hand")]
+    posed = [n for n in sk.names if n not in ("Pelvis", "L_Foot", "R_Foot", "Head", "L_Hand",
+                                              "R_Hand", "L_Wrist", "R_Wrist")]
+    truth, _ = _ground_truth(sk, posed, 0.08, seed=3)
+    cam = Camera.look_at(eye=(1.0, 1.8, 3.5), target=(0.0, 1.0, 0.0), focal_px=1500)
+    X = sk.joint_positions(truth)
+    marks = {n: cam.project(X[sk.index(n)]) for n in marks_names}
+    result = pose_to_sketch(sk, cam, marks)           # a bare Skeleton is accepted
+    assert result.max_residual < 0.5
+    assert np.median(list(result.residuals.values())) < 1e-3
+    Xr = sk.joint_positions(result.pose)
+    assert np.abs(Xr - X).max() < 0.03
+
+
+def test_simultaneous_mode(mannequin):
+    sk = mannequin.skeleton
+    cam = _cameras()["projective"]
+    truth, rng = _ground_truth(sk, POSED, 0.1, seed=4)
+    X = sk.joint_positions(truth)
+    marks = {n: cam.project(X[sk.index(n)]) + rng.normal(scale=SIGMA, size=2) for n in MARKS}
+    seq = pose_to_sketch(mannequin, cam, marks)
+    sim = pose_to_sketch(mannequin, cam, marks, simultaneous=True)
+    assert sim.chains == seq.chains
+    assert sim.max_residual < 5 * SIGMA
+    assert sim.rms < 2 * SIGMA
+    Xr = sk.joint_positions(sim.pose)
+    assert np.abs(Xr - X).max() < 0.06
+
+
+def test_paper_nearest_point_goals_agree_with_ray_goals():
+    # goal="nearest" is Eq. 4 once per IK solve, re-chosen every round. Where a bone lies in
+    # the image plane its ray grazes the sphere the effector can reach, and those rounds
+    # converge slowly (the knee here); goal="ray" solves the same problem in one IK solve.
+    sk = humanoid()
+    names = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "L_Shoulder", "L_Elbow", "L_Wrist", "L_Knee",
+             "L_Ankle"]
+    truth, _ = _ground_truth(sk, ["L_Shoulder", "L_Elbow", "L_Hip", "L_Knee"], 0.1, seed=5)
+    cam = Camera.affine_look_at((0.3, 0.2, 1.0), (0.0, 1.0, 0.0), scale=500, model="affine")
+    X = sk.joint_positions(truth)
+    marks = {n: cam.project(X[sk.index(n)]) for n in names}
+    near = pose_to_sketch(sk, cam, marks, goal="nearest", pixel_tol=0.05)
+    ray = pose_to_sketch(sk, cam, marks, goal="ray")
+    assert near.rounds > 10 * ray.rounds
+    for n in ("L_Elbow", "L_Wrist", "L_Knee", "L_Ankle"):
+        assert near.residuals[n] < 0.3
+        assert ray.residuals[n] < 0.01
+    np.testing.assert_allclose(sk.joint_positions(near.pose), sk.joint_positions(ray.pose),
+                               atol=1e-2)
+
+
+# -- decomposition ---------------------------------------------------------------------------
+
+def test_decomposition_of_the_mannequin(mannequin):
+    plan = decompose_chains(mannequin, MARKS)
+    assert plan.fixed == ("L_Hip", "R_Hip", "Spine1")  # rigid with the root
+    assert plan.chains == (
+        ("L_Hip", "L_Knee"), ("R_Hip", "R_Knee"), ("Spine1", "Spine2", "Spine3"),
+        ("L_Knee", "L_Ankle"), ("R_Knee", "R_Ankle"), ("L_Ankle", "L_Foot"),
+        ("R_Ankle", "R_Foot"), ("Spine3", "Neck"), ("Spine3", "L_Collar"),
+        ("Spine3", "R_Collar"), ("Neck", "Head"), ("L_Collar", "L_Shoulder"),
+        ("R_Collar", "R_Shoulder"), ("L_Shoulder", "L_Elbow"), ("R_Shoulder", "R_Elbow"),
+        ("L_Elbow", "L_Wrist"), ("R_Elbow", "R_Wrist"))
+    groups = chain_groups(mannequin, plan.chains)
+    # the three chains under the chest share Spine3 and are solved together
+    assert [7, 8, 9] in groups
+    assert sum(len(g) for g in groups) == len(plan.chains)
+
+
+def test_decomposition_rules(mannequin):
+    # sparse marks: chains grow to max_segments, stop at marked joints and below the root
+    plan = decompose_chains(mannequin, ["Pelvis", "L_Wrist", "Head", "L_Foot"])
+    assert ("L_Collar", "L_Shoulder", "L_Elbow", "L_Wrist") in plan.chains
+    assert ("Spine2", "Spine3", "Neck", "Head") in plan.chains
+    assert ("L_Knee", "L_Ankle", "L_Foot") not in plan.chains
+    assert ("L_Hip", "L_Knee", "L_Ankle", "L_Foot") in plan.chains
+    plan2 = decompose_chains(mannequin, ["Pelvis", "L_Wrist"], max_segments=1)
+    assert plan2.chains == (("L_Elbow", "L_Wrist"),)
+    # a chain alone in the skeleton may turn the root
+    plan3 = decompose_chains(mannequin, ["Spine1"])
+    assert plan3.chains == (("Pelvis", "Spine1"),)
+    # order: chain roots from the root outward
+    sk = mannequin.skeleton
+    full = decompose_chains(mannequin, MARKS)
+    from vdanim.kinematics import depths
+
+    root_depths = [depths(sk.parents)[sk.index(c[0])] for c in full.chains]
+    assert root_depths == sorted(root_depths)
+    with pytest.raises(InputError, match="max_segments"):
+        decompose_chains(mannequin, MARKS, max_segments=0)
+
+
+# -- explicit chains, re-running a chain, tweaking -------------------------------------------
+
+def test_explicit_chains_and_pose_chain(mannequin):
+    sk = mannequin.skeleton
+    cam = _cameras()["affine"]
+    truth, _ = _ground_truth(sk, ["L_Shoulder", "L_Elbow"], 0.15, seed=6)
+    X = sk.joint_positions(truth)
+    marks = {n: cam.project(X[sk.index(n)]) for n in ["Pelvis", "L_Elbow", "L_Wrist"]}
+    r = pose_to_sketch(mannequin, cam, marks,
+                       chains=[["L_Shoulder", "L_Elbow"], ["L_Elbow", "L_Wrist"]])
+    assert r.chains == (("L_Shoulder", "L_Elbow"), ("L_Elbow", "L_Wrist"))
+    assert r.residuals["L_Elbow"] < 0.02 and r.residuals["L_Wrist"] < 0.02
+    # re-run one chain after moving its mark
+    marks2 = dict(marks)
+    towards = marks["L_Elbow"] - marks["L_Wrist"]
+    marks2["L_Wrist"] = marks["L_Wrist"] + 0.1 * towards + 0.1 * towards[::-1] * [1, -1]
+    again = pose_chain(mannequin, cam, marks2, ["L_Elbow", "L_Wrist"], pose=r.pose)
+    assert again.residuals["L_Wrist"] < 0.02
+    np.testing.assert_allclose(sk.joint_positions(again.pose)[sk.index("L_Elbow")],
+                               sk.joint_positions(r.pose)[sk.index("L_Elbow")], atol=1e-12)
+
+
+def test_tweak_joint(mannequin):
+    sk = mannequin.skeleton
+    pose = Pose.rest(sk)
+    wrist = sk.index("L_Wrist")
+    target = sk.rest_positions[wrist] + [-0.05, 0.1, 0.08]
+    r = tweak_joint(mannequin, pose, "L_Wrist", target)
+    assert r.converged
+    np.testing.assert_allclose(sk.joint_positions(r.pose)[wrist], target, atol=1e-6)
+    # by pixel, through a camera: the joint lands on the ray of that pixel
+    cam = _cameras()["projective"]
+    w, e = cam.project(sk.rest_positions[[wrist, sk.index("L_Elbow")]])
+    px = w + 0.2 * (e - w) + [0.0, -10.0]           # within the forearm's reach
+    r2 = tweak_joint(mannequin, pose, "L_Wrist", px, camera=cam, chain=["L_Elbow", "L_Wrist"])
+    assert r2.converged and r2.reachable[0]
+    np.testing.assert_allclose(cam.project(sk.joint_positions(r2.pose)[wrist]), px, atol=0.01)
+    with pytest.raises(InputError, match="needs camera"):
+        tweak_joint(mannequin, pose, "L_Wrist", px)
+    with pytest.raises(InputError, match="must end at the tweaked joint"):
+        tweak_joint(mannequin, pose, "L_Wrist", target, chain=["L_Shoulder", "L_Elbow"])
+
+
+# -- camera from rigid marks -----------------------------------------------------------------
+
+def test_rigid_marks_defaults_and_errors(mannequin):
+    sk = mannequin.skeleton
+    cam = _cameras()["affine"]
+    X = sk.rest_positions
+    marks = {n: cam.project(X[sk.index(n)]) for n in MARKS}
+    # default: the root and the marks fixed to it (too few for a projective camera) …
+    with pytest.raises(DegenerateInputError, match="only 4 rigid mark.*Pelvis, L_Hip, R_Hip, "
+                                                   "Spine1.*needs at least 6"):
+        recover_camera_from_rigid_marks(mannequin, marks, model="projective")
+    # … "all" uses every mark (the rest pose is rigid throughout)
+    rc = recover_camera_from_rigid_marks(mannequin, marks, model="affine", rigid="all")
+    assert rc.used[0] == "Pelvis" and len(rc.used) == len(MARKS)
+    assert rc.rms < 1e-6
+    np.testing.assert_allclose(rc.camera.P / rc.camera.P[2, 3], cam.P / cam.P[2, 3], atol=1e-6)
+    no_root = {k: v for k, v in marks.items() if k != "Pelvis"}
+    with pytest.raises(InputError, match="root joint 'Pelvis' is not marked"):
+        recover_camera_from_rigid_marks(mannequin, no_root, model="affine", rigid="all")
+    with pytest.raises(InputError, match="must include the root"):
+        recover_camera_from_rigid_marks(mannequin, marks, model="affine", rigid=MARKS[1:])
+    with pytest.raises(InputError, match="not given"):
+        recover_camera_from_rigid_marks(mannequin, marks, model="affine",
+                                        rigid=["Pelvis", "Nose"])
+    bad = dict(marks, Nose=(1.0, 2.0))
+    with pytest.raises(InputError, match="neither a joint"):
+        recover_camera_from_rigid_marks(mannequin, bad, model="affine", rigid="all")
+
+
+# -- errors ----------------------------------------------------------------------------------
+
+def test_posing_errors(mannequin):
+    cam = _cameras()["affine"]
+    marks = {"Pelvis": (1.0, 2.0), "L_Wrist": (3.0, 4.0)}
+    with pytest.raises(InputError, match="do(es)? not have: 'Nose'"):
+        pose_to_sketch(mannequin, cam, {"Nose": (1.0, 2.0)})
+    with pytest.raises(InputError, match="unknown goal"):
+        pose_to_sketch(mannequin, cam, marks, goal="closest")
+    with pytest.raises(InputError, match="camera must be a vdanim.camera.Camera"):
+        pose_to_sketch(mannequin, np.eye(3, 4), marks)
+    with pytest.raises(InputError, match="has no mark"):
+        pose_to_sketch(mannequin, cam, marks, chains=[["L_Shoulder", "L_Elbow"]])
+    with pytest.raises(InputError, match="is not the parent of"):
+        pose_to_sketch(mannequin, cam, marks, chains=[["L_Shoulder", "L_Wrist"]])
+    with pytest.raises(InputError, match="no marks"):
+        pose_to_sketch(mannequin, cam, {})
+    with pytest.raises(InputError, match="NaN"):
+        pose_to_sketch(mannequin, cam, {"Pelvis": (np.nan, 1.0)})
+    with pytest.raises(InputError, match="character .*or a Skeleton"):
+        pose_to_sketch(object(), cam, marks)
