@@ -66,15 +66,21 @@ def gl_context() -> Any:
 def programs() -> dict[str, Any]:
     """The compiled shader programs, by name, compiled once per process.
 
-    ``mesh``, ``background``, ``lines``, ``dots``, and ``composite:OI`` for O (outline) and
-    I (background image) in {0, 1}.
+    ``mesh:TC`` for T (toon) and C (per-vertex colour) in {0, 1}, ``composite:OI`` for O
+    (outline) and I (background image) in {0, 1}, ``background``, ``lines`` and ``dots``.
     """
     if _programs:
         return _programs
     from vdanim.render import shaders as s
 
     ctx = gl_context()
-    _programs["mesh"] = ctx.program(vertex_shader=s.MESH_VS, fragment_shader=s.MESH_FS)
+    for toon in (False, True):
+        for vcol in (False, True):
+            header = "#version 330\n" + ("#define TOON\n" if toon else "")
+            header += "#define VERTEX_COLOR\n" if vcol else ""
+            _programs[f"mesh:{int(toon)}{int(vcol)}"] = ctx.program(
+                vertex_shader=header + s.MESH_VS, fragment_shader=header + s.MESH_FS
+            )
     for outline in (False, True):
         for image in (False, True):
             header = "#version 330\n#extension GL_ARB_texture_gather : enable\n"

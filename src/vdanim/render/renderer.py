@@ -163,11 +163,13 @@ class Renderer:
         self._vbo = ctx.buffer(reserve=24)
         self._cbo = ctx.buffer(reserve=12)
         self._ibo = ctx.buffer(reserve=12)
-        self._mesh_vao = ctx.vertex_array(
-            self._prog["mesh"],
-            [(self._vbo, "3f 3f", "in_pos", "in_nrm"), (self._cbo, "3f", "in_col")],
-            self._ibo,
-        )
+        self._mesh_vao = {}
+        for name, prog in self._prog.items():
+            if name.startswith("mesh:"):
+                attrs = [(self._vbo, "3f 3f", "in_pos", "in_nrm")]
+                if name.endswith("1"):
+                    attrs.append((self._cbo, "3f", "in_col"))
+                self._mesh_vao[name] = ctx.vertex_array(prog, attrs, self._ibo)
         self._faces: np.ndarray | None = None
         self._incidence: Any = None
         self._colors: np.ndarray | None = None
@@ -278,7 +280,7 @@ class Renderer:
     def close(self) -> None:
         """Free this renderer's GPU objects (the shared context stays)."""
         for obj in (
-            self._mesh_vao, self._line_vao, self._dot_vao, *self._fullscreen.values(),
+            *self._mesh_vao.values(), self._line_vao, self._dot_vao, *self._fullscreen.values(),
             self._background_vao, self._vbo,
             self._cbo, self._ibo, self._ovbo, self._oibo, self._geom_fbo, self._out_fbo,
             self._col, self._depth, self._out, self._bg_tex,
@@ -327,20 +329,24 @@ class Renderer:
         vb[:, :3] = V
         vb[:, 3:] = nrm
         _write(self._vbo, vb)
-        col32 = np.broadcast_to(col.astype(np.float32), (V.shape[0], 3))
-        if self._colors is None or self._colors.shape != col32.shape or not np.array_equal(
-            self._colors, col32
-        ):
-            _write(self._cbo, np.ascontiguousarray(col32))
-            self._colors = col32.copy()
-        prog = self._prog["mesh"]
+        per_vertex = col.ndim == 2
+        name = f"mesh:{int(style == 'toon')}{int(per_vertex)}"
+        prog = self._prog[name]
+        if per_vertex:
+            col32 = np.ascontiguousarray(col, dtype=np.float32)
+            if self._colors is None or self._colors.shape != col32.shape or not np.array_equal(
+                self._colors, col32
+            ):
+                _write(self._cbo, col32)
+                self._colors = col32
+        else:
+            prog["u_color"].value = tuple(float(c) for c in col)
         prog["u_clip"].write(cam.clip.T.astype("f4").tobytes())
         prog["u_eye"].value = tuple(cam.eye)
-        prog["u_toon"].value = 1 if style == "toon" else 0
         prog["u_light"].value = tuple(_key_light(cam))
-        prog["u_shadow_tint"].value = PALETTE["shadow_tint"]
+        _set(prog, "u_shadow_tint", PALETTE["shadow_tint"])
         ctx.enable_only(ctx.DEPTH_TEST)
-        self._mesh_vao.render(vertices=F.size)
+        self._mesh_vao[name].render(vertices=F.size)
 
     def _composite(
         self,

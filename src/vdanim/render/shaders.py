@@ -16,31 +16,40 @@ the picture.
 
 from __future__ import annotations
 
+#: The mesh programs are compiled with ``#define TOON`` (else plain shading) and
+#: ``#define VERTEX_COLOR`` (per-vertex colours; else one ``u_color``) as needed: llvmpipe
+#: runs both sides of a uniform branch, and each varying costs in its single-threaded vertex
+#: stage, so the variants are separate programs (:func:`vdanim.render.gl.programs`).
 MESH_VS = """
-#version 330
 in vec3 in_pos;
 in vec3 in_nrm;
+#ifdef VERTEX_COLOR
 in vec3 in_col;
+out vec3 v_col;
+#endif
 uniform mat4 u_clip;     // world -> clip
 uniform vec4 u_eye;      // (C, 1) projective, (-forward, 0) affine
 out vec3 v_nrm;
 out vec3 v_view;
-out vec3 v_col;
 void main() {
     vec4 X = vec4(in_pos, 1.0);
     gl_Position = u_clip * X;
     v_nrm = in_nrm;
     v_view = u_eye.xyz - u_eye.w * in_pos;
+#ifdef VERTEX_COLOR
     v_col = in_col;
+#endif
 }
 """
 
 MESH_FS = """
-#version 330
 in vec3 v_nrm;
 in vec3 v_view;
+#ifdef VERTEX_COLOR
 in vec3 v_col;
-uniform int u_toon;          // 1 toon bands, 0 smooth
+#else
+uniform vec3 u_color;
+#endif
 uniform vec3 u_light;        // unit vector toward the key light, world
 uniform vec3 u_shadow_tint;  // multiplies the base colour in the shadow band
 out vec4 o_col;
@@ -57,21 +66,29 @@ void main() {
     if (dot(n, e) < 0.0) n = -n;           // two-sided: winding never matters
     vec3 h = normalize(u_light + e);
     float ndl = dot(n, u_light);
+#ifdef VERTEX_COLOR
     vec3 base = v_col;
+#else
+    vec3 base = u_color;
+#endif
     vec3 c;
-    if (u_toon == 1) {
+#ifdef TOON
+    {
         vec3 shadow = base * u_shadow_tint;
         vec3 mid = base * mix(vec3(0.86), u_shadow_tint, 0.25);
         c = mix(shadow, mid, aastep(0.0, ndl));
         c = mix(c, base, aastep(0.55, ndl));
         float spec = pow(max(dot(n, h), 0.0), 60.0);
         c = mix(c, mix(base, vec3(1.0), 0.55), aastep(0.5, spec) * 0.8);
-    } else {
+    }
+#else
+    {
         float diff = max(ndl, 0.0);
         float hemi = 0.5 + 0.5 * dot(n, normalize(vec3(0.0, 1.0, 0.0)));
         float spec = pow(max(dot(n, h), 0.0), 32.0);
         c = base * (0.22 + 0.18 * hemi + 0.68 * diff) + vec3(0.12 * spec);
     }
+#endif
     o_col = vec4(c, 1.0);
 }
 """

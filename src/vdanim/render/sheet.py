@@ -16,7 +16,7 @@ image scaled to fit its panel, aspect kept, centred), then the cell's text lines
     └─────────────────────────────────────────────────────┘
 
 :func:`sheet_layout` computes the geometry (pure arithmetic); :func:`render_match_sheet` draws
-it with Pillow and its default font.
+it with Pillow (DejaVu Sans where installed, else Pillow's default font).
 """
 
 from __future__ import annotations
@@ -110,11 +110,17 @@ def sheet_layout(
 
 
 def _font(size: int) -> Any:
+    """DejaVu Sans when the system has it (it covers —, ×, σ, ° …), else Pillow's default
+    font (Aileron, which draws those as boxes), else Pillow's fixed bitmap font."""
     from PIL import ImageFont
 
     try:
+        return ImageFont.truetype("DejaVuSans.ttf", size)
+    except OSError:
+        pass
+    try:
         return ImageFont.load_default(size=size)
-    except (TypeError, OSError):  # Pillow without FreeType: the fixed bitmap font
+    except (TypeError, OSError):  # Pillow without FreeType
         return ImageFont.load_default()
 
 
