@@ -217,7 +217,8 @@ class Renderer:
         its aspect ratio must match the renderer's.
         ``style``: ``"toon"`` or ``"plain"``. ``color``: RGB (3,) or per-vertex (V, 3) in
         [0, 1]; default :data:`PALETTE` ``["model"]``. ``background``: None (paper colour), an
-        RGB colour (3,), or an image (h, w[, 3|4]) uint8 or float in [0, 1] — the sketch.
+        RGB colour (3,), or an image (h, w[, 3|4]) uint8 or float in [0, 1] — the sketch —
+        stretched to the frame.
         ``overlay_alpha``: opacity of the model's fill, 0 (outline only) – 1 (opaque); default 1,
         or 0.55 over a background image. ``skeleton``: (positions (J, 3), parents (J,)) drawn as
         joints and bones. ``lattice``: (points (L, 3), edges (E, 2)) drawn as edges.
