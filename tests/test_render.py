@@ -254,6 +254,18 @@ def test_outline_only_overlay_shows_the_background(renderer):
     assert np.abs(img1[far] - sketch[far]).max() <= 2
 
 
+def test_grey_and_rgba_sketches_are_accepted_as_background(renderer):
+    P = cameras()["affine"]
+    V, F = uv_sphere(0.8)
+    grey = np.tile(np.linspace(0, 255, W).astype(np.uint8), (H, 1))
+    img = renderer.render(V, F, P, background=grey, overlay_alpha=0.0).astype(int)
+    far = ~ndimage.binary_dilation(mask_of_projection(P, V, F), iterations=3)
+    assert np.abs(img[far] - grey[far][:, None]).max() <= 2
+    rgba = np.zeros((H, W, 4), np.uint8)  # fully transparent: white paper shows
+    img = renderer.render(V, F, P, background=rgba, overlay_alpha=0.0)
+    assert np.all(img[far] == 255)
+
+
 def test_skeleton_joints_are_drawn_at_their_projections(renderer):
     P = cameras()["projective"]
     joints = CENTRES[[0, 1, 2, 3, 4]]
