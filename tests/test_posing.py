@@ -97,11 +97,17 @@ def test_mannequin_ground_truth(mannequin, model):
     # and the rest are within the noise
     assert result.max_residual < 5 * SIGMA
     assert result.rms < 2 * SIGMA
-    # the recovered pose is close to the truth: small perturbations from rest, so the goals
-    # nearest the current effectors pick the right depth
+    # the recovered joints are close to the truth across the line of sight (metres, off the
+    # true camera's ray through each true joint) …
     Xr = sk.joint_positions(result.pose)
     idx = sk.indices(MARKS)
-    err3d = np.linalg.norm(Xr[idx] - X[idx], axis=1)
+    _, f = cam_true.ray(cam_true.project(X[idx]))
+    d = Xr[idx] - X[idx]
+    across = np.linalg.norm(d - np.sum(d * f, axis=1, keepdims=True) * f, axis=1)
+    assert across.max() < 0.02 and across.mean() < 0.005, across
+    # … and in depth too for this small perturbation from rest, where the goal nearest the
+    # current effector picks the right one of the two depths a bone seen side-on can take
+    err3d = np.linalg.norm(d, axis=1)
     assert err3d.max() < 0.05 and err3d.mean() < 0.02, err3d
     # seen through the true camera, the recovered joints sit on the true ones
     px = np.linalg.norm(cam_true.project(Xr[idx]) - cam_true.project(X[idx]), axis=1)
