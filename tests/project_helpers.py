@@ -1,0 +1,82 @@
+"""A small synthetic project on the mannequin, with known cameras and poses: the ground truth
+of the project and CLI tests."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from vdanim.camera import Camera
+from vdanim.character import load_character
+from vdanim.pose import Pose
+
+RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
+         "R_Collar", "Head"]
+SIZE = (400, 300)
+#: sketch name → camera eye offset from the root (metres)
+EYES = {"front": (0.8, 0.4, 3.0), "left": (3.0, 0.5, -0.5), "top": (0.3, 3.0, 0.4),
+        "back": (0.5, -0.3, -3.0)}
+POINT_VERTEX = 200
+POINT_SHIFT = (3.0, -2.0)   # pixels the point mark is off the posed mesh: a deformation
+
+_CHARACTER = None
+
+
+def mannequin():
+    global _CHARACTER
+    if _CHARACTER is None:
+        _CHARACTER = load_character("mannequin")
+    return _CHARACTER
+
+
+def write_png(path: Path, size=SIZE) -> Path:
+    """A blank PNG (written with the standard library only)."""
+    import struct
+    import zlib
+
+    w, h = size
+    raw = b"".join(b"\x00" + b"\xff" * (3 * w) for _ in range(h))
+
+    def chunk(tag: bytes, data: bytes) -> bytes:
+        return (struct.pack(">I", len(data)) + tag + data
+                + struct.pack(">I", zlib.crc32(tag + data) & 0xFFFFFFFF))
+
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, 2, 0, 0, 0))
+           + chunk(b"IDAT", zlib.compress(raw)) + chunk(b"IEND", b""))
+    path.write_bytes(png)
+    return path
+
+
+def truth(name: str):
+    """(camera, pose) of a synthetic sketch."""
+    ch = mannequin()
+    sk = ch.skeleton
+    root = sk.rest_positions[0]
+    cam = Camera.look_at(root + np.asarray(EYES[name]), root, focal_px=500, image_size=SIZE)
+    pose = Pose.rest(sk)
+    k = list(EYES).index(name)
+    pose.rotations[sk.index("L_Elbow")] = [0.0, 0.0, 0.3 + 0.3 * k]
+    return cam, pose
+
+
+def marks_for(name: str, noise: float = 0.0, seed: int = 0) -> dict:
+    """The marks file (JSON-ready dict) of a synthetic sketch."""
+    ch = mannequin()
+    cam, pose = truth(name)
+    rng = np.random.default_rng(seed)
+    x = cam.project(ch.marker_positions(RIGID)) + rng.normal(0, noise, (len(RIGID), 2))
+    wrist = cam.project(ch.marker_positions(["L_Wrist"], pose))[0]
+    posed = ch.posed_vertices(pose)
+    pt = cam.project(posed[[POINT_VERTEX]])[0] + np.asarray(POINT_SHIFT)
+    return {"image_size": list(SIZE),
+            "rigid": {n: [float(a), float(b)] for n, (a, b) in zip(RIGID, x, strict=True)},
+            "joints": {"L_Wrist": [float(wrist[0]), float(wrist[1])]},
+            "points": [{"point": POINT_VERTEX, "xy": [float(pt[0]), float(pt[1])]}]}
+
+
+def write_marks(folder: Path, name: str, **kw) -> Path:
+    p = folder / f"{name}_marks.json"
+    p.write_text(json.dumps(marks_for(name, **kw)))
+    return p

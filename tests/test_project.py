@@ -1,0 +1,362 @@
+"""The project folder: schema validation naming the field, atomic saves, marks files, the
+stage cache keyed by its inputs, and the pipeline run through it."""
+
+import dataclasses
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+
+from project_helpers import (
+    EYES,
+    POINT_SHIFT,
+    SIZE,
+    marks_for,
+    truth,
+    write_marks,
+    write_png,
+)
+from vdanim.pose import Pose
+from vdanim.project import (
+    SCHEMA_VERSION,
+    MarksUpdate,
+    ProjectError,
+    create_project,
+    image_size,
+    load_project,
+    read_marks_file,
+)
+
+
+def _angle(u, v):
+    return float(np.degrees(np.arccos(np.clip(np.dot(u, v), -1.0, 1.0))))
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    """A four-sketch project with exact marks, built once."""
+    root = tmp_path_factory.mktemp("proj") / "p"
+    proj = create_project(root)
+    img = write_png(root.parent / "blank.png")
+    for name in EYES:
+        proj.add_sketch(img, name)
+        proj.set_marks(name, read_marks_file(write_marks(root.parent, name)))
+    proj.save()
+    proj = load_project(root)
+    return proj, proj.build()
+
+
+def _project_dict(tmp_path):
+    proj = create_project(tmp_path / "p")
+    proj.add_sketch(write_png(tmp_path / "s.png"), "front")
+    proj.set_marks("front", MarksUpdate({"Pelvis": (1.0, 2.0)}, {"L_Wrist": (3.0, 4.0)},
+                                        [(7, (5.0, 6.0))]))
+    proj.save()
+    return proj, json.loads(proj.file.read_text())
+
+
+# -- schema ----------------------------------------------------------------------------------
+def test_new_project_round_trips(tmp_path):
+    proj, data = _project_dict(tmp_path)
+    assert data["format"] == "vdanim-project" and data["schema"] == SCHEMA_VERSION
+    assert (tmp_path / "p" / "sketches" / "front.png").is_file()
+    again = load_project(tmp_path / "p")
+    assert again.to_dict() == proj.to_dict()
+    s = again.sketch("front")
+    assert s.size == SIZE and s.image == "sketches/front.png"
+    assert s.rigid_marks == {"Pelvis": (1.0, 2.0)} and s.point_marks == [(7, (5.0, 6.0))]
+
+
+def _broken(tmp_path, edit):
+    _, data = _project_dict(tmp_path)
+    edit(data)
+    (tmp_path / "p" / "project.json").write_text(json.dumps(data))
+    with pytest.raises(ProjectError) as err:
+        load_project(tmp_path / "p")
+    return str(err.value)
+
+
+@pytest.mark.parametrize("edit, words", [
+    (lambda d: d["sketches"][0].pop("size"), ["sketches[0].size is missing"]),
+    (lambda d: d["sketches"][0].update(size="big"), ["sketches[0].size", "[width, height]"]),
+    (lambda d: d.pop("character"), ["character is missing"]),
+    (lambda d: d["character"].pop("source"), ["character.source is missing"]),
+    (lambda d: d["sketches"][0]["rigid_marks"].update(Pelvis=[1]),
+     ["sketches[0].rigid_marks['Pelvis']", "[x, y]"]),
+    (lambda d: d["sketches"][0].update(camera_model="fisheye"),
+     ["sketches[0].camera_model", "projective"]),
+    (lambda d: d["sketches"][0].update(camera_model="orthographic"), ["sketches[0].scale"]),
+    (lambda d: d["sketches"][0]["point_marks"][0].pop("xy"),
+     ["sketches[0].point_marks[0].xy is missing"]),
+    (lambda d: d.update(sketchs=[]), ["sketchs", "did you mean 'sketches'"]),
+    (lambda d: d.update(format="something"), ["not a vdanim project"]),
+    (lambda d: d["sketches"].append(dict(d["sketches"][0])), ["'front' is used twice"]),
+    (lambda d: d.update(camera_path={"preset": "spiral"}), ["camera_path.preset", "orbit"]),
+    (lambda d: d.update(camera_path={"preset": "orbit", "radius": -1}),
+     ["camera_path.radius must be positive"]),
+    (lambda d: d.update(render={"size": [640, 0]}), ["render.size"]),
+    (lambda d: d.update(timeline={"segments": [{"kind": "ik", "start": 0, "end": 1,
+                                                "keys": [{"time": 0, "sketch": "nope"}]}]}),
+     ["timeline.segments[0].keys[0].sketch", "'nope'"]),
+    (lambda d: d["character"].update(lattice={"resolution": "high"}),
+     ["character.lattice.resolution"]),
+])
+def test_a_wrong_or_missing_field_is_reported_by_name(tmp_path, edit, words):
+    msg = _broken(tmp_path, edit)
+    assert msg.startswith(str(tmp_path / "p" / "project.json"))
+    for w in words:
+        assert w in msg
+
+
+def test_a_newer_schema_says_so(tmp_path):
+    msg = _broken(tmp_path, lambda d: d.update(schema=SCHEMA_VERSION + 1, vdanim="9.0"))
+    assert f"schema {SCHEMA_VERSION + 1}" in msg and "upgrade vdanim" in msg and "9.0" in msg
+
+
+def test_invalid_json_names_the_line(tmp_path):
+    _project_dict(tmp_path)
+    (tmp_path / "p" / "project.json").write_text('{\n  "format": "vdanim-project",\n  oops\n}')
+    with pytest.raises(ProjectError, match="line 3"):
+        load_project(tmp_path / "p")
+
+
+def test_no_project_here(tmp_path):
+    with pytest.raises(ProjectError, match="vdanim new"):
+        load_project(tmp_path / "nothing")
+
+
+# -- atomic saves ----------------------------------------------------------------------------
+def test_an_interrupted_save_leaves_the_old_file(tmp_path, monkeypatch):
+    proj, _ = _project_dict(tmp_path)
+    before = proj.file.read_bytes()
+    proj.set_marks("front", MarksUpdate({"Head": (9.0, 9.0)}))
+
+    def crash(src, dst):
+        raise OSError("disk unplugged")
+
+    monkeypatch.setattr(os, "replace", crash)
+    with pytest.raises(OSError, match="unplugged"):
+        proj.save()
+    monkeypatch.undo()
+    assert proj.file.read_bytes() == before
+    assert sorted(p.name for p in proj.root.iterdir()) == ["project.json", "sketches"]
+    assert "Head" not in load_project(proj.root).sketch("front").rigid_marks
+
+
+def test_a_serializer_failure_leaves_the_old_file(tmp_path):
+    proj, _ = _project_dict(tmp_path)
+    before = proj.file.read_bytes()
+    s = proj.sketch("front")
+    s.rigid_marks["Head"] = (float("nan"), 1.0)   # not JSON: the save must fail before writing
+    with pytest.raises(ValueError):
+        proj.save()
+    assert proj.file.read_bytes() == before
+
+
+# -- sketches and marks ----------------------------------------------------------------------
+def test_image_size_reads_png_and_jpeg_headers(tmp_path):
+    from PIL import Image
+
+    Image.new("RGB", (123, 45)).save(tmp_path / "a.jpg", quality=80)
+    Image.new("RGB", (67, 89)).save(tmp_path / "b.png")
+    assert image_size(tmp_path / "a.jpg") == (123, 45)
+    assert image_size(tmp_path / "b.png") == (67, 89)
+    (tmp_path / "c.png").write_bytes(b"not an image")
+    with pytest.raises(ProjectError, match="not a PNG or JPEG"):
+        image_size(tmp_path / "c.png")
+
+
+def test_add_sketch_refuses_duplicates_and_other_formats(tmp_path):
+    proj, _ = _project_dict(tmp_path)
+    with pytest.raises(ProjectError, match="already has a sketch named 'front'"):
+        proj.add_sketch(write_png(tmp_path / "front.png"))
+    (tmp_path / "x.gif").write_bytes(b"GIF89a")
+    with pytest.raises(ProjectError, match="PNG or JPEG"):
+        proj.add_sketch(tmp_path / "x.gif")
+
+
+def test_marks_json_and_csv(tmp_path):
+    (tmp_path / "m.csv").write_text("kind,name,x,y\nrigid,Pelvis,1,2\njoint,L_Wrist,3.5,4\n"
+                                    "point,17,5,6\npoint,nose,7,8\n")
+    up = read_marks_file(tmp_path / "m.csv")
+    assert up.rigid == {"Pelvis": (1.0, 2.0)} and up.joints == {"L_Wrist": (3.5, 4.0)}
+    assert up.points == [(17, (5.0, 6.0)), ("nose", (7.0, 8.0))]
+    (tmp_path / "bad.csv").write_text("rigid,Pelvis,1\n")
+    with pytest.raises(ProjectError, match="line 1: expected 4 columns"):
+        read_marks_file(tmp_path / "bad.csv")
+    (tmp_path / "m.json").write_text(json.dumps({
+        "rigid": {"Pelvis": [1, 2]}, "points": [{"point": {"face": 3, "barycentric":
+                                                            [0.2, 0.3, 0.5]}, "xy": [4, 5]}],
+        "chains": [["L_Shoulder", "L_Elbow", "L_Wrist"]], "camera_model": "affine"}))
+    up = read_marks_file(tmp_path / "m.json")
+    assert up.points == [((3, (0.2, 0.3, 0.5)), (4.0, 5.0))]
+    assert up.chains == [["L_Shoulder", "L_Elbow", "L_Wrist"]] and up.camera_model == "affine"
+    (tmp_path / "bad.json").write_text(json.dumps({"rigid": {"Pelvis": "here"}}))
+    with pytest.raises(ProjectError, match=r"rigid\['Pelvis'\] must be a pixel"):
+        read_marks_file(tmp_path / "bad.json")
+
+
+def test_marks_merge_replace_and_rescale(tmp_path):
+    proj, _ = _project_dict(tmp_path)
+    proj.set_marks("front", MarksUpdate({"Head": (10.0, 20.0)}, image_size=(200, 150)))
+    s = proj.sketch("front")
+    assert s.rigid_marks == {"Pelvis": (1.0, 2.0), "Head": (20.0, 40.0)}  # 400x300 sketch
+    assert s.joint_marks == {"L_Wrist": (3.0, 4.0)}
+    proj.set_marks("front", MarksUpdate({"Neck": (1.0, 1.0)}), replace_all=True)
+    s = proj.sketch("front")
+    assert s.rigid_marks == {"Neck": (1.0, 1.0)} and not s.joint_marks and not s.point_marks
+
+
+# -- the pipeline through the cache ----------------------------------------------------------
+def test_build_recovers_the_synthetic_cameras_and_poses(built):
+    proj, b = built
+    ch = proj.character()
+    root = ch.skeleton.rest_positions[0]
+    assert list(b.models) == list(EYES)
+    for name, m in b.models.items():
+        cam, pose = truth(name)
+        assert _angle(m.viewpoint, cam.viewpoint(root)) < 1e-4
+        wrist = ch.marker_positions(["L_Wrist"], m.pose)
+        np.testing.assert_allclose(m.camera.project(wrist),
+                                   cam.project(ch.marker_positions(["L_Wrist"], pose)),
+                                   atol=0.05)
+    reps = {(r.sketch, r.stage): r for r in b.reports}
+    assert reps["front", "camera"].rms_px < 1e-6 and reps["front", "camera"].info["marks"] == 10
+    assert reps["front", "pose"].max_px < 0.05
+    d = reps["front", "deformation"]
+    assert d.max_px < 1e-2 and d.info["max_offset_m"] > 0
+    # the deformation moved the marked vertex by the mark's offset, on the sketch
+    m = b.models["front"]
+    mesh = m.mesh(ch)
+    posed = ch.posed_vertices(m.pose)
+    moved = m.camera.project(mesh[[200]]) - m.camera.project(posed[[200]])
+    np.testing.assert_allclose(moved[0], POINT_SHIFT, atol=0.05)
+    assert b.sphere.n_keys == 4
+
+
+def test_results_are_cached_and_rebuildable(built):
+    proj, b = built
+    again = load_project(proj.root).build()
+    assert all(r.cached for r in again.reports)
+    for name in EYES:
+        np.testing.assert_array_equal(again.models[name].pose.rotations,
+                                      b.models[name].pose.rotations)
+        np.testing.assert_array_equal(again.models[name].camera.P, b.models[name].camera.P)
+    # the cache is derived: delete it and the same results come back
+    shutil.copytree(proj.root, proj.root.parent / "copy")
+    other = load_project(proj.root.parent / "copy")
+    other.clear_cache()
+    fresh = other.build(["front"])
+    assert not any(r.cached for r in fresh.reports)
+    np.testing.assert_allclose(fresh.models["front"].camera.P, b.models["front"].camera.P,
+                               rtol=1e-9, atol=1e-9)
+
+
+def test_an_upstream_edit_invalidates_downstream_results(built, tmp_path):
+    proj, _ = built
+    shutil.copytree(proj.root, tmp_path / "p")
+    p = load_project(tmp_path / "p")
+    keys = (p.camera_key(p.sketch("left")), p.pose_key(p.sketch("left")),
+            p.deformation_key(p.sketch("left")))
+    m = marks_for("left")
+    p.set_marks("left", MarksUpdate({"Head": (m["rigid"]["Head"][0] + 2.0,
+                                              m["rigid"]["Head"][1])}))
+    s = p.sketch("left")
+    new = (p.camera_key(s), p.pose_key(s), p.deformation_key(s))
+    assert all(a != b for a, b in zip(keys, new, strict=True))
+    _, reps = p.model("left")
+    assert not any(r.cached for r in reps)
+    assert reps[0].residuals["Head"] > 0.1   # the moved mark now misses a little
+    files = sorted(f.name.split("-")[0] for f in (tmp_path / "p" / "cache" / "left").iterdir())
+    assert files == ["camera", "deformation", "pose"]   # stale results were removed
+    # a point-mark edit leaves the camera and pose cached
+    p.set_marks("left", MarksUpdate(points=[(200, (10.0, 10.0))]), replace_all=False)
+    _, reps = p.model("left")
+    assert [r.cached for r in reps] == [True, True, False]
+
+
+def test_a_hand_corrected_camera_skips_recovery(built, tmp_path):
+    proj, _ = built
+    shutil.copytree(proj.root, tmp_path / "p")
+    p = load_project(tmp_path / "p")
+    cam, _ = truth("top")
+    s = p.sketch("front")
+    p.sketches[p.sketches.index(s)] = dataclasses.replace(s, camera=cam.to_dict())
+    p.save()
+    p = load_project(tmp_path / "p")
+    got, rep = p.camera("front")
+    np.testing.assert_array_equal(got.P, cam.P)
+    assert rep.info["hand_corrected"] and rep.rms_px > 10   # front marks, top camera
+
+
+def test_marks_naming_unknown_joints_are_refused(built, tmp_path):
+    proj, _ = built
+    shutil.copytree(proj.root, tmp_path / "p")
+    p = load_project(tmp_path / "p")
+    p.set_marks("front", MarksUpdate({"Pelvs": (1.0, 1.0)}))
+    with pytest.raises(ProjectError, match="did you mean 'Pelvis'"):
+        p.camera("front")
+
+
+def test_timeline_and_camera_path_from_the_project(built, tmp_path):
+    proj, b = built
+    shutil.copytree(proj.root, tmp_path / "p")
+    p = load_project(tmp_path / "p")
+    p.camera_path = {"preset": "orbit", "radius": 3.0, "duration": 2.0, "elevation_deg": 10}
+    p.timeline = {"segments": [
+        {"kind": "ik", "start": 0.0, "end": 1.0,
+         "keys": [{"time": 0.0, "rest": True}, {"time": 1.0, "sketch": "front"}]},
+        {"kind": "view_dependent", "start": 1.0, "end": 2.0}]}
+    p.save()
+    p = load_project(tmp_path / "p")
+    path = p.camera_path_object(image_size=(64, 64))
+    root = p.character().skeleton.rest_positions[0]
+    np.testing.assert_allclose(path.state(0.5).target, root)
+    assert path.end == 2.0
+    tl = p.timeline_object(p.build(), path)
+    f0, f1 = tl.frame(0.0), tl.frame(1.5)
+    assert (f0.kind, f1.kind) == ("ik", "view_dependent")
+    np.testing.assert_allclose(f0.vertices, p.character().posed_vertices(
+        Pose.rest(p.character().skeleton)), atol=1e-9)
+    keyed = p.camera_path_object()
+    assert keyed.start == 0.0
+    p.camera_path = {"keys": [{"time": 0, "eye": [0, 1, 4], "fov_deg": 30},
+                              {"time": 2, "eye": [4, 1, 0], "fov_deg": 30}]}
+    kp = p.camera_path_object()
+    np.testing.assert_allclose(kp.state(0).eye, [0, 1, 4])
+
+
+def test_create_copies_a_character_asset(tmp_path):
+    from project_helpers import mannequin
+
+    asset = mannequin().save(tmp_path / "hero.npz")
+    proj = create_project(tmp_path / "p", asset)
+    assert proj.character_spec.source == "character/hero.npz"
+    assert (tmp_path / "p" / "character" / "hero.npz").is_file()
+    ch = load_project(tmp_path / "p").character()
+    assert ch.n_vertices == mannequin().n_vertices
+    with pytest.raises(ProjectError, match="already exists"):
+        create_project(tmp_path / "p")
+    with pytest.raises(ProjectError, match="no such character file"):
+        create_project(tmp_path / "q", tmp_path / "missing.glb")
+
+
+def test_surface_points_from_the_project_are_marks(tmp_path):
+    proj, data = _project_dict(tmp_path)
+    data["character"]["surface_points"] = {"nose": {"face": 10, "barycentric": [0.2, 0.3,
+                                                                                 0.5]}}
+    proj.file.write_text(json.dumps(data))
+    ch = load_project(proj.root).character()
+    assert "nose" in ch.surface_points.names
+    tri = ch.vertices[ch.faces[10]]
+    np.testing.assert_allclose(ch.marker_positions(["nose"])[0], [0.2, 0.3, 0.5] @ tri)
+
+
+def test_rigid_marks_are_required_for_the_camera(tmp_path):
+    proj, _ = _project_dict(tmp_path)
+    proj.set_marks("front", MarksUpdate(), replace_all=True)
+    with pytest.raises(ProjectError, match="no rigid marks"):
+        proj.camera("front")
+
