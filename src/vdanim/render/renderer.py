@@ -265,13 +265,16 @@ class Renderer:
         skel = None if skeleton is None else _skeleton_arrays(skeleton)
         latt = None if lattice is None else _lattice_arrays(lattice)
 
-        drawn = [V] + [a[0] for a in (skel, latt) if a is not None]
+        # the mesh enters the depth range and the outline pass's scissor box through the 8
+        # corners of its bounding box: conservative, and 24k vertices cost nothing extra
+        box = _box_corners(V) if F.shape[0] else np.zeros((0, 3))
+        drawn = [box] + [a[0] for a in (skel, latt) if a is not None]
         cam = gl_camera(P, (iw, ih), np.concatenate(drawn, axis=0), near, far)
         self.last_camera = cam
 
         self._draw_mesh(V, F, col, cam, style)
         self._composite(
-            cam, V if F.shape[0] else V[:0], bg_img, bg_col, float(overlay_alpha), bool(outline)
+            cam, box, bg_img, bg_col, float(overlay_alpha), bool(outline)
         )
         self._draw_overlays(cam, skel, latt)
         buf = bytearray(self.width * self.height * 3)
@@ -352,7 +355,7 @@ class Renderer:
     def _composite(
         self,
         cam: GLCamera,
-        V: np.ndarray,
+        box: np.ndarray,
         bg_img: np.ndarray | None,
         bg_col: np.ndarray,
         fill_alpha: float,
@@ -383,7 +386,7 @@ class Renderer:
         else:
             self._out_fbo.clear(*(float(c) for c in bg_col), 1.0)
         # the outline pass costs ~10 ns a pixel on llvmpipe: run it only where the model is
-        rect = self._screen_rect(cam, V)
+        rect = self._screen_rect(cam, box)
         if rect is None:
             return
         ctx.scissor = rect
@@ -402,23 +405,25 @@ class Renderer:
         ))
         _set(prog, "u_outline_color", PALETTE["outline"])
         _set(prog, "u_dzdd", tuple(_depth_slope_coefficients(cam)))
-        if V.shape[0]:
-            diag = float(np.linalg.norm(V.max(axis=0) - V.min(axis=0)))
+        if box.shape[0]:
+            diag = float(np.linalg.norm(box[-1] - box[0]))
         else:
             diag = 1.0
         _set(prog, "u_depth_jump", DEPTH_JUMP_FRACTION * max(diag, 1e-9))
         self._fullscreen[name].render(vertices=3)
         ctx.scissor = None
 
-    def _screen_rect(self, cam: GLCamera, V: np.ndarray) -> tuple[int, int, int, int] | None:
+    def _screen_rect(self, cam: GLCamera, box: np.ndarray) -> tuple[int, int, int, int] | None:
         """Scissor box (x, y, w, h) in window pixels (y = image row) around the projected
-        vertices, grown by the outline's reach; the whole frame if some vertex is at or behind
-        the plane of a projective camera; None when nothing is drawn."""
-        if V.shape[0] == 0:
+        points ``box`` (the mesh's box corners; the projection of a convex box in front of the
+        camera lies inside its corners' hull), grown by the outline's reach; the whole frame if
+        some point is at or behind the plane of a projective camera; None when nothing is
+        drawn."""
+        if box.shape[0] == 0:
             return None
         full = (0, 0, self.width, self.height)
         C = cam.clip[[0, 1, 3]]
-        clip = V @ C[:, :3].T + C[:, 3]
+        clip = box @ C[:, :3].T + C[:, 3]
         w = clip[:, 2]
         if not np.all(w > 1e-9):
             return full
@@ -492,6 +497,14 @@ def _write(buffer: Any, array: np.ndarray) -> None:
     if len(data) > buffer.size:
         buffer.orphan(max(len(data), 2 * buffer.size))
     buffer.write(data)
+
+
+def _box_corners(V: np.ndarray) -> np.ndarray:
+    """The 8 corners (8, 3) of the axis-aligned bounding box of ``V`` (V, 3); corner 0 is the
+    minimum, corner 7 the maximum."""
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    bits = (np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1
+    return np.where(bits == 1, hi, lo)
 
 
 def _set(prog: Any, name: str, value: Any) -> None:
