@@ -98,7 +98,7 @@ def test_projective_point_behind_camera_has_negative_w():
     assert w[0] < 0
 
 
-def test_image_corners_map_to_ndc_corners():
+def test_convention_pixel_origin_is_the_top_left_corner():
     """Pixel (0, 0) is the top-left corner of the image, (w, h) the bottom-right one."""
     P, _ = look_at_P([0.0, 0.0, 5.0], [0.0, 0.0, 0.0])
     Pn = normalize_camera(P)
