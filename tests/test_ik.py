@@ -159,6 +159,16 @@ def test_zero_length_segment_chain():
     np.testing.assert_allclose(r.error, 0.5, atol=1e-12)
 
 
+def test_saddle_of_a_line_goal_is_escaped():
+    # the effector (1, 0, 0) is the point of its sphere farthest along the goal line
+    # x = 0.8, y = 0: J e = 0 there, but the line meets the sphere at (0.8, 0, ±0.6)
+    sk = straight_chain(1, 1.0)
+    r = solve_chain(sk, None, ["j0", "j1"], [0.8, 0.0, 0.0], direction=[0.0, 0.0, 1.0],
+                    tol=TOL)
+    assert r.converged and r.reachable[0]
+    np.testing.assert_allclose(np.abs(r.positions[0]), [0.8, 0.0, 0.6], atol=1e-5)
+
+
 def test_line_goal_lands_on_the_line(sk):
     cs = ChainSet.build(sk, [ARM])
     rest = Pose.rest(sk)

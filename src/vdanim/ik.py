@@ -478,62 +478,86 @@ class ChainSet:
         kicked = D < 2
         it = 0
         stall = 0
-        while it < max_iter:
-            if errs.max() <= tol:
-                break
-            it += 1
-            # a straight chain aimed past its goal has no descent direction along itself
-            # (J's stretch singular value is 0): bend its inner joints a little, once
-            if not kicked:
-                kicked = True
-                vd_k = self._kick(vd, P, O, M, t, errs, tol, proj)
-                if vd_k is not None:
-                    if limits is not None:
-                        vd_k = limits.project(self.dofs, vd_k)
-                    vd = vd_k
-                    P, e, errs, cost, Jac, O, M = evaluate(vd)
-            # clamped, weighted task-space error (Buss 2004, §7)
-            b = e
-            if errs.max() > clamp_min:
-                b = e * np.minimum(1.0, clamp_len / np.maximum(errs, 1e-300))[:, None]
-            b = b.ravel()
-            A = Jac
-            if sw is not None:
-                A = A * sw[:, None]
-                b = b * sw
-            # the filter's damping fades with the error (cf. Sugihara 2011, λ² ∝ ‖e‖²), so
-            # that the last steps toward a reachable goal are Gauss–Newton (quadratic)
-            lam_f = lam_max * min(1.0, np.sqrt(cost) / lam_max) if lam_max > 0 else 0.0
-            step = _dls_step(A, b, lam_f, mu2, vd, self.dofs, limits)
-            big = float(np.einsum("ij,ij->i", step, step).max())
-            if big > max_step * max_step:
-                step *= max_step / np.sqrt(big)
-            cand = vd + step
-            if float(np.einsum("ij,ij->i", cand, cand).max()) > np.pi ** 2:
-                cand = reparametrize(cand)
-            if limits is not None:
-                cand = limits.project(self.dofs, cand)
-            res = evaluate(cand)
-            if res[3] < cost:
-                # gain ratio ρ = actual / predicted decrease of ‖e‖² (Nielsen 1999's update
-                # of the Levenberg–Marquardt term: shrink it when the model predicts well)
-                Ad = A @ step.ravel()
-                ew = e.ravel() if sw is None else e.ravel() * sw
-                pred = float(2.0 * ew @ Ad - Ad @ Ad)
-                rho = (cost - res[3]) / pred if pred > 0 else 1.0
-                mu2 *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
-                nu = 2.0
-                # stalled: the error no longer decreases measurably (unreachable goal, limit)
-                stall = stall + 1 if np.sqrt(cost) - np.sqrt(res[3]) < 1e-2 * tol else 0
-                vd = cand
-                P, e, errs, cost, Jac, O, M = res
-                if stall >= 2:
+        best = None
+        rng = np.random.default_rng(0)
+        for escape in range(3):
+            while it < max_iter:
+                if errs.max() <= tol:
                     break
-            else:
-                mu2 = max(nu * mu2, lam_max ** 2 if lam_max > 0 else _tol.zero)
-                nu *= 2.0
-                if mu2 > (1e4 * scale) ** 2:
-                    break  # no step decreases the error: a (local) minimum
+                it += 1
+                # a straight chain whose goal is nearer than its reach has no descent
+                # direction along itself (J's stretch singular value is 0): bend it, once
+                if not kicked:
+                    kicked = True
+                    vd_k = self._kick(vd, P, O, M, t, errs, tol, proj)
+                    if vd_k is not None:
+                        if limits is not None:
+                            vd_k = limits.project(self.dofs, vd_k)
+                        vd = vd_k
+                        P, e, errs, cost, Jac, O, M = evaluate(vd)
+                # clamped, weighted task-space error (Buss 2004, §7)
+                b = e
+                if errs.max() > clamp_min:
+                    b = e * np.minimum(1.0, clamp_len / np.maximum(errs, 1e-300))[:, None]
+                b = b.ravel()
+                A = Jac
+                if sw is not None:
+                    A = A * sw[:, None]
+                    b = b * sw
+                # the filter's damping fades with the error (cf. Sugihara 2011, λ² ∝ ‖e‖²), so
+                # that the last steps toward a reachable goal are Gauss–Newton (quadratic)
+                lam_f = lam_max * min(1.0, np.sqrt(cost) / lam_max) if lam_max > 0 else 0.0
+                step = _dls_step(A, b, lam_f, mu2, vd, self.dofs, limits)
+                big = float(np.einsum("ij,ij->i", step, step).max())
+                if big > max_step * max_step:
+                    step *= max_step / np.sqrt(big)
+                cand = vd + step
+                if float(np.einsum("ij,ij->i", cand, cand).max()) > np.pi ** 2:
+                    cand = reparametrize(cand)
+                if limits is not None:
+                    cand = limits.project(self.dofs, cand)
+                res = evaluate(cand)
+                if res[3] < cost:
+                    # gain ratio ρ = actual / predicted decrease of ‖e‖² (Nielsen 1999's update
+                    # of the Levenberg–Marquardt term: shrink it when the model predicts well)
+                    Ad = A @ step.ravel()
+                    ew = e.ravel() if sw is None else e.ravel() * sw
+                    pred = float(2.0 * ew @ Ad - Ad @ Ad)
+                    rho = (cost - res[3]) / pred if pred > 0 else 1.0
+                    mu2 *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)
+                    nu = 2.0
+                    # stalled: the error no longer decreases measurably (unreachable goal, limit)
+                    stall = stall + 1 if np.sqrt(cost) - np.sqrt(res[3]) < 1e-2 * tol else 0
+                    vd = cand
+                    P, e, errs, cost, Jac, O, M = res
+                    if stall >= 2:
+                        break
+                else:
+                    mu2 = max(nu * mu2, lam_max ** 2 if lam_max > 0 else _tol.zero)
+                    nu *= 2.0
+                    if mu2 > (1e4 * scale) ** 2:
+                        break  # no step decreases the error: a (local) minimum
+            if best is None or cost < best[0]:
+                best = (cost, vd, P, O, errs)
+            if errs.max() <= tol or it >= max_iter or escape == 2 or G > 1:
+                break
+            # one chain stuck short of a goal within its reach: a saddle (e.g. the effector at
+            # the point of its sphere farthest along a goal line, where J e = 0) or a local
+            # minimum. Nudge its joints by 0.1 rad in a fixed pseudo-random direction and go
+            # on (twice at most, keeping the best). Stacked solves are not nudged: there a
+            # stationary point is usually the compromise between goals that the user asked for.
+            bad = (errs > tol) & self._reachable(O, t, tol, proj)
+            if not bad.any():
+                break
+            nudge = np.zeros(D, dtype=bool)
+            for g in np.flatnonzero(bad):
+                nudge |= np.isin(self.dofs, self.chains[g][:-1])
+            vd = vd + 0.1 * nudge[:, None] * rng.normal(size=(D, 3))
+            if limits is not None:
+                vd = limits.project(self.dofs, vd)
+            P, e, errs, cost, Jac, O, M = evaluate(vd)
+            mu2, nu, stall = 0.0, 2.0, 0
+        cost, vd, P, O, errs = best
         v = pose.rotations.copy()
         v[self.dofs] = vd
         return self._result(Pose(pose.root, v), P, O, t, errs, it, tol, proj)
@@ -578,15 +602,19 @@ class ChainSet:
                 out[k] = out[k] + 0.2 * np.linalg.solve(M[k], perp)
         return out
 
-    def _result(self, pose, P, O, t, errs, it, tol, proj) -> IKResult:
+    def _reachable(self, O: np.ndarray, t: np.ndarray, tol: float,
+                   proj: np.ndarray | None) -> np.ndarray:
+        """(G,) bool: each goal within its chain's spherical shell of reach from the chain
+        root's current origin (a line goal: the line passes within reach)."""
         origins = O[np.searchsorted(self.dofs, self._chain_root)]
         if proj is None:
             dist = np.linalg.norm(t - origins, axis=1)
-            reachable = (dist <= self.reach + tol) & (dist >= self.r_min - tol)
-        else:
-            # a line goal is reachable when the line passes within reach of the chain root
-            dperp = np.linalg.norm(np.einsum("gij,gj->gi", proj, t - origins), axis=1)
-            reachable = dperp <= self.reach + tol
+            return (dist <= self.reach + tol) & (dist >= self.r_min - tol)
+        dperp = np.linalg.norm(np.einsum("gij,gj->gi", proj, t - origins), axis=1)
+        return dperp <= self.reach + tol
+
+    def _result(self, pose, P, O, t, errs, it, tol, proj) -> IKResult:
+        reachable = self._reachable(O, t, tol, proj)
         for a in (errs, P, t, reachable):
             a.setflags(write=False)
         return IKResult(
