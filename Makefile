@@ -7,7 +7,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 BSTAMP := $(VENV)/.installed-bench
 
-.PHONY: demo test lint bench clean
+.PHONY: demo test lint bench clean sysdeps
 
 $(VENV)/bin/python:
 	@python3 -m venv $(VENV) 2>/dev/null || { \
@@ -17,7 +17,11 @@ $(VENV)/bin/python:
 	    apt-get update -qq && apt-get install -y -qq python3-venv && python3 -m venv $(VENV); \
 	  else echo "install it with: sudo apt-get install python3-venv"; exit 1; fi; }
 
-$(STAMP): $(VENV)/bin/python pyproject.toml
+# the renderer's system libraries (EGL + Mesa); installs what is missing when run as root
+sysdeps:
+	@bash scripts/install-system-deps.sh
+
+$(STAMP): $(VENV)/bin/python pyproject.toml | sysdeps
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -m pip install -q -e '.[dev]'
 	@touch $@

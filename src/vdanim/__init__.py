@@ -36,8 +36,10 @@ name              shape               meaning
 Conventions (each pinned by a test named ``test_convention_*``)
 ---------------------------------------------------------------
 - **World**: right-handed, +Y up, metres, the character facing +Z (glTF's convention).
-- **Image**: pixels, origin at the top-left of the sketch, x right, y down. Marks are stored in
-  pixels of the original image, together with the image size.
+- **Image**: pixels, origin at the top-left *corner* of the sketch, x right, y down: pixel
+  ``[row, col]`` covers ``[col, col+1) × [row, row+1)`` and its centre is
+  ``(col + ½, row + ½)`` (as a browser reports clicks). Marks are stored in pixels of the
+  original image, together with the image size.
 - **Camera**: ``P`` (3×4) maps homogeneous world points to homogeneous pixels. Projective
   cameras decompose as ``K [R | t]`` with the camera looking along its +z (x right, y down),
   ``diag(K) > 0`` and ``det R = +1``. Affine cameras have last row (0, 0, 0, 1).
