@@ -57,6 +57,22 @@ def test_jacobian_matches_finite_differences(sk, chains):
                                atol=1e-14)
 
 
+def test_jacobian_with_identity_rest_frames():
+    # the solver skips the rest rotations when they are all the identity (as the mannequin's)
+    sk = humanoid(random_frames=False)
+    cs = ChainSet.build(sk, [ARM, ["R_Hip", "R_Knee", "R_Ankle"]])
+    pose = _random_pose(sk, np.arange(sk.n_joints), 0.5, np.random.default_rng(1))
+    J = cs.jacobian(pose)
+    h = 1e-6
+    for k, d in enumerate(cs.dofs):
+        for a in range(3):
+            plus, minus = pose.copy(), pose.copy()
+            plus.rotations[d, a] += h
+            minus.rotations[d, a] -= h
+            fd = (cs.effector_positions(plus) - cs.effector_positions(minus)).ravel() / (2 * h)
+            np.testing.assert_allclose(J[:, 3 * k + a], fd, atol=1e-8)
+
+
 # -- single chains -------------------------------------------------------------------------
 
 def test_reaches_reachable_goals(sk):

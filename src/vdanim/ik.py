@@ -309,6 +309,8 @@ class ChainSet:
         seg = np.linalg.norm(skel.rest_local[:, :3, 3], axis=1)
         reach = np.array([seg[c[1:]].sum() for c in idx])
         r_min = np.array([max(0.0, 2 * seg[c[1:]].max() - seg[c[1:]].sum()) for c in idx])
+        for a in (*idx, effectors, dofs, dep, reach, r_min):
+            a.setflags(write=False)
         return cls(
             skel, idx, effectors, dofs, dep, reach, r_min,
             nodes_arr, node_parent, node_dof,
@@ -356,6 +358,9 @@ class ChainSet:
         residuals, errors, cost, Jacobian, dof origins and G·J_l (see ``evaluate``)."""
         G, D = self.n_goals, len(self.dofs)
         base, L4, rest_R = self._prepare(pose)
+        # rest rotations of the dofs that are the identity (the mannequin's) cost nothing
+        if np.array_equal(rest_R, np.broadcast_to(np.eye(3), rest_R.shape)):
+            rest_R = None
         node_parent = self._node_parent
         N = len(self._nodes)
         eff_node, dof_node = self._eff_node, self._dof_node
@@ -368,7 +373,7 @@ class ChainSet:
             errors (G,), the cost, the stacked Jacobian (3G, 3D), the dofs' world origins
             (D, 3) and G·J_l (D, 3, 3)."""
             Rd, Jl = expmap_and_left_jacobian(vd)
-            L4[dof_node, :3, :3] = rest_R @ Rd
+            L4[dof_node, :3, :3] = Rd if rest_R is None else rest_R @ Rd
             W: list = [None] * N
             for k in range(N):  # W[k] = W[parent] @ L[k], one 4×4 product per joint
                 pk = node_parent[k]
@@ -379,7 +384,7 @@ class ChainSet:
             # the frame each dof's rotation is expressed in: G = W[parent] · R_rest
             Wp = np.array([dof_base[i] if pk < 0 else W[pk] for i, pk in
                            enumerate(dof_parent)])[:, :3, :3]
-            M = Wp @ (rest_R @ Jl)                                 # (D, 3, 3) G J_l(v)
+            M = Wp @ (Jl if rest_R is None else rest_R @ Jl)       # (D, 3, 3) G J_l(v)
             # ∂p/∂vᵢ = −[p − oᵢ]× G J_l(vᵢ) = [oᵢ − p]× M
             Kr = ((O[None, :, :] - P[:, None, :]).reshape(-1, 3) @ _SKEW_BASIS).reshape(
                 G, D, 3, 3)
@@ -560,7 +565,7 @@ class ChainSet:
         cost, vd, P, O, errs = best
         v = pose.rotations.copy()
         v[self.dofs] = vd
-        return self._result(Pose(pose.root, v), P, O, t, errs, it, tol, proj)
+        return self._result(Pose._trusted(pose.root.copy(), v), P, O, t, errs, it, tol, proj)
 
     def _kick(self, vd: np.ndarray, P: np.ndarray, O: np.ndarray, M: np.ndarray,
               t: np.ndarray, errs: np.ndarray, tol: float,

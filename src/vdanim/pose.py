@@ -42,6 +42,15 @@ class Pose:
         self.rotations = as_points("Pose.rotations", self.rotations, (None, 3)).copy()
 
     @classmethod
+    def _trusted(cls, root: np.ndarray, rotations: np.ndarray) -> Pose:
+        """A pose from arrays already checked (float64, finite, right shapes), not copied:
+        the solvers' fast path, skipping the boundary checks."""
+        pose = cls.__new__(cls)
+        pose.root = root
+        pose.rotations = rotations
+        return pose
+
+    @classmethod
     def rest(cls, skeleton: Skeleton) -> Pose:
         """The rest pose of ``skeleton``: root at its rest position, no rotation."""
         return cls(skeleton.rest_positions[0].copy(), np.zeros((skeleton.n_joints, 3)))

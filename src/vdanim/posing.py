@@ -159,7 +159,8 @@ def _joint_marks(skel: Skeleton, marks: Mapping[str, Any]) -> dict[int, np.ndarr
     if not isinstance(marks, Mapping):
         raise InputError(f"marks must be a dict {{joint name: (x, y)}}, got {type(marks).__name__}")
     out: dict[int, np.ndarray] = {}
-    unknown = [k for k in marks if isinstance(k, str) and k not in skel._index]
+    names = set(skel.names)
+    unknown = [k for k in marks if isinstance(k, str) and k not in names]
     if unknown:
         raise InputError(
             f"marks name joint(s) the skeleton does not have: {', '.join(map(repr, unknown))}; "
@@ -540,13 +541,14 @@ def recover_camera_from_rigid_marks(
             "the skeleton (paper §4.2)"
         )
     pts = {str(k): as_points(f"points[{k!r}]", v, (3,)) for k, v in (points or {}).items()}
+    joint_names = set(skel.names)
     surf = getattr(character, "surface_points", None)
 
     def position(name: str) -> np.ndarray:
         if name in pts:
             return pts[name]
-        if name in skel._index:
-            return skel.rest_positions[skel._index[name]]
+        if name in joint_names:
+            return skel.rest_positions[skel.index(name)]
         if surf is not None and name in getattr(surf, "names", ()):
             k = surf.index(name)
             tri = np.asarray(character.vertices)[np.asarray(character.faces)[surf.faces[k]]]
@@ -557,10 +559,10 @@ def recover_camera_from_rigid_marks(
         )
 
     if rigid is None:
-        joint_marks = [n for n in marks if n in skel._index]
+        joint_marks = [n for n in marks if n in joint_names]
         plan = decompose_chains(skel, joint_marks)
         used = [root] + [n for n in plan.fixed if n != root]
-        used += [n for n in marks if n not in skel._index and n not in used]
+        used += [n for n in marks if n not in joint_names and n not in used]
     elif isinstance(rigid, str):
         if rigid != "all":
             raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
