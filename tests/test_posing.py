@@ -170,6 +170,22 @@ def test_paper_nearest_point_goals_agree_with_ray_goals():
                                atol=1e-2)
 
 
+def test_posing_respects_joint_limits(mannequin):
+    sk = mannequin.skeleton
+    cam = _cameras()["affine"]
+    truth, _ = _ground_truth(sk, ["L_Shoulder", "L_Elbow"], 0.3, seed=7)
+    X = sk.joint_positions(truth)
+    marks = {n: cam.project(X[sk.index(n)]) for n in ["Pelvis", "L_Elbow", "L_Wrist"]}
+    limits = {"L_Elbow": {"max_angle": 0.05}, "L_Shoulder": {"lower": [-0.1, -0.1, -0.1],
+                                                            "upper": [0.1, 0.1, 0.1]}}
+    r = pose_to_sketch(mannequin, cam, marks, limits=limits)
+    v = r.pose.rotations
+    assert np.linalg.norm(v[sk.index("L_Elbow")]) <= 0.05 + 1e-12
+    assert np.abs(v[sk.index("L_Shoulder")]).max() <= 0.1 + 1e-12
+    free = pose_to_sketch(mannequin, cam, marks)
+    assert free.residuals["L_Wrist"] < r.residuals["L_Wrist"]
+
+
 # -- decomposition ---------------------------------------------------------------------------
 
 def test_decomposition_of_the_mannequin(mannequin):
