@@ -30,12 +30,87 @@ def _scene(ch, eye=(0.8, 0.4, 3.0), noise=0.0, seed=0):
 
 def test_camera_stage_recovers_the_key_viewpoint(ch):
     cam, rigid = _scene(ch)
-    m = build_model(ch, Sketch((800, 800), rigid))
+    sketch = Sketch((800, 800), rigid, image="sketches/front.png")
+    m = build_model(ch, sketch)
     root = ch.skeleton.rest_positions[0]
     np.testing.assert_allclose(m.viewpoint, cam.viewpoint(root), atol=1e-6)
+    assert abs(np.linalg.norm(m.viewpoint) - 1) < 1e-12
     assert m.results["camera"].rms < 1e-6
     assert m.deformation is None  # no point marks: the posed mesh is the key deformation
     np.testing.assert_array_equal(m.pose.rotations, 0)
+    # the model keeps the sketch it came from and the recovered camera
+    assert m.sketch is sketch and m.camera.fit is m.results["camera"]
+    np.testing.assert_allclose(m.camera.project(ch.marker_positions(RIGID)),
+                               np.array(list(rigid.values())), atol=1e-6)
+
+
+def _affine_scene(ch, model, direction=(0.5, 0.3, 1.0), scale=250.0):
+    """An affine camera of ``model`` ('affine' gets a skew, so it is not weak perspective)."""
+    root = ch.skeleton.rest_positions[0]
+    cam = Camera.affine_look_at(direction, root, scale=scale, image_size=(800, 800),
+                                model=model)
+    if model == "affine":
+        P = cam.P.copy()
+        P[0, :3] += 0.15 * P[1, :3]
+        P[1, :3] *= 0.9
+        cam = Camera(P, "affine", (800, 800))
+    return cam, dict(zip(RIGID, cam.project(ch.marker_positions(RIGID)), strict=True))
+
+
+@pytest.mark.parametrize("model", ["projective", "affine", "weak_perspective", "orthographic"])
+def test_every_camera_model_through_build_model(ch, model):
+    """Each camera model recovers the key viewpoint from the sketch's rigid marks; the
+    orthographic one with the sketch's scale, the others estimate theirs."""
+    root = ch.skeleton.rest_positions[0]
+    if model == "projective":
+        cam, rigid = _scene(ch)
+    else:
+        cam, rigid = _affine_scene(ch, model)
+    scale = 250.0 if model == "orthographic" else None
+    m = build_model(ch, Sketch((800, 800), rigid, camera_model=model, scale=scale))
+    assert m.camera.model == model and m.camera.is_affine == (model != "projective")
+    np.testing.assert_allclose(m.viewpoint, cam.viewpoint(root), atol=1e-6)
+    assert m.results["camera"].rms < 1e-6
+    # a wrong known scale is not silently replaced: the fit shows it
+    if model == "orthographic":
+        off = build_model(ch, Sketch((800, 800), rigid, camera_model=model, scale=200.0))
+        assert off.results["camera"].rms > 1.0
+
+
+@pytest.mark.parametrize("model", ["projective", "affine", "weak_perspective"])
+def test_a_scale_is_only_for_the_orthographic_model(ch, model):
+    with pytest.raises(InputError, match="only for camera_model='orthographic'"):
+        Sketch((800, 800), camera_model=model, scale=250.0)
+
+
+def test_orthographic_needs_a_scale(ch):
+    cam, rigid = _affine_scene(ch, "orthographic")
+    with pytest.raises(InputError, match="Sketch.scale"):
+        build_model(ch, Sketch((800, 800), rigid, camera_model="orthographic"))
+    # given as a camera option instead, it is used
+    m = build_model(ch, Sketch((800, 800), rigid, camera_model="orthographic"),
+                    camera_options={"scale": 250.0})
+    assert m.results["camera"].rms < 1e-6
+    for bad in (-1.0, 0.0, np.nan, "big"):
+        with pytest.raises(InputError, match="scale"):
+            Sketch((800, 800), camera_model="orthographic", scale=bad)
+
+
+def test_camera_options_reach_recover(ch):
+    cam, rigid = _scene(ch)
+    rigid = dict(rigid)
+    rigid["Head"] = (rigid["Head"][0] + 60.0, rigid["Head"][1])  # a mis-click
+    sketch = Sketch((800, 800), rigid)
+    with pytest.raises(InputError, match="robust=True"):
+        build_model(ch, sketch, camera_options={"threshold": 2.0})
+    m = build_model(ch, sketch, camera_options={"robust": True, "threshold": 2.0})
+    assert list(m.results["camera"].rejected) == [RIGID.index("Head")]
+    np.testing.assert_allclose(m.viewpoint, cam.viewpoint(ch.skeleton.rest_positions[0]),
+                               atol=1e-6)
+    with pytest.raises(InputError, match="unknown option 'iters'"):
+        build_model(ch, sketch, camera_options={"iters": 3})
+    with pytest.raises(InputError, match="unknown option 'model'"):
+        build_model(ch, sketch, camera_options={"model": "affine"})  # the sketch says that
 
 
 def test_noisy_marks_give_a_nearby_viewpoint(ch):
@@ -108,6 +183,10 @@ def test_sketch_round_trip():
         (lambda: Sketch.from_dict({}), "size"),
         (lambda: ViewDependentModel([0, 0, 0], Pose(np.zeros(3), np.zeros((2, 3)))), "non-zero"),
         (lambda: ViewDependentModel([0, 0, 1], "pose"), "Pose"),
+        (lambda: Sketch((10.5, 10)), "whole pixels"),
+        (lambda: Sketch((10, 10), image=3), "path"),
+        (lambda: Sketch((10, 10), camera_model=None), "camera model"),
+        (lambda: Sketch.from_dict("size"), "mapping"),
     ],
 )
 def test_bad_inputs(make, match):
@@ -120,6 +199,31 @@ def test_build_model_needs_rigid_marks_or_a_camera(ch):
         build_model(ch, Sketch((800, 800)))
     with pytest.raises(InputError, match="Sketch"):
         build_model(ch, {"size": (1, 1)})
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"camera": "front"}, "camera must be a Camera"),
+        ({"pose": np.zeros((54, 3))}, "pose must be a Pose"),
+        ({"pose": Pose(np.zeros(3), np.zeros((3, 3)))}, "joint rotations"),
+        ({"deformation": "bump"}, "deformation must be a KeyDeformation"),
+        ({"camera_options": [("robust", True)]}, "camera_options must map"),
+        ({"pose_options": {"speed": 1}}, "pose_options: unknown option 'speed'"),
+        ({"deform_options": {"radius": 1}}, "deform_options: unknown option 'radius'"),
+    ],
+)
+def test_build_model_rejects_bad_stage_inputs(ch, kwargs, match):
+    _, rigid = _scene(ch)
+    with pytest.raises(InputError, match=match):
+        build_model(ch, Sketch((800, 800), rigid, {"L_Wrist": (400.0, 300.0)},
+                               [(5, (1.0, 1.0))]), **kwargs)
+
+
+def test_build_model_needs_a_character(ch):
+    _, rigid = _scene(ch)
+    with pytest.raises(InputError, match="Character"):
+        build_model(ch.skeleton, Sketch((800, 800), rigid))
 
 
 def test_pose_stage_reaches_the_joint_marks(ch):

@@ -19,6 +19,8 @@ pose's root joint: the unit vector from the root toward the camera.
 
 from __future__ import annotations
 
+import inspect
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -54,8 +56,10 @@ class Sketch:
     the camera (points that did not move from the base model; the paper clicks the root
     first). point_marks: [(mesh point, (x, y)), …] for the mesh deformation, the point as
     :func:`vdanim.deform.deform_to_sketch` takes it (vertex index, surface point name …).
-    camera_model: one of :data:`vdanim.camera.MODELS`. scale: pixels per world unit, needed
-    by the orthographic model only. Pixels: x right, y down, origin top-left.
+    camera_model: one of :data:`vdanim.camera.MODELS`. scale: pixels per world unit, known in
+    advance: the orthographic model needs it (to recover the camera from rigid marks) and the
+    others estimate their own, so giving it with another model is an error. Pixels: x right,
+    y down, origin top-left.
     """
 
     size: tuple[int, int]
@@ -68,17 +72,37 @@ class Sketch:
 
     def __post_init__(self) -> None:
         try:
-            w, h = (int(v) for v in self.size)
+            w, h = (float(v) for v in self.size)
         except (TypeError, ValueError):
             raise InputError(f"Sketch.size must be (width, height), got {self.size!r}") from None
+        if not (w == int(w) and h == int(h)):
+            raise InputError(f"Sketch.size must be whole pixels, got {self.size!r}")
         if w <= 0 or h <= 0:
             raise InputError(f"Sketch.size must be positive, got {(w, h)}")
-        object.__setattr__(self, "size", (w, h))
+        object.__setattr__(self, "size", (int(w), int(h)))
+        if self.image is not None and not isinstance(self.image, str | os.PathLike):
+            raise InputError(f"Sketch.image must be a path (or None), got "
+                             f"{type(self.image).__name__}")
         object.__setattr__(self, "rigid_marks", _marks("rigid_marks", self.rigid_marks))
         object.__setattr__(self, "joint_marks", _marks("joint_marks", self.joint_marks))
-        if self.camera_model not in MODELS:
+        if not isinstance(self.camera_model, str) or self.camera_model not in MODELS:
             raise InputError(f"unknown camera model {self.camera_model!r}; choose one of "
                              + ", ".join(MODELS))
+        if self.scale is not None:
+            if self.camera_model != "orthographic":
+                raise InputError(
+                    f"Sketch.scale is only for camera_model='orthographic' (a known "
+                    f"pixels-per-unit scale); {self.camera_model!r} estimates its own scale: "
+                    "drop the scale or use the orthographic model")
+            try:
+                sc = float(self.scale)
+            except (TypeError, ValueError):
+                raise InputError(f"Sketch.scale must be a number (pixels per world unit), got "
+                                 f"{self.scale!r}") from None
+            if not (np.isfinite(sc) and sc > 0):
+                raise InputError(f"Sketch.scale must be positive (pixels per world unit), got "
+                                 f"{self.scale!r}")
+            object.__setattr__(self, "scale", sc)
         pm = []
         for k, item in enumerate(self.point_marks or ()):
             try:
@@ -102,6 +126,9 @@ class Sketch:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> Sketch:
+        if not isinstance(data, Mapping):
+            raise InputError(f"a sketch must be a mapping of its fields, got "
+                             f"{type(data).__name__}")
         if "size" not in data:
             raise InputError("sketch.size is missing")
         return cls(tuple(data["size"]), data.get("rigid_marks") or {},
@@ -157,17 +184,56 @@ def model_from_pose(pose: Pose, viewpoint: np.ndarray | None = None, *,
     return ViewDependentModel(np.asarray(viewpoint, float), pose, deformation, camera)
 
 
+def _check_character(character: Any) -> None:
+    from vdanim.character import Character
+
+    if not isinstance(character, Character):
+        raise InputError(f"character must be a Character, got {type(character).__name__}")
+
+
+def _options(name: str, options: Any, fn: Any, reserved: Sequence[str]) -> dict[str, Any]:
+    """``options`` as a dict of keyword arguments ``fn`` takes (minus those the pipeline sets),
+    or an :class:`InputError` naming the one it does not."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise InputError(f"{name} must map option names to values, got "
+                         f"{type(options).__name__}")
+    params = inspect.signature(fn).parameters
+    known = [p for p in params if p not in reserved
+             and params[p].kind in (inspect.Parameter.KEYWORD_ONLY,
+                                    inspect.Parameter.POSITIONAL_OR_KEYWORD)]
+    for k in options:
+        if k not in known:
+            raise InputError(f"{name}: unknown option {k!r}; {fn.__module__}.{fn.__name__} "
+                             f"takes {', '.join(known)}")
+    return dict(options)
+
+
 def recover_sketch_camera(character: Any, sketch: Sketch, **options: Any) -> Camera:
-    """Stage 1: the camera from the sketch's rigid marks, their 3D points at the rest pose."""
+    """Stage 1: the camera from the sketch's rigid marks, their 3D points at the rest pose.
+
+    The sketch's camera model is used, with ``Sketch.scale`` for the orthographic one.
+    options: further keywords of :func:`vdanim.camera.recover` (``robust``, ``threshold``
+    with it, ``refine``, ``seed`` …)."""
+    _check_character(character)
+    if not isinstance(sketch, Sketch):
+        raise InputError(f"recover_sketch_camera needs a Sketch, got {type(sketch).__name__}")
+    kw = _options("camera options", options, recover,
+                  ("points2d", "points3d", "model", "image_size"))
     if not sketch.rigid_marks:
         raise InputError("the sketch has no rigid marks to recover a camera from; click rigid "
                          "joints (or pass camera=)")
+    if sketch.camera_model == "orthographic":
+        if sketch.scale is None and kw.get("scale") is None:
+            raise InputError("the sketch's camera model is 'orthographic', which needs its "
+                             "scale: set Sketch.scale (pixels per world unit) or use "
+                             "'weak_perspective' to estimate it")
+        if sketch.scale is not None:
+            kw.setdefault("scale", sketch.scale)
     names = list(sketch.rigid_marks)
     X = character.marker_positions(names)
     x = np.array([sketch.rigid_marks[n] for n in names])
-    kw = dict(options)
-    if sketch.scale is not None:
-        kw.setdefault("scale", sketch.scale)
     return recover(x, X, model=sketch.camera_model, image_size=sketch.size, **kw)
 
 
@@ -192,18 +258,38 @@ def build_model(
     *_options: passed to :func:`vdanim.camera.recover`, :func:`vdanim.posing.pose_to_sketch`
     and :func:`vdanim.deform.deform_to_sketch`.
     """
+    from vdanim.deform import KeyDeformation, deform_to_sketch
+    from vdanim.posing import pose_to_sketch
+
+    _check_character(character)
     if not isinstance(sketch, Sketch):
         raise InputError(f"build_model needs a Sketch, got {type(sketch).__name__}")
+    if camera is not None and not isinstance(camera, Camera):
+        raise InputError(f"camera must be a Camera (or None to recover it), got "
+                         f"{type(camera).__name__}")
+    if pose is not None:
+        if not isinstance(pose, Pose):
+            raise InputError(f"pose must be a Pose (or None to pose to the marks), got "
+                             f"{type(pose).__name__}")
+        pose.check_matches(character.skeleton)
+    if not (deformation is None or deformation is False
+            or isinstance(deformation, KeyDeformation)):
+        raise InputError(f"deformation must be a KeyDeformation, None (run the stage) or False "
+                         f"(skip it), got {type(deformation).__name__}")
+    cam_kw = _options("camera_options", camera_options, recover,
+                      ("points2d", "points3d", "model", "image_size"))
+    pose_kw = _options("pose_options", pose_options, pose_to_sketch,
+                       ("character", "camera", "marks", "pose", "chains"))
+    deform_kw = _options("deform_options", deform_options, deform_to_sketch,
+                         ("character", "pose", "camera", "point_marks", "decay"))
     results: dict[str, Any] = {}
     if camera is None:
-        camera = recover_sketch_camera(character, sketch, **dict(camera_options or {}))
+        camera = recover_sketch_camera(character, sketch, **cam_kw)
         results["camera"] = camera.fit
     if pose is None:
         if sketch.joint_marks:
-            from vdanim.posing import pose_to_sketch
-
             res = pose_to_sketch(character, camera, dict(sketch.joint_marks), pose=None,
-                                 chains=chains, **dict(pose_options or {}))
+                                 chains=chains, **pose_kw)
             results["pose"] = res
             pose = res.pose
         else:
@@ -212,10 +298,8 @@ def build_model(
     if deformation is False:
         deformation = None
     elif deformation is None and sketch.point_marks:
-        from vdanim.deform import deform_to_sketch
-
         res = deform_to_sketch(character, pose, camera, list(sketch.point_marks), decay,
-                               **dict(deform_options or {}))
+                               **deform_kw)
         results["deformation"] = res
         deformation = res.key
     return ViewDependentModel(camera.viewpoint(pose.root), pose, deformation, camera, sketch,
