@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vdanim.errors import DegenerateInputError, InputError
-from vdanim.viewsphere import ViewSphere, sharpen
+from vdanim.viewsphere import ViewSphere, sharpen, sharpen_angular
 
 OCTAHEDRON = np.vstack([np.eye(3), -np.eye(3)])
 CUBE = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
@@ -52,11 +52,12 @@ def test_kind_of_each_key_set(name):
     assert ViewSphere.from_viewpoints(KEY_SETS[name]).kind == EXPECTED_KIND[name]
 
 
+@pytest.mark.parametrize("rule", ["angular", "power"])
 @pytest.mark.parametrize("sharpness", [1.0, 3.0])
 @pytest.mark.parametrize("name", KEY_SETS)
-def test_exact_at_every_key_viewpoint(name, sharpness):
+def test_exact_at_every_key_viewpoint(name, sharpness, rule):
     keys = KEY_SETS[name]
-    sphere = ViewSphere.from_viewpoints(keys * 3.7, sharpness)  # lengths do not matter
+    sphere = ViewSphere.from_viewpoints(keys * 3.7, sharpness, sharpening=rule)  # any length
     W = sphere.weight_matrix(keys)
     assert np.array_equal(W, np.eye(len(keys)))  # exactly one-hot, to the last bit
     for i, k in enumerate(keys):
@@ -65,10 +66,11 @@ def test_exact_at_every_key_viewpoint(name, sharpness):
         assert sphere.rest_weight(k) == 0.0
 
 
+@pytest.mark.parametrize("rule", ["angular", "power"])
 @pytest.mark.parametrize("sharpness", [1.0, 4.0])
 @pytest.mark.parametrize("name", KEY_SETS)
-def test_partition_of_unity_and_nonnegative(name, sharpness):
-    sphere = ViewSphere.from_viewpoints(KEY_SETS[name], sharpness)
+def test_partition_of_unity_and_nonnegative(name, sharpness, rule):
+    sphere = ViewSphere.from_viewpoints(KEY_SETS[name], sharpness, sharpening=rule)
     sw = sphere.weights_batch(_dirs(5000))
     assert np.all(sw.w >= 0) and np.all(sw.rest >= 0)
     np.testing.assert_allclose(sw.w.sum(axis=1) + sw.rest, 1.0, atol=1e-12)
@@ -82,11 +84,12 @@ def test_partition_of_unity_and_nonnegative(name, sharpness):
     assert np.isclose(dense.sum(), w.sum())
 
 
-@pytest.mark.parametrize("sharpness", [1.0, 3.0])
+@pytest.mark.parametrize("sharpness, rule", [(1.0, "angular"), (3.0, "angular"),
+                                             (3.0, "power")])
 @pytest.mark.parametrize("name", KEY_SETS)
-def test_continuous_everywhere(name, sharpness):
+def test_continuous_everywhere(name, sharpness, rule):
     """Nearby directions anywhere on the sphere get nearby weights (a Lipschitz bound)."""
-    sphere = ViewSphere.from_viewpoints(KEY_SETS[name], sharpness)
+    sphere = ViewSphere.from_viewpoints(KEY_SETS[name], sharpness, sharpening=rule)
     d = _dirs(20000, 3)
     eps = 1e-7
     d2 = _unit(d + eps * np.random.default_rng(4).normal(size=d.shape))
@@ -97,9 +100,10 @@ def test_continuous_everywhere(name, sharpness):
     assert np.max(jump / step) < 1e3  # a discontinuity would give ~1/eps = 1e7
 
 
+@pytest.mark.parametrize("sharpness", [1.0, 4.0])
 @pytest.mark.parametrize("name", ["random12", "equator4", "three", "pair", "cap"])
-def test_jump_along_fine_orbit_shrinks_with_step(name):
-    sphere = ViewSphere.from_viewpoints(KEY_SETS[name])
+def test_jump_along_fine_orbit_shrinks_with_step(name, sharpness):
+    sphere = ViewSphere.from_viewpoints(KEY_SETS[name], sharpness)
     # a tilted orbit that passes over covered and (for fallbacks) uncovered directions
     axis = _unit([0.3, 1.0, 0.2])
     e1 = _unit(np.cross(axis, [1.0, 0, 0]))
@@ -147,15 +151,129 @@ def test_sharpening_to_infinity_picks_the_nearest_key():
     """On the octahedron (orthonormal corners) the largest barycentric weight is the nearest key."""
     d = _dirs(3000, 8)
     nearest = np.argmax(d @ OCTAHEDRON.T, axis=1)
+    for rule in ("angular", "power"):
+        for alpha in (np.inf, 1e4):
+            W = ViewSphere.from_viewpoints(OCTAHEDRON, alpha, sharpening=rule).weight_matrix(d)
+            picked = np.argmax(W, axis=1)
+            assert np.all(picked == nearest)
+            assert np.mean(W.max(axis=1) > 1 - 1e-6) > 0.99  # all but near-ties are one-hot
+        # and sharpening concentrates the weight monotonically
+        peaks = [ViewSphere.from_viewpoints(OCTAHEDRON, a, sharpening=rule).weight_matrix(d)
+                 .max(axis=1).mean() for a in (1, 2, 8)]
+        assert peaks[0] < peaks[1] < peaks[2]
+
+
+def _corners(sphere, d):
+    """For each direction (N, 3): the corners (N, 3) of its hull triangle (point indices, keys
+    first, then virtual viewpoints), their barycentric weights (α = 1) and angles to d."""
+    from vdanim.viewsphere import _locate
+
+    tri = sphere.triangulation
+    f, bary = _locate(tri.inverse, d)
+    bary = np.maximum(bary, 0)
+    bary /= bary.sum(axis=1, keepdims=True)
+    corners = tri.simplices[f]
+    pts = tri.points[corners]
+    theta = np.arctan2(np.linalg.norm(np.cross(d[:, None], pts), axis=2),
+                       np.einsum("nj,nkj->nk", d, pts))
+    return corners, bary, theta
+
+
+@pytest.mark.parametrize("name", ["random12", "random40", "cap", "three", "equator4"])
+def test_angular_sharpening_to_infinity_picks_the_nearest_corner(name):
+    """The default ("angular") limit is the corner of the view's triangle nearest the view;
+    Rademacher's plain wᵢ^α ("power") picks the largest barycentric weight instead, which on
+    skewed triangles is often another corner."""
+    d = _dirs(6000, 11)
+    lim = ViewSphere.from_viewpoints(KEY_SETS[name], np.inf)
+    corners, bary, theta = _corners(lim, d)
+    nearest = corners[np.arange(len(d)), np.argmin(theta, axis=1)]
+    largest = corners[np.arange(len(d)), np.argmax(bary, axis=1)]
+    K = lim.n_keys
     for alpha in (np.inf, 1e4):
-        W = ViewSphere.from_viewpoints(OCTAHEDRON, alpha).weight_matrix(d)
-        picked = np.argmax(W, axis=1)
-        assert np.all(picked == nearest)
-        assert np.mean(W.max(axis=1) > 1 - 1e-6) > 0.99  # all but near-ties are one-hot
-    # and sharpening concentrates the weight monotonically
-    peaks = [ViewSphere.from_viewpoints(OCTAHEDRON, a).weight_matrix(d).max(axis=1).mean()
-             for a in (1, 2, 8)]
-    assert peaks[0] < peaks[1] < peaks[2]
+        sw = ViewSphere.from_viewpoints(KEY_SETS[name], alpha).weights_batch(d)
+        # the picked corner: a key (its index) or the base (virtual corner, rest weight)
+        picked = np.where(sw.rest > 0.5, -1, sw.idx[np.arange(len(d)), np.argmax(sw.w, 1)])
+        want = np.where(nearest >= K, -1, nearest)
+        clear = np.sort(theta, axis=1)[:, 1] - theta.min(axis=1) > 1e-3  # no near-ties
+        assert np.all(picked[clear] == want[clear])
+        if alpha == np.inf:
+            assert np.all(np.max(np.c_[sw.w, sw.rest], axis=1) == 1.0)
+    power = ViewSphere.from_viewpoints(KEY_SETS[name], np.inf, sharpening="power")
+    sw = power.weights_batch(d)
+    picked = np.where(sw.rest > 0.5, -1, sw.idx[np.arange(len(d)), np.argmax(sw.w, 1)])
+    assert np.all(picked == np.where(largest >= K, -1, largest))
+    if name in ("random12", "random40"):  # the rules really differ on these triangulations
+        assert np.mean(nearest != largest) > 0.03
+
+
+def test_the_nearest_corner_is_the_nearest_key_on_regular_sets():
+    """Where the hull is regular (octahedron, cube) the limit is the globally nearest key; on
+    random key sets it is the nearest corner of the containing triangle, which is the nearest
+    key for most but not all directions (the spherical Delaunay property does not promise it)."""
+    d = _dirs(4000, 12)
+    for name in ("octahedron", "cube"):
+        keys = _unit(KEY_SETS[name])
+        W = ViewSphere.from_viewpoints(keys, np.inf).weight_matrix(d)
+        assert np.all(np.argmax(W, axis=1) == np.argmax(d @ keys.T, axis=1))
+    keys = _unit(KEY_SETS["random40"])
+    W = ViewSphere.from_viewpoints(keys, np.inf).weight_matrix(d)
+    agree = np.mean(np.argmax(W, axis=1) == np.argmax(d @ keys.T, axis=1))
+    assert 0.9 < agree < 1.0
+
+
+@pytest.mark.parametrize("name", ["random12", "cap", "three", "equator4"])
+def test_alpha_one_is_the_papers_blend_for_both_rules(name):
+    d = _dirs(2000, 13)
+    plain = ViewSphere.from_viewpoints(KEY_SETS[name]).weights_batch(d)
+    corners, bary, _ = _corners(ViewSphere.from_viewpoints(KEY_SETS[name]), d)
+    K = len(KEY_SETS[name])
+    np.testing.assert_allclose(plain.w, np.where(corners < K, bary, 0), atol=1e-12)
+    for rule in ("angular", "power"):
+        sw = ViewSphere.from_viewpoints(KEY_SETS[name], 1.0, sharpening=rule).weights_batch(d)
+        np.testing.assert_array_equal(sw.w, plain.w)
+        np.testing.assert_array_equal(sw.rest, plain.rest)
+
+
+def test_angular_sharpening_formula():
+    w = np.array([[0.5, 0.3, 0.2], [0.1, 0.1, 0.8], [0.0, 0.6, 0.4], [1.0, 0.0, 0.0]])
+    th = np.array([[0.2, 0.5, 0.3], [0.9, 0.2, 0.1], [0.05, 0.3, 0.4], [0.0, 0.7, 0.9]])
+    for a in (0.5, 2.5, 40.0):
+        with np.errstate(divide="ignore"):
+            ref = w * th ** (1 - a)
+        ref[3] = [1, 0, 0]  # on a key: that key
+        ref[2, 0] = 0.0     # a zero weight stays zero, however near its corner
+        np.testing.assert_allclose(sharpen_angular(w, th, a), ref / ref.sum(1, keepdims=True),
+                                   rtol=1e-12, atol=1e-300)
+    # the limit: the nearest corner with a positive weight (row 2: corner 1, not the nearer
+    # corner 0, which has no weight there)
+    np.testing.assert_array_equal(sharpen_angular(w, th, np.inf),
+                                  [[1, 0, 0], [0, 0, 1], [0, 1, 0], [1, 0, 0]])
+    np.testing.assert_allclose(sharpen_angular(w, th, 1e6), sharpen_angular(w, th, np.inf),
+                               atol=1e-12)
+    np.testing.assert_array_equal(sharpen_angular(w, th, 1.0), w)
+
+
+def test_two_keys_sharpen_the_same_either_way():
+    """On the pair's arc the weights are inverse to the angles, so both rules give
+    θ_b^α / (θ_a^α + θ_b^α)."""
+    a, b = np.array([0.0, 0.0, 1.0]), _unit([1.0, 0.0, 1.0])
+    theta = np.linspace(0.01, np.pi / 4 - 0.01, 9)
+    d = np.stack([np.sin(theta), 0 * theta, np.cos(theta)], axis=1)
+    ta, tb = theta, np.pi / 4 - theta
+    for rule in ("angular", "power"):
+        W = ViewSphere.from_viewpoints([a, b], 3.0, sharpening=rule).weight_matrix(d)
+        np.testing.assert_allclose(W[:, 0], tb**3 / (ta**3 + tb**3), atol=1e-12)
+
+
+def test_huge_and_tiny_direction_lengths():
+    sphere = ViewSphere.from_viewpoints(OCTAHEDRON)
+    d = _unit([0.3, 0.5, 0.8])
+    ref = sphere.weight_matrix(d[None])
+    for s in (1e300, 1e-300):
+        np.testing.assert_allclose(sphere.weight_matrix((s * d)[None]), ref, atol=1e-12)
+    big = ViewSphere.from_viewpoints(OCTAHEDRON * 1e300)
+    np.testing.assert_allclose(big.weight_matrix(d[None]), ref, atol=1e-12)
 
 
 def test_one_key_is_constant():
@@ -262,10 +380,41 @@ def test_bad_viewpoints(bad, match):
         ViewSphere.from_viewpoints(bad)
 
 
-@pytest.mark.parametrize("alpha", [0.0, -1.0, "sharp", np.nan])
+@pytest.mark.parametrize("alpha", [0.0, -1.0, -np.inf, "sharp", np.nan, None, True])
 def test_bad_sharpness(alpha):
     with pytest.raises(InputError, match="sharpness"):
         ViewSphere.from_viewpoints(OCTAHEDRON, alpha)
+    with pytest.raises(InputError, match="sharpness"):
+        sharpen(np.array([0.5, 0.5]), alpha)
+    with pytest.raises(InputError, match="sharpness"):
+        sharpen_angular(np.array([0.5, 0.5]), np.array([0.1, 0.1]), alpha)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"sharpening": "cubic"}, "unknown sharpening"),
+        ({"sharpening": None}, "unknown sharpening"),
+        ({"min_separation_deg": -1.0}, "min_separation_deg"),
+        ({"min_separation_deg": 0.0}, "min_separation_deg"),
+        ({"min_separation_deg": np.nan}, "min_separation_deg"),
+        ({"min_separation_deg": "wide"}, "min_separation_deg"),
+        ({"dtype": "quad"}, "dtype"),
+        ({"dtype": np.int32}, "dtype"),
+        ({"base": "rest"}, "base must be a Pose"),
+        ({"character": "mannequin"}, "character must be a Character"),
+        ({"rig": object()}, "rig must be a LatticeRig"),
+    ],
+)
+def test_bad_options(kwargs, match):
+    with pytest.raises(InputError, match=match):
+        ViewSphere.from_viewpoints(OCTAHEDRON, **kwargs)
+
+
+@pytest.mark.parametrize("models", [None, 5, "front"])
+def test_models_must_be_a_sequence(models):
+    with pytest.raises(InputError, match="sequence of view-dependent models"):
+        ViewSphere(models)
 
 
 def test_models_need_a_viewpoint():
@@ -279,3 +428,11 @@ def test_bad_direction():
         sphere.weights(np.zeros(3))
     with pytest.raises(InputError, match="shape"):
         sphere.weights(np.ones(4))
+    with pytest.raises(InputError, match="shape"):
+        sphere.weights(np.ones((2, 3)))
+    with pytest.raises(InputError, match="NaN"):
+        sphere.weights([np.nan, 0.0, 1.0])
+    with pytest.raises(InputError, match="NaN"):
+        sphere.weights_batch([[0.0, 1.0, 0.0], [np.inf, 0.0, 0.0]])
+    with pytest.raises(InputError, match="numeric"):
+        sphere.rest_weight("up")

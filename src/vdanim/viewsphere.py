@@ -5,7 +5,17 @@ The key viewpoints are normalised to the unit sphere and triangulated by their 3
 (Qhull, through :class:`scipy.spatial.ConvexHull`). A direction ``d`` leaves the hull through
 one triangle (a, b, c); its weights are the barycentric coordinates of the point where it does,
 ``w = [a b c]⁻¹ d`` normalised to sum 1, and paper Eq. 5 blends the three key deformations
-with them. Weights may be sharpened exponentially (Rademacher 1999): ``wᵢ ← wᵢ^α / Σ wⱼ^α``.
+with them. Weights may be sharpened exponentially (Rademacher 1999), two ways (``sharpening=``):
+
+- ``"angular"`` (default): ``wᵢ ← wᵢ θᵢ^(1−α) / Σⱼ wⱼ θⱼ^(1−α)``, θᵢ the angle from the view
+  to corner i. α = 1 is the paper's blend; near a key and along an edge, where barycentric
+  weights are in inverse proportion to the angles, it is Rademacher's ``wᵢ^α``; as α → ∞ it
+  picks the corner of the containing triangle *nearest* the view (in angle).
+- ``"power"``: Rademacher's ``wᵢ ← wᵢ^α / Σⱼ wⱼ^α``; as α → ∞ it picks the corner with the
+  *largest barycentric weight*, which differs from the nearest one on skewed triangles.
+
+Both are continuous over the sphere for every finite α, a partition of unity, and exact at the
+keys (:func:`sharpen`, :func:`sharpen_angular`).
 
 Rules for key sets the hull cannot triangulate (each continuous over the whole sphere, exact at
 every key viewpoint, weights a partition of unity; see ``docs/animation.md``):
@@ -37,7 +47,7 @@ which reads as a jump. Merge the two sketches or drop one.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -51,6 +61,9 @@ __all__ = [
     "SphereWeights",
     "triangulate_viewpoints",
     "sharpen",
+    "sharpen_angular",
+    "lattice_blend",
+    "SHARPENING",
     "MIN_SEPARATION_DEG",
     "DEGENERATE_DEG",
 ]
@@ -63,28 +76,73 @@ MIN_SEPARATION_DEG = 0.5
 DEGENERATE_DEG = 1.0
 #: barycentric weights within this of 0 or 1 are snapped, so a key viewpoint gives its key exactly
 _SNAP = 1e-12
+#: the sharpening rules (see the module docstring)
+SHARPENING = ("angular", "power")
 
 
 def sharpen(w: np.ndarray, alpha: float) -> np.ndarray:
-    """Exponentially sharpened weights (Rademacher 1999): ``wᵢ^α / Σⱼ wⱼ^α`` along the last axis.
+    """Rademacher's exponential sharpening, ``wᵢ^α / Σⱼ wⱼ^α`` along the last axis.
 
-    w: (..., n) non-negative weights, each row summing to 1. alpha > 0; ``np.inf`` gives the
-    one-hot of the largest weight (the first on ties). Computed as (wᵢ / max w)^α, which stays
-    finite for any α.
+    w: (..., n) non-negative weights, each row summing to 1. alpha > 0 (1 leaves w as it is);
+    ``np.inf`` gives the one-hot of the largest weight (the first on ties). Computed as
+    (wᵢ / max w)^α, which stays finite for any α.
     """
+    alpha = _check_sharpness(alpha)
     w = np.asarray(w, dtype=np.float64)
     if alpha == 1.0:
         return w
-    wmax = w.max(axis=-1, keepdims=True)
     if np.isinf(alpha):
         out = np.zeros_like(w)
         np.put_along_axis(out, np.argmax(w, axis=-1)[..., None], 1.0, axis=-1)
         return out
+    wmax = w.max(axis=-1, keepdims=True)
     r = np.power(w / wmax, alpha)
     return r / r.sum(axis=-1, keepdims=True)
 
 
+def sharpen_angular(w: np.ndarray, theta: np.ndarray, alpha: float) -> np.ndarray:
+    """Angular sharpening of barycentric weights: ``wᵢ θᵢ^(1−α) / Σⱼ wⱼ θⱼ^(1−α)``.
+
+    w: (..., n) barycentric weights of a view in a triangle (or on an arc), ≥ 0, rows summing
+    to 1. theta: (..., n) angles (radians) from the view to those corners. alpha > 0.
+
+    - α = 1 returns w: the paper's blend.
+    - Continuous wherever w and θ are: a corner whose weight goes to 0 takes its term with it
+      (its θ stays away from 0), so neighbouring triangles agree along their shared edge; at a
+      corner (θᵢ → 0, wᵢ → 1) the weights tend to its one-hot.
+    - A row with one non-zero weight (a key viewpoint) is returned unchanged.
+    - Near a corner and along an edge, where wᵢ/wⱼ ≈ θⱼ/θᵢ, this is ``wᵢ^α`` renormalised.
+    - As α → ∞ the weight goes to the nearest corner (smallest θ) among those with wᵢ > 0;
+      ``np.inf`` gives that one-hot (the first on ties). For α < 1 the weights flatten.
+
+    Computed in log space relative to the nearest positive-weight corner, so any α is finite.
+    """
+    alpha = _check_sharpness(alpha)
+    w = np.asarray(w, dtype=np.float64)
+    theta = np.asarray(theta, dtype=np.float64)
+    if w.shape != theta.shape:
+        raise InputError(f"w and theta must have one shape, got {w.shape} and {theta.shape}")
+    if alpha == 1.0:
+        return w
+    pos = w > 0
+    th = np.where(pos, theta, np.inf)
+    near = np.argmin(th, axis=-1)[..., None]
+    if np.isinf(alpha):
+        out = np.zeros_like(w)
+        np.put_along_axis(out, near, 1.0, axis=-1)
+        return out
+    logt = np.log(np.maximum(theta, np.finfo(np.float64).tiny))
+    gap = logt - np.take_along_axis(logt, near, axis=-1)  # ≥ 0 on positive-weight corners
+    with np.errstate(divide="ignore"):
+        z = np.where(pos, np.log(np.where(pos, w, 1.0)) - (alpha - 1.0) * gap, -np.inf)
+    z -= z.max(axis=-1, keepdims=True)
+    r = np.exp(z)
+    return r / r.sum(axis=-1, keepdims=True)
+
+
 def _check_sharpness(alpha: object) -> float:
+    if isinstance(alpha, bool | np.bool_):
+        raise InputError(f"sharpness must be a positive number, got {alpha!r}")
     try:
         a = float(alpha)  # type: ignore[arg-type]
     except (TypeError, ValueError):
@@ -96,13 +154,33 @@ def _check_sharpness(alpha: object) -> float:
     return a
 
 
+def _check_sharpening(rule: object) -> str:
+    if not isinstance(rule, str) or rule not in SHARPENING:
+        raise InputError(f"unknown sharpening {rule!r}; use 'angular' (default: α → ∞ picks "
+                         "the nearest key) or 'power' (Rademacher's wᵢ^α)")
+    return rule
+
+
+def _check_separation_deg(value: object) -> float:
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"min_separation_deg must be a number of degrees, got {value!r}"
+                         ) from None
+    if not (np.isfinite(v) and 0 < v < 180):
+        raise InputError(f"min_separation_deg must be in (0, 180) degrees, got {value!r}")
+    return v
+
+
 def _unit_rows(name: str, v: object) -> np.ndarray:
+    """Rows of v (N, 3) scaled to unit length (any finite non-zero length, without overflow)."""
     v = as_points(name, v, (None, 3))
-    n = np.linalg.norm(v, axis=1)
-    if np.any(n < 1e-12):
-        bad = int(np.argmax(n < 1e-12))
+    big = np.abs(v).max(axis=1) if v.shape[0] else np.zeros(0)
+    if np.any(big == 0):
+        bad = int(np.argmax(big == 0))
         raise InputError(f"{name}[{bad}] is the zero vector; a view direction needs a length")
-    return v / n[:, None]
+    v = v / big[:, None]
+    return v / np.linalg.norm(v, axis=1)[:, None]
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -189,6 +267,7 @@ def triangulate_viewpoints(
     """Triangulate key viewpoints (K, 3) (any length, normalised here), K ≥ 3, by the rules
     of the module docstring. Raises :class:`DegenerateInputError` for near-duplicate keys."""
     keys = _unit_rows("viewpoints", viewpoints)
+    min_separation_deg = _check_separation_deg(min_separation_deg)
     K = keys.shape[0]
     if K < 3:
         raise InputError("triangulate_viewpoints needs at least 3 viewpoints")
@@ -251,14 +330,16 @@ class ViewSphere:
     """Blending weights (and, with models, blended meshes) over the view sphere.
 
     models: sequence of K objects with a ``viewpoint`` (3,) (e.g. :class:`ViewDependentModel`),
-    K ≥ 1. sharpness: α > 0 of Rademacher's exponential sharpening (1 = the paper's blend,
-    ``np.inf`` = nearest key by barycentric weight). min_separation_deg: closer key viewpoints
-    are an error. character: the :class:`~vdanim.character.Character` the models deform
-    (needed by :meth:`deform`, not by the weights). base: the undeformed :class:`Pose` that
-    directions no key covers blend toward (see the module docstring; default the rest pose),
-    posed without offsets. dtype: float64 or float32 for the blended meshes (float32 halves
-    the bytes a frame moves). rig: a :class:`vdanim.blending.LatticeRig` to share (else
-    one is built for the character on first use).
+    K ≥ 1. sharpness: α > 0 of the exponential sharpening (1 = the paper's blend, ``np.inf`` =
+    the one-hot limit). sharpening: "angular" (default; α → ∞ picks the nearest corner of the
+    view's triangle) or "power" (Rademacher's wᵢ^α; α → ∞ picks the largest barycentric
+    weight); see the module docstring. min_separation_deg: closer key viewpoints are an error.
+    character: the :class:`~vdanim.character.Character` the models deform (needed by
+    :meth:`deform`, not by the weights). base: the undeformed :class:`Pose` that directions no
+    key covers blend toward (see the module docstring; default the rest pose), posed without
+    offsets. dtype: float64 or float32 for the blended meshes (float32 halves the bytes a
+    frame moves). rig: a :class:`vdanim.blending.LatticeRig` to share (else one is built for
+    the character on first use); its lattice blend must be the key deformations'.
 
     Models for :meth:`deform` need ``pose`` (a :class:`Pose`) and ``deformation`` (a
     :class:`~vdanim.deform.KeyDeformation`, or None for the posed mesh alone), as
@@ -271,30 +352,54 @@ class ViewSphere:
         models: Sequence[Any],
         sharpness: float = 1.0,
         *,
+        sharpening: str = "angular",
         min_separation_deg: float = MIN_SEPARATION_DEG,
         character: Any = None,
         base: Any = None,
         dtype: Any = np.float64,
         rig: Any = None,
     ) -> None:
+        from vdanim.pose import Pose
+
+        if isinstance(models, str | bytes) or not isinstance(models, Iterable):
+            raise InputError("a ViewSphere needs a sequence of view-dependent models, got "
+                             f"{type(models).__name__}")
         models = list(models)
         if not models:
             raise InputError("a ViewSphere needs at least one key viewpoint")
         try:
-            vps = np.array([np.asarray(m.viewpoint, dtype=np.float64) for m in models])
+            vps = [m.viewpoint for m in models]
         except AttributeError:
             raise InputError(
                 "ViewSphere models need a .viewpoint; for bare directions use "
                 "ViewSphere.from_viewpoints(dirs)"
             ) from None
+        self.viewpoints = _unit_rows("viewpoints", as_points("viewpoints", vps, (None, 3)))
+        if character is not None:
+            from vdanim.character import Character
+
+            if not isinstance(character, Character):
+                raise InputError(f"character must be a Character, got {type(character).__name__}")
+        if base is not None and not isinstance(base, Pose):
+            raise InputError(f"base must be a Pose (or None for the rest pose), got "
+                             f"{type(base).__name__}")
+        if rig is not None:
+            from vdanim.blending import LatticeRig
+
+            if not isinstance(rig, LatticeRig):
+                raise InputError(f"rig must be a LatticeRig, got {type(rig).__name__}")
         self.models = models
         self.character = character
         self.base = base
-        self.dtype = np.dtype(dtype)
+        try:
+            self.dtype = np.dtype(dtype)
+        except TypeError:
+            raise InputError(f"dtype must be float32 or float64, got {dtype!r}") from None
         if self.dtype not in (np.float32, np.float64):
             raise InputError(f"dtype must be float32 or float64, got {self.dtype}")
         self.sharpness = _check_sharpness(sharpness)
-        self.viewpoints = _unit_rows("viewpoints", vps)
+        self.sharpening = _check_sharpening(sharpening)
+        min_separation_deg = _check_separation_deg(min_separation_deg)
         self.n_keys = self.viewpoints.shape[0]
         if self.n_keys >= 3:
             self.triangulation: Triangulation | None = triangulate_viewpoints(
@@ -334,7 +439,7 @@ class ViewSphere:
             ta = _angle(d, self.viewpoints[0])
             tb = _angle(d, self.viewpoints[1])
             w2 = np.stack([tb, ta], axis=1) / (ta + tb)[:, None]
-            w2 = _snap(sharpen(w2, self.sharpness))
+            w2 = _snap(self._sharpen(w2, np.stack([ta, tb], axis=1)))
             idx = np.tile(np.array([0, 1, -1]), (N, 1))
             w = np.concatenate([w2, np.zeros((N, 1))], axis=1)
             return SphereWeights(idx, w, np.zeros(N))
@@ -343,12 +448,19 @@ class ViewSphere:
         f, bary = _locate(tri.inverse, d)
         np.maximum(bary, 0.0, out=bary)
         bary /= bary.sum(axis=1, keepdims=True)
-        bary = _snap(sharpen(bary, self.sharpness))
         corners = tri.simplices[f]
+        if self.sharpness != 1.0:
+            bary = self._sharpen(bary, _angle(d[:, None, :], tri.points[corners]))
+        bary = _snap(bary)
         virtual = corners >= tri.n_keys
         idx = np.where(virtual, -1, corners)
         w = np.where(virtual, 0.0, bary)
         return SphereWeights(idx, w, np.where(virtual, bary, 0.0).sum(axis=1))
+
+    def _sharpen(self, w: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        if self.sharpening == "power":
+            return sharpen(w, self.sharpness)
+        return sharpen_angular(w, theta, self.sharpness)
 
     def weights(self, direction: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The (up to 3) keys and their weights for one direction (3,).
@@ -371,7 +483,6 @@ class ViewSphere:
         """(N, K) dense key weights for directions (N, 3); the rest of each row is the base's."""
         return self.weights_batch(directions).dense(self.n_keys)
 
-
     # -- meshes ----------------------------------------------------------------------------
     def _rig(self) -> Any:
         from vdanim.blending import LatticeRig
@@ -380,15 +491,16 @@ class ViewSphere:
             raise InputError("ViewSphere.deform needs the character: ViewSphere(models, "
                              "character=ch)")
         rig = self._rig_cache
+        blend = lattice_blend(self.models)
         if rig is None:
-            blends = {m.deformation.blend for m in self.models
-                      if getattr(m, "deformation", None) is not None}
-            if len(blends) > 1:
-                raise InputError("the key deformations mix lattice blends "
-                                 f"{sorted(blends)}; make them with one blend")
-            rig = LatticeRig(self.character, blend=blends.pop() if blends else "linear",
-                             dtype=self.dtype)
+            rig = LatticeRig(self.character, blend=blend or "linear", dtype=self.dtype)
             self._rig_cache = rig
+        elif blend is not None and rig.blend != blend:
+            raise InputError(f"the key deformations were made with the {blend!r} lattice blend "
+                             f"but the rig given uses {rig.blend!r}; build the rig with "
+                             f"LatticeRig(character, blend={blend!r})")
+        if rig.dtype != self.dtype:
+            raise InputError(f"the rig's dtype {rig.dtype} is not the sphere's {self.dtype}")
         return rig
 
     def vertex_blender(self) -> Any:
@@ -398,7 +510,13 @@ class ViewSphere:
             from vdanim.blending import KeyMeshes
 
             rig = self._rig()
-            meshes = [rig.mesh(_model_pose(m), _model_keys(m)) for m in self.models]
+            meshes = []
+            for k, m in enumerate(self.models):
+                pose, keys = _model_pose(m), _model_keys(m)
+                pose.check_matches(rig.skeleton)
+                for _, key in keys:
+                    rig.check_key(key, f"model {k}'s deformation")
+                meshes.append(rig.mesh(pose, keys))
             self._vertex = KeyMeshes(np.stack(meshes), rig.mesh(self._base_pose()),
                                      dtype=self.dtype)
         return self._vertex
@@ -432,21 +550,47 @@ class ViewSphere:
         keeps limbs from shrinking when key poses differ a lot. out: optional preallocated
         (V, 3) array of the sphere's dtype (C-contiguous), filled and returned.
         """
+        if mode not in ("vertex", "layered"):
+            raise InputError(f"unknown blend mode {mode!r}; use 'vertex' or 'layered'")
         idx, w = self.weights(direction)
         rest = max(0.0, 1.0 - float(w.sum()))
         if mode == "vertex":
             return self.vertex_blender().blend(idx, w, rest, out=out)
-        if mode == "layered":
-            return self.layered_blender().mesh(idx, w, rest, out=out)
-        raise InputError(f"unknown blend mode {mode!r}; use 'vertex' or 'layered'")
+        return self.layered_blender().mesh(idx, w, rest, out=out)
+
+
+def lattice_blend(models: Sequence[Any]) -> str | None:
+    """The lattice blend ("linear" / "dual_quaternion") the models' key deformations were made
+    with, None if no model has one; an error if they mix blends or a deformation is not a
+    :class:`~vdanim.deform.KeyDeformation`."""
+    from vdanim.deform import KeyDeformation
+
+    blends = set()
+    for k, m in enumerate(models):
+        d = getattr(m, "deformation", None)
+        if d is None:
+            continue
+        if not isinstance(d, KeyDeformation):
+            raise InputError(f"model {k}'s deformation must be a KeyDeformation or None, got "
+                             f"{type(d).__name__}")
+        blends.add(d.blend)
+    if len(blends) > 1:
+        raise InputError(f"the key deformations mix lattice blends {sorted(blends)}; make them "
+                         "with one blend")
+    return blends.pop() if blends else None
 
 
 def _model_pose(m: Any) -> Any:
+    from vdanim.pose import Pose
+
     try:
-        return m.pose
+        p = m.pose
     except AttributeError:
         raise InputError("ViewSphere.deform needs models with a .pose (ViewDependentModel); "
                          "a sphere from bare viewpoints has only weights") from None
+    if not isinstance(p, Pose):
+        raise InputError(f"a model's pose must be a Pose, got {type(p).__name__}")
+    return p
 
 
 def _model_keys(m: Any) -> list[tuple[float, Any]]:
