@@ -66,52 +66,170 @@ def _ground_truth(sk, posed, scale, seed):
 
 
 # -- ground truth ----------------------------------------------------------------------------
+# Every seed of SEEDS is used; none is picked. A bone seen side-on (nearly in the image plane)
+# projects the same whether it leans toward or away from the camera: the depth of its far end
+# is genuinely ambiguous, and posing from the rest pose (a T-pose) finds the branch on the rest
+# pose's side. _depth_margin says, per marked joint, how far every posed bone above it is from
+# that ambiguity; the full-3D checks apply to the joints where it is at least MARGIN_DEG. (At
+# 10° a 0.27 m upper arm projects 4 mm shorter than its length, a few σ of pixel noise; at 5°
+# only 1 mm, and noise can then make its ray unreachable and flip it.)
+SEEDS = range(16)
+MARGIN_DEG = 10.0
+MODELS = ["projective", "affine", "weak_perspective", "orthographic"]
 
-@pytest.mark.parametrize("model", ["projective", "affine", "weak_perspective", "orthographic"])
+
+def _depth_margin(sk, X_true, cam, joints, posed) -> np.ndarray:
+    """(len(joints),) degrees: for each joint, the smallest over the posed bones between it
+    and the rigid torso of the angle by which the bone leans out of the image plane (the plane
+    across the line of sight at the bone's far end) — the smaller of that angle in the true
+    pose and in the rest pose, negative when the two lean opposite ways (one toward the
+    camera, one away). 90 for a joint no posed bone moves."""
+    posed = set(sk.indices(posed).tolist())
+    R = sk.rest_positions
+    out = np.full(len(joints), 90.0)
+    for k, name in enumerate(joints):
+        j = sk.index(name)
+        while sk.parents[j] >= 0:
+            a = int(sk.parents[j])
+            if a in posed:
+                _, f = cam.ray(cam.project(X_true[j])[None])
+                bt = (X_true[j] - X_true[a]) / np.linalg.norm(X_true[j] - X_true[a])
+                br = (R[j] - R[a]) / np.linalg.norm(R[j] - R[a])
+                st, sr = float(bt @ f[0]), float(br @ f[0])
+                m = np.degrees(np.arcsin(min(abs(st), abs(sr))))
+                out[k] = min(out[k], m if st * sr > 0 else -m)
+            j = a
+    return out
+
+
+def _sketch(ch, cam, posed, pose_scale, seed, points=None):
+    """A seeded ground truth: the pose (posed joints ~ N(0, pose_scale) rad per axis), its
+    joints (J, 3), and marks of MARKS (and of ``points``) by ``cam`` with σ = SIGMA px noise."""
+    sk = ch.skeleton
+    truth, rng = _ground_truth(sk, posed, pose_scale, seed)
+    X = sk.joint_positions(truth)
+    marks = {n: cam.project(X[sk.index(n)]) + rng.normal(scale=SIGMA, size=2) for n in MARKS}
+    marks.update({k: cam.project(p) + rng.normal(scale=SIGMA, size=2)
+                  for k, p in (points or {}).items()})
+    return truth, X, marks
+
+
+def _errors(sk, cam_true, X_true, pose):
+    """(3D error, error across the true line of sight) (len(MARKS),) metres, per mark."""
+    idx = sk.indices(MARKS)
+    Xr = sk.joint_positions(pose)[idx]
+    _, f = cam_true.ray(cam_true.project(X_true[idx]))
+    d = Xr - X_true[idx]
+    across = np.linalg.norm(d - np.sum(d * f, axis=1, keepdims=True) * f, axis=1)
+    return np.linalg.norm(d, axis=1), across
+
+
+def _alone_on_their_rays(ch, result) -> None:
+    """Every chain solved alone lands its effector on its ray, unless the ray passes out of
+    its reach (chains solved together under the chest share 3 dofs among 6 constraints)."""
+    groups = chain_groups(ch, result.chains)
+    alone = {result.chains[g[0]][-1] for g in groups if len(g) == 1}
+    for n in alone - set(result.unreachable):
+        assert result.residuals[n] < 0.02, (n, result.residuals[n])
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_pose_recovered_through_the_true_camera(mannequin, model):
+    """Algorithm 1 on its own: marks of a seeded pose by a known camera (σ = 0.3 px), posed
+    through that camera from rest. On every seed the marks are fitted within the noise (an
+    effector whose ray noise puts out of reach, or whose chain root was, lands a few σ off),
+    every joint is within a few mm of the truth across the line of sight, and in full 3D
+    within 5 cm (2 cm on average) wherever its depth is not ambiguous (MARGIN_DEG) — most
+    joints. (Bounds set from 400 seeds: max residual ≤ 7σ, rms ≤ 2.1σ, across ≤ 4 mm, 3D ≤
+    3.6 cm, mean ≤ 1.1 cm.)"""
+    sk = mannequin.skeleton
+    cam = _cameras()[model]
+    checked = []
+    for seed in SEEDS:
+        truth, X, marks = _sketch(mannequin, cam, POSED, 0.12, seed)
+        result = pose_to_sketch(mannequin, cam, marks)
+        _alone_on_their_rays(mannequin, result)
+        assert result.max_residual < 8 * SIGMA, (seed, result.residuals)
+        assert result.rms < 2.5 * SIGMA, (seed, result.residuals)
+        err3d, across = _errors(sk, cam, X, result.pose)
+        assert across.max() < 0.006 and across.mean() < 0.002, (seed, across)
+        clear = _depth_margin(sk, X, cam, MARKS, POSED) >= MARGIN_DEG
+        assert err3d[clear].max() < 0.05 and err3d[clear].mean() < 0.02, (seed, err3d, clear)
+        checked.append(clear.mean())
+    assert np.mean(checked) > 0.5  # the 3D check covers most joints
+
+
+@pytest.mark.parametrize("model", MODELS)
 def test_mannequin_ground_truth(mannequin, model):
+    """The whole of §4: the camera recovered from the rigid marks (11 torso joints and 3
+    mesh points), then the pose through it, on every seed."""
     sk = mannequin.skeleton
     cam_true = _cameras()[model]
-    truth, rng = _ground_truth(sk, POSED, 0.12, seed=1)
-    X = sk.joint_positions(truth)
     pts = _mesh_points(mannequin)
-    marks = {n: cam_true.project(X[sk.index(n)]) + rng.normal(scale=SIGMA, size=2) for n in MARKS}
-    marks.update({k: cam_true.project(p) + rng.normal(scale=SIGMA, size=2)
-                  for k, p in pts.items()})
-
     kw = {"scale": 400.0} if model == "orthographic" else {}
-    rc = recover_camera_from_rigid_marks(mannequin, marks, model=model, rigid=RIGID + list(pts),
-                                         points=pts, **kw)
-    assert rc.used == tuple(RIGID + list(pts))
-    assert rc.used[0] == "Pelvis"
-    assert rc.rms < 3 * SIGMA
-    assert set(rc.residuals) == set(rc.used)
-
-    result = pose_to_sketch(mannequin, rc.camera, {n: marks[n] for n in MARKS})
-    assert set(result.residuals) == set(MARKS)
-    # every chain solved alone lands its effector on its ray unless the ray passes out of
-    # its reach (chains solved together under the chest share 3 dofs among 6 constraints)
-    groups = chain_groups(mannequin, result.chains)
-    effectors = {result.chains[g[0]][-1] for g in groups if len(g) == 1}
-    for n in effectors - set(result.unreachable):
-        assert result.residuals[n] < 0.02, (n, result.residuals[n])
-    # and the rest are within the noise
-    assert result.max_residual < 5 * SIGMA
-    assert result.rms < 2 * SIGMA
-    # the recovered joints are close to the truth across the line of sight (metres, off the
-    # true camera's ray through each true joint) …
-    Xr = sk.joint_positions(result.pose)
     idx = sk.indices(MARKS)
-    _, f = cam_true.ray(cam_true.project(X[idx]))
-    d = Xr[idx] - X[idx]
-    across = np.linalg.norm(d - np.sum(d * f, axis=1, keepdims=True) * f, axis=1)
-    assert across.max() < 0.02 and across.mean() < 0.005, across
-    # … and in depth too for this small perturbation from rest, where the goal nearest the
-    # current effector picks the right one of the two depths a bone seen side-on can take
-    err3d = np.linalg.norm(d, axis=1)
-    assert err3d.max() < 0.05 and err3d.mean() < 0.02, err3d
-    # seen through the true camera, the recovered joints sit on the true ones
-    px = np.linalg.norm(cam_true.project(Xr[idx]) - cam_true.project(X[idx]), axis=1)
-    assert px.max() < 8 * SIGMA and px.mean() < 3 * SIGMA
+    for seed in SEEDS:
+        truth, X, marks = _sketch(mannequin, cam_true, POSED, 0.12, seed, pts)
+        rc = recover_camera_from_rigid_marks(mannequin, marks, model=model,
+                                             rigid=RIGID + list(pts), points=pts, **kw)
+        assert rc.used == tuple(RIGID + list(pts)) and rc.used[0] == "Pelvis"
+        assert rc.rms < 3 * SIGMA
+        assert set(rc.residuals) == set(rc.used)
+
+        result = pose_to_sketch(mannequin, rc.camera, {n: marks[n] for n in MARKS})
+        assert set(result.residuals) == set(MARKS)
+        _alone_on_their_rays(mannequin, result)
+        # the pose explains the marks better than the true pose does through this camera,
+        # and no mark much worse than the true pose's worst
+        m = np.array([marks[n] for n in MARKS])
+        truth_res = np.linalg.norm(rc.camera.project(X[idx]) - m, axis=1)
+        assert result.rms < np.sqrt(np.mean(truth_res**2)), seed
+        assert result.max_residual < truth_res.max() + 2 * SIGMA, seed
+        # seen through the true camera, the recovered joints sit on the true ones, up to the
+        # recovered camera's own disagreement with the true one at those joints
+        Xr = sk.joint_positions(result.pose)[idx]
+        px = np.linalg.norm(cam_true.project(Xr) - cam_true.project(X[idx]), axis=1)
+        cam_err = np.linalg.norm(rc.camera.project(X[idx]) - cam_true.project(X[idx]), axis=1)
+        assert np.all(px < cam_err + 8 * SIGMA), (seed, px, cam_err)
+        err3d, across = _errors(sk, cam_true, X, result.pose)
+        clear = _depth_margin(sk, X, cam_true, MARKS, POSED) >= MARGIN_DEG
+        if model == "projective":
+            # an 11-dof camera fitted to the shallow torso trades focal length against
+            # distance (f = 1090–1340 px for the true 1200 over 12 seeds), and its rays
+            # drift from the true ones toward the hands and feet: through it the true pose
+            # itself lands up to ~8 px off its marks. The bounds here are that camera's;
+            # test_pose_recovered_through_the_true_camera holds the posing alone to the
+            # affine models' accuracy.
+            assert across.max() < 0.04 and across.mean() < 0.008, (seed, across)
+            assert err3d[clear].max() < 0.10 and err3d[clear].mean() < 0.025, (seed, err3d)
+        else:
+            assert result.rms < 2 * SIGMA, seed
+            assert across.max() < 0.02 and across.mean() < 0.005, (seed, across)
+            assert err3d[clear].max() < 0.05 and err3d[clear].mean() < 0.02, (seed, err3d)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_larger_poses_across_the_line_of_sight(mannequin, model):
+    """Limbs posed at σ = 0.3 rad per axis, far from rest, where bones often cross the image
+    plane and the depth of their ends flips. Every chain solved alone lands on its ray when
+    the ray is within reach, and across the line of sight every joint stays within a
+    centimetre of the truth on every seed — for a projective camera, every joint below bones
+    whose depth is not ambiguous: its rays diverge, so a joint below a flipped bone is off
+    across the line of sight by the flip's depth error times the angle between the rays
+    (a few cm for a 20° flip of a thigh seen from 3.4 m), and only that bound holds there."""
+    sk = mannequin.skeleton
+    cam = _cameras()[model]
+    for seed in SEEDS:
+        _, X, marks = _sketch(mannequin, cam, POSED, 0.3, seed)
+        result = pose_to_sketch(mannequin, cam, marks)
+        _alone_on_their_rays(mannequin, result)
+        _, across = _errors(sk, cam, X, result.pose)
+        if model == "projective":
+            clear = _depth_margin(sk, X, cam, MARKS, POSED) >= MARGIN_DEG
+            assert across[clear].max() < 0.01 and across.max() < 0.06, (seed, across, clear)
+            assert across.mean() < 0.005, (seed, across)
+        else:  # parallel rays: a depth error above a joint does not move it across them
+            assert across.max() < 0.01 and across.mean() < 0.002, (seed, across)
 
 
 @pytest.mark.parametrize("random_frames", [False, True])
