@@ -82,15 +82,16 @@ def _rot(axis: str, deg: float) -> list[float]:
     return v
 
 
-def _compose(*vs: list[float]) -> list[float]:
-    """Exponential map of the product of rotations given as exponential maps (applied
-    right to left)."""
-    from scipy.spatial.transform import Rotation
-
-    r = Rotation.identity()
-    for v in vs:
-        r = r * Rotation.from_rotvec(v)
-    return r.as_rotvec().tolist()
+def _swing(rest: tuple[float, float, float], target: tuple[float, float, float]
+           ) -> list[float]:
+    """Exponential map of the rotation turning the rest bone direction ``rest`` toward
+    ``target`` about an axis perpendicular to both: a swing with no twist about the bone
+    (which the marks of a sketch cannot show, so the pose stays recoverable)."""
+    a = np.asarray(rest, float) / np.linalg.norm(rest)
+    b = np.asarray(target, float) / np.linalg.norm(target)
+    axis = np.cross(a, b)
+    angle = float(np.arctan2(np.linalg.norm(axis), a @ b))
+    return (axis / np.linalg.norm(axis) * angle).tolist()
 
 
 @dataclass
@@ -136,15 +137,15 @@ def scenes() -> list[Scene]:
               notes="waving with the left hand"),
         Scene("back", (-0.22, 0.14, -0.96), "affine",
               {"L_Shoulder": _rot("z", -55), "L_Elbow": _rot("y", 95),
-               "R_Shoulder": _rot("z", 55), "R_Elbow": _rot("y", -95),
-               "L_Hip": _rot("z", 14), "R_Hip": _rot("z", -14)},
-              ["L_arm", "R_arm", "L_leg", "R_leg"],
-              TORSO + HEAD + ["occiput", "upper_back", "lower_back"],
-              notes="hands on the hips, legs apart"),
+               "R_Shoulder": _rot("z", 55), "R_Elbow": _rot("y", -95)},
+              ["L_arm", "R_arm"],
+              TORSO + HEAD + legs + ["occiput", "upper_back", "lower_back", "buttocks",
+                                     "L_heel", "R_heel"],
+              notes="hands on the hips"),
         Scene("left", (0.97, 0.12, 0.20), "affine",
               {"L_Hip": _rot("x", -35), "L_Knee": _rot("x", 30), "R_Hip": _rot("x", 25),
-               "R_Knee": _rot("x", 20), "L_Shoulder": _compose(_rot("y", 50), _rot("z", -70)),
-               "R_Shoulder": _compose(_rot("y", 50), _rot("z", 70)),
+               "R_Knee": _rot("x", 20), "L_Shoulder": _swing((1, 0, 0), (0.3, -0.85, -0.45)),
+               "R_Shoulder": _swing((-1, 0, 0), (-0.3, -0.85, 0.45)),
                "L_Elbow": _rot("y", -40)},
               ["L_arm", "R_arm", "L_leg", "R_leg"],
               TORSO + HEAD + ["nose", "occiput", "chest", "upper_back", "belly"],
@@ -160,13 +161,13 @@ def scenes() -> list[Scene]:
               notes="a high kick with the right leg stretched (the paper's Hugo): a mesh "
                     "deformation, not a pose"),
         Scene("top", (0.16, 0.96, 0.24), "projective",
-              {"L_Shoulder": _compose(_rot("y", -70), _rot("z", 40)),
-               "R_Shoulder": _compose(_rot("y", 70), _rot("z", -40)),
-               "L_Elbow": _rot("y", -30), "R_Elbow": _rot("y", 30)},
+              {"L_Shoulder": _swing((1, 0, 0), (0.35, 0.0, 0.9)),
+               "R_Shoulder": _swing((-1, 0, 0), (-0.35, 0.0, 0.9)),
+               "L_Elbow": _rot("y", -15), "R_Elbow": _rot("y", 15)},
               ["L_arm", "R_arm"],
               TORSO + HEAD + legs + ["nose", "crown", "occiput", "chest", "L_toe", "R_toe"],
               distance=1.8, up=(0.0, 0.0, -1.0),
-              notes="reaching up toward a camera close above: strong perspective"),
+              notes="arms stretched forward, seen from close above: strong perspective"),
         Scene("bottom", (0.10, -0.96, 0.26), "projective",
               {"Neck": _rot("x", 30), "L_Shoulder": _rot("z", 50),
                "R_Shoulder": _rot("z", -50), "L_Elbow": _rot("z", 40),
@@ -346,7 +347,6 @@ def make(out: Path) -> dict:
 
     from vdanim.render import Renderer
 
-    rng = np.random.default_rng(SEED)
     base = load_character("mannequin")
     ch = with_surface_points(base)
     character_lattice(ch, **LATTICE)
@@ -363,13 +363,17 @@ def make(out: Path) -> dict:
     truth: dict = {"format": "vdanim-example-truth", "seed": SEED, "jitter_px": JITTER_PX,
                    "size": [SIZE, SIZE], "sketches": {}}
     with Renderer(SIZE, SIZE, outline_px=2.0) as renderer:
-        for scene in scenes():
+        for i, scene in enumerate(scenes()):
+            # one random stream per use, so that changing one (e.g. a mark dropped as not
+            # rigid) leaves the others as they were
+            rng_draw, rng_rigid, rng_joint, rng_point = (
+                np.random.default_rng([SEED, i, k]) for k in range(4))
             pose = scene_pose(ch, scene)
             key = None if scene.stretch is None else stretch_deformation(ch, *scene.stretch)
             mesh = deformed_vertices(ch, pose, key)
             cam = frame_camera(scene, root, mesh)
             png = out / "sketches" / f"{scene.name}.png"
-            Image.fromarray(draw(ch, mesh, cam, rng, renderer)).save(png, optimize=True)
+            Image.fromarray(draw(ch, mesh, cam, rng_draw, renderer)).save(png, optimize=True)
             proj.add_sketch(png, scene.name, camera_model=scene.model)
             # marks: rigid joints and surface points (the camera's), the chains' joints
             # (posing), silhouette points of the stretched limb (Algorithm 2)
@@ -385,10 +389,11 @@ def make(out: Path) -> dict:
                 ch, scene, pose, key, cam, mesh, scene.points)
             pt_x = cam.project(mesh[pts]) if pts else np.zeros((0, 2))
 
-            def jitter(x: np.ndarray) -> np.ndarray:
+            def jitter(x: np.ndarray, rng: np.random.Generator) -> np.ndarray:
                 return x + rng.normal(0.0, JITTER_PX, x.shape)
 
-            rj, jj, pj = jitter(rigid_x), jitter(joint_x), jitter(pt_x)
+            rj, jj = jitter(rigid_x, rng_rigid), jitter(joint_x, rng_joint)
+            pj = jitter(pt_x, rng_point)
             proj.set_marks(scene.name, MarksUpdate(
                 {n: tuple(_xy(x)) for n, x in zip(rigid, rj, strict=True)},
                 {n: tuple(_xy(x)) for n, x in zip(joint_names, jj, strict=True)},

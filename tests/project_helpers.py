@@ -80,3 +80,42 @@ def write_marks(folder: Path, name: str, **kw) -> Path:
     p = folder / f"{name}_marks.json"
     p.write_text(json.dumps(marks_for(name, **kw)))
     return p
+
+
+# -- the tutorial's scene: the Khronos RiggedFigure, two drawings of it ----------------------
+TUTORIAL_RIGID = ["torso_joint_1", "torso_joint_2", "torso_joint_3", "neck_joint_1",
+                  "neck_joint_2", "arm_joint_L_1", "arm_joint_R_1", "leg_joint_L_1",
+                  "leg_joint_R_1", "leg_joint_L_3", "leg_joint_R_3"]
+TUTORIAL_VIEWS = {
+    # sketch: (viewpoint, {joint: rotation vector about the rest pose's world axes}, chains)
+    "wave": ((0.3, 0.15, 1.0),
+             {"arm_joint_R_1": [0.0, 0.0, -1.5], "arm_joint_R_2": [0.0, 0.0, -0.6]},
+             [["arm_joint_R_1", "arm_joint_R_2"], ["arm_joint_R_2", "arm_joint_R_3"]]),
+    "side": ((1.0, 0.2, -0.25),
+             {"leg_joint_L_1": [-0.6, 0.0, 0.0], "leg_joint_L_2": [0.7, 0.0, 0.0]},
+             [["leg_joint_L_1", "leg_joint_L_2"], ["leg_joint_L_2", "leg_joint_L_3"]]),
+}
+TUTORIAL_SIZE = (480, 480)
+
+
+def tutorial_scene(ch, name):
+    """(camera, pose, marks dict) of one of the tutorial's drawings of ``ch``."""
+    vp, rot, chains = TUTORIAL_VIEWS[name]
+    sk = ch.skeleton
+    root = sk.rest_positions[0]
+    d = np.asarray(vp, float) / np.linalg.norm(vp)
+    cam = Camera.affine_look_at(d, root, (0, 1, 0), 250.0, TUTORIAL_SIZE, "affine")
+    pose = Pose.rest(sk)
+    for j, w in rot.items():   # local exponential map of a rotation about world axes
+        i = sk.index(j)
+        pose.rotations[i] = sk.rest_world[i, :3, :3].T @ np.asarray(w, float)
+    moved = list(dict.fromkeys(j for c in chains for j in c))
+    rigid = [n for n in TUTORIAL_RIGID
+             if np.linalg.norm(ch.marker_positions([n], pose) - ch.marker_positions([n])) < 1e-9]
+
+    def px(names, p):
+        return {n: [round(float(a), 1), round(float(b), 1)]
+                for n, (a, b) in zip(names, cam.project(ch.marker_positions(names, p)),
+                                     strict=True)}
+
+    return cam, pose, {"rigid": px(rigid, pose), "joints": px(moved, pose), "chains": chains}

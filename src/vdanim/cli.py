@@ -271,6 +271,17 @@ def _cmd_build(args: argparse.Namespace, out: _Out) -> int:
         ang = np.degrees(np.arccos(np.clip(V @ V.T, -1, 1)))
         np.fill_diagonal(ang, np.inf)
         out.line(f"  nearest key viewpoints are {ang.min():.1f}° apart")
+    if args.obj:
+        from vdanim.io.meshfile import write_obj
+
+        folder = Path(args.obj)
+        folder.mkdir(parents=True, exist_ok=True)
+        ch = proj.character()
+        files = []
+        for k, (n, m) in zip(keys, built.models.items(), strict=True):
+            k["obj"] = str(write_obj(folder / f"{n}.obj", m.mesh(ch), ch.faces))
+            files.append(k["obj"])
+        out.line(f"wrote {len(files)} key models (posed and deformed meshes, OBJ) to {folder}")
     out.data.update(project=str(proj.root), results=[r.to_dict() for r in built.reports],
                     view_sphere={"keys": keys, "kind": sph.kind,
                                  "sharpness": sph.sharpness},
@@ -286,10 +297,11 @@ def _cmd_build(args: argparse.Namespace, out: _Out) -> int:
 # output: render, sheet
 # ------------------------------------------------------------------------------------------
 def _need_render() -> Any:
-    try:
-        import PIL  # noqa: F401
+    import importlib
 
-        from vdanim import render
+    try:
+        importlib.import_module("PIL")
+        render = importlib.import_module("vdanim.render")
     except ImportError as exc:
         raise MissingDependencyError(
             f"rendering needs the render dependencies ({exc}); install them with "
@@ -583,8 +595,10 @@ def build_parser() -> argparse.ArgumentParser:
                    _run_stage("pose")))
     stage_opts(add("deform", "deform the mesh to each sketch's point marks (Algorithm 2)",
                    _run_stage("deformation")))
-    stage_opts(add("build", "all stages for every sketch, then the view sphere (§5)",
-                   _cmd_build))
+    p = add("build", "all stages for every sketch, then the view sphere (§5)", _cmd_build)
+    stage_opts(p)
+    p.add_argument("--obj", metavar="DIR",
+                   help="also write each key model (the posed, deformed mesh) as DIR/SKETCH.obj")
 
     p = add("render", "render the animation (frames, MP4, GIF) along the camera path",
             _cmd_render)

@@ -864,7 +864,6 @@ class Project:
         points added and its lattice built with the project's lattice settings."""
         if self._character is None:
             from vdanim.character import load_character
-            from vdanim.lattice import character_lattice
 
             spec = self.character_spec
             src = spec.source
@@ -882,18 +881,43 @@ class Project:
                 except VdanimError as exc:
                     raise ProjectError(
                         f"{self.file}: character.surface_points[{pname!r}]: {exc}") from None
-            try:
-                character_lattice(ch, **spec.lattice)
-            except (VdanimError, TypeError) as exc:
-                raise ProjectError(f"{self.file}: character.lattice: {exc}") from None
             self._character = ch
+            self._attach_lattice(ch)
         return self._character
+
+    def _attach_lattice(self, ch: Any) -> None:
+        """Give ``ch`` its lattice: from ``cache/lattice-<key>.npz`` when the character and
+        the lattice settings are those it was built for, else built (and cached)."""
+        from vdanim.lattice import character_lattice, load_lattice
+
+        spec = self.character_spec
+        path = self.cache_dir / f"lattice-{self._key({'stage': 'lattice'})}.npz"
+        if path.is_file():
+            try:
+                lat = load_lattice(path)
+                lat.check_skeleton(ch.skeleton)
+                ch.lattice = lat
+                return
+            except (VdanimError, OSError, ValueError, KeyError):
+                path.unlink(missing_ok=True)   # unreadable: rebuild it
+        try:
+            lat = character_lattice(ch, **spec.lattice)
+        except (VdanimError, TypeError) as exc:
+            self._character = None
+            raise ProjectError(f"{self.file}: character.lattice: {exc}") from None
+        try:
+            self.cache_dir.mkdir(exist_ok=True)
+            for old in self.cache_dir.glob("lattice-*.npz"):
+                old.unlink(missing_ok=True)
+            lat.save(path)
+        except OSError:
+            pass   # a read-only project still works, it only rebuilds the lattice each time
 
     def fingerprint(self) -> str:
         """A hash of everything about the character a result depends on (geometry, skeleton,
         surface points, lattice settings)."""
         if self._fingerprint is None:
-            ch = self.character()
+            ch = self._character if self._character is not None else self.character()
             h = hashlib.sha256()
             for arr in (ch.vertices, ch.faces, ch.skeleton.parents, ch.skeleton.rest_local,
                         ch.surface_points.faces, ch.surface_points.barycentric):

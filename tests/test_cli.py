@@ -1,0 +1,320 @@
+"""The ``vdanim`` command end to end on a small synthetic project: every subcommand, its
+``--json`` output, exit codes, one-line errors, and saves that survive a crash."""
+
+import contextlib
+import io
+import json
+import os
+import re
+import shlex
+import shutil
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from project_helpers import EYES, marks_for, truth, write_marks, write_png
+from vdanim import cli
+from vdanim.cli import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    EXIT_INTERNAL,
+    EXIT_MISSING_DEPENDENCY,
+    EXIT_NOT_AVAILABLE,
+    EXIT_OK,
+    main,
+)
+from vdanim.project import load_project
+
+
+def run(*argv):
+    """(exit code, stdout, stderr) of ``vdanim argv``."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+def run_json(*argv):
+    code, out, err = run(*argv, "--json")
+    return code, json.loads(out), err
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    """A project made with the CLI: new, add-sketch ×4, mark ×4 (exact marks)."""
+    base = tmp_path_factory.mktemp("cli")
+    root = base / "proj"
+    code, data, _ = run_json("new", root)
+    assert code == 0 and data["ok"] and data["joints"] == 54
+    img = write_png(base / "blank.png")
+    for name in EYES:
+        assert run("add-sketch", root, img, "--name", name)[0] == 0
+        assert run("mark", root, name, write_marks(base, name))[0] == 0
+    return root
+
+
+@pytest.fixture
+def copy(project, tmp_path):
+    dst = tmp_path / "proj"
+    shutil.copytree(project, dst)
+    return dst
+
+
+def test_help_everywhere():
+    code, out, _ = run("--help")
+    assert code == 0 and "exit codes" in out
+    for sub in ("new", "add-sketch", "mark", "status", "camera", "pose", "deform", "build",
+                "render", "sheet", "export", "edit", "demo"):
+        code, out, _ = run(sub, "--help")
+        assert code == 0 and out.startswith(f"usage: vdanim {sub}"), sub
+
+
+def test_usage_errors_exit_2():
+    assert run()[0] == EXIT_BAD_INPUT
+    assert run("frobnicate")[0] == EXIT_BAD_INPUT
+    assert run("camera")[0] == EXIT_BAD_INPUT        # missing folder
+
+
+def test_new_add_sketch_and_mark_report_what_they_did(tmp_path):
+    code, data, _ = run_json("new", tmp_path / "p", "--name", "hero")
+    assert code == 0 and data["command"] == "new" and data["lattice_cells"] > 100
+    assert load_project(tmp_path / "p").name == "hero"
+    img = write_png(tmp_path / "sk.png", (320, 240))
+    code, data, _ = run_json("add-sketch", tmp_path / "p", img, "--camera-model", "affine")
+    assert code == 0 and data["sketch"] == "sk" and data["size"] == [320, 240]
+    assert data["camera_model"] == "affine"
+    (tmp_path / "m.csv").write_text("kind,name,x,y\nrigid,Pelvis,160,120\nrigid,Head,160,30\n"
+                                    "joint,L_Wrist,250,60\npoint,12,100,100\n")
+    code, data, _ = run_json("mark", tmp_path / "p", "sk", tmp_path / "m.csv")
+    assert code == 0 and data["read"] == 4
+    assert (data["rigid_marks"], data["joint_marks"], data["point_marks"]) == (2, 1, 1)
+    s = load_project(tmp_path / "p").sketch("sk")
+    assert s.rigid_marks["Head"] == (160.0, 30.0) and s.point_marks == [(12, (100.0, 100.0))]
+    # marks clicked on a half-size preview are rescaled to the sketch's pixels
+    (tmp_path / "half.json").write_text(json.dumps({"image_size": [160, 120],
+                                                    "rigid": {"Neck": [80, 20]}}))
+    code, data, _ = run_json("mark", tmp_path / "p", "sk", tmp_path / "half.json")
+    assert data["rescaled"]
+    assert load_project(tmp_path / "p").sketch("sk").rigid_marks["Neck"] == (160.0, 40.0)
+    code, out, _ = run("mark", tmp_path / "p", "sk", tmp_path / "m.csv", "--replace")
+    assert code == 0 and "replaced" in out
+    assert "Neck" not in load_project(tmp_path / "p").sketch("sk").rigid_marks
+
+
+def test_stage_commands_print_residuals_and_cache(copy):
+    code, out, _ = run("camera", copy)
+    assert code == EXIT_OK
+    assert "projective camera from 10 rigid marks: rms 0.00 px" in out
+    assert "[cached]" not in out
+    code, data, _ = run_json("camera", copy, "front")
+    assert [r["sketch"] for r in data["results"]] == ["front"]
+    r = data["results"][0]
+    assert r["cached"] and r["rms_px"] < 1e-6 and len(r["residuals_px"]) == 10
+    root = load_project(copy).character().skeleton.rest_positions[0]
+    np.testing.assert_allclose(r["viewpoint"], truth("front")[0].viewpoint(root), atol=1e-6)
+    code, data, _ = run_json("pose", copy)
+    assert code == 0 and all(r["max_px"] < 0.05 for r in data["results"])
+    assert data["results"][0]["chains"]
+    code, data, _ = run_json("deform", copy, "left", "top")
+    assert code == 0 and [r["sketch"] for r in data["results"]] == ["left", "top"]
+    assert all(r["max_px"] < 1e-2 and r["iterations"] >= 1 for r in data["results"])
+    code, data, _ = run_json("deform", copy, "left", "--recompute")
+    assert not data["results"][0]["cached"]
+
+
+def test_build_reports_the_view_sphere(copy):
+    code, data, _ = run_json("build", copy)
+    assert code == EXIT_OK and data["ok"]
+    assert len(data["results"]) == 3 * len(EYES)
+    keys = data["view_sphere"]["keys"]
+    assert [k["sketch"] for k in keys] == list(EYES) and all(k["deformed"] for k in keys)
+    code, out, _ = run("build", copy)
+    assert "view sphere: 4 key viewpoints" in out and "apart" in out
+
+
+def test_a_failed_check_exits_1_and_keeps_the_results(copy):
+    noisy = write_marks(copy.parent, "front", noise=3.0, seed=1)
+    assert run("mark", copy, "front", noisy)[0] == 0
+    code, data, _ = run_json("camera", copy, "front", "--max-rms", "0.5")
+    assert code == EXIT_FAILED and not data["ok"] and data["failed"] == ["front:camera"]
+    assert data["results"][0]["rms_px"] > 0.5
+    code, out, _ = run("camera", copy, "front", "--max-rms", "0.5")
+    assert code == EXIT_FAILED and "CHECK FAILED" in out and "[cached]" in out
+    assert run("camera", copy, "front", "--max-rms", "50")[0] == EXIT_OK
+
+
+def test_a_broken_project_json_is_one_line_naming_the_field(copy):
+    data = json.loads((copy / "project.json").read_text())
+    del data["sketches"][1]["size"]
+    (copy / "project.json").write_text(json.dumps(data))
+    code, out, err = run("build", copy)
+    assert code == EXIT_BAD_INPUT and out == ""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err
+    assert lines[0].startswith("vdanim build: error: ")
+    assert "project.json: sketches[1].size is missing" in lines[0]
+    code, data, err = run_json("status", copy)
+    assert code == EXIT_BAD_INPUT and not data["ok"] and "sketches[1].size" in data["error"]
+    with pytest.raises(Exception, match="sketches.1..size is missing"):
+        main(["--debug", "build", str(copy)])
+
+
+def test_marks_for_unknown_joints_are_refused_and_not_saved(copy):
+    before = (copy / "project.json").read_bytes()
+    (copy / "bad.json").write_text(json.dumps({"rigid": {"Pelvs": [1, 2]}}))
+    code, _, err = run("mark", copy, "front", copy / "bad.json")
+    assert code == EXIT_BAD_INPUT and "'Pelvs'" in err and len(err.strip().splitlines()) == 1
+    assert (copy / "project.json").read_bytes() == before
+
+
+def test_an_interrupted_save_leaves_the_old_project(copy, monkeypatch):
+    before = (copy / "project.json").read_bytes()
+
+    def crash(src, dst):
+        raise OSError(28, "No space left on device", str(dst))
+
+    monkeypatch.setattr(os, "replace", crash)
+    code, _, err = run("mark", copy, "top", write_marks(copy.parent, "top", noise=1.0))
+    monkeypatch.undo()
+    assert code == EXIT_BAD_INPUT and "No space left on device" in err
+    assert (copy / "project.json").read_bytes() == before
+    assert not [p for p in copy.iterdir() if p.name.endswith(".tmp")]
+    assert load_project(copy).sketch("top").rigid_marks == {
+        k: tuple(v) for k, v in marks_for("top")["rigid"].items()}
+
+
+def test_status_lists_sketches_and_cache(copy):
+    run("camera", copy, "left")
+    code, data, _ = run_json("status", copy, "--joints")
+    assert code == 0 and [s["sketch"] for s in data["sketches"]] == list(EYES)
+    left = data["sketches"][1]
+    assert left["cached"] == {"camera": True, "pose": False, "deformation": False}
+    assert left["rigid_marks"] == 10 and "L_Wrist" in data["joints"]
+
+
+def test_render_writes_video_gif_and_frames(copy):
+    from vdanim.render import read_png, read_video
+
+    out = copy / "r"
+    code, data, _ = run_json("render", copy, "--out", out, "--size", "64x48", "--frames", "5",
+                             "--format", "mp4,gif,png", "--preset", "orbit")
+    assert code == 0 and data["frames"] == 5 and data["size"] == [64, 48]
+    mp4 = read_video(out / "animation.mp4")
+    assert mp4.shape == (5, 48, 64, 3)
+    assert read_video(out / "animation.gif").shape[1:] == (48, 64, 3)
+    pngs = sorted((out / "frames").glob("frame_*.png"))
+    assert len(pngs) == 5
+    first = read_png(pngs[0])
+    assert first.shape == (48, 64, 3) and first.std() > 1.0   # the character is drawn
+    assert not np.array_equal(first, read_png(pngs[2]))       # the camera moved
+
+
+def test_sheet_writes_the_match_sheet(copy):
+    from vdanim.render import read_png
+
+    code, data, _ = run_json("sheet", copy, "--out", copy / "sheet.png", "--panel", "96")
+    assert code == 0 and data["panels"] == len(EYES)
+    img = read_png(copy / "sheet.png")
+    assert img.shape[0] > 96 and img.shape[1] > 2 * 96
+
+
+def test_export_and_edit_are_not_available_yet(copy):
+    for sub in ("export", "edit"):
+        code, _, err = run(sub, copy)
+        assert code == EXIT_NOT_AVAILABLE and "not available yet" in err
+        assert len(err.strip().splitlines()) == 1
+
+
+def test_a_missing_render_dependency_exits_4(copy, monkeypatch):
+    monkeypatch.setitem(sys.modules, "vdanim.render", None)   # import now fails
+    code, _, err = run("sheet", copy)
+    assert code == EXIT_MISSING_DEPENDENCY and "pip install" in err
+
+
+def test_an_internal_error_is_one_line_and_exit_5(copy, monkeypatch):
+    def boom(*a, **k):
+        raise ZeroDivisionError("division by zero")
+
+    monkeypatch.setattr(cli, "_report_line", boom)
+    code, _, err = run("camera", copy, "front")
+    assert code == EXIT_INTERNAL and "internal error: ZeroDivisionError" in err
+    assert "--debug" in err and len(err.strip().splitlines()) == 1
+
+
+def test_a_missing_project_says_how_to_make_one(tmp_path):
+    code, _, err = run("camera", tmp_path / "none")
+    assert code == EXIT_BAD_INPUT and "vdanim new" in err
+
+
+def test_sizes_are_checked():
+    assert cli._size_arg("64x48") == (64, 48) and cli._size_arg("100") == (100, 100)
+    code, _, err = run("render", "x", "--size", "big")
+    assert code == EXIT_BAD_INPUT and "WIDTHxHEIGHT" in err
+
+
+
+# -- the tutorial, command by command ----------------------------------------------------------
+TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
+
+
+def _blocks(lang):
+    text = TUTORIAL.read_text()
+    return re.findall(rf"```{lang}\n(.*?)```", text, flags=re.S)
+
+
+def _rigged_figure():
+    env = os.environ.get("VDANIM_TESTDATA")
+    for c in ([Path(env) / "gltf", Path(env)] if env else []) + [
+            Path(__file__).resolve().parents[2] / "shared/testdata/gltf"]:
+        if (c / "RiggedFigure.gltf").is_file():
+            return c / "RiggedFigure.gltf"
+    pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
+
+
+def test_the_tutorial_commands(tmp_path, monkeypatch):
+    """Every `vdanim …` line of docs/tutorial.md, in order, on RiggedFigure and two drawings
+    of it made with known cameras; then the Python snippet. The marks file shown in the
+    tutorial is the one used."""
+    from project_helpers import TUTORIAL_VIEWS, tutorial_scene
+    from vdanim.character import load_character
+    from vdanim.io.meshfile import read_obj
+    from vdanim.render import Renderer, read_png, read_video, write_png
+
+    src = _rigged_figure()
+    shutil.copy(src, tmp_path / "RiggedFigure.gltf")
+    ch = load_character(src)
+    scenes = {n: tutorial_scene(ch, n) for n in TUTORIAL_VIEWS}
+    with Renderer(480, 480) as r:
+        for name, (cam, pose, marks) in scenes.items():
+            write_png(tmp_path / f"{name}.png", r.render(
+                ch.posed_vertices(pose), ch.faces, cam, style="toon", color=(1.0, 1.0, 1.0),
+                background=(1.0, 1.0, 1.0)))
+            (tmp_path / f"{name}.json").write_text(json.dumps(marks))
+    shown = json.loads(_blocks("json")[0])
+    assert shown == json.loads((tmp_path / "wave.json").read_text())
+    monkeypatch.chdir(tmp_path)
+    commands = [line.strip() for block in _blocks("sh") for line in block.splitlines()
+                if line.strip().startswith("vdanim ")]
+    assert len(commands) >= 10
+    for line in commands:
+        code, out, err = run(*shlex.split(line)[1:])
+        assert code == EXIT_OK, f"{line}: {err}"
+    hero = tmp_path / "hero"
+    proj = load_project(hero)
+    for name, (cam, pose, marks) in scenes.items():   # the key models match the drawings
+        V, _ = read_obj(hero / "key_models" / f"{name}.obj")
+        err = np.linalg.norm(cam.project(V) - cam.project(ch.posed_vertices(pose)), axis=1)
+        assert np.median(err) < 0.5 and np.percentile(err, 90) < 5.0, name  # limb twist is
+        m, _ = proj.model(name)                                 # free: the rest is exact
+        joints = list(marks["joints"])
+        np.testing.assert_allclose(m.camera.project(ch.marker_positions(joints, m.pose)),
+                                   [marks["joints"][j] for j in joints], atol=0.3)
+    video = read_video(hero / "render" / "animation.mp4")
+    assert video.shape == (48, 480, 480, 3)
+    assert read_png(hero / "render" / "match_sheet.png").shape[1] > 480
+    ns: dict = {}
+    exec(compile(_blocks("python")[0], "tutorial.md", "exec"), ns)   # the Python snippet
+    assert ns["mesh"].shape == (ch.n_vertices, 3)
+    assert all(r.rms_px < 0.1 for r in ns["reports"])
