@@ -318,3 +318,14 @@ def test_the_tutorial_commands(tmp_path, monkeypatch):
     exec(compile(_blocks("python")[0], "tutorial.md", "exec"), ns)   # the Python snippet
     assert ns["mesh"].shape == (ch.n_vertices, 3)
     assert all(r.rms_px < 0.1 for r in ns["reports"])
+
+
+def test_a_closed_output_pipe_stops_quietly(copy):
+    class Closed(io.StringIO):
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+    err = io.StringIO()
+    with contextlib.redirect_stdout(Closed()), contextlib.redirect_stderr(err):
+        code = main(["status", str(copy), "--json"])
+    assert code == cli.EXIT_BROKEN_PIPE and err.getvalue() == ""

@@ -360,3 +360,14 @@ def test_rigid_marks_are_required_for_the_camera(tmp_path):
     with pytest.raises(ProjectError, match="no rigid marks"):
         proj.camera("front")
 
+
+
+def test_a_duration_does_not_silently_retime_a_keyframed_path(built, tmp_path):
+    proj, _ = built
+    shutil.copytree(proj.root, tmp_path / "p")
+    p = load_project(tmp_path / "p")
+    p.camera_path = {"keys": [{"time": 0, "eye": [0, 1, 4], "fov_deg": 30},
+                              {"time": 2, "eye": [4, 1, 0], "fov_deg": 30}]}
+    with pytest.raises(ProjectError, match="keyframed"):
+        p.camera_path_object(duration=5.0)
+    assert p.camera_path_object("orbit", duration=5.0).end == 5.0

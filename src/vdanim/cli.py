@@ -11,6 +11,7 @@ Exit codes (scripts may rely on them):
 4     a dependency is missing (the renderer's OpenGL/moderngl, Pillow, ffmpeg)
 5     internal error (a bug in vdanim: rerun with ``--debug`` and report the traceback)
 130   interrupted (Ctrl-C)
+141   the output pipe was closed (``vdanim … | head``)
 ====  ======================================================================================
 
 Errors are one line on stderr — what went wrong, where, and what to do — unless ``--debug``
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -36,6 +38,7 @@ from vdanim.errors import VdanimError
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_NOT_AVAILABLE, EXIT_MISSING_DEPENDENCY, EXIT_INTERNAL = 3, 4, 5
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, as a shell reports a command killed by a closed pipe
 
 #: default check of the stage commands: RMS residual, pixels
 DEFAULT_MAX_RMS = 5.0
@@ -467,10 +470,13 @@ def _size_arg(text: str) -> tuple[int, int]:
 def _cmd_render(args: argparse.Namespace, out: _Out) -> int:
     from vdanim.project import load_project
 
+    formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    bad = [f for f in formats if f not in ("mp4", "gif", "png")]
+    if bad or not formats:
+        raise VdanimError(f"--format {args.format!r}: use mp4, gif and/or png, comma-separated")
     proj = load_project(args.folder)
     built = proj.build()
     out_dir = Path(args.out) if args.out else proj.root / "render"
-    formats = [f.strip() for f in args.format.split(",") if f.strip()]
     written = render_animation(proj, built, out_dir, preset=args.preset, size=args.size,
                                fps=args.fps, duration=args.duration, frames=args.frames,
                                style=args.style, formats=formats)
@@ -663,6 +669,18 @@ def _exit_code(exc: BaseException) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    try:
+        return _main(argv)
+    except BrokenPipeError:   # the reader went away (`vdanim … | head`): stop quietly
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
+        return EXIT_BROKEN_PIPE
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
@@ -677,6 +695,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"vdanim {args.command}: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        raise
     except Exception as exc:  # one line, never a traceback (unless --debug)
         if getattr(args, "debug", False):
             raise

@@ -1182,6 +1182,10 @@ class Project:
             return root.copy() if v is None or v == "root" else np.asarray(v, float)
 
         if "keys" in spec:
+            if duration is not None:
+                raise ProjectError("a duration applies to preset camera paths; the project's "
+                                   "camera_path is keyframed (its key times set the timing): "
+                                   "edit them, or pass a preset")
             keys = [cp.CameraKey(k["time"], k["eye"], target(k.get("target")),
                                  k.get("fov_deg"), k.get("scale"),
                                  k.get("up", [0.0, 1.0, 0.0])) for k in spec["keys"]]
