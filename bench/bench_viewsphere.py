@@ -3,9 +3,12 @@
 Rows (for 10k, 100k and 1M vertices):
 
 - ``vertex``: paper Eq. 5 over 3 key meshes (:meth:`vdanim.blending.KeyMeshes.blend`, output
-  preallocated), float64 and float32. Baseline: ``np.copyto`` of a buffer of 2 meshes, which
-  moves the same bytes through memory as the blend (it reads 3 meshes and writes 1; the copy
-  reads 2 and writes 2). The note also gives the ratio to a copy of one mesh (the output).
+  preallocated), float32 and float64. **Baseline**: ``np.copyto`` of a 2-mesh buffer into
+  another, which moves the same bytes through memory as the blend: the blend reads 3 meshes
+  and writes 1 (4 mesh-sized streams), the copy reads 2 and writes 2 (4 streams). The blend and
+  the copy are timed interleaved (blend, copy, blend, copy, …) so both see the same machine
+  load; the row's value is the blend's median, the baseline the copy's median, and the note
+  gives both minima, the ratio of minima, and the ratio to a copy of the output mesh alone.
 - ``layered``: a whole frame of the layered mode (3 key poses blended as quaternions, lattice
   skinning, offsets carried by the bone rotations, mesh = B · lattice), float32 and float64,
   on the mannequin's skeleton and lattice with a synthetic mesh of N vertices bound at random
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 
 import numpy as np
 
@@ -38,6 +42,20 @@ def _repeat(n: int) -> int:
     return 200 if n <= 10_000 else 60 if n <= 100_000 else 20
 
 
+def _interleaved(fns: list, repeat: int, warmup: int = 3) -> list[tuple[float, float]]:
+    """(min, median) milliseconds per call of each fn, timed in turn within each repeat."""
+    for _ in range(warmup):
+        for f in fns:
+            f()
+    runs: list[list[float]] = [[] for _ in fns]
+    for _ in range(repeat):
+        for f, r in zip(fns, runs, strict=True):
+            t0 = time.perf_counter()
+            f()
+            r.append(time.perf_counter() - t0)
+    return [(1e3 * min(r), 1e3 * float(np.median(r))) for r in runs]
+
+
 def _vertex_rows(n: int, dtype: type) -> list[dict]:
     rng = np.random.default_rng(0)
     km = KeyMeshes(rng.normal(size=(6, n, 3)).astype(dtype), rng.normal(size=(n, 3)), dtype)
@@ -45,16 +63,16 @@ def _vertex_rows(n: int, dtype: type) -> list[dict]:
     idx, w = [0, 2, 4], [0.2, 0.3, 0.5]
     two = np.empty((2, n, 3), dtype)
     src2 = km.meshes[:2]
-    r = _repeat(n)
-    t = time_call(lambda: km.blend(idx, w, 0.0, out=out), repeat=r)
-    same = time_call(lambda: np.copyto(two, src2), repeat=r)
-    one = time_call(lambda: np.copyto(out, km.meshes[0]), repeat=r)
+    (bmin, bmed), (cmin, cmed), (omin, omed) = _interleaved(
+        [lambda: km.blend(idx, w, 0.0, out=out), lambda: np.copyto(two, src2),
+         lambda: np.copyto(out, km.meshes[0])], 2 * _repeat(n))
     mb = n * 3 * np.dtype(dtype).itemsize / 1e6
     name = np.dtype(dtype).name
-    return [row(f"viewsphere: vertex blend {name}, V={n:,}", t.median_ms, "ms", same.median_ms,
-                note=(f"baseline: memcpy of the same bytes moved (2 × {mb:.1f} MB); "
-                      f"vs memcpy of the output only: {t.median_ms / one.median_ms:.2f}×; "
-                      f"min {t.min_ms:.3f} ms"))]
+    return [row(f"viewsphere: vertex blend {name}, V={n:,}", bmed, "ms", cmed,
+                note=(f"baseline: copy of 2 meshes (2 × {mb:.1f} MB read + written = the "
+                      f"blend's 3 read + 1 written); min {bmin:.3f} vs {cmin:.3f} ms "
+                      f"(ratio of minima {bmin / cmin:.2f}); vs a copy of the output alone: "
+                      f"{bmed / omed:.2f}×"))]
 
 
 def _synthetic_rig(ch, n: int, dtype: type) -> LatticeRig:

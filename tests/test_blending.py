@@ -64,22 +64,60 @@ def test_vertex_mode_is_equation_5(ch, models):
     np.testing.assert_allclose(sphere.deform(d, "vertex"), ref, atol=1e-12)
 
 
-@pytest.mark.parametrize("mode", ["vertex", "layered"])
-def test_continuity_along_a_fine_orbit(ch, models, mode):
-    """The largest vertex jump between neighbouring frames shrinks with the step."""
-    sphere = ViewSphere(models, character=ch)
-    out = np.empty((ch.n_vertices, 3))
+def _orbit_jumps(sphere, mode, ns, n_vertices, tilt=0.35):
+    """The largest vertex jump (metres) between neighbouring frames of a full orbit at each
+    frame count in ns (a tilted circle, so it crosses triangle edges at generic points)."""
+    out = np.empty((n_vertices, 3))
     jumps = []
-    for n in (24, 96):
+    for n in ns:
         t = np.linspace(0.0, 2 * np.pi, n + 1)
         prev, big = None, 0.0
         for a in t:
-            d = np.array([np.sin(a), 0.35, np.cos(a)])
+            d = np.array([np.sin(a), tilt + 0.2 * np.sin(2 * a), np.cos(a)])
             mesh = sphere.deform(d, mode, out=out).copy()
             if prev is not None:
                 big = max(big, float(np.abs(mesh - prev).max()))
             prev = mesh
         jumps.append(big)
+    return jumps
+
+
+@pytest.fixture(scope="module")
+def rig(ch):
+    from vdanim.blending import LatticeRig
+
+    return LatticeRig(ch)
+
+
+@pytest.mark.parametrize("sharpness, ns", [(1.0, (24, 96, 384)), (4.0, (96, 384))])
+@pytest.mark.parametrize("mode", ["vertex", "layered"])
+def test_continuity_along_a_fine_orbit(ch, models, rig, mode, sharpness, ns):
+    """The largest vertex jump between neighbouring frames of the mannequin's mesh (through
+    the lattice) shrinks in proportion to the step: a discontinuity of size J anywhere on the
+    orbit would keep every level's jump ≥ J. (Sharper blends change faster, so their
+    proportional regime starts at finer steps.)"""
+    sphere = ViewSphere(models, sharpness, character=ch, rig=rig)
+    jumps = _orbit_jumps(sphere, mode, ns, ch.n_vertices)
+    assert jumps[0] > 0.01  # the keys really differ along the orbit (centimetres)
+    for coarse, fine in zip(jumps, jumps[1:], strict=False):
+        assert fine < 0.4 * coarse
+
+
+@pytest.mark.parametrize("mode", ["vertex", "layered"])
+def test_continuity_where_the_base_fills_in(ch, rig, mode):
+    """One-sided keys (the back is the base pose's): the orbit crosses from covered to
+    uncovered directions without a jump."""
+    base = _arm_pose(ch, 0.3)
+    ms = [ViewDependentModel(d, _arm_pose(ch, a), _bump(ch, i))
+          for i, (d, a) in enumerate(zip([[0, 0, 1], [0.8, 0.3, 0.6], [-0.7, 0.5, 0.5]],
+                                         [-1.0, 0.0, 1.0], strict=True))]
+    sphere = ViewSphere(ms, character=ch, base=base, rig=rig)
+    assert sphere.kind == "one_sided"
+    rest = [sphere.rest_weight(np.array([np.sin(a), 0.0, np.cos(a)]))
+            for a in np.linspace(0, 2 * np.pi, 50)]
+    assert min(rest) == 0.0 and max(rest) > 0.5  # the orbit does cross into the base
+    jumps = _orbit_jumps(sphere, mode, (96, 384), ch.n_vertices, tilt=0.0)
+    assert jumps[0] > 0.01
     assert jumps[1] < 0.4 * jumps[0]
 
 
@@ -126,26 +164,107 @@ def test_float32_and_out(ch, models, mode):
         s32.deform(d, mode, out=np.empty((ch.n_vertices, 3)))
 
 
-def test_blend_vertices_in_place():
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_blend_vertices_in_place(dtype):
     rng = np.random.default_rng(0)
-    meshes = [rng.normal(size=(1000, 3)) for _ in range(3)]
-    out = np.empty((1000, 3))
+    meshes = [rng.normal(size=(1000, 3)).astype(dtype) for _ in range(3)]
+    out = np.empty((1000, 3), dtype)
     w = [0.2, 0.5, 0.3]
-    blend_vertices(meshes, w, out, block=97)  # blocks that do not divide the size
-    np.testing.assert_allclose(out, sum(a * b for a, b in zip(w, meshes, strict=True)),
-                               atol=1e-15)
+    ref = sum(a * b.astype(np.float64) for a, b in zip(w, meshes, strict=True))
+    tol = 1e-15 * 8 if dtype == np.float64 else 1e-6
+    for block in (97, 3000, 65536):  # blocks that do not divide the size, one block, the default
+        out[...] = np.nan
+        assert blend_vertices(meshes, w, out, block=block) is out
+        np.testing.assert_allclose(out, ref, atol=tol)
     blend_vertices(meshes, [0.0, 1.0, 0.0], out)
-    np.testing.assert_array_equal(out, meshes[1])
+    np.testing.assert_array_equal(out, meshes[1])  # a plain copy, bit for bit
+    blend_vertices(meshes, [0.0, 0.0, 0.0], out)
+    assert not out.any()
+    blend_vertices(meshes[:2], [0.0, 0.25], out)  # one weight ≠ 1: scaled, not copied
+    np.testing.assert_array_equal(out, meshes[1] * dtype(0.25))
+
+
+def test_blend_vertices_errors():
+    rng = np.random.default_rng(0)
+    meshes = [rng.normal(size=(100, 3)) for _ in range(3)]
+    out = np.empty((100, 3))
+    w = [0.2, 0.5, 0.3]
     with pytest.raises(InputError, match="one weight per mesh"):
         blend_vertices(meshes, [1.0], out)
+    with pytest.raises(InputError, match="one weight per mesh"):
+        blend_vertices([], [], out)
     with pytest.raises(InputError, match="dtype"):
         blend_vertices([m.astype(np.float32) for m in meshes], w, out)
+    with pytest.raises(InputError, match="C-contiguous"):
+        blend_vertices([m.tolist() for m in meshes], w, out)
+    with pytest.raises(InputError, match="C-contiguous"):
+        blend_vertices([np.asfortranarray(m) for m in meshes], w, out)
+    with pytest.raises(InputError, match="out must be"):
+        blend_vertices(meshes, w, out.tolist())
+    with pytest.raises(InputError, match="out must be"):
+        blend_vertices(meshes, w, out.astype(np.int64))
+    with pytest.raises(InputError, match="overlaps"):
+        blend_vertices(meshes, w, meshes[1])
+    with pytest.raises(InputError, match="finite"):
+        blend_vertices(meshes, [0.2, np.nan, 0.8], out)
+    with pytest.raises(InputError, match="numbers"):
+        blend_vertices(meshes, ["a", "b", "c"], out)
+    for block in (0, -5, 2.5, True):
+        with pytest.raises(InputError, match="block"):
+            blend_vertices(meshes, w, out, block=block)
+
+
+def test_key_meshes_check_the_blend():
+    km = KeyMeshes(np.random.default_rng(1).normal(size=(3, 5, 3)), np.zeros((5, 3)))
+    np.testing.assert_allclose(km.blend([0, 2], [0.25, 0.5], 0.25),
+                               0.25 * km.meshes[0] + 0.5 * km.meshes[2], atol=1e-15)
+    with pytest.raises(InputError, match="out of range"):
+        km.blend([3], [1.0])
+    with pytest.raises(InputError, match="out of range"):
+        km.blend([-1], [1.0])
+    with pytest.raises(InputError, match="≥ 0"):
+        km.blend([0, 1], [-0.5, 1.5])
+    with pytest.raises(InputError, match="sum to 1"):
+        km.blend([0, 1], [0.5, 0.2])
+    with pytest.raises(InputError, match="finite"):
+        km.blend([0, 1], [np.nan, 0.5])
+    with pytest.raises(InputError, match="one weight per key"):
+        km.blend([0, 1], [1.0])
+    with pytest.raises(InputError, match="out must be"):
+        km.blend([0], [1.0], out=[[0.0] * 3] * 5)
+    with pytest.raises(InputError, match="NaN"):
+        KeyMeshes(np.full((1, 5, 3), np.nan))
+    with pytest.raises(InputError, match="shape"):
+        KeyMeshes(np.zeros((5, 3)))
+    with pytest.raises(InputError, match="at least one"):
+        KeyMeshes(np.zeros((0, 5, 3)))
+    with pytest.raises(InputError, match="shape"):
+        KeyMeshes(np.zeros((2, 5, 3)), np.zeros((4, 3)))
 
 
 def test_key_meshes_need_a_base_for_rest_weight():
     km = KeyMeshes(np.zeros((2, 5, 3)))
     with pytest.raises(InputError, match="base"):
         km.blend([0], [0.5], 0.5)
+
+
+def test_dual_quaternion_keys_are_blended_with_their_blend(ch):
+    """Key deformations made with the dual-quaternion lattice blend are evaluated with it
+    (at a key the mesh is the model's own), and a rig with another blend is refused."""
+    from vdanim.blending import LatticeRig
+
+    ms = [ViewDependentModel(d, _arm_pose(ch, a), KeyDeformation(_bump(ch, i).offsets,
+                                                                 blend="dual_quaternion"))
+          for i, (d, a) in enumerate(zip(DIRS, [-1.2, -0.4, 0.4, 1.2, 0.0, 0.8], strict=True))]
+    sphere = ViewSphere(ms, character=ch)
+    for mode in ("vertex", "layered"):
+        np.testing.assert_allclose(sphere.deform(ms[3].viewpoint, mode), ms[3].mesh(ch),
+                                   atol=1e-12)
+    with pytest.raises(InputError, match="dual_quaternion"):
+        ViewSphere(ms, character=ch, rig=LatticeRig(ch)).deform(ms[0].viewpoint)
+    mixed = [ms[0], ViewDependentModel(DIRS[1], _arm_pose(ch, 0.2), _bump(ch, 9))]
+    with pytest.raises(InputError, match="mix lattice blends"):
+        ViewSphere(mixed, character=ch).deform(DIRS[0])
 
 
 def test_deform_errors(ch, models):
@@ -157,3 +276,23 @@ def test_deform_errors(ch, models):
         ViewSphere.from_viewpoints(DIRS, character=ch).deform(np.array([0, 0, 1.0]))
     with pytest.raises(InputError, match="dtype"):
         ViewSphere(models, dtype=np.int32)
+    sphere = ViewSphere(models, character=ch)
+    with pytest.raises(InputError, match="out must be"):
+        sphere.deform(np.array([0, 0, 1.0]), out=[0.0] * 3)
+    with pytest.raises(InputError, match="out must be"):
+        sphere.deform(np.array([0, 1, 1.0]), "layered", out=np.empty((ch.n_vertices, 6))[:, :3])
+    with pytest.raises(InputError, match="blend mode"):
+        sphere.deform(np.array([0, 0, 1.0]), None)
+    with pytest.raises(InputError, match="zero vector"):
+        sphere.deform(np.zeros(3))
+    bad = [ViewDependentModel([0, 0, 1.0], Pose.rest(ch.skeleton), "bump")]
+    with pytest.raises(InputError, match="deformation must be a KeyDeformation"):
+        ViewSphere(bad, character=ch).deform(np.array([0, 0, 1.0]))
+    few = [ViewDependentModel([0, 0, 1.0], Pose(np.zeros(3), np.zeros((3, 3))))]
+    with pytest.raises(InputError, match="joint rotations"):
+        ViewSphere(few, character=ch).deform(np.array([0, 0, 1.0]))
+    short = [ViewDependentModel([0, 0, 1.0], Pose.rest(ch.skeleton),
+                                KeyDeformation(np.zeros((7, 3))))]
+    for mode in ("vertex", "layered"):
+        with pytest.raises(InputError, match="lattice vertices"):
+            ViewSphere(short, character=ch).deform(np.array([0, 0, 1.0]), mode)

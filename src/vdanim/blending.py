@@ -3,9 +3,11 @@
 Two modes (paper §5 and its layered extension):
 
 - **vertex** (paper Eq. 5): ``v = Σᵢ wᵢ vⁱ`` over the key deformed meshes (V, 3), plus the base
-  mesh for the base weight. :func:`blend_vertices` does it in place, in cache-sized blocks,
-  with ``np.multiply(out=)`` / ``np.add(out=)`` only (no temporaries the size of the mesh, no
-  BLAS), so a frame moves about the bytes it must: the keys it reads and the mesh it writes.
+  mesh for the base weight. :func:`blend_vertices` does it in place, in cache-sized blocks:
+  per block one ``np.multiply(out=)`` for the first key and one BLAS ``axpy``
+  (``y ← y + a x``, :mod:`scipy.linalg.blas`) for each further key, so the block of the output
+  stays in cache, no temporary is made, and a frame moves about the bytes it must: the keys it
+  reads and the mesh it writes. A single weight of 1 is a plain copy.
 - **layered**: the key poses blended as rotations (per joint,
   :func:`vdanim.rotations.quat_blend`) and the root linearly; the skeleton-relative lattice
   offsets (:class:`vdanim.deform.KeyDeformation`) blended linearly in their bone frames;
@@ -20,19 +22,28 @@ lattice, binding matrix and skeleton), built once.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from scipy.linalg import blas
 
-from vdanim.errors import InputError
+from vdanim.errors import InputError, as_points
 from vdanim.pose import Pose
 from vdanim.rotations import quat_blend, quat_to_expmap
 
 __all__ = ["blend_vertices", "KeyMeshes", "LatticeRig", "KeyLayers", "BLOCK"]
 
-#: elements per block of :func:`blend_vertices` (256 KiB of float32: stays in L2)
-BLOCK = 65536
+#: elements per block of :func:`blend_vertices` (39 KiB of float32, 78 KiB of float64: the
+#: output block stays in L1/L2 while each key streams through it). Kept under OpenBLAS's
+#: threading threshold for ``?axpy`` (10 000 elements), so a frame runs on one core and never
+#: waits for a BLAS worker thread: on a loaded 2-core machine, 64 K blocks (threaded) made
+#: frames up to 20× slower, while single-threaded blocks of this size lose < 10 % to them on
+#: a quiet one.
+BLOCK = 9984
+
+_AXPY = {np.dtype(np.float32): blas.saxpy, np.dtype(np.float64): blas.daxpy}
 
 
 def blend_vertices(
@@ -44,21 +55,29 @@ def blend_vertices(
 ) -> np.ndarray:
     """``out = Σᵢ weights[i] · meshes[i]``, in place, block by block.
 
-    meshes: sequence of n ≥ 1 C-contiguous arrays of out's shape and dtype (e.g. (V, 3)).
-    weights: (n,) floats. out: the preallocated result (not one of ``meshes``). A weight of
-    exactly 1 with the others 0 copies that mesh bit for bit.
+    meshes: sequence of n ≥ 1 C-contiguous float32 or float64 arrays of out's shape and dtype
+    (e.g. (V, 3)). weights: (n,) finite floats. out: the preallocated C-contiguous result; it
+    must not overlap any of ``meshes``. A weight of exactly 1 with the others 0 copies that mesh
+    bit for bit; zero weights are skipped. block: elements per block (> 0).
     """
+    if not isinstance(out, np.ndarray) or out.dtype not in _AXPY or not out.flags.c_contiguous:
+        raise InputError("out must be a C-contiguous float32 or float64 numpy array")
+    meshes = list(meshes)
     n = len(meshes)
-    if n == 0 or n != len(weights):
-        raise InputError(f"blend_vertices needs one weight per mesh, got {n} and {len(weights)}")
-    flat_out = out.reshape(-1)
-    flats = [m.reshape(-1) for m in meshes]
-    for f in flats:
-        if f.shape != flat_out.shape or f.dtype != out.dtype:
+    ws = _floats("weights", weights)
+    if n == 0 or n != len(ws):
+        raise InputError(f"blend_vertices needs one weight per mesh, got {n} and {len(ws)}")
+    if isinstance(block, bool) or not isinstance(block, int | np.integer) or block <= 0:
+        raise InputError(f"block must be a positive number of elements, got {block!r}")
+    for m in meshes:
+        if (not isinstance(m, np.ndarray) or m.shape != out.shape or m.dtype != out.dtype
+                or not m.flags.c_contiguous):
             raise InputError(
-                f"every mesh must have the output's shape {out.shape} and dtype {out.dtype}"
+                f"every mesh must be a C-contiguous array of the output's shape {out.shape} "
+                f"and dtype {out.dtype}"
             )
-    ws = [out.dtype.type(w) for w in weights]
+        if np.may_share_memory(m, out):
+            raise InputError("out overlaps one of the meshes; blend into a separate array")
     keep = [i for i in range(n) if ws[i] != 0]
     if len(keep) == 1 and ws[keep[0]] == 1:
         np.copyto(out, meshes[keep[0]])
@@ -66,26 +85,28 @@ def blend_vertices(
     if not keep:
         out[...] = 0
         return out
+    flat_out = out.reshape(-1)
+    flats = [meshes[i].reshape(-1) for i in keep]
+    wk = [out.dtype.type(ws[i]) for i in keep]
+    axpy = _AXPY[out.dtype]
     N = flat_out.shape[0]
-    tmp = np.empty(min(block, N), dtype=out.dtype)
-    first, rest = keep[0], keep[1:]
     for s in range(0, N, block):
         e = min(s + block, N)
         o = flat_out[s:e]
-        t = tmp[: e - s]
-        np.multiply(flats[first][s:e], ws[first], out=o)
-        for i in rest:
-            np.multiply(flats[i][s:e], ws[i], out=t)
-            np.add(o, t, out=o)
+        np.multiply(flats[0][s:e], wk[0], out=o)
+        for f, w in zip(flats[1:], wk[1:], strict=True):
+            axpy(f[s:e], o, a=w)  # o ← o + w·f, in place (o is a contiguous view of out)
     return out
 
 
 def _out(out: np.ndarray | None, shape: tuple[int, ...], dtype: np.dtype) -> np.ndarray:
     if out is None:
         return np.empty(shape, dtype=dtype)
-    if out.shape != shape or out.dtype != dtype or not out.flags.c_contiguous:
-        raise InputError(f"out must be a C-contiguous {dtype} array of shape {shape}, got "
-                         f"{out.dtype} {out.shape}")
+    if (not isinstance(out, np.ndarray) or out.shape != shape or out.dtype != dtype
+            or not out.flags.c_contiguous):
+        got = (f"{out.dtype} {out.shape}" if isinstance(out, np.ndarray)
+               else type(out).__name__)
+        raise InputError(f"out must be a C-contiguous {dtype} array of shape {shape}, got {got}")
     return out
 
 
@@ -95,13 +116,15 @@ class KeyMeshes:
 
     def __init__(self, meshes: np.ndarray, base: np.ndarray | None = None,
                  dtype: Any = np.float64) -> None:
-        self.dtype = np.dtype(dtype)
-        self.meshes = np.ascontiguousarray(meshes, dtype=self.dtype)
-        if self.meshes.ndim != 3 or self.meshes.shape[2] != 3:
-            raise InputError(f"key meshes must have shape (K, V, 3), got {self.meshes.shape}")
-        self.base = None if base is None else np.ascontiguousarray(base, dtype=self.dtype)
-        if self.base is not None and self.base.shape != self.meshes.shape[1:]:
-            raise InputError(f"the base mesh must have shape {self.meshes.shape[1:]}")
+        self.dtype = _check_dtype(dtype)
+        m = as_points("key meshes", meshes, (None, None, 3))
+        if m.shape[0] == 0:
+            raise InputError("KeyMeshes needs at least one key mesh")
+        self.meshes = np.ascontiguousarray(m, dtype=self.dtype)
+        self.base = None
+        if base is not None:
+            b = as_points("base mesh", base, self.meshes.shape[1:])
+            self.base = np.ascontiguousarray(b, dtype=self.dtype)
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -109,16 +132,62 @@ class KeyMeshes:
 
     def blend(self, idx: Sequence[int], w: Sequence[float], rest: float = 0.0,
               out: np.ndarray | None = None) -> np.ndarray:
-        """Paper Eq. 5 for key indices idx (m,) and weights w (m,), the base getting ``rest``."""
+        """Paper Eq. 5 for key indices idx (m,) and weights w (m,), the base getting ``rest``:
+        w ≥ 0, rest ≥ 0, Σw + rest = 1 (a convex combination, as the view sphere gives)."""
         out = _out(out, self.shape, self.dtype)
-        meshes = [self.meshes[int(i)] for i in idx]
-        ws = [float(x) for x in w]
+        ii, ws, rest = _check_key_weights(idx, w, rest, self.meshes.shape[0])
+        meshes = [self.meshes[i] for i in ii]
+        ws = list(ws)
         if rest > 0:
             if self.base is None:
                 raise InputError("this direction gives weight to the base mesh, which is unset")
             meshes.append(self.base)
             ws.append(rest)
         return blend_vertices(meshes, ws, out)
+
+
+def _check_dtype(dtype: Any) -> np.dtype:
+    try:
+        dt = np.dtype(dtype)
+    except TypeError:
+        raise InputError(f"dtype must be float32 or float64, got {dtype!r}") from None
+    if dt not in (np.float32, np.float64):
+        raise InputError(f"dtype must be float32 or float64, got {dt}")
+    return dt
+
+
+def _check_key_weights(idx: Sequence[int], w: Sequence[float], rest: float, n_keys: int
+                       ) -> tuple[list[int], list[float], float]:
+    """Key indices (in range), their weights and the base's, checked to be a convex
+    combination (to 1e-9)."""
+    try:
+        ii = [int(i) for i in idx]
+    except (TypeError, ValueError):
+        raise InputError(f"key indices must be integers, got {idx!r}") from None
+    ws = _floats("weights", w)
+    (r,) = _floats("rest", [rest])
+    if len(ws) != len(ii):
+        raise InputError(f"one weight per key index, got {len(ii)} indices and {len(ws)} "
+                         "weights")
+    bad = [i for i in ii if not 0 <= i < n_keys]
+    if bad:
+        raise InputError(f"key index {bad[0]} out of range: there are {n_keys} keys")
+    if min(ws, default=0.0) < 0 or r < 0:
+        raise InputError(f"weights must be ≥ 0, got {ws} and rest {r}")
+    if abs(sum(ws) + r - 1.0) > 1e-9:
+        raise InputError(f"weights and rest must sum to 1, got {sum(ws) + r}")
+    return ii, ws, r
+
+
+def _floats(name: str, values: Any) -> list[float]:
+    """A short sequence of finite numbers as Python floats (cheap: no array is made)."""
+    try:
+        out = [float(v) for v in values]
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a sequence of numbers, got {values!r}") from None
+    if not all(math.isfinite(v) for v in out):
+        raise InputError(f"{name} must be finite, got {out}")
+    return out
 
 
 class LatticeRig:
@@ -133,16 +202,36 @@ class LatticeRig:
 
     def __init__(self, character: Any, *, blend: str = "linear", dtype: Any = np.float64,
                  binding: Any = None) -> None:
-        from vdanim.lattice import character_lattice
+        from vdanim.character import Character
+        from vdanim.lattice import BLENDS, character_lattice
 
+        if not isinstance(character, Character):
+            raise InputError(f"character must be a Character, got {type(character).__name__}")
+        if blend not in BLENDS:
+            raise InputError(f"unknown lattice blend {blend!r}; choose one of "
+                             + ", ".join(BLENDS))
         self.character = character
         self.skeleton = character.skeleton
         self.lattice = character_lattice(character)
         self.blend = blend
-        self.dtype = np.dtype(dtype)
+        self.dtype = _check_dtype(dtype)
         self.binding = self.lattice.bind(character.vertices) if binding is None else binding
         self.B = self.binding.matrix.astype(self.dtype)
         self.n_vertices = int(self.binding.n_points)
+
+    def check_key(self, key: Any, name: str = "key deformation") -> None:
+        """Raise :class:`InputError` unless ``key`` is a KeyDeformation for this lattice and
+        mesh."""
+        from vdanim.deform import KeyDeformation
+
+        if not isinstance(key, KeyDeformation):
+            raise InputError(f"{name} must be a KeyDeformation, got {type(key).__name__}")
+        if key.offsets.shape != (self.lattice.n_vertices, 3):
+            raise InputError(f"{name} has offsets for {key.offsets.shape[0]} lattice vertices "
+                             f"but the lattice has {self.lattice.n_vertices}")
+        if key.vertex_weights is not None and key.vertex_weights.shape[0] != self.n_vertices:
+            raise InputError(f"{name} has decay weights for {key.vertex_weights.shape[0]} mesh "
+                             f"vertices but the mesh has {self.n_vertices}")
 
     def lattice_positions(self, pose: Pose, keys: Sequence[tuple[float, Any]] = ()
                           ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
@@ -185,13 +274,19 @@ class KeyLayers:
 
     def __init__(self, rig: LatticeRig, poses: Sequence[Pose], deformations: Sequence[Any],
                  base: Pose) -> None:
-        if len(poses) != len(deformations):
-            raise InputError("one deformation (or None) per key pose")
+        poses, deformations = list(poses), list(deformations)
+        if len(poses) != len(deformations) or not poses:
+            raise InputError("one deformation (or None) per key pose, and ≥ 1 key")
+        for k, p in enumerate([*poses, base]):
+            if not isinstance(p, Pose):
+                raise InputError(f"key pose {k} must be a Pose, got {type(p).__name__}")
+            p.check_matches(rig.skeleton)
+        for k, d in enumerate(deformations):
+            if d is not None:
+                rig.check_key(d, f"key deformation {k}")
         self.rig = rig
         self.poses = [p.copy() for p in poses]
-        for p in [*self.poses, base]:
-            p.check_matches(rig.skeleton)
-        self.deformations = list(deformations)
+        self.deformations = deformations
         self.base = base.copy()
         self.quats = np.stack([p.quaternions() for p in self.poses])
         self.roots = np.stack([p.root for p in self.poses])
@@ -199,9 +294,9 @@ class KeyLayers:
 
     def state(self, idx: Sequence[int], w: Sequence[float], rest: float = 0.0
               ) -> tuple[Pose, list[tuple[float, Any]]]:
-        """The blended pose and the weighted key deformations for keys idx with weights w."""
-        idx = [int(i) for i in idx]
-        w = [float(x) for x in w]
+        """The blended pose and the weighted key deformations for keys idx with weights w
+        (w ≥ 0, rest ≥ 0, Σw + rest = 1), the base pose getting ``rest``."""
+        idx, w, rest = _check_key_weights(idx, w, rest, len(self.poses))
         keys = [(wi, self.deformations[i]) for i, wi in zip(idx, w, strict=True)
                 if self.deformations[i] is not None and wi != 0]
         nz = [(i, wi) for i, wi in zip(idx, w, strict=True) if wi != 0]
