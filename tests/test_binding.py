@@ -1,4 +1,5 @@
-"""Binding: O(1) Kuhn-grid location, general location, the sparse B, outside points."""
+"""Binding: O(1) Kuhn-grid location, general location, the sparse B, outside points, and
+binding a lattice's own mesh in its recorded cells (copied cells overlap)."""
 
 from __future__ import annotations
 
@@ -12,8 +13,10 @@ from vdanim.binding import (
     TetLocator,
     barycentric,
     bind,
+    bind_in_cells,
     locate,
     locate_grid,
+    locate_in_children,
 )
 from vdanim.errors import DegenerateInputError
 from vdanim.lattice import build_lattice
@@ -128,3 +131,62 @@ def test_binding_a_larger_mesh(lat):
     p, _, _ = inside_points(lat, 200_000, seed=5)
     b = lat.bind(p)
     np.testing.assert_allclose(b.apply(lat.vertices), p, atol=1e-12)
+
+
+def test_the_lattices_own_mesh_is_bound_in_its_recorded_cells(arm, lat):
+    assert lat.is_mesh(arm.vertices) and not lat.is_mesh(arm.vertices[:-1])
+    b = lat.bind(arm.vertices)
+    np.testing.assert_array_equal(b.cells, lat.mesh_cells)
+    located = bind(lat, arm.vertices)                              # same cells: no copies
+    np.testing.assert_array_equal(located.cells, b.cells)
+    np.testing.assert_allclose(located.bary, b.bary, atol=1e-12)
+    # other points are located as before
+    p, cells, bb = inside_points(lat, 500, seed=7)
+    other = lat.bind(p)
+    np.testing.assert_allclose(other.apply(lat.vertices), p, atol=1e-12)
+
+
+def test_bind_in_cells_of_overlapping_copies():
+    # two copies of one tetrahedron on top of each other: location cannot tell them apart,
+    # the recorded cells can
+    from vdanim.lattice import Lattice
+
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+    L = np.concatenate([V, V])
+    T = np.array([[0, 1, 2, 3], [4, 5, 6, 7]])
+    W = np.tile([1.0, 0.0], (8, 1))
+    W[4:] = [0.0, 1.0]
+    pts = np.array([[0.1, 0.2, 0.3], [0.3, 0.2, 0.1]])
+    lat = Lattice(L, T, np.array([0, 1]), W, ("a", "b"), mesh_vertices=pts,
+                  mesh_cells=np.array([0, 1]))
+    b = lat.bind(pts)
+    assert b.cells.tolist() == [0, 1]
+    np.testing.assert_allclose(b.apply(L), pts, atol=1e-15)
+    moved = L.copy()
+    moved[4:] += [5.0, 0.0, 0.0]                                   # carry copy 1 away
+    np.testing.assert_allclose(b.apply(moved), pts + [[0, 0, 0], [5.0, 0, 0]], atol=1e-15)
+    # a point an edit pushes out of its cell is bound again where it lies
+    bent = lat.moved([1], [[0.15, 0.0, 0.0]])                       # cell 0 no longer holds
+    bb = bent.bind(pts)                                             # point 0
+    assert bb.cells.tolist() == [1, 1] and not bb.clamped.any()
+    np.testing.assert_allclose(bb.apply(bent.vertices), pts, atol=1e-12)
+    far = np.array([[3.0, 3.0, 3.0], [0.3, 0.2, 0.1]])
+    with pytest.raises(OutsideLatticeError, match="1 of 2 points") as info:
+        bind_in_cells(bent, far, np.array([0, 1]))
+    np.testing.assert_array_equal(info.value.indices, [0])
+    snapped = bind_in_cells(bent, far, np.array([0, 1]), clamp=True)
+    assert snapped.clamped.tolist() == [True, False]
+
+
+def test_locate_in_children_after_refinement(arm, lat):
+    fine = lat.refined((np.array([0.3, 0.0, 0.0]), 0.08), rounds=3)
+    b = fine.bind(arm.vertices)                                    # carried to the children
+    np.testing.assert_allclose(b.apply(fine.vertices), arm.vertices, atol=1e-12)
+    assert np.all(b.bary >= 0)
+    located = bind(fine, arm.vertices)
+    np.testing.assert_allclose(located.apply(fine.vertices), arm.vertices, atol=1e-12)
+    # the function itself: one parent split in two
+    V = np.array([[0, 0, 0], [2, 0, 0], [0, 1, 0], [0, 0, 1.0], [1, 0, 0]])
+    T = np.array([[0, 4, 2, 3], [4, 1, 2, 3]])
+    pts = np.array([[0.2, 0.1, 0.1], [1.5, 0.1, 0.1]])
+    assert locate_in_children(V, T, np.array([0, 0]), pts, np.array([0, 0])).tolist() == [0, 1]

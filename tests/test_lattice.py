@@ -1,4 +1,6 @@
-"""Lattice: Kuhn cells, build, cell bones and weights, bones blending, edits, files."""
+"""Lattice: Kuhn cells, build, cell bones and weights, bones blending, edits, files, and how
+closely the default lattice follows an artist's skin (cell copies, fitted weights, adaptive
+refinement)."""
 
 from __future__ import annotations
 
@@ -12,6 +14,7 @@ from vdanim.character import load_character
 from vdanim.errors import AssetError, DegenerateInputError, InputError
 from vdanim.io.tetgen import read_tetgen, read_tetrahedra, write_tetgen
 from vdanim.lattice import (
+    DEFAULT_MAX_CELLS,
     KUHN_CORNERS,
     build_lattice,
     lattice_from_file,
@@ -36,6 +39,14 @@ def arm_lattice(arm):
     return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
                          skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
                          resolution=12)
+
+
+@pytest.fixture(scope="module")
+def arm_cells(arm):
+    """The paper's rule: vertex weights = volume fractions of the cells' bones."""
+    return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
+                         skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
+                         resolution=12, weights="cells")
 
 
 def face_multiplicity(tets: np.ndarray) -> np.ndarray:
@@ -113,8 +124,9 @@ def test_cell_bones_follow_the_limb(arm, rule):
     assert np.all(lat.cell_bones[(x > 0.4) & (x < 0.58)] == 1)
 
 
-def test_weights_come_from_the_cells_that_share_the_vertex(arm_lattice):
-    lat = arm_lattice
+def test_weights_come_from_the_cells_that_share_the_vertex(arm_cells):
+    lat = arm_cells
+    assert lat.weights_from == "cells" and lat.mesh_cells is None
     W = lat.weights
     np.testing.assert_allclose(W.sum(axis=1), 1.0)
     assert ((W > 0).sum(axis=1) <= lat.max_influences).all()
@@ -287,18 +299,26 @@ def test_load_rejects_bad_files(tmp_path):
         load_lattice(tmp_path / "missing.npz")
 
 
-def test_tetgen_round_trip_and_user_lattice(tmp_path, arm, arm_lattice):
-    write_tetgen(tmp_path / "arm", arm_lattice.vertices, arm_lattice.tets,
-                 arm_lattice.cell_bones)
+def test_tetgen_round_trip_and_user_lattice(tmp_path, arm, arm_cells):
+    write_tetgen(tmp_path / "arm", arm_cells.vertices, arm_cells.tets, arm_cells.cell_bones)
     nodes, tets, attrs = read_tetgen(tmp_path / "arm.ele")
-    np.testing.assert_array_equal(nodes, arm_lattice.vertices)
-    np.testing.assert_array_equal(tets, arm_lattice.tets)
-    np.testing.assert_array_equal(attrs, arm_lattice.cell_bones)
+    np.testing.assert_array_equal(nodes, arm_cells.vertices)
+    np.testing.assert_array_equal(tets, arm_cells.tets)
+    np.testing.assert_array_equal(attrs, arm_cells.cell_bones)
     user = lattice_from_file(tmp_path / "arm.node", arm.skeleton, cell_bones="attribute")
     assert user.grid is None
-    np.testing.assert_array_equal(user.weights, arm_lattice.weights)
+    np.testing.assert_array_equal(user.weights, arm_cells.weights)
     b = user.bind(arm.vertices)                                    # general point location
     np.testing.assert_allclose(b.apply(user.vertices), arm.vertices, atol=1e-12)
+    # with the mesh and its skin, a user lattice's weights are fitted to the skin
+    fitted = lattice_from_file(tmp_path / "arm.node", arm.skeleton, cell_bones="attribute",
+                               vertices=arm.vertices, skin_joints=arm.skin_joints,
+                               skin_weights=arm.skin_weights)
+    assert fitted.weights_from == "skin" and fitted.n_cells == user.n_cells
+    np.testing.assert_array_equal(fitted.cell_bones, user.cell_bones)
+    poses = random_poses(arm.skeleton, 0.3, 4, seed=3)
+    assert lattice_vs_skin(arm, fitted, poses).max() < 0.8 * lattice_vs_skin(arm, user,
+                                                                            poses).max()
 
 
 def test_tetgen_reader_handles_comments_one_based_and_inverted_cells(tmp_path, arm):
@@ -336,28 +356,261 @@ def mannequin():
     return load_character("mannequin")
 
 
-def test_mannequin_default_lattice_and_artist_skin_fidelity(mannequin):
-    ch = mannequin
-    ch.lattice = None
-    rest = ch.posed_vertices(Pose.rest(ch.skeleton))
-    lat = ch.lattice
-    assert 1_000 <= lat.n_cells <= 10_000
-    np.testing.assert_allclose(rest, ch.vertices, atol=1e-12)
+def random_poses(skeleton, sigma: float, n: int, seed: int) -> list[Pose]:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        pose = Pose.rest(skeleton)
+        pose.rotations[:] = rng.normal(0.0, sigma, size=pose.rotations.shape)
+        out.append(pose)
+    return out
+
+
+def lattice_vs_skin(ch, lat, poses) -> np.ndarray:
+    """(P, V) distances between the lattice-posed mesh and the asset's own LBS."""
+    b = lat.bind(ch.vertices)
+    out = []
+    for pose in poses:
+        M = ch.skeleton.bone_transforms(pose)
+        ref = linear_blend(ch.vertices, ch.skin_joints, ch.skin_weights, M)
+        out.append(np.linalg.norm(b.apply(skin_lattice(lat, M)) - ref, axis=1))
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def mannequin_lattice(mannequin):
+    mannequin.lattice = None
+    rest = mannequin.posed_vertices(Pose.rest(mannequin.skeleton))     # built with defaults
+    np.testing.assert_allclose(rest, mannequin.vertices, atol=1e-12)   # rest: exact
+    return mannequin.lattice
+
+
+def test_mannequin_default_lattice_follows_the_artist_skin(mannequin, mannequin_lattice):
+    """The issue: "a character that comes with an artist's skin should deform close to how
+    its artist rigged it". Seeded poses, every joint N(0, σ) per axis, errors relative to the
+    height. Measured over 20 poses (docs/lattice.md): σ = 0.2 mean 0.07 %, max 1.6 %;
+    σ = 0.35 mean 0.12 %, max 2.6 % (the paper's volume-fraction weights on the same grid:
+    0.74 % / 11.4 % and 1.2 % / 17.6 %)."""
+    ch, lat = mannequin, mannequin_lattice
+    assert lat.weights_from == "skin" and lat.n_cells <= DEFAULT_MAX_CELLS
     height = float(np.ptp(ch.vertices[:, 1]))
-    rng = np.random.default_rng(0)
-    means = []
-    for _ in range(4):
-        pose = Pose.rest(ch.skeleton)
-        pose.rotations[:] = rng.normal(0.0, 0.2, size=pose.rotations.shape)
-        d = np.linalg.norm(ch.posed_vertices(pose) - ch.skinned_vertices(pose), axis=1)
-        means.append(d.mean() / height)
-    assert np.mean(means) < 0.01                                   # < 1 % of the height
+    near = lattice_vs_skin(ch, lat, random_poses(ch.skeleton, 0.2, 8, seed=0)) / height
+    assert near.mean() < 0.002 and near.max() < 0.025               # targets: 0.3 %, 2–3 %
+    far = lattice_vs_skin(ch, lat, random_poses(ch.skeleton, 0.35, 4, seed=1)) / height
+    assert far.mean() < 0.003 and far.max() < 0.035
+    # the paper's rule on the same grid, for scale
+    cells = build_lattice(ch.vertices, ch.skeleton, faces=ch.faces, weights="cells",
+                          skin_joints=ch.skin_joints, skin_weights=ch.skin_weights)
+    before = lattice_vs_skin(ch, cells, random_poses(ch.skeleton, 0.2, 8, seed=0)) / height
+    assert before.max() > 3 * near.max() and before.mean() > 5 * near.mean()
+
+
+def test_mannequin_lattice_invariants(mannequin, mannequin_lattice):
+    ch, lat = mannequin, mannequin_lattice
+    W = lat.weights
+    assert np.all(W >= 0)
+    np.testing.assert_allclose(W.sum(axis=1), 1.0, atol=1e-12)      # partition of unity
+    assert ((W > 0).sum(axis=1) <= lat.max_influences).all()
+    assert lat.cell_bones.shape == (lat.n_cells,)                   # one bone per cell
+    assert np.all(lat.volumes > 0)
+    b = lat.bind(ch.vertices)
+    assert lat.is_mesh(ch.vertices) and np.array_equal(b.cells, lat.mesh_cells)
+    assert np.all(b.bary >= 0) and not b.clamped.any()
+    np.testing.assert_allclose(b.apply(lat.vertices), ch.vertices, atol=1e-12)
+    # every mesh vertex is in its cell, and its cell holds its skin's dominant bone or
+    # shares a bone with it (copies carry their own fragment's bone)
+    dom = ch.skin_joints[np.arange(ch.n_vertices), np.argmax(ch.skin_weights, axis=1)]
+    same = lat.cell_bones[b.cells] == dom
+    assert same.mean() > 0.95
+    # a rigid motion of the whole skeleton moves the mesh rigidly, exactly, either blend
+    from vdanim.rotations import matrix_to_expmap
+
+    R, t = random_rigid(np.random.default_rng(7))
+    pose = Pose.rest(ch.skeleton)
+    pose.rotations[0] = matrix_to_expmap(R)
+    pose.root = R @ ch.skeleton.rest_positions[0] + t
+    for blend in ("linear", "dual_quaternion"):
+        v = ch.posed_vertices(pose, blend)
+        np.testing.assert_allclose(v, ch.vertices @ R.T + t, atol=1e-12)
+
+
+def two_legs(gap: float = 0.02, bridge: bool = False):
+    """Two vertical tubes (radius 3 cm, 0.5 m long) ``gap`` apart, each rigidly skinned to
+    its own bone, children of a root with no skin (the legs of a T-pose). ``bridge`` adds one
+    triangle joining their bottom rings: a connected mesh across two unrelated bones."""
+    from lattice_helpers import ArmCharacter, translation, tube
+    from vdanim.skeleton import Skeleton
+
+    V0, F0 = tube(length=0.5, radius=0.03, n_around=12, n_along=21)
+    V0 = V0[:, [1, 0, 2]] * [1.0, -1.0, 1.0]                       # along −y
+    off = 0.03 + gap / 2
+    n = V0.shape[0]
+    V = np.concatenate([V0 + [off, 0.0, 0.0], V0 - [off, 0.0, 0.0]])
+    F = np.concatenate([F0, F0 + n])
+    if bridge:
+        bottom = np.flatnonzero(np.isclose(V0[:, 1], -0.5))[:12]    # the last ring
+        i = bottom[np.argmin(V0[bottom, 0])]                       # left tube, inner side
+        k = bottom[np.argsort(V0[bottom, 0])[1]]
+        j = n + bottom[np.argmax(V0[bottom, 0])]                   # right tube, inner side
+        F = np.concatenate([F, [[i, j, k]]])
+    sj = np.repeat([[1], [2]], n, axis=0)
+    rest = np.stack([translation([0.0, 0.0, 0.0]), translation([off, 0.0, 0.0]),
+                     translation([-off, 0.0, 0.0])])
+    sk = Skeleton(["root", "left", "right"], np.array([-1, 0, 0]), rest)
+    return ArmCharacter(V, F, sk, sj, np.ones((2 * n, 1)))
+
+
+def legs_pose(sk):
+    pose = Pose.rest(sk)
+    pose.rotations[1] = [0.5, 0.0, 0.3]
+    pose.rotations[2] = [-0.4, 0.2, 0.0]
+    return pose
+
+
+def test_cells_are_copied_between_limbs_that_touch():
+    ch = two_legs()
+    kw = dict(faces=ch.faces, skin_joints=ch.skin_joints, skin_weights=ch.skin_weights,
+              resolution=8)
+    lat = build_lattice(ch.vertices, ch.skeleton, **kw)
+    plain = build_lattice(ch.vertices, ch.skeleton, separate="none", refine_error=None, **kw)
+    cells = build_lattice(ch.vertices, ch.skeleton, weights="cells", **kw)
+    assert lat.n_vertices > plain.n_vertices                       # vertices between legs
+    assert lat.n_cells == plain.n_cells == cells.n_cells            # split, cells the same
+    np.testing.assert_array_equal(lat.vertices[lat.tets], plain.vertices[plain.tets])
+    # each leg is carried by its own copies: the rigid skin is reproduced exactly
+    err = lattice_vs_skin(ch, lat, [legs_pose(ch.skeleton)])
+    assert err.max() < 1e-12
+    assert lattice_vs_skin(ch, plain, [legs_pose(ch.skeleton)]).max() > 0.05
+    assert lattice_vs_skin(ch, cells, [legs_pose(ch.skeleton)]).max() > 0.05
+
+
+def test_copies_never_tear_a_connected_mesh():
+    ch = two_legs(bridge=True)
+    kw = dict(faces=ch.faces, skin_joints=ch.skin_joints, skin_weights=ch.skin_weights,
+              resolution=8)
+    lat = build_lattice(ch.vertices, ch.skeleton, refine_error=None, **kw)
+    b = lat.bind(ch.vertices)
+    # wherever two cells holding the two ends of a mesh edge meet, they share the lattice
+    # vertex there: the piecewise-linear map is continuous along every edge
+    from vdanim.lattice_skin import mesh_edges
+
+    E = mesh_edges(ch.faces)
+    ca, cb = lat.tets[b.cells[E[:, 0]]], lat.tets[b.cells[E[:, 1]]]
+    pa, pb = lat.vertices[ca], lat.vertices[cb]
+    same_place = np.all(pa[:, :, None] == pb[:, None, :], axis=3)   # (E, 4, 4)
+    same_index = ca[:, :, None] == cb[:, None, :]
+    assert np.array_equal(same_place, same_index)
+    plain = build_lattice(ch.vertices, ch.skeleton, separate="none", refine_error=None, **kw)
+    assert lat.n_vertices > plain.n_vertices                       # still cut elsewhere
+    # the bridge cannot follow both legs in a coarse cell; refinement narrows what it drags
+    coarse = lattice_vs_skin(ch, lat, [legs_pose(ch.skeleton)]).max()
+    fine = build_lattice(ch.vertices, ch.skeleton, **kw)
+    assert lattice_vs_skin(ch, fine, [legs_pose(ch.skeleton)]).max() < 0.2 * coarse
+
+
+def test_limbs_mode_keeps_a_chain_continuous(mannequin):
+    ch = mannequin
+    kw = dict(faces=ch.faces, skin_joints=ch.skin_joints, skin_weights=ch.skin_weights,
+              refine_error=None)
+    skin = build_lattice(ch.vertices, ch.skeleton, **kw)
+    limbs = build_lattice(ch.vertices, ch.skeleton, separate="limbs", **kw)
+    none = build_lattice(ch.vertices, ch.skeleton, separate="none", **kw)
+    assert none.n_vertices < limbs.n_vertices < skin.n_vertices
+
+
+def test_fitted_weights_follow_a_smooth_skin_better_than_volume_fractions(arm, arm_lattice):
+    assert arm_lattice.weights_from == "skin" and arm_lattice.grid is not None  # not refined
+    W = arm_lattice.weights
+    assert np.all(W >= 0)
+    np.testing.assert_allclose(W.sum(axis=1), 1.0, atol=1e-12)
+    # a smooth skin is already followed well by the volume fractions (measured rms error at
+    # resolution 4 / 8 / 12: 0.77 / 0.73 / 0.86 of theirs); the fit still does better
+    kw = dict(faces=arm.faces, skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
+              resolution=8, refine_error=None)
+    fitted = build_lattice(arm.vertices, arm.skeleton, **kw)
+    cells = build_lattice(arm.vertices, arm.skeleton, weights="cells", **kw)
+    poses = random_poses(arm.skeleton, 0.3, 8, seed=3)
+    rms = [np.sqrt((lattice_vs_skin(arm, lat, poses) ** 2).mean()) for lat in (fitted, cells)]
+    assert rms[0] < 0.85 * rms[1]
+
+
+def test_first_order_error_estimate_matches_small_rotations(arm, arm_lattice):
+    """skin_error is sqrt(Σ over joints and three orthogonal axes of |d(error)/dθ|²)."""
+    from vdanim.lattice_skin import skin_error, skin_matrix
+
+    lat = arm_lattice
+    b = lat.bind(arm.vertices)
+    S = skin_matrix(arm.skin_joints, arm.skin_weights, lat.n_bones)
+    est = skin_error(lat.vertices, lat.weights, b.bary, b.corners, arm.vertices, S,
+                     arm.skeleton)
+    t = 1e-6
+    total = np.zeros(arm.vertices.shape[0])
+    for j in range(arm.skeleton.n_joints):
+        for axis in np.eye(3):
+            pose = Pose.rest(arm.skeleton)
+            pose.rotations[j] = t * axis
+            total += (lattice_vs_skin(arm, lat, [pose])[0] / t) ** 2
+    assert est.max() > 1e-3                                         # something to compare
+    np.testing.assert_allclose(np.sqrt(total), est, rtol=1e-4, atol=1e-7)
+
+
+def test_skin_options_are_checked(arm):
+    kw = dict(faces=arm.faces, resolution=6)
+    with pytest.raises(InputError, match="weights='skin' needs"):
+        build_lattice(arm.vertices, arm.skeleton, weights="skin", **kw)
+    with pytest.raises(InputError, match="unknown weights"):
+        build_lattice(arm.vertices, arm.skeleton, weights="smooth", **kw)
+    with pytest.raises(InputError, match="needs the skin"):
+        build_lattice(arm.vertices, arm.skeleton, separate="skin", **kw)
+    with pytest.raises(InputError, match="unknown separate"):
+        build_lattice(arm.vertices, arm.skeleton, separate="bones", skin_joints=arm.skin_joints,
+                      skin_weights=arm.skin_weights, **kw)
+    with pytest.raises(InputError, match="refine_error"):
+        build_lattice(arm.vertices, arm.skeleton, refine_error=0.0,
+                      skin_joints=arm.skin_joints, skin_weights=arm.skin_weights, **kw)
+    no_skin = build_lattice(arm.vertices, arm.skeleton, **kw)
+    assert no_skin.weights_from == "cells" and no_skin.mesh_cells is None
+
+
+def test_edits_of_a_skin_lattice_keep_its_mesh_and_weights(tmp_path, arm):
+    ch = two_legs()
+    lat = build_lattice(ch.vertices, ch.skeleton, faces=ch.faces, skin_joints=ch.skin_joints,
+                        skin_weights=ch.skin_weights, resolution=8)
+    pose = legs_pose(ch.skeleton)
+    # refinement interpolates the fitted weights and moves the mesh's vertices to children
+    fine = lat.refined((np.array([0.0, -0.25, 0.0]), 0.1), rounds=3)
+    assert fine.weights_from == "skin" and fine.n_cells > lat.n_cells
+    b = fine.bind(ch.vertices)
+    np.testing.assert_allclose(b.apply(fine.vertices), ch.vertices, atol=1e-12)
+    assert lattice_vs_skin(ch, fine, [pose]).max() < 1e-12          # still one bone per leg
+    # a move that pushes mesh vertices out of their cell: they go to a neighbouring cell of
+    # the same copy, and the mesh is still reproduced
+    cell = int(lat.mesh_cells[0])
+    corner = int(lat.tets[cell, 0])
+    centre = lat.vertices[lat.tets[cell]].mean(axis=0)
+    moved = lat.moved([corner], [lat.vertices[corner] + 0.3 * (centre - lat.vertices[corner])])
+    mb = moved.bind(ch.vertices)
+    np.testing.assert_allclose(mb.apply(moved.vertices), ch.vertices, atol=1e-12)
+    assert lattice_vs_skin(ch, moved, [pose]).max() < 1e-12
+    # reassigning a cell's bone re-derives only its corners
+    c = int(np.flatnonzero(lat.cell_bones == 1)[0])
+    edited = lat.with_cell_bones([c], 2)
+    others = np.setdiff1d(np.arange(lat.n_vertices), lat.tets[c])
+    np.testing.assert_array_equal(edited.weights[others], lat.weights[others])
+    assert edited.weights_from == "skin"
+    # files keep the mesh's cells and where the weights came from
+    back = load_lattice(lat.save(tmp_path / "legs.npz"))
+    assert back.weights_from == "skin"
+    np.testing.assert_array_equal(back.mesh_cells, lat.mesh_cells)
+    np.testing.assert_array_equal(back.mesh_vertices, lat.mesh_vertices)
+    assert lattice_vs_skin(ch, back, [pose]).max() < 1e-12
+    assert lat.with_weights(lat.weights).weights_from == "explicit"
 
 
 def test_refining_where_bones_meet_follows_the_artist_skin_closer(mannequin):
     ch = mannequin
     kw = dict(faces=ch.faces, skin_joints=ch.skin_joints, skin_weights=ch.skin_weights,
-              resolution=12)
+              resolution=12, weights="cells")
     coarse = build_lattice(ch.vertices, ch.skeleton, **kw)
     fine = build_lattice(ch.vertices, ch.skeleton, refine_boundaries=1, **kw)
     assert fine.grid is None and fine.n_cells > coarse.n_cells

@@ -5,6 +5,10 @@ barycentric coordinates ``bary (N, 4)`` in the order of each cell's vertices; th
 matrix ``B (V, L)`` (scipy.sparse CSR, ≤ 4 entries per row, rows sum to 1), so that the mesh
 is ``B @ lattice_vertices`` (paper §4.3.1; HHK92's parametrisation with a tetrahedral basis).
 
+A lattice built around a mesh records each mesh vertex's cell (its cells may be copied, and
+copies overlap): :func:`bind_in_cells` binds those vertices in their recorded cells, with the
+same barycentric coordinates a locator would find there.
+
 Two locators:
 
 - **Kuhn grid, O(1)** (ALGORITHMS.md "Lattice"): the cube is ⌊(p − origin)/h⌋; for the local
@@ -39,8 +43,10 @@ __all__ = [
     "TetLocator",
     "barycentric",
     "bind",
+    "bind_in_cells",
     "locate",
     "locate_grid",
+    "locate_in_children",
 ]
 
 # permutation code π1·3 + π2 → Kuhn tetrahedron number (see vdanim.lattice.KUHN_PERMUTATIONS)
@@ -121,6 +127,104 @@ def bind(lattice: Lattice, points: np.ndarray, *, clamp: bool = False) -> Bindin
         c, b = lattice_locator(lattice).nearest(pts[out])
         cells[out], bary[out] = c, b
     return Binding(cells, bary, lattice.tets[cells], lattice.n_vertices, outside)
+
+
+def bind_in_cells(lattice: Lattice, points: np.ndarray, cells: np.ndarray, *,
+                  clamp: bool = False) -> Binding:
+    """Bind ``points`` (V, 3) in the given ``cells`` (V,) (a lattice's recorded mesh cells).
+
+    Each point's barycentric coordinates are computed in its cell. A point that is no longer
+    inside it (the lattice was edited with :meth:`~vdanim.lattice.Lattice.moved`) goes to the
+    containing cell, among the cells that share a corner with its own, that holds it best
+    (same copy of the lattice there); failing that, it is located as by :func:`bind`.
+    """
+    pts = as_points("points", points, (None, 3))
+    cells = np.asarray(cells, dtype=np.int64).copy()
+    bary = barycentric(pts, lattice.vertices[lattice.tets[cells]])
+    out = np.flatnonzero(bary.min(axis=1) < -tol.inside)
+    clamped = np.zeros(pts.shape[0], dtype=bool)
+    if out.size:
+        incident = _vertex_cells(lattice)
+        cand = [np.unique(np.concatenate([incident[v] for v in lattice.tets[c]]))
+                for c in cells[out]]
+        owner = np.repeat(np.arange(out.size), [x.size for x in cand])
+        c, b, ok = _best_of(lattice.vertices, lattice.tets, pts[out], owner,
+                            np.concatenate(cand))
+        cells[out[ok]], bary[out[ok]] = c[ok], b[ok]
+        rest = out[~ok]
+        if rest.size:
+            c, b, far = locate(lattice.vertices, lattice.tets, pts[rest], grid=lattice.grid,
+                               locator=lambda: lattice_locator(lattice))
+            cells[rest], bary[rest] = c, b
+            lost = rest[far]
+            if lost.size:
+                if not clamp:
+                    raise OutsideLatticeError(lost, pts[lost], pts.shape[0])
+                cells[lost], bary[lost] = lattice_locator(lattice).nearest(pts[lost])
+                clamped[lost] = True
+    bary = np.clip(bary, 0.0, None)
+    bary /= bary.sum(axis=1, keepdims=True)
+    return Binding(cells, bary, lattice.tets[cells], lattice.n_vertices, clamped)
+
+
+def locate_in_children(vertices: np.ndarray, tets: np.ndarray, parent: np.ndarray,
+                       points: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """(N,) for points (N, 3) that lay in ``cells`` (N,) of a lattice since subdivided, the
+    new cell among the children of each (``parent`` (T′,): the old cell of each new cell)
+    that holds it best."""
+    parent = np.asarray(parent, dtype=np.int64)
+    cells = np.asarray(cells, dtype=np.int64)
+    n_old = int(max(parent.max(initial=-1), cells.max(initial=-1))) + 1
+    order = np.argsort(parent, kind="stable")
+    counts = np.bincount(parent, minlength=n_old)
+    starts = np.r_[0, np.cumsum(counts)]
+    out = order[np.minimum(starts[cells], order.size - 1)]          # the only child, if one
+    split = np.flatnonzero(counts[cells] > 1)
+    if split.size:
+        lengths = counts[cells[split]]
+        owner = np.repeat(np.arange(split.size), lengths)
+        offset = np.arange(owner.size) - np.repeat(np.cumsum(lengths) - lengths, lengths)
+        tid = order[starts[cells[split]][owner] + offset]
+        c, _, _ = _best_of(np.asarray(vertices, dtype=np.float64), np.asarray(tets, np.int64),
+                           np.asarray(points, dtype=np.float64)[split], owner, tid)
+        out[split] = c
+    return out
+
+
+def _best_of(vertices: np.ndarray, tets: np.ndarray, points: np.ndarray, owner: np.ndarray,
+             tid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per point (N, 3), of its candidate cells ``tid`` (pairs with ``owner``, sorted by
+    owner), the one whose smallest barycentric coordinate is largest: ``cells (N,)``,
+    ``bary (N, 4)``, ``inside (N,)`` (that coordinate ≥ −tol.inside)."""
+    n = points.shape[0]
+    lengths = np.bincount(owner, minlength=n)
+    C = vertices[tets[tid]]
+    E = np.swapaxes(C[:, 1:] - C[:, :1], 1, 2)
+    lam = np.linalg.solve(E, (points[owner] - C[:, 0])[..., None])[..., 0]
+    b = np.concatenate([1.0 - lam.sum(axis=1, keepdims=True), lam], axis=1)
+    score = b.min(axis=1)
+    order = np.lexsort((-score, owner))
+    first = order[np.r_[0, np.flatnonzero(np.diff(owner[order])) + 1]] if tid.size else order
+    cells = np.zeros(n, dtype=np.int64)
+    bary = np.zeros((n, 4))
+    inside = np.zeros(n, dtype=bool)
+    has = lengths > 0
+    cells[has], bary[has] = tid[first], b[first]
+    inside[has] = score[first] >= -tol.inside
+    return cells, bary, inside
+
+
+def _vertex_cells(lattice: Lattice) -> list[np.ndarray]:
+    """For each lattice vertex, the cells it is a corner of (kept on the lattice)."""
+    inc = lattice._cache.get("vertex_cells")
+    if inc is None:
+        flat = lattice.tets.ravel()
+        order = np.argsort(flat, kind="stable")
+        starts = np.r_[0, np.cumsum(np.bincount(flat, minlength=lattice.n_vertices))]
+        cell_of = order // 4
+        inc = [cell_of[starts[v]:starts[v + 1]] for v in range(lattice.n_vertices)]
+        lattice._cache["vertex_cells"] = inc
+    return inc
 
 
 def lattice_locator(lattice: Lattice) -> TetLocator:

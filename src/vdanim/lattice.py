@@ -8,12 +8,22 @@ Array forms (glossary in :mod:`vdanim`):
 - ``cell_bones`` (T,) int64: the one bone (joint number) each cell is associated with.
 - ``weights`` (L, J) float64: bone weights of every lattice vertex, rows sum to 1; their
   compact form ``influences`` is ``joints (L, K)`` int and ``weights (L, K)`` float.
+- ``mesh_vertices`` (V, 3) float64 and ``mesh_cells`` (V,) int64, optional: the mesh the
+  lattice was built around and the cell each of its vertices is associated with.
 
 The default lattice is a **sparse Kuhn/Freudenthal grid**: the cubes of a regular grid that
 the mesh's surface touches, dilated by whole cubes and with the enclosed interior filled, each
 cube split into the 6 tetrahedra of the Kuhn subdivision (Kuhn 1960; Freudenthal 1942). That
 works on any triangle soup (the bundled mannequin is 29 intersecting pieces), the cells are
 conforming, and a point is located in O(1) (:mod:`vdanim.binding`). See docs/lattice.md.
+
+When the mesh comes with an artist's skin, the default lattice is made to follow it
+(:mod:`vdanim.lattice_skin`): cells are copied where they hold independently skinned parts
+(the legs, a mannequin's interpenetrating shells), the lattice vertex weights are fitted to
+the skin, and cells are refined where a first-order error estimate says the coarse lattice
+cannot follow (fingers). Each cell still belongs to one bone, the mesh is still carried by
+barycentric coordinates, and the lattice keeps the cell of every vertex of the mesh it was
+built around (``mesh_cells``), since copies of a cell overlap.
 
 A lattice is immutable: its edits (:meth:`Lattice.moved`, :meth:`Lattice.with_cell_bones`,
 :meth:`Lattice.refined`) return a new lattice, so bindings cached on it stay valid.
@@ -60,6 +70,9 @@ __all__ = [
     "posed_vertices",
     "load_lattice",
     "DEFAULT_RESOLUTION",
+    "DEFAULT_REFINE_ERROR",
+    "DEFAULT_MAX_CELLS",
+    "WEIGHT_SOURCES",
     "BLENDS",
 ]
 
@@ -69,12 +82,23 @@ DEFAULT_RESOLUTION = 16
 DEFAULT_DILATION = 1
 #: bones kept per lattice vertex after blending and smoothing
 DEFAULT_MAX_INFLUENCES = 4
+#: adaptive refinement (meshes with a skin): refine the cells of mesh vertices whose
+#: first-order error estimate exceeds this fraction of the mesh's size per radian of joint
+#: rotation (see :func:`vdanim.lattice_skin.skin_error`)
+DEFAULT_REFINE_ERROR = 0.03
+#: adaptive refinement stops before the lattice would have more cells than this
+DEFAULT_MAX_CELLS = 6000
+#: adaptive refinement halves a cell at most this many times
+MAX_REFINE_LEVELS = 3
+#: where lattice vertex weights come from: the cells that share the vertex (the paper's
+#: volume fractions), a fit to the artist's skin, or explicit ``with_weights``
+WEIGHT_SOURCES = ("cells", "skin", "explicit")
 #: the blends that pose lattice vertices
 BLENDS = ("linear", "dual_quaternion")
 #: a dense occupancy grid larger than this (voxels) is refused: ask for a coarser resolution
 MAX_GRID_VOXELS = 64_000_000
 LATTICE_FORMAT = "vdanim-lattice"
-LATTICE_VERSION = 1
+LATTICE_VERSION = 2
 
 # --- Kuhn / Freudenthal subdivision of the unit cube ----------------------------------------
 # One tetrahedron per permutation π of the axes: corners 0, e_π1, e_π1 + e_π2, (1, 1, 1)
@@ -142,6 +166,11 @@ class Lattice:
     are no longer a Kuhn grid (user-supplied, moved or refined lattices).
     smoothing, max_influences: how ``weights`` were derived from ``cell_bones`` (kept so that
     edits can derive them again the same way).
+    mesh_vertices (V, 3), mesh_cells (V,): the mesh the lattice was built around and the cell
+    each of its vertices belongs to (paper §4.3.1: every mesh vertex is associated with one
+    cell). Needed when cells are copied (they overlap, so location alone cannot tell which
+    copy a vertex belongs to); :meth:`bind` uses them for exactly these points.
+    weights_from: one of :data:`WEIGHT_SOURCES`.
     """
 
     vertices: np.ndarray
@@ -152,6 +181,9 @@ class Lattice:
     grid: GridInfo | None = None
     smoothing: int = 0
     max_influences: int = DEFAULT_MAX_INFLUENCES
+    mesh_vertices: np.ndarray | None = None
+    mesh_cells: np.ndarray | None = None
+    weights_from: str = "cells"
     #: bindings and the general locator, computed on demand (never saved)
     _cache: dict = field(default_factory=dict, repr=False, compare=False)
 
@@ -173,7 +205,23 @@ class Lattice:
         if cb.size and (cb.min() < 0 or cb.max() >= J):
             raise AssetError(f"cell bones must be joint numbers 0..{J - 1}")
         W = np.ascontiguousarray(as_points("lattice weights", self.weights, (V.shape[0], J)))
-        for name, arr in (("vertices", V), ("tets", T), ("cell_bones", cb), ("weights", W)):
+        arrays = [("vertices", V), ("tets", T), ("cell_bones", cb), ("weights", W)]
+        if (self.mesh_vertices is None) != (self.mesh_cells is None):
+            raise InputError("give both mesh_vertices and mesh_cells, or neither")
+        if self.mesh_vertices is not None:
+            MV = np.ascontiguousarray(as_points("mesh_vertices", self.mesh_vertices, (None, 3)))
+            MC = np.asarray(self.mesh_cells).reshape(-1)
+            if MC.dtype.kind not in "iu" or MC.shape != (MV.shape[0],):
+                raise InputError(f"mesh_cells must be ({MV.shape[0]},) ints, got "
+                                 f"{MC.dtype} {MC.shape}")
+            MC = MC.astype(np.int64)
+            if MC.size and (MC.min() < 0 or MC.max() >= T.shape[0]):
+                raise AssetError(f"mesh_cells must be cell numbers 0..{T.shape[0] - 1}")
+            arrays += [("mesh_vertices", MV), ("mesh_cells", MC)]
+        if self.weights_from not in WEIGHT_SOURCES:
+            raise InputError(f"weights_from must be one of {', '.join(WEIGHT_SOURCES)}, got "
+                             f"{self.weights_from!r}")
+        for name, arr in arrays:
             arr = arr.copy()                       # never freeze the caller's arrays
             arr.setflags(write=False)
             object.__setattr__(self, name, arr)
@@ -242,30 +290,54 @@ class Lattice:
 
     # -- binding ---------------------------------------------------------------------------
     def bind(self, points: np.ndarray, *, clamp: bool = False) -> Binding:
-        """Barycentric binding of ``points`` (V, 3) (see :func:`vdanim.binding.bind`),
-        cached on this lattice for the same points."""
-        from vdanim.binding import bind
+        """Barycentric binding of ``points`` (V, 3), cached on this lattice for the same
+        points. The mesh the lattice was built around (``mesh_vertices``) is bound in its
+        recorded cells (:func:`vdanim.binding.bind_in_cells`); other points are located
+        (:func:`vdanim.binding.bind`; where cells are copied, a located point gets a cell's
+        first copy)."""
+        from vdanim.binding import bind, bind_in_cells
 
         pts = as_points("points", points, (None, 3))
-        key = (hashlib.blake2b(np.ascontiguousarray(pts).tobytes(), digest_size=16).digest(),
-               pts.shape[0], bool(clamp))
+        key = _binding_key(pts, clamp)
         cached = self._cache.get(key)
         if cached is None:
-            cached = bind(self, pts, clamp=clamp)
-            old = [k for k in self._cache if k != "locator"]
-            if len(old) >= 8:
-                for k in old:
-                    del self._cache[k]
-            self._cache[key] = cached
+            if self.is_mesh(pts):
+                assert self.mesh_cells is not None
+                cached = bind_in_cells(self, pts, self.mesh_cells, clamp=clamp)
+            else:
+                cached = bind(self, pts, clamp=clamp)
+            self._remember(key, cached)
         return cached
+
+    def _remember(self, key: tuple, binding: Binding) -> None:
+        old = [k for k in self._cache if isinstance(k, tuple)]            # bindings only
+        if len(old) >= 8:
+            for k in old:
+                del self._cache[k]
+        self._cache[key] = binding
+
+    def is_mesh(self, points: np.ndarray) -> bool:
+        """True when ``points`` (V, 3) are exactly the mesh the lattice was built around."""
+        mv = self.mesh_vertices
+        return mv is not None and np.shape(points) == mv.shape and np.array_equal(points, mv)
+
+    def _like(self, **changes: Any) -> Lattice:
+        """This lattice with some fields replaced (a new, immutable lattice)."""
+        kw = {name: getattr(self, name) for name in (
+            "vertices", "tets", "cell_bones", "weights", "bone_names", "grid", "smoothing",
+            "max_influences", "mesh_vertices", "mesh_cells", "weights_from")}
+        kw.update(changes)
+        return Lattice(**kw)
 
     # -- edits: each returns a new lattice --------------------------------------------------
     def moved(self, indices: np.ndarray, positions: np.ndarray) -> Lattice:
         """The lattice with vertices ``indices`` (N,) moved to ``positions`` (N, 3), metres.
 
         This edits the rest lattice (the paper's lattice tool); mesh bindings are recomputed
-        against the new cells. Raises :class:`DegenerateInputError` naming the cells that the
-        move would flatten or turn inside out.
+        against the new cells (the mesh's vertices stay in their recorded cells; one the move
+        leaves outside its cell goes to a containing cell among those around it). Raises
+        :class:`DegenerateInputError` naming the cells that the move would flatten or turn
+        inside out.
         """
         idx = _as_index_array("indices", indices, self.n_vertices)
         pos = as_points("positions", positions, (idx.shape[0], 3))
@@ -278,13 +350,14 @@ class Lattice:
                 f"moving these lattice vertices would flatten or invert {bad.size} cells "
                 f"(first: {', '.join(str(int(b)) for b in bad[:6])}); move them less far"
             )
-        return Lattice(V, self.tets, self.cell_bones, self.weights, self.bone_names, None,
-                       self.smoothing, self.max_influences)
+        return self._like(vertices=V, grid=None)
 
     def with_cell_bones(self, cells: np.ndarray, bone: int | str | np.ndarray,
                         skeleton: Skeleton | None = None) -> Lattice:
         """The lattice with ``cells`` (N,) reassigned to ``bone`` (a joint number or name, or
-        (N,) numbers), vertex weights derived again from the cells (paper §4.3.1)."""
+        (N,) numbers), vertex weights derived again from the cells (paper §4.3.1). On a
+        lattice whose weights were fitted to a skin (or set explicitly) only the corners of
+        ``cells`` are derived again; the other vertices keep their weights."""
         idx = _as_index_array("cells", cells, self.n_cells)
         if isinstance(bone, str):
             if skeleton is None:
@@ -300,14 +373,17 @@ class Lattice:
         cb[idx] = b
         W = cell_weights(self.vertices, self.tets, cb, self.n_bones,
                          smoothing=self.smoothing, max_influences=self.max_influences)
-        return Lattice(self.vertices, self.tets, cb, W, self.bone_names, self.grid,
-                       self.smoothing, self.max_influences)
+        if self.weights_from != "cells":
+            touched = np.unique(self.tets[idx])
+            kept = self.weights.copy()
+            kept[touched] = W[touched]
+            W = kept
+        return self._like(cell_bones=cb, weights=W)
 
     def with_weights(self, weights: np.ndarray) -> Lattice:
         """The lattice with explicit vertex bone weights (L, J) (normalised per row)."""
         W = as_points("weights", weights, (self.n_vertices, self.n_bones))
-        return Lattice(self.vertices, self.tets, self.cell_bones, _normalise_rows(W),
-                       self.bone_names, self.grid, self.smoothing, self.max_influences)
+        return self._like(weights=_normalise_rows(W), weights_from="explicit")
 
     def refined(self, region: np.ndarray | tuple, rounds: int = 3) -> Lattice:
         """The lattice with the cells of ``region`` subdivided by longest-edge bisection.
@@ -316,20 +392,37 @@ class Lattice:
         (cells whose centroid lies within the ball). Each round bisects the longest edge of
         every cell still in the region; splitting an edge splits *every* cell around it, so
         the lattice stays conforming with no hanging vertices. For Kuhn cells, 3 rounds
-        halve the cell size. New cells keep their parent's bone; new vertices' weights are
-        derived from the cells again.
+        halve the cell size. New cells keep their parent's bone. Weights derived from the
+        cells are derived again; weights fitted to a skin or set explicitly are interpolated
+        at the new vertices (edge midpoints), so the deformation is unchanged (up to keeping
+        ``max_influences`` bones per vertex). The mesh's vertices move to the child of their
+        cell that holds them.
         """
         mask = self._region_mask(region)
         if rounds < 1:
             raise InputError(f"rounds must be ≥ 1, got {rounds}")
         V, T, cb = self.vertices, self.tets, self.cell_bones
+        interpolate = self.weights_from != "cells"
+        Wi = self.weights if interpolate else None
         marked = mask.copy()
+        origin = np.arange(self.n_cells)
         for _ in range(int(rounds)):
-            V, T, cb, parent = _bisect_marked(V, T, cb, marked)
+            V, T, cb, parent, Wi = _bisect_marked(V, T, cb, marked, Wi)
             marked = marked[parent]
-        W = cell_weights(V, T, cb, self.n_bones, smoothing=self.smoothing,
-                         max_influences=self.max_influences)
-        return Lattice(V, T, cb, W, self.bone_names, None, self.smoothing, self.max_influences)
+            origin = origin[parent]
+        if interpolate:
+            assert Wi is not None
+            W = _keep_largest(Wi, self.max_influences)
+        else:
+            W = cell_weights(V, T, cb, self.n_bones, smoothing=self.smoothing,
+                             max_influences=self.max_influences)
+        mc = None
+        if self.mesh_cells is not None:
+            from vdanim.binding import locate_in_children
+
+            mc = locate_in_children(V, T, origin, self.mesh_vertices, self.mesh_cells)
+        return self._like(vertices=V, tets=T, cell_bones=cb, weights=W, grid=None,
+                          mesh_cells=mc)
 
     def _region_mask(self, region: np.ndarray | tuple) -> np.ndarray:
         if isinstance(region, tuple) and len(region) == 2 and np.ndim(region[1]) == 0:
@@ -355,11 +448,15 @@ class Lattice:
             "bone_names": list(self.bone_names), "smoothing": int(self.smoothing),
             "max_influences": int(self.max_influences),
             "grid": None if self.grid is None else self.grid.to_dict(),
+            "weights_from": self.weights_from,
         }
         arrays = {"vertices": self.vertices, "tets": self.tets, "cell_bones": self.cell_bones,
                   "weights": self.weights}
         if self.grid is not None:
             arrays["grid_cubes"] = self.grid.cubes
+        if self.mesh_cells is not None:
+            arrays["mesh_vertices"] = self.mesh_vertices
+            arrays["mesh_cells"] = self.mesh_cells
         buf = io.BytesIO()
         np.savez_compressed(buf, header=np.array(json.dumps(header)), **arrays)
         path = Path(path)
@@ -394,9 +491,13 @@ def load_lattice(path: str | os.PathLike) -> Lattice:
         g = header["grid"]
         grid = GridInfo(np.asarray(g["origin"], float), float(g["spacing"]),
                         np.asarray(g["shape"], np.int64), arrays["grid_cubes"].astype(np.int64))
+    if ("mesh_vertices" in arrays) != ("mesh_cells" in arrays):
+        raise AssetError(f"{path} has one of mesh_vertices and mesh_cells but not the other")
     return Lattice(arrays["vertices"], arrays["tets"], arrays["cell_bones"], arrays["weights"],
                    tuple(header["bone_names"]), grid, int(header.get("smoothing", 0)),
-                   int(header.get("max_influences", DEFAULT_MAX_INFLUENCES)))
+                   int(header.get("max_influences", DEFAULT_MAX_INFLUENCES)),
+                   arrays.get("mesh_vertices"), arrays.get("mesh_cells"),
+                   str(header.get("weights_from", "cells")))
 
 
 # --- construction ---------------------------------------------------------------------------
@@ -414,6 +515,10 @@ def build_lattice(
     cell_bones: str = "auto",
     smoothing: int = 0,
     max_influences: int = DEFAULT_MAX_INFLUENCES,
+    weights: str = "auto",
+    separate: str = "auto",
+    refine_error: float | None = DEFAULT_REFINE_ERROR,
+    max_cells: int = DEFAULT_MAX_CELLS,
     refine_boundaries: int = 0,
     split_unrelated: bool = False,
 ) -> Lattice:
@@ -431,6 +536,29 @@ def build_lattice(
     ``skin_weights`` (V, K); ``"nearest"`` — the nearest bone segment to the cell centroid;
     ``"auto"`` — ``"skin"`` when skin arrays are given, else ``"nearest"``.
     smoothing, max_influences: see :func:`cell_weights`.
+
+    With an artist's skin (``skin_joints``/``skin_weights``) the lattice is made to follow it
+    (:mod:`vdanim.lattice_skin`, docs/lattice.md):
+
+    weights: ``"skin"`` — lattice vertex weights fitted so that the lattice reproduces the
+    skin's linear blend skinning at the mesh vertices (to first order in the joint
+    rotations), the volume fractions of §4.3.1 where no mesh vertex sees a vertex;
+    ``"cells"`` — the volume fractions everywhere (the paper's rule); ``"auto"`` (default) —
+    ``"skin"`` when there is a skin. The cells keep their one bone each either way.
+    separate: ``"skin"`` — copy a cell once per fragment of the mesh inside it whose skin
+    shares no bone with the rest (the legs, interpenetrating rigid shells), copies joined
+    again wherever their skins share a bone or a mesh edge crosses
+    (:func:`vdanim.lattice_skin.separate_cells`); ``"limbs"`` — the same but a bone and its
+    nearest skinned ancestor also stay joined (a limb's lattice stays continuous across its
+    joints); ``"none"``; ``"auto"`` (default) — ``"skin"`` when the weights are fitted.
+    (``weights="cells"`` with an explicit ``separate`` gives copies with volume fractions.)
+    refine_error: refine (3 rounds of longest-edge bisection, i.e. halve) the cells of mesh
+    vertices whose first-order error estimate (:func:`vdanim.lattice_skin.skin_error`)
+    exceeds this fraction of the mesh's size per radian of joint rotation, and again (up to
+    :data:`MAX_REFINE_LEVELS` halvings) those whose estimate exceeds 2, 4 … times it, as
+    long as the lattice stays within ``max_cells`` cells (the worst vertices first); ``None``
+    turns it off. Only when the lattice follows the skin (fitted weights or copies).
+
     refine_boundaries: halve this many times the cells where bones meet (cells holding mesh
     vertices whose corners blend several bones), each halving 3 rounds of longest-edge
     bisection (:meth:`Lattice.refined`), then derive their bones and the weights again. It
@@ -481,6 +609,11 @@ def build_lattice(
     L, T = _kuhn_cells(cubes, shape)
     Lpos = origin + L * h
 
+    have_skin = skin_joints is not None and skin_weights is not None
+    wmode = _resolve_weights(weights, have_skin)
+    smode = _resolve_separate(separate, wmode, have_skin)
+    if refine_error is not None and not float(refine_error) > 0:
+        raise InputError(f"refine_error must be > 0 (or None to turn it off), got {refine_error}")
     lat_bones = _assign_cell_bones(
         Lpos, T, skeleton, V, skin_joints, skin_weights, cell_bones, grid=grid)
     W = cell_weights(Lpos, T, lat_bones, skeleton.n_joints, smoothing=smoothing,
@@ -499,13 +632,130 @@ def build_lattice(
         mixed = occupied & (lat.weights[lat.tets].max(axis=2) < 1.0 - 1e-12).any(axis=1)
         if not mixed.any():
             break
-        fine = lat.refined(mixed, rounds=3)
-        cb = _assign_cell_bones(fine.vertices, fine.tets, skeleton, V, skin_joints,
-                                skin_weights, cell_bones)
-        W = cell_weights(fine.vertices, fine.tets, cb, skeleton.n_joints, smoothing=smoothing,
-                         max_influences=max_influences)
-        lat = Lattice(fine.vertices, fine.tets, cb, W, lat.bone_names, None, int(smoothing),
-                      int(max_influences))
+        lat = _refine_and_assign(lat, mixed, skeleton, V, skin_joints, skin_weights,
+                                 cell_bones)
+    if wmode == "cells" and smode == "none":
+        return lat
+    assert skin_joints is not None and skin_weights is not None
+    return _follow_skin(lat, skeleton, V, F, np.asarray(skin_joints, dtype=np.int64),
+                        as_points("skin_weights", skin_weights, (V.shape[0], None)),
+                        smode, wmode == "skin", refine_error, int(max_cells), cell_bones,
+                        extent)
+
+
+def _resolve_weights(weights: str, have_skin: bool) -> str:
+    if weights not in ("auto", "skin", "cells"):
+        raise InputError(f"unknown weights {weights!r}; choose 'auto', 'skin' or 'cells'")
+    if weights == "skin" and not have_skin:
+        raise InputError("weights='skin' needs skin_joints and skin_weights; use 'cells' for a "
+                         "mesh without a skin")
+    return "skin" if weights == "skin" or (weights == "auto" and have_skin) else "cells"
+
+
+def _resolve_separate(separate: str, wmode: str, have_skin: bool) -> str:
+    from vdanim.lattice_skin import SEPARATE_MODES
+
+    if separate not in ("auto", "none") + SEPARATE_MODES:
+        raise InputError(f"unknown separate {separate!r}; choose 'auto', 'none' or one of "
+                         f"{', '.join(SEPARATE_MODES)}")
+    if separate == "auto":
+        return "skin" if wmode == "skin" else "none"
+    if separate != "none" and not have_skin:
+        raise InputError(f"separate={separate!r} needs the skin (skin_joints and skin_weights)")
+    return separate
+
+
+def _refine_and_assign(lat: Lattice, mask: np.ndarray, skeleton: Skeleton, mesh: np.ndarray,
+                       skin_joints: np.ndarray | None, skin_weights: np.ndarray | None,
+                       rule: str) -> Lattice:
+    """``lat`` with the cells of ``mask`` halved, bones and cell weights derived again."""
+    fine = lat.refined(mask, rounds=3)
+    cb = _assign_cell_bones(fine.vertices, fine.tets, skeleton, mesh, skin_joints,
+                            skin_weights, rule, locator=lambda: _general_locator(fine),
+                            mesh_cells=fine.mesh_cells if fine.is_mesh(mesh) else None)
+    W = cell_weights(fine.vertices, fine.tets, cb, skeleton.n_joints, smoothing=lat.smoothing,
+                     max_influences=lat.max_influences)
+    return fine._like(cell_bones=cb, weights=W)
+
+
+def _general_locator(lat: Lattice) -> Any:
+    from vdanim.binding import lattice_locator
+
+    return lattice_locator(lat)
+
+
+def _fit_to_skin(base: Lattice, skeleton: Skeleton, mesh: np.ndarray, edges: np.ndarray,
+                 sj: np.ndarray, sw: np.ndarray, skin: sp.spmatrix, separate: str,
+                 fit: bool = True) -> Lattice:
+    """``base`` (weights from its cells; it records the mesh's cells) with cells copied per
+    ``separate`` and weights fitted to the skin (``fit``; else the cells' volume fractions)."""
+    from vdanim.binding import Binding
+    from vdanim.lattice_skin import fit_skin_weights, separate_cells
+
+    b = base.bind(mesh)
+    if separate == "none":
+        Lp, T, cb, mc = base.vertices, base.tets, base.cell_bones, b.cells
+    else:
+        Lp, T, cb, _, mc = separate_cells(
+            base.vertices, base.tets, base.cell_bones, b.cells, sj, sw, edges=edges,
+            parents=skeleton.parents, mode=separate)
+    J = skeleton.n_joints
+    W0 = cell_weights(Lp, T, cb, J, smoothing=base.smoothing,
+                      max_influences=base.max_influences)
+    # a copy has its original's corner order and geometry: the barycentric coordinates stay
+    W = W0 if not fit else fit_skin_weights(
+        Lp, T, W0, mc, b.bary, mesh, skin, skeleton, max_influences=base.max_influences,
+        cell_size=base.cell_size)
+    lat = Lattice(Lp, T, cb, W, base.bone_names, base.grid, base.smoothing, base.max_influences,
+                  mesh, mc, "skin" if fit else "cells")
+    lat._remember(_binding_key(lat.mesh_vertices, False),
+                  Binding(mc, b.bary, T[mc], lat.n_vertices, b.clamped))
+    return lat
+
+
+def _follow_skin(base: Lattice, skeleton: Skeleton, mesh: np.ndarray, faces: np.ndarray | None,
+                 sj: np.ndarray, sw: np.ndarray, separate: str, fit: bool,
+                 refine_error: float | None, max_cells: int, rule: str, extent: float
+                 ) -> Lattice:
+    """The skin-following lattice: copies, fitted weights, adaptive refinement (see
+    :func:`build_lattice`)."""
+    from vdanim.lattice_skin import mesh_edges, skin_error, skin_matrix
+
+    skin = skin_matrix(sj, sw, skeleton.n_joints)
+    edges = mesh_edges(faces)
+    # the base lattice records the mesh's cells, so refinement carries them to the children
+    # (no point location on the refined lattices)
+    cells = base.bind(mesh).cells
+    base = base._like(mesh_vertices=mesh, mesh_cells=cells)
+    lat = _fit_to_skin(base, skeleton, mesh, edges, sj, sw, skin, separate, fit)
+    if refine_error is None:
+        return lat
+    # One estimate, then up to MAX_REFINE_LEVELS nested halvings: level k halves (again) the
+    # cells holding vertices whose estimate exceeds threshold · 2^k (the first-order error of
+    # an unresolved weight change shrinks about in proportion to the cell size).
+    threshold = float(refine_error) * extent
+    b = lat.bind(mesh)
+    err = skin_error(lat.vertices, lat.weights, b.bary, b.corners, mesh, skin, skeleton)
+    extra = lat.n_cells - base.n_cells                              # copies, roughly kept
+    refined = False
+    for level in range(MAX_REFINE_LEVELS):
+        hot = np.flatnonzero(err > threshold * 2.0 ** level)
+        hot = hot[np.argsort(-err[hot], kind="stable")]             # worst first
+        accepted = None
+        while hot.size:
+            assert base.mesh_cells is not None
+            mask = np.zeros(base.n_cells, dtype=bool)
+            mask[base.mesh_cells[hot]] = True
+            fine = _refine_and_assign(base, mask, skeleton, mesh, sj, sw, rule)
+            if fine.n_cells + extra <= max_cells:
+                accepted = fine
+                break
+            hot = hot[:hot.size // 2]                               # the worst half
+        if accepted is None:
+            break
+        base, refined = accepted, True
+    if refined:
+        lat = _fit_to_skin(base, skeleton, mesh, edges, sj, sw, skin, separate, fit)
     return lat
 
 
@@ -520,6 +770,7 @@ def lattice_from_tetrahedra(
     skin_weights: np.ndarray | None = None,
     smoothing: int = 0,
     max_influences: int = DEFAULT_MAX_INFLUENCES,
+    weights: str = "auto",
 ) -> Lattice:
     """A lattice from user-supplied tetrahedra (e.g. TetGen's ``.node``/``.ele``).
 
@@ -527,6 +778,9 @@ def lattice_from_tetrahedra(
     cell_bones: (T,) joint numbers, or a rule as in :func:`build_lattice` (``"skin"`` needs
     the mesh ``vertices`` and skin arrays). Cells of zero volume are an error that names them.
     Point location is general (k-d tree on cell centroids + barycentric test).
+    weights: as in :func:`build_lattice`; ``"auto"`` fits them to the skin when the mesh
+    ``vertices`` and skin arrays are given (the cells are used as they are: no copies, no
+    refinement), else takes the volume fractions of the cells.
     """
     Lp = as_points("nodes", nodes, (None, 3))
     T = np.asarray(tets, dtype=np.int64)
@@ -554,8 +808,19 @@ def lattice_from_tetrahedra(
         cb = np.asarray(cell_bones, dtype=np.int64).reshape(-1)
     W = cell_weights(Lp, T, cb, skeleton.n_joints, smoothing=smoothing,
                      max_influences=max_influences)
-    return Lattice(Lp, T, cb, W, tuple(skeleton.names), None, int(smoothing),
-                   int(max_influences))
+    lat = Lattice(Lp, T, cb, W, tuple(skeleton.names), None, int(smoothing),
+                  int(max_influences))
+    have_skin = skin_joints is not None and skin_weights is not None and vertices is not None
+    if _resolve_weights(weights, have_skin) == "cells":
+        return lat
+    from vdanim.lattice_skin import skin_matrix
+
+    mesh = as_points("vertices", vertices, (None, 3))
+    sj = np.asarray(skin_joints, dtype=np.int64)
+    sw = as_points("skin_weights", skin_weights, (mesh.shape[0], None))
+    lat = lat._like(mesh_vertices=mesh, mesh_cells=lat.bind(mesh).cells)
+    return _fit_to_skin(lat, skeleton, mesh, np.zeros((0, 2), np.int64), sj, sw,
+                        skin_matrix(sj, sw, skeleton.n_joints), "none")
 
 
 def split_unrelated_bones(vertices: np.ndarray, tets: np.ndarray, cell_bones: np.ndarray,
@@ -720,6 +985,11 @@ def posed_vertices(character: Any, pose: Pose, blend: str = "linear") -> np.ndar
 
 
 # --- helpers --------------------------------------------------------------------------------
+def _binding_key(points: np.ndarray, clamp: bool) -> tuple:
+    return (hashlib.blake2b(np.ascontiguousarray(points).tobytes(), digest_size=16).digest(),
+            points.shape[0], bool(clamp))
+
+
 def tet_volumes(vertices: np.ndarray, tets: np.ndarray) -> np.ndarray:
     """(T,) signed volumes det[b−a, c−a, d−a] / 6 of tetrahedra (a, b, c, d)."""
     P = vertices[tets]
@@ -734,6 +1004,18 @@ def compact_weights(W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     w = np.take_along_axis(W, order, axis=1)
     joints = np.where(w > 0, order, order[:, :1]).astype(np.int64)
     return joints, w
+
+
+def _keep_largest(W: np.ndarray, max_influences: int) -> np.ndarray:
+    """Rows of ``W`` (L, J) with only their ``max_influences`` largest entries, renormalised."""
+    W = _normalise_rows(W)
+    if max_influences and max_influences < W.shape[1] and \
+            int((W > 0).sum(axis=1).max(initial=0)) > max_influences:
+        drop = np.argsort(-W, axis=1, kind="stable")[:, int(max_influences):]
+        W = W.copy()
+        np.put_along_axis(W, drop, 0.0, axis=1)
+        W = _normalise_rows(W)
+    return W
 
 
 def _normalise_rows(W: np.ndarray) -> np.ndarray:
@@ -855,7 +1137,7 @@ def nearest_bones(points: np.ndarray, skeleton: Skeleton) -> np.ndarray:
 def _assign_cell_bones(
     Lpos: np.ndarray, T: np.ndarray, skeleton: Skeleton, mesh: np.ndarray | None,
     skin_joints: np.ndarray | None, skin_weights: np.ndarray | None, rule: str,
-    grid: GridInfo | None = None,
+    grid: GridInfo | None = None, locator: Any = None, mesh_cells: np.ndarray | None = None,
 ) -> np.ndarray:
     if rule not in ("auto", "skin", "nearest"):
         raise InputError(f"unknown cell_bones rule {rule!r}; choose 'auto', 'skin' or 'nearest'")
@@ -875,7 +1157,10 @@ def _assign_cell_bones(
         raise InputError(f"skin_joints must be joint numbers 0..{skeleton.n_joints - 1}")
     from vdanim.binding import locate
 
-    cells, _, outside = locate(Lpos, T, mesh, grid=grid)
+    if mesh_cells is None:
+        cells, _, outside = locate(Lpos, T, mesh, grid=grid, locator=locator)
+    else:                                            # the mesh's recorded cells
+        cells, outside = mesh_cells, np.zeros(mesh.shape[0], dtype=bool)
     inside = ~outside
     J = skeleton.n_joints
     acc = sp.coo_matrix(
@@ -902,15 +1187,17 @@ def _vertex_adjacency(tets: np.ndarray, L: int) -> sp.csr_matrix:
 _EDGE_PAIRS = np.array([[0, 1], [0, 2], [0, 3], [1, 2], [1, 3], [2, 3]])
 
 
-def _bisect_marked(V: np.ndarray, T: np.ndarray, cb: np.ndarray, marked: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+def _bisect_marked(V: np.ndarray, T: np.ndarray, cb: np.ndarray, marked: np.ndarray,
+                   W: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
     """One round of conforming longest-edge bisection (after Rivara 1984).
 
     Every marked cell picks its longest edge (ties broken by vertex numbers, so cells that
     share an edge agree). A set of those edges no two of which lie in one cell is split at
     their midpoints, and *every* cell around a split edge, marked or not, is cut in two, so no
     hanging vertex arises. Marked cells not yet cut pick again, until each has been cut once.
-    Returns the new vertices, cells, cell bones, and each new cell's parent in the input.
+    Returns the new vertices, cells, cell bones, each new cell's parent in the input, and
+    ``W`` (per-vertex rows, e.g. weights) interpolated at the new vertices (None if None).
     """
     parent = np.arange(T.shape[0])
     todo = marked.copy()
@@ -932,6 +1219,8 @@ def _bisect_marked(V: np.ndarray, T: np.ndarray, cb: np.ndarray, marked: np.ndar
         is_split = np.isin(key, split)
         cut = is_split.any(axis=1)
         V = np.concatenate([V, 0.5 * (V[split // nV] + V[split % nV])])
+        if W is not None:
+            W = np.concatenate([W, 0.5 * (W[split // nV] + W[split % nV])])
         tc = np.flatnonzero(cut)
         e = np.argmax(is_split[tc], axis=1)
         mid = nV + np.searchsorted(split, key[tc, e])
@@ -945,4 +1234,4 @@ def _bisect_marked(V: np.ndarray, T: np.ndarray, cb: np.ndarray, marked: np.ndar
         cb = np.concatenate([cb[keep], cb[tc], cb[tc]])
         parent = np.concatenate([parent[keep], parent[tc], parent[tc]])
         todo = np.concatenate([todo[keep], np.zeros(2 * tc.size, dtype=bool)])
-    return V, T, cb, parent
+    return V, T, cb, parent, W
