@@ -2,13 +2,20 @@
 lattice posing per frame, DFFD solves with 10 / 100 / 1000 points, and how closely the
 default lattice follows the mannequin's artist skin.
 
-Baselines, timed in the same run: for build and bind, a numpy copy of the points (the bytes
+Baselines, timed in the same run: for the mannequin's default build, the same grid with the
+paper's volume-fraction weights (``weights="cells"``, the default before the lattice was
+fitted to the skin); for the other builds and binds, a numpy copy of the points (the bytes
 every pass over them must at least touch); for posing, the asset's own linear blend skinning
 of the mesh (``Character.skinned_vertices``); for the DFFD solve, ``numpy.linalg.lstsq`` on
-the same dense point rows (numpy's minimum-norm least squares).
+the same dense point rows (numpy's minimum-norm least squares); for fidelity, the
+``weights="cells"`` lattice on the same poses.
 
 The large meshes are random points on the mannequin's surface (seeded), so the lattice
 encloses the same body at every size.
+
+``python bench/bench_lattice.py --table`` prints the before/after fidelity table of
+docs/lattice.md ("Measured: the mannequin, before and after": every build option compared on
+the same 20 seeded poses per σ).
 """
 
 from __future__ import annotations
@@ -25,6 +32,25 @@ from vdanim.deform import deform_to_sketch
 from vdanim.dffd import point_rows, solve_dffd
 from vdanim.lattice import DEFAULT_RESOLUTION, build_lattice, skin_lattice
 from vdanim.pose import Pose
+
+#: the rows of docs/lattice.md's before/after table: label, build_lattice options
+TABLE_ROWS = [
+    ('16, `weights="cells"` (**before**)', dict(weights="cells")),
+    ("16, cells + `refine_boundaries=1`", dict(weights="cells", refine_boundaries=1)),
+    ("16, cells + `split_unrelated`", dict(weights="cells", split_unrelated=True)),
+    ('16, fit only (`separate="none"`, no refinement)', dict(separate="none",
+                                                             refine_error=None)),
+    ("16, copies only (volume fractions, no refinement)", dict(weights="cells",
+                                                               separate="skin",
+                                                               refine_error=None)),
+    ("16, copies + fit (`refine_error=None`)", dict(refine_error=None)),
+    ("16, copies + refinement, volume fractions", dict(weights="cells", separate="skin")),
+    ("**16, default: copies + fit + refinement**", dict()),
+    ('16, `separate="limbs"` + fit + refinement', dict(separate="limbs")),
+    ("12, default", dict(resolution=12)),
+    ("20, default", dict(resolution=20)),
+    ("16, `refine_error=0.015, max_cells=8000`", dict(refine_error=0.015, max_cells=8000)),
+]
 
 
 def _surface_points(ch, n: int, rng: np.random.Generator) -> np.ndarray:
@@ -54,11 +80,15 @@ def run() -> list[dict]:
     kw = dict(faces=ch.faces, skin_joints=ch.skin_joints, skin_weights=ch.skin_weights)
     t = time_call(lambda: build_lattice(ch.vertices, ch.skeleton, **kw), repeat=5, warmup=1)
     lat = build_lattice(ch.vertices, ch.skeleton, **kw)
-    b = time_call(lambda: ch.vertices.copy(), repeat=20)
-    rows.append(row("lattice: build, mannequin, default resolution", t.median_ms, "ms",
-                    b.median_ms, note=f"{lat.n_cells} cells, {lat.n_vertices} lattice vertices,"
-                    f" h = {lat.cell_size * 100:.1f} cm, resolution {DEFAULT_RESOLUTION}; "
-                    "baseline: copy of the mesh"))
+    tc = time_call(lambda: build_lattice(ch.vertices, ch.skeleton, weights="cells", **kw),
+                   repeat=5, warmup=1)
+    cells = build_lattice(ch.vertices, ch.skeleton, weights="cells", **kw)
+    rows.append(row("lattice: build, mannequin, default (fitted to the skin)", t.median_ms,
+                    "ms", tc.median_ms,
+                    note=f"{lat.n_cells} cells, {lat.n_vertices} lattice vertices (grid "
+                    f"resolution {DEFAULT_RESOLUTION}, h = {lat.cell_size * 100:.1f} cm, cells "
+                    f"copied and refined); baseline: weights='cells' ({cells.n_cells} cells, "
+                    f"{cells.n_vertices} lattice vertices)"))
     ch.lattice = lat
 
     # -- build and bind at 10k / 100k / 1M vertices ------------------------------------------
@@ -130,18 +160,61 @@ def run() -> list[dict]:
 
     # -- fidelity to the artist's skin -------------------------------------------------------
     height = float(np.ptp(ch.vertices[:, 1]))
+    cells_binding = cells.bind(ch.vertices)
     for sigma in (0.2, 0.35):
-        means, maxes = [], []
+        prng = np.random.default_rng(0)                            # the same poses each run
+        d_new, d_old = [], []
         for _ in range(20):
-            p = _random_pose(ch, rng, sigma)
-            d = np.linalg.norm(ch.posed_vertices(p) - ch.skinned_vertices(p), axis=1) / height
-            means.append(d.mean())
-            maxes.append(d.max())
-        note = (f"20 random poses, every joint N(0, {sigma} rad) per axis; lattice-skinned vs "
-                "asset LBS, relative to the height")
-        rows.append(row(f"fidelity: mean vertex distance, σ = {sigma}", 100 * np.mean(means),
-                        "%", note=note))
-        rows.append(row(f"fidelity: max vertex distance, σ = {sigma}", 100 * np.max(maxes),
-                        "%", note=note + f"; median of the per-pose maxima "
-                        f"{100 * np.median(maxes):.2f} %"))
+            p = _random_pose(ch, prng, sigma)
+            ref = ch.skinned_vertices(p)
+            d_new.append(np.linalg.norm(ch.posed_vertices(p) - ref, axis=1) / height)
+            Mp = ch.skeleton.bone_transforms(p)
+            d_old.append(np.linalg.norm(cells_binding.apply(skin_lattice(cells, Mp)) - ref,
+                                        axis=1) / height)
+        new, old = np.array(d_new), np.array(d_old)
+        note = (f"20 seeded poses, every joint N(0, {sigma} rad) per axis; lattice-posed vs "
+                "asset LBS, relative to the height; baseline: weights='cells'")
+        rows.append(row(f"fidelity: mean vertex distance, σ = {sigma}", 100 * new.mean(), "%",
+                        100 * old.mean(), note=note))
+        rows.append(row(f"fidelity: max vertex distance, σ = {sigma}", 100 * new.max(), "%",
+                        100 * old.max(), note=note + "; median of the per-pose maxima "
+                        f"{100 * np.median(new.max(axis=1)):.2f} % (baseline "
+                        f"{100 * np.median(old.max(axis=1)):.2f} %)"))
     return rows
+
+
+def fidelity_table() -> str:
+    """The markdown before/after table of docs/lattice.md (slow: builds every variant)."""
+    ch = load_character("mannequin")
+    kw = dict(faces=ch.faces, skin_joints=ch.skin_joints, skin_weights=ch.skin_weights)
+    height = float(np.ptp(ch.vertices[:, 1]))
+    poses = {s: [_random_pose(ch, rng, s) for rng in [np.random.default_rng(0)]
+                 for _ in range(20)] for s in (0.2, 0.35)}
+    refs = {s: [ch.skinned_vertices(p) for p in poses[s]] for s in poses}
+    lines = ["| lattice | cells | lattice vertices | σ = 0.2 mean | max | med. max "
+             "| σ = 0.35 mean | max | build |", "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for label, opts in TABLE_ROWS:
+        t = time_call(lambda o=opts: build_lattice(ch.vertices, ch.skeleton, **kw, **o),
+                      repeat=2, warmup=0)
+        lat = build_lattice(ch.vertices, ch.skeleton, **kw, **opts)
+        b = lat.bind(ch.vertices)
+        cols = []
+        for s in (0.2, 0.35):
+            d = np.array([np.linalg.norm(b.apply(skin_lattice(lat, ch.skeleton.bone_transforms(p)))
+                                         - r, axis=1) for p, r in zip(poses[s], refs[s],
+                                                                     strict=True)]) / height
+            cols += [f"{100 * d.mean():.3f} %", f"{100 * d.max():.2f} %"]
+            if s == 0.2:
+                cols.append(f"{100 * np.median(d.max(axis=1)):.2f} %")
+        n = f"{lat.n_cells:,} | {lat.n_vertices:,}".replace(",", " ")
+        lines.append(f"| {label} | {n} | " + " | ".join(cols) + f" | {t.min_ms:.0f} ms |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    import sys
+
+    if "--table" in sys.argv:
+        print(fidelity_table())
+    else:
+        print("usage: python bench/bench_lattice.py --table   (or: python bench/run.py -k lattice)")
