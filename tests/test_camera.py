@@ -196,15 +196,17 @@ def test_residual_reaches_the_ml_bound(model: str, n: int) -> None:
     assert np.sqrt(np.mean(eps**2)) / expected == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.parametrize("model", ["projective", "affine"])
+@pytest.mark.parametrize("model", MODELS)
 def test_viewpoint_error_shrinks_with_more_marks(model: str) -> None:
+    """The median viewpoint error over 60 seeded scenes (σ = 1 px) falls at every doubling
+    of n = 8 … 64 and by more than half overall (≈ 1/√n; checked on 20 other seeds too)."""
     rng = np.random.default_rng(99)
     medians = []
     for n in (8, 16, 32, 64):
         errs = []
         for _ in range(60):
             sc = _scene(rng, n, model, 1.0)
-            cam = recover(sc.marks, sc.points3d, model)
+            cam = _recover_like(sc.camera, sc.marks, sc.points3d, model)
             errs.append(_angle_deg(cam.viewpoint(sc.target), sc.camera.viewpoint(sc.target)))
         medians.append(np.median(errs))
     assert all(a > b for a, b in zip(medians, medians[1:], strict=False)), medians
@@ -361,6 +363,31 @@ def test_robust_without_consensus() -> None:
         recover(x, X, robust=True, threshold=1.0)
 
 
+@pytest.mark.parametrize("kw, match", [
+    ({"refine": "no"}, "refine must be True or False"),
+    ({"robust": 1}, "robust must be True or False"),
+    ({"robust": True, "seed": "a"}, "seed must be an integer"),
+    ({"robust": True, "seed": -1}, "seed must be ≥ 0"),
+    ({"robust": True, "max_trials": 0}, "max_trials must be ≥ 1"),
+    ({"max_iterations": 0}, "max_iterations must be ≥ 1"),
+    ({"max_iterations": 2.5}, "max_iterations must be an integer"),
+    ({"image_size": (640.5, 480)}, "whole numbers of pixels"),
+    ({"image_size": (640, 480, 3)}, "image_size must be"),
+])
+def test_bad_options_are_rejected(kw: dict, match: str) -> None:
+    """Options of the wrong type are an InputError, not a silent truthy string or a
+    TypeError from deep inside numpy."""
+    x, X = _good()
+    with pytest.raises(InputError, match=match):
+        recover(x, X, **kw)
+
+
+def test_complex_marks_are_rejected() -> None:
+    x, X = _good()
+    with pytest.raises(InputError, match="complex"):
+        recover(x + 1j, X)
+
+
 def test_errors_are_value_errors() -> None:
     assert issubclass(InputError, ValueError) and issubclass(DegenerateInputError, ValueError)
 
@@ -390,12 +417,13 @@ def test_no_linalg_error_escapes(model: str) -> None:
 
 
 # ----------------------------------------------------------------------------- demo
+# `vdanim demo --camera-only` (the first demo): camera recovery on a synthetic mannequin
 def test_demo_recovers_the_view_and_rejects_the_misclick(capsys: pytest.CaptureFixture) -> None:
     import json
 
     from vdanim.demo import MISCLICK, run_demo
 
-    assert run_demo(json_output=True) == 0
+    assert run_demo(json_output=True, camera_only=True) == 0
     report = json.loads(capsys.readouterr().out)
     assert set(report["models"]) == set(MODELS)
     assert report["models"]["projective"]["viewpoint_error_deg"] < 1.0
@@ -405,5 +433,5 @@ def test_demo_recovers_the_view_and_rejects_the_misclick(capsys: pytest.CaptureF
     assert report["misclicked_robust"]["rejected"] == [MISCLICK[0]]
     assert (report["misclicked_robust"]["viewpoint_error_deg"]
             < report["misclicked_plain"]["viewpoint_error_deg"])
-    assert run_demo() == 0
+    assert run_demo(camera_only=True) == 0
     assert "robust=True" in capsys.readouterr().out

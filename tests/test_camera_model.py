@@ -33,6 +33,10 @@ def test_look_at_errors() -> None:
         Camera.look_at((0, 0, 5), focal_px=-1.0)
     with pytest.raises(InputError, match="image_size"):
         Camera.look_at((0, 0, 5), image_size=(0, 10))
+    with pytest.raises(InputError, match="focal_px must be a number"):
+        Camera.look_at((0, 0, 5), focal_px="wide")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="focal_px must be finite"):
+        Camera.look_at((0, 0, 5), focal_px=np.nan)
 
 
 @pytest.mark.parametrize("model", ["orthographic", "weak_perspective", "affine"])

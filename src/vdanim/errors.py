@@ -16,6 +16,9 @@ __all__ = [
     "DegenerateInputError",
     "AssetError",
     "as_points",
+    "as_int",
+    "as_flag",
+    "as_number",
 ]
 
 
@@ -54,6 +57,14 @@ def as_points(
     the actual shape, and where NaN/inf entries are.
     """
     try:
+        complex_input = np.iscomplexobj(value)
+    except (TypeError, ValueError):
+        complex_input = False  # not array-like: the conversion below says so
+    if complex_input:
+        raise InputError(
+            f"{name} must be real numbers of shape {_shape_str(shape)}; it is complex"
+        )
+    try:
         arr = np.asarray(value, dtype=dtype)
     except (TypeError, ValueError) as exc:
         raise InputError(
@@ -73,3 +84,44 @@ def as_points(
             f"{name} contains NaN or inf (rows {shown}); every entry must be finite"
         )
     return arr
+
+
+def as_int(name: str, value: object, minimum: int | None = None) -> int:
+    """``value`` as an int (an integral number, not a bool) ≥ ``minimum``, or raise
+    :class:`InputError` naming the argument."""
+    ok = isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+    if not ok and isinstance(value, float | np.floating) and float(value).is_integer():
+        ok = True
+    if not ok:
+        raise InputError(f"{name} must be an integer, got {value!r}")
+    out = int(value)  # type: ignore[arg-type]
+    if minimum is not None and out < minimum:
+        raise InputError(f"{name} must be ≥ {minimum}, got {out}")
+    return out
+
+
+def as_flag(name: str, value: object) -> bool:
+    """``value`` as a bool (True/False, numpy bools too), or raise :class:`InputError`: a
+    string such as ``"no"`` is truthy and would silently mean the opposite."""
+    if not isinstance(value, bool | np.bool_):
+        raise InputError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def as_number(
+    name: str, value: object, *, positive: bool = False, nonnegative: bool = False
+) -> float:
+    """``value`` as a finite float (optionally > 0 or ≥ 0), or raise :class:`InputError`."""
+    if isinstance(value, bool | np.bool_ | complex | np.complexfloating):
+        raise InputError(f"{name} must be a real number, got {value!r}")
+    try:
+        out = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(out):
+        raise InputError(f"{name} must be finite, got {out}")
+    if positive and not out > 0:
+        raise InputError(f"{name} must be positive, got {out}")
+    if nonnegative and not out >= 0:
+        raise InputError(f"{name} must be ≥ 0, got {out}")
+    return out

@@ -26,7 +26,7 @@ import numpy as np
 from vdanim.camera import decompose as _decompose
 from vdanim.camera import geometry as _geometry
 from vdanim.camera.fit import CameraFit
-from vdanim.errors import DegenerateInputError, InputError, as_points
+from vdanim.errors import DegenerateInputError, InputError, as_number, as_points
 from vdanim.tolerances import tol
 
 __all__ = ["Camera", "MODELS", "AFFINE_MODELS", "MIN_POINTS", "DOF", "check_model"]
@@ -57,10 +57,13 @@ def _check_image_size(image_size: object) -> tuple[int, int] | None:
     if image_size is None:
         return None
     try:
-        w, h = (int(v) for v in image_size)  # type: ignore[union-attr]
+        values = [float(v) for v in image_size]  # type: ignore[union-attr]
+        if len(values) != 2 or not all(np.isfinite(v) and v.is_integer() for v in values):
+            raise ValueError
+        w, h = (int(v) for v in values)
     except (TypeError, ValueError):
         raise InputError(
-            f"image_size must be (width, height) in pixels, got {image_size!r}"
+            f"image_size must be (width, height), whole numbers of pixels, got {image_size!r}"
         ) from None
     if w <= 0 or h <= 0:
         raise InputError(f"image_size must be positive (width, height), got {(w, h)}")
@@ -226,8 +229,7 @@ class Camera:
         eye = as_points("eye", eye, (3,))
         R = _look_rotation(as_points("target", target, (3,)) - eye, as_points("up", up, (3,)))
         size = _check_image_size(image_size)
-        if not focal_px > 0:
-            raise InputError(f"focal_px must be positive, got {focal_px}")
+        focal_px = as_number("focal_px", focal_px, positive=True)
         K = np.array([[focal_px, 0, size[0] / 2], [0, focal_px, size[1] / 2], [0, 0, 1.0]])
         return cls.from_KRt(K, R, -R @ eye, size)
 
@@ -254,8 +256,7 @@ class Camera:
         target = as_points("target", target, (3,))
         R = _look_rotation(-as_points("direction", direction, (3,)), as_points("up", up, (3,)))
         size = _check_image_size(image_size)
-        if not scale > 0:
-            raise InputError(f"scale must be positive (pixels per world unit), got {scale}")
+        scale = as_number("scale", scale, positive=True)  # pixels per world unit
         P = np.zeros((3, 4))
         P[:2, :3] = scale * R[:2]
         P[:2, 3] = np.array(size, dtype=np.float64) / 2 - scale * R[:2] @ target

@@ -22,7 +22,7 @@ from vdanim.camera.model import DOF, MIN_POINTS, Camera, check_model
 from vdanim.camera.projective import resect_projective
 from vdanim.camera.robust import default_threshold, ransac
 from vdanim.camera.scaled_orthographic import resect_scaled_orthographic
-from vdanim.errors import DegenerateInputError, InputError, as_points
+from vdanim.errors import DegenerateInputError, InputError, as_flag, as_int, as_points
 from vdanim.tolerances import tol
 
 __all__ = ["recover"]
@@ -65,7 +65,8 @@ def recover(
         the marks' bounding box, at least 2 px).
     seed, max_trials : robust only — RANSAC's random seed (results are deterministic) and
         its cap on samples.
-    max_iterations : cap on Levenberg–Marquardt iterations.
+    max_iterations : cap on Levenberg–Marquardt iterations (≥ 1; ``refine=False`` skips the
+        refinement).
     image_size : (width, height) of the sketch in pixels, stored on the camera.
 
     Returns
@@ -74,11 +75,18 @@ def recover(
 
     Raises
     ------
-    InputError : wrong shapes, NaN/inf, mismatched lengths, unknown model, bad scale.
+    InputError : wrong shapes, NaN/inf, complex numbers, mismatched lengths, unknown model,
+        bad scale, and options of the wrong type (refine/robust not a bool, seed < 0,
+        max_trials or max_iterations < 1).
     DegenerateInputError : too few marks, duplicated points, collinear points, coplanar
         points for 'projective'/'affine', or no consensus for ``robust``.
     """
     model = check_model(model)
+    refine = as_flag("refine", refine)
+    robust = as_flag("robust", robust)
+    seed = as_int("seed", seed, minimum=0)
+    max_trials = as_int("max_trials", max_trials, minimum=1)
+    max_iterations = as_int("max_iterations", max_iterations, minimum=1)
     x = as_points("points2d", points2d, (None, 2))
     X = as_points("points3d", points3d, (None, 3))
     if len(x) != len(X):
