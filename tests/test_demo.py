@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from vdanim.character import load_character
 from vdanim.demo import bundled_example, run_camera_showcase, run_demo
 from vdanim.project import load_project
 
@@ -45,7 +46,7 @@ def test_the_example_has_six_sketches_from_the_papers_directions():
         from vdanim.camera import Camera
 
         cam = Camera.from_dict(TRUTH["sketches"][v]["camera"])
-        root = proj.character().skeleton.rest_positions[0]
+        root = load_character("mannequin").skeleton.rest_positions[0]
         assert np.linalg.norm(cam.center()[:3] - root) < 2.1
     # the project never refers to the ground truth
     assert "ground_truth" not in (EXAMPLE / "project.json").read_text()
@@ -99,9 +100,11 @@ def test_demo_writes_the_animation_sheet_and_summary(demo):
     assert len(dominant) >= 3
     sheet = read_png(out / "match_sheet.png")
     assert sheet.shape[0] > 2 * 96 and sheet.shape[1] > 3 * 96
-    # the demo works on a copy: the pipeline never saw the ground truth
+    # the demo works on a copy: the pipeline never saw the ground truth, and the bundled
+    # example stays as committed (no cache written into the repository)
     assert not (out / "project" / "ground_truth.json").exists()
     assert (out / "project" / "cache").is_dir()
+    assert not (EXAMPLE / "cache").exists()
 
 
 def test_demo_recovers_the_cameras_poses_and_stretch(demo):
