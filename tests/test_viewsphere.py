@@ -12,6 +12,8 @@ EQUATOR4 = np.array([[1, 0, 0], [0, 0, 1], [-1, 0, 0], [0, 0, -1]], float)  # y 
 FRONT_LEFT_RIGHT = np.array([[1, 0, 0], [0, 0, 1], [-1, 0, 0]], float)
 THREE = np.array([[1, 0.2, 0.1], [0.1, 0.3, 1], [-0.5, 0.4, 0.6]], float)
 CAP = np.array([[0, 1, 0], [0.3, 1, 0], [0, 1, 0.3], [-0.3, 1, -0.1]], float)
+# four keys on a great circle and one off it: the hull has a face through the centre
+PYRAMID = np.array([[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], float)
 
 
 def _random_keys(k, seed):
@@ -26,6 +28,7 @@ KEY_SETS = {
     "front_left_right": FRONT_LEFT_RIGHT,
     "equator4": EQUATOR4,
     "cap": CAP,
+    "pyramid": PYRAMID,
     "octahedron": OCTAHEDRON,
     "cube": CUBE,
     "random12": _random_keys(12, 1),
@@ -34,6 +37,7 @@ KEY_SETS = {
 EXPECTED_KIND = {
     "one": "single", "pair": "pair", "antipodal_pair": "pair", "three": "one_sided",
     "front_left_right": "great_circle", "equator4": "great_circle", "cap": "one_sided",
+    "pyramid": "one_sided",
     "octahedron": "hull", "cube": "hull", "random12": "hull", "random40": "hull",
 }
 
@@ -347,6 +351,18 @@ def test_one_sided_cap_keeps_the_papers_rule_inside_the_keys():
     assert sphere.rest_weight(inside) == 0.0
     assert sphere.rest_weight(-inside) == 1.0
     assert 0 < sphere.rest_weight(np.array([1.0, 0.0, 0.0])) < 1
+
+
+def test_a_hull_face_through_the_centre_is_one_sided():
+    """±x, ±y, −z: the hull's square face passes through the centre, so the +z half has no
+    key triangle; the base fills it (weights stay defined, no NaN)."""
+    sphere = ViewSphere.from_viewpoints(PYRAMID, 3.0)
+    assert sphere.kind == "one_sided"
+    assert sphere.rest_weight(np.array([0.0, 0.0, 1.0])) == 1.0
+    d = _dirs(4000, 14)
+    sw = sphere.weights_batch(d)
+    assert np.all(np.isfinite(sw.w)) and np.all(np.isfinite(sw.rest))
+    assert np.all(sw.rest[d[:, 2] < -1e-9] == 0)  # the keys' side: the keys alone
 
 
 def test_slightly_perturbed_equator_is_still_a_great_circle():

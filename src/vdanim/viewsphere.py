@@ -239,11 +239,12 @@ def _hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray, float] | None:
         return None
     simp = hull.simplices.astype(np.int64)
     eq = hull.equations  # n·x + c ≤ 0 inside, n outward unit
+    # the clearance over every facet, before any is dropped: a face through the centre (e.g.
+    # four keys on a great circle with the fifth on one side) has clearance 0 and zero det
+    clearance = float(np.min(-eq[:, 3])) if len(eq) else -np.inf
     det = np.linalg.det(np.transpose(points[simp], (0, 2, 1)))
     keep = np.abs(det) > 1e-12
-    simp, eq = simp[keep], eq[keep]
-    clearance = float(np.min(-eq[:, 3])) if len(eq) else -np.inf
-    return simp, eq, clearance
+    return simp[keep], eq[keep], clearance
 
 
 def _great_circle_virtuals(keys: np.ndarray, normal: np.ndarray, margin: float) -> np.ndarray:
@@ -447,7 +448,13 @@ class ViewSphere:
         assert tri is not None
         f, bary = _locate(tri.inverse, d)
         np.maximum(bary, 0.0, out=bary)
-        bary /= bary.sum(axis=1, keepdims=True)
+        total = bary.sum(axis=1, keepdims=True)
+        if not np.all(total > 0):  # the cones cover the sphere: never, unless a bug
+            bad = d[int(np.argmin(total[:, 0]))]
+            raise DegenerateInputError(
+                f"no view-sphere triangle holds the direction {bad.tolist()} (rule "
+                f"{self.kind!r}); this is a bug: please report the viewpoints")
+        bary /= total
         corners = tri.simplices[f]
         if self.sharpness != 1.0:
             bary = self._sharpen(bary, _angle(d[:, None, :], tri.points[corners]))
