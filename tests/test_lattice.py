@@ -476,6 +476,7 @@ def test_cells_are_copied_between_limbs_that_touch():
     cells = build_lattice(ch.vertices, ch.skeleton, weights="cells", **kw)
     assert lat.n_vertices > plain.n_vertices                       # vertices between legs
     assert lat.n_cells == plain.n_cells == cells.n_cells            # split, cells the same
+    np.testing.assert_array_equal(lat.cell_bones, cells.cell_bones)  # not copied: same bone
     np.testing.assert_array_equal(lat.vertices[lat.tets], plain.vertices[plain.tets])
     # each leg is carried by its own copies: the rigid skin is reproduced exactly
     err = lattice_vs_skin(ch, lat, [legs_pose(ch.skeleton)])

@@ -140,8 +140,9 @@ def bind_in_cells(lattice: Lattice, points: np.ndarray, cells: np.ndarray, *,
     """
     pts = as_points("points", points, (None, 3))
     cells = np.asarray(cells, dtype=np.int64).copy()
-    bary = barycentric(pts, lattice.vertices[lattice.tets[cells]])
-    out = np.flatnonzero(bary.min(axis=1) < -tol.inside)
+    bary = _bary_in_cells(lattice.vertices, lattice.tets, cells, pts)
+    low = np.minimum(np.minimum(bary[:, 0], bary[:, 1]), np.minimum(bary[:, 2], bary[:, 3]))
+    out = np.flatnonzero(low < -tol.inside)
     clamped = np.zeros(pts.shape[0], dtype=bool)
     if out.size:
         incident = _vertex_cells(lattice)
@@ -198,11 +199,8 @@ def _best_of(vertices: np.ndarray, tets: np.ndarray, points: np.ndarray, owner: 
     ``bary (N, 4)``, ``inside (N,)`` (that coordinate ≥ −tol.inside)."""
     n = points.shape[0]
     lengths = np.bincount(owner, minlength=n)
-    C = vertices[tets[tid]]
-    E = np.swapaxes(C[:, 1:] - C[:, :1], 1, 2)
-    lam = np.linalg.solve(E, (points[owner] - C[:, 0])[..., None])[..., 0]
-    b = np.concatenate([1.0 - lam.sum(axis=1, keepdims=True), lam], axis=1)
-    score = b.min(axis=1)
+    b = _bary_in_cells(vertices, tets, tid, points[owner])
+    score = np.minimum(np.minimum(b[:, 0], b[:, 1]), np.minimum(b[:, 2], b[:, 3]))
     order = np.lexsort((-score, owner))
     first = order[np.r_[0, np.flatnonzero(np.diff(owner[order])) + 1]] if tid.size else order
     cells = np.zeros(n, dtype=np.int64)
@@ -212,6 +210,17 @@ def _best_of(vertices: np.ndarray, tets: np.ndarray, points: np.ndarray, owner: 
     cells[has], bary[has] = tid[first], b[first]
     inside[has] = score[first] >= -tol.inside
     return cells, bary, inside
+
+
+def _bary_in_cells(vertices: np.ndarray, tets: np.ndarray, cells: np.ndarray,
+                   points: np.ndarray) -> np.ndarray:
+    """(N, 4) barycentric coordinates of points (N, 3) in ``cells`` (N,) of a lattice of
+    cells with non-zero volume: each distinct cell's edge matrix is inverted once."""
+    uc, inv = np.unique(cells, return_inverse=True)
+    C = vertices[tets[uc]]
+    Einv = np.linalg.inv(np.swapaxes(C[:, 1:] - C[:, :1], 1, 2))    # (U, 3, 3)
+    lam = np.einsum("nij,nj->ni", Einv[inv], points - C[inv, 0])
+    return np.concatenate([1.0 - lam.sum(axis=1, keepdims=True), lam], axis=1)
 
 
 def _vertex_cells(lattice: Lattice) -> list[np.ndarray]:

@@ -135,7 +135,8 @@ class GridInfo:
 
     origin: (3,) world position of grid corner (0, 0, 0), metres. spacing: cube edge, metres.
     shape: (3,) number of cubes along x, y, z. cubes: (C, 3) int grid coordinates of the
-    occupied cubes; cube c holds cells ``6c … 6c + 5`` in :data:`KUHN_PERMUTATIONS` order.
+    occupied cubes; cube c holds cells ``6c … 6c + 5`` in :data:`KUHN_PERMUTATIONS` order
+    (the first copy of each, when cells are copied: further copies come after ``6C``).
     """
 
     origin: np.ndarray
@@ -394,11 +395,15 @@ class Lattice:
         the lattice stays conforming with no hanging vertices. For Kuhn cells, 3 rounds
         halve the cell size. New cells keep their parent's bone. Weights derived from the
         cells are derived again; weights fitted to a skin or set explicitly are interpolated
-        at the new vertices (edge midpoints), so the deformation is unchanged (up to keeping
-        ``max_influences`` bones per vertex). The mesh's vertices move to the child of their
-        cell that holds them.
+        at the new vertices (edge midpoints): the weight field is unchanged, and the posed
+        mesh changes only where the weights differ along a split edge (by
+        ¼ Σⱼ (W_aj − W_bj) Mⱼ (x_b − x_a) at its midpoint; none for a rigid motion). The
+        mesh's vertices move to the child of their cell that holds them.
         """
-        mask = self._region_mask(region)
+        return self._refine(self._region_mask(region), rounds)[0]
+
+    def _refine(self, mask: np.ndarray, rounds: int) -> tuple[Lattice, np.ndarray]:
+        """:meth:`refined` of the cells of ``mask``; also the parent of each new cell."""
         if rounds < 1:
             raise InputError(f"rounds must be ≥ 1, got {rounds}")
         V, T, cb = self.vertices, self.tets, self.cell_bones
@@ -422,7 +427,7 @@ class Lattice:
 
             mc = locate_in_children(V, T, origin, self.mesh_vertices, self.mesh_cells)
         return self._like(vertices=V, tets=T, cell_bones=cb, weights=W, grid=None,
-                          mesh_cells=mc)
+                          mesh_cells=mc), origin
 
     def _region_mask(self, region: np.ndarray | tuple) -> np.ndarray:
         if isinstance(region, tuple) and len(region) == 2 and np.ndim(region[1]) == 0:
@@ -668,11 +673,19 @@ def _resolve_separate(separate: str, wmode: str, have_skin: bool) -> str:
 def _refine_and_assign(lat: Lattice, mask: np.ndarray, skeleton: Skeleton, mesh: np.ndarray,
                        skin_joints: np.ndarray | None, skin_weights: np.ndarray | None,
                        rule: str) -> Lattice:
-    """``lat`` with the cells of ``mask`` halved, bones and cell weights derived again."""
-    fine = lat.refined(mask, rounds=3)
+    """``lat`` with the cells of ``mask`` halved, bones and cell weights derived again (a
+    child of a cell that held no mesh vertex keeps its parent's bone)."""
+    fine, origin = lat._refine(mask, 3)
+    known = fine.mesh_cells if fine.is_mesh(mesh) else None
+    keep = None
+    if known is not None and lat.mesh_cells is not None:
+        held = np.zeros(lat.n_cells, dtype=bool)
+        held[lat.mesh_cells] = True
+        keep = ~held[origin]
     cb = _assign_cell_bones(fine.vertices, fine.tets, skeleton, mesh, skin_joints,
                             skin_weights, rule, locator=lambda: _general_locator(fine),
-                            mesh_cells=fine.mesh_cells if fine.is_mesh(mesh) else None)
+                            mesh_cells=known, keep=None if keep is None else
+                            (keep, fine.cell_bones))
     W = cell_weights(fine.vertices, fine.tets, cb, skeleton.n_joints, smoothing=lat.smoothing,
                      max_influences=lat.max_influences)
     return fine._like(cell_bones=cb, weights=W)
@@ -1138,7 +1151,10 @@ def _assign_cell_bones(
     Lpos: np.ndarray, T: np.ndarray, skeleton: Skeleton, mesh: np.ndarray | None,
     skin_joints: np.ndarray | None, skin_weights: np.ndarray | None, rule: str,
     grid: GridInfo | None = None, locator: Any = None, mesh_cells: np.ndarray | None = None,
+    keep: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> np.ndarray:
+    """(T,) the bone of each cell by ``rule`` (see :func:`build_lattice`). ``keep``: a mask
+    of cells (T,) and their bones (T,) to keep as they are if no mesh vertex lies in them."""
     if rule not in ("auto", "skin", "nearest"):
         raise InputError(f"unknown cell_bones rule {rule!r}; choose 'auto', 'skin' or 'nearest'")
     have_skin = skin_joints is not None and skin_weights is not None and mesh is not None
@@ -1168,6 +1184,10 @@ def _assign_cell_bones(
         shape=(T.shape[0], J)).toarray()
     bones = np.argmax(acc, axis=1)
     empty = acc.max(axis=1) <= 0
+    if keep is not None:
+        kept = empty & keep[0]
+        bones[kept] = keep[1][kept]
+        empty &= ~kept
     if np.any(empty):
         _, nearest = cKDTree(mesh).query(centroids[empty])
         dom = sj[nearest, np.argmax(sw[nearest], axis=1)]

@@ -132,10 +132,11 @@ def separate_cells(
     joints; ``parents`` needed).
 
     Returns ``vertices (L′, 3)`` (copies at their original's position), ``tets (T′, 4)``,
-    ``cell_bones (T′,)`` (each copy: the dominant bone of its fragment; an empty cell keeps
-    its bone), ``origin (T′,)`` (the input cell each cell copies) and ``mesh_cells (V,)`` (the
-    copy each mesh vertex belongs to). Copy 0 of every cell keeps its number (cells
-    ``0 … T − 1``, the fragment with the largest skin weight); further copies follow.
+    ``cell_bones (T′,)`` (a cell that is not copied keeps its bone; each copy of one that is
+    takes the dominant bone of its fragment), ``origin (T′,)`` (the input cell each cell
+    copies) and ``mesh_cells (V,)`` (the copy each mesh vertex belongs to). Copy 0 of every
+    cell keeps its number (cells ``0 … T − 1``, the fragment with the largest skin weight);
+    further copies follow.
     """
     if mode not in SEPARATE_MODES:
         raise InputError(f"unknown separate mode {mode!r}; choose one of "
@@ -199,8 +200,9 @@ def separate_cells(
                         shape=(n_frag, J)).toarray()
     frag_bone = np.argmax(acc, axis=1)
     total = acc.sum(axis=1)
-    no_skin = total <= 0
-    frag_bone[no_skin] = cb[frag_cell[no_skin]]
+    alone = np.bincount(frag_cell, minlength=nT)[frag_cell] == 1     # a cell not copied
+    keep = alone | (total <= 0)
+    frag_bone[keep] = cb[frag_cell[keep]]                           # keeps its bone
     order = np.lexsort((-total, frag_cell))
     first = np.r_[True, frag_cell[order][1:] != frag_cell[order][:-1]]
     new_id = np.empty(n_frag, dtype=np.int64)
