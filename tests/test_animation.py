@@ -101,6 +101,14 @@ def test_keys_are_sorted_and_with_key_replaces():
         (lambda: PoseKey(np.nan, _pose([0, 0, 0], np.zeros((2, 3)))), "finite"),
         (lambda: PoseKey(0, np.zeros(3)), "Pose"),
         (lambda: PoseTrack.from_poses([0, 1], [_pose([0, 0, 0], np.zeros((2, 3)))]), "times"),
+        (lambda: PoseTrack.from_poses(5, 6), "sequence of times"),
+        (lambda: PoseTrack([1, 2]), "must be PoseKey"),
+        (lambda: PoseTrack(PoseKey(0, _pose([0, 0, 0], np.zeros((2, 3))))), "list of PoseKey"),
+        (lambda: PoseKey("1", _pose([0, 0, 0], np.zeros((2, 3)))), "finite number"),
+        (lambda: PoseTrack([PoseKey(0, _pose([0, 0, 0], np.zeros((2, 3))))]).pose(np.nan),
+         "finite"),
+        (lambda: PoseTrack([PoseKey(0, _pose([0, 0, 0], np.zeros((2, 3))))]).pose("x"),
+         "number of seconds"),
     ],
 )
 def test_bad_tracks(make, match):

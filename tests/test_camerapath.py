@@ -51,6 +51,13 @@ def test_slerp_closed_forms():
         slerp_directions(x, -x, 0.5)
 
 
+def test_slerp_normalises_non_unit_directions():
+    x, y = np.array([1.0, 0, 0]), np.array([0, 1.0, 0])
+    np.testing.assert_allclose(slerp_directions(3 * x, 0.5 * y, 0.5), _unit([1, 1, 0]),
+                               atol=1e-15)
+    np.testing.assert_allclose(sphere_log(2 * x, 5 * y), [0, np.pi / 2, 0], atol=1e-15)
+
+
 def test_sphere_log_exp_roundtrip():
     rng = np.random.default_rng(1)
     for _ in range(20):
@@ -226,6 +233,44 @@ def test_with_key_replaces_and_adds():
          "easing"),
         (lambda: orbit(radius=-1.0), InputError, "radius"),
         (lambda: crane(top_deg=10, bottom_deg=20), InputError, "bottom_deg"),
+        (lambda: crane(top_deg=np.nan), InputError, "top_deg must be finite"),
+        (lambda: KeyframedPath([1, 2]), InputError, "must be CameraKey"),
+        (lambda: KeyframedPath(CameraKey(0, [0, 0, 1], fov_deg=40)), InputError, "list of"),
+        (lambda: KeyframedPath([CameraKey(0, [0, 0, 1], fov_deg=40)], image_size=(0, 10)),
+         InputError, "image_size"),
+        (lambda: KeyframedPath([CameraKey(0, [0, 0, 1], fov_deg=40)], image_size="ab"),
+         InputError, "image_size"),
+        (lambda: KeyframedPath([CameraKey(0, [0, 0, 1], scale=40)], model="fisheye"),
+         InputError, "camera model"),
+        (lambda: KeyframedPath([CameraKey(0, [0, 0, 1], fov_deg=40)]).state(np.nan),
+         InputError, "t must be finite"),
+        (lambda: KeyframedPath([CameraKey(0, [0, 0, 1], fov_deg=40)]).state("0"),
+         InputError, "t must be a number"),
+        (lambda: CameraKey(np.nan, [0, 0, 1], fov_deg=40), InputError, "time must be finite"),
+        (lambda: CameraKey(0, [0, 0, 1], fov_deg=np.nan), InputError, "fov_deg"),
+        (lambda: CameraKey(0, [0, 0, 1], fov_deg=40, up=[0, 0, 0]), InputError, "zero vector"),
+        (lambda: CameraKey(0, [0, 0, 1], fov_deg=40, up=[0, 0, 2]), DegenerateInputError,
+         "parallel"),
+        (lambda: CameraKey(0, [0, np.nan, 1], fov_deg=40), InputError, "NaN"),
+        (lambda: orbit(radius=np.nan), InputError, "radius"),
+        (lambda: orbit(duration=-1.0), InputError, "after start"),
+        (lambda: orbit(duration=np.nan), InputError, "duration must be finite"),
+        (lambda: orbit(elevation_deg=np.nan), InputError, "elevation_deg must be finite"),
+        (lambda: orbit(turns="two"), InputError, "turns must be a number"),
+        (lambda: orbit(model="fisheye"), InputError, "camera model"),
+        (lambda: orbit(fov_deg=500), InputError, "fov_deg"),
+        (lambda: orbit(scale=100), InputError, "exactly one"),
+        (lambda: orbit(scale=100, fov_deg=None), InputError, "needs fov_deg"),
+        (lambda: orbit(fov_deg=None, scale=-1, model="orthographic"), InputError, "scale"),
+        (lambda: orbit(image_size=(10, -1)), InputError, "image_size"),
+        (lambda: orbit().state(np.inf), InputError, "t must be finite"),
+        (lambda: freeze_frame(arc_deg=np.nan), InputError, "arc_deg must be finite"),
+        (lambda: slerp_directions(np.zeros(3), np.ones(3), 0.5), InputError, "zero vector"),
+        (lambda: slerp_directions([np.nan, 0, 0], np.ones(3), 0.5), InputError, "NaN"),
+        (lambda: slerp_directions(np.ones(2), np.ones(2), 0.5), InputError, "shape"),
+        (lambda: slerp_directions(np.ones(3), [1, 0, 0], np.nan), InputError, "t must be"),
+        (lambda: sphere_log(np.zeros(3), np.ones(3)), InputError, "zero vector"),
+        (lambda: sphere_exp(np.ones(3), [np.inf, 0, 0]), InputError, "NaN"),
     ],
 )
 def test_bad_paths(make, err, match):

@@ -8,7 +8,7 @@ first pose before the first key and its last pose after the last one.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,9 +27,11 @@ class PoseKey:
     pose: Pose
 
     def __post_init__(self) -> None:
-        t = float(self.time)
-        if not np.isfinite(t):
-            raise InputError(f"a PoseKey time must be finite, got {self.time!r}")
+        try:
+            t = _seconds(self.time)
+        except InputError:
+            raise InputError(f"a PoseKey time must be a finite number, got {self.time!r}"
+                             ) from None
         if not isinstance(self.pose, Pose):
             raise InputError(f"a PoseKey needs a Pose, got {type(self.pose).__name__}")
         object.__setattr__(self, "time", t)
@@ -43,6 +45,12 @@ class PoseTrack:
     """
 
     def __init__(self, keys: Sequence[PoseKey]) -> None:
+        if isinstance(keys, str | bytes) or not isinstance(keys, Iterable):
+            raise InputError(f"a PoseTrack needs a list of PoseKey, got {type(keys).__name__}")
+        keys = list(keys)
+        for k in keys:
+            if not isinstance(k, PoseKey):
+                raise InputError(f"PoseTrack keys must be PoseKey, got {type(k).__name__}")
         keys = sorted(keys, key=lambda k: k.time)
         if not keys:
             raise InputError("a PoseTrack needs at least one PoseKey")
@@ -62,6 +70,10 @@ class PoseTrack:
 
     @classmethod
     def from_poses(cls, times: Sequence[float], poses: Sequence[Pose]) -> PoseTrack:
+        """A track keying ``poses`` at ``times`` (seconds), one time per pose."""
+        if not all(isinstance(v, Sequence | np.ndarray) and not isinstance(v, str)
+                   for v in (times, poses)):
+            raise InputError("from_poses needs a sequence of times and a sequence of poses")
         if len(times) != len(poses):
             raise InputError(f"{len(times)} times but {len(poses)} poses")
         return cls([PoseKey(t, p) for t, p in zip(times, poses, strict=True)])
@@ -81,6 +93,7 @@ class PoseTrack:
     def segment(self, t: float) -> tuple[int, float]:
         """The key interval holding t: (i, s) with t between keys i and i + 1 at fraction s
         (s clamped to [0, 1]; i = 0, s = 0 for a single key)."""
+        t = _seconds(t)
         if len(self.times) == 1:
             return 0, 0.0
         i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0,
@@ -89,8 +102,9 @@ class PoseTrack:
         return i, float(np.clip(s, 0.0, 1.0))
 
     def pose(self, t: float) -> Pose:
-        """The interpolated pose at time t (seconds)."""
-        i, s = self.segment(float(t))
+        """The interpolated pose at time t (seconds; held before the first key and after the
+        last)."""
+        i, s = self.segment(_seconds(t))
         if len(self.keys) == 1 or s == 0.0:
             return self.keys[i].pose.copy()
         if s == 1.0:
@@ -100,3 +114,15 @@ class PoseTrack:
     def with_key(self, key: PoseKey) -> PoseTrack:
         """A new track with ``key`` added (replacing a key at the same time)."""
         return PoseTrack([k for k in self.keys if k.time != key.time] + [key])
+
+
+def _seconds(t: object) -> float:
+    if isinstance(t, bool | np.bool_ | str | bytes):
+        raise InputError(f"a time must be a number of seconds, got {t!r}")
+    try:
+        x = float(t)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"a time must be a number of seconds, got {t!r}") from None
+    if not np.isfinite(x):
+        raise InputError(f"a time must be finite, got {t!r}")
+    return x

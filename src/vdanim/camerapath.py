@@ -19,13 +19,14 @@ plane toward +Y (up).
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from vdanim.camera import Camera
+from vdanim.camera.model import check_model
 from vdanim.errors import DegenerateInputError, InputError, as_points
 
 __all__ = [
@@ -51,14 +52,81 @@ def _unit(v: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v, axis=-1, keepdims=True)
 
 
+def _directions(name: str, v: object) -> np.ndarray:
+    """v (..., 3) as finite non-zero vectors scaled to unit length, or an InputError."""
+    try:
+        a = np.asarray(v, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a numeric array of shape (..., 3)") from None
+    if a.ndim == 0 or a.shape[-1] != 3:
+        raise InputError(f"{name} must have shape (..., 3), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name} contains NaN or inf; every entry must be finite")
+    big = np.abs(a).max(axis=-1, keepdims=True)
+    if np.any(big == 0):
+        raise InputError(f"{name} holds a zero vector; a direction needs a length")
+    n = np.linalg.norm(a / big, axis=-1, keepdims=True) * big
+    if np.all(np.abs(n - 1.0) < 1e-12):  # unit already: left bit for bit as given
+        return a
+    return (a / big) / (n / big)
+
+
+def _number(name: str, value: object) -> float:
+    """A finite float, or an InputError naming the argument."""
+    if isinstance(value, bool | np.bool_ | str | bytes):
+        raise InputError(f"{name} must be a number, got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number, got {value!r}") from None
+    if not np.isfinite(x):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return x
+
+
+def _image_size(size: object) -> tuple[int, int]:
+    try:
+        w, h = (float(v) for v in size)  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise InputError(f"image_size must be (width, height) pixels, got {size!r}") from None
+    if not (w == int(w) and h == int(h) and w > 0 and h > 0):
+        raise InputError(f"image_size must be positive whole pixels, got {size!r}")
+    return int(w), int(h)
+
+
+def _check_camera(model: object, fov_deg: object, scale: object) -> None:
+    """The camera model and exactly one of fov_deg (projective) / scale (affine models)."""
+    check_model(model)
+    if (fov_deg is None) == (scale is None):
+        raise InputError("give exactly one of fov_deg (projective) or scale (affine)")
+    if model == "projective":
+        if fov_deg is None:
+            raise InputError("a projective camera needs fov_deg (vertical field of view, "
+                             "degrees), not scale; use an affine model for scale")
+        f = _number("fov_deg", fov_deg)
+        if not 0 < f < 180:
+            raise InputError(f"fov_deg must be in (0, 180) degrees, got {fov_deg}")
+    else:
+        if scale is None:
+            raise InputError(f"camera model {model!r} needs scale (pixels per world unit), not "
+                             "fov_deg")
+        if not _number("scale", scale) > 0:
+            raise InputError(f"scale must be positive (pixels per world unit), got {scale}")
+
+
 def slerp_directions(a: np.ndarray, b: np.ndarray, t: float | np.ndarray) -> np.ndarray:
     """Spherical linear interpolation of unit vectors a, b (..., 3) at t (Shoemake 1985):
     ``sin((1−t)Ω)/sin Ω · a + sin(tΩ)/sin Ω · b`` with Ω the angle between them; constant
     angular speed along the shorter great-circle arc. Antipodal a, b have no unique arc and
     raise :class:`DegenerateInputError`."""
-    a = np.asarray(a, dtype=np.float64)
-    b = np.asarray(b, dtype=np.float64)
-    t = np.asarray(t, dtype=np.float64)[..., None]
+    a = _directions("a", a)
+    b = _directions("b", b)
+    try:
+        t = np.asarray(t, dtype=np.float64)[..., None]
+    except (TypeError, ValueError):
+        raise InputError(f"t must be a number or an array of numbers, got {t!r}") from None
+    if not np.all(np.isfinite(t)):
+        raise InputError("t must be finite")
     omega = np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))[..., None]
     if np.any(np.pi - omega < 1e-9):
         raise DegenerateInputError(
@@ -74,7 +142,9 @@ def slerp_directions(a: np.ndarray, b: np.ndarray, t: float | np.ndarray) -> np.
 
 def sphere_log(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Log map at unit u (3,) of unit v (3,): the tangent vector at u, length the angle, pointing
-    along the great circle toward v."""
+    along the great circle toward v (both normalised here)."""
+    u = _directions("u", as_points("u", u, (3,)))
+    v = _directions("v", as_points("v", v, (3,)))
     c = float(np.dot(u, v))
     perp = v - c * u
     s = float(np.linalg.norm(perp))
@@ -87,6 +157,8 @@ def sphere_log(u: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 def sphere_exp(u: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Exp map at unit u (3,) of a tangent vector w (3,) (w ⟂ u): the point |w| along w."""
+    u = _directions("u", as_points("u", u, (3,)))
+    w = as_points("w", w, (3,))
     n = float(np.linalg.norm(w))
     if n < 1e-15:
         return np.array(u, dtype=np.float64)
@@ -147,10 +219,12 @@ class CameraKey:
     up: np.ndarray = field(default_factory=lambda: _Y.copy())
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "time", float(self.time))
+        object.__setattr__(self, "time", _number("CameraKey.time", self.time))
         object.__setattr__(self, "eye", as_points("CameraKey.eye", self.eye, (3,)).copy())
         object.__setattr__(self, "target", as_points("CameraKey.target", self.target, (3,)).copy())
         object.__setattr__(self, "up", as_points("CameraKey.up", self.up, (3,)).copy())
+        if not np.any(self.up):
+            raise InputError(f"camera key at t={self.time}: up is the zero vector")
         if (self.fov_deg is None) == (self.scale is None):
             raise InputError(
                 "a CameraKey needs exactly one of fov_deg (projective) or scale (affine)"
@@ -159,8 +233,13 @@ class CameraKey:
             raise InputError(f"fov_deg must be in (0, 180) degrees, got {self.fov_deg}")
         if self.scale is not None and not self.scale > 0:
             raise InputError(f"scale must be positive (pixels per world unit), got {self.scale}")
-        if not np.linalg.norm(self.eye - self.target) > 1e-9:
+        view = self.eye - self.target
+        if not np.linalg.norm(view) > 1e-9:
             raise DegenerateInputError(f"camera key at t={self.time}: eye equals target")
+        u, f = _unit(self.up), _unit(view)
+        if np.linalg.norm(np.cross(u, f)) < 1e-9:
+            raise DegenerateInputError(f"camera key at t={self.time}: up is parallel to the "
+                                       "viewing direction; pick another up vector")
 
     @classmethod
     def from_camera(cls, time: float, camera: Camera, target: object = (0.0, 0.0, 0.0),
@@ -234,10 +313,16 @@ class KeyframedPath(CameraPath):
         image_size: Sequence[int] = (1024, 1024),
         model: str | None = None,
     ) -> None:
+        if isinstance(keys, str | bytes) or not isinstance(keys, Iterable):
+            raise InputError(f"keys must be a list of CameraKey, got {type(keys).__name__}")
+        keys = list(keys)
+        for k in keys:
+            if not isinstance(k, CameraKey):
+                raise InputError(f"camera path keys must be CameraKey, got {type(k).__name__}")
         keys = sorted(keys, key=lambda k: k.time)
         if not keys:
             raise InputError("a KeyframedPath needs at least one CameraKey")
-        if interpolation not in ("slerp", "smooth"):
+        if not isinstance(interpolation, str) or interpolation not in ("slerp", "smooth"):
             raise InputError(
                 f"unknown interpolation {interpolation!r}; use 'slerp' or 'smooth'"
             )
@@ -250,13 +335,14 @@ class KeyframedPath(CameraPath):
         self.affine = affine.pop()
         if model is None:
             model = "orthographic" if self.affine else "projective"
+        check_model(model)
         if (model == "projective") == self.affine:
             raise InputError(f"model {model!r} does not match keys with "
                              + ("scale" if self.affine else "fov_deg"))
         self.model = model
         self.keys = list(keys)
         self.interpolation = interpolation
-        self.image_size = (int(image_size[0]), int(image_size[1]))
+        self.image_size = _image_size(image_size)
         self.times = times
         self.start, self.end = float(times[0]), float(times[-1])
         off = np.array([k.eye - k.target for k in keys])
@@ -302,7 +388,7 @@ class KeyframedPath(CameraPath):
         return m
 
     def state(self, t: float) -> CameraState:
-        t = float(np.clip(t, self.start, self.end))
+        t = float(np.clip(_number("t", t), self.start, self.end))
         i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0,
                         max(len(self.times) - 2, 0)))
         if len(self.times) == 1:
@@ -368,14 +454,23 @@ class OrbitPath(CameraPath):
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "target", as_points("target", self.target, (3,)).copy())
-        if self.easing not in ("linear", "smooth"):
+        if not isinstance(self.easing, str) or self.easing not in ("linear", "smooth"):
             raise InputError(f"unknown easing {self.easing!r}; use 'linear' or 'smooth'")
-        if not self.radius > 0:
+        if not _number("radius", self.radius) > 0:
             raise InputError(f"radius must be positive, got {self.radius}")
+        for name in ("start", "end"):
+            object.__setattr__(self, name, _number(name, getattr(self, name)))
         if not self.end > self.start:
             raise InputError(f"end ({self.end}) must be after start ({self.start})")
-        if (self.fov_deg is None) == (self.scale is None):
-            raise InputError("give exactly one of fov_deg (projective) or scale (affine)")
+        for name in ("azimuth_deg", "elevation_deg"):
+            try:
+                a, b = getattr(self, name)
+            except (TypeError, ValueError):
+                raise InputError(f"{name} must be (start, end) degrees, got "
+                                 f"{getattr(self, name)!r}") from None
+            object.__setattr__(self, name, (_number(name, a), _number(name, b)))
+        _check_camera(self.model, self.fov_deg, self.scale)
+        object.__setattr__(self, "image_size", _image_size(self.image_size))
 
     def angles(self, t: float) -> tuple[float, float]:
         """(azimuth, elevation) in radians at time t."""
@@ -387,7 +482,7 @@ class OrbitPath(CameraPath):
         return float(a), float(e)
 
     def state(self, t: float) -> CameraState:
-        a, e = self.angles(t)
+        a, e = self.angles(_number("t", t))
         d = np.array([np.cos(e) * np.sin(a), np.sin(e), np.cos(e) * np.cos(a)])
         up = np.array([-np.sin(e) * np.sin(a), np.cos(e), -np.sin(e) * np.cos(a)])
         return CameraState(self.target + self.radius * d, self.target.copy(), up, self.fov_deg,
@@ -402,6 +497,9 @@ def orbit(target: object = (0.0, 0.0, 0.0), radius: float = 4.0, *, elevation_de
           duration: float = 4.0, **camera: Any) -> OrbitPath:
     """A constant-speed orbit at fixed elevation, ``turns`` times round (negative: clockwise
     seen from above). camera: fov_deg / scale / image_size / model."""
+    start_azimuth_deg, turns = _number("start_azimuth_deg", start_azimuth_deg), _number(
+        "turns", turns)
+    start, duration = _number("start", start), _number("duration", duration)
     return OrbitPath(np.asarray(target, float), radius,
                      (start_azimuth_deg, start_azimuth_deg + 360.0 * turns),
                      (elevation_deg, elevation_deg), start, start + duration, "linear", **camera)
@@ -413,6 +511,9 @@ def freeze_frame(target: object = (0.0, 0.0, 0.0), radius: float = 3.0, *,
                  **camera: Any) -> OrbitPath:
     """The *Matrix* freeze-frame shot: a circle about the frozen subject at its own height,
     ``arc_deg`` round, easing in and out (the camera accelerates from rest and stops)."""
+    start_azimuth_deg, arc_deg = _number("start_azimuth_deg", start_azimuth_deg), _number(
+        "arc_deg", arc_deg)
+    start, duration = _number("start", start), _number("duration", duration)
     return OrbitPath(np.asarray(target, float), radius,
                      (start_azimuth_deg, start_azimuth_deg + arc_deg),
                      (elevation_deg, elevation_deg), start, start + duration, "smooth", **camera)
@@ -423,6 +524,8 @@ def crane(target: object = (0.0, 0.0, 0.0), radius: float = 4.0, *, azimuth_deg:
           duration: float = 3.0, **camera: Any) -> OrbitPath:
     """A crane shot: from ``top_deg`` elevation down the meridian at ``azimuth_deg`` to
     ``bottom_deg``, easing in and out."""
+    top_deg, bottom_deg = _number("top_deg", top_deg), _number("bottom_deg", bottom_deg)
+    start, duration = _number("start", start), _number("duration", duration)
     if not -90 <= bottom_deg < top_deg <= 90:
         raise InputError(f"need -90 ≤ bottom_deg < top_deg ≤ 90, got {bottom_deg}, {top_deg}")
     return OrbitPath(np.asarray(target, float), radius, (azimuth_deg, azimuth_deg),
