@@ -30,20 +30,20 @@ built (hulls, lattice binding, key meshes); :meth:`Timeline.frame` only blends.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from vdanim.animation import PoseKey, PoseTrack
-from vdanim.blending import LatticeRig, blend_vertices
+from vdanim.blending import LatticeRig, _check_dtype, blend_vertices
 from vdanim.camera import Camera
 from vdanim.camerapath import CameraPath
 from vdanim.errors import DegenerateInputError, InputError
 from vdanim.pose import Pose, interpolate_poses
 from vdanim.vdd import Sketch, ViewDependentModel, model_from_pose, recover_sketch_camera
-from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere
+from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere, lattice_blend
 
 __all__ = ["IKSegment", "ViewDependentSegment", "Timeline", "Frame", "MODES"]
 
@@ -67,8 +67,9 @@ class ViewDependentSegment:
 
     keyframes: [(time, [ViewDependentModel, …]), …] — one view sphere per keyframe of the
     character's motion (absolute times); a single keyframe is a static view-dependent model.
-    sharpness: Rademacher's α for every sphere. base: the pose that directions no key covers
-    fall back to (default: the previous IK segment's last pose, else the rest pose).
+    sharpness: the sharpening α for every sphere, and sharpening its rule ("angular" or
+    "power", see :class:`~vdanim.viewsphere.ViewSphere`). base: the pose that directions no key
+    covers fall back to (default: the previous IK segment's last pose, else the rest pose).
     entry_sketch: a sketch of the previous IK segment's last pose: its recovered camera gives
     the transition key's viewpoint.
     """
@@ -80,6 +81,7 @@ class ViewDependentSegment:
     base: Pose | None = None
     entry_sketch: Sketch | None = None
     min_separation_deg: float = MIN_SEPARATION_DEG
+    sharpening: str = "angular"
 
 
 @dataclass(frozen=True)
@@ -133,16 +135,27 @@ class Timeline:
 
     character: the :class:`~vdanim.character.Character`. camera: a
     :class:`~vdanim.camerapath.CameraPath`. mode: "vertex" (paper Eq. 5) or "layered" (see
-    :mod:`vdanim.blending`). dtype: float64 or float32 meshes. fade: seconds over which a
+    :mod:`vdanim.blending`). dtype: float64 or float32 meshes. fade: seconds (> 0) over which a
     view-dependent → IK transition's leftover deformation fades (default: until the IK
     track's next key).
+
+    Two IK segments or two view-dependent segments in a row have no transition rule: the
+    mesh must already agree on both sides of their boundary (to 1e-9 of the character's
+    size), else :class:`DegenerateInputError` (merge them, or put the other kind between).
     """
 
     def __init__(self, character: Any, segments: Sequence[IKSegment | ViewDependentSegment],
                  camera: CameraPath, *, mode: str = "vertex", dtype: Any = np.float64,
                  fade: float | None = None) -> None:
-        if mode not in MODES:
+        from vdanim.character import Character
+
+        if not isinstance(mode, str) or mode not in MODES:
             raise InputError(f"unknown blend mode {mode!r}; use 'vertex' or 'layered'")
+        if not isinstance(character, Character):
+            raise InputError(f"character must be a Character, got {type(character).__name__}")
+        if isinstance(segments, str | bytes) or not isinstance(segments, Iterable):
+            raise InputError(f"segments must be a sequence of IKSegment / ViewDependentSegment, "
+                             f"got {type(segments).__name__}")
         segments = list(segments)
         if not segments:
             raise InputError("a Timeline needs at least one segment")
@@ -151,19 +164,37 @@ class Timeline:
         for i, s in enumerate(segments):
             if not isinstance(s, IKSegment | ViewDependentSegment):
                 raise InputError(f"segment {i} is a {type(s).__name__}, not a segment")
-            if not s.end > s.start:
+            start = _time(f"segment {i} start", s.start)
+            end = _time(f"segment {i} end", s.end)
+            if not end > start:
                 raise InputError(f"segment {i} ends ({s.end}) before it starts ({s.start})")
-            if i and abs(s.start - segments[i - 1].end) > 1e-9:
+            if i and abs(start - segments[i - 1].end) > 1e-9:
                 raise InputError(f"segment {i} starts at {s.start} but segment {i - 1} ends at "
-                                 f"{segments[i - 1].end}; segments must be consecutive")
+                                 f"{segments[i - 1].end}; segments must be consecutive, in "
+                                 "order, without gaps or overlaps")
+            if isinstance(s, IKSegment) and not isinstance(s.track, PoseTrack):
+                raise InputError(f"segment {i}: an IKSegment needs a PoseTrack, got "
+                                 f"{type(s.track).__name__}")
+            if isinstance(s, IKSegment):
+                s.track.keys[0].pose.check_matches(character.skeleton)
+        if fade is not None:
+            fade = _time("fade", fade)
+            if not fade > 0:
+                raise InputError(f"fade must be a positive number of seconds (or None), got "
+                                 f"{fade}")
         self.character = character
         self.camera = camera
         self.mode = mode
-        self.dtype = np.dtype(dtype)
-        self.rig = LatticeRig(character, dtype=self.dtype)
+        self.dtype = _check_dtype(dtype)
+        models = [m for i, s in enumerate(segments) if isinstance(s, ViewDependentSegment)
+                  for _, ms in _keyframes(i, s)[1] for m in ms]
+        self.rig = LatticeRig(character, blend=lattice_blend(models) or "linear",
+                              dtype=self.dtype)
         self.segments = segments
-        self.starts = np.array([s.start for s in segments])
+        self.starts = np.array([float(s.start) for s in segments])
         self.start, self.end = float(segments[0].start), float(segments[-1].end)
+        size = np.ptp(character.vertices, axis=0) if character.n_vertices else np.ones(3)
+        self._jump_tol = 1e-9 * max(1.0, float(np.linalg.norm(size)))
         self._parts: list[_IK | _VD] = []
         for i, s in enumerate(segments):
             prev = self._parts[i - 1] if i else None
@@ -171,17 +202,35 @@ class Timeline:
                 part: _IK | _VD = self._build_ik(s, prev, fade)
             else:
                 part = self._build_vd(i, s, prev)
+            if prev is not None and type(prev) is type(part):
+                self._check_no_jump(i, prev, part)
             self._parts.append(part)
 
     # -- building -----------------------------------------------------------------------------
+    def _check_no_jump(self, i: int, prev: _IK | _VD, part: _IK | _VD) -> None:
+        """Two segments of one kind in a row: the mesh must agree at their boundary."""
+        T = float(self.segments[i].start)
+        d = self.camera.viewpoint(T)
+        left, right = self._part_mesh(prev, T, d, None), self._part_mesh(part, T, d, None)
+        jump = float(np.abs(left - right).max()) if left.size else 0.0
+        if jump > self._jump_tol:
+            kind = "IK" if isinstance(part, _IK) else "view-dependent"
+            how = ("key the same pose at that time in both tracks, or merge them into one "
+                   "IKSegment" if isinstance(part, _IK) else
+                   "merge them into one ViewDependentSegment with keyframes (animated "
+                   "view-dependent models), or put an IK segment between them")
+            raise DegenerateInputError(
+                f"segments {i - 1} and {i} are both {kind} and the mesh jumps by {jump:.3g} m "
+                f"at their boundary t={T}: there is no transition between two {kind} "
+                f"segments; {how}")
+
     def _build_vd(self, i: int, seg: ViewDependentSegment, prev: _IK | _VD | None) -> _VD:
-        kfs = sorted(((float(t), list(ms)) for t, ms in seg.keyframes), key=lambda k: k[0])
-        if not kfs or any(not ms for _, ms in kfs):
-            raise InputError(f"view-dependent segment {i} needs keyframes with ≥ 1 model each")
-        times = np.array([t for t, _ in kfs])
-        if np.any(np.diff(times) <= 0):
-            raise InputError(f"view-dependent segment {i}: keyframe times must be distinct")
+        times, kfs = _keyframes(i, seg)
+        kfs = [(t, list(ms)) for t, ms in kfs]
         base = seg.base
+        if base is not None and not isinstance(base, Pose):
+            raise InputError(f"view-dependent segment {i}: base must be a Pose (or None), got "
+                             f"{type(base).__name__}")
         if isinstance(prev, _IK) and times[0] < seg.start - 1e-12:
             raise InputError(
                 f"view-dependent segment {i} follows an IK segment, so its first keyframe "
@@ -208,9 +257,9 @@ class Timeline:
         spheres = []
         for t, ms in kfs:
             try:
-                sph = ViewSphere(ms, seg.sharpness, character=self.character, base=base,
-                                 dtype=self.dtype, rig=self.rig,
-                                 min_separation_deg=seg.min_separation_deg)
+                sph = ViewSphere(ms, seg.sharpness, sharpening=seg.sharpening,
+                                 character=self.character, base=base, dtype=self.dtype,
+                                 rig=self.rig, min_separation_deg=seg.min_separation_deg)
             except DegenerateInputError as exc:
                 extra = (" (key 0 is the previous IK segment's last pose, added as the "
                          "transition key at the camera's viewpoint)") if isinstance(prev, _IK) \
@@ -240,6 +289,7 @@ class Timeline:
             else:
                 mesh = self._vd_mesh(prev, T, d, None)
                 part.fade_mesh = mesh - self.rig.mesh(pose)
+                self._fade_buf = np.empty_like(part.fade_mesh)
         return part
 
     # -- evaluating ----------------------------------------------------------------------------
@@ -290,31 +340,89 @@ class Timeline:
         return int(np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0,
                            len(self.segments) - 1))
 
+    def _part_mesh(self, part: _IK | _VD, t: float, d: np.ndarray, out: np.ndarray | None
+                   ) -> np.ndarray:
+        """The mesh of one segment's part at time t and view d."""
+        if isinstance(part, _VD):
+            return self._vd_mesh(part, t, d, out)
+        pose = part.track.pose(t)
+        c = part.fade(t)
+        keys = [(c * w, key) for w, key in part.fade_keys] if c > 0 else []
+        mesh = self.rig.mesh(pose, keys, out=out)
+        if part.fade_mesh is not None and c > 0:
+            blend_vertices([part.fade_mesh], [c], self._fade_buf)
+            mesh += self._fade_buf
+        return mesh
+
     def frame(self, t: float, out: np.ndarray | None = None) -> Frame:
-        """The camera and the posed, deformed mesh at time t (clamped to [start, end]).
-        out: optional preallocated (V, 3) array of the timeline's dtype."""
-        t = float(np.clip(t, self.start, self.end))
+        """The camera and the posed, deformed mesh at time t (seconds, in [start, end]; a time
+        outside is an error). out: optional preallocated (V, 3) array of the timeline's dtype."""
+        t = _time("t", t)
+        if not self.start - _T_SLACK <= t <= self.end + _T_SLACK:
+            raise InputError(f"t={t} is outside the timeline [{self.start}, {self.end}]")
+        t = min(max(t, self.start), self.end)
         k = self.segment_at(t)
         part = self._parts[k]
         state = self.camera.state(t)
         d = state.viewpoint
-        if isinstance(part, _VD):
-            mesh = self._vd_mesh(part, t, d, out)
-            kind = "view_dependent"
-        else:
-            pose = part.track.pose(t)
-            c = part.fade(t)
-            keys = [(c * w, key) for w, key in part.fade_keys] if c > 0 else []
-            mesh = self.rig.mesh(pose, keys, out=out)
-            if part.fade_mesh is not None and c > 0:
-                mesh += (c * part.fade_mesh).astype(self.dtype, copy=False)
-            kind = "ik"
+        mesh = self._part_mesh(part, t, d, out)
+        kind = "view_dependent" if isinstance(part, _VD) else "ik"
         return Frame(t, state.camera(), mesh, d, k, kind)
 
     def frames(self, fps: float = 24.0) -> Iterator[Frame]:
-        """Frames at ``fps`` from start to end (inclusive of the start)."""
-        if not fps > 0:
+        """Frames at ``fps`` (finite, > 0) from start to end (inclusive of the start)."""
+        rate = _time("fps", fps, "frames per second")
+        if not rate > 0:
             raise InputError(f"fps must be positive, got {fps}")
-        n = int(np.floor((self.end - self.start) * fps + 1e-9)) + 1
+        n = int(np.floor((self.end - self.start) * rate + 1e-9)) + 1
         for i in range(n):
-            yield self.frame(self.start + i / fps)
+            yield self.frame(min(self.start + i / rate, self.end))
+
+
+#: a frame time this close outside [start, end] (seconds) is taken as the end (rounding)
+_T_SLACK = 1e-9
+
+
+def _time(name: str, value: object, unit: str = "seconds") -> float:
+    """A finite number (a time, by default), or an InputError naming the argument."""
+    if isinstance(value, bool | np.bool_ | str | bytes):
+        raise InputError(f"{name} must be a number of {unit}, got {value!r}")
+    try:
+        t = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a number of {unit}, got {value!r}") from None
+    if not np.isfinite(t):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return t
+
+
+def _keyframes(i: int, seg: ViewDependentSegment
+               ) -> tuple[np.ndarray, list[tuple[float, list[Any]]]]:
+    """The segment's keyframes checked and sorted by time: (times (n,), [(t, models), …])."""
+    raw = seg.keyframes
+    if isinstance(raw, str | bytes) or not isinstance(raw, Iterable):
+        raise InputError(f"view-dependent segment {i}: keyframes must be a list of (time, "
+                         f"models), got {type(raw).__name__}")
+    kfs = []
+    for j, kf in enumerate(raw):
+        try:
+            t, ms = kf
+        except (TypeError, ValueError):
+            raise InputError(f"view-dependent segment {i}: keyframe {j} must be (time, "
+                             f"[ViewDependentModel, …]), got {type(kf).__name__}") from None
+        if isinstance(ms, str | bytes) or not isinstance(ms, Iterable):
+            raise InputError(f"view-dependent segment {i}: keyframe {j}'s models must be a list "
+                             f"of ViewDependentModel, got {type(ms).__name__}")
+        ms = list(ms)
+        for m in ms:
+            if not isinstance(m, ViewDependentModel):
+                raise InputError(f"view-dependent segment {i}: keyframe {j} holds a "
+                                 f"{type(m).__name__}, not a ViewDependentModel")
+        kfs.append((_time(f"view-dependent segment {i}, keyframe {j} time", t), ms))
+    kfs.sort(key=lambda k: k[0])
+    if not kfs or any(not ms for _, ms in kfs):
+        raise InputError(f"view-dependent segment {i} needs keyframes with ≥ 1 model each")
+    times = np.array([t for t, _ in kfs])
+    if np.any(np.diff(times) <= 0):
+        raise InputError(f"view-dependent segment {i}: keyframe times must be distinct")
+    return times, kfs
