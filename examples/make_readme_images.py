@@ -29,7 +29,7 @@ def main() -> int:
         strip = Image.open(Path(tmp) / "strip.png").convert("RGB")
         n = strip.width // strip.height
         frames = [strip.crop((i * strip.height, 0, (i + 1) * strip.height, strip.height))
-                  for i in range(n - 1)]   # the last frame repeats the first: the orbit closed
+                  for i in range(n)]
         # crop the empty paper around the character, the same box for every frame
         arr = np.stack([np.asarray(f) for f in frames])
         ink = (arr.min(axis=3) < 200).any(axis=0)

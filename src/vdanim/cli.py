@@ -351,14 +351,21 @@ def render_animation(proj: Any, built: Any, out_dir: Path, *, preset: str | None
             proj.timeline = saved
     else:
         tl = proj.timeline_object(built, path)
-    n = frames if frames is not None else int(round((tl.end - tl.start) * fps)) + 1
+    # a closed path (an orbit) loops: its last frame would repeat the first, so leave it out
+    a, b = path.state(tl.start), path.state(tl.end)
+    closed = bool(np.allclose(a.eye, b.eye, atol=1e-9) and np.allclose(a.target, b.target)
+                  and np.allclose(tl.frame(tl.start).vertices, tl.frame(tl.end).vertices))
+    span = (tl.end - tl.start) * fps
+    n = frames if frames is not None else int(round(span)) + (0 if closed else 1)
     if n < 1:
         raise VdanimError(f"--frames must be ≥ 1, got {n}")
-    times = np.linspace(tl.start, tl.end, n) if n > 1 else np.array([tl.start])
+    times = np.linspace(tl.start, tl.end, n, endpoint=not closed) if n > 1 else \
+        np.array([tl.start])
     ch = proj.character()
     out_dir.mkdir(parents=True, exist_ok=True)
     written: dict[str, Any] = {"frames": n, "fps": fps, "size": [w, h], "style": style,
-                               "seconds_of_animation": float(tl.end - tl.start)}
+                               "seconds_of_animation": float(tl.end - tl.start),
+                               "loop": closed}
     gif_frames: list[np.ndarray] = []
     gw = _even(min(gif_width, w))
     gh = _even(round(h * gw / w))
@@ -612,7 +619,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: FOLDER/render)")
     p.add_argument("--preset", choices=("orbit", "freeze_frame", "crane"),
                    help="use a preset camera path instead of the project's")
-    p.add_argument("--size", type=_size_arg, help="frame size WIDTHxHEIGHT (or N)")
+    p.add_argument("--size", type=_size_arg,
+                   help="frame size WIDTHxHEIGHT (or N); odd sizes are rounded down to even "
+                   "(H.264 needs even sizes)")
     p.add_argument("--fps", type=float, help="frames per second (default: the project's)")
     p.add_argument("--duration", type=float, help="seconds (preset or orbit paths)")
     p.add_argument("--frames", type=int, help="number of frames (default: duration × fps)")

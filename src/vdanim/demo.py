@@ -113,7 +113,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
 
     # the orbit: the character changes with the view
     weights_log: list[dict[str, Any]] = []
-    strip_at = set(np.linspace(0, frames - 1, STRIP_FRAMES).round().astype(int).tolist())
+    strip_at = set((np.arange(STRIP_FRAMES) * frames // STRIP_FRAMES).tolist())  # even in time
     strip: list[np.ndarray] = []
     names = list(built.models)
 
