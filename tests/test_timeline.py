@@ -96,19 +96,23 @@ def test_no_jump_at_segment_boundaries(timeline):
         assert across < 3 * beside + 1e-9
 
 
+@pytest.mark.parametrize("ik_times, fade", [((1.5, 2.0), None), ((1.0, 3.5), None),
+                                            ((1.5, 2.0), 5.0)])
 @pytest.mark.parametrize("mode", ["vertex", "layered"])
-def test_no_jump_view_dependent_first_then_ik_then_view_dependent(ch, mode):
+def test_no_jump_view_dependent_first_then_ik_then_view_dependent(ch, mode, ik_times, fade):
     """VD [0, 1] → IK [1, 2] → VD [2, 3]: both transitions, the other way round, with
-    sharpened spheres and a keyframed camera."""
+    sharpened spheres and a keyframed camera; also when the IK track's next key (or the
+    fade) reaches past the IK segment, so the leftover of the first transition must be gone
+    before the second."""
     root = _root(ch)
     vd1 = ViewDependentSegment(0.0, 1.0, [(0.0, _vd_models(ch))], sharpness=3.0)
-    ik = IKSegment(1.0, 2.0, PoseTrack.from_poses([1.5, 2.0], [_pose(ch, elbow=0.6),
-                                                               _pose(ch, shoulder=0.4)]))
+    ik = IKSegment(1.0, 2.0, PoseTrack.from_poses(list(ik_times), [_pose(ch, elbow=0.6),
+                                                                  _pose(ch, shoulder=0.4)]))
     vd2 = ViewDependentSegment(2.0, 3.0, [(2.0, _vd_models(ch, 0.2)), (3.0, _vd_models(ch))])
     cam = KeyframedPath([CameraKey(0.0, root + [3.0, 1.0, 2.0], root, fov_deg=40),
                          CameraKey(1.5, root + [0.5, 1.5, 3.5], root, fov_deg=35),
                          CameraKey(3.0, root + [-3.0, 0.5, 2.0], root, fov_deg=45)])
-    tl = Timeline(ch, [vd1, ik, vd2], cam, mode=mode)
+    tl = Timeline(ch, [vd1, ik, vd2], cam, mode=mode, fade=fade)
     for T in (1.0, 2.0):
         at = _mesh(tl, T)
         P = _P(tl.frame(T))

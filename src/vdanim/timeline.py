@@ -21,7 +21,7 @@ Transitions (paper §5):
 - **view-dependent → IK**: the view-dependent result at the boundary becomes the first IK key:
   its blended pose is keyed at the boundary, and what the pose does not explain (the blended
   offsets in "layered" mode, the mesh difference in "vertex" mode) fades out linearly until
-  the track's next key (or over ``fade`` seconds).
+  the track's next key (or over ``fade`` seconds), and at the latest by the segment's end.
 
 The view direction of a frame is the camera path's viewpoint (unit vector from its target to
 its eye); aim the path at the character's root. Everything is precomputed when the timeline is
@@ -137,7 +137,7 @@ class Timeline:
     :class:`~vdanim.camerapath.CameraPath`. mode: "vertex" (paper Eq. 5) or "layered" (see
     :mod:`vdanim.blending`). dtype: float64 or float32 meshes. fade: seconds (> 0) over which a
     view-dependent → IK transition's leftover deformation fades (default: until the IK
-    track's next key).
+    track's next key); it is gone by the IK segment's end whatever the value.
 
     Two IK segments or two view-dependent segments in a row have no transition rule: the
     mesh must already agree on both sides of their boundary (to 1e-9 of the character's
@@ -282,8 +282,10 @@ class Timeline:
             track = seg.track.with_key(PoseKey(T, pose))
             part.track = track
             later = track.times[track.times > T + 1e-12]
-            part.fade_end = T + fade if fade is not None else (
-                float(later[0]) if later.size else seg.end)
+            end = T + fade if fade is not None else (float(later[0]) if later.size else seg.end)
+            # gone by the segment's end, so a following view-dependent segment's transition
+            # key (the plain IK pose) meets it without a jump
+            part.fade_end = min(end, float(seg.end))
             if self.mode == "layered":
                 part.fade_keys = keys
             else:
