@@ -18,6 +18,7 @@ from project_helpers import (
     write_marks,
     write_png,
 )
+from vdanim import project as P
 from vdanim.pose import Pose
 from vdanim.project import (
     SCHEMA_VERSION,
@@ -371,3 +372,11 @@ def test_a_duration_does_not_silently_retime_a_keyframed_path(built, tmp_path):
     with pytest.raises(ProjectError, match="keyframed"):
         p.camera_path_object(duration=5.0)
     assert p.camera_path_object("orbit", duration=5.0).end == 5.0
+
+
+def test_a_gltf_brings_its_buffer_and_image_files(tmp_path):
+    (tmp_path / "hero.gltf").write_text(json.dumps({
+        "buffers": [{"uri": "hero.bin"}, {"uri": "data:application/octet-stream;base64,AA=="}],
+        "images": [{"uri": "tex/skin%20tone.png"}, {"uri": "https://example.com/x.png"},
+                   {"uri": "../outside.png"}]}))
+    assert P._gltf_uris(tmp_path / "hero.gltf") == ["hero.bin", "tex/skin tone.png"]

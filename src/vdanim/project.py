@@ -35,7 +35,8 @@ is optional and has the default shown)::
         "camera": null,                        # a hand-corrected camera (Camera.to_dict)
         "pose": null                           # a hand-corrected pose (Pose.to_dict)
       }],
-      "view_sphere": {"sharpness": 1.0, "mode": "vertex"},
+      "view_sphere": {"sharpness": 1.0, "sharpening": "angular", "mode": "vertex"},
+                                               # vdanim.viewsphere.ViewSphere's options
       "camera_path": {"preset": "orbit", "radius": 4.0, "elevation_deg": 15.0,
                       "duration": 4.0, "fov_deg": 40.0},   # or {"keys": [...]} (see below)
       "timeline": null,                        # null: one view-dependent segment, all sketches
@@ -107,6 +108,7 @@ LATTICE_OPTIONS = ("resolution", "cell_size", "dilation", "fill", "cell_bones", 
 PRESETS = ("orbit", "freeze_frame", "crane")
 STYLES = ("toon", "plain")
 BLEND_MODES = ("vertex", "layered")
+SHARPENINGS = ("angular", "power")
 DEFAULT_RENDER = {"size": [640, 640], "fps": 24.0, "style": "toon"}
 DEFAULT_PATH = {"preset": "orbit", "radius": 4.0, "elevation_deg": 15.0, "duration": 4.0,
                 "fov_deg": 40.0}
@@ -561,11 +563,12 @@ def _check_render(data: Any, file: str) -> dict[str, Any]:
 
 
 def _check_view_sphere(data: Any, file: str) -> dict[str, Any]:
-    f = _Fields(data, "view_sphere", file, ("sharpness", "mode"))
+    f = _Fields(data, "view_sphere", file, ("sharpness", "sharpening", "mode"))
     f.num("sharpness", positive=True)
+    f.str_("sharpening", None, choices=SHARPENINGS)
     f.str_("mode", None, choices=BLEND_MODES)
-    return {"sharpness": 1.0, "mode": "vertex", **{k: v for k, v in data.items()
-                                                   if v is not None}}
+    return {"sharpness": 1.0, "sharpening": "angular", "mode": "vertex",
+            **{k: v for k, v in data.items() if v is not None}}
 
 
 # ------------------------------------------------------------------------------------------
@@ -1156,6 +1159,7 @@ class Project:
             reports += r
         try:
             sphere = ViewSphere(list(models.values()), self.view_sphere["sharpness"],
+                                sharpening=self.view_sphere["sharpening"],
                                 character=self.character())
         except VdanimError as exc:
             raise type(exc)(f"view sphere: {exc}") from None
@@ -1211,12 +1215,13 @@ class Project:
 
         ch = self.character()
         sharp = self.view_sphere["sharpness"]
+        rule = self.view_sphere["sharpening"]
         mode = self.view_sphere["mode"]
         by_name = built.models
         if self.timeline is None:
             segs: list[Any] = [ViewDependentSegment(path.start, path.end,
                                                     [(path.start, list(by_name.values()))],
-                                                    sharp)]
+                                                    sharp, sharpening=rule)]
             return Timeline(ch, segs, path, mode=mode)
         segs = []
         for seg in self.timeline["segments"]:
@@ -1226,7 +1231,7 @@ class Project:
                 segs.append(ViewDependentSegment(
                     seg["start"], seg["end"],
                     [(kf["time"], [self._model_named(by_name, n) for n in kf["sketches"]])
-                     for kf in kfs], seg.get("sharpness", sharp)))
+                     for kf in kfs], seg.get("sharpness", sharp), sharpening=rule))
             else:
                 keys = []
                 for k in seg["keys"]:
