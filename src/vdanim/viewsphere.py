@@ -133,15 +133,16 @@ def sharpen_angular(w: np.ndarray, theta: np.ndarray, alpha: float) -> np.ndarra
         return out
     logt = np.log(np.maximum(theta, np.finfo(np.float64).tiny))
     gap = logt - np.take_along_axis(logt, near, axis=-1)  # ≥ 0 on positive-weight corners
+    gap[~pos] = 0.0  # (zero-weight corners get log 0 = −inf below, whatever their angle)
     with np.errstate(divide="ignore"):
-        z = np.where(pos, np.log(np.where(pos, w, 1.0)) - (alpha - 1.0) * gap, -np.inf)
+        z = np.log(w) - (alpha - 1.0) * gap
     z -= z.max(axis=-1, keepdims=True)
     r = np.exp(z)
     return r / r.sum(axis=-1, keepdims=True)
 
 
 def _check_sharpness(alpha: object) -> float:
-    if isinstance(alpha, bool | np.bool_):
+    if isinstance(alpha, bool | np.bool_ | str | bytes):
         raise InputError(f"sharpness must be a positive number, got {alpha!r}")
     try:
         a = float(alpha)  # type: ignore[arg-type]
@@ -186,6 +187,14 @@ def _unit_rows(name: str, v: object) -> np.ndarray:
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angles (radians) between unit vectors along the last axis, accurate near 0 and π."""
     return np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+
+
+def _unit_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angles (radians) between unit vectors along the last axis: 2·atan2(|a − b|, |a + b|),
+    accurate near 0 and π (no cross product needed)."""
+    u, v = a - b, a + b
+    return 2.0 * np.arctan2(np.sqrt(np.einsum("...i,...i->...", u, u)),
+                            np.sqrt(np.einsum("...i,...i->...", v, v)))
 
 
 @dataclass(frozen=True)
@@ -457,7 +466,7 @@ class ViewSphere:
         bary /= total
         corners = tri.simplices[f]
         if self.sharpness != 1.0:
-            bary = self._sharpen(bary, _angle(d[:, None, :], tri.points[corners]))
+            bary = self._sharpen(bary, _unit_angle(d[:, None, :], tri.points[corners]))
         bary = _snap(bary)
         virtual = corners >= tri.n_keys
         idx = np.where(virtual, -1, corners)
