@@ -56,12 +56,23 @@ def test_exact_at_every_key_viewpoint(ch, models, mode):
         np.testing.assert_allclose(out, m.mesh(ch), atol=1e-12)  # = deformed_vertices
 
 
-def test_vertex_mode_is_equation_5(ch, models):
-    sphere = ViewSphere(models, character=ch)
-    d = np.array([0.3, 0.4, 0.8])
-    idx, w = sphere.weights(d)
-    ref = sum(wi * models[i].mesh(ch) for i, wi in zip(idx, w, strict=True))
-    np.testing.assert_allclose(sphere.deform(d, "vertex"), ref, atol=1e-12)
+@pytest.mark.parametrize("sharpness", [1.0, 3.0])
+def test_vertex_mode_is_equation_5(ch, models, rig, sharpness):
+    """v = Σ wᵢ vⁱ with the sphere's weights, over directions all round the sphere; at α = 1
+    the weights are the barycentric coordinates of the view in its hull triangle."""
+    sphere = ViewSphere(models, sharpness, character=ch, rig=rig)
+    keys = [m.mesh(ch) for m in models]
+    rng = np.random.default_rng(5)
+    for d in rng.normal(size=(12, 3)):
+        idx, w = sphere.weights(d)
+        assert 1 <= len(idx) <= 3 and abs(w.sum() - 1) < 1e-12
+        ref = sum(wi * keys[i] for i, wi in zip(idx, w, strict=True))
+        np.testing.assert_allclose(sphere.deform(d, "vertex"), ref, atol=1e-12)
+        if sharpness == 1.0:  # the six axis keys: the weights are |d| / Σ|d| on the octant
+            a = np.abs(d) / np.abs(d).sum()
+            for i, wi in zip(idx, w, strict=True):
+                axis = int(np.argmax(np.abs(DIRS[i])))
+                assert abs(wi - a[axis]) < 1e-12 and np.sign(d[axis]) == DIRS[i][axis]
 
 
 def _orbit_jumps(sphere, mode, ns, n_vertices, tilt=0.35):
