@@ -71,10 +71,13 @@ def test_help_everywhere():
         assert code == 0 and out.startswith(f"usage: vdanim {sub}"), sub
 
 
-def test_usage_errors_exit_2():
+def test_usage_errors_exit_2_in_one_line():
     assert run()[0] == EXIT_BAD_INPUT
-    assert run("frobnicate")[0] == EXIT_BAD_INPUT
-    assert run("camera")[0] == EXIT_BAD_INPUT        # missing folder
+    for argv in (["frobnicate"], ["camera"], ["render", "p", "--frames", "many"]):
+        code, out, err = run(*argv)
+        assert code == EXIT_BAD_INPUT and out == "", argv
+        assert len(err.strip().splitlines()) == 1 and "--help" in err, argv
+    assert "SKETCH" not in run("camera")[2]   # the sketch names are optional
 
 
 def test_new_add_sketch_and_mark_report_what_they_did(tmp_path):

@@ -535,13 +535,20 @@ def _cmd_demo(args: argparse.Namespace, out: _Out) -> int:
 # ------------------------------------------------------------------------------------------
 # parser and main
 # ------------------------------------------------------------------------------------------
+class _Parser(argparse.ArgumentParser):
+    """Usage errors in one line, like every other error, pointing at ``--help``."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--json", action="store_true", default=argparse.SUPPRESS,
                         help="print the result as one JSON object on stdout")
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help="show the full traceback on error")
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="vdanim", description="Sketch-driven, view-dependent 3D character animation "
         "(Chaudhuri, Kalra & Banerjee 2004). Each subcommand runs one stage of the paper on "
         "a project folder; `vdanim COMMAND --help` for its options.",
@@ -563,7 +570,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     def stage_opts(p: argparse.ArgumentParser) -> None:
         p.add_argument("folder", help="the project folder")
-        p.add_argument("sketches", nargs="*", metavar="SKETCH",
+        p.add_argument("sketches", nargs="*", metavar="SKETCH", default=[],
                        help="sketch names (default: every sketch)")
         p.add_argument("--recompute", action="store_true",
                        help="run the stage again even if its result is cached")
