@@ -34,7 +34,7 @@ demo: $(STAMP)
 	$(VENV)/bin/vdanim demo
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests bench
+	$(VENV)/bin/ruff check src tests bench examples
 
 test: lint
 	$(PY) -m pytest -q
