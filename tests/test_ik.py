@@ -301,3 +301,53 @@ def test_chain_validation_names_the_joints(sk):
         ChainSet.build(sk, [ARM]).solve(Pose.rest(sk), np.zeros((2, 3)))
     with pytest.raises(InputError, match="NaN"):
         solve_chain(sk, None, ARM, [np.nan, 0, 0])
+
+
+# -- bad input -----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("kw, match", [
+    ({"tol": -1.0}, "tol must be positive"),
+    ({"tol": np.nan}, "tol must be finite"),
+    ({"max_iter": 0}, "max_iter must be ≥ 1"),
+    ({"max_iter": "many"}, "max_iter must be an integer"),
+    ({"damping": -0.1}, "damping must be ≥ 0"),
+    ({"max_step": 0.0}, "max_step must be positive"),
+    ({"clamp": np.nan}, "clamp must be finite"),
+    ({"tolerance": 1e-3}, r"unknown IK option\(s\) \['tolerance'\]"),
+    ({"direction": [1.0, 2.0]}, r"direction must have shape \(3,\)"),
+    ({"limits": [1, 2]}, "limits must be a JointLimits"),
+])
+def test_bad_solver_options(sk, kw, match):
+    with pytest.raises(InputError, match=match):
+        solve_chain(sk, None, ARM, [0.5, 1.4, 0.0], **kw)
+
+
+def test_bad_chains_and_poses(sk):
+    goal = np.zeros((1, 3))
+    with pytest.raises(InputError, match="given by its name .* or its number"):
+        solve_chain(sk, None, [["Spine3", "Neck"], ["Neck", "Head"]], [0, 1, 0])  # nested
+    with pytest.raises(InputError, match="chains must be a list of chains"):
+        solve_chains(sk, None, None, goal)
+    with pytest.raises(InputError, match="'L_Collar' is not the parent of 'R_Collar'"):
+        solve_chains(sk, None, [["Spine3", "L_Collar", "R_Collar"]], goal)  # a branch
+    with pytest.raises(InputError, match="pose must be a vdanim.pose.Pose"):
+        solve_chain(sk, np.zeros((sk.n_joints, 3)), ARM, [0, 1, 0])
+    with pytest.raises(InputError, match="given by its name"):
+        sk.index(True)
+
+
+def test_bad_joint_limits(sk):
+    with pytest.raises(InputError, match="max_angle must be ≥ 0"):
+        JointLimits.from_dict(sk, {"L_Elbow": {"max_angle": -1}})
+    with pytest.raises(InputError, match="max_angle must be a number"):
+        JointLimits.from_dict(sk, {"L_Elbow": {"max_angle": "wide"}})
+    with pytest.raises(InputError, match="must be a dict with max_angle"):
+        JointLimits.from_dict(sk, {"L_Elbow": 3})
+    with pytest.raises(InputError, match="joint limits must be a dict"):
+        JointLimits.from_dict(sk, [("L_Elbow", {})])
+    with pytest.raises(InputError, match=r"JointLimits.lower must have shape \(3, 3\)"):
+        JointLimits(np.zeros(3), np.zeros((2, 3)), np.zeros((3, 3)))
+    # a dict is accepted wherever limits are, and means JointLimits.from_dict
+    lim = {"L_Elbow": {"max_angle": 0.1}}
+    r = solve_chain(sk, None, ARM, [0.3, 1.7, 0.3], limits=lim)
+    assert np.linalg.norm(r.pose.rotations[sk.index("L_Elbow")]) <= 0.1 + 1e-12

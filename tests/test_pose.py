@@ -75,3 +75,26 @@ def test_pose_errors():
         Pose.from_quaternions(np.zeros(3), np.zeros((3, 3)))
     with pytest.raises(InputError, match="NaN"):
         Pose(np.zeros(3), np.full((2, 3), np.nan))
+
+
+def test_pose_rejects_bad_input():
+    sk = humanoid()
+    with pytest.raises(InputError, match="not rotations"):
+        Pose.from_matrices(np.zeros(3), np.ones((sk.n_joints, 3, 3)))
+    with pytest.raises(InputError, match=r"quaternions of joints \[0, 1\] have zero length"):
+        Pose.from_quaternions(np.zeros(3), np.zeros((2, 4)))
+    with pytest.raises(InputError, match="pose is missing the field 'rotations'"):
+        Pose.from_dict({"root": [0, 0, 0]})
+    with pytest.raises(InputError, match=r"pose.rotations must have shape \(N, 3\)"):
+        Pose.from_dict({"root": [0, 0, 0], "rotations": [1, 2]})
+    with pytest.raises(InputError, match="a pose must be a JSON object"):
+        Pose.from_dict([1, 2])  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="t must be a number"):
+        Pose.rest(sk).interpolate(Pose.rest(sk), "half")  # type: ignore[arg-type]
+    with pytest.raises(InputError, match="pose must be a vdanim.pose.Pose"):
+        sk.joint_positions(np.zeros((sk.n_joints, 3)))  # type: ignore[arg-type]
+    p = Pose.rest(sk)
+    p.rotations[3] = [0.1, 0.2, 0.3]
+    back = Pose.from_dict(p.to_dict())
+    np.testing.assert_array_equal(back.rotations, p.rotations)
+    np.testing.assert_array_equal(back.root, p.root)

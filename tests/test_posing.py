@@ -438,3 +438,50 @@ def test_posing_errors(mannequin):
         pose_to_sketch(mannequin, cam, {"Pelvis": (np.nan, 1.0)})
     with pytest.raises(InputError, match="character .*or a Skeleton"):
         pose_to_sketch(object(), cam, marks)
+
+
+@pytest.mark.parametrize("kw, match", [
+    ({"pixel_tol": -1.0}, "pixel_tol must be positive"),
+    ({"pixel_tol": np.nan}, "pixel_tol must be finite"),
+    ({"max_rounds": 0}, "max_rounds must be ≥ 1"),
+    ({"max_passes": 0}, "max_passes must be ≥ 1"),
+    ({"max_segments": "3"}, "max_segments must be an integer"),
+    ({"simultaneous": "yes"}, "simultaneous must be True or False"),
+    ({"ik_options": {"tolerance": 1e-3}}, r"unknown IK option\(s\) \['tolerance'\]"),
+    ({"ik_options": {"limits": None}}, r"unknown IK option\(s\) \['limits'\]"),
+    ({"limits": [1, 2]}, "limits must be a JointLimits"),
+    ({"chains": []}, r"chains=\[\] poses nothing"),
+    ({"chains": "L_Wrist"}, "chains must be a list of chains"),
+    ({"pose": np.zeros((54, 3))}, "pose must be a vdanim.pose.Pose"),
+])
+def test_posing_rejects_bad_options(mannequin, kw, match):
+    cam = _cameras()["affine"]
+    sk = mannequin.skeleton
+    marks = {n: cam.project(sk.rest_positions[sk.index(n)]) + 3.0
+             for n in ["Pelvis", "L_Elbow", "L_Wrist"]}
+    with pytest.raises(InputError, match=match):
+        pose_to_sketch(mannequin, cam, marks, **kw)
+
+
+def test_tweak_and_rigid_marks_reject_bad_input(mannequin):
+    sk = mannequin.skeleton
+    cam = _cameras()["affine"]
+    pose = Pose.rest(sk)
+    with pytest.raises(InputError, match="target must be a 3D point"):
+        tweak_joint(mannequin, pose, "L_Wrist", "up")
+    with pytest.raises(InputError, match="pose must be a vdanim.pose.Pose"):
+        tweak_joint(mannequin, None, "L_Wrist", [0.0, 1.0, 0.0])
+    with pytest.raises(InputError, match=r"unknown IK option\(s\) \['tolerance'\]"):
+        tweak_joint(mannequin, pose, "L_Wrist", [0.6, 1.4, 0.0], tolerance=1e-3)
+    marks = {n: cam.project(sk.rest_positions[sk.index(n)]) for n in MARKS}
+    with pytest.raises(InputError, match="points must be a dict"):
+        recover_camera_from_rigid_marks(mannequin, marks, "affine", "all", points=[1, 2])
+    with pytest.raises(InputError, match=r"unknown camera option\(s\) \['robustly'\]"):
+        recover_camera_from_rigid_marks(mannequin, marks, "affine", "all", robustly=True)
+    with pytest.raises(InputError, match=r"rigid names \['Neck'\] more than once"):
+        recover_camera_from_rigid_marks(mannequin, marks, "affine",
+                                        ["Pelvis", "Neck", "Neck", "L_Hip", "R_Hip"])
+    with pytest.raises(InputError, match="unknown camera model 'affin'"):
+        recover_camera_from_rigid_marks(mannequin, marks, "affin", "all")
+    with pytest.raises(InputError, match="marked must be a list of joint names"):
+        decompose_chains(mannequin, "Pelvis")

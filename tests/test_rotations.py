@@ -289,3 +289,17 @@ def test_blend_rejects_bad_input():
         quat_blend(q, [0.2, 0.3, 0.5])
     with pytest.raises(InputError, match="zero length"):
         quat_slerp(np.zeros(4), q[0], 0.5)
+
+
+@pytest.mark.parametrize("fn, arg, match", [
+    (expmap_to_matrix, np.zeros(4), r"v must have shape \(\.\.\., 3\)"),
+    (expmap_to_quat, np.zeros((2, 4)), r"v must have shape \(\.\.\., 3\)"),
+    (expmap_to_matrix, [np.nan, 0.0, 0.0], "NaN or inf"),
+    (quat_to_matrix, np.zeros(4), "zero length"),
+    (quat_to_expmap, np.zeros((3, 4)), "zero length"),
+    (matrix_to_quat, np.zeros((3, 4)), r"R must have shape \(\.\.\., 3, 3\)"),
+    (reparametrize, "abc", "numeric array"),
+])
+def test_conversions_reject_bad_input(fn, arg, match):
+    with pytest.raises(InputError, match=match):
+        fn(arg)

@@ -270,3 +270,16 @@ def test_skeleton_core_validation_names_the_joint():
     bad[1, 0, 3] = np.nan
     with pytest.raises(AssetError, match=r"joint 'b' contains NaN"):
         Skeleton(["a", "b", "c"], [-1, 0, 1], bad)
+
+
+@pytest.mark.parametrize("names, parents, match", [
+    (["a", "b", "c"], [-1, 2, 1], r"cycle: 'b' → 'c' → 'b'|cycle.*'b'"),
+    (["a", "b"], [-1, -1], r"'b' has no parent but 'a' is already the root"),
+    (["a", "b"], [-1, 7], r"'b' has parent index 7, which is not a joint"),
+    (["a", "b"], [-1, 0.5], r"'b' has parent 0.5, which is not a joint index"),
+    (["a", ""], [-1, 0], r"joint 1 has the name ''"),
+    (["a", None], [-1, 0], r"joint 1 has the name None"),
+])
+def test_bad_skeleton_arrays_name_the_joint(names, parents, match):
+    with pytest.raises(AssetError, match=match):
+        Skeleton(names, parents, np.tile(np.eye(4), (len(names), 1, 1)))

@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.errors import AssetError, InputError, as_points
+from vdanim.errors import AssetError, InputError, as_int, as_points
 from vdanim.pose import Pose
 from vdanim.skeleton import Skeleton, rigid_inverse
 from vdanim.skinning import linear_blend
@@ -77,12 +77,27 @@ class SurfacePoints:
     barycentric: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     def __post_init__(self) -> None:
+        for n in self.names:
+            if not isinstance(n, str) or not n.strip():
+                raise AssetError(f"a surface point has the name {n!r}; names must be "
+                                 "non-empty strings")
         object.__setattr__(self, "names", tuple(str(n) for n in self.names))
-        faces = np.asarray(self.faces, dtype=np.int64).reshape(-1)
-        bary = np.asarray(self.barycentric, dtype=np.float64).reshape(-1, 3)
+        try:
+            faces = np.asarray(self.faces)
+            bary = np.asarray(self.barycentric, dtype=np.float64).reshape(-1, 3)
+        except (TypeError, ValueError) as exc:
+            raise AssetError(f"surface points need integer faces and (M, 3) barycentric "
+                             f"coordinates ({exc})") from None
+        if faces.size and faces.dtype.kind not in "iu":
+            raise AssetError(f"surface point faces must be integers, got {faces.dtype}")
+        faces = faces.astype(np.int64).reshape(-1)
         object.__setattr__(self, "faces", faces)
         object.__setattr__(self, "barycentric", bary)
         M = len(self.names)
+        if faces.size and faces.min() < 0:
+            k = int(np.argmin(faces))
+            raise AssetError(f"surface point {self.names[k]!r} is on face {int(faces[k])}, "
+                             "which does not exist")
         if faces.shape != (M,) or bary.shape != (M, 3):
             raise AssetError(
                 f"surface points need one face and one barycentric triple per name ({M}); "
@@ -141,8 +156,13 @@ def closest_surface_point(
     Vectorised over all triangles (closest point on a triangle by its Voronoi regions,
     Ericson, *Real-Time Collision Detection* §5.1.5); degenerate triangles are skipped.
     """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces, dtype=np.int64)
+    V = as_points("vertices", vertices, (None, 3))
+    F = np.asarray(faces)
+    if F.ndim != 2 or F.shape[1] != 3 or F.shape[0] == 0 or F.dtype.kind not in "iu":
+        raise InputError(f"faces must be a non-empty (F, 3) int array, got {F.dtype} {F.shape}")
+    F = F.astype(np.int64)
+    if F.min() < 0 or F.max() >= len(V):
+        raise InputError(f"faces reference vertices outside 0..{len(V) - 1}")
     p = as_points("point", point, (3,))
     a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
     ab, ac, ap = b - a, c - a, p - a
@@ -296,7 +316,10 @@ class Character:
             if j.dtype.kind not in "iu":
                 raise AssetError(f"skin_joints must be integers, got {j.dtype}")
             self.skin_joints = j.astype(np.int64)
-            self.skin_weights = np.asarray(self.skin_weights, dtype=np.float64)
+            try:
+                self.skin_weights = np.asarray(self.skin_weights, dtype=np.float64)
+            except (TypeError, ValueError) as exc:
+                raise AssetError(f"skin_weights must be (V, K) numbers ({exc})") from None
             check_skin(self.skeleton, V, self.skin_joints, self.skin_weights)
             # zero-weight slots may hold any index; make them valid for gathering
             self.skin_joints = np.where(self.skin_weights > 0, self.skin_joints, 0)
@@ -394,6 +417,9 @@ class Character:
         :mod:`vdanim.io.character_npz`. Reload with :func:`load_character`."""
         from vdanim.io.character_npz import save_character
 
+        if Path(path).suffix.lower() != ".npz":
+            raise InputError(f"a character is saved as .npz (load_character reads it back by "
+                             f"that suffix), not {str(path)!r}")
         return save_character(self, path)
 
     # -- editing (each returns a new Character) -----------------------------------------
@@ -477,6 +503,8 @@ class Character:
     ) -> Character:
         """New Character with a named surface point, given either as ``face`` + ``barycentric``
         (3,) or as the mesh point nearest to ``near`` (3,) on the rest mesh."""
+        if not isinstance(name, str) or not name.strip():
+            raise InputError(f"a surface point name must be a non-empty string, got {name!r}")
         self._check_mark_name(name)
         if near is not None:
             if face is not None or barycentric is not None:
@@ -485,7 +513,8 @@ class Character:
         else:
             if face is None or barycentric is None:
                 raise InputError("add_surface_point needs face and barycentric, or near=")
-            if not 0 <= int(face) < len(self.faces):
+            face = as_int("face", face)
+            if not 0 <= face < len(self.faces):
                 raise InputError(f"face {face} out of range 0..{len(self.faces) - 1}")
             bary = as_points("barycentric", barycentric, (3,))
         try:
@@ -526,6 +555,10 @@ def load_character(
     Raises :class:`AssetError` (naming the file and the joint/node/vertex) for a bad asset and
     :class:`InputError` for an unknown source or a missing file.
     """
+    if not isinstance(source, str | os.PathLike):
+        raise InputError(f"source must be 'mannequin' or a file path, got {source!r}")
+    if skeleton is not None and not isinstance(skeleton, str | os.PathLike | Skeleton):
+        raise InputError(f"skeleton must be a skeleton JSON path or a Skeleton, got {skeleton!r}")
     if isinstance(source, str) and source.strip().lower() in ("mannequin", "mannequin:wooden"):
         from vdanim.io.mannequin import load_mannequin
 

@@ -41,12 +41,12 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.errors import InputError, as_points
+from vdanim.errors import InputError, as_int, as_number, as_points
 from vdanim.kinematics import ancestors
-from vdanim.pose import Pose
+from vdanim.pose import Pose, check_pose
 from vdanim.rotations import (
     _SKEW_BASIS,
-    expmap_and_left_jacobian,
+    _expmap_and_left_jacobian,
     expmap_to_matrix,
     reparametrize,
 )
@@ -91,10 +91,10 @@ class JointLimits:
     upper: np.ndarray
 
     def __post_init__(self) -> None:
-        a = np.asarray(self.max_angle, dtype=np.float64).reshape(-1)
+        a = as_points("JointLimits.max_angle", self.max_angle, (None,), finite=False)
         J = a.shape[0]
-        lo = np.asarray(self.lower, dtype=np.float64).reshape(J, 3)
-        hi = np.asarray(self.upper, dtype=np.float64).reshape(J, 3)
+        lo = as_points("JointLimits.lower", self.lower, (J, 3), finite=False)
+        hi = as_points("JointLimits.upper", self.upper, (J, 3), finite=False)
         if np.any(np.isnan(a)) or np.any(a < 0):
             raise InputError("JointLimits.max_angle must be ≥ 0 (inf for a free joint)")
         if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > 0) or np.any(hi < 0):
@@ -124,8 +124,14 @@ class JointLimits:
         not named are free, and each key of a joint's entry is optional."""
         lim = cls.free(skeleton.n_joints)
         a, lo, hi = lim.max_angle.copy(), lim.lower.copy(), lim.upper.copy()
+        if not isinstance(spec, Mapping):
+            raise InputError(f"joint limits must be a dict {{joint: {{max_angle, lower, "
+                             f"upper}}}}, got {type(spec).__name__}")
         for joint, entry in spec.items():
             i = skeleton.index(joint)
+            if not isinstance(entry, Mapping):
+                raise InputError(f"the limits of {skeleton.names[i]!r} must be a dict with "
+                                 f"max_angle, lower and/or upper, got {entry!r}")
             unknown = set(entry) - {"max_angle", "lower", "upper"}
             if unknown:
                 raise InputError(
@@ -133,7 +139,9 @@ class JointLimits:
                     "use max_angle, lower, upper"
                 )
             if "max_angle" in entry:
-                a[i] = float(entry["max_angle"])
+                amax = entry["max_angle"]
+                a[i] = np.inf if amax == np.inf else as_number(
+                    f"limits[{skeleton.names[i]!r}].max_angle", amax, nonnegative=True)
             if "lower" in entry:
                 lo[i] = as_points(f"limits[{skeleton.names[i]!r}].lower", entry["lower"], (3,),
                                   finite=False)
@@ -263,7 +271,10 @@ class ChainSet:
         if not isinstance(skel, Skeleton):
             raise InputError(f"expected a Skeleton or a character with .skeleton, got "
                              f"{type(skeleton).__name__}")
-        chain_list = list(chains) if not isinstance(chains, str) else [chains]
+        if isinstance(chains, str | bytes) or not isinstance(chains, Sequence | np.ndarray):
+            raise InputError(f"chains must be a list of chains (each a list of joint names "
+                             f"from chain root to end effector), got {chains!r}")
+        chain_list = list(chains)
         if not chain_list:
             raise InputError("no chains given; pass at least one chain of joint names")
         idx = [validate_chain(skel, c) for c in chain_list]
@@ -372,7 +383,7 @@ class ChainSet:
             """FK of the chain nodes only; the effectors (G, 3), their residuals (G, 3) and
             errors (G,), the cost, the stacked Jacobian (3G, 3D), the dofs' world origins
             (D, 3) and G·J_l (D, 3, 3)."""
-            Rd, Jl = expmap_and_left_jacobian(vd)
+            Rd, Jl = _expmap_and_left_jacobian(vd)
             L4[dof_node, :3, :3] = Rd if rest_R is None else rest_R @ Rd
             W: list = [None] * N
             for k in range(N):  # W[k] = W[parent] @ L[k], one 4×4 product per joint
@@ -408,13 +419,13 @@ class ChainSet:
         the dofs' exp-maps at ``pose``: rows goal-major (x, y, z per goal), columns dof-major
         in the order of ``dofs``. Block (g, i) is −[p_g − oᵢ]× G J_l(vᵢ), zero when dof i
         does not move effector g."""
-        pose.check_matches(self.skeleton)
+        check_pose(pose, self.skeleton)
         ev = self._evaluator(pose, np.zeros((self.n_goals, 3)), None, None)
         return ev(pose.rotations[self.dofs].copy())[4]
 
     def effector_positions(self, pose: Pose) -> np.ndarray:
         """(G, 3) world positions of the effectors at ``pose`` (FK of the chains only)."""
-        pose.check_matches(self.skeleton)
+        check_pose(pose, self.skeleton)
         ev = self._evaluator(pose, np.zeros((self.n_goals, 3)), None, None)
         return ev(pose.rotations[self.dofs].copy())[0]
 
@@ -438,9 +449,10 @@ class ChainSet:
         directions: optional (G, 3) — goal g is then the line through targets[g] along
             directions[g] (normalised here); a zero row keeps goal g a point.
         weights: optional (G,) positive importance of each goal in the stacked solve.
-        limits: optional :class:`JointLimits` for the rotating joints.
-        tol: metres; a goal is met when its error is below it.
-        max_iter: iteration limit.
+        limits: optional :class:`JointLimits` for the rotating joints (or a dict for
+            :meth:`JointLimits.from_dict`).
+        tol: metres (> 0); a goal is met when its error is below it.
+        max_iter: iteration limit (≥ 1).
         damping: λ_max and the filtering threshold ε as a fraction of the largest reach
             (metres per radian, like the singular values of J).
         max_step: radians, the largest change of any joint's exp-map in one step.
@@ -450,7 +462,17 @@ class ChainSet:
         (an unreachable goal, or a limit), or at ``max_iter``.
         """
         skel = self.skeleton
-        pose.check_matches(skel)
+        check_pose(pose, skel)
+        tol = as_number("tol", tol, positive=True)
+        max_iter = as_int("max_iter", max_iter, minimum=1)
+        damping = as_number("damping", damping, nonnegative=True)
+        max_step = as_number("max_step", max_step, positive=True)
+        clamp = as_number("clamp", clamp, positive=True)
+        if isinstance(limits, Mapping):
+            limits = JointLimits.from_dict(skel, limits)
+        elif limits is not None and not isinstance(limits, JointLimits):
+            raise InputError(f"limits must be a JointLimits, a dict for JointLimits.from_dict "
+                             f"or None, got {type(limits).__name__}")
         G, D = self.n_goals, len(self.dofs)
         t = as_points("targets", targets, (G, 3)).copy()
         proj = None
@@ -701,10 +723,11 @@ def solve_chain(
     """
     skel = _skeleton_of(skeleton)
     pose = Pose.rest(skel) if pose is None else pose
+    _check_options(options, SOLVE_OPTIONS | {"direction"})
     cs = ChainSet.build(skel, [chain])
     d = options.pop("direction", None)
     if d is not None:
-        options["directions"] = np.asarray(d, dtype=np.float64).reshape(1, 3)
+        options["directions"] = as_points("direction", d, (3,))[None]
     return cs.solve(pose, as_points("target", target, (3,))[None], **options)
 
 
@@ -723,4 +746,17 @@ def solve_chains(
     """
     skel = _skeleton_of(skeleton)
     pose = Pose.rest(skel) if pose is None else pose
+    _check_options(options, SOLVE_OPTIONS)
     return ChainSet.build(skel, chains).solve(pose, targets, **options)
+
+
+#: the keyword options of :meth:`ChainSet.solve`
+SOLVE_OPTIONS = frozenset({"directions", "weights", "limits", "tol", "max_iter", "damping",
+                           "max_step", "clamp"})
+
+
+def _check_options(options: Mapping[str, Any], allowed: frozenset[str]) -> None:
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise InputError(f"unknown IK option(s) {unknown}; the options are "
+                         + ", ".join(sorted(allowed)))

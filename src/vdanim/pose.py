@@ -6,12 +6,13 @@ quaternions (J, 4) and matrices (J, 3, 3), and keyframe interpolation: quaternio
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdanim.errors import InputError, as_points
+from vdanim.errors import InputError, as_number, as_points
 from vdanim.rotations import (
     expmap_to_matrix,
     expmap_to_quat,
@@ -21,11 +22,12 @@ from vdanim.rotations import (
     quat_to_expmap,
     reparametrize,
 )
+from vdanim.tolerances import tol as _tol
 
 if TYPE_CHECKING:
     from vdanim.skeleton import Skeleton
 
-__all__ = ["Pose", "interpolate_poses", "blend_poses"]
+__all__ = ["Pose", "check_pose", "interpolate_poses", "blend_poses"]
 
 
 @dataclass
@@ -77,14 +79,26 @@ class Pose:
 
     @classmethod
     def from_quaternions(cls, root: np.ndarray, quaternions: np.ndarray) -> Pose:
-        """A pose from root (3,) and joint quaternions (J, 4) (w, x, y, z); |v| ≤ π."""
+        """A pose from root (3,) and joint quaternions (J, 4) (w, x, y, z), normalised;
+        |v| ≤ π. A zero quaternion is an :class:`InputError` naming its joint."""
         q = as_points("quaternions", quaternions, (None, 4))
+        zero = np.flatnonzero(np.linalg.norm(q, axis=1) < _tol.zero)
+        if zero.size:
+            raise InputError(f"quaternions of joints {zero[:8].tolist()} have zero length; "
+                             "they do not describe rotations")
         return cls(root, quat_to_expmap(q))
 
     @classmethod
     def from_matrices(cls, root: np.ndarray, matrices: np.ndarray) -> Pose:
-        """A pose from root (3,) and joint rotation matrices (J, 3, 3); |v| ≤ π."""
+        """A pose from root (3,) and joint rotation matrices (J, 3, 3); |v| ≤ π. Matrices
+        that are not rotations (orthonormal, det +1, to 1e-6) are an :class:`InputError`
+        naming the joints — orthonormalise scaled ones first."""
         R = as_points("matrices", matrices, (None, 3, 3))
+        err = np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max(axis=(1, 2), initial=0.0)
+        bad = np.flatnonzero((err > 1e-6) | (np.linalg.det(R) < 0)) if len(R) else []
+        if len(bad):
+            raise InputError(f"matrices of joints {list(bad[:8])} are not rotations "
+                             "(orthonormal with det +1)")
         return cls(root, matrix_to_expmap(R))
 
     def interpolate(self, other: Pose, t: float) -> Pose:
@@ -92,6 +106,8 @@ class Pose:
         return interpolate_poses(self, other, t)
 
     def check_matches(self, skeleton: Skeleton) -> None:
+        """Raise :class:`InputError` unless this pose has one rotation per joint of
+        ``skeleton``."""
         if self.n_joints != skeleton.n_joints:
             raise InputError(
                 f"pose has {self.n_joints} joint rotations but the skeleton has "
@@ -103,13 +119,31 @@ class Pose:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Pose:
-        try:
-            return cls(np.asarray(data["root"]), np.asarray(data["rotations"]).reshape(-1, 3))
-        except KeyError as exc:
-            raise InputError(f"pose is missing the field {exc.args[0]!r}") from None
+        """The pose of :meth:`to_dict`: ``{"root": (3,), "rotations": (J, 3)}``."""
+        if not isinstance(data, Mapping):
+            raise InputError(f"a pose must be a JSON object with root and rotations, got "
+                             f"{type(data).__name__}")
+        for key in ("root", "rotations"):
+            if key not in data:
+                raise InputError(f"pose is missing the field {key!r}")
+        return cls(as_points("pose.root", data["root"], (3,)),
+                   as_points("pose.rotations", data["rotations"], (None, 3)))
+
+
+def check_pose(pose: object, skeleton: Skeleton) -> Pose:
+    """``pose`` if it is a :class:`Pose` with one rotation per joint of ``skeleton``; else
+    :class:`InputError` saying how to make one."""
+    if not isinstance(pose, Pose):
+        raise InputError(f"pose must be a vdanim.pose.Pose (e.g. Pose.rest(skeleton)), got "
+                         f"{type(pose).__name__}")
+    pose.check_matches(skeleton)
+    return pose
 
 
 def _check_same_size(poses: list[Pose]) -> None:
+    for p in poses:
+        if not isinstance(p, Pose):
+            raise InputError(f"expected vdanim.pose.Pose objects, got {type(p).__name__}")
     sizes = {p.n_joints for p in poses}
     if len(sizes) != 1:
         raise InputError(
@@ -124,7 +158,7 @@ def interpolate_poses(p0: Pose, p1: Pose, t: float) -> Pose:
     the reparametrisation |v| ≤ π); t outside [0, 1] extrapolates along the same arcs.
     """
     _check_same_size([p0, p1])
-    t = float(t)
+    t = as_number("t", t)
     q = quat_slerp(p0.quaternions(), p1.quaternions(), t)
     return Pose((1.0 - t) * p0.root + t * p1.root, quat_to_expmap(q))
 

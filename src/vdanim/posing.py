@@ -49,10 +49,10 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.errors import DegenerateInputError, InputError, as_points
-from vdanim.ik import ChainSet, IKResult, JointLimits, validate_chain
+from vdanim.errors import DegenerateInputError, InputError, as_flag, as_int, as_number, as_points
+from vdanim.ik import ChainSet, IKResult, JointLimits, _check_options, validate_chain
 from vdanim.kinematics import depths, descendants_mask
-from vdanim.pose import Pose
+from vdanim.pose import Pose, check_pose
 from vdanim.skeleton import Skeleton
 
 __all__ = [
@@ -68,6 +68,8 @@ __all__ = [
 ]
 
 _GOALS = ("nearest", "ray")
+#: the IK options pose_to_sketch passes on (limits, goals and directions are its own)
+_POSING_IK_OPTIONS = frozenset({"tol", "max_iter", "damping", "max_step", "clamp"})
 
 
 # -- results -------------------------------------------------------------------------------
@@ -192,8 +194,9 @@ def decompose_chains(
     marked: joint names/indices with marks. max_segments: bones per chain (≥ 1).
     """
     skel = _skeleton_of(skeleton)
-    if int(max_segments) < 1:
-        raise InputError(f"max_segments must be ≥ 1, got {max_segments}")
+    max_segments = as_int("max_segments", max_segments, minimum=1)
+    if isinstance(marked, str | bytes):
+        raise InputError(f"marked must be a list of joint names, got the string {marked!r}")
     J = skel.n_joints
     is_marked = np.zeros(J, dtype=bool)
     for m in marked:
@@ -347,7 +350,8 @@ def pose_to_sketch(
     pixel_tol: pixels; a chain is done when its effector projects this close to its mark.
     max_rounds: "nearest" rounds per chain; max_passes: passes over all the chains (more than
         one only helps when explicit chains disturb one another).
-    ik_options: passed to :meth:`vdanim.ik.ChainSet.solve` (tol, damping, max_iter, …).
+    ik_options: passed to :meth:`vdanim.ik.ChainSet.solve`: tol, max_iter, damping,
+        max_step, clamp (another key is an :class:`InputError`).
 
     Returns a :class:`PoseResult` (pose, per-mark pixel residuals, chains, …).
     """
@@ -355,19 +359,31 @@ def pose_to_sketch(
     _check_camera(camera)
     if goal not in _GOALS:
         raise InputError(f"unknown goal {goal!r}; use 'ray' or 'nearest' (paper Eq. 4)")
+    simultaneous = as_flag("simultaneous", simultaneous)
+    pixel_tol = as_number("pixel_tol", pixel_tol, positive=True)
+    max_rounds = as_int("max_rounds", max_rounds, minimum=1)
+    max_passes = as_int("max_passes", max_passes, minimum=1)
     jm = _joint_marks(skel, marks)
     if not jm:
         raise InputError("no marks given; mark the joints to pose on the sketch")
-    pose = Pose.rest(skel) if pose is None else pose.copy()
-    pose.check_matches(skel)
+    pose = Pose.rest(skel) if pose is None else check_pose(pose, skel).copy()
     if isinstance(limits, Mapping):
         limits = JointLimits.from_dict(skel, limits)
+    elif limits is not None and not isinstance(limits, JointLimits):
+        raise InputError(f"limits must be a JointLimits, a dict for JointLimits.from_dict or "
+                         f"None, got {type(limits).__name__}")
+    if ik_options is not None and not isinstance(ik_options, Mapping):
+        raise InputError(f"ik_options must be a dict, got {type(ik_options).__name__}")
+    _check_options(ik_options or {}, _POSING_IK_OPTIONS)
     ik = {"tol": 1e-7 * _scale(skel), "limits": limits, **dict(ik_options or {})}
 
     if chains is None:
         plan = decompose_chains(skel, jm, max_segments=max_segments)
     else:
         plan = _explicit_plan(skel, chains, jm)
+        if not plan.chains:
+            raise InputError("chains=[] poses nothing; give at least one chain, or "
+                             "chains=None to decompose the marked skeleton")
     idx_chains = [[skel.index(j) for j in c] for c in plan.chains]
     groups = ([list(range(len(idx_chains)))] if simultaneous
               else chain_groups(skel, idx_chains)) if idx_chains else []
@@ -423,7 +439,7 @@ def _scale(skel: Skeleton) -> float:
 
 def _explicit_plan(skel: Skeleton, chains: Sequence[Sequence[str | int]],
                    jm: dict[int, np.ndarray]) -> ChainPlan:
-    if isinstance(chains, str | bytes):
+    if isinstance(chains, str | bytes) or not isinstance(chains, Sequence):
         raise InputError("chains must be a list of chains (each a list of joint names)")
     out = []
     for c in chains:
@@ -475,7 +491,7 @@ def tweak_joint(
     Returns the :class:`~vdanim.ik.IKResult` (its ``pose`` is the tweaked pose).
     """
     skel = _skeleton_of(character)
-    pose.check_matches(skel)
+    check_pose(pose, skel)
     j = skel.index(joint)
     if chain is None:
         plan = decompose_chains(skel, [0, j], max_segments=max_segments)
@@ -489,7 +505,12 @@ def tweak_joint(
     if int(idx[-1]) != j:
         raise InputError(f"chain {list(chain)!r} must end at the tweaked joint "
                          f"{skel.names[j]!r}")
-    t = np.asarray(target, dtype=np.float64)
+    _check_options(ik_options, _POSING_IK_OPTIONS | {"limits"})
+    try:
+        t = np.asarray(target, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"target must be a 3D point (3,) or a pixel (2,), got {target!r}") \
+            from None
     ik_options.setdefault("tol", 1e-7 * _scale(skel))
     cs = ChainSet.build(skel, [idx])
     if t.shape == (2,):
@@ -503,6 +524,10 @@ def tweak_joint(
 
 
 # -- camera from rigid marks ---------------------------------------------------------------
+
+#: the options of :func:`vdanim.camera.recover` that may be passed through
+_RECOVER_OPTIONS = frozenset({"refine", "robust", "scale", "threshold", "seed", "max_trials",
+                              "max_iterations", "image_size"})
 
 def recover_camera_from_rigid_marks(
     character: Any,
@@ -540,6 +565,13 @@ def recover_camera_from_rigid_marks(
             f"the root joint {root!r} is not marked; mark it first — it anchors the sketch to "
             "the skeleton (paper §4.2)"
         )
+    if points is not None and not isinstance(points, Mapping):
+        raise InputError(f"points must be a dict {{name: (x, y, z)}}, got "
+                         f"{type(points).__name__}")
+    unknown = sorted(set(kw) - _RECOVER_OPTIONS)
+    if unknown:
+        raise InputError(f"unknown camera option(s) {unknown} for vdanim.camera.recover; the "
+                         "options are " + ", ".join(sorted(_RECOVER_OPTIONS)))
     pts = {str(k): as_points(f"points[{k!r}]", v, (3,)) for k, v in (points or {}).items()}
     joint_names = set(skel.names)
     surf = getattr(character, "surface_points", None)
@@ -568,6 +600,11 @@ def recover_camera_from_rigid_marks(
             raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
         used = [root] + [n for n in marks if n != root]
     else:
+        if not isinstance(rigid, Sequence):
+            raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
+        dup = sorted({n for n in rigid if list(rigid).count(n) > 1})
+        if dup:
+            raise InputError(f"rigid names {dup} more than once; name each mark once")
         missing = [n for n in rigid if n not in marks]
         if missing:
             raise InputError(f"rigid names marks that are not given: {missing}")

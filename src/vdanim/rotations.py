@@ -47,9 +47,34 @@ _SKEW_BASIS = np.array([
 _EYE9 = np.eye(3).reshape(9)
 
 
+def _checked(name: str, value: object, tail: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a float64 array whose trailing axes are ``tail`` (e.g. (3,) for exponential
+    maps, (4,) for quaternions, (3, 3) for matrices), finite; else :class:`InputError`."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be a numeric array of shape (..., "
+                         f"{', '.join(map(str, tail))}), got {value!r}") from None
+    if arr.shape[arr.ndim - len(tail):] != tail or arr.ndim < len(tail):
+        raise InputError(f"{name} must have shape (..., {', '.join(map(str, tail))}), "
+                         f"got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise InputError(f"{name} contains NaN or inf; every entry must be finite")
+    return arr
+
+
+def _unit_quats(name: str, q: object) -> np.ndarray:
+    """Quaternions (..., 4) normalised; :class:`InputError` for a (near-)zero one."""
+    q = _checked(name, q, (4,))
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    if np.any(n < tol.zero):
+        raise InputError(f"{name}: a quaternion has zero length; it does not describe a rotation")
+    return q / n
+
+
 def skew(v: np.ndarray) -> np.ndarray:
     """The cross-product matrix ``[v]×`` (..., 3, 3) of vectors ``v`` (..., 3): [v]× x = v × x."""
-    v = np.asarray(v, dtype=np.float64)
+    v = _checked("v", v, (3,))
     out = np.zeros(v.shape[:-1] + (3, 3))
     out[..., 0, 1], out[..., 0, 2] = -v[..., 2], v[..., 1]
     out[..., 1, 0], out[..., 1, 2] = v[..., 2], -v[..., 0]
@@ -70,7 +95,7 @@ def expmap_to_quat(v: np.ndarray) -> np.ndarray:
 
     q = (cos θ/2, sin(θ/2)/θ · v) with θ = |v| (Grassia 1998, Eq. 2); w < 0 when θ > π.
     """
-    v = np.asarray(v, dtype=np.float64)
+    v = _checked("v", v, (3,))
     theta = np.linalg.norm(v, axis=-1)
     c, s = _half_angle_terms(theta)
     return np.concatenate([c[..., None], s[..., None] * v], axis=-1)
@@ -103,10 +128,9 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     R = I + 2 [[−y²−z², xy−wz, xz+wy], [xy+wz, −x²−z², yz−wx], [xz−wy, yz+wx, −x²−y²]],
     evaluated as one product of the outer products q qᵀ with a constant (16, 9) basis.
     """
-    q = np.asarray(q, dtype=np.float64)
+    q = _unit_quats("q", q)
     lead = q.shape[:-1]
     q = q.reshape(-1, 4)
-    q = q / np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
     Q = (q[:, :, None] * q[:, None, :]).reshape(-1, 16)
     return (_EYE9 + Q @ _QUAT_BASIS).reshape(lead + (3, 3))
 
@@ -117,7 +141,7 @@ def expmap_to_matrix(v: np.ndarray) -> np.ndarray:
     Rodrigues: R = I + (sinθ/θ) [v]× + ((1 − cosθ)/θ²) [v]×², with 1 − cosθ = 2 sin²(θ/2)
     (no cancellation) and Taylor series near 0 — exact to rounding at every angle.
     """
-    v = np.asarray(v, dtype=np.float64)
+    v = _checked("v", v, (3,))
     lead = v.shape[:-1]
     v2 = v.reshape(-1, 3)
     t2 = np.einsum("ij,ij->i", v2, v2)
@@ -133,7 +157,7 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     Shepperd's method: of the four candidate formulas, each dividing by one component found
     from the diagonal, use the one whose divisor is largest (numerically safest).
     """
-    R = np.asarray(R, dtype=np.float64)
+    R = _checked("R", R, (3, 3))
     r = lambda i, j: R[..., i, j]  # noqa: E731
     d = np.stack([r(0, 0) + r(1, 1) + r(2, 2), r(0, 0), r(1, 1), r(2, 2)], axis=-1)
     tr = d[..., 0]
@@ -164,8 +188,7 @@ def quat_to_expmap(q: np.ndarray) -> np.ndarray:
 
     θ = 2·atan2(|q_xyz|, w), accurate at every angle; θ/sin(θ/2) by Taylor series near 0.
     """
-    q = np.asarray(q, dtype=np.float64)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = _unit_quats("q", q)
     q = np.where(q[..., :1] < 0, -q, q)  # the short way round: θ ∈ [0, π]
     s = np.linalg.norm(q[..., 1:], axis=-1)
     theta = 2.0 * np.arctan2(s, q[..., 0])
@@ -187,7 +210,7 @@ def reparametrize(v: np.ndarray) -> np.ndarray:
     whenever an update leaves |v| > π, which keeps the map away from its singular shell at
     |v| = 2π; the IK solvers here do so after every step.
     """
-    v = np.asarray(v, dtype=np.float64)
+    v = _checked("v", v, (3,))
     theta = np.linalg.norm(v, axis=-1, keepdims=True)
     turns = np.floor((theta + np.pi) / (2 * np.pi))
     scale = np.where(theta > np.pi, 1.0 - 2 * np.pi * turns / np.where(theta == 0, 1, theta), 1.0)
@@ -236,7 +259,12 @@ def expmap_and_left_jacobian(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     The two share [v]× and [v]×² = v vᵀ − θ² I, which is why the IK solvers ask for both
     (written with few numpy calls: it runs once per IK iteration). Valid for any |v|.
     """
-    v = np.asarray(v, dtype=np.float64)
+    return _expmap_and_left_jacobian(_checked("v", v, (3,)))
+
+
+def _expmap_and_left_jacobian(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`expmap_and_left_jacobian` without the input check: ``v`` (..., 3) float64,
+    finite — the IK solvers' per-iteration path, on arrays they have checked."""
     lead = v.shape[:-1]
     v2 = v.reshape(-1, 3)
     t2 = np.einsum("ij,ij->i", v2, v2)
@@ -253,8 +281,8 @@ def expmap_and_left_jacobian(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def quat_multiply(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
     """Hamilton products q1 ⊗ q2 (..., 4), (w, x, y, z): the rotation q2 first, then q1,
     so that ``quat_to_matrix(q1 ⊗ q2) == quat_to_matrix(q1) @ quat_to_matrix(q2)``."""
-    q1 = np.asarray(q1, dtype=np.float64)
-    q2 = np.asarray(q2, dtype=np.float64)
+    q1 = _checked("q1", q1, (4,))
+    q2 = _checked("q2", q2, (4,))
     w1, x1, y1, z1 = np.moveaxis(q1, -1, 0)
     w2, x2, y2, z2 = np.moveaxis(q2, -1, 0)
     return np.stack([
@@ -267,17 +295,13 @@ def quat_multiply(q1: np.ndarray, q2: np.ndarray) -> np.ndarray:
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
     """Conjugates (w, −x, −y, −z) (..., 4): the inverse rotation of a unit quaternion."""
-    q = np.asarray(q, dtype=np.float64)
+    q = _checked("q", q, (4,))
     return q * np.array([1.0, -1.0, -1.0, -1.0])
 
 
 def quat_normalize(q: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4); raises :class:`InputError` for (near-)zero ones."""
-    q = np.asarray(q, dtype=np.float64)
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    if np.any(n < tol.zero):
-        raise InputError("a quaternion has zero length; it does not describe a rotation")
-    return q / n
+    return _unit_quats("q", q)
 
 
 def quat_angle(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
@@ -286,8 +310,8 @@ def quat_angle(q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
     Uses 2·atan2(|q1 − q0|, |q1 + q0|) after flipping q1 into q0's hemisphere, accurate for tiny
     angles where arccos(q0·q1) is not.
     """
-    q0 = np.asarray(q0, dtype=np.float64)
-    q1 = np.asarray(q1, dtype=np.float64)
+    q0 = _checked("q0", q0, (4,))
+    q1 = _checked("q1", q1, (4,))
     q1 = np.where(np.sum(q0 * q1, axis=-1, keepdims=True) < 0, -q1, q1)
     return 4.0 * np.arctan2(np.linalg.norm(q1 - q0, axis=-1), np.linalg.norm(q1 + q0, axis=-1))
 
@@ -302,9 +326,9 @@ def quat_slerp(q0: np.ndarray, q1: np.ndarray, t: np.ndarray | float) -> np.ndar
     first when q0·q1 < 0; normalised lerp when Ω < 1e-6 (where the two agree to ~Ω²).
     The angular velocity is constant: the angle from q0 is t times the full angle.
     """
-    q0 = quat_normalize(q0)
-    q1 = quat_normalize(q1)
-    t = np.asarray(t, dtype=np.float64)[..., None]
+    q0 = _unit_quats("q0", q0)
+    q1 = _unit_quats("q1", q1)
+    t = _checked("t", t, ())[..., None]
     q1 = np.where(np.sum(q0 * q1, axis=-1, keepdims=True) < 0, -q1, q1)
     # Ω (half the rotation angle between them), accurate also when tiny
     omega = 2.0 * np.arctan2(np.linalg.norm(q1 - q0, axis=-1, keepdims=True),
@@ -327,10 +351,10 @@ def quat_blend(q: np.ndarray, weights: np.ndarray, *, method: str = "hemisphere"
     rotation minimising the weighted chordal distance (Markley et al., *Averaging quaternions*,
     JGCD 2007); sign-free, returned with w ≥ 0.
     """
-    q = quat_normalize(q)
+    q = _unit_quats("q", q)
     if q.ndim < 2:
         raise InputError(f"quat_blend needs q of shape (K, ..., 4), got {q.shape}")
-    w = np.asarray(weights, dtype=np.float64)
+    w = _checked("weights", weights, ())
     w = w.reshape(w.shape + (1,) * (q.ndim - w.ndim))
     if w.shape[0] != q.shape[0]:
         raise InputError(f"quat_blend: {q.shape[0]} quaternions but {w.shape[0]} weights")

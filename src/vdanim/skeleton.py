@@ -44,9 +44,9 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.errors import AssetError, InputError, as_points
+from vdanim.errors import AssetError, InputError, as_number, as_points
 from vdanim.kinematics import forward_kinematics
-from vdanim.pose import Pose
+from vdanim.pose import Pose, check_pose
 from vdanim.tolerances import tol
 
 __all__ = ["Skeleton", "topological_order", "rigid_inverse", "orthonormalize", "validate_tree"]
@@ -61,9 +61,26 @@ class Skeleton:
     artificial: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
+        if isinstance(self.names, str) or not isinstance(self.names, Sequence | np.ndarray):
+            raise AssetError(f"names must be a list of joint names, got {self.names!r}")
+        for k, n in enumerate(self.names):
+            if not isinstance(n, str) or not n.strip():
+                raise AssetError(f"joint {k} has the name {n!r}; every joint needs a non-empty "
+                                 "string name")
         self.names = [str(n) for n in self.names]
-        self.parents = np.asarray(self.parents, dtype=np.int64).reshape(-1)
-        self.rest_local = np.asarray(self.rest_local, dtype=np.float64)
+        try:
+            parents = np.asarray(self.parents, dtype=np.float64).reshape(-1)
+            rest_local = np.asarray(self.rest_local, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise AssetError(f"parents must be joint indices and rest_local (J, 4, 4) numbers "
+                             f"({exc})") from None
+        frac = np.flatnonzero(~np.isfinite(parents) | (parents != np.round(parents)))
+        if frac.size:
+            k = int(frac[0])
+            raise AssetError(f"joint {self.names[k] if k < len(self.names) else k!r} has "
+                             f"parent {parents[k]}, which is not a joint index")
+        self.parents = parents.astype(np.int64)
+        self.rest_local = rest_local
         J = len(self.names)
         if self.artificial is None:
             self.artificial = np.zeros(J, dtype=bool)
@@ -106,6 +123,10 @@ class Skeleton:
 
     def index(self, name: str | int) -> int:
         """Joint number of ``name`` (an int passes through after a range check)."""
+        if isinstance(name, bool | np.bool_) or not isinstance(name, str | int | np.integer):
+            raise InputError(
+                f"a joint is given by its name (str) or its number (int), got {name!r}"
+            )
         if isinstance(name, int | np.integer):
             if not 0 <= int(name) < self.n_joints:
                 raise InputError(f"joint index {name} out of range 0..{self.n_joints - 1}")
@@ -130,7 +151,7 @@ class Skeleton:
     # -- kinematics --------------------------------------------------------------------
     def world_transforms(self, pose: Pose) -> np.ndarray:
         """(J, 4, 4) world transforms of the joints in ``pose``."""
-        pose.check_matches(self)
+        check_pose(pose, self)
         return forward_kinematics(self.parents, self.rest_local, pose.root, pose.rotations)
 
     def joint_positions(self, pose: Pose) -> np.ndarray:
@@ -265,9 +286,7 @@ class Skeleton:
         if (position is None) == (along is None):
             raise InputError("give exactly one of position= or along=")
         if along is not None:
-            t = float(along)
-            if not np.isfinite(t):
-                raise InputError(f"along must be a finite number, got {along!r}")
+            t = as_number("along", along)
             if toward is None:
                 kids = [c for c in self.children(b) if not self.artificial[c]]
                 if len(kids) != 1:
@@ -512,8 +531,15 @@ def validate_tree(names: Sequence[str], parents: np.ndarray, rest_local: np.ndar
         if n in seen:
             raise AssetError(f"joint name {n!r} appears twice; joint names must be unique")
         seen.add(n)
+    bad = np.flatnonzero((parents < -1) | (parents >= J))
+    if bad.size:
+        raise AssetError(f"joint {names[bad[0]]!r} has parent index {int(parents[bad[0]])}, "
+                         f"which is not a joint (0..{J - 1}, or −1 for the root)")
+    if np.any(parents[1:] >= np.arange(1, J)) or parents[0] != -1:
+        topological_order(names, parents)  # names a cycle or several roots, if there is one
     if parents[0] != -1:
-        raise AssetError(f"joint 0 ({names[0]!r}) must be the root (parent −1)")
+        raise AssetError(f"joint 0 ({names[0]!r}) must be the root (parent −1); sort the "
+                         "joints parent-first (skeleton.topological_order)")
     for i in range(1, J):
         p = int(parents[i])
         if p < 0:
@@ -523,7 +549,8 @@ def validate_tree(names: Sequence[str], parents: np.ndarray, rest_local: np.ndar
             )
         if p >= i:
             raise AssetError(
-                f"joint {names[i]!r} comes before its parent (parents must precede children)"
+                f"joint {names[i]!r} comes before its parent {names[p]!r} (parents must "
+                "precede children; sort them with skeleton.topological_order)"
             )
     if not np.all(np.isfinite(rest_local)):
         bad = int(np.argwhere(~np.isfinite(rest_local))[0, 0])

@@ -10,6 +10,8 @@ import os
 import tempfile
 from pathlib import Path
 
+from vdanim.errors import InputError
+
 __all__ = ["atomic_write_bytes", "atomic_write_text"]
 
 
@@ -18,10 +20,15 @@ def atomic_write_bytes(path: str | os.PathLike[str], data: bytes) -> Path:
 
     The temporary file is created in the target's directory (so that ``os.replace`` is a
     rename within one file system), flushed and fsync'ed before the rename, and removed if
-    anything fails. The parent directory must exist. An existing file keeps its permission
+    anything fails. The parent directory must exist (else :class:`InputError`, as when
+    ``path`` is a folder). An existing file keeps its permission
     bits; a new one gets ``0o644`` (``mkstemp`` alone would leave it private, ``0o600``).
     """
     target = Path(path)
+    if not target.parent.is_dir():
+        raise InputError(f"cannot write {target}: the folder {target.parent} does not exist")
+    if target.is_dir():
+        raise InputError(f"cannot write {target}: it is a folder")
     try:
         mode = target.stat().st_mode & 0o7777
     except FileNotFoundError:

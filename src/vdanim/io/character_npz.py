@@ -83,6 +83,8 @@ def load_character_npz(path: str | os.PathLike[str]):
         raise
     except (OSError, ValueError, json.JSONDecodeError) as exc:
         raise AssetError(f"{p}: cannot read the character file ({exc})") from None
+    if not isinstance(header, dict):
+        raise AssetError(f"{p}: the header must be a JSON object, got {type(header).__name__}")
     if header.get("format") != FORMAT:
         raise AssetError(f"{p}: format is {header.get('format')!r}, expected {FORMAT!r}")
     if not isinstance(header.get("version"), int) or header["version"] > VERSION:
@@ -91,6 +93,11 @@ def load_character_npz(path: str | os.PathLike[str]):
     for key in ("vertices", "faces", "surface_faces", "surface_barycentric"):
         if key not in arr:
             raise AssetError(f"{p}: the array {key!r} is missing")
+    for key in ("skeleton", "surface_names"):
+        if key not in header:
+            raise AssetError(f"{p}: the header has no {key!r}")
+    if not isinstance(header.get("meta") or {}, dict):
+        raise AssetError(f"{p}: the header's meta must be a JSON object")
     try:
         skeleton = skeleton_from_dict(header["skeleton"])
         return Character(

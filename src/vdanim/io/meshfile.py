@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vdanim.errors import AssetError, InputError
+from vdanim.errors import AssetError, InputError, as_points
 from vdanim.io.atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = ["read_mesh", "read_obj", "read_ply", "write_obj", "write_ply"]
@@ -102,10 +102,19 @@ def read_obj(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     return _finish(p, V, _fan(polys))
 
 
+def _check_mesh(vertices: object, faces: object) -> tuple[np.ndarray, np.ndarray]:
+    """(V, 3) finite float64 vertices and (F, 3) int64 faces, or InputError. (Face indices
+    are not range-checked: the readers check them, and tests write bad files on purpose.)"""
+    V = as_points("vertices", vertices, (None, 3))
+    F = np.asarray(faces)
+    if F.ndim != 2 or F.shape[1] != 3 or (F.size and F.dtype.kind not in "iu"):
+        raise InputError(f"faces must be an (F, 3) int array, got {F.dtype} {F.shape}")
+    return V, F.astype(np.int64)
+
+
 def write_obj(path: str | os.PathLike[str], vertices: np.ndarray, faces: np.ndarray) -> Path:
     """Write ``vertices (V, 3)`` and ``faces (F, 3)`` as OBJ (exact float repr), atomically."""
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces, dtype=np.int64)
+    V, F = _check_mesh(vertices, faces)
     lines = [f"v {x!r} {y!r} {z!r}" for x, y, z in V.tolist()]
     lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in F.tolist()]
     return atomic_write_text(path, "\n".join(lines) + "\n")
@@ -286,8 +295,7 @@ def write_ply(
 
     binary: little-endian binary (default) or ascii.
     """
-    V = np.asarray(vertices, dtype=np.float64)
-    F = np.asarray(faces, dtype=np.int64)
+    V, F = _check_mesh(vertices, faces)
     fmt = "binary_little_endian" if binary else "ascii"
     header = (
         f"ply\nformat {fmt} 1.0\ncomment written by vdanim\n"
