@@ -291,7 +291,7 @@ def fit_skin_weights(
     L, nT, V = X.shape[0], T.shape[0], bary.shape[0]
     J = skeleton.n_joints
     A = subtree_matrix(skeleton.parents)
-    d = np.asarray(sp.csr_matrix(skin) @ A.T)                      # (V, J) d_vi
+    d = _subtree_skin(skin, A)                                      # (V, J) sparse d_vi
     D0 = np.clip(cell_weights @ A.T, 0.0, 1.0)                       # (L, J)
     P = skeleton.rest_positions
 
@@ -302,8 +302,8 @@ def fit_skin_weights(
     cnt = np.asarray(See.sum(axis=1)).ravel()
     seen = cnt > 0
     c_safe = np.where(seen, cnt, 1.0)[:, None]
-    mean = (See @ d) / c_safe
-    var = (See @ (d * d)) / c_safe - mean * mean
+    mean = (See @ d).toarray() / c_safe
+    var = (See @ d.multiply(d)).toarray() / c_safe - mean * mean
     fixed_val = np.where(seen[:, None], mean, D0)
     mixed = seen[:, None] & (var > 1e-12)
     from vdanim.lattice import _vertex_adjacency
@@ -323,8 +323,6 @@ def fit_skin_weights(
     hot = (free_all[T[:, 0]] | free_all[T[:, 1]] | free_all[T[:, 2]] | free_all[T[:, 3]])
     hot &= occupied[:, None]                                        # (T, J)
     pc, pj = np.nonzero(hot)
-    pair = np.full((nT, J), -1, dtype=np.int64)
-    pair[pc, pj] = np.arange(pc.size)
     n_pairs = pc.size
     # per cell: M = Σ_v b_v b_vᵀ
     M = np.zeros((nT, 4, 4))
@@ -332,14 +330,17 @@ def fit_skin_weights(
         for m in range(k, 4):
             M[:, k, m] = M[:, m, k] = np.bincount(cells, weights=bary[:, k] * bary[:, m],
                                                   minlength=nT)
-    # per pair: Q_k = Σ_v b_vk d_vi and R_k = Σ_v b_vk d_vi x_v
-    pv, pi = np.nonzero(hot[cells])
-    pid = pair[cells[pv], pi]
-    bd = bary[pv] * d[pv, pi][:, None]                              # (N, 4)
-    Q = np.stack([np.bincount(pid, weights=bd[:, k], minlength=n_pairs) for k in range(4)], 1)
-    R = np.stack([np.stack([np.bincount(pid, weights=bd[:, k] * mesh[pv, e],
-                                        minlength=n_pairs) for e in range(3)], 1)
-                  for k in range(4)], 1)                              # (n_pairs, 4, 3)
+    # per pair: Q_k = Σ_v b_vk d_vi and R_k = Σ_v b_vk d_vi x_v over the vertices in the cell
+    vorder = np.argsort(cells, kind="stable")
+    vstart = np.r_[0, np.cumsum(np.bincount(cells, minlength=nT))]
+    per_pair = vstart[pc + 1] - vstart[pc]
+    pid = np.repeat(np.arange(n_pairs), per_pair)
+    offset = np.arange(pid.size) - np.repeat(np.cumsum(per_pair) - per_pair, per_pair)
+    pv = vorder[vstart[pc][pid] + offset]
+    pi = pj[pid]
+    Pd = sp.csr_matrix((np.asarray(d[pv, pi]).ravel(), (pid, pv)), shape=(n_pairs, V))
+    Q = Pd @ bary                                                   # (n_pairs, 4)
+    R = (Pd @ (bary[:, :, None] * mesh[:, None, :]).reshape(V, 12)).reshape(n_pairs, 4, 3)
     pp = P[pj]                                                      # (n_pairs, 3)
     c4 = T[pc]                                                      # (n_pairs, 4)
     Y = X[c4] - pp[:, None, :]                                      # (n_pairs, 4, 3)
@@ -359,6 +360,11 @@ def fit_skin_weights(
     rhs = np.bincount(u[~fixed], weights=rhs4[~fixed], minlength=n_free) + ridge * D0[free_all]
     Dfit[free_all] = splu(N).solve(rhs)
     return _weights_from_subtrees(Dfit, cell_weights, skeleton.parents, max_influences)
+
+
+def _subtree_skin(skin: sp.spmatrix, A: np.ndarray) -> sp.csr_matrix:
+    """(V, J) sparse d = skin · Aᵀ: each vertex's skin weight of the subtree of every joint."""
+    return (sp.csr_matrix(skin) @ sp.csr_matrix(A.T)).tocsr()
 
 
 def _weights_from_subtrees(Dfit: np.ndarray, cell_weights: np.ndarray, parents: np.ndarray,
@@ -395,15 +401,19 @@ def skin_error(lattice_vertices: np.ndarray, weights: np.ndarray, bary: np.ndarr
     X = np.asarray(lattice_vertices, dtype=np.float64)
     V = bary.shape[0]
     A = subtree_matrix(skeleton.parents)
-    d = np.asarray(sp.csr_matrix(skin) @ A.T)                      # (V, J)
+    d = _subtree_skin(skin, A).tocsc()                              # (V, J) sparse
     D = weights @ A.T                                               # (L, J)
     P = skeleton.rest_positions
     e2 = np.zeros(V)
-    Dt, dt = np.ascontiguousarray(D.T), np.ascontiguousarray(d.T)   # joint-major columns
+    Dt = np.ascontiguousarray(D.T)                                  # joint-major columns
     cT = np.ascontiguousarray(corners.T)                            # (4, V)
+    di = np.zeros(V)
     # u_vi vanishes where every corner of v's cell carries D_ci = d_vi: evaluate the rest
     for i in range(D.shape[1]):
-        Di, di = Dt[i], dt[i]
+        Di = Dt[i]
+        di[:] = 0.0
+        lo, hi = d.indptr[i], d.indptr[i + 1]
+        di[d.indices[lo:hi]] = d.data[lo:hi]
         off = np.abs(Di[cT[0]] - di) > 1e-12
         for k in range(1, 4):
             off |= np.abs(Di[cT[k]] - di) > 1e-12
