@@ -287,6 +287,21 @@ def test_save_and_load_round_trip(tmp_path, arm, arm_lattice):
     assert back.grid is None and back.n_cells == fine.n_cells
 
 
+def test_version_1_files_still_load(tmp_path, arm_cells):
+    import json
+
+    path = arm_cells.save(tmp_path / "v2.npz")
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    header = json.loads(str(arrays.pop("header")))
+    header["version"] = 1
+    del header["weights_from"]
+    np.savez(tmp_path / "v1.npz", header=np.array(json.dumps(header)), **arrays)
+    back = load_lattice(tmp_path / "v1.npz")
+    assert back.weights_from == "cells" and back.mesh_cells is None
+    np.testing.assert_array_equal(back.weights, arm_cells.weights)
+
+
 def test_load_rejects_bad_files(tmp_path):
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
