@@ -351,3 +351,23 @@ def test_bad_joint_limits(sk):
     lim = {"L_Elbow": {"max_angle": 0.1}}
     r = solve_chain(sk, None, ARM, [0.3, 1.7, 0.3], limits=lim)
     assert np.linalg.norm(r.pose.rotations[sk.index("L_Elbow")]) <= 0.1 + 1e-12
+
+
+def test_step_bound_iteration_limit_and_tolerance(sk):
+    """Each step turns no joint by more than max_step; the solver stops at max_iter (and
+    says it has not converged) and, with a looser tol, earlier — within that tol."""
+    cs = ChainSet.build(sk, [ARM])
+    rest = Pose.rest(sk)
+    rng = np.random.default_rng(11)
+    goal = cs.effector_positions(_random_pose(sk, cs.dofs, 0.8, rng))
+    for max_step in (0.05, 0.2):
+        one = cs.solve(rest, goal, max_iter=1, max_step=max_step, tol=TOL)
+        assert one.iterations == 1 and not one.converged
+        step = np.linalg.norm(one.pose.rotations[cs.dofs], axis=1)
+        assert step.max() <= max_step + 1e-12
+    capped = cs.solve(rest, goal, max_iter=3, tol=TOL)
+    assert capped.iterations == 3 and not capped.converged and capped.error > TOL
+    full = cs.solve(rest, goal, tol=TOL)
+    loose = cs.solve(rest, goal, tol=1e-2)
+    assert full.converged and loose.converged
+    assert loose.iterations < full.iterations and TOL < loose.error <= 1e-2

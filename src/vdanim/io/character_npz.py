@@ -13,12 +13,16 @@ import io
 import json
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from vdanim.errors import AssetError
 from vdanim.io.atomic import atomic_write_bytes
 from vdanim.io.skeleton_json import skeleton_from_dict, skeleton_to_dict
+
+if TYPE_CHECKING:
+    from vdanim.character import Character
 
 __all__ = ["save_character", "load_character_npz", "FORMAT", "VERSION"]
 
@@ -40,7 +44,7 @@ def _jsonable(obj):
     return str(obj)
 
 
-def save_character(character, path: str | os.PathLike[str]) -> Path:
+def save_character(character: Character, path: str | os.PathLike[str]) -> Path:
     """Write ``character`` to ``path`` (``.npz``) atomically; returns the path."""
     ch = character
     header = {
@@ -67,7 +71,7 @@ def save_character(character, path: str | os.PathLike[str]) -> Path:
     return atomic_write_bytes(path, buf.getvalue())
 
 
-def load_character_npz(path: str | os.PathLike[str]):
+def load_character_npz(path: str | os.PathLike[str]) -> Character:
     """Read a character written by :func:`save_character`."""
     from vdanim.character import Character, SurfacePoints
 

@@ -46,13 +46,16 @@ import os
 import urllib.parse
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vdanim.errors import AssetError, InputError
 from vdanim.rotations import quat_to_matrix
 from vdanim.skinning import linear_blend
+
+if TYPE_CHECKING:
+    from vdanim.character import Character
 
 __all__ = ["load_gltf", "GltfFile", "node_local_matrix"]
 
@@ -334,7 +337,7 @@ def _triangles(mode: int, idx: np.ndarray) -> np.ndarray:
 
 def load_gltf(
     path: str | os.PathLike[str], *, skin: int | str | None = None, name: str | None = None
-):
+) -> Character:
     """A :class:`~vdanim.character.Character` from a skinned glTF 2.0 / GLB file.
 
     skin: which skin to use when meshes in the file use several (index or name).

@@ -39,10 +39,14 @@ from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from vdanim.errors import AssetError
+
+if TYPE_CHECKING:
+    from vdanim.character import Character
 
 __all__ = ["asset_path", "load_mannequin", "ASSET_NAMES", "JOINT_NAMES"]
 
@@ -96,7 +100,7 @@ def asset_path(kind: str = "wooden") -> Path:
     )
 
 
-def load_mannequin():
+def load_mannequin() -> Character:
     """The wooden mannequin as a :class:`~vdanim.character.Character` (54 joints, 24 256
     vertices, 8 skin weights per vertex), rest T-pose, +Y up, facing +Z, metres, soles at
     ``y = 0``. See the module docstring for how the asset is interpreted."""
