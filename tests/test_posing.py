@@ -234,37 +234,53 @@ def test_larger_poses_across_the_line_of_sight(mannequin, model):
 
 @pytest.mark.parametrize("random_frames", [False, True])
 def test_humanoid_exact_marks_pose_recovered(random_frames):
-    # no noise, true camera: the effectors land on their marks, up to the depth ambiguity of
-    # bones seen side-on (a chain's root a few mm off in depth makes the three chest marks
-    # slightly inconsistent for the joint they share)
+    """No noise, true camera, every joint but the hands marked and nearly all posed: the
+    effectors land on their marks (median < 1e-3 px; the worst, up to ~1.4 px, are the three
+    chest marks, made slightly inconsistent for the joint they share when a chain root above
+    them took the other depth branch), and wherever depth is not ambiguous the pose is exact
+    (< 0.1 mm; 100 seeds gave < 1e-6 m). A bare Skeleton is accepted."""
     sk = humanoid(random_frames=random_frames, seed=2)
     marks_names = [n for n in sk.names if n not in ("L_Hand", "R_Hand")]
     posed = [n for n in sk.names if n not in ("Pelvis", "L_Foot", "R_Foot", "Head", "L_Hand",
                                               "R_Hand", "L_Wrist", "R_Wrist")]
-    truth, _ = _ground_truth(sk, posed, 0.08, seed=3)
     cam = Camera.look_at(eye=(1.0, 1.8, 3.5), target=(0.0, 1.0, 0.0), focal_px=1500)
-    X = sk.joint_positions(truth)
-    marks = {n: cam.project(X[sk.index(n)]) for n in marks_names}
-    result = pose_to_sketch(sk, cam, marks)           # a bare Skeleton is accepted
-    assert result.max_residual < 0.5
-    assert np.median(list(result.residuals.values())) < 1e-3
-    Xr = sk.joint_positions(result.pose)
-    assert np.abs(Xr - X).max() < 0.03
+    idx = sk.indices(marks_names)
+    checked = []
+    for seed in SEEDS:
+        truth, _ = _ground_truth(sk, posed, 0.08, seed)
+        X = sk.joint_positions(truth)
+        marks = {n: cam.project(X[sk.index(n)]) for n in marks_names}
+        result = pose_to_sketch(sk, cam, marks)
+        assert result.max_residual < 2.0, (seed, result.residuals)
+        assert np.median(list(result.residuals.values())) < 1e-3, seed
+        clear = _depth_margin(sk, X, cam, marks_names, posed) >= MARGIN_DEG
+        err = np.abs(sk.joint_positions(result.pose)[idx] - X[idx]).max(axis=1)
+        assert np.all(err[clear] < 1e-4), (seed, err, clear)
+        checked.append(clear.mean())
+    assert np.mean(checked) > 0.3
 
 
 def test_simultaneous_mode(mannequin):
+    """simultaneous=True: the same chains in one stacked solve ([BMW87]). On every seed it
+    fits the marks within the noise. In depth it is less dependable than the sequential solve:
+    moving every chain at once from rest, it lands some effectors on the far branch even of
+    bones well out of the image plane (11 of 100 seeds put a joint > 6 cm off there; the
+    sequential solve, none), so its depth is checked as a rate."""
     sk = mannequin.skeleton
     cam = _cameras()["projective"]
-    truth, rng = _ground_truth(sk, POSED, 0.1, seed=4)
-    X = sk.joint_positions(truth)
-    marks = {n: cam.project(X[sk.index(n)]) + rng.normal(scale=SIGMA, size=2) for n in MARKS}
-    seq = pose_to_sketch(mannequin, cam, marks)
-    sim = pose_to_sketch(mannequin, cam, marks, simultaneous=True)
-    assert sim.chains == seq.chains
-    assert sim.max_residual < 5 * SIGMA
-    assert sim.rms < 2 * SIGMA
-    Xr = sk.joint_positions(sim.pose)
-    assert np.abs(Xr - X).max() < 0.06
+    idx = sk.indices(MARKS)
+    far = {"sequential": 0, "simultaneous": 0}
+    for seed in SEEDS:
+        _, X, marks = _sketch(mannequin, cam, POSED, 0.1, seed)
+        clear = _depth_margin(sk, X, cam, MARKS, POSED) >= MARGIN_DEG
+        seq = pose_to_sketch(mannequin, cam, marks)
+        sim = pose_to_sketch(mannequin, cam, marks, simultaneous=True)
+        assert sim.chains == seq.chains
+        assert sim.max_residual < 5 * SIGMA and sim.rms < 2 * SIGMA, (seed, sim.residuals)
+        for mode, res in (("sequential", seq), ("simultaneous", sim)):
+            err = np.abs(sk.joint_positions(res.pose)[idx] - X[idx]).max(axis=1)
+            far[mode] += bool(err[clear].max() >= 0.06)
+    assert far["sequential"] == 0 and far["simultaneous"] <= len(SEEDS) // 4, far
 
 
 def test_paper_nearest_point_goals_agree_with_ray_goals():
