@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from vdanim.errors import AssetError
-from vdanim.io.atomic import atomic_write_bytes, atomic_write_text
+from vdanim.io.atomic import atomic_path, atomic_write_bytes, atomic_write_text
 from vdanim.io.meshfile import read_mesh, read_obj, read_ply, write_obj, write_ply
 
 QUAD_V = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 1]])
@@ -131,3 +131,33 @@ def test_atomic_write_failure_keeps_the_old_file(tmp_path):
         atomic_write_bytes(p, Boom())  # type: ignore[arg-type]
     assert p.read_text() == "old"
     assert sorted(x.name for x in tmp_path.iterdir()) == ["f.txt"]
+
+
+def test_atomic_path_renames_on_success_with_the_mode_and_extension(tmp_path):
+    p = tmp_path / "clip.mp4"
+    with atomic_path(p) as tmp:
+        assert tmp.parent == tmp_path and tmp.name.startswith(".clip.mp4.")
+        assert tmp.suffix == ".mp4" and not p.exists()
+        tmp.write_bytes(b"new")            # a writer that opens the file by name
+    assert p.read_bytes() == b"new"
+    assert (p.stat().st_mode & 0o777) == 0o644  # a new file is readable by all
+    os.chmod(p, 0o600)
+    with atomic_path(p) as tmp:
+        tmp.write_bytes(b"newer")
+    assert p.read_bytes() == b"newer" and (p.stat().st_mode & 0o777) == 0o600  # mode kept
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["clip.mp4"]
+
+
+@pytest.mark.parametrize("exc", [RuntimeError, KeyboardInterrupt])
+def test_atomic_path_failure_keeps_the_old_file(tmp_path, exc):
+    p = tmp_path / "f.png"
+    p.write_bytes(b"old")
+    with pytest.raises(exc), atomic_path(p) as tmp:
+        tmp.write_bytes(b"half")
+        raise exc("interrupted")
+    assert p.read_bytes() == b"old"
+    assert sorted(x.name for x in tmp_path.iterdir()) == ["f.png"]
+    with pytest.raises(Exception, match="does not exist"), atomic_path(tmp_path / "no" / "f"):
+        pass
+    with pytest.raises(Exception, match="is a folder"), atomic_path(tmp_path):
+        pass

@@ -61,6 +61,24 @@ def test_mp4_is_h264(tmp_path):
     assert "h264" in probe.stderr.lower() and "yuv420p" in probe.stderr
 
 
+@pytest.mark.parametrize("name", ["frame.png", "clip.mp4", "clip.gif"])
+def test_written_files_are_readable_by_all_and_keep_their_mode(tmp_path, name):
+    """Not 0600 (what a bare mkstemp gives): a render is shared, served, copied."""
+    path = tmp_path / name
+
+    def write():
+        if name.endswith(".png"):
+            write_png(path, frames(1)[0])
+        else:
+            write_video(path, frames(3), fps=12, progress=False)
+
+    write()
+    assert (path.stat().st_mode & 0o777) == 0o644
+    path.chmod(0o640)
+    write()
+    assert (path.stat().st_mode & 0o777) == 0o640
+
+
 def test_failed_write_leaves_nothing_behind(tmp_path):
     target = tmp_path / "clip.mp4"
     target.write_bytes(b"previous version")

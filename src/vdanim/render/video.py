@@ -1,9 +1,11 @@
 """Frames to files: PNG images, MP4 (H.264) and GIF animations; and reading them back.
 
 Frames are ``(H, W, 3)`` uint8 RGB arrays, row 0 at the top (what
-:meth:`vdanim.render.Renderer.render` returns). Every write is atomic: the file is written to
-a temporary name in the same folder and then renamed over the target with :func:`os.replace`,
-so a crash or an interrupted render never leaves a truncated file under the real name.
+:meth:`vdanim.render.Renderer.render` returns). Every write is atomic
+(:func:`vdanim.io.atomic.atomic_path`): the file is written to a temporary name in the same
+folder and then renamed over the target with :func:`os.replace`, so a crash or an
+interrupted render never leaves a truncated file under the real name; a new file is
+readable by all (0o644), a replaced one keeps its permission bits.
 
 - MP4: H.264 (libx264, yuv420p, CRF from ``quality``) through the ffmpeg binary that the
   ``imageio-ffmpeg`` wheel ships; yuv420p needs an even width and height.
@@ -15,14 +17,13 @@ so a crash or an interrupted render never leaves a truncated file under the real
 from __future__ import annotations
 
 import os
-import tempfile
-from collections.abc import Iterable, Iterator
-from contextlib import contextmanager
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
 
 from vdanim.errors import InputError
+from vdanim.io.atomic import atomic_path
 from vdanim.render.progress import ProgressBar
 
 __all__ = ["write_png", "write_video", "read_video", "read_png", "VIDEO_FORMATS"]
@@ -44,24 +45,6 @@ def _check_frame(frame: object, index: int, size: tuple[int, int] | None) -> np.
     return np.ascontiguousarray(img)
 
 
-@contextmanager
-def _atomic(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path beside ``path`` (same extension); rename it over ``path`` on
-    success, delete it on failure."""
-    target = Path(path)
-    if not target.parent.is_dir():
-        raise InputError(f"cannot write {target}: folder {target.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".tmp" + target.suffix,
-                               dir=target.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_png(path: str | os.PathLike[str], image: object) -> Path:
     """Write ``image`` (H, W, 3) uint8 RGB (or (H, W) grey, or (H, W, 4) RGBA) as a PNG."""
     from PIL import Image
@@ -73,7 +56,7 @@ def write_png(path: str | os.PathLike[str], image: object) -> Path:
         raise InputError(
             f"image must be uint8 (H, W), (H, W, 3) or (H, W, 4), got {img.dtype} {img.shape}"
         )
-    with _atomic(path) as tmp:
+    with atomic_path(path) as tmp:
         Image.fromarray(np.ascontiguousarray(img)).save(tmp, format="PNG")
     return Path(path)
 
@@ -121,7 +104,7 @@ def write_video(
     if total is None and hasattr(frames, "__len__"):
         total = len(frames)  # type: ignore[arg-type]
     bar = ProgressBar(total, f"writing {Path(path).name}", enabled=progress)
-    with bar, _atomic(path) as tmp:
+    with bar, atomic_path(path) as tmp:
         if ext == ".mp4":
             n = _write_mp4(tmp, frames, fps, quality, bar)
         else:
