@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from vdanim.blending import KeyMeshes, blend_vertices
+from vdanim.blending import BLOCK, KeyMeshes, blend_vertices
 from vdanim.character import load_character
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError
@@ -176,14 +176,16 @@ def test_float32_and_out(ch, models, mode):
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-def test_blend_vertices_in_place(dtype):
+@pytest.mark.parametrize("n", [1000, 31000])
+def test_blend_vertices_in_place(dtype, n):
     rng = np.random.default_rng(0)
-    meshes = [rng.normal(size=(1000, 3)).astype(dtype) for _ in range(3)]
-    out = np.empty((1000, 3), dtype)
+    meshes = [rng.normal(size=(n, 3)).astype(dtype) for _ in range(3)]
+    out = np.empty((n, 3), dtype)
     w = [0.2, 0.5, 0.3]
     ref = sum(a * b.astype(np.float64) for a, b in zip(w, meshes, strict=True))
     tol = 1e-15 * 8 if dtype == np.float64 else 1e-6
-    for block in (97, 3000, 65536):  # blocks that do not divide the size, one block, the default
+    # blocks that do not divide the size, blocks of several axpy chunks, one block, the default
+    for block in (97, 25000, 3 * n, BLOCK):
         out[...] = np.nan
         assert blend_vertices(meshes, w, out, block=block) is out
         np.testing.assert_allclose(out, ref, atol=tol)

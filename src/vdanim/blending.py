@@ -4,10 +4,11 @@ Two modes (paper §5 and its layered extension):
 
 - **vertex** (paper Eq. 5): ``v = Σᵢ wᵢ vⁱ`` over the key deformed meshes (V, 3), plus the base
   mesh for the base weight. :func:`blend_vertices` does it in place, in cache-sized blocks:
-  per block one ``np.multiply(out=)`` for the first key and one BLAS ``axpy``
-  (``y ← y + a x``, :mod:`scipy.linalg.blas`) for each further key, so the block of the output
-  stays in cache, no temporary is made, and a frame moves about the bytes it must: the keys it
-  reads and the mesh it writes. A single weight of 1 is a plain copy.
+  per block one ``np.multiply(out=)`` for the first key, then BLAS ``axpy``
+  (``y ← y + a x``, :mod:`scipy.linalg.blas`) for each further key in single-threaded chunks,
+  so the block of the output stays in cache, no temporary is made, and a frame moves about
+  the bytes it must: the keys it reads and the mesh it writes. A single weight of 1 is a
+  plain copy.
 - **layered**: the key poses blended as rotations (per joint,
   :func:`vdanim.rotations.quat_blend`) and the root linearly; the skeleton-relative lattice
   offsets (:class:`vdanim.deform.KeyDeformation`) blended linearly in their bone frames;
@@ -33,15 +34,15 @@ from vdanim.errors import InputError, as_points
 from vdanim.pose import Pose
 from vdanim.rotations import quat_blend, quat_to_expmap
 
-__all__ = ["blend_vertices", "KeyMeshes", "LatticeRig", "KeyLayers", "BLOCK"]
+__all__ = ["blend_vertices", "KeyMeshes", "LatticeRig", "KeyLayers", "BLOCK", "AXPY_CHUNK"]
 
-#: elements per block of :func:`blend_vertices` (39 KiB of float32, 78 KiB of float64: the
-#: output block stays in L1/L2 while each key streams through it). Kept under OpenBLAS's
-#: threading threshold for ``?axpy`` (10 000 elements), so a frame runs on one core and never
-#: waits for a BLAS worker thread: on a loaded 2-core machine, 64 K blocks (threaded) made
-#: frames up to 20× slower, while single-threaded blocks of this size lose < 10 % to them on
-#: a quiet one.
-BLOCK = 9984
+#: elements per block of :func:`blend_vertices` (312 KiB of float32, 624 KiB of float64: the
+#: output block stays in L2 while each key streams through it once)
+BLOCK = 79872
+#: elements per BLAS ``axpy`` call: under OpenBLAS's threading threshold for ``?axpy``
+#: (10 000 elements), so a frame runs on one core and never waits for a BLAS worker thread
+#: (on a loaded 2-core machine, threaded 64 K calls made frames up to 20× slower)
+AXPY_CHUNK = 9984
 
 _AXPY = {np.dtype(np.float32): blas.saxpy, np.dtype(np.float64): blas.daxpy}
 
@@ -90,12 +91,16 @@ def blend_vertices(
     wk = [out.dtype.type(ws[i]) for i in keep]
     axpy = _AXPY[out.dtype]
     N = flat_out.shape[0]
+    chunk = min(block, AXPY_CHUNK)
+    rest = list(zip(flats[1:], wk[1:], strict=True))
     for s in range(0, N, block):
         e = min(s + block, N)
-        o = flat_out[s:e]
-        np.multiply(flats[0][s:e], wk[0], out=o)
-        for f, w in zip(flats[1:], wk[1:], strict=True):
-            axpy(f[s:e], o, a=w)  # o ← o + w·f, in place (o is a contiguous view of out)
+        np.multiply(flats[0][s:e], wk[0], out=flat_out[s:e])
+        for c in range(s, e, chunk):
+            d = min(c + chunk, e)
+            o = flat_out[c:d]
+            for f, w in rest:
+                axpy(f[c:d], o, a=w)  # o ← o + w·f in place (o: a contiguous view of out)
     return out
 
 
