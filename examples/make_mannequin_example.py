@@ -72,8 +72,6 @@ CHAINS = {
 #: a rigid mark must stay this close to its rest position in the drawing (metres); marks that
 #: the pose or the lattice drags further are left out of the camera's marks
 RIGID_TOL_M = 0.002
-#: lattice settings of the project: legs that touch at rest do not drag each other
-LATTICE = {"split_unrelated": True}
 
 
 def _rot(axis: str, deg: float) -> list[float]:
@@ -349,13 +347,12 @@ def make(out: Path) -> dict:
 
     base = load_character("mannequin")
     ch = with_surface_points(base)
-    character_lattice(ch, **LATTICE)
+    character_lattice(ch)   # the default lattice: the legs, touching at rest, do not drag
     sk = ch.skeleton
     root = sk.rest_positions[0]
     if out.exists():
         shutil.rmtree(out)
     proj = create_project(out, "mannequin", name="mannequin")
-    proj.character_spec.lattice = dict(LATTICE)
     proj.character_spec.surface_points = {
         n: (int(ch.surface_points.faces[i]), tuple(float(b) for b in
                                                    ch.surface_points.barycentric[i]))

@@ -103,12 +103,64 @@ def _broken(tmp_path, edit):
      ["timeline.segments[0].keys[0].sketch", "'nope'"]),
     (lambda d: d["character"].update(lattice={"resolution": "high"}),
      ["character.lattice.resolution"]),
+    (lambda d: d["character"].update(lattice={"weights": "bones"}),
+     ["character.lattice.weights", "'bones'", "auto, skin, cells"]),
+    (lambda d: d["character"].update(lattice={"separate": True}),
+     ["character.lattice.separate must be a string"]),
+    (lambda d: d["character"].update(lattice={"refine_error": -0.1}),
+     ["character.lattice.refine_error must be positive"]),
+    (lambda d: d["character"].update(lattice={"max_cells": 0}),
+     ["character.lattice.max_cells must be a whole number ≥ 1"]),
+    (lambda d: d["character"].update(lattice={"max_cell": 10}),
+     ["character.lattice.max_cell", "did you mean 'max_cells'"]),
 ])
 def test_a_wrong_or_missing_field_is_reported_by_name(tmp_path, edit, words):
     msg = _broken(tmp_path, edit)
     assert msg.startswith(str(tmp_path / "p" / "project.json"))
     for w in words:
         assert w in msg
+
+
+def test_every_lattice_option_of_build_lattice_is_a_project_option():
+    import inspect
+
+    from vdanim.lattice import build_lattice
+    from vdanim.lattice_skin import SEPARATE_MODES
+
+    params = inspect.signature(build_lattice).parameters
+    options = [k for k, p in params.items() if p.kind is p.KEYWORD_ONLY
+               and k not in ("faces", "skin_joints", "skin_weights")]
+    assert sorted(options) == sorted(P.LATTICE_OPTIONS)
+    assert P.LATTICE_SEPARATE == ("auto", "none", *SEPARATE_MODES)
+
+
+def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypatch):
+    from vdanim import lattice
+    from vdanim.lattice import build_lattice
+
+    proj, data = _project_dict(tmp_path)
+    default_key = proj._key({"stage": "lattice"})
+    settings = proj.lattice_settings()
+    assert settings["version"] == lattice.LATTICE_VERSION
+    assert settings["options"]["refine_error"] == lattice.DEFAULT_REFINE_ERROR
+    assert settings["options"]["weights"] == "auto"
+    data["character"]["lattice"] = {"weights": "cells", "separate": "none",
+                                    "refine_error": None, "max_cells": 5000}
+    proj.file.write_text(json.dumps(data))
+    p = load_project(proj.root)
+    ch = p.character()
+    ref = build_lattice(ch.vertices, ch.skeleton, faces=ch.faces, skin_joints=ch.skin_joints,
+                        skin_weights=ch.skin_weights, weights="cells", separate="none")
+    assert (ch.lattice.n_cells, ch.lattice.n_vertices) == (ref.n_cells, ref.n_vertices)
+    np.testing.assert_array_equal(ch.lattice.weights, ref.weights)
+    assert p._key({"stage": "lattice"}) != default_key
+    # a new lattice format invalidates the cached lattice and everything after it
+    fresh = load_project(proj.root)
+    before = (fresh._key({"stage": "lattice"}), fresh.camera_key(fresh.sketch("front")))
+    monkeypatch.setattr(lattice, "LATTICE_VERSION", lattice.LATTICE_VERSION + 1)
+    bumped = load_project(proj.root)
+    after = (bumped._key({"stage": "lattice"}), bumped.camera_key(bumped.sketch("front")))
+    assert before[0] != after[0] and before[1] != after[1]
 
 
 def test_a_newer_schema_says_so(tmp_path):

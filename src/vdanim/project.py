@@ -18,7 +18,12 @@ is optional and has the default shown)::
         "source": "mannequin",                 # or a path relative to the folder (.glb, .obj …)
         "skeleton": null,                      # skeleton JSON for an OBJ/PLY mesh
         "surface_points": {"nose": {"face": 812, "barycentric": [0.2, 0.3, 0.5]}},
-        "lattice": {"resolution": 16}          # options of vdanim.lattice.build_lattice
+        "lattice": {"resolution": 16}          # options of vdanim.lattice.build_lattice:
+                                               #   resolution, cell_size, dilation, fill,
+                                               #   cell_bones, smoothing, max_influences,
+                                               #   weights, separate, refine_error,
+                                               #   max_cells, refine_boundaries,
+                                               #   split_unrelated
       },
       "sketches": [{
         "name": "front", "image": "sketches/front.png", "size": [512, 512],
@@ -50,7 +55,8 @@ written with a newer schema is refused with a message saying so. Saves are atomi
 
 Cache. Each stage's result is stored under ``cache/<sketch>/`` in a file named by a hash of
 everything it depends on (vdanim's version, the character's geometry, skeleton, surface points
-and lattice settings, the sketch's marks and options, and the key of the stage before), so an
+and lattice settings — the lattice format version and every build option, defaults included —
+the sketch's marks and options, and the key of the stage before), so an
 edit anywhere upstream makes it miss and the stage runs again; stale files are removed when a
 new result is stored. Deleting ``cache/`` is always safe.
 """
@@ -103,8 +109,12 @@ SKETCH_DIR = "sketches"
 CHARACTER_DIR = "character"
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
 CAMERA_MODELS = ("projective", "affine", "weak_perspective", "orthographic")
+#: the options of :func:`vdanim.lattice.build_lattice` a project may set (character.lattice)
 LATTICE_OPTIONS = ("resolution", "cell_size", "dilation", "fill", "cell_bones", "smoothing",
-                   "max_influences", "refine_boundaries", "split_unrelated")
+                   "max_influences", "weights", "separate", "refine_error", "max_cells",
+                   "refine_boundaries", "split_unrelated")
+LATTICE_WEIGHTS = ("auto", "skin", "cells")
+LATTICE_SEPARATE = ("auto", "none", "skin", "limbs")   # "auto", "none" + lattice_skin's modes
 PRESETS = ("orbit", "freeze_frame", "crane")
 STYLES = ("toon", "plain")
 BLEND_MODES = ("vertex", "layered")
@@ -432,10 +442,16 @@ class CharacterSpec:
             v = g.raw(k)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 0):
                 g.fail(f"character.lattice.{k} must be a whole number ≥ 0, got {_short(v)}")
+        v = g.raw("max_cells")
+        if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
+            g.fail(f"character.lattice.max_cells must be a whole number ≥ 1, got {_short(v)}")
         g.num("cell_size", positive=True)
+        g.num("refine_error", positive=True)   # null turns the refinement off
         g.bool_("fill", True)
         g.bool_("split_unrelated", False)
         g.str_("cell_bones", "auto", choices=("auto", "skin", "nearest"))
+        g.str_("weights", "auto", choices=LATTICE_WEIGHTS)
+        g.str_("separate", "auto", choices=LATTICE_SEPARATE)
         return cls(f.str_("source", required=True), f.str_("skeleton"), points, dict(lat))
 
 
@@ -930,9 +946,24 @@ class Project:
                 h.update(np.ascontiguousarray(ch.skin_weights).tobytes())
                 h.update(np.ascontiguousarray(ch.skin_joints).tobytes())
             h.update(json.dumps([list(ch.skeleton.names), list(ch.surface_points.names),
-                                 self.character_spec.lattice], sort_keys=True).encode())
+                                 self.lattice_settings()], sort_keys=True).encode())
             self._fingerprint = h.hexdigest()
         return self._fingerprint
+
+    def lattice_settings(self) -> dict[str, Any]:
+        """What the character's lattice is built from, for the cache keys: the lattice format
+        (:data:`vdanim.lattice.LATTICE_VERSION`) and every option of
+        :func:`vdanim.lattice.build_lattice` the project may set, its default where the
+        project sets none — so a new lattice format or new defaults rebuild the lattice and
+        every result that depends on it."""
+        import inspect
+
+        from vdanim.lattice import LATTICE_VERSION, build_lattice
+
+        params = inspect.signature(build_lattice).parameters
+        options = {k: params[k].default for k in LATTICE_OPTIONS if k in params}
+        options.update(self.character_spec.lattice)
+        return {"version": LATTICE_VERSION, "options": options}
 
     # -- stage keys ----------------------------------------------------------------------
     def _key(self, payload: Mapping[str, Any]) -> str:
