@@ -223,6 +223,22 @@ def test_sheet_writes_the_match_sheet(copy):
     assert img.shape[0] > 96 and img.shape[1] > 2 * 96
 
 
+def test_sheet_names_a_missing_or_wrong_sized_sketch_image(copy):
+    from project_helpers import write_png as blank
+
+    (copy / "sketches" / "left.png").unlink()
+    code, out, err = run("sheet", copy)
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert "project.json: sketches[1].image 'sketches/left.png': no such image file" in err
+    blank(copy / "sketches" / "left.png", (200, 150))   # half the size the marks are in
+    code, out, err = run("sheet", copy)
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert "sketches[1].size is 400×300 but sketches/left.png is 200×150 px" in err
+    (copy / "sketches" / "left.png").write_text("not an image")
+    code, out, err = run("sheet", copy)
+    assert code == EXIT_BAD_INPUT and "sketches[1].image" in err and "Traceback" not in err
+
+
 def test_export_and_edit_are_not_available_yet(copy):
     for sub in ("export", "edit"):
         code, _, err = run(sub, copy)

@@ -99,7 +99,7 @@ def test_demo_writes_the_animation_sheet_and_summary(demo):
                 for w in summary["orbit"]["weights_along_the_orbit"]}
     assert len(dominant) >= 3
     sheet = read_png(out / "match_sheet.png")
-    assert sheet.shape[0] > 2 * 96 and sheet.shape[1] > 3 * 96
+    assert sheet.shape[0] > 3 * 96 and sheet.shape[1] > 6 * 96   # 3 rows of 2 × 3 panels
     # the demo works on a copy: the pipeline never saw the ground truth, and the bundled
     # example stays as committed (no cache written into the repository)
     assert not (out / "project" / "ground_truth.json").exists()
@@ -142,6 +142,57 @@ def test_demo_recovers_the_cameras_poses_and_stretch(demo):
     grow = (np.linalg.norm(mesh[vi] - knee, axis=1).mean()
             / np.linalg.norm(posed[vi] - knee, axis=1).mean())
     assert grow > 1.1
+
+
+def test_the_match_sheet_overlays_each_key_model_on_its_sketch(demo, tmp_path):
+    """Each cell: the sketch, the key model through the recovered camera, and the model over
+    the sketch. In the overlay the model's (red) outline lies on the sketch's pencil lines and
+    follows them — the match an animator checks; the same outline over another sketch does
+    not."""
+    from scipy import ndimage
+
+    from vdanim.cli import render_sheet
+    from vdanim.render import read_png
+    from vdanim.render.sheet import sheet_layout, text_line_height
+
+    out, _ = demo
+    proj = load_project(out / "project")
+    panel = 256
+    render_sheet(proj, proj.build(), tmp_path / "sheet.png", panel=panel, columns=2)
+    sheet = read_png(tmp_path / "sheet.png").astype(int)
+    lay = sheet_layout(6, 3, columns=2, panel_size=(panel, panel), title=True, panels=3,
+                       line_height=text_line_height(14))
+    assert sheet.shape[:2] == lay.size[::-1]
+
+    def crop(i, k):
+        x, y, w, h = lay.panel_box(i, k)
+        return sheet[y : y + h, x : x + w]
+
+    def red_of(img):   # the overlay's outline colour (219, 41, 26); the model's darkest cel
+        r, g, b = img[..., 0], img[..., 1], img[..., 2]      # tone is (147, 87, 81)
+        return (r > 150) & (r - g > 110) & (r - b > 110)
+
+    def fit(red, dark):
+        """Fraction of outline pixels within 2 px of a pencil line, and of pencil pixels
+        within 2 px of the outline."""
+        return ((red & ndimage.binary_dilation(dark, iterations=2)).sum() / red.sum(),
+                (dark & ndimage.binary_dilation(red, iterations=2)).sum() / dark.sum())
+
+    reds, darks = [], []
+    for i, v in enumerate(VIEWS):
+        sketch, key, over = crop(i, 0), crop(i, 1), crop(i, 2)
+        red = red_of(over)
+        dark = sketch.mean(axis=2) < 170
+        reds.append(red)
+        darks.append(dark)
+        assert red.sum() > 500 and dark.sum() > 500, v
+        on_lines, lines_covered = fit(red, dark)
+        assert on_lines > 0.85 and lines_covered > 0.75, (v, on_lines, lines_covered)
+        # the middle panel is the key model alone, on paper: no red outline, no pencil
+        assert red_of(key).sum() < 20 and (key.mean(axis=2) < 60).sum() > 300, v
+    for i in range(len(VIEWS)):   # a wrong sketch under the model does not match
+        wrong = fit(reds[i], darks[(i + 2) % len(VIEWS)])[0]
+        assert wrong < 0.6, (VIEWS[i], wrong)
 
 
 def test_the_key_models_are_the_sketches_at_their_viewpoints(demo):

@@ -376,3 +376,103 @@ def test_missing_gl_gives_an_install_hint(monkeypatch):
     monkeypatch.setattr(moderngl, "create_standalone_context", broken)
     with pytest.raises(RenderBackendError, match="apt-get install libegl1 libegl-mesa0"):
         gl.gl_context()
+
+
+# ------------------------------------------- the mannequin through vdanim.camera.Camera objects
+
+JOINTS = ["Pelvis", "Head", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist", "L_Knee", "R_Knee",
+          "L_Ankle", "R_Ankle"]
+
+
+@pytest.fixture(scope="module")
+def posed_mannequin():
+    """(character, posed vertices, posed joints (J, 3) of ``JOINTS``, the whole skeleton's
+    posed joints and parents)."""
+    from vdanim.character import load_character
+    from vdanim.pose import Pose
+
+    ch = load_character("mannequin")
+    sk = ch.skeleton
+    p = Pose.rest(sk)
+    p.rotations[sk.index("L_Shoulder")] = [0.0, 0.0, 1.1]
+    p.rotations[sk.index("R_Elbow")] = [0.0, -0.9, 0.0]
+    p.rotations[sk.index("L_Hip")] = [-0.6, 0.0, 0.0]
+    X = sk.joint_positions(p)
+    return ch, ch.posed_vertices(p), X[[sk.index(j) for j in JOINTS]], X, sk.parents
+
+
+def mannequin_cameras(ch):
+    """A projective and an affine vdanim Camera looking at the mannequin, each for a
+    960×720 sketch (the frame is rendered at 480×360: every pixel coordinate halves), and a
+    camera *recovered* by vdanim.camera.recover from the projective one's marks."""
+    from vdanim.camera import Camera, recover
+
+    sk = ch.skeleton
+    root = sk.rest_positions[0]
+    size = (960, 720)
+    proj = Camera.look_at(root + np.array([1.2, 0.5, 3.6]), root, (0, 1, 0), 900.0, size)
+    aff = Camera.affine_look_at((0.4, 0.3, 1.0), root, (0, 1, 0), 320.0, size, "affine")
+    X = np.unique(sk.rest_positions, axis=0)   # (zero-length hand bones share a position)
+    recovered = recover(proj.project(X), X, "projective", image_size=size)
+    return {"projective": proj, "affine": aff, "recovered": recovered}
+
+
+@pytest.mark.parametrize("kind", ["projective", "affine", "recovered"])
+def test_a_frame_through_a_camera_puts_the_joints_where_camera_project_says(posed_mannequin,
+                                                                           kind):
+    """The posed mannequin, toon, with its skeleton drawn, through a vdanim.camera.Camera:
+    the joints' white dots are centred where ``Camera.project`` puts the joints, and the
+    model covers them."""
+    ch, V, J, _, _ = posed_mannequin
+    cam = mannequin_cameras(ch)[kind]
+    expected = cam.project(J) / 2.0          # 960×720 sketch pixels → 480×360 frame pixels
+    with Renderer(480, 360) as r:
+        img = r.render(V, ch.faces, cam, skeleton=(J, -np.ones(len(J), np.int64)))
+        bare = r.render(V, ch.faces, cam)
+    white = np.all(img >= 250, axis=2)      # the dots' fill; the model and paper are not white
+    found = blob_centroids(white)
+    err = match(found, expected)
+    assert len(found) == len(JOINTS), f"{len(found)} joint dots of {len(JOINTS)}"
+    assert err.max() < 0.35, f"joint dots off Camera.project by up to {err.max():.2f} px"
+    # without the overlay the joints are inside the drawn model (not paper)
+    paper = np.all(np.abs(bare.astype(int) - np.round(np.array(PALETTE["background"]) * 255))
+                   <= 2, axis=2)
+    px = np.floor(expected).astype(int)
+    assert not paper[px[:, 1], px[:, 0]].any()
+
+
+def test_the_toon_frame_of_the_mannequin_is_not_blank(posed_mannequin):
+    """Through a Camera, 1280×720: the model fills a good part of the frame, in a few cel
+    tones plus dark outlines, and the skeleton overlay draws every bone."""
+    ch, V, _, X, parents = posed_mannequin
+    from vdanim.camera import Camera
+
+    root = ch.skeleton.rest_positions[0]
+    cam = Camera.look_at(root + np.array([0.6, 0.3, 2.4]), root, (0, 1, 0), 900.0, (1280, 720))
+    with Renderer(1280, 720) as r:
+        img = r.render(V, ch.faces, cam).astype(int)
+        sk = r.render(V, ch.faces, cam, skeleton=(X, parents)).astype(int)
+    paper = np.round(np.array(PALETTE["background"]) * 255)
+    model = np.any(np.abs(img - paper) > 6, axis=2)
+    frac = model.mean()
+    assert 0.04 < frac < 0.6, f"the model covers {100 * frac:.1f} % of the frame"
+    lum = img.mean(axis=2)
+    outline = model & (lum < 60)
+    assert outline.sum() > 0.03 * model.sum(), "the silhouette is outlined"
+    inside = ndimage.binary_erosion(model & ~outline, iterations=2)
+    tones, counts = np.unique(img[inside].reshape(-1, 3), axis=0, return_counts=True)
+    main = counts[counts > 0.02 * counts.sum()]
+    assert 3 <= len(main) <= 6 and main.sum() > 0.7 * counts.sum(), "a few flat cel tones"
+    assert np.abs(sk - img).max(axis=2).astype(bool).sum() > 2000   # the bones are drawn
+
+
+def test_outline_colour_is_an_option(renderer):
+    P = cameras()["affine"]
+    V, F = uv_sphere(0.8)
+    img = renderer.render(V, F, P, background=WHITE, outline_color=(0.9, 0.1, 0.1))
+    ring = mask_of_projection(P, V, F)
+    ring = ring & ~ndimage.binary_erosion(ring)
+    px = img[ring].astype(int)
+    assert np.mean((px[:, 0] > 150) & (px[:, 1] < 90) & (px[:, 2] < 90)) > 0.8
+    with pytest.raises(InputError, match="outline_color"):
+        renderer.render(V, F, P, outline_color=(2.0, 0.0, 0.0))

@@ -407,11 +407,25 @@ def render_animation(proj: Any, built: Any, out_dir: Path, *, preset: str | None
     return written
 
 
+#: the match sheet's overlay: model fill opacity over the sketch, and its outline colour
+#: (a warm red, so the model's line reads apart from the pencil line it should sit on)
+SHEET_OVERLAY_ALPHA = 0.3
+SHEET_OUTLINE = (0.86, 0.16, 0.10)
+#: the clicked marks on the overlay (RGB 0–255) and the residual tick toward the model's point
+SHEET_MARK = (20, 120, 60)
+
+
 def render_sheet(proj: Any, built: Any, path: Path, *, panel: int = 320,
                  style: str | None = None, columns: int | None = None) -> dict[str, Any]:
-    """The match sheet (paper Fig. 6): each sketch beside its key model rendered through the
-    recovered camera over it, with the residuals of the three stages. Writes a PNG."""
+    """The match sheet (paper Fig. 6): for each sketch three panels — the sketch, its key
+    model rendered through the recovered camera, and the model over the sketch through that
+    camera (translucent fill, red outline, the skeleton, and each clicked mark as a green
+    cross with a tick to where the result puts it: the overlay an animator checks a match
+    with) — and the residuals of the three stages. Writes a PNG."""
     render = _need_render()
+    from PIL import Image
+
+    from vdanim.project import ProjectError
 
     ch = proj.character()
     style = style or proj.render["style"]
@@ -419,15 +433,39 @@ def render_sheet(proj: Any, built: Any, path: Path, *, panel: int = 320,
     entries = []
     for name, m in built.models.items():
         s = proj.sketch(name)
-        sketch_img = render.read_png(proj.path(s.image)) if s.image else np.full(
-            (s.size[1], s.size[0], 3), 255, np.uint8)
+        where = f"{proj.file}: sketches[{proj.sketches.index(s)}]"
+        if s.image:
+            file = proj.path(s.image)
+            if not file.is_file():
+                raise ProjectError(f"{where}.image {s.image!r}: no such image file ({file}); "
+                                   "put the sketch back or fix the path")
+            try:
+                sketch_img = render.read_png(file)
+            except OSError as exc:
+                raise ProjectError(f"{where}.image {s.image!r}: cannot read it as an image "
+                                   f"({exc})") from None
+            if sketch_img.shape[1::-1] != tuple(s.size):
+                raise ProjectError(
+                    f"{where}.size is {s.size[0]}×{s.size[1]} but {s.image} is "
+                    f"{sketch_img.shape[1]}×{sketch_img.shape[0]} px; the marks are pixels "
+                    "of the sketch: set size to the image's, or re-add the right image")
+        else:
+            sketch_img = np.full((s.size[1], s.size[0], 3), 255, np.uint8)
         w, h = s.size
         k = panel / max(w, h)
         rw, rh = max(2, round(w * k)), max(2, round(h * k))
         mesh = m.mesh(ch)
+        # the sketch filtered down to the panel's pixels (the GL texture has no mipmaps: a
+        # big sketch sampled straight into a small frame would lose its thin pencil lines)
+        small = np.asarray(Image.fromarray(sketch_img).resize((rw, rh),
+                                                              Image.Resampling.LANCZOS))
         with render.Renderer(rw, rh) as r:
-            img = r.render(mesh, ch.faces, m.camera, style=style, background=sketch_img,
-                           image_size=(w, h), skeleton=_overlay_skeleton(ch.skeleton, m.pose))
+            img = r.render(mesh, ch.faces, m.camera, style=style, image_size=(w, h))
+            over = r.render(mesh, ch.faces, m.camera, style=style, background=small,
+                            image_size=(w, h), overlay_alpha=SHEET_OVERLAY_ALPHA,
+                            outline=True, outline_color=SHEET_OUTLINE,
+                            skeleton=_overlay_skeleton(ch.skeleton, m.pose))
+        over = _draw_marks(over, _mark_pairs(ch, s, m, mesh), rw / w)
         lines = []
         for stage in ("camera", "pose", "deformation"):
             rep = by_stage.get((name, stage))
@@ -435,10 +473,54 @@ def render_sheet(proj: Any, built: Any, path: Path, *, panel: int = 320,
                 continue
             label = f"{rep.info['model']} camera" if stage == "camera" else stage
             lines.append(f"{label}: rms {rep.rms_px:.2f} px ({len(rep.residuals)} marks)")
-        entries.append((sketch_img, img, name, lines))
+        entries.append((sketch_img, img, over, name, lines))
     render.render_match_sheet(entries, path, columns=columns, panel_size=(panel, panel),
-                              title=f"{proj.name}: sketches and their key models")
+                              title=f"{proj.name}: each sketch, its key model through the "
+                              "recovered camera, and the model over the sketch",
+                              captions=("sketch", "key model", "over the sketch"))
     return {"sheet": str(path), "panels": len(entries)}
+
+
+def _mark_pairs(ch: Any, s: Any, m: Any, mesh: np.ndarray) -> np.ndarray:
+    """(N, 2, 2): each clicked mark of sketch ``s`` (pixels) and where model ``m`` puts it
+    through its camera — rigid marks on the rest character, joint marks on the posed
+    skeleton, point marks on the key model's mesh."""
+    pairs = []
+    cam = m.camera
+    if s.rigid_marks:
+        names = list(s.rigid_marks)
+        x = cam.project(ch.marker_positions(names))
+        pairs += [(s.rigid_marks[n], x[i]) for i, n in enumerate(names)]
+    if s.joint_marks:
+        names = list(s.joint_marks)
+        x = cam.project(ch.marker_positions(names, m.pose))
+        pairs += [(s.joint_marks[n], x[i]) for i, n in enumerate(names)]
+    for p, xy in s.point_marks:
+        if isinstance(p, tuple):
+            X = np.asarray(p[1], float) @ mesh[ch.faces[p[0]]]
+        elif isinstance(p, str):
+            X = ch.marker_positions([p], m.pose, vertices=mesh)[0]
+        else:
+            X = mesh[p]
+        pairs.append((xy, cam.project(X[None])[0]))
+    return np.array([[a, b] for a, b in pairs], float).reshape(-1, 2, 2)
+
+
+def _draw_marks(img: np.ndarray, pairs: np.ndarray, k: float) -> np.ndarray:
+    """``img`` with each mark of ``pairs`` ((N, 2, 2) pixels of the sketch, scaled by ``k`` to
+    the image's) drawn as a small cross, and a tick from it to the model's point when they
+    are more than a pixel apart."""
+    from PIL import Image, ImageDraw
+
+    im = Image.fromarray(img)
+    d = ImageDraw.Draw(im)
+    r = 3.0
+    for (mx, my), (px, py) in pairs * k - 0.5:   # PIL puts pixel centres on integers
+        if np.hypot(px - mx, py - my) > 1.0:
+            d.line((mx, my, px, py), fill=SHEET_MARK, width=1)
+        d.line((mx - r, my, mx + r, my), fill=SHEET_MARK, width=1)
+        d.line((mx, my - r, mx, my + r), fill=SHEET_MARK, width=1)
+    return np.asarray(im)
 
 
 def _overlay_skeleton(sk: Any, pose: Any, min_fraction: float = 0.03
@@ -636,7 +718,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", default="mp4,gif",
                    help="comma-separated outputs: mp4, gif, png (default mp4,gif)")
 
-    p = add("sheet", "render the match sheet: sketches beside their key models", _cmd_sheet)
+    p = add("sheet", "the match sheet: each sketch, its key model, the model over the sketch",
+            _cmd_sheet)
     p.add_argument("folder", help="the project folder")
     p.add_argument("--out", help="PNG path (default: FOLDER/render/match_sheet.png)")
     p.add_argument("--panel", type=int, default=320, help="panel size, pixels (default 320)")

@@ -137,7 +137,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     write_png(strip_path, np.concatenate(strip, axis=1))
     t0 = time.perf_counter()
     sheet = render_sheet(proj, built, out_dir / "match_sheet.png", panel=min(size, 320),
-                         columns=3)
+                         columns=2)
     t_sheet = time.perf_counter() - t0
     pr.line(f"orbit: {written['frames']} frames {size}×{size} along the camera path "
             f"({written['seconds_of_animation']:.1f} s of animation) rendered in "

@@ -202,6 +202,7 @@ class Renderer:
         skeleton: object = None,
         lattice: object = None,
         outline: bool | None = None,
+        outline_color: object = None,
         image_size: tuple[int, int] | None = None,
         near: float | None = None,
         far: float | None = None,
@@ -223,6 +224,8 @@ class Renderer:
         or 0.55 over a background image. ``skeleton``: (positions (J, 3), parents (J,)) drawn as
         joints and bones. ``lattice``: (points (L, 3), edges (E, 2)) drawn as edges.
         ``outline``: draw outlines (default: True for toon, False for plain).
+        ``outline_color``: RGB (3,) in [0, 1]; default :data:`PALETTE` ``["outline"]`` (over
+        a pencil sketch a coloured outline tells the model's line from the drawn one).
         ``near``/``far``: depth range override (see :func:`vdanim.render.camera_gl.depth_range`).
         """
         if style not in STYLES:
@@ -262,6 +265,8 @@ class Renderer:
             raise InputError(f"overlay_alpha must be in [0, 1], got {overlay_alpha}")
         if outline is None:
             outline = style == "toon"
+        line_col = _rgb("outline_color", PALETTE["outline"] if outline_color is None
+                        else outline_color)
         skel = None if skeleton is None else _skeleton_arrays(skeleton)
         latt = None if lattice is None else _lattice_arrays(lattice)
 
@@ -273,9 +278,8 @@ class Renderer:
         self.last_camera = cam
 
         self._draw_mesh(V, F, col, cam, style)
-        self._composite(
-            cam, box, bg_img, bg_col, float(overlay_alpha), bool(outline)
-        )
+        self._composite(cam, box, bg_img, bg_col, float(overlay_alpha), bool(outline),
+                        line_col)
         self._draw_overlays(cam, skel, latt)
         buf = bytearray(self.width * self.height * 3)
         self._out_fbo.read_into(buf, components=3)
@@ -360,6 +364,7 @@ class Renderer:
         bg_col: np.ndarray,
         fill_alpha: float,
         outline: bool,
+        outline_color: np.ndarray,
     ) -> None:
         ctx = self._ctx
         hw = 0.5 * self.outline_px
@@ -403,7 +408,7 @@ class Renderer:
         _set(prog, "u_outline_weight", (
             float(np.clip(hw, 0.0, 1.0)), float(np.clip(hw + 1.0 - np.sqrt(2.0), 0.0, 1.0))
         ))
-        _set(prog, "u_outline_color", PALETTE["outline"])
+        _set(prog, "u_outline_color", tuple(float(c) for c in outline_color))
         _set(prog, "u_dzdd", tuple(_depth_slope_coefficients(cam)))
         if box.shape[0]:
             diag = float(np.linalg.norm(box[-1] - box[0]))

@@ -1,22 +1,26 @@
-"""Match sheets: each sketch beside the key model rendered through its recovered camera, with
-the residuals printed under them — the paper's Figure 6, made automatically.
+"""Match sheets: each sketch beside the key model rendered through its recovered camera, and
+the model over the sketch (the overlay an animator checks a match with), with the residuals
+printed under them — the paper's Figure 6, made automatically.
 
-A sheet is a grid of *cells*, ``columns`` per row. A cell is a title line, then two panels of
-``panel_size`` pixels side by side (the sketch on the left, the render on the right; each
-image scaled to fit its panel, aspect kept, centred), then the cell's text lines::
+A sheet is a grid of *cells*, ``columns`` per row. A cell is a title line, then ``panels``
+images of ``panel_size`` pixels side by side (typically the sketch, the key model rendered
+through the recovered camera, and the model over the sketch; each image scaled to fit its
+panel, aspect kept, centred, with an optional small caption in its corner), then the cell's
+text lines::
 
-    ┌ margin ─────────────────────────────────────────────┐
-    │ sheet title (optional)                              │
-    │ ┌ cell ─────────────────┐ gap ┌ cell ─────────────┐ │
-    │ │ title                 │     │ …                 │ │
-    │ │ [sketch] pad [render] │     │                   │ │
-    │ │ text line 1           │     │                   │ │
-    │ │ text line 2           │     │                   │ │
-    │ └───────────────────────┘     └───────────────────┘ │
-    └─────────────────────────────────────────────────────┘
+    ┌ margin ─────────────────────────────────────────────────────────┐
+    │ sheet title (optional)                                          │
+    │ ┌ cell ───────────────────────────────┐ gap ┌ cell ───────────┐ │
+    │ │ title                               │     │ …               │ │
+    │ │ [sketch] pad [render] pad [overlay] │     │                 │ │
+    │ │ text line 1                         │     │                 │ │
+    │ │ text line 2                         │     │                 │ │
+    │ └─────────────────────────────────────┘     └─────────────────┘ │
+    └─────────────────────────────────────────────────────────────────┘
 
-:func:`sheet_layout` computes the geometry (pure arithmetic); :func:`render_match_sheet` draws
-it with Pillow (DejaVu Sans where installed, else Pillow's default font).
+:func:`sheet_layout` computes the geometry (pure arithmetic; :meth:`SheetLayout.panel_box`
+is where each image goes); :func:`render_match_sheet` draws it with Pillow (DejaVu Sans where
+installed, else Pillow's default font; :func:`text_line_height` is its line height).
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import numpy as np
 from vdanim.errors import InputError
 from vdanim.render.video import read_png, write_png
 
-__all__ = ["SheetLayout", "sheet_layout", "render_match_sheet"]
+__all__ = ["SheetLayout", "sheet_layout", "render_match_sheet", "text_line_height"]
 
 #: sheet colours (0–255 RGB)
 PAPER = (250, 249, 246)
@@ -45,7 +49,8 @@ FAINT = (110, 106, 116)
 @dataclass(frozen=True)
 class SheetLayout:
     """Geometry of a match sheet, pixels. ``size`` is (width, height) of the whole sheet;
-    ``cell_size`` (w, h) of one cell; ``origin(i)`` the top-left of cell ``i``."""
+    ``cell_size`` (w, h) of one cell; ``origin(i)`` the top-left of cell ``i``;
+    ``panel_box(i, k)`` the box (x, y, w, h) of image ``k`` of cell ``i``."""
 
     columns: int
     rows: int
@@ -56,13 +61,13 @@ class SheetLayout:
     gap: int
     pad: int
     header: int
+    panels: int = 2
 
     @property
     def cell_size(self) -> tuple[int, int]:
         pw, ph = self.panel_size
-        return 2 * pw + self.pad, self.line_height + self.pad + ph + self.pad + (
-            self.text_lines * self.line_height
-        )
+        return self.panels * pw + (self.panels - 1) * self.pad, (
+            self.line_height + self.pad + ph + self.pad + self.text_lines * self.line_height)
 
     @property
     def size(self) -> tuple[int, int]:
@@ -76,6 +81,12 @@ class SheetLayout:
         r, c = divmod(i, self.columns)
         return self.margin + c * (cw + self.gap), self.margin + self.header + r * (ch + self.gap)
 
+    def panel_box(self, i: int, k: int) -> tuple[int, int, int, int]:
+        """(x, y, w, h) of image ``k`` (0 = left) of cell ``i``."""
+        x, y = self.origin(i)
+        pw, ph = self.panel_size
+        return x + k * (pw + self.pad), y + self.line_height + self.pad, pw, ph
+
 
 def sheet_layout(
     n_entries: int,
@@ -88,14 +99,18 @@ def sheet_layout(
     margin: int = 16,
     gap: int = 24,
     pad: int = 8,
+    panels: int = 2,
 ) -> SheetLayout:
-    """The :class:`SheetLayout` for ``n_entries`` cells with up to ``text_lines`` lines each.
+    """The :class:`SheetLayout` for ``n_entries`` cells with up to ``text_lines`` lines each
+    and ``panels`` images side by side in each.
 
     ``columns`` defaults to ``min(n, 2)`` (a sheet that reads top to bottom, two keys a row).
     With ``title`` a header of ``line_height + gap`` pixels goes above the grid.
     """
     if n_entries < 1:
         raise InputError("a match sheet needs at least one entry")
+    if int(panels) < 1:
+        raise InputError(f"panels must be ≥ 1, got {panels}")
     if columns is None:
         columns = min(n_entries, 2)
     if columns < 1:
@@ -106,7 +121,8 @@ def sheet_layout(
     columns = min(columns, n_entries)
     rows = math.ceil(n_entries / columns)
     header = line_height + gap if title else 0
-    return SheetLayout(columns, rows, (pw, ph), line_height, text_lines, margin, gap, pad, header)
+    return SheetLayout(columns, rows, (pw, ph), line_height, text_lines, margin, gap, pad, header,
+                       int(panels))
 
 
 def _font(size: int) -> Any:
@@ -122,6 +138,12 @@ def _font(size: int) -> Any:
         return ImageFont.load_default(size=size)
     except (TypeError, OSError):  # Pillow without FreeType
         return ImageFont.load_default()
+
+
+def text_line_height(font_size: int = 14) -> int:
+    """Pixels per text line of a sheet drawn with ``font_size`` (the font's "Hg" height + 6)."""
+    bbox = _font(font_size).getbbox("Hg")
+    return int(bbox[3] - bbox[1]) + 6
 
 
 def _as_image(name: str, value: object) -> np.ndarray:
@@ -152,59 +174,74 @@ def _paste_fit(canvas: Any, img: np.ndarray, box: tuple[int, int, int, int]) -> 
 
 
 def render_match_sheet(
-    entries: Sequence[tuple[object, object, str, Sequence[str]]],
+    entries: Sequence[tuple[Any, ...]],
     path: str | os.PathLike[str] | None = None,
     *,
     columns: int | None = None,
     panel_size: tuple[int, int] = (320, 240),
     title: str | None = None,
     font_size: int = 14,
+    captions: Sequence[str] | None = None,
 ) -> np.ndarray:
-    """Lay out sketch/render pairs in a grid; returns the sheet (H, W, 3) uint8 and writes it
-    as a PNG to ``path`` if given.
+    """Lay out sketches and their renders in a grid; returns the sheet (H, W, 3) uint8 and
+    writes it as a PNG to ``path`` if given.
 
-    ``entries``: a list of ``(sketch, render, title, lines)``: ``sketch`` an image path or a
-    uint8 array (H, W[, 3|4]), ``render`` a uint8 array (typically
-    ``Renderer.render(..., background=sketch)`` or a plain render through the recovered
-    camera), ``title`` a str, ``lines`` a list of str (e.g. ``"camera residual 1.4 px"``,
-    ``"pose residual 2.9 px"``). ``columns``, ``panel_size`` (w, h) pixels and ``title`` as in
-    :func:`sheet_layout`; the sheet's size is ``sheet_layout(...).size``.
+    ``entries``: a list of ``(sketch, render, title, lines)`` or ``(sketch, render, overlay,
+    title, lines)``: ``sketch`` an image path or a uint8 array (H, W[, 3|4]); ``render`` a
+    uint8 array, typically the key model through the recovered camera
+    (``Renderer.render(V, F, camera)``); ``overlay`` (optional) the model over the sketch
+    through that camera (``Renderer.render(..., background=sketch)``); ``title`` a str;
+    ``lines`` a list of str (e.g. ``"camera residual 1.4 px"``, ``"pose residual 2.9 px"``).
+    Every cell has as many panels as the longest entry (an entry without an overlay leaves
+    its third panel empty). ``captions``: one short label per panel, drawn small in the
+    panel's top-left corner (e.g. ``("sketch", "key model", "over the sketch")``).
+    ``columns``, ``panel_size`` (w, h) pixels and ``title`` as in :func:`sheet_layout`; the
+    sheet's size is ``sheet_layout(..., line_height=text_line_height(font_size),
+    panels=...).size``.
     """
     from PIL import Image, ImageDraw
 
     entries = list(entries)
     checked = []
     for i, e in enumerate(entries):
-        try:
-            sketch, render, name, lines = e
-        except (TypeError, ValueError):
+        if not isinstance(e, Sequence) or isinstance(e, str) or len(e) not in (4, 5):
             raise InputError(
-                f"entry {i} must be (sketch, render, title, lines), got {type(e).__name__}"
-            ) from None
+                f"entry {i} must be (sketch, render, title, lines) or (sketch, render, "
+                f"overlay, title, lines), got {type(e).__name__}"
+                + (f" of length {len(e)}" if isinstance(e, Sequence) else ""))
+        *images, name, lines = e
         if isinstance(lines, str):
             raise InputError(f"entry {i}: lines must be a list of strings, not one string")
-        checked.append((_as_image(f"entry {i} sketch", sketch),
-                        _as_image(f"entry {i} render", render), str(name),
-                        [str(s) for s in lines]))
+        labels = ("sketch", "render", "overlay")
+        checked.append(([_as_image(f"entry {i} {labels[k]}", im) for k, im in
+                         enumerate(images)], str(name), [str(s) for s in lines]))
+    n_panels = max((len(c[0]) for c in checked), default=2)
+    if captions is not None and len(captions) > n_panels:
+        raise InputError(f"{len(captions)} captions for {n_panels} panels")
     font = _font(font_size)
-    bbox = font.getbbox("Hg")
-    line_height = int(bbox[3] - bbox[1]) + 6
+    small = _font(max(8, font_size - 3))
     layout = sheet_layout(
-        len(checked), max((len(c[3]) for c in checked), default=0), columns=columns,
-        panel_size=panel_size, line_height=line_height, title=title is not None,
+        len(checked), max((len(c[2]) for c in checked), default=0), columns=columns,
+        panel_size=panel_size, line_height=text_line_height(font_size),
+        title=title is not None, panels=n_panels,
     )
     canvas = Image.new("RGB", layout.size, PAPER)
     draw = ImageDraw.Draw(canvas)
     if title is not None:
         draw.text((layout.margin, layout.margin), title, fill=INK, font=font)
-    pw, ph = layout.panel_size
-    for i, (sketch, render, name, lines) in enumerate(checked):
+    for i, (images, name, lines) in enumerate(checked):
         x, y = layout.origin(i)
         draw.text((x, y), name, fill=INK, font=font)
-        top = y + layout.line_height + layout.pad
-        _paste_fit(canvas, sketch, (x, top, pw, ph))
-        _paste_fit(canvas, render, (x + pw + layout.pad, top, pw, ph))
-        ty = top + ph + layout.pad
+        for k in range(n_panels):
+            box = layout.panel_box(i, k)
+            if k < len(images):
+                _paste_fit(canvas, images[k], box)
+            else:
+                draw.rectangle((box[0], box[1], box[0] + box[2] - 1, box[1] + box[3] - 1),
+                               fill=PANEL)
+            if captions is not None and k < len(captions) and captions[k]:
+                _caption(draw, box, captions[k], small)
+        ty = layout.panel_box(i, 0)[1] + layout.panel_size[1] + layout.pad
         for k, line in enumerate(lines):
             draw.text((x, ty + k * layout.line_height), line, fill=FAINT if k else INK,
                       font=font)
@@ -212,3 +249,11 @@ def render_match_sheet(
     if path is not None:
         write_png(Path(path), out)
     return out
+
+
+def _caption(draw: Any, box: tuple[int, int, int, int], text: str, font: Any) -> None:
+    """A small label on a paper-coloured tab in the top-left corner of a panel."""
+    x, y = box[0], box[1]
+    l, t, r, b = draw.textbbox((x + 4, y + 3), text, font=font)
+    draw.rectangle((x, y, r + 4, b + 3), fill=PAPER)
+    draw.text((x + 4, y + 3), text, fill=FAINT, font=font)
