@@ -6,14 +6,22 @@ Rows (for 10k, 100k and 1M vertices):
   preallocated), float32 and float64. **Baseline**: ``np.copyto`` of a 2-mesh buffer into
   another, which moves the same bytes through memory as the blend: the blend reads 3 meshes
   and writes 1 (4 mesh-sized streams), the copy reads 2 and writes 2 (4 streams). The blend and
-  the copy are timed interleaved (blend, copy, blend, copy, …) so both see the same machine
-  load; the row's value is the blend's median, the baseline the copy's median, and the note
-  gives both minima, the ratio of minima, and the ratio to a copy of the output mesh alone.
+  the copy take turns in batches of 5 back-to-back calls (each warm on its own data, as in a
+  frame loop), so load from other jobs falls on both alike; the row's value is the blend's
+  median, the baseline the copy's median, and the note gives both minima, the ratio of
+  minima, and the ratio to a copy of the output mesh alone. (This machine reports a 480 MB L3
+  shared with other guests, so at 1 M vertices both may run partly from cache; the copy is
+  measured under the same conditions, which is the point of timing it in the same run.)
 - ``layered``: a whole frame of the layered mode (3 key poses blended as quaternions, lattice
   skinning, offsets carried by the bone rotations, mesh = B · lattice), float32 and float64,
   on the mannequin's skeleton and lattice with a synthetic mesh of N vertices bound at random
   points of its cells. Baseline: the 30 fps budget (33.3 ms).
 - ``weights``: one view-sphere weight lookup (hull point location + sharpening), 12 keys.
+- ``timeline frame``: :meth:`vdanim.timeline.Timeline.frame` inside a view-dependent segment of
+  animated view-dependent models (two keyframe spheres of 6 keys each, on the mannequin,
+  V = 24 256), both modes. Baseline: the blend alone for the same view
+  (:meth:`ViewSphere.deform` of one sphere): a frame blends twice (one per keyframe sphere)
+  and builds the camera, and must not rebuild anything.
 """
 
 from __future__ import annotations
@@ -42,17 +50,21 @@ def _repeat(n: int) -> int:
     return 200 if n <= 10_000 else 60 if n <= 100_000 else 20
 
 
-def _interleaved(fns: list, repeat: int, warmup: int = 3) -> list[tuple[float, float]]:
-    """(min, median) milliseconds per call of each fn, timed in turn within each repeat."""
-    for _ in range(warmup):
-        for f in fns:
+def _interleaved(fns: list, repeat: int, batch: int = 5, warmup: int = 2
+                 ) -> list[tuple[float, float]]:
+    """(min, median) milliseconds per call of each fn. The fns take turns in batches of
+    ``batch`` back-to-back calls (each warm on its own data, as in a frame loop), ``repeat``
+    calls each in all, so load from other jobs on the machine falls on all of them alike."""
+    for f in fns:
+        for _ in range(warmup):
             f()
     runs: list[list[float]] = [[] for _ in fns]
-    for _ in range(repeat):
+    for _ in range(max(1, repeat // batch)):
         for f, r in zip(fns, runs, strict=True):
-            t0 = time.perf_counter()
-            f()
-            r.append(time.perf_counter() - t0)
+            for _ in range(batch):
+                t0 = time.perf_counter()
+                f()
+                r.append(time.perf_counter() - t0)
     return [(1e3 * min(r), 1e3 * float(np.median(r))) for r in runs]
 
 
@@ -114,9 +126,50 @@ def _weights_row() -> dict:
                note=f"one direction; min {t.min_ms * 1e3:.1f} us")
 
 
+def _timeline_rows(ch) -> list[dict]:
+    from vdanim.animation import PoseTrack
+    from vdanim.camerapath import orbit
+    from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
+    from vdanim.vdd import ViewDependentModel
+
+    sk = ch.skeleton
+    lat = character_lattice(ch)
+    rng = np.random.default_rng(4)
+    dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0.3, 0.2, 1]]
+
+    def models(shift: float) -> list:
+        out = []
+        for i, d in enumerate(dirs):
+            p = Pose.rest(sk)
+            p.rotations[sk.index("L_Shoulder")] = [0.0, 0.0, 0.4 * i - 1.0 + shift]
+            out.append(ViewDependentModel(d, p, KeyDeformation(
+                0.01 * rng.normal(size=(lat.n_vertices, 3)))))
+        return out
+
+    root = sk.rest_positions[0]
+    cam = orbit(root, 4.0, elevation_deg=20, turns=0.5, duration=3.0)
+    ik = IKSegment(0.0, 1.0, PoseTrack.from_poses([0.0], [Pose.rest(sk)]))
+    rows = []
+    for mode in ("vertex", "layered"):
+        vd = ViewDependentSegment(1.0, 3.0, [(1.0, models(0.0)), (3.0, models(0.3))])
+        tl = Timeline(ch, [ik, vd], cam, mode=mode)
+        out = np.empty((ch.n_vertices, 3))
+        sphere = tl._parts[1].spheres[0]
+        d = cam.viewpoint(2.0)
+        (fmin, fmed), (bmin, bmed) = _interleaved(
+            [lambda tl=tl, o=out: tl.frame(2.0, out=o),
+             lambda s=sphere, d=d, m=mode, o=out: s.deform(d, m, out=o)], 100)
+        rows.append(row(f"viewsphere: timeline frame {mode}, mannequin V={ch.n_vertices:,}",
+                        fmed, "ms", bmed,
+                        note=(f"baseline: one sphere's blend for the same view; a frame blends "
+                              f"2 keyframe spheres + camera; min {fmin:.3f} vs {bmin:.3f} ms")))
+    return rows
+
+
 def run() -> list[dict]:
     ch = load_character("mannequin")
     rows = [_weights_row()]
+    rows += _timeline_rows(ch)
     for n in SIZES:
         for dtype in (np.float32, np.float64):
             rows += _vertex_rows(n, dtype)
