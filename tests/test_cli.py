@@ -72,7 +72,8 @@ def test_help_everywhere():
 
 
 def test_usage_errors_exit_2_in_one_line():
-    assert run()[0] == EXIT_BAD_INPUT
+    code, out, err = run()
+    assert code == EXIT_BAD_INPUT and out == "" and "usage: vdanim" in err
     for argv in (["frobnicate"], ["camera"], ["render", "p", "--frames", "many"]):
         code, out, err = run(*argv)
         assert code == EXIT_BAD_INPUT and out == "", argv
@@ -182,10 +183,130 @@ def test_an_interrupted_save_leaves_the_old_project(copy, monkeypatch):
     code, _, err = run("mark", copy, "top", write_marks(copy.parent, "top", noise=1.0))
     monkeypatch.undo()
     assert code == EXIT_BAD_INPUT and "No space left on device" in err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert (copy / "project.json").read_bytes() == before
-    assert not [p for p in copy.iterdir() if p.name.endswith(".tmp")]
+    assert not [p for p in copy.iterdir() if p.name.startswith(".")]   # no temp file left
     assert load_project(copy).sketch("top").rigid_marks == {
         k: tuple(v) for k, v in marks_for("top")["rigid"].items()}
+
+
+@pytest.mark.parametrize("command", ["mark", "render"])
+def test_ctrl_c_exits_130_in_one_line_and_leaves_the_old_files(copy, monkeypatch, command):
+    """Ctrl-C (KeyboardInterrupt) while a file is being replaced: exit 130, one line on
+    stderr (and a JSON object with --json), the old project.json or video untouched, no
+    temporary file left."""
+    from vdanim.render import Renderer
+
+    out = copy / "r"
+    assert run("render", copy, "--out", out, "--size", "32", "--frames", "2",
+               "--preset", "orbit")[0] == 0
+    before = {p: p.read_bytes() for p in (copy / "project.json", out / "animation.mp4")}
+    if command == "mark":
+        def interrupt(src, dst):
+            raise KeyboardInterrupt
+
+        monkeypatch.setattr(os, "replace", interrupt)
+        argv = ["mark", copy, "top", write_marks(copy.parent, "top", noise=1.0)]
+    else:
+        calls = []
+        real = Renderer.render
+
+        def interrupt(self, *a, **k):   # Ctrl-C on the third frame of the render
+            calls.append(1)
+            if len(calls) == 3:
+                raise KeyboardInterrupt
+            return real(self, *a, **k)
+
+        monkeypatch.setattr(Renderer, "render", interrupt)
+        argv = ["render", copy, "--out", out, "--size", "32", "--frames", "6",
+                "--preset", "orbit"]
+    code, stdout, err = run(*argv)
+    assert code == cli.EXIT_INTERRUPTED == 130
+    assert err.strip().splitlines() == [f"vdanim {command}: interrupted; files being written "
+                                        "were left as they were before"]
+    if command == "render":
+        calls.clear()
+    code, stdout, err = run(*argv, "--json")
+    assert code == 130 and json.loads(stdout)["exit_code"] == 130
+    monkeypatch.undo()
+    for p, data in before.items():
+        assert p.read_bytes() == data, p
+    leftovers = [p for d in (copy, out) for p in d.iterdir() if p.name.startswith(".")]
+    assert not leftovers
+
+
+def test_a_real_sigint_to_the_process_group_mid_render(copy):
+    """What a terminal's Ctrl-C does: SIGINT to vdanim and its ffmpeg child at once, while
+    the MP4 is being written. Exit 130, one line, the old video kept, no temp file left."""
+    import signal
+    import subprocess
+    import time
+
+    out = copy / "r"
+    assert run("render", copy, "--out", out, "--size", "32", "--frames", "2",
+               "--preset", "orbit")[0] == 0
+    old = (out / "animation.mp4").read_bytes()
+    p = subprocess.Popen(
+        [sys.executable, "-m", "vdanim", "render", str(copy), "--out", str(out), "--size",
+         "64", "--frames", "5000", "--preset", "orbit", "--format", "mp4"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(out.glob(".animation.mp4.*")) and time.monotonic() < deadline:
+            assert p.poll() is None, p.communicate()
+            time.sleep(0.05)
+        time.sleep(0.3)   # some frames into the encoder
+        os.killpg(p.pid, signal.SIGINT)
+        stdout, err = p.communicate(timeout=60)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 130, err
+    assert err.strip().splitlines() == ["vdanim render: interrupted; files being written were "
+                                        "left as they were before"]
+    assert (out / "animation.mp4").read_bytes() == old
+    assert not [q for q in out.iterdir() if q.name.startswith(".")]
+
+
+def test_bad_option_values_are_one_line_naming_the_option(copy):
+    for argv, words in (
+            (["render", copy, "--fps", "-3"], "--fps must be a positive number, got -3"),
+            (["render", copy, "--duration", "0", "--preset", "orbit"],
+             "--duration must be a positive number"),
+            (["render", copy, "--frames", "0"], "--frames must be ≥ 1, got 0"),
+            (["render", copy, "--format", "avi"], "--format 'avi'"),
+            (["sheet", copy, "--panel", "0"], "--panel must be 16–4096 pixels, got 0"),
+            (["sheet", copy, "--out", copy / "sheet.jpg"], "ending in .png"),
+            (["camera", copy, "nosuch"], "no sketch named 'nosuch'"),
+            (["build", copy, "nosuch"], "no sketch named 'nosuch'")):
+        code, out, err = run(*argv)
+        assert code == EXIT_BAD_INPUT and out == "", argv
+        assert len(err.strip().splitlines()) == 1 and words in err, (argv, err)
+
+
+def test_marks_outside_the_sketch_are_refused(copy):
+    before = (copy / "project.json").read_bytes()
+    (copy / "far.json").write_text(json.dumps({"rigid": {"Pelvis": [150, 100],
+                                                         "Head": [410.0, -3.0]}}))
+    code, out, err = run("mark", copy, "front", copy / "far.json")
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert "rigid mark 'Head' at (410, -3) px is outside the 400×300 px sketch" in err
+    assert "image_size" in err and (copy / "project.json").read_bytes() == before
+    # clicked on a double-size copy: with its image_size the same marks are inside
+    (copy / "far.json").write_text(json.dumps({"image_size": [800, 600],
+                                               "rigid": {"Head": [410.0, 30.0]}}))
+    assert run("mark", copy, "front", copy / "far.json")[0] == EXIT_OK
+
+
+def test_json_output_on_usage_errors_and_unavailable_commands(copy):
+    code, data, err = run_json("camera")
+    assert code == EXIT_BAD_INPUT and not data["ok"] and data["exit_code"] == 2
+    assert "the following arguments are required: folder" in data["error"]
+    assert data["command"] == "camera" and len(err.strip().splitlines()) == 1
+    for sub in ("export", "edit"):
+        code, data, _ = run_json(sub, copy, "out.glb")
+        assert code == EXIT_NOT_AVAILABLE and data["exit_code"] == 3 and not data["ok"]
+        assert "not available yet" in data["error"]
 
 
 def test_status_lists_sketches_and_cache(copy):

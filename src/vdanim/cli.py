@@ -75,6 +75,10 @@ class _Out:
             print(json.dumps(self.data, indent=2, default=_json_default))
         return code
 
+    def finish_error(self, code: int, message: str) -> int:
+        self.data["error"] = message
+        return self.finish(code)
+
 
 def _json_default(v: Any) -> Any:
     if isinstance(v, np.ndarray):
@@ -140,8 +144,26 @@ def _cmd_mark(args: argparse.Namespace, out: _Out) -> int:
                            f"{'is not a joint' if len(unknown) == 1 else 'are not joints'} "
                            "or surface points of the character; fix the names (see "
                            f"`vdanim status {args.folder} --joints`)")
-    proj.save()
     scaled = update.image_size is not None and tuple(update.image_size) != tuple(s.size)
+    new = ([(f"rigid mark {n!r}", s.rigid_marks[n]) for n in update.rigid]
+           + [(f"joint mark {n!r}", s.joint_marks[n]) for n in update.joints]
+           + [(f"point mark {i}", xy) for i, (_, xy) in
+              enumerate(s.point_marks[len(s.point_marks) - len(update.points):])])
+    w, h = s.size
+    outside = [(what, xy) for what, xy in new if not (0 <= xy[0] <= w and 0 <= xy[1] <= h)]
+    if outside:
+        from vdanim.project import ProjectError
+
+        what, xy = outside[0]
+        more = f" (and {len(outside) - 1} more)" if len(outside) > 1 else ""
+        how = (f", rescaled from image_size {update.image_size[0]}×{update.image_size[1]},"
+               if scaled else "")
+        raise ProjectError(
+            f"{args.marks}: {what} at ({xy[0]:g}, {xy[1]:g}) px{how}{more} is outside the "
+            f"{w}×{h} px sketch {s.name!r}; marks are pixels of the sketch (x right, y down "
+            "from its top-left corner) — if you clicked on a resized copy, give that copy's "
+            "size as \"image_size\"; nothing was saved")
+    proj.save()
     out.data.update(project=str(proj.root), sketch=s.name, read=update.count,
                     rigid_marks=len(s.rigid_marks), joint_marks=len(s.joint_marks),
                     point_marks=len(s.point_marks), rescaled=scaled)
@@ -237,8 +259,9 @@ def _run_stage(stage: str) -> Callable[[argparse.Namespace, _Out], int]:
         proj = load_project(args.folder)
         t0 = time.perf_counter()
         reports = []
+        sketches = proj.select(args.sketches)
         out.line(f"{stage} ({proj.name}):")
-        for s in proj.select(args.sketches):
+        for s in sketches:
             _, rep = getattr(proj, stage)(s.name, recompute=args.recompute)
             reports.append(rep)
             out.line(_report_line(rep))
@@ -255,6 +278,7 @@ def _cmd_build(args: argparse.Namespace, out: _Out) -> int:
 
     proj = load_project(args.folder)
     t0 = time.perf_counter()
+    proj.select(args.sketches)   # unknown names fail before anything is printed
     out.line(f"build ({proj.name}): camera → pose → deformation for each sketch")
     built = proj.build(args.sketches, recompute=args.recompute)
     for r in built.reports:
@@ -563,6 +587,11 @@ def _cmd_render(args: argparse.Namespace, out: _Out) -> int:
     bad = [f for f in formats if f not in ("mp4", "gif", "png")]
     if bad or not formats:
         raise VdanimError(f"--format {args.format!r}: use mp4, gif and/or png, comma-separated")
+    for opt, v in (("--fps", args.fps), ("--duration", args.duration)):
+        if v is not None and not (np.isfinite(v) and v > 0):
+            raise VdanimError(f"{opt} must be a positive number, got {v:g}")
+    if args.frames is not None and args.frames < 1:
+        raise VdanimError(f"--frames must be ≥ 1, got {args.frames}")
     proj = load_project(args.folder)
     built = proj.build()
     out_dir = Path(args.out) if args.out else proj.root / "render"
@@ -584,6 +613,11 @@ def _cmd_render(args: argparse.Namespace, out: _Out) -> int:
 def _cmd_sheet(args: argparse.Namespace, out: _Out) -> int:
     from vdanim.project import load_project
 
+    if not 16 <= args.panel <= 4096:
+        raise VdanimError(f"--panel must be 16–4096 pixels, got {args.panel}")
+    if args.out and Path(args.out).suffix.lower() != ".png":
+        raise VdanimError(f"--out {args.out}: the match sheet is a PNG; give a path ending "
+                          "in .png")
     proj = load_project(args.folder)
     built = proj.build()
     path = Path(args.out) if args.out else proj.root / "render" / "match_sheet.png"
@@ -617,11 +651,15 @@ def _cmd_demo(args: argparse.Namespace, out: _Out) -> int:
 # ------------------------------------------------------------------------------------------
 # parser and main
 # ------------------------------------------------------------------------------------------
+class _UsageError(Exception):
+    """A command line argparse rejects; the message is the whole error line."""
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage errors in one line, like every other error, pointing at ``--help``."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see `{self.prog} --help`)\n")
+        raise _UsageError(f"{self.prog}: error: {message} (see `{self.prog} --help`)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -635,7 +673,8 @@ def build_parser() -> argparse.ArgumentParser:
         "(Chaudhuri, Kalra & Banerjee 2004). Each subcommand runs one stage of the paper on "
         "a project folder; `vdanim COMMAND --help` for its options.",
         epilog="exit codes: 0 ok, 1 a stage failed its check, 2 bad input, 3 not available "
-        "yet, 4 missing dependency, 5 internal error, 130 interrupted (docs/cli.md)")
+        "yet, 4 missing dependency, 5 internal error, 130 interrupted, 141 output pipe "
+        "closed (docs/cli.md)")
     parser.add_argument("--debug", action="store_true", help="show full tracebacks on error")
     parser.add_argument("--json", action="store_true",
                         help="print the result as one JSON object on stdout")
@@ -781,18 +820,31 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = parser.parse_args(argv)
-    except SystemExit as exc:   # argparse: --help/--version (0) or a usage error (2)
+    except SystemExit as exc:   # argparse: --help/--version (0)
         return int(exc.code or 0)
-    if not getattr(args, "func", None):
-        parser.print_help()
+    except _UsageError as exc:
+        print(str(exc), file=sys.stderr)
+        if "--json" in argv:   # a script asked for JSON: it gets an object, error included
+            words = [a for a in argv if not a.startswith("-")]
+            _Out(words[0] if words else "", True).finish_error(EXIT_BAD_INPUT, str(exc))
         return EXIT_BAD_INPUT
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.command in ("export", "edit"):   # their arguments are taken whole, --json too
+        args.json = getattr(args, "json", False) or "--json" in args.rest
+        args.debug = getattr(args, "debug", False) or "--debug" in args.rest
     out = _Out(args.command, bool(getattr(args, "json", False)))
     try:
         return out.finish(int(args.func(args, out)))
     except KeyboardInterrupt:
-        print(f"vdanim {args.command}: interrupted", file=sys.stderr)
+        msg = "interrupted; files being written were left as they were before"
+        print(f"vdanim {args.command}: {msg}", file=sys.stderr)
+        if out.json:
+            out.finish_error(EXIT_INTERRUPTED, msg)
         return EXIT_INTERRUPTED
     except BrokenPipeError:
         raise
@@ -809,8 +861,7 @@ def _main(argv: Sequence[str] | None) -> int:
             msg = f"{exc.strerror or msg}:{where}" if exc.strerror else msg
         print(f"vdanim {args.command}: error: {msg}", file=sys.stderr)
         if out.json:
-            out.data["error"] = msg
-            out.finish(code)
+            out.finish_error(code, msg)
         return code
 
 

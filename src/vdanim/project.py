@@ -1075,7 +1075,8 @@ class Project:
             try:
                 pose.check_matches(ch.skeleton)
             except VdanimError as exc:
-                raise ProjectError(f"{self.file}: sketches[{s.name!r}].pose: {exc}") from None
+                raise ProjectError(f"{self.file}: sketches[{self.sketches.index(s)}].pose: "
+                                   f"{exc}") from None
             names = list(s.joint_marks)
             res = _reprojection(cam, ch.marker_positions(names, pose),
                                 [s.joint_marks[n] for n in names]) if names else []
