@@ -102,6 +102,8 @@ def test_keys_are_sorted_and_with_key_replaces():
         (lambda: PoseKey(0, np.zeros(3)), "Pose"),
         (lambda: PoseTrack.from_poses([0, 1], [_pose([0, 0, 0], np.zeros((2, 3)))]), "times"),
         (lambda: PoseTrack.from_poses(5, 6), "sequence of times"),
+        (lambda: PoseTrack([PoseKey(0, _pose([0, 0, 0], np.zeros((2, 3))))]).with_key(
+            (1.0, _pose([0, 0, 0], np.zeros((2, 3))))), "PoseKey"),
         (lambda: PoseTrack([1, 2]), "must be PoseKey"),
         (lambda: PoseTrack(PoseKey(0, _pose([0, 0, 0], np.zeros((2, 3))))), "list of PoseKey"),
         (lambda: PoseKey("1", _pose([0, 0, 0], np.zeros((2, 3)))), "finite number"),

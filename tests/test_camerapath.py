@@ -6,6 +6,7 @@ import pytest
 from vdanim.camera import Camera
 from vdanim.camerapath import (
     CameraKey,
+    CameraState,
     KeyframedPath,
     OrbitPath,
     crane,
@@ -271,6 +272,10 @@ def test_with_key_replaces_and_adds():
         (lambda: slerp_directions(np.ones(3), [1, 0, 0], np.nan), InputError, "t must be"),
         (lambda: sphere_log(np.zeros(3), np.ones(3)), InputError, "zero vector"),
         (lambda: sphere_exp(np.ones(3), [np.inf, 0, 0]), InputError, "NaN"),
+        (lambda: KeyframedPath(_keys()).with_key((1.0, [0, 0, 1])), InputError, "CameraKey"),
+        (lambda: CameraState(np.ones(3), np.zeros(3), fov_deg=None), InputError, "fov_deg"),
+        (lambda: CameraState(np.ones(3), np.zeros(3), model="orthographic"), InputError,
+         "scale"),
     ],
 )
 def test_bad_paths(make, err, match):

@@ -113,6 +113,8 @@ class PoseTrack:
 
     def with_key(self, key: PoseKey) -> PoseTrack:
         """A new track with ``key`` added (replacing a key at the same time)."""
+        if not isinstance(key, PoseKey):
+            raise InputError(f"with_key needs a PoseKey, got {type(key).__name__}")
         return PoseTrack([k for k in self.keys if k.time != key.time] + [key])
 
 

@@ -187,6 +187,9 @@ class CameraState:
     image_size: tuple[int, int] = (1024, 1024)
     model: str = "projective"
 
+    def __post_init__(self) -> None:
+        _check_camera(self.model, self.fov_deg, self.scale)
+
     @property
     def viewpoint(self) -> np.ndarray:
         """Unit vector (3,) from the target toward the eye."""
@@ -428,6 +431,8 @@ class KeyframedPath(CameraPath):
 
     def with_key(self, key: CameraKey) -> KeyframedPath:
         """A new path with ``key`` added (replacing a key at the same time)."""
+        if not isinstance(key, CameraKey):
+            raise InputError(f"with_key needs a CameraKey, got {type(key).__name__}")
         keys = [k for k in self.keys if k.time != key.time] + [key]
         return KeyframedPath(keys, interpolation=self.interpolation,
                              image_size=self.image_size, model=self.model)
