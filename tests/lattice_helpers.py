@@ -75,3 +75,35 @@ def make_arm(skin: bool = True) -> ArmCharacter:
     V, F = tube()
     sj, sw = arm_skin(V) if skin else (None, None)
     return ArmCharacter(V, F, arm_skeleton(), sj, sw)
+
+
+def split_nodes_across_edges(lattice, binding, edges: np.ndarray) -> np.ndarray:
+    """(E,) bool: mesh edges (E, 2) whose two cells use *different* lattice vertices at one
+    rest position (a node the two cells share at rest, but as separate copies): where a
+    lattice that moves those copies apart would tear the mesh."""
+    ca = lattice.tets[binding.cells[edges[:, 0]]]
+    cb = lattice.tets[binding.cells[edges[:, 1]]]
+    pa, pb = lattice.vertices[ca], lattice.vertices[cb]
+    same_place = np.all(pa[:, :, None] == pb[:, None, :], axis=3)    # (E, 4, 4)
+    same_index = ca[:, :, None] == cb[:, None, :]
+    return (same_place & ~same_index).any(axis=(1, 2))
+
+
+def max_gradient(lattice, offsets: np.ndarray) -> float:
+    """The largest spectral norm over the cells of the gradient of the piecewise-linear
+    displacement field that lattice ``offsets`` (L, 3) define."""
+    X = lattice.vertices[lattice.tets]
+    D = np.asarray(offsets)[lattice.tets]
+    Ex = np.swapaxes(X[:, 1:] - X[:, :1], 1, 2)
+    Ed = np.swapaxes(D[:, 1:] - D[:, :1], 1, 2)
+    return float(np.linalg.norm(Ed @ np.linalg.inv(Ex), ord=2, axis=(1, 2)).max())
+
+
+def stretch_ratio(vertices: np.ndarray, displacement: np.ndarray, edges: np.ndarray,
+                  gradient: float) -> np.ndarray:
+    """(E,) ‖d_a − d_b‖ / (G ‖x_a − x_b‖) per mesh edge: at most 1 when the displacement d is
+    a continuous piecewise-linear field of largest gradient G along the edge, far above 1
+    where the mesh tears."""
+    dd = np.linalg.norm(displacement[edges[:, 0]] - displacement[edges[:, 1]], axis=1)
+    dx = np.linalg.norm(vertices[edges[:, 0]] - vertices[edges[:, 1]], axis=1)
+    return dd / (gradient * dx)

@@ -165,11 +165,26 @@ def test_bind_in_cells_of_overlapping_copies():
     moved = L.copy()
     moved[4:] += [5.0, 0.0, 0.0]                                   # carry copy 1 away
     np.testing.assert_allclose(b.apply(moved), pts + [[0, 0, 0], [5.0, 0, 0]], atol=1e-15)
-    # a point an edit pushes out of its cell is bound again where it lies
+    # a point an edit pushes out of its cell does not jump to the other copy (another part
+    # of the mesh): it keeps its cell, extrapolated, and still follows its own part
     bent = lat.moved([1], [[0.15, 0.0, 0.0]])                       # cell 0 no longer holds
     bb = bent.bind(pts)                                             # point 0
-    assert bb.cells.tolist() == [1, 1] and not bb.clamped.any()
+    assert bb.cells.tolist() == [0, 1] and not bb.clamped.any()
+    assert bb.bary[0].min() < 0                                    # outside, extrapolated
     np.testing.assert_allclose(bb.apply(bent.vertices), pts, atol=1e-12)
+    carried = bent.vertices.copy()
+    carried[4:] += [5.0, 0.0, 0.0]                                  # carry copy 1 away
+    np.testing.assert_allclose(bb.apply(carried), pts + [[0, 0, 0], [5.0, 0, 0]], atol=1e-12)
+    # without copies such a point moves to the neighbouring cell that holds it
+    Vp = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0], [1, 1, 1.0]])
+    Tp = np.array([[0, 1, 2, 3], [1, 2, 3, 4]])
+    one = np.array([[0.3, 0.3, 0.3]])
+    plain = Lattice(Vp, Tp, np.array([0, 1]), np.tile([1.0, 0.0], (5, 1)), ("a", "b"),
+                    mesh_vertices=one, mesh_cells=np.array([0]))
+    squeezed = plain.moved([1], [[0.5, 0.0, 0.0]])                  # the shared face tilts
+    sb = squeezed.bind(one)
+    assert sb.cells.tolist() == [1] and np.all(sb.bary >= 0)
+    np.testing.assert_allclose(sb.apply(squeezed.vertices), one, atol=1e-12)
     far = np.array([[3.0, 3.0, 3.0], [0.3, 0.2, 0.1]])
     with pytest.raises(OutsideLatticeError, match="1 of 2 points") as info:
         bind_in_cells(bent, far, np.array([0, 1]))

@@ -171,3 +171,115 @@ def test_bad_calls_are_rejected(arm):
         deform_to_sketch(arm, pose, cam, [0])
     with pytest.raises(InputError, match="another lattice"):
         deformed_vertices(arm, pose, KeyDeformation(np.zeros((3, 3))))
+
+
+def test_residuals_are_the_pixel_distances_of_the_deformed_mesh():
+    arm = make_arm()
+    arm.lattice = build_lattice(arm.vertices, arm.skeleton, faces=arm.faces, resolution=3,
+                                dilation=0)
+    cam = Camera.look_at([0.3, 0.0, 1.0], [0.3, 0.0, 0.0], focal_px=1500)
+    pose = Pose.rest(arm.skeleton)
+    front = np.flatnonzero((arm.vertices[:, 2] > 0.03) & (np.abs(arm.vertices[:, 0] - 0.5) < 0.05))
+    marks = cam.project(arm.vertices[front]) + np.where(
+        arm.vertices[front, :1] > 0.5, [6.0, 0.0], [-6.0, 4.0])
+    for decay in (None, 0.05):
+        res = deform_to_sketch(arm, pose, cam, list(zip(front.tolist(), marks, strict=True)),
+                               decay=decay)
+        assert not res.converged                                   # residuals are not ~0
+        np.testing.assert_allclose(
+            res.residuals, np.linalg.norm(cam.project(res.vertices[front]) - marks, axis=1),
+            atol=1e-9)
+        assert res.residuals.max() > 0.1
+
+
+@pytest.mark.parametrize("blend", ["linear", "dual_quaternion"])
+def test_a_key_rides_rigidly_with_a_rigid_motion_of_the_whole_skeleton(mannequin, blend):
+    """On the default (copied, fitted, refined) lattice: a deformation made at pose p,
+    evaluated at q = (a rigid motion G of the whole skeleton) ∘ p, is G of the deformed mesh
+    at p."""
+    from vdanim.rotations import expmap_to_matrix, matrix_to_expmap
+
+    ch = mannequin
+    cam = CAMERAS["projective"]()
+    p = mannequin_pose(ch)
+    posed = ch.posed_vertices(p)
+    idx = [800, 7000, 15000, 21000]
+    res = deform_to_sketch(ch, p, cam, list(zip(idx, cam.project(posed[idx]) + [6.0, -4.0],
+                                                strict=True)), decay=True, blend=blend)
+    assert np.abs(res.vertices - posed).max() > 1e-3
+    R = expmap_to_matrix([0.3, -1.1, 2.0])
+    t = np.array([0.4, -0.2, 1.5])
+    q = Pose(p.root @ R.T + t, p.rotations.copy())
+    q.rotations[0] = matrix_to_expmap(R @ expmap_to_matrix(p.rotations[0]))
+    G = np.eye(4)
+    G[:3, :3], G[:3, 3] = R, t
+    np.testing.assert_allclose(ch.skeleton.world_transforms(q),
+                               G @ ch.skeleton.world_transforms(p), atol=1e-12)
+    np.testing.assert_allclose(deformed_vertices(ch, q, res.key), res.vertices @ R.T + t,
+                               atol=1e-12)
+
+
+def test_a_mark_on_the_thigh_drags_the_knee_ball_but_not_the_other_leg(mannequin):
+    """Algorithm 2 moves the copies of one limb together by default (copies="limbs"): the
+    mannequin's knee ball, a separate shell inside the thigh's cells, follows a mark on the
+    thigh just above the knee; the other leg does not. copies="apart" moves the thigh alone."""
+    ch = mannequin
+    sk = ch.skeleton
+    dom = ch.skin_joints[np.arange(ch.n_vertices), np.argmax(ch.skin_weights, axis=1)]
+    knee, hip = sk.rest_positions[sk.index("L_Knee")], sk.rest_positions[sk.index("L_Hip")]
+    thigh = dom == sk.index("L_Hip")
+    above = knee + 0.03 * (hip - knee) / np.linalg.norm(hip - knee)
+    i = np.flatnonzero(thigh)[np.argmin(np.linalg.norm(ch.vertices[thigh] - above, axis=1))]
+    near = np.linalg.norm(ch.vertices - ch.vertices[i], axis=1) < 0.12
+    others = near & ~thigh
+    right = np.isin(dom, [sk.index(n) for n in sk.names if n.startswith("R_")])
+    cam = Camera.look_at([0.0, 0.9, 3.0], [0.0, 0.9, 0.0], focal_px=1200)
+    pose = Pose.rest(sk)
+    posed = ch.posed_vertices(pose)
+    mark = cam.project(posed[i]) + [12.0, 0.0]                      # ~3 cm sideways
+    moved = {}
+    for copies in (None, "apart"):
+        kw = {} if copies is None else {"copies": copies}
+        res = deform_to_sketch(ch, pose, cam, [(i, mark)], **kw)
+        assert res.converged
+        moved[copies] = np.linalg.norm(res.vertices - posed, axis=1)
+    assert moved[None][i] > 0.02
+    assert moved[None][others].mean() > 0.01 and moved["apart"][others].max() == 0.0
+    assert moved[None][right].max() == 0.0
+
+
+def test_bad_arguments_are_clear_errors(arm):
+    from vdanim.errors import DegenerateInputError
+
+    cam = Camera.look_at([0.3, 0.0, 1.0], [0.3, 0.0, 0.0])
+    pose = Pose.rest(arm.skeleton)
+    mark = [(3, (320.0, 240.0))]
+    for kw, match in [(dict(max_iterations=2.5), "max_iterations"),
+                      (dict(max_iterations="a"), "max_iterations"),
+                      (dict(tolerance=-1.0), "tolerance"),
+                      (dict(tolerance=float("nan")), "tolerance"),
+                      (dict(damping="a"), "damping"),
+                      (dict(copies="merged"), "unknown copies"),
+                      (dict(decay=0.0), "decay radius"),
+                      (dict(decay=-0.1), "decay radius")]:
+        with pytest.raises(InputError, match=match):
+            deform_to_sketch(arm, pose, cam, mark, **kw)
+    for bad_cam in (None, object(), np.eye(3, 4)):
+        with pytest.raises(InputError, match="Camera"):
+            deform_to_sketch(arm, pose, bad_cam, mark)
+    with pytest.raises(InputError, match="NaN"):
+        deform_to_sketch(arm, pose, cam, [(3, (np.nan, 2.0))])
+    with pytest.raises(InputError, match="out of range"):
+        deform_to_sketch(arm, pose, cam, [(10**6, (1.0, 2.0))])
+    with pytest.raises(InputError, match="face must be an integer"):
+        deform_to_sketch(arm, pose, cam, [((1.5, (1.0, 0.0, 0.0)), (1.0, 2.0))])
+    behind = Camera.look_at([0.3, 0.0, -1.0], [0.3, 0.0, -2.0])      # looks away from the arm
+    with pytest.raises(DegenerateInputError, match="behind the camera"):
+        deform_to_sketch(arm, pose, behind, mark)
+    from vdanim.skeleton import Skeleton
+
+    other = Skeleton(["a", "b"], np.array([-1, 0]), np.tile(np.eye(4), (2, 1, 1)))
+    with pytest.raises(InputError, match="skeleton"):
+        deform_to_sketch(arm, Pose.rest(other), cam, mark)
+    with pytest.raises(InputError, match="KeyDeformation"):
+        deformed_vertices(arm, pose, "key")

@@ -351,7 +351,7 @@ def test_tetgen_reader_handles_comments_one_based_and_inverted_cells(tmp_path, a
     flat = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]])
     with pytest.raises(DegenerateInputError, match="zero volume"):
         lattice_from_tetrahedra(flat, [[0, 1, 2, 3]], arm.skeleton, cell_bones=np.array([0]))
-    with pytest.raises(InputError, match="meshio"):
+    with pytest.raises(InputError, match="no such file"):
         read_tetrahedra(tmp_path / "mesh.vtu")
 
 
@@ -667,3 +667,286 @@ def test_a_lattice_does_not_freeze_the_callers_arrays(arm):
     lat = lattice_from_tetrahedra(nodes, tets, arm.skeleton, cell_bones=np.array([0]))
     nodes[0, 0] = -0.5                                              # still writable
     assert lat.vertices[0, 0] == 0.0
+
+
+# -- rigid motions, edits and files on the default (copied, refined) lattice ------------------
+@pytest.mark.parametrize("angle", [0.7, np.pi - 1e-3, np.pi])
+def test_any_rigid_motion_of_the_skeleton_moves_the_mannequin_rigidly(mannequin,
+                                                                       mannequin_lattice,
+                                                                       angle):
+    from vdanim.rotations import expmap_to_matrix, matrix_to_expmap
+
+    ch = mannequin
+    rng = np.random.default_rng(int(angle * 1000))
+    axis = rng.normal(size=3)
+    R = expmap_to_matrix(angle * axis / np.linalg.norm(axis))
+    t = rng.normal(size=3)
+    pose = Pose.rest(ch.skeleton)
+    pose.rotations[0] = matrix_to_expmap(R)
+    pose.root = R @ ch.skeleton.rest_positions[0] + t
+    for blend in ("linear", "dual_quaternion"):
+        np.testing.assert_allclose(ch.posed_vertices(pose, blend), ch.vertices @ R.T + t,
+                                   atol=1e-12)
+
+
+def test_moving_lattice_vertices_never_tears_a_connected_mesh(mannequin, mannequin_lattice):
+    """Where cells are copied, a mesh vertex a move pushes out of its cell keeps its cell
+    (extrapolated) rather than go to a copy that holds it: that copy may be another part's
+    (the knee ball's instead of the thigh's), and its piece of the mesh would tear. The
+    control, the same points located anew (first copies), tears thousands of edges."""
+    from lattice_helpers import split_nodes_across_edges
+    from vdanim.binding import bind
+    from vdanim.lattice_skin import mesh_edges
+
+    ch, lat = mannequin, mannequin_lattice
+    E = mesh_edges(ch.faces)
+    pose = random_poses(ch.skeleton, 0.3, 1, seed=11)[0]
+    M = ch.skeleton.bone_transforms(pose)
+    rest_len = np.linalg.norm(ch.vertices[E[:, 0]] - ch.vertices[E[:, 1]], axis=1)
+
+    def stretch(lt, b):
+        P = b.apply(skin_lattice(lt, M))
+        return np.abs(np.linalg.norm(P[E[:, 0]] - P[E[:, 1]], axis=1) - rest_len).max()
+
+    before = stretch(lat, lat.bind(ch.vertices))
+    rng = np.random.default_rng(12)
+    pushed_out = 0
+    for single_copy in (False, True, False):
+        cell = int(lat.mesh_cells[rng.integers(ch.n_vertices)])
+        corner = int(lat.tets[cell, rng.integers(4)])
+        group = np.flatnonzero(lat.nodes == lat.nodes[corner])
+        if single_copy:
+            group = group[:1]
+        target = lat.vertices[corner] + 0.3 * (lat.centroids[cell] - lat.vertices[corner])
+        moved = lat.moved(group, np.tile(target, (group.size, 1)))
+        b = moved.bind(ch.vertices)
+        pushed_out += int((b.bary.min(axis=1) < -1e-9).sum())
+        np.testing.assert_allclose(b.apply(moved.vertices), ch.vertices, atol=1e-12)
+        assert not split_nodes_across_edges(moved, b, E).any()
+        assert stretch(moved, b) < before + 1e-3
+        located = bind(moved, ch.vertices)
+        assert split_nodes_across_edges(moved, located, E).sum() > 1000
+        assert stretch(moved, located) > 3 * before
+    assert pushed_out > 0                                          # the case was exercised
+
+
+def test_edits_are_saved_and_loaded(tmp_path, mannequin, mannequin_lattice):
+    ch, lat = mannequin, mannequin_lattice
+    cell = int(lat.mesh_cells[100])
+    corner = int(lat.tets[cell, 0])
+    group = np.flatnonzero(lat.nodes == lat.nodes[corner])
+    target = lat.vertices[corner] + 0.2 * (lat.centroids[cell] - lat.vertices[corner])
+    edited = lat.moved(group, np.tile(target, (group.size, 1)))
+    edited = edited.with_cell_bones([cell], ch.skeleton.index("Spine1"))
+    edited = edited.refined((lat.centroids[cell], 0.1), rounds=3)
+    assert edited.n_cells > lat.n_cells and edited.cell_bones[
+        edited.mesh_cells[100]] == ch.skeleton.index("Spine1")
+    back = load_lattice(edited.save(tmp_path / "edited.npz"))
+    for name in ("vertices", "tets", "cell_bones", "weights", "mesh_vertices", "mesh_cells"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(edited, name))
+    assert back.weights_from == edited.weights_from
+    pose = random_poses(ch.skeleton, 0.3, 1, seed=13)[0]
+    M = ch.skeleton.bone_transforms(pose)
+    for blend in ("linear", "dual_quaternion"):
+        np.testing.assert_array_equal(
+            back.bind(ch.vertices).apply(skin_lattice(back, M, blend)),
+            edited.bind(ch.vertices).apply(skin_lattice(edited, M, blend)))
+    np.testing.assert_allclose(back.bind(ch.vertices).apply(back.vertices), ch.vertices,
+                               atol=1e-12)
+
+
+# -- user-supplied lattices through meshio ------------------------------------------------------
+def test_any_meshio_volume_format_is_a_user_lattice(tmp_path, arm, arm_cells):
+    try:                                  # an optional extra of vdanim; this test needs it
+        import meshio
+    except ImportError:
+        pytest.fail("meshio is not installed: pip install meshio (vdanim's [dev] extra)")
+    cells = [("tetra", arm_cells.tets)]
+    for name in ("arm.vtu", "arm.msh"):
+        path = tmp_path / name
+        data = {"bone": [arm_cells.cell_bones.astype(float)]} if name.endswith("vtu") else \
+            {"gmsh:physical": [arm_cells.cell_bones], "gmsh:geometrical": [arm_cells.cell_bones]}
+        kw = {"file_format": "gmsh22", "binary": False} if name.endswith("msh") else {}
+        meshio.write_points_cells(path, arm_cells.vertices, cells, cell_data=data, **kw)
+        nodes, tets, attrs = read_tetrahedra(path)
+        np.testing.assert_allclose(nodes, arm_cells.vertices, atol=1e-12)
+        np.testing.assert_array_equal(tets, arm_cells.tets)
+        np.testing.assert_array_equal(attrs, arm_cells.cell_bones)
+        user = lattice_from_file(path, arm.skeleton, cell_bones="attribute")
+        assert user.grid is None
+        np.testing.assert_allclose(user.weights, arm_cells.weights, atol=1e-12)
+        b = user.bind(arm.vertices)                                # general point location
+        np.testing.assert_allclose(b.apply(user.vertices), arm.vertices, atol=1e-12)
+    # 10-node tetrahedra: the corners are the lattice, the mid-edge nodes are dropped
+    T = arm_cells.tets
+    pairs = np.array([[0, 1], [1, 2], [0, 2], [0, 3], [1, 3], [2, 3]])
+    P = arm_cells.vertices
+    mids = 0.5 * (P[T[:, pairs[:, 0]]] + P[T[:, pairs[:, 1]]]).reshape(-1, 3)
+    T10 = np.concatenate([T, P.shape[0] + np.arange(6 * T.shape[0]).reshape(-1, 6)], axis=1)
+    meshio.write_points_cells(tmp_path / "arm10.vtu", np.concatenate([P, mids]),
+                              [("tetra10", T10)])
+    nodes, tets, attrs = read_tetrahedra(tmp_path / "arm10.vtu")
+    assert attrs is None
+    np.testing.assert_array_equal(nodes, P)
+    np.testing.assert_array_equal(tets, T)
+    # a file with no tetrahedra, and a broken one, are errors that say so
+    meshio.write_points_cells(tmp_path / "tri.vtu", P, [("triangle", T[:, :3])])
+    with pytest.raises(AssetError, match="no tetrahedra"):
+        read_tetrahedra(tmp_path / "tri.vtu")
+    (tmp_path / "broken.vtu").write_text("<VTKFile>not xml")
+    with pytest.raises(AssetError, match="meshio could not read"):
+        lattice_from_file(tmp_path / "broken.vtu", arm.skeleton)
+
+
+def test_without_meshio_other_formats_are_refused(tmp_path, monkeypatch):
+    import sys
+
+    (tmp_path / "mesh.vtu").write_text("<VTKFile/>")
+    monkeypatch.setitem(sys.modules, "meshio", None)               # import meshio fails
+    with pytest.raises(InputError, match="pip install meshio"):
+        read_tetrahedra(tmp_path / "mesh.vtu")
+
+
+# -- bad input -------------------------------------------------------------------------------
+def test_truncated_or_corrupt_lattice_files_are_refused(tmp_path, arm_lattice):
+    import json
+
+    path = arm_lattice.save(tmp_path / "good.npz")
+    data = path.read_bytes()
+    cases = {"truncated.npz": data[: len(data) // 2], "tail.npz": data[:-40], "empty.npz": b""}
+    corrupt = bytearray(data)
+    for k in range(200, 900, 7):
+        corrupt[k] ^= 0xFF
+    cases["corrupt.npz"] = bytes(corrupt)
+    for name, blob in cases.items():
+        (tmp_path / name).write_bytes(blob)
+        with pytest.raises(AssetError, match="truncated or corrupt"):
+            load_lattice(tmp_path / name)
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(str(arrays.pop("header")))
+
+    def variant(name, head=None, **changes):
+        a = {**arrays, **{k: v for k, v in changes.items() if v is not None}}
+        for k, v in changes.items():
+            if v is None:
+                del a[k]
+        h = dict(header, **(head or {}))
+        h = {k: v for k, v in h.items() if v is not None}
+        np.savez(tmp_path / name, header=np.array(json.dumps(h)), **a)
+        return tmp_path / name
+
+    bad = {
+        "bone_names": variant("b1.npz", {"bone_names": None}),
+        "bone_names ": variant("b2.npz", {"bone_names": 5}),
+        "version": variant("b3.npz", {"version": "two"}),
+        "smoothing": variant("b4.npz", {"smoothing": "x"}),
+        "weights_from": variant("b5.npz", {"weights_from": "magic"}),
+        "grid_cubes": variant("b6.npz", grid_cubes=None),
+        "grid must": variant("b7.npz", {"grid": {"origin": [0, 0], "spacing": "x"}}),
+        "does not match its cells": variant("b8.npz", grid_cubes=arrays["grid_cubes"][::-1]),
+        "lie in the grid": variant("b9.npz", grid_cubes=arrays["grid_cubes"] + 1000),
+        "tets must be integers": variant("b10.npz", tets=arrays["tets"] + 0.5),
+        "index vertices": variant("b11.npz", tets=arrays["tets"] + 10**6),
+        "sum to 1": variant("b12.npz", weights=-arrays["weights"]),
+        "max_influences": variant("b13.npz", {"max_influences": -3}),
+        "cell bones": variant("b14.npz", cell_bones=arrays["cell_bones"] + 50),
+    }
+    for match, p in bad.items():
+        with pytest.raises(AssetError, match=match.strip()):
+            load_lattice(p)
+    with pytest.raises(InputError, match="file name"):
+        load_lattice(None)
+
+
+def test_bad_tetgen_files_and_user_lattices_are_refused(tmp_path, arm, arm_cells):
+    write_tetgen(tmp_path / "t", arm_cells.vertices, arm_cells.tets, arm_cells.cell_bones)
+    node = (tmp_path / "t.node").read_text()
+    ele = (tmp_path / "t.ele").read_text().splitlines()
+
+    def with_row(name, row, node_text=node):
+        (tmp_path / f"{name}.node").write_text(node_text)
+        (tmp_path / f"{name}.ele").write_text("\n".join(ele[:2] + [row] + ele[3:]) + "\n")
+        return tmp_path / f"{name}.node"
+
+    first = ele[2].split()
+    cases = [
+        ("refers to a point", with_row("oob", f"{first[0]} 1 2 3 999999 0")),
+        ("refers to a point", with_row("zero", f"{first[0]} 0 2 3 4 0")),
+        ("not a whole number", with_row("frac", f"{first[0]} 1 2 3 3.5 0")),
+        ("zero volume", with_row("repeat", f"{first[0]} 1 1 3 4 0")),
+        ("joint numbers 0..2; cell 0 has -1", with_row("neg", " ".join(first[:5]) + " -1")),
+        ("joint numbers 0..2; cell 0 has 77", with_row("big", " ".join(first[:5]) + " 77")),
+        ("must be joint numbers \\(integers\\)",
+         with_row("half", " ".join(first[:5]) + " 0.5")),
+        ("header must give", with_row("count", ele[2],
+                                      "\n".join(["-5 3 0 0"] + node.splitlines()[2:]))),
+    ]
+    for match, p in cases:
+        with pytest.raises((AssetError, DegenerateInputError), match=match):
+            lattice_from_file(p, arm.skeleton, cell_bones="attribute")
+    V, T, sk = arm_cells.vertices, arm_cells.tets, arm.skeleton
+    with pytest.raises(InputError, match="cell_bones must have shape"):
+        lattice_from_tetrahedra(V, T, sk, cell_bones=np.array([0, 1]))
+    with pytest.raises(AssetError, match="cell 0 has 9"):
+        lattice_from_tetrahedra(V, T, sk, cell_bones=np.full(len(T), 9))
+    with pytest.raises(InputError, match="integers"):
+        lattice_from_tetrahedra(V, T, sk, cell_bones=np.full(len(T), 0.5))
+    with pytest.raises(InputError, match="tets must be integers"):
+        lattice_from_tetrahedra(V, T + 0.5, sk)
+    with pytest.raises(AssetError, match="belong to no tetrahedron"):
+        lattice_from_tetrahedra(np.concatenate([V, [[9.0, 9.0, 9.0]]]), T, sk)
+    with pytest.raises(InputError, match="Skeleton"):
+        lattice_from_tetrahedra(V, T, None)
+
+
+def test_bad_build_and_edit_options_are_refused(arm, arm_lattice):
+    V, sk = arm.vertices, arm.skeleton
+    skin = dict(skin_joints=arm.skin_joints, skin_weights=arm.skin_weights)
+    for kw, match in [
+        (dict(resolution="a"), "resolution must be an integer"),
+        (dict(resolution=2.5), "resolution must be an integer"),
+        (dict(dilation="a"), "dilation"),
+        (dict(max_influences=0), "max_influences"),
+        (dict(smoothing=-1), "smoothing"),
+        (dict(refine_boundaries="a"), "refine_boundaries"),
+        (dict(fill="no"), "fill must be True or False"),
+        (dict(cell_size="x"), "cell_size"),
+        (dict(skin_joints=arm.skin_joints), "both skin_joints and skin_weights"),
+        (dict(max_cells=0, **skin), "max_cells"),
+        (dict(refine_error=float("nan"), **skin), "refine_error"),
+        (dict(skin_joints=arm.skin_joints + 5, skin_weights=arm.skin_weights), "joint numbers"),
+    ]:
+        with pytest.raises(InputError, match=match):
+            build_lattice(V, sk, resolution=kw.pop("resolution", 6), **kw)
+    with pytest.raises(DegenerateInputError, match="no skin weight"):
+        build_lattice(V, sk, skin_joints=arm.skin_joints, skin_weights=0 * arm.skin_weights)
+    with pytest.raises(InputError, match="Skeleton"):
+        build_lattice(V, None)
+    lat = arm_lattice
+    from vdanim.skeleton import Skeleton
+
+    other = Skeleton(["a", "b"], np.array([-1, 0]), np.tile(np.eye(4), (2, 1, 1)))
+    with pytest.raises(InputError, match="integers"):
+        lat.with_cell_bones([0], 0.5)
+    with pytest.raises(InputError, match="shape"):
+        lat.with_cell_bones([0, 1], [0, 1, 0])
+    with pytest.raises(InputError, match="rebuild the lattice"):
+        lat.with_cell_bones([0], "a", other)
+    with pytest.raises(InputError, match="≥ 0"):
+        lat.with_weights(-lat.weights)
+    with pytest.raises(InputError, match="rounds must be an integer"):
+        lat.refined(np.arange(3), rounds="a")
+    with pytest.raises(DegenerateInputError, match="holds no cells"):
+        lat.refined(np.array([], dtype=int))
+    with pytest.raises(DegenerateInputError, match="holds no cells"):
+        lat.refined((np.array([9.0, 9.0, 9.0]), 0.01))
+    with pytest.raises(InputError, match="clamp must be True or False"):
+        lat.bind(arm.vertices, clamp="no")
+    with pytest.raises(AssetError, match="sum to 1"):
+        lat._like(weights=0.5 * lat.weights)
+    M = sk.bone_transforms(Pose.rest(sk)).copy()
+    M[1, :3, :3] *= 2.0                                              # a scaled bone
+    skin_lattice(lat, M, "linear")                                    # fine for LBS
+    with pytest.raises(InputError, match="rigid"):
+        skin_lattice(lat, M, "dual_quaternion")

@@ -31,7 +31,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from vdanim.errors import DegenerateInputError, as_points
+from vdanim.errors import DegenerateInputError, as_flag, as_points
 from vdanim.tolerances import tol
 
 if TYPE_CHECKING:
@@ -118,6 +118,7 @@ def bind(lattice: Lattice, points: np.ndarray, *, clamp: bool = False) -> Bindin
     barycentric coordinates clamped to ≥ 0 and renormalised.
     """
     pts = as_points("points", points, (None, 3))
+    clamp = as_flag("clamp", clamp)
     cells, bary, outside = locate(lattice.vertices, lattice.tets, pts, grid=lattice.grid,
                                   locator=lambda: lattice_locator(lattice))
     if np.any(outside):
@@ -135,36 +136,47 @@ def bind_in_cells(lattice: Lattice, points: np.ndarray, cells: np.ndarray, *,
 
     Each point's barycentric coordinates are computed in its cell. A point that is no longer
     inside it (the lattice was edited with :meth:`~vdanim.lattice.Lattice.moved`) goes to the
-    containing cell, among the cells that share a corner with its own, that holds it best
-    (same copy of the lattice there); failing that, it is located as by :func:`bind`.
+    cell that holds it where the lattice has no copies (each corner of that cell the only
+    lattice vertex at its node: the map stays continuous). Where cells are copied it keeps
+    its own cell, its coordinates extrapolated (some < 0; the point is still reproduced
+    exactly): the cell holding it may be another part's copy, or meet its mesh neighbours'
+    cells at a split node, and binding it there would tear its piece of the mesh. A point in
+    no cell at all raises :class:`OutsideLatticeError` unless ``clamp``.
     """
     pts = as_points("points", points, (None, 3))
+    clamp = as_flag("clamp", clamp)
     cells = np.asarray(cells, dtype=np.int64).copy()
     bary = _bary_in_cells(lattice.vertices, lattice.tets, cells, pts)
     low = np.minimum(np.minimum(bary[:, 0], bary[:, 1]), np.minimum(bary[:, 2], bary[:, 3]))
     out = np.flatnonzero(low < -tol.inside)
     clamped = np.zeros(pts.shape[0], dtype=bool)
+    extrapolated = np.zeros(0, dtype=np.int64)
     if out.size:
-        incident = _vertex_cells(lattice)
-        cand = [np.unique(np.concatenate([incident[v] for v in lattice.tets[c]]))
-                for c in cells[out]]
-        owner = np.repeat(np.arange(out.size), [x.size for x in cand])
-        c, b, ok = _best_of(lattice.vertices, lattice.tets, pts[out], owner,
-                            np.concatenate(cand))
-        cells[out[ok]], bary[out[ok]] = c[ok], b[ok]
-        rest = out[~ok]
-        if rest.size:
-            c, b, far = locate(lattice.vertices, lattice.tets, pts[rest], grid=lattice.grid,
-                               locator=lambda: lattice_locator(lattice))
-            cells[rest], bary[rest] = c, b
-            lost = rest[far]
-            if lost.size:
-                if not clamp:
-                    raise OutsideLatticeError(lost, pts[lost], pts.shape[0])
-                cells[lost], bary[lost] = lattice_locator(lattice).nearest(pts[lost])
-                clamped[lost] = True
-    bary = np.clip(bary, 0.0, None)
-    bary /= bary.sum(axis=1, keepdims=True)
+        # locate the point. Where the lattice has no copies (every corner of the cell that
+        # holds it is the only lattice vertex at its node), the point moves to that cell: the
+        # map stays continuous. Where it has copies, the point keeps its own cell with its
+        # coordinates extrapolated (some < 0; it is still reproduced exactly): another cell
+        # could be another part's copy, or meet the cells of the point's mesh neighbours at
+        # a split node, and tear its piece of the mesh.
+        c0, _, far = locate(lattice.vertices, lattice.tets, pts[out], grid=lattice.grid,
+                            locator=lambda: lattice_locator(lattice))
+        nodes = lattice.nodes
+        single = np.bincount(nodes)[nodes] == 1                     # (L,) not copied
+        plain = ~far & single[lattice.tets[c0]].all(axis=1)
+        go = out[plain]
+        cells[go] = c0[plain]
+        bary[go] = _bary_in_cells(lattice.vertices, lattice.tets, cells[go], pts[go])
+        extrapolated = out[~far & ~plain]
+        lost = out[far]
+        if lost.size:
+            if not clamp:
+                raise OutsideLatticeError(lost, pts[lost], pts.shape[0])
+            cells[lost], bary[lost] = lattice_locator(lattice).nearest(pts[lost])
+            clamped[lost] = True
+    keep = np.ones(pts.shape[0], dtype=bool)
+    keep[extrapolated] = False
+    bary[keep] = np.clip(bary[keep], 0.0, None)
+    bary[keep] /= bary[keep].sum(axis=1, keepdims=True)
     return Binding(cells, bary, lattice.tets[cells], lattice.n_vertices, clamped)
 
 
@@ -221,19 +233,6 @@ def _bary_in_cells(vertices: np.ndarray, tets: np.ndarray, cells: np.ndarray,
     Einv = np.linalg.inv(np.swapaxes(C[:, 1:] - C[:, :1], 1, 2))    # (U, 3, 3)
     lam = np.einsum("nij,nj->ni", Einv[inv], points - C[inv, 0])
     return np.concatenate([1.0 - lam.sum(axis=1, keepdims=True), lam], axis=1)
-
-
-def _vertex_cells(lattice: Lattice) -> list[np.ndarray]:
-    """For each lattice vertex, the cells it is a corner of (kept on the lattice)."""
-    inc = lattice._cache.get("vertex_cells")
-    if inc is None:
-        flat = lattice.tets.ravel()
-        order = np.argsort(flat, kind="stable")
-        starts = np.r_[0, np.cumsum(np.bincount(flat, minlength=lattice.n_vertices))]
-        cell_of = order // 4
-        inc = [cell_of[starts[v]:starts[v + 1]] for v in range(lattice.n_vertices)]
-        lattice._cache["vertex_cells"] = inc
-    return inc
 
 
 def lattice_locator(lattice: Lattice) -> TetLocator:

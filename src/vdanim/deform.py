@@ -34,8 +34,15 @@ from vdanim.dffd import (
     point_rows,
     resolve_decay,
 )
-from vdanim.errors import InputError, as_points
-from vdanim.lattice import BLENDS, Lattice, character_lattice, lattice_rotations, skin_lattice
+from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, as_points
+from vdanim.lattice import (
+    BLENDS,
+    COPIES,
+    Lattice,
+    character_lattice,
+    lattice_rotations,
+    skin_lattice,
+)
 from vdanim.pose import Pose
 from vdanim.skeleton import Skeleton
 
@@ -126,6 +133,8 @@ def deformed_vertices(character: Any, pose: Pose, key: KeyDeformation | None = N
 
     With ``key`` None it is the posed mesh model (:func:`vdanim.lattice.posed_vertices`).
     """
+    if key is not None and not isinstance(key, KeyDeformation):
+        raise InputError(f"key must be a KeyDeformation or None, got {type(key).__name__}")
     lat = character_lattice(character)
     binding = lat.bind(character.vertices)
     blend = "linear" if key is None else key.blend
@@ -181,6 +190,7 @@ def deform_to_sketch(
     max_iterations: int = DEFAULT_MAX_ITERATIONS,
     tolerance: float = DEFAULT_TOLERANCE_PX,
     damping: float = 0.0,
+    copies: str = "limbs",
 ) -> SketchDeformation:
     """Algorithm 2: deform the posed mesh so that the input points project onto their marks.
 
@@ -191,7 +201,13 @@ def deform_to_sketch(
     :class:`~vdanim.dffd.SurfacePoint`, ``(face, (b0, b1, b2))`` or the name of one of the
     character's surface points; (x, y) in pixels of the sketch. decay: None (off), True
     (Wendland, radius one lattice cell), a radius in metres, or a
-    :class:`~vdanim.dffd.RadialDecay`.
+    :class:`~vdanim.dffd.RadialDecay`. copies: how the DFFD moves the copies of a lattice
+    node that hold separately skinned parts (:meth:`vdanim.lattice.Lattice.unknowns`):
+    ``"limbs"`` (default) moves copies of one limb together (a move of the thigh drags the
+    knee ball and shin in its cells, not the other leg), ``"apart"`` moves only the copies
+    of the marked part, ``"together"`` every copy (the lattice without copies). Joined
+    copies always move as one, so no connected mesh piece tears. blend, max_iterations,
+    tolerance (pixels, ≥ 0), damping (≥ 0, see :class:`~vdanim.dffd.DffdSolver`).
 
     Each iteration back-projects every mark and takes as target the point of its ray nearest
     the input point's current position (Eq. 4), then solves the DFFD for the minimum-norm
@@ -200,10 +216,18 @@ def deform_to_sketch(
     (usually after one iteration: the solve is exact when the points' lattice rows are
     independent), when the residuals stop shrinking, or after ``max_iterations``.
     """
+    from vdanim.camera import Camera
+
     if blend not in BLENDS:
         raise InputError(f"unknown blend {blend!r}; choose one of {', '.join(BLENDS)}")
-    if int(max_iterations) < 1:
-        raise InputError(f"max_iterations must be ≥ 1, got {max_iterations}")
+    if copies not in COPIES:
+        raise InputError(f"unknown copies {copies!r}; choose one of {', '.join(COPIES)}")
+    max_iterations = as_int("max_iterations", max_iterations, minimum=1)
+    tolerance = as_number("tolerance", tolerance, nonnegative=True)
+    damping = as_number("damping", damping, nonnegative=True)
+    if not isinstance(camera, Camera):
+        raise InputError(f"camera must be a vdanim.camera.Camera (recovered, or built with "
+                         f"Camera(P)), got {type(camera).__name__}")
     lat = character_lattice(character)
     sk = character.skeleton
     binding = lat.bind(character.vertices)
@@ -219,8 +243,10 @@ def deform_to_sketch(
     if dec is not None:
         pinned = np.asarray([p for p in pts if not isinstance(p, SurfacePoint)], dtype=np.int64)
         w = decay_weights(posed, E0, dec, pinned)
-    solver = DffdSolver(point_rows(binding, pts, faces, w), damping)
+    solver = DffdSolver(point_rows(binding, pts, faces, w), damping,
+                        lat.unknowns(copies, sk))
 
+    _check_in_front(camera, E0, "input point")
     E = E0
     dL = np.zeros((lat.n_vertices, 3))
     X = E0
@@ -228,9 +254,10 @@ def deform_to_sketch(
     best = np.inf
     converged = bool(res.max() <= tolerance)
     it = 0
-    while not converged and it < int(max_iterations):
+    while not converged and it < max_iterations:
         it += 1
         X_new = np.asarray(camera.closest_on_ray(pixels, E), dtype=np.float64)  # Eq. 4
+        _check_in_front(camera, X_new, "target")
         dL_new = solver.solve(X_new - E0)
         E_new = E0 + solver.apply(dL_new)
         res_new = np.linalg.norm(np.asarray(camera.project(E_new)) - pixels, axis=1)
@@ -269,6 +296,20 @@ def _parse_marks(character: Any, point_marks: Sequence[tuple[Any, Sequence[float
         pix.append(xy)
     pixels = as_points("mark pixels", pix, (len(specs), 2))
     return specs, pixels
+
+
+def _check_in_front(camera: Any, points: np.ndarray, what: str) -> None:
+    """Raise :class:`DegenerateInputError` for points (N, 3) behind a projective camera: they
+    project onto their marks only through the sign ambiguity of homogeneous coordinates."""
+    if camera.is_affine:
+        return
+    C = camera.center()
+    depth = (points - C[:3] / C[3]) @ camera.forward()
+    behind = np.flatnonzero(depth <= 0)
+    if behind.size:
+        raise DegenerateInputError(
+            f"mark {', '.join(str(int(k)) for k in behind[:6])}: the {what} lies behind the "
+            "camera (depth ≤ 0); check the camera and the marks")
 
 
 def _bone_transforms(lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:

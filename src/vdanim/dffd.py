@@ -13,6 +13,15 @@ to the lattice vertices it touches). When B_S has full row rank the points land 
 their targets; otherwise ΔL is the minimum-norm least-squares solution. Every mesh vertex
 then moves by ``B ΔL`` — the whole cells around the points follow.
 
+**Copies of a lattice node.** A lattice that follows an artist's skin copies cells where
+they hold independently skinned parts (:mod:`vdanim.lattice_skin`); copies that are joined
+are one lattice vertex, so they always move together and no connected mesh piece tears.
+Copies that are split may be moved as one unknown too: with ``unknowns`` (L,) (see
+:meth:`vdanim.lattice.Lattice.unknowns`) the solve is over ``B_S E`` with E (L, G) the 0/1
+expansion of the G unknowns to the lattice vertices, ``ΔL = E (B_S E)⁺ D`` — the
+minimum-norm change of the unknowns, i.e. of the lattice nodes, as on a lattice without
+copies.
+
 **Radial decay (paper §4.3.2).** Vertex j's move is damped to ``w_j · (B ΔL)_j`` with
 ``w_j = max_s φ(‖x_j − x_s‖ / r)`` over the moved points s; as φ decreases, that is φ of the
 distance to the nearest moved point. φ is Wendland's C² function ``φ(t) = (1 − t)⁴ (4t + 1)``
@@ -33,7 +42,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from vdanim.binding import Binding
-from vdanim.errors import DegenerateInputError, InputError, as_points
+from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, as_points
 from vdanim.tolerances import tol
 
 __all__ = [
@@ -65,13 +74,18 @@ class SurfacePoint:
     bary: tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        b = np.asarray(self.bary, dtype=np.float64).reshape(-1)
+        face = as_int("surface point face", self.face, minimum=0)
+        try:
+            b = np.asarray(self.bary, dtype=np.float64).reshape(-1)
+        except (TypeError, ValueError):
+            raise InputError(f"a surface point needs 3 barycentric coordinates, got "
+                             f"{self.bary!r}") from None
         if b.shape != (3,) or not np.all(np.isfinite(b)):
             raise InputError(f"a surface point needs 3 finite barycentric coordinates, got {b}")
         if np.any(b < -1e-9) or abs(b.sum() - 1.0) > 1e-6:
             raise InputError(f"surface point barycentric coordinates {b.tolist()} must be ≥ 0 "
                              "and sum to 1")
-        object.__setattr__(self, "face", int(self.face))
+        object.__setattr__(self, "face", face)
         object.__setattr__(self, "bary", tuple(float(x) for x in b))
 
 
@@ -85,9 +99,11 @@ class RadialDecay:
     function: str = "wendland"
 
     def __post_init__(self) -> None:
-        r = float(self.radius)
-        if not np.isfinite(r) or r <= 0:
-            raise InputError(f"decay radius must be a positive length in metres, got {r}")
+        try:
+            r = as_number("decay radius", self.radius, positive=True)
+        except InputError:
+            raise InputError(f"decay radius must be a positive length in metres, got "
+                             f"{self.radius!r}") from None
         if self.function not in DECAY_FUNCTIONS:
             raise InputError(f"unknown decay function {self.function!r}; choose one of "
                              f"{', '.join(DECAY_FUNCTIONS)}")
@@ -108,9 +124,9 @@ class RadialDecay:
 def resolve_decay(decay: Any, cell_size: float) -> RadialDecay | None:
     """None/False → no decay; True → Wendland with radius one cell; a number → Wendland with
     that radius (metres); a :class:`RadialDecay` as is."""
-    if decay is None or decay is False:
+    if decay is None or decay is False or decay is np.False_:
         return None
-    if decay is True:
+    if decay is True or decay is np.True_:
         return RadialDecay(cell_size)
     if isinstance(decay, RadialDecay):
         return decay
@@ -139,7 +155,7 @@ def parse_points(points: Sequence[Any] | np.ndarray, n_vertices: int,
             continue
         elif isinstance(p, Sequence) and len(p) == 2 and np.ndim(p[0]) == 0 \
                 and np.shape(p[1]) == (3,):
-            sp_ = SurfacePoint(int(p[0]), tuple(p[1]))
+            sp_ = SurfacePoint(p[0], tuple(p[1]))
         else:
             raise InputError(f"point {k} must be a mesh vertex index, a SurfacePoint or "
                              f"(face, (b0, b1, b2)); got {p!r}")
@@ -229,21 +245,48 @@ class DffdSolution:
 
 class DffdSolver:
     """The pseudo-inverse of the point rows ``B_S (S, L)``, factored once (SVD over the
-    lattice vertices the rows touch), then :meth:`solve` per right-hand side.
+    unknowns the rows touch), then :meth:`solve` per right-hand side.
 
+    unknowns: (L,) int, optional — lattice vertices with the same number move as one
+    unknown (copies of one lattice node, :meth:`vdanim.lattice.Lattice.unknowns`): the solve
+    is then over the columns ``B_S E`` with E (L, G) the 0/1 expansion of unknowns to
+    lattice vertices, and ΔL = E (B_S E)⁺ D, the minimum-norm change of the unknowns. None:
+    every lattice vertex is its own unknown.
     damping: ε ≥ 0 of the damped solution ``B_Sᵀ (B_S B_Sᵀ + ε I)⁻¹ D`` (0 = the exact
     minimum-norm one); singular values below ``tol.rank · σ_max`` count as zero.
     """
 
-    def __init__(self, rows: sp.spmatrix, damping: float = 0.0) -> None:
-        R = sp.csr_matrix(rows)
+    def __init__(self, rows: sp.spmatrix, damping: float = 0.0,
+                 unknowns: np.ndarray | None = None) -> None:
+        if not sp.issparse(rows):
+            rows = as_points("rows", rows, (None, None))
+        R = sp.csr_matrix(rows, dtype=np.float64)
         if R.shape[0] == 0:
             raise InputError("no points to move")
-        if not damping >= 0:
-            raise InputError(f"damping must be ≥ 0, got {damping}")
+        if R.nnz and not np.all(np.isfinite(R.data)):
+            raise InputError("the point rows contain NaN or inf")
+        damping = as_number("damping", damping, nonnegative=True)
         self.n_lattice = R.shape[1]
-        self.cols = np.unique(R.indices)
-        A = R[:, self.cols].toarray()                              # (S, m), m ≤ 4S
+        self._rows = R
+        if unknowns is None:
+            self._group = None
+            cols = np.unique(R.indices)
+            A = R[:, cols].toarray()                               # (S, m), m ≤ 4S
+        else:
+            g = np.asarray(unknowns)
+            if g.shape != (self.n_lattice,) or g.dtype.kind not in "iu" or \
+                    (g.size and g.min() < 0):
+                raise InputError(f"unknowns must be ({self.n_lattice},) non-negative ints, "
+                                 f"got {g.dtype} {g.shape}")
+            g = g.astype(np.int64)
+            # the unknowns the rows touch, and the rows summed over each one's vertices
+            touched = np.unique(g[R.indices])
+            local = np.searchsorted(touched, g[R.indices])
+            Rc = sp.csr_matrix((R.data, local, R.indptr), shape=(R.shape[0], touched.size))
+            A = Rc.toarray()                                        # duplicates summed
+            self._group = g
+            cols = touched
+        self.cols = cols
         self.A = A
         try:
             U, s, Vt = np.linalg.svd(A, full_matrices=False)
@@ -269,12 +312,19 @@ class DffdSolver:
         D = as_points("displacements", D, (self.n_points, 3))
         sub = self._V @ (self._sinv[:, None] * (self._U.T @ D))
         out = np.zeros((self.n_lattice, 3))
-        out[self.cols] = sub
+        if self._group is None:
+            out[self.cols] = sub
+        else:                                   # every vertex of a touched unknown moves
+            pos = np.searchsorted(self.cols, self._group)
+            hit = (pos < self.cols.size) & (self.cols[np.minimum(pos, self.cols.size - 1)]
+                                            == self._group)
+            out[hit] = sub[pos[hit]]
         return out
 
     def apply(self, offsets: np.ndarray) -> np.ndarray:
-        """(S, 3) how far the points move when the lattice moves by ``offsets`` (L, 3)."""
-        return self.A @ offsets[self.cols]
+        """(S, 3) how far the points move when the lattice moves by ``offsets`` (L, 3):
+        ``B_S ΔL``."""
+        return np.asarray(self._rows @ as_points("offsets", offsets, (self.n_lattice, 3)))
 
 
 def solve_dffd(
@@ -287,6 +337,7 @@ def solve_dffd(
     decay: Any = None,
     cell_size: float | None = None,
     damping: float = 0.0,
+    unknowns: np.ndarray | None = None,
 ) -> DffdSolution:
     """Move mesh ``points`` to ``targets`` (S, 3) by the minimum-norm lattice displacement.
 
@@ -294,6 +345,9 @@ def solve_dffd(
     :func:`parse_points`). vertices: (V, 3) the mesh as it is now (``binding.apply`` of the
     current lattice), from which the points' positions and the decay distances are taken.
     decay: see :func:`resolve_decay` (its default radius is ``cell_size``).
+    unknowns: (L,) int, lattice vertices that move as one (see :class:`DffdSolver`; e.g.
+    ``lattice.unknowns("limbs", skeleton)``, as :func:`vdanim.deform.deform_to_sketch`
+    does); None: each lattice vertex on its own.
     Returns a :class:`DffdSolution`; the mesh moves by :func:`displacement`.
     """
     V = as_points("vertices", vertices, (binding.n_points, 3))
@@ -308,7 +362,7 @@ def solve_dffd(
     if dec is not None:
         pinned = np.asarray([p for p in pts if not isinstance(p, SurfacePoint)], dtype=np.int64)
         w = decay_weights(V, E, dec, pinned)
-    solver = DffdSolver(point_rows(binding, pts, F, w), damping)
+    solver = DffdSolver(point_rows(binding, pts, F, w), damping, unknowns)
     dL = solver.solve(X - E)
     res = np.linalg.norm(solver.apply(dL) - (X - E), axis=1)
     scale = max(float(np.abs(X - E).max(initial=0.0)), float(np.ptp(V, axis=0).max()), 1.0)

@@ -45,7 +45,15 @@ import scipy.sparse as sp
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from vdanim.errors import AssetError, DegenerateInputError, InputError, as_points
+from vdanim.errors import (
+    AssetError,
+    DegenerateInputError,
+    InputError,
+    as_flag,
+    as_int,
+    as_number,
+    as_points,
+)
 from vdanim.io.atomic import atomic_write_bytes
 from vdanim.rotations import matrix_to_quat, quat_to_matrix
 from vdanim.skinning import dual_quaternion_blend, linear_blend
@@ -74,6 +82,7 @@ __all__ = [
     "DEFAULT_MAX_CELLS",
     "WEIGHT_SOURCES",
     "BLENDS",
+    "COPIES",
 ]
 
 #: cubes along the longest side of the mesh's bounding box (default lattice resolution)
@@ -95,6 +104,8 @@ MAX_REFINE_LEVELS = 3
 WEIGHT_SOURCES = ("cells", "skin", "explicit")
 #: the blends that pose lattice vertices
 BLENDS = ("linear", "dual_quaternion")
+#: how a DFFD solve treats the copies of a lattice node (:meth:`Lattice.unknowns`)
+COPIES = ("limbs", "apart", "together")
 #: a dense occupancy grid larger than this (voxels) is refused: ask for a coarser resolution
 MAX_GRID_VOXELS = 64_000_000
 LATTICE_FORMAT = "vdanim-lattice"
@@ -190,22 +201,27 @@ class Lattice:
 
     def __post_init__(self) -> None:
         V = np.ascontiguousarray(as_points("lattice vertices", self.vertices, (None, 3)))
-        T = np.ascontiguousarray(np.asarray(self.tets, dtype=np.int64))
-        if T.ndim != 2 or T.shape[1] != 4:
-            raise InputError(f"lattice tets must have shape (T, 4), got {T.shape}")
+        T = np.ascontiguousarray(_as_int_array("lattice tets", self.tets, (None, 4)))
         if T.size and (T.min() < 0 or T.max() >= V.shape[0]):
             raise AssetError(
                 f"lattice tets index vertices 0..{V.shape[0] - 1}; found index "
                 f"{int(T.min()) if T.min() < 0 else int(T.max())}"
             )
-        cb = np.ascontiguousarray(np.asarray(self.cell_bones, dtype=np.int64).reshape(-1))
+        if isinstance(self.bone_names, str) or not all(
+                isinstance(n, str) for n in np.atleast_1d(np.asarray(self.bone_names,
+                                                                     dtype=object))):
+            raise InputError(f"bone_names must be a sequence of joint names (str), got "
+                             f"{self.bone_names!r:.80}")
         J = len(self.bone_names)
-        if cb.shape != (T.shape[0],):
-            raise InputError(f"cell_bones must have one entry per cell ({T.shape[0]}), "
-                             f"got {cb.shape}")
+        cb = np.ascontiguousarray(_as_int_array("cell_bones", self.cell_bones, (T.shape[0],)))
         if cb.size and (cb.min() < 0 or cb.max() >= J):
             raise AssetError(f"cell bones must be joint numbers 0..{J - 1}")
         W = np.ascontiguousarray(as_points("lattice weights", self.weights, (V.shape[0], J)))
+        bad = np.flatnonzero((W < 0).any(axis=1) | (np.abs(W.sum(axis=1) - 1.0) > 1e-9))
+        if bad.size:
+            raise AssetError(
+                f"lattice weights must be ≥ 0 and sum to 1 per vertex; {bad.size} rows do not "
+                f"(first: {', '.join(str(int(b)) for b in bad[:6])})")
         arrays = [("vertices", V), ("tets", T), ("cell_bones", cb), ("weights", W)]
         if (self.mesh_vertices is None) != (self.mesh_cells is None):
             raise InputError("give both mesh_vertices and mesh_cells, or neither")
@@ -222,6 +238,11 @@ class Lattice:
         if self.weights_from not in WEIGHT_SOURCES:
             raise InputError(f"weights_from must be one of {', '.join(WEIGHT_SOURCES)}, got "
                              f"{self.weights_from!r}")
+        object.__setattr__(self, "smoothing", as_int("smoothing", self.smoothing, minimum=0))
+        object.__setattr__(self, "max_influences",
+                           as_int("max_influences", self.max_influences, minimum=1))
+        if self.grid is not None:
+            _check_grid(self.grid, V, T)
         for name, arr in arrays:
             arr = arr.copy()                       # never freeze the caller's arrays
             arr.setflags(write=False)
@@ -280,8 +301,84 @@ class Lattice:
         xh = np.concatenate([self.vertices, np.ones((self.n_vertices, 1))], axis=1)
         return np.einsum("lkij,lj->lki", inv, xh)[..., :3]
 
+    @cached_property
+    def nodes(self) -> np.ndarray:
+        """(L,) int: the lattice *node* of each lattice vertex. Copies of a cell
+        (:func:`vdanim.lattice_skin.separate_cells`) put several lattice vertices at one rest
+        position; they are copies of one node and share its number. Without copies every
+        vertex is its own node."""
+        _, inv = np.unique(self.vertices, axis=0, return_inverse=True)
+        return inv.reshape(-1).astype(np.int64)
+
+    def unknowns(self, copies: str = "limbs", skeleton: Skeleton | None = None) -> np.ndarray:
+        """(L,) int: which lattice vertices a DFFD solve moves as one unknown
+        (:func:`vdanim.dffd.solve_dffd`, ``unknowns=``).
+
+        Copies of a lattice vertex that are *joined* (one physical node shared by cells of
+        one connected part of the mesh) are a single lattice vertex already, so they always
+        move together and no connected mesh piece can tear. ``copies`` decides what happens
+        to copies that are *split* (parts whose skins share no bone, e.g. a mannequin's
+        thigh shell and the knee ball inside it):
+
+        - ``"apart"`` — each lattice vertex is its own unknown: a move of one part never
+          drags an overlapping part of another bone.
+        - ``"limbs"`` (default) — copies at one node move as one when their cells' bones are
+          the same or one is the nearest ancestor (among the bones that own cells) of the
+          other, transitively: a move of the thigh drags the knee ball and shin inside its
+          cells, but not the other leg. Needs ``skeleton``.
+        - ``"together"`` — every copy of a node is one unknown: the DFFD of the lattice
+          without copies (the paper's), so every mesh point in an affected cell follows,
+          whatever part it belongs to.
+        """
+        if copies == "apart":
+            return np.arange(self.n_vertices, dtype=np.int64)
+        if copies == "together":
+            return _relabel(self.nodes)
+        if copies != "limbs":
+            raise InputError(f"unknown copies {copies!r}; choose one of {', '.join(COPIES)}")
+        if skeleton is None:
+            raise InputError("copies='limbs' needs the skeleton (its parents link the bones)")
+        self.check_skeleton(skeleton)
+        key = "unknowns:limbs:" + hashlib.blake2b(
+            np.asarray(skeleton.parents, dtype=np.int64).tobytes(), digest_size=8).hexdigest()
+        cached = self._cache.get(key)
+        if cached is not None:
+            return cached
+        from scipy.sparse.csgraph import connected_components
+
+        from vdanim.lattice_skin import _skinned_ancestor
+
+        J = self.n_bones
+        owns = np.zeros(J, dtype=bool)
+        owns[self.cell_bones] = True
+        anc = _skinned_ancestor(np.asarray(skeleton.parents), owns)
+        # graph on the L lattice vertices and the hubs (node, bone): a vertex joins the hub
+        # of every bone of its cells; a hub joins the hub of its bone's ancestor at that node
+        v = self.tets.ravel()
+        hub_key = self.nodes[v] * J + np.repeat(self.cell_bones, 4)
+        hubs, hub_of = np.unique(hub_key, return_inverse=True)
+        hb = hubs % J
+        a = anc[hb]
+        cand = np.where(a >= 0, (hubs // J) * J + np.maximum(a, 0), -1)
+        pos = np.clip(np.searchsorted(hubs, cand), 0, hubs.size - 1)
+        linked = (a >= 0) & (hubs[pos] == cand)
+        L = self.n_vertices
+        ra = np.concatenate([v, L + np.flatnonzero(linked)])
+        rb = np.concatenate([L + hub_of.reshape(-1), L + pos[linked]])
+        n = L + hubs.size
+        G = sp.coo_matrix((np.ones(ra.size), (ra, rb)), shape=(n, n))
+        _, label = connected_components(G, directed=False)
+        out = _relabel(label[:L])
+        out.setflags(write=False)
+        self._cache[key] = out
+        return out
+
     def check_skeleton(self, skeleton: Skeleton) -> None:
         """Raise :class:`InputError` unless ``skeleton`` has this lattice's bones."""
+        from vdanim.skeleton import Skeleton
+
+        if not isinstance(skeleton, Skeleton):
+            raise InputError(f"expected a vdanim Skeleton, got {type(skeleton).__name__}")
         if tuple(skeleton.names) != self.bone_names:
             raise InputError(
                 f"the lattice was built for a skeleton with {self.n_bones} joints "
@@ -299,6 +396,7 @@ class Lattice:
         from vdanim.binding import bind, bind_in_cells
 
         pts = as_points("points", points, (None, 3))
+        clamp = as_flag("clamp", clamp)
         key = _binding_key(pts, clamp)
         cached = self._cache.get(key)
         if cached is None:
@@ -335,10 +433,13 @@ class Lattice:
         """The lattice with vertices ``indices`` (N,) moved to ``positions`` (N, 3), metres.
 
         This edits the rest lattice (the paper's lattice tool); mesh bindings are recomputed
-        against the new cells (the mesh's vertices stay in their recorded cells; one the move
-        leaves outside its cell goes to a containing cell among those around it). Raises
-        :class:`DegenerateInputError` naming the cells that the move would flatten or turn
-        inside out.
+        against the new cells (:func:`vdanim.binding.bind_in_cells`: the mesh's vertices stay
+        in their recorded cells; one the move leaves outside its cell goes to the cell that
+        holds it where the lattice has no copies, and keeps its own cell, extrapolated, where
+        it has: a copy there may belong to another part, and the mesh would tear). To move a
+        lattice node, move all its copies (``np.flatnonzero(lat.nodes == lat.nodes[i])``);
+        moving one copy separates it from the others. Raises :class:`DegenerateInputError`
+        naming the cells that the move would flatten or turn inside out.
         """
         idx = _as_index_array("indices", indices, self.n_vertices)
         pos = as_points("positions", positions, (idx.shape[0], 3))
@@ -360,14 +461,15 @@ class Lattice:
         lattice whose weights were fitted to a skin (or set explicitly) only the corners of
         ``cells`` are derived again; the other vertices keep their weights."""
         idx = _as_index_array("cells", cells, self.n_cells)
+        if skeleton is not None:
+            self.check_skeleton(skeleton)
         if isinstance(bone, str):
-            if skeleton is None:
-                if bone not in self.bone_names:
-                    raise InputError(f"no bone named {bone!r} in the lattice's skeleton")
-                bone = self.bone_names.index(bone)
-            else:
-                bone = skeleton.index(bone)
-        b = np.broadcast_to(np.asarray(bone, dtype=np.int64), idx.shape)
+            if bone not in self.bone_names:
+                raise InputError(f"no bone named {bone!r} in the lattice's skeleton")
+            bone = self.bone_names.index(bone)
+        b = _as_int_array("bone", bone, ()) if np.ndim(bone) == 0 else \
+            _as_int_array("bone", bone, (idx.shape[0],))
+        b = np.broadcast_to(b, idx.shape)
         if b.size and (b.min() < 0 or b.max() >= self.n_bones):
             raise InputError(f"bone must be a joint number 0..{self.n_bones - 1}")
         cb = self.cell_bones.copy()
@@ -384,6 +486,8 @@ class Lattice:
     def with_weights(self, weights: np.ndarray) -> Lattice:
         """The lattice with explicit vertex bone weights (L, J) (normalised per row)."""
         W = as_points("weights", weights, (self.n_vertices, self.n_bones))
+        if np.any(W < 0):
+            raise InputError("lattice vertex weights must be ≥ 0")
         return self._like(weights=_normalise_rows(W), weights_from="explicit")
 
     def refined(self, region: np.ndarray | tuple, rounds: int = 3) -> Lattice:
@@ -404,8 +508,10 @@ class Lattice:
 
     def _refine(self, mask: np.ndarray, rounds: int) -> tuple[Lattice, np.ndarray]:
         """:meth:`refined` of the cells of ``mask``; also the parent of each new cell."""
-        if rounds < 1:
-            raise InputError(f"rounds must be ≥ 1, got {rounds}")
+        rounds = as_int("rounds", rounds, minimum=1)
+        if not mask.any():
+            raise DegenerateInputError("the region to refine holds no cells (a ball holds the "
+                                       "cells whose centroid lies within it)")
         V, T, cb = self.vertices, self.tets, self.cell_bones
         interpolate = self.weights_from != "cells"
         Wi = self.weights if interpolate else None
@@ -432,9 +538,11 @@ class Lattice:
     def _region_mask(self, region: np.ndarray | tuple) -> np.ndarray:
         if isinstance(region, tuple) and len(region) == 2 and np.ndim(region[1]) == 0:
             centre = as_points("region centre", region[0], (3,))
-            radius = float(region[1])
-            if not radius > 0:
-                raise InputError(f"region radius must be > 0 metres, got {radius}")
+            try:
+                radius = as_number("region radius", region[1], positive=True)
+            except InputError:
+                raise InputError(f"region radius must be > 0 metres, got {region[1]!r}") \
+                    from None
             return np.linalg.norm(self.centroids - centre, axis=1) <= radius
         arr = np.asarray(region)
         if arr.dtype == bool:
@@ -470,39 +578,78 @@ class Lattice:
 
 
 def load_lattice(path: str | os.PathLike) -> Lattice:
-    """Read a lattice written by :meth:`Lattice.save`; :class:`AssetError` names what is wrong."""
-    path = Path(path)
+    """Read a lattice written by :meth:`Lattice.save`; :class:`AssetError` names what is wrong
+    (not a lattice, truncated or corrupt, a newer version, a missing or malformed field)."""
+    import zipfile
+    import zlib
+
+    try:
+        path = Path(path)
+    except TypeError:
+        raise InputError(f"path must be a file name, got {type(path).__name__}") from None
     try:
         with np.load(path, allow_pickle=False) as data:
+            if not hasattr(data, "files"):
+                raise AssetError(f"{path} is a single .npy array, not a lattice file")
             arrays = {k: data[k] for k in data.files}
     except FileNotFoundError:
         raise InputError(f"no lattice file at {path}") from None
-    except (OSError, ValueError) as exc:
-        raise AssetError(f"{path} is not a lattice file ({exc})") from None
+    except AssetError:
+        raise
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        raise AssetError(f"{path} is not a lattice file, or it is truncated or corrupt "
+                         f"({type(exc).__name__}: {exc})") from None
     try:
         header = json.loads(str(arrays.pop("header")))
     except (KeyError, json.JSONDecodeError):
         raise AssetError(f"{path} has no valid lattice header") from None
+    if not isinstance(header, dict):
+        raise AssetError(f"{path} has no valid lattice header (not a JSON object)")
     if header.get("format") != LATTICE_FORMAT:
         raise AssetError(f"{path} is not a vdanim lattice (format {header.get('format')!r})")
-    if int(header.get("version", 0)) > LATTICE_VERSION:
-        raise AssetError(f"{path} is lattice version {header['version']}; this vdanim reads "
+    version = header.get("version")
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise AssetError(f"{path}: the lattice version must be a whole number ≥ 1, got "
+                         f"{version!r}")
+    if version > LATTICE_VERSION:
+        raise AssetError(f"{path} is lattice version {version}; this vdanim reads "
                          f"up to {LATTICE_VERSION}: upgrade vdanim")
     for name in ("vertices", "tets", "cell_bones", "weights"):
         if name not in arrays:
             raise AssetError(f"{path} is missing the lattice field {name!r}")
+    names = header.get("bone_names")
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise AssetError(f"{path}: the header's bone_names must be a list of joint names")
+    for name, default in (("smoothing", 0), ("max_influences", DEFAULT_MAX_INFLUENCES)):
+        value = header.get(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise AssetError(f"{path}: the header's {name} must be a whole number, got "
+                             f"{value!r}")
+    weights_from = header.get("weights_from", "cells")
+    if weights_from not in WEIGHT_SOURCES:
+        raise AssetError(f"{path}: the header's weights_from must be one of "
+                         f"{', '.join(WEIGHT_SOURCES)}, got {weights_from!r}")
     grid = None
     if header.get("grid") is not None:
         g = header["grid"]
-        grid = GridInfo(np.asarray(g["origin"], float), float(g["spacing"]),
-                        np.asarray(g["shape"], np.int64), arrays["grid_cubes"].astype(np.int64))
+        if "grid_cubes" not in arrays:
+            raise AssetError(f"{path} has a grid but no grid_cubes")
+        try:
+            grid = GridInfo(np.asarray(g["origin"], dtype=np.float64),
+                            float(g["spacing"]), np.asarray(g["shape"], dtype=np.int64),
+                            _as_int_array("grid_cubes", arrays["grid_cubes"], (None, 3)))
+        except (KeyError, TypeError, ValueError) as exc:
+            raise AssetError(f"{path}: the header's grid must have origin, spacing and shape "
+                             f"({type(exc).__name__}: {exc})") from None
     if ("mesh_vertices" in arrays) != ("mesh_cells" in arrays):
         raise AssetError(f"{path} has one of mesh_vertices and mesh_cells but not the other")
-    return Lattice(arrays["vertices"], arrays["tets"], arrays["cell_bones"], arrays["weights"],
-                   tuple(header["bone_names"]), grid, int(header.get("smoothing", 0)),
-                   int(header.get("max_influences", DEFAULT_MAX_INFLUENCES)),
-                   arrays.get("mesh_vertices"), arrays.get("mesh_cells"),
-                   str(header.get("weights_from", "cells")))
+    try:
+        return Lattice(arrays["vertices"], arrays["tets"], arrays["cell_bones"],
+                       arrays["weights"], tuple(names), grid, header.get("smoothing", 0),
+                       header.get("max_influences", DEFAULT_MAX_INFLUENCES),
+                       arrays.get("mesh_vertices"), arrays.get("mesh_cells"), weights_from)
+    except (InputError, AssetError, DegenerateInputError) as exc:
+        raise AssetError(f"{path} holds an invalid lattice: {exc}") from None
 
 
 # --- construction ---------------------------------------------------------------------------
@@ -573,29 +720,41 @@ def build_lattice(
     joined by parent–child links among them (:func:`split_unrelated_bones`), so limbs that
     touch at rest (the legs of a T-pose, neighbouring fingers) do not drag each other.
     """
+    from vdanim.skeleton import Skeleton
+
     V = as_points("vertices", vertices, (None, 3))
     if V.shape[0] == 0:
         raise DegenerateInputError("cannot build a lattice around a mesh with no vertices")
-    if int(dilation) < 0:
-        raise InputError(f"dilation must be ≥ 0 cubes, got {dilation}")
+    if not isinstance(skeleton, Skeleton):
+        raise InputError(f"skeleton must be a vdanim Skeleton, got {type(skeleton).__name__}")
+    dilation = as_int("dilation", dilation, minimum=0)
+    smoothing = as_int("smoothing", smoothing, minimum=0)
+    max_influences = as_int("max_influences", max_influences, minimum=1)
+    max_cells = as_int("max_cells", max_cells, minimum=1)
+    refine_boundaries = as_int("refine_boundaries", refine_boundaries, minimum=0)
+    fill = as_flag("fill", fill)
+    split_unrelated = as_flag("split_unrelated", split_unrelated)
     F = None if faces is None else _as_faces(faces, V.shape[0])
+    skin_joints, skin_weights = _check_skin(skin_joints, skin_weights, V.shape[0],
+                                            skeleton.n_joints)
     lo, hi = V.min(axis=0), V.max(axis=0)
     extent = float((hi - lo).max())
     if cell_size is None:
-        if int(resolution) < 1:
-            raise InputError(f"resolution must be ≥ 1 cube, got {resolution}")
+        resolution = as_int("resolution", resolution, minimum=1)
         if extent <= tol.zero:
             raise DegenerateInputError(
                 "the mesh has zero extent; give cell_size (metres) to build a lattice")
-        h = extent / int(resolution)
+        h = extent / resolution
     else:
-        h = float(cell_size)
-        if not np.isfinite(h) or h <= 0:
-            raise InputError(f"cell_size must be a positive length in metres, got {cell_size}")
-    pad = int(dilation) + 1
+        try:
+            h = as_number("cell_size", cell_size, positive=True)
+        except InputError:
+            raise InputError(f"cell_size must be a positive length in metres, got "
+                             f"{cell_size!r}") from None
+    pad = dilation + 1
     origin = lo - pad * h
     shape = np.floor((hi - origin) / h).astype(np.int64) + pad + 1
-    if int(np.prod(shape)) > MAX_GRID_VOXELS:
+    if float(np.prod(shape.astype(np.float64))) > MAX_GRID_VOXELS:
         raise InputError(
             f"a cell size of {h:.4g} m needs a {shape.tolist()} grid "
             f"(> {MAX_GRID_VOXELS} cubes); choose a coarser resolution")
@@ -617,8 +776,12 @@ def build_lattice(
     have_skin = skin_joints is not None and skin_weights is not None
     wmode = _resolve_weights(weights, have_skin)
     smode = _resolve_separate(separate, wmode, have_skin)
-    if refine_error is not None and not float(refine_error) > 0:
-        raise InputError(f"refine_error must be > 0 (or None to turn it off), got {refine_error}")
+    if refine_error is not None:
+        try:
+            refine_error = as_number("refine_error", refine_error, positive=True)
+        except InputError:
+            raise InputError(f"refine_error must be > 0 (or None to turn it off), got "
+                             f"{refine_error!r}") from None
     lat_bones = _assign_cell_bones(
         Lpos, T, skeleton, V, skin_joints, skin_weights, cell_bones, grid=grid)
     W = cell_weights(Lpos, T, lat_bones, skeleton.n_joints, smoothing=smoothing,
@@ -646,6 +809,30 @@ def build_lattice(
                         as_points("skin_weights", skin_weights, (V.shape[0], None)),
                         smode, wmode == "skin", refine_error, int(max_cells), cell_bones,
                         extent)
+
+
+def _check_skin(skin_joints: Any, skin_weights: Any, n_vertices: int, n_joints: int
+                ) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The skin arrays ``joints (V, K)`` int and ``weights (V, K)`` checked (both or neither;
+    joints in range; weights finite, ≥ 0, every row with some weight), or (None, None)."""
+    if skin_joints is None and skin_weights is None:
+        return None, None
+    if skin_joints is None or skin_weights is None:
+        raise InputError("give both skin_joints and skin_weights, or neither")
+    sj = _as_int_array("skin_joints", skin_joints, (n_vertices, None))
+    sw = as_points("skin_weights", skin_weights, (n_vertices, None))
+    if sj.shape != sw.shape:
+        raise InputError(f"skin_joints {sj.shape} and skin_weights {sw.shape} must match")
+    if sj.size and (sj.min() < 0 or sj.max() >= n_joints):
+        raise InputError(f"skin_joints must be joint numbers 0..{n_joints - 1}")
+    if np.any(sw < 0):
+        raise InputError("skin_weights must be ≥ 0")
+    zero = np.flatnonzero(sw.sum(axis=1) <= 0)
+    if zero.size:
+        raise DegenerateInputError(
+            f"{zero.size} mesh vertices have no skin weight (first: "
+            f"{', '.join(str(int(v)) for v in zero[:6])}); fix the skin, or build without it")
+    return sj, sw
 
 
 def _resolve_weights(weights: str, have_skin: bool) -> str:
@@ -795,15 +982,25 @@ def lattice_from_tetrahedra(
     ``vertices`` and skin arrays are given (the cells are used as they are: no copies, no
     refinement), else takes the volume fractions of the cells.
     """
+    from vdanim.skeleton import Skeleton
+
+    if not isinstance(skeleton, Skeleton):
+        raise InputError(f"skeleton must be a vdanim Skeleton, got {type(skeleton).__name__}")
+    smoothing = as_int("smoothing", smoothing, minimum=0)
+    max_influences = as_int("max_influences", max_influences, minimum=1)
     Lp = as_points("nodes", nodes, (None, 3))
-    T = np.asarray(tets, dtype=np.int64)
-    if T.ndim != 2 or T.shape[1] != 4:
-        raise InputError(f"tets must have shape (T, 4), got {T.shape}")
+    T = _as_int_array("tets", tets, (None, 4))
     if T.size == 0:
         raise DegenerateInputError("a lattice needs at least one tetrahedron")
     if T.min() < 0 or T.max() >= Lp.shape[0]:
         raise AssetError(f"tets index nodes 0..{Lp.shape[0] - 1}; found "
                          f"{int(T.min()) if T.min() < 0 else int(T.max())}")
+    unused = np.setdiff1d(np.arange(Lp.shape[0]), T.ravel())
+    if unused.size:
+        raise AssetError(
+            f"{unused.size} nodes belong to no tetrahedron (first: "
+            f"{', '.join(str(int(i)) for i in unused[:6])}); a lattice vertex needs a cell: "
+            "remove them")
     vol = tet_volumes(Lp, T)
     scale = float(np.ptp(Lp, axis=0).max()) or 1.0
     flat = np.flatnonzero(np.abs(vol) <= tol.zero * scale**3)
@@ -814,23 +1011,30 @@ def lattice_from_tetrahedra(
     T = T.copy()
     neg = vol < 0
     T[neg, 2], T[neg, 3] = T[neg, 3].copy(), T[neg, 2].copy()
+    V = None if vertices is None else as_points("vertices", vertices, (None, 3))
+    if V is not None:
+        skin_joints, skin_weights = _check_skin(skin_joints, skin_weights, V.shape[0],
+                                                skeleton.n_joints)
+    elif skin_joints is not None or skin_weights is not None:
+        raise InputError("skin_joints and skin_weights need the mesh vertices they belong to")
     if isinstance(cell_bones, str):
-        V = None if vertices is None else as_points("vertices", vertices, (None, 3))
         cb = _assign_cell_bones(Lp, T, skeleton, V, skin_joints, skin_weights, cell_bones)
     else:
-        cb = np.asarray(cell_bones, dtype=np.int64).reshape(-1)
+        cb = _as_int_array("cell_bones", cell_bones, (T.shape[0],))
+        if cb.min() < 0 or cb.max() >= skeleton.n_joints:
+            bad = int(np.flatnonzero((cb < 0) | (cb >= skeleton.n_joints))[0])
+            raise AssetError(f"cell_bones must be joint numbers 0..{skeleton.n_joints - 1}; "
+                             f"cell {bad} has {int(cb[bad])}")
     W = cell_weights(Lp, T, cb, skeleton.n_joints, smoothing=smoothing,
                      max_influences=max_influences)
-    lat = Lattice(Lp, T, cb, W, tuple(skeleton.names), None, int(smoothing),
-                  int(max_influences))
+    lat = Lattice(Lp, T, cb, W, tuple(skeleton.names), None, smoothing, max_influences)
     have_skin = skin_joints is not None and skin_weights is not None and vertices is not None
     if _resolve_weights(weights, have_skin) == "cells":
         return lat
     from vdanim.lattice_skin import skin_matrix
 
-    mesh = as_points("vertices", vertices, (None, 3))
-    sj = np.asarray(skin_joints, dtype=np.int64)
-    sw = as_points("skin_weights", skin_weights, (mesh.shape[0], None))
+    assert V is not None and skin_joints is not None and skin_weights is not None
+    mesh, sj, sw = V, skin_joints, skin_weights
     lat = lat._like(mesh_vertices=mesh, mesh_cells=lat.bind(mesh).cells)
     return _fit_to_skin(lat, skeleton, mesh, np.zeros((0, 2), np.int64), sj, sw,
                         skin_matrix(sj, sw, skeleton.n_joints), "none")
@@ -880,15 +1084,20 @@ def lattice_from_file(
     from vdanim.io.tetgen import read_tetrahedra
 
     nodes, tets, attrs = read_tetrahedra(path)
-    if cell_bones == "attribute":
+    if isinstance(cell_bones, str) and cell_bones == "attribute":
         if attrs is None:
             raise AssetError(f"{path} has no per-cell attribute to take the bones from; "
                              "use cell_bones='auto'")
-        if not np.all(attrs == np.round(attrs)):
+        if not np.all(np.isfinite(attrs) & (attrs == np.round(attrs))):
             raise AssetError(f"{path}: cell attributes must be joint numbers (integers)")
-        return lattice_from_tetrahedra(nodes, tets, skeleton, cell_bones=attrs.astype(np.int64),
+        cell_bones = attrs.astype(np.int64)
+    try:
+        return lattice_from_tetrahedra(nodes, tets, skeleton, cell_bones=cell_bones,
                                        **options)
-    return lattice_from_tetrahedra(nodes, tets, skeleton, cell_bones=cell_bones, **options)
+    except (AssetError, DegenerateInputError, InputError) as exc:
+        if type(exc) in (AssetError, DegenerateInputError, InputError):   # say which file
+            raise type(exc)(f"{path}: {exc}") from None
+        raise
 
 
 def cell_weights(
@@ -1031,6 +1240,14 @@ def _keep_largest(W: np.ndarray, max_influences: int) -> np.ndarray:
     return W
 
 
+def _relabel(labels: np.ndarray) -> np.ndarray:
+    """(N,) int labels renumbered 0, 1, … in order of first appearance."""
+    _, first, inv = np.unique(labels, return_index=True, return_inverse=True)
+    rank = np.empty(first.size, dtype=np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(first.size)
+    return rank[inv.reshape(-1)]
+
+
 def _normalise_rows(W: np.ndarray) -> np.ndarray:
     s = W.sum(axis=1, keepdims=True)
     if np.any(s <= 0):
@@ -1039,6 +1256,60 @@ def _normalise_rows(W: np.ndarray) -> np.ndarray:
             f"{bad.size} lattice vertices have no bone weight (first: "
             f"{', '.join(str(int(b)) for b in bad[:6])}); every vertex needs a cell")
     return W / s
+
+
+def _as_int_array(name: str, value: Any, shape: tuple[int | None, ...]) -> np.ndarray:
+    """``value`` as an int64 array of ``shape`` (None: any length): integer dtypes, or
+    floats that are all whole numbers; anything else is an :class:`InputError`."""
+    try:
+        arr = np.asarray(value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{name} must be an integer array, could not convert it ({exc})") \
+            from None
+    if arr.dtype.kind == "f" and arr.size and np.all(np.isfinite(arr)) and \
+            np.all(arr == np.round(arr)):
+        arr = arr.astype(np.int64)
+    elif arr.dtype.kind == "f" and arr.size == 0:
+        arr = arr.astype(np.int64)
+    if arr.dtype.kind not in "iu":
+        raise InputError(f"{name} must be integers, got {arr.dtype}"
+                         + (" with fractional or non-finite entries" if arr.dtype.kind == "f"
+                            else ""))
+    if len(shape) == 1 and arr.ndim == 2 and arr.shape[1:] == (1,):
+        arr = arr.reshape(-1)
+    if arr.ndim != len(shape) or any(s is not None and a != s
+                                     for a, s in zip(arr.shape, shape, strict=False)):
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + \
+            ("," if len(shape) == 1 else "") + ")"
+        raise InputError(f"{name} must have shape {want}, got {arr.shape}")
+    return arr.astype(np.int64)
+
+
+def _check_grid(grid: GridInfo, V: np.ndarray, T: np.ndarray) -> None:
+    """Raise :class:`AssetError` unless ``grid`` describes the first 6C cells of (V, T): the
+    Kuhn tetrahedra of its cubes, in order (what O(1) location relies on)."""
+    cubes = np.asarray(grid.cubes)
+    shape = np.asarray(grid.shape)
+    origin = np.asarray(grid.origin, dtype=np.float64)
+    h = float(grid.spacing)
+    if cubes.dtype.kind not in "iu" or cubes.ndim != 2 or cubes.shape[1] != 3 or \
+            shape.shape != (3,) or shape.dtype.kind not in "iu" or origin.shape != (3,) \
+            or not np.all(np.isfinite(origin)) or not (np.isfinite(h) and h > 0):
+        raise AssetError("the lattice grid must have an origin (3,), a spacing > 0, a shape "
+                         "(3,) of ints and cubes (C, 3) of ints")
+    if np.any(shape < 1) or int(np.prod(shape)) > MAX_GRID_VOXELS:
+        raise AssetError(f"the lattice grid shape {shape.tolist()} is not a valid grid")
+    if cubes.size and (np.any(cubes < 0) or np.any(cubes >= shape)):
+        raise AssetError(f"the lattice grid's cubes must lie in the grid {shape.tolist()}")
+    C = cubes.shape[0]
+    if 6 * C > T.shape[0]:
+        raise AssetError(f"the lattice grid has {C} cubes (6 cells each) but the lattice "
+                         f"has {T.shape[0]} cells")
+    expect = origin + (cubes[:, None, None, :] + KUHN_CORNERS[None]) * h     # (C, 6, 4, 3)
+    got = V[T[:6 * C]].reshape(C, 6, 4, 3)
+    if not np.allclose(got, expect, rtol=0.0, atol=1e-9 * max(h, 1.0)):
+        raise AssetError("the lattice grid does not match its cells (cells 6c … 6c + 5 "
+                         "must be the Kuhn tetrahedra of cube c)")
 
 
 def _as_index_array(name: str, idx: Any, n: int) -> np.ndarray:

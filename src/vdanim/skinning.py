@@ -76,8 +76,9 @@ def dual_quaternion_blend(
     approximate dual quaternion blending*, ACM TOG 2008, Alg. 1).
 
     Same arguments and result as :func:`linear_blend`, but ``bone_transforms`` (J, 4, 4) must
-    be rigid. Each transform [R | t] becomes the unit dual quaternion q₀ + ε q_ε with
-    q₀ = quat(R) (w, x, y, z) and q_ε = ½ (0, t) ⊗ q₀. Per vertex the dual quaternions are
+    be rigid (RᵀR = I to 1e-6, det R > 0, last row (0, 0, 0, 1); else :class:`InputError`).
+    Each transform [R | t] becomes the unit dual quaternion q₀ + ε q_ε with q₀ = quat(R)
+    (w, x, y, z) and q_ε = ½ (0, t) ⊗ q₀. Per vertex the dual quaternions are
     flipped into the hemisphere of its first influence's q₀ (shortest path), summed with the
     weights, divided by the norm of the real part, and applied:
     x′ = x + 2 r × (r × x + w x) + 2 (w e − e_w r + r × e) for c₀ = (w, r), c_ε = (e_w, e).
@@ -99,7 +100,15 @@ def dual_quaternion_blend(
         raise InputError(
             f"joints index bones 0..{T.shape[0] - 1} but contain {int(j.min())}..{int(j.max())}"
         )
-    q0 = matrix_to_quat(T[:, :3, :3])                              # (J, 4) real parts
+    Rm = T[:, :3, :3]
+    off = (np.abs(np.einsum("jki,jkl->jil", Rm, Rm) - np.eye(3)).max(axis=(1, 2)) > 1e-6) | \
+        (np.linalg.det(Rm) <= 0) | (np.abs(T[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 1e-9)
+    if np.any(off):
+        bad = np.flatnonzero(off)
+        raise InputError(f"dual-quaternion blending needs rigid bone transforms (a rotation "
+                         f"and a translation); bones {bad[:8].tolist()} are not rigid: use "
+                         "blend='linear' for scaled or sheared bones")
+    q0 = matrix_to_quat(Rm)                                        # (J, 4) real parts
     t = T[:, :3, 3]
     qe = 0.5 * np.concatenate(                                     # ½ (0, t) ⊗ q₀
         [-np.einsum("ji,ji->j", t, q0[:, 1:])[:, None],

@@ -14,6 +14,7 @@ the 4 corner nodes of 10-node tetrahedra are kept.
 
 from __future__ import annotations
 
+import contextlib
 import io
 import os
 from pathlib import Path
@@ -70,8 +71,11 @@ def read_tetgen(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray, n
                                           "<boundary marker>")
     if dim != 3:
         raise AssetError(f"{node_path}: points must be 3-dimensional, header says {dim}")
+    if n < 1 or n_attr < 0:
+        raise AssetError(f"{node_path}: the header must give ≥ 1 points and ≥ 0 attributes, "
+                         f"got {' '.join(header)}")
     cols = 1 + 3 + n_attr + (1 if marker else 0)
-    if n < 1 or body.size != n * cols:
+    if body.size != n * cols:
         raise AssetError(f"{node_path}: expected {n} rows of {cols} numbers, got {body.size} "
                          "numbers")
     rows = body.reshape(n, cols)
@@ -86,11 +90,17 @@ def read_tetgen(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray, n
     t, per, region = _header_ints(ele_path, header, 3, "<#tets> <4|10> <region attribute>")
     if per not in (4, 10):
         raise AssetError(f"{ele_path}: nodes per tetrahedron must be 4 or 10, got {per}")
+    if t < 1:
+        raise AssetError(f"{ele_path}: the header must give ≥ 1 tetrahedra, got {t}")
     cols = 1 + per + (1 if region else 0)
-    if t < 1 or body.size != t * cols:
+    if body.size != t * cols:
         raise AssetError(f"{ele_path}: expected {t} rows of {cols} numbers, got {body.size} "
                          "numbers")
     rows = body.reshape(t, cols)
+    if not np.all(rows[:, :1 + per] == np.round(rows[:, :1 + per])):
+        bad = int(np.flatnonzero((rows[:, :1 + per] != np.round(rows[:, :1 + per])).any(1))[0])
+        raise AssetError(f"{ele_path}: row {bad + 1} has a point index that is not a whole "
+                         "number")
     tets = rows[:, 1:5].astype(np.int64) - base
     if tets.min() < 0 or tets.max() >= n:
         bad = int(np.flatnonzero((tets < 0).any(1) | (tets >= n).any(1))[0])
@@ -130,29 +140,61 @@ def write_tetgen(path: str | os.PathLike[str], nodes: np.ndarray, tets: np.ndarr
 def read_tetrahedra(path: str | os.PathLike[str]
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """Read a tetrahedral mesh: TetGen (``.node``/``.ele``/stem) natively, anything else
-    through meshio (optional dependency; its ``tetra`` cells, and a ``cell_data`` array named
-    ``bone`` or ``gmsh:physical`` as the attributes)."""
-    p = Path(path)
+    through meshio (optional dependency, ``pip install meshio``): its ``tetra`` cells (the
+    4 corner nodes of ``tetra10`` cells), and a ``cell_data`` array named ``bone`` or
+    ``gmsh:physical`` as the attributes. Cells of other types (a surface's triangles, say)
+    are left out, and so are nodes that no tetrahedron uses (the mid-edge nodes of 10-node
+    tetrahedra, a surface's own points): the nodes returned are the used ones, in file
+    order (so when every node is used, node i of the file is lattice vertex i)."""
+    try:
+        p = Path(path)
+    except TypeError:
+        raise InputError(f"path must be a file name, got {type(path).__name__}") from None
     if p.suffix.lower() in (".node", ".ele") or p.with_suffix(".node").is_file() and not p.suffix:
-        return read_tetgen(p)
+        return _used_nodes(*read_tetgen(p))
+    if not p.is_file():
+        raise InputError(f"no such file: {p}")
     try:
         import meshio  # type: ignore[import-not-found]
     except ImportError:
         raise InputError(
             f"reading {p.suffix or p.name} tetrahedral meshes needs meshio "
             "(pip install meshio); TetGen .node/.ele files are read without it") from None
+    said = io.StringIO()
     try:
-        mesh = meshio.read(p)
-    except Exception as exc:  # meshio raises many types for bad files
-        raise AssetError(f"meshio could not read {p}: {exc}") from None
-    blocks = [(k, c) for k, c in enumerate(mesh.cells) if c.type == "tetra"]
+        # meshio prints its complaints and, for some bad files, calls sys.exit
+        with contextlib.redirect_stdout(said), contextlib.redirect_stderr(said):
+            mesh = meshio.read(p)
+    except (Exception, SystemExit) as exc:  # meshio raises many types for bad files
+        detail = " ".join(said.getvalue().split()) or f"{type(exc).__name__}: {exc}"
+        raise AssetError(f"meshio could not read {p}: {detail}") from None
+    blocks = [(k, c) for k, c in enumerate(mesh.cells) if c.type in ("tetra", "tetra10")]
     if not blocks:
         raise AssetError(f"{p} has no tetrahedra (cell types: "
-                         f"{', '.join(c.type for c in mesh.cells)})")
-    tets = np.concatenate([c.data for _, c in blocks]).astype(np.int64)
+                         f"{', '.join(c.type for c in mesh.cells) or 'none'})")
+    tets = np.concatenate([np.asarray(c.data)[:, :4] for _, c in blocks]).astype(np.int64)
+    points = np.asarray(mesh.points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise AssetError(f"{p}: a tetrahedral lattice needs 3D points, got {points.shape}")
     attrs = None
     for name in ("bone", "gmsh:physical"):
         if name in mesh.cell_data:
-            attrs = np.concatenate([np.asarray(mesh.cell_data[name][k]) for k, _ in blocks])
+            attrs = np.concatenate([np.asarray(mesh.cell_data[name][k], dtype=np.float64)
+                                    .reshape(-1) for k, _ in blocks])
             break
-    return np.asarray(mesh.points, dtype=np.float64)[:, :3], tets, attrs
+    if tets.size == 0:
+        raise AssetError(f"{p} has no tetrahedra (its tetra blocks are empty)")
+    if tets.min() < 0 or tets.max() >= points.shape[0]:
+        raise AssetError(f"{p}: a tetrahedron refers to a point the file does not have")
+    return _used_nodes(points, tets, attrs)
+
+
+def _used_nodes(nodes: np.ndarray, tets: np.ndarray, attrs: np.ndarray | None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """Drop the nodes no tetrahedron uses, keeping the others in order."""
+    used = np.zeros(nodes.shape[0], dtype=bool)
+    used[tets.ravel()] = True
+    if used.all():
+        return nodes, tets, attrs
+    new = np.cumsum(used) - 1
+    return nodes[used], new[tets], attrs
