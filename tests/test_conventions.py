@@ -231,6 +231,13 @@ def test_convention_errors_are_value_error_subclasses() -> None:
     assert not issubclass(np.linalg.LinAlgError, errors.VdanimError)
 
 
+def test_convention_errors_scalar_nan_is_an_input_error() -> None:
+    from vdanim.errors import InputError, as_points
+
+    with pytest.raises(InputError, match="must be finite"):
+        as_points("radius", np.float64("nan"), ())
+
+
 def test_convention_bad_input_raises_vdanim_errors(tmp_path, mannequin) -> None:
     """A sample of bad inputs across the public API: each raises a VdanimError (so a
     ValueError), never a numpy or Python error from inside."""
@@ -293,3 +300,4 @@ def test_convention_marks_in_pixels_with_the_image_size() -> None:
     back = Camera.from_dict(json.loads(json.dumps(rec.to_dict())))
     assert back.image_size == (640, 480)
     np.testing.assert_allclose(back.project(X), cam.project(X), atol=1e-6)
+

@@ -78,6 +78,8 @@ def as_points(
             f"{name} must have shape {_shape_str(shape)}, got {tuple(arr.shape)}"
         )
     if finite and arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        if arr.ndim == 0:
+            raise InputError(f"{name} is {arr.item()}; it must be finite")
         bad = np.unique(np.argwhere(~np.isfinite(arr))[:, 0])
         shown = ", ".join(str(i) for i in bad[:8]) + (" …" if bad.size > 8 else "")
         raise InputError(
