@@ -8,7 +8,14 @@ import pytest
 
 from _skeletons import humanoid, straight_chain
 from vdanim.errors import InputError
-from vdanim.ik import ChainSet, JointLimits, solve_chain, solve_chains, validate_chain
+from vdanim.ik import (
+    ChainSet,
+    JointLimits,
+    position_jacobian,
+    solve_chain,
+    solve_chains,
+    validate_chain,
+)
 from vdanim.pose import Pose
 
 ARM = ["L_Collar", "L_Shoulder", "L_Elbow", "L_Wrist"]
@@ -71,6 +78,42 @@ def test_jacobian_with_identity_rest_frames():
             minus.rotations[d, a] -= h
             fd = (cs.effector_positions(plus) - cs.effector_positions(minus)).ravel() / (2 * h)
             np.testing.assert_allclose(J[:, 3 * k + a], fd, atol=1e-8)
+
+
+@pytest.mark.parametrize("random_frames", [False, True])
+def test_position_jacobian_of_any_joints(random_frames):
+    """position_jacobian: any joints (the root, joints no dof moves, a dof itself, joints
+    below several dofs) against central finite differences; a joint does not move when it
+    turns itself, nor when a dof outside its ancestors turns."""
+    sk = humanoid(random_frames=random_frames, seed=4)
+    rng = np.random.default_rng(2)
+    pose = _random_pose(sk, np.arange(sk.n_joints), 0.6, rng)
+    pose.root[:] = [0.1, 0.9, 0.2]
+    joints = ["Pelvis", "L_Hip", "Spine3", "L_Elbow", "L_Wrist", "Head", "R_Ankle"]
+    dofs = ["Pelvis", "Spine1", "Spine3", "L_Shoulder", "L_Elbow", "R_Knee"]
+    p, J = position_jacobian(sk, pose, joints, dofs)
+    np.testing.assert_allclose(p, sk.joint_positions(pose)[sk.indices(joints)], atol=1e-14)
+    assert J.shape == (3 * len(joints), 3 * len(dofs))
+    h = 1e-6
+    fd = np.zeros_like(J)
+    for k, d in enumerate(sk.indices(dofs)):
+        for a in range(3):
+            plus, minus = pose.copy(), pose.copy()
+            plus.rotations[d, a] += h
+            minus.rotations[d, a] -= h
+            dp = sk.joint_positions(plus)[sk.indices(joints)] - sk.joint_positions(minus)[
+                sk.indices(joints)]
+            fd[:, 3 * k + a] = dp.ravel() / (2 * h)
+    np.testing.assert_allclose(J, fd, atol=1e-8)
+    blocks = np.abs(J).reshape(len(joints), 3, len(dofs), 3).max(axis=(1, 3))
+    # the elbow does not move when it turns itself; the pelvis moves under no dof
+    assert blocks[joints.index("L_Elbow"), dofs.index("L_Elbow")] == 0
+    assert blocks[joints.index("Pelvis")].max() == 0
+    assert blocks[joints.index("R_Ankle"), dofs.index("L_Shoulder")] == 0
+    # the same as the chains' Jacobian for chain effectors
+    cs = ChainSet.build(sk, [ARM])
+    _, Jc = position_jacobian(sk, pose, ["L_Wrist"], cs.dofs)
+    np.testing.assert_allclose(Jc, cs.jacobian(pose), atol=1e-12)
 
 
 # -- single chains -------------------------------------------------------------------------

@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 
 from vdanim.errors import InputError, as_int, as_number, as_points
-from vdanim.kinematics import ancestors
+from vdanim.kinematics import ancestors, descendants_mask, forward_kinematics
 from vdanim.pose import Pose, check_pose
 from vdanim.rotations import (
     _SKEW_BASIS,
@@ -62,6 +62,7 @@ __all__ = [
     "validate_chain",
     "solve_chain",
     "solve_chains",
+    "position_jacobian",
 ]
 
 ChainSpec = Sequence[str | int]
@@ -748,6 +749,44 @@ def solve_chains(
     pose = Pose.rest(skel) if pose is None else pose
     _check_options(options, SOLVE_OPTIONS)
     return ChainSet.build(skel, chains).solve(pose, targets, **options)
+
+
+def position_jacobian(
+    skeleton: Skeleton | Any,
+    pose: Pose,
+    joints: Sequence[str | int],
+    dofs: Sequence[str | int],
+) -> tuple[np.ndarray, np.ndarray]:
+    """World positions of ``joints`` and their Jacobian with respect to the exp-maps of
+    ``dofs`` at ``pose``, for any joints (not only chain effectors): ``(p (n, 3),
+    J (3n, 3D))``, rows joint-major (x, y, z per joint), columns dof-major (3 per dof).
+
+    The formula is the chains' (module doc): block (j, i) is [oᵢ − pⱼ]× G J_l(vᵢ) when dof i
+    is a proper ancestor of joint j, else 0 (a joint does not move when it turns itself).
+    One full forward kinematics per call; for the joint camera-and-pose fit of
+    :func:`vdanim.posing.fit_camera_and_pose`.
+    """
+    skel = _skeleton_of(skeleton)
+    check_pose(pose, skel)
+    jidx = np.array([skel.index(j) for j in joints], dtype=np.int64)
+    didx = np.array([skel.index(d) for d in dofs], dtype=np.int64)
+    mask = descendants_mask(skel.parents)[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
+    return _position_jacobian(skel, pose.root, pose.rotations, jidx, didx, mask)
+
+
+def _position_jacobian(skel: Skeleton, root: np.ndarray, v: np.ndarray, jidx: np.ndarray,
+                       didx: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`position_jacobian` on checked arrays; ``mask`` (n, D) bool: dof i moves joint j."""
+    W = forward_kinematics(skel.parents, skel.rest_local, root, v)
+    p = W[jidx, :3, 3]
+    _, Jl = _expmap_and_left_jacobian(v[didx])
+    par = skel.parents[didx]
+    Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
+    M = Gp @ skel.rest_local[didx, :3, :3] @ Jl                      # (D, 3, 3) G J_l(v)
+    n, D = len(jidx), len(didx)
+    Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ _SKEW_BASIS).reshape(n, D, 3, 3)
+    C = (Kr @ M[None]) * mask[:, :, None, None]                      # (n, D, 3, 3)
+    return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D)
 
 
 #: the keyword options of :meth:`ChainSet.solve`
