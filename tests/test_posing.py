@@ -8,13 +8,14 @@ import numpy as np
 import pytest
 
 from _skeletons import humanoid
-from vdanim.camera import Camera
+from vdanim.camera import DOF, Camera
 from vdanim.character import load_character
 from vdanim.errors import DegenerateInputError, InputError
 from vdanim.pose import Pose
 from vdanim.posing import (
     chain_groups,
     decompose_chains,
+    fit_camera_and_pose,
     pose_chain,
     pose_to_sketch,
     recover_camera_from_rigid_marks,
@@ -159,10 +160,94 @@ def test_pose_recovered_through_the_true_camera(mannequin, model):
     assert np.mean(checked) > 0.5  # the 3D check covers most joints
 
 
+# The joint fit on seeded ground truth. GT_SEEDS are all used; none is picked.
+GT_SEEDS = range(40)
+
+
+def _ml_rms(model: str, n_marks: int, n_chains: int) -> float:
+    """Expected RMS residual per mark, pixels, of the maximum-likelihood fit of the camera
+    and the pose: HZ Result 5.2, σ·√(1 − d/2n) per coordinate (√2 that per mark), d the
+    parameters the marks actually determine — the camera's DOF plus 2 per one-bone chain
+    (its effector moves on a sphere; the twist about the bone moves no mark)."""
+    return float(np.sqrt(2) * SIGMA * np.sqrt(1 - (DOF[model] + 2 * n_chains) / (2 * n_marks)))
+
+
 @pytest.mark.parametrize("model", MODELS)
 def test_mannequin_ground_truth(mannequin, model):
-    """The whole of §4: the camera recovered from the rigid marks (11 torso joints and 3
-    mesh points), then the pose through it, on every seed."""
+    """The whole of §4 by fit_camera_and_pose: the camera from the rigid marks (11 torso
+    joints and 3 mesh points), Algorithm 1 through it for the 10 limb marks, the camera and
+    the pose refined together — on every seed of GT_SEEDS, for the four camera models.
+
+    Residuals: the fit has d = DOF + 20 parameters (10 one-bone chains) for 2n = 48
+    coordinates, so an ML fit leaves σ·√(1 − d/2n) per coordinate (HZ Result 5.2): 0.25 px
+    per mark for the projective camera (d = 31), 0.29 px orthographic (d = 25). The pooled
+    RMS over the seeds must be that within 10 % (40 seeds × ~20 residual degrees of freedom:
+    its own spread is ~2.5 %), every seed's RMS ≤ 2σ, every mark ≤ 5σ (200 seeds: ≤ 1.4σ
+    and ≤ 4.3σ). The rigid-marks camera alone fails this for the projective model (round
+    0's RMS up to 2.3σ here; marks up to 27σ off over 200 seeds, limbs unable to reach rays
+    that the camera puts a few pixels wrong).
+
+    Pose: across the true line of sight every joint within 3 cm (projective) or 1 cm (the
+    affine models; their rays are parallel, so a depth error above a joint does not move it
+    across them); in 3D, where depth is not ambiguous (MARGIN_DEG), within 8 cm (projective)
+    or 3 cm, and within 2 cm / 1 cm on average per seed. (200 seeds: projective across
+    ≤ 2.5 cm, 3D ≤ 7.2 cm; the others ≤ 0.8 cm and ≤ 2.5 cm.) The projective 3D bound is the
+    camera's, not the posing's: the 11-dof camera of a shallow torso keeps its focal length
+    ill-determined (f = 915–1617 px for the true 1200 over 200 seeds; a limb that reaches its
+    ray says nothing about it), and its rays are off the true ones by up to ~1.5 cm at the
+    hands and feet, which a bone leaning 10–15° out of the image plane turns into several
+    times that in depth (cot 12° ≈ 4.7). Through the true camera posing alone is within
+    3.6 cm (test_pose_recovered_through_the_true_camera).
+    """
+    sk = mannequin.skeleton
+    cam_true = _cameras()[model]
+    pts = _mesh_points(mannequin)
+    kw = {"scale": 400.0} if model == "orthographic" else {}
+    names = MARKS + list(pts)
+    squares, round0 = [], []
+    for seed in GT_SEEDS:
+        _, X, marks = _sketch(mannequin, cam_true, POSED, 0.12, seed, pts)
+        res = fit_camera_and_pose(mannequin, marks, model, RIGID + list(pts), points=pts,
+                                  camera_options=kw)
+        assert res.rigid == tuple(RIGID + list(pts)) and res.rigid_camera.used == res.rigid
+        assert set(res.residuals) == set(names) and not res.rejected
+        assert set(res.posed) == set(MARKS) - set(RIGID)
+        assert len(res.chains) == 10 and all(len(c) == 2 for c in res.chains)
+        assert res.camera.model == model
+        if model == "orthographic":  # the scale stays fixed
+            assert res.camera.decompose()[0][0, 0] == pytest.approx(400.0, rel=1e-9)
+        # the reported residuals are the camera's and the pose's
+        Xr = sk.joint_positions(res.pose)
+        P3 = np.array([Xr[sk.index(n)] if n in MARKS else pts[n] for n in names])
+        r = np.linalg.norm(res.camera.project(P3) - np.array([marks[n] for n in names]), axis=1)
+        np.testing.assert_allclose(r, [res.residuals[n] for n in names], atol=1e-9)
+        assert res.rms <= res.history[0] + 1e-12 and res.rms == pytest.approx(min(res.history))
+        assert res.rms <= 2 * SIGMA and res.max_residual <= 5 * SIGMA, (seed, res.residuals)
+        squares.append(res.rms ** 2)
+        round0.append(res.history[0])
+        err3d, across = _errors(sk, cam_true, X, res.pose)
+        clear = _depth_margin(sk, X, cam_true, MARKS, POSED) >= MARGIN_DEG
+        if model == "projective":
+            assert across.max() < 0.03 and across.mean() < 0.008, (seed, across)
+            assert err3d[clear].max() < 0.08 and err3d[clear].mean() < 0.02, (seed, err3d)
+        else:
+            assert across.max() < 0.01 and across.mean() < 0.002, (seed, across)
+            assert err3d[clear].max() < 0.03 and err3d[clear].mean() < 0.01, (seed, err3d)
+    expected = _ml_rms(model, len(names), 10)
+    assert np.sqrt(np.mean(squares)) == pytest.approx(expected, rel=0.10)
+    if model == "projective":
+        assert max(round0) > 2 * SIGMA  # what the joint refinement is for
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_pose_through_the_rigid_marks_camera(mannequin, model):
+    """Algorithm 1 alone through the camera of the rigid marks (what ``pose_to_sketch`` with
+    that camera gives, every mark posed, the torso's too), on every seed. It explains the
+    marks better than the true pose does through that camera; for the projective camera its
+    bounds are that camera's (see test_mannequin_ground_truth): through it the true pose
+    itself lands up to ~8 px off its marks, and the posed limbs, unable to reach rays it
+    puts wrong, up to 8 px too over 200 seeds — fit_camera_and_pose refines the camera
+    with the pose."""
     sk = mannequin.skeleton
     cam_true = _cameras()[model]
     pts = _mesh_points(mannequin)
@@ -194,12 +279,6 @@ def test_mannequin_ground_truth(mannequin, model):
         err3d, across = _errors(sk, cam_true, X, result.pose)
         clear = _depth_margin(sk, X, cam_true, MARKS, POSED) >= MARGIN_DEG
         if model == "projective":
-            # an 11-dof camera fitted to the shallow torso trades focal length against
-            # distance (f = 1090–1340 px for the true 1200 over 12 seeds), and its rays
-            # drift from the true ones toward the hands and feet: through it the true pose
-            # itself lands up to ~8 px off its marks. The bounds here are that camera's;
-            # test_pose_recovered_through_the_true_camera holds the posing alone to the
-            # affine models' accuracy.
             assert across.max() < 0.04 and across.mean() < 0.008, (seed, across)
             assert err3d[clear].max() < 0.10 and err3d[clear].mean() < 0.025, (seed, err3d)
         else:
@@ -261,26 +340,26 @@ def test_humanoid_exact_marks_pose_recovered(random_frames):
 
 
 def test_simultaneous_mode(mannequin):
-    """simultaneous=True: the same chains in one stacked solve ([BMW87]). On every seed it
-    fits the marks within the noise. In depth it is less dependable than the sequential solve:
-    moving every chain at once from rest, it lands some effectors on the far branch even of
-    bones well out of the image plane (11 of 100 seeds put a joint > 6 cm off there; the
-    sequential solve, none), so its depth is checked as a rate."""
+    """simultaneous=True: after the sequential solve, every chain in one stacked solve
+    ([BMW87]) toward the rays' nearest points. On every seed it meets the same bounds as the
+    sequential solve — the marks within the noise, no joint 6 cm off where depth is not
+    ambiguous (from rest, the stacked solve put one there on 11 of 100 seeds) — and its
+    largest residual is never worse, usually better (the misfit of effectors whose rays are
+    out of reach spread over the chains above them; 100 seeds: max 3.4σ against 4.8σ)."""
     sk = mannequin.skeleton
     cam = _cameras()["projective"]
     idx = sk.indices(MARKS)
-    far = {"sequential": 0, "simultaneous": 0}
     for seed in SEEDS:
         _, X, marks = _sketch(mannequin, cam, POSED, 0.1, seed)
         clear = _depth_margin(sk, X, cam, MARKS, POSED) >= MARGIN_DEG
         seq = pose_to_sketch(mannequin, cam, marks)
         sim = pose_to_sketch(mannequin, cam, marks, simultaneous=True)
         assert sim.chains == seq.chains
-        assert sim.max_residual < 5 * SIGMA and sim.rms < 2 * SIGMA, (seed, sim.residuals)
-        for mode, res in (("sequential", seq), ("simultaneous", sim)):
-            err = np.abs(sk.joint_positions(res.pose)[idx] - X[idx]).max(axis=1)
-            far[mode] += bool(err[clear].max() >= 0.06)
-    assert far["sequential"] == 0 and far["simultaneous"] <= len(SEEDS) // 4, far
+        assert sim.max_residual <= seq.max_residual + 1e-9, seed
+        for res in (seq, sim):
+            assert res.max_residual < 5 * SIGMA and res.rms < 2 * SIGMA, (seed, res.residuals)
+            err = np.linalg.norm(sk.joint_positions(res.pose)[idx] - X[idx], axis=1)
+            assert err[clear].max() < 0.05 and err[clear].mean() < 0.02, (seed, err, clear)
 
 
 def test_paper_nearest_point_goals_agree_with_ray_goals():
@@ -318,6 +397,143 @@ def test_posing_respects_joint_limits(mannequin):
     assert np.abs(v[sk.index("L_Shoulder")]).max() <= 0.1 + 1e-12
     free = pose_to_sketch(mannequin, cam, marks)
     assert free.residuals["L_Wrist"] < r.residuals["L_Wrist"]
+
+
+# -- the joint fit: convergence, options -----------------------------------------------------
+
+def _start_cameras():
+    """Cameras a little off _cameras(): a few pixels at the marks."""
+    return {
+        "projective": Camera.look_at(eye=(1.45, 1.65, 3.1), target=(0.02, 1.0, 0.0),
+                                     focal_px=1150),
+        "affine": Camera.affine_look_at((0.42, 0.28, 1.0), (0.0, 1.01, 0.0), scale=390,
+                                        model="affine"),
+        "weak_perspective": Camera.affine_look_at((-0.58, 0.22, 1.0), (0.0, 1.01, 0.0),
+                                                  scale=390, model="weak_perspective"),
+        "orthographic": Camera.affine_look_at((0.32, -0.08, 1.0), (0.01, 1.0, 0.0), scale=400,
+                                              model="orthographic"),
+    }
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_joint_fit_from_a_wrong_camera_with_exact_marks(mannequin, model):
+    """Exact marks, a starting camera a few pixels off (camera=): the refinement converges
+    to the true camera (to 1e-9 relative) and every mark to < 1e-6 px, and, the pose being
+    re-posed by Algorithm 1 through the refined camera, the true pose wherever depth is not
+    ambiguous (< 1e-6 m; posed through the wrong camera alone, several limbs took the other
+    depth branch, 0.1–0.5 m off)."""
+    sk = mannequin.skeleton
+    cam = _cameras()[model]
+    pts = _mesh_points(mannequin)
+    idx = sk.indices(MARKS)
+    for seed in range(4):
+        truth, _ = _ground_truth(sk, POSED, 0.12, seed)
+        X = sk.joint_positions(truth)
+        marks = {n: cam.project(X[sk.index(n)]) for n in MARKS}
+        marks.update({k: cam.project(p) for k, p in pts.items()})
+        res = fit_camera_and_pose(mannequin, marks, rigid=RIGID + list(pts), points=pts,
+                                  camera=_start_cameras()[model], max_iterations=100)
+        assert res.rigid_camera is None and res.stage == "joint"
+        assert res.history[0] > 2.0 and res.max_residual < 1e-6, (seed, res.history)
+        P, Q = res.camera.P, cam.P
+        np.testing.assert_allclose(P / np.linalg.norm(P), Q / np.linalg.norm(Q), atol=1e-9)
+        assert res.camera.fit.rms < 1e-6 and res.camera.fit.initial_rms > 2.0
+        clear = _depth_margin(sk, X, cam, MARKS, POSED) >= MARGIN_DEG
+        err = np.linalg.norm(sk.joint_positions(res.pose)[idx] - X[idx], axis=1)
+        assert err[clear].max() < 1e-6, (seed, err, clear)
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_joint_problem_jacobian(mannequin, model):
+    """The refinement's analytic Jacobian (camera parameters and exp-maps together, in
+    normalised coordinates) against central finite differences of its own steps."""
+    from vdanim.posing import _joint_problem
+
+    sk = mannequin.skeleton
+    pts = _mesh_points(mannequin)
+    _, _, marks = _sketch(mannequin, _cameras()[model], POSED, 0.3, 1, pts)
+    names = MARKS + list(pts)
+    dofs = sk.indices(["Spine1", "L_Hip", "L_Knee", "L_Shoulder", "R_Elbow"])
+    pose = Pose.rest(sk)
+    pose.rotations[dofs] = np.random.default_rng(0).normal(scale=0.5, size=(len(dofs), 3))
+    fun, step, state, _ = _joint_problem(
+        sk, _start_cameras()[model], pose, dofs, np.array([marks[n] for n in names]),
+        np.array([n in MARKS for n in names]), sk.indices(MARKS), np.array(list(pts.values())),
+        None)
+    _, J = fun(state)
+    assert J.shape == (2 * len(names), DOF[model] + (model == "projective") + 3 * len(dofs))
+    h = 1e-6
+    for i in range(J.shape[1]):
+        e = np.zeros(J.shape[1])
+        e[i] = h
+        fd = (fun(step(state, e))[0] - fun(step(state, -e))[0]) / (2 * h)
+        np.testing.assert_allclose(J[:, i], fd, atol=1e-8)
+
+
+def test_joint_fit_options(mannequin):
+    sk = mannequin.skeleton
+    cam = _cameras()["projective"]
+    pts = _mesh_points(mannequin)
+    _, X, marks = _sketch(mannequin, cam, POSED, 0.12, 9, pts)  # a seed round 0 leaves > 5σ
+    rigid = RIGID + list(pts)
+    # refine=False is round 0: the rigid-marks camera and Algorithm 1 through it
+    r0 = fit_camera_and_pose(mannequin, marks, rigid=rigid, points=pts, refine=False)
+    alone = pose_to_sketch(mannequin, r0.rigid_camera.camera,
+                           {n: marks[n] for n in MARKS}, chains=r0.chains)
+    assert r0.stage == "rigid" and r0.iterations == 0 and r0.camera is r0.rigid_camera.camera
+    assert r0.camera_marks == tuple(rigid) and len(r0.history) == 1
+    np.testing.assert_allclose(sk.joint_positions(r0.pose), sk.joint_positions(alone.pose))
+    assert r0.max_residual > 5 * SIGMA
+    full = fit_camera_and_pose(mannequin, marks, rigid=rigid, points=pts)
+    assert full.stage == "joint" and full.camera_marks == tuple(rigid) + full.posed
+    assert full.max_residual < 5 * SIGMA and full.rms < r0.rms / 2
+    assert full.camera.fit.initial_rms == pytest.approx(r0.rms)
+    assert full.history[0] == pytest.approx(r0.rms) and len(full.history) in (2, 4)
+    # rounds=0: one refinement, no re-posing
+    once = fit_camera_and_pose(mannequin, marks, rigid=rigid, points=pts, rounds=0)
+    assert once.rounds == 0 and len(once.history) == 2 and once.rms <= r0.rms
+    # joint limits hold in the refinement too
+    lim = {"L_Elbow": {"max_angle": 0.02}, "R_Knee": {"lower": [-0.05] * 3,
+                                                       "upper": [0.05] * 3}}
+    lr = fit_camera_and_pose(mannequin, marks, rigid=rigid, points=pts,
+                             pose_options={"limits": lim})
+    from vdanim.ik import JointLimits
+
+    assert JointLimits.from_dict(sk, lim).violation(lr.pose.rotations) <= 1e-12
+    # a robust first fit rejects a mis-clicked rigid mark; the fit goes on without it
+    bad = dict(marks, Head=marks["Head"] + [25.0, -15.0])
+    rb = fit_camera_and_pose(mannequin, bad, rigid=rigid, points=pts,
+                             camera_options={"robust": True})
+    assert rb.rejected == ("Head",) and "Head" not in rb.camera_marks
+    assert rb.residuals["Head"] > 20 and rb.max_residual < 5 * SIGMA
+    # the default rigid marks: the root and the joints no chain moves (every other posed)
+    rd = fit_camera_and_pose(mannequin, {n: marks[n] for n in MARKS}, model="affine")
+    assert rd.rigid == ("Pelvis", "L_Hip", "R_Hip", "Spine1")
+    assert set(rd.posed) == set(MARKS) - set(rd.rigid) and rd.rms < 2 * SIGMA
+
+
+def test_joint_fit_rejects_bad_input(mannequin):
+    cam = _cameras()["affine"]
+    sk = mannequin.skeleton
+    marks = {n: cam.project(sk.rest_positions[sk.index(n)]) for n in MARKS}
+    for kw, match in [
+        ({"rounds": -1}, "rounds must be ≥ 0"),
+        ({"max_iterations": 0}, "max_iterations must be ≥ 1"),
+        ({"refine": "yes"}, "refine must be True or False"),
+        ({"camera_options": {"robustly": True}}, r"unknown camera option\(s\) \['robustly'\]"),
+        ({"pose_options": {"chains": []}}, r"unknown posing option\(s\) \['chains'\]"),
+        ({"pose_options": [1]}, "pose_options must be a dict"),
+        ({"model": "affin"}, "unknown camera model 'affin'"),
+        ({"camera": cam, "model": "projective"}, "the starting camera is 'affine'"),
+        ({"camera": np.eye(3, 4)}, "camera must be a vdanim.camera.Camera"),
+        ({"points": [1, 2]}, "points must be a dict"),
+    ]:
+        with pytest.raises(InputError, match=match):
+            fit_camera_and_pose(mannequin, marks, **kw)
+    with pytest.raises(InputError, match="marks must be a dict"):
+        fit_camera_and_pose(mannequin, [(1.0, 2.0)])
+    with pytest.raises(DegenerateInputError, match="only 4 rigid mark"):
+        fit_camera_and_pose(mannequin, marks)  # projective from the default 4 rigid marks
 
 
 # -- decomposition ---------------------------------------------------------------------------

@@ -34,11 +34,18 @@ turn the marked chest joint (Spine3). Turning it for one of them would move the 
 such a group (:func:`chain_groups`) is solved together by one stacked solve ([BMW87]); every
 other chain is posed alone, exactly as in the paper. Groups are posed from the root outward,
 and a later group never moves an earlier group's effectors. With ``simultaneous=True`` all
-chains form one stacked solve.
+chains then form one stacked solve, warm-started from that pose.
 
 :func:`pose_chain` re-runs one chain, :func:`tweak_joint` drags one joint (to a 3D point or a
 pixel) through IK by hand, and :func:`recover_camera_from_rigid_marks` recovers the camera
 from the marks that have not moved from the rest pose (§4.2), the root among them.
+
+:func:`fit_camera_and_pose` does §4.2 and Algorithm 1 in turn and then refines the camera and
+the pose together (the paper's "refine a recovered view or pose", automatically): one
+Levenberg–Marquardt solve over the camera's parameters and the chains' exp-maps on the
+reprojection error of every mark, rigid and posed, and Algorithm 1 again through the refined
+camera. A camera fitted to the rigid marks alone can leave limbs unable to reach their rays;
+fitted with them, it cannot.
 """
 
 from __future__ import annotations
@@ -65,6 +72,8 @@ __all__ = [
     "pose_chain",
     "tweak_joint",
     "recover_camera_from_rigid_marks",
+    "CameraPoseResult",
+    "fit_camera_and_pose",
 ]
 
 _GOALS = ("nearest", "ray")
@@ -338,7 +347,11 @@ def pose_to_sketch(
         the order given; None decomposes the marked skeleton (:func:`decompose_chains`).
         Chains that share rotating joints (they meet at a branch) are solved together, by one
         stacked solve; the others one at a time, as in the paper.
-    simultaneous: solve every chain at once by one stacked solve ([BMW87]).
+    simultaneous: after the chains are posed as above, solve every chain at once by one
+        stacked solve ([BMW87]), warm-started from that pose, toward the points of the rays
+        nearest the effectors (Eq. 4): it spreads the misfit of effectors whose rays are out
+        of reach over the chains above them (from rest, a stacked solve lands some effectors
+        on the far depth branch).
     max_segments: bones per chain for the decomposition (the paper advises ≤ 3).
     goal: "ray" (default) — Eq. 4 applied at every IK iteration: the goal is always the point
         of the back-projected ray nearest the effector, so IK minimises the distance to the
@@ -385,10 +398,11 @@ def pose_to_sketch(
             raise InputError("chains=[] poses nothing; give at least one chain, or "
                              "chains=None to decompose the marked skeleton")
     idx_chains = [[skel.index(j) for j in c] for c in plan.chains]
-    groups = ([list(range(len(idx_chains)))] if simultaneous
-              else chain_groups(skel, idx_chains)) if idx_chains else []
+    groups = chain_groups(skel, idx_chains) if idx_chains else []
     solvers = [ChainSet.build(skel, [idx_chains[i] for i in g]) for g in groups]
     marks_of = [np.array([jm[idx_chains[i][-1]] for i in g]) for g in groups]
+    eff = np.array([c[-1] for c in idx_chains], dtype=np.int64)
+    m_eff = np.array([jm[e] for e in eff]).reshape(-1, 2)
     rounds = iters = 0
     prev = np.inf
     now = np.zeros(0)
@@ -401,12 +415,24 @@ def pose_to_sketch(
             rounds, iters = rounds + r, iters + n_it
         # later groups never move earlier effectors with the decomposition; explicit chains
         # may, and then another pass helps
-        eff = np.array([c[-1] for c in idx_chains])
-        now = _pixel_error(camera, skel.joint_positions(pose)[eff],
-                           np.array([jm[e] for e in eff]))
+        now = _pixel_error(camera, skel.joint_positions(pose)[eff], m_eff)
         if now.max() <= pixel_tol or now.max() > prev * (1 - 1e-2):
             break
         prev = float(now.max())
+    if simultaneous and len(groups) > 1:
+        # one stacked solve of every chain ([BMW87]), warm-started from the sequential pose,
+        # toward point goals: the points of the rays nearest the effectors (Eq. 4, taken
+        # once). It spreads the misfit of effectors whose rays are out of reach over the
+        # chains above them. From rest, a stacked solve moves every chain at once, ancestors
+        # pulled by their descendants' goals, and lands some effectors on the far depth
+        # branch; toward line goals, it slides effectors whose depth no mark fixes (Spine3,
+        # turned by a 2-bone chain) along their rays to buy the chains below them a fraction
+        # of a pixel. Kept when the largest effector error does not grow.
+        cs = ChainSet.build(skel, idx_chains)
+        pose, now, r, n_it = _solve_rounds(
+            cs, camera, pose, m_eff, skel.joint_positions(pose)[eff], goal="nearest",
+            pixel_tol=pixel_tol, max_rounds=1, ik=ik)
+        rounds, iters = rounds + r, iters + n_it
     return PoseResult(
         pose=pose, residuals=_residuals(skel, camera, pose, jm), chains=plan.chains,
         fixed=plan.fixed, converged=bool(now.max(initial=0.0) <= pixel_tol), rounds=rounds,
@@ -565,55 +591,12 @@ def recover_camera_from_rigid_marks(
             f"the root joint {root!r} is not marked; mark it first — it anchors the sketch to "
             "the skeleton (paper §4.2)"
         )
-    if points is not None and not isinstance(points, Mapping):
-        raise InputError(f"points must be a dict {{name: (x, y, z)}}, got "
-                         f"{type(points).__name__}")
     unknown = sorted(set(kw) - _RECOVER_OPTIONS)
     if unknown:
         raise InputError(f"unknown camera option(s) {unknown} for vdanim.camera.recover; the "
                          "options are " + ", ".join(sorted(_RECOVER_OPTIONS)))
-    pts = {str(k): as_points(f"points[{k!r}]", v, (3,)) for k, v in (points or {}).items()}
-    joint_names = set(skel.names)
-    surf = getattr(character, "surface_points", None)
-
-    def position(name: str) -> np.ndarray:
-        if name in pts:
-            return pts[name]
-        if name in joint_names:
-            return skel.rest_positions[skel.index(name)]
-        if surf is not None and name in getattr(surf, "names", ()):
-            k = surf.index(name)
-            tri = np.asarray(character.vertices)[np.asarray(character.faces)[surf.faces[k]]]
-            return surf.barycentric[k] @ tri
-        raise InputError(
-            f"mark {name!r} is neither a joint, a key of points=, nor a surface point of the "
-            "character; give its rest position in points={name: (x, y, z)}"
-        )
-
-    if rigid is None:
-        joint_marks = [n for n in marks if n in joint_names]
-        plan = decompose_chains(skel, joint_marks)
-        used = [root] + [n for n in plan.fixed if n != root]
-        used += [n for n in marks if n not in joint_names and n not in used]
-    elif isinstance(rigid, str):
-        if rigid != "all":
-            raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
-        used = [root] + [n for n in marks if n != root]
-    else:
-        if not isinstance(rigid, Sequence):
-            raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
-        dup = sorted({n for n in rigid if list(rigid).count(n) > 1})
-        if dup:
-            raise InputError(f"rigid names {dup} more than once; name each mark once")
-        missing = [n for n in rigid if n not in marks]
-        if missing:
-            raise InputError(f"rigid names marks that are not given: {missing}")
-        if root not in rigid:
-            raise InputError(
-                f"the rigid marks must include the root {root!r} (paper §4.2: the first mark "
-                "is the root)"
-            )
-        used = [root] + [str(n) for n in rigid if n != root]
+    pts = _check_points(points)
+    used = _rigid_names(skel, marks, rigid)
     need = MIN_POINTS.get(model)
     if need is not None and len(used) < need:
         raise DegenerateInputError(
@@ -622,7 +605,7 @@ def recover_camera_from_rigid_marks(
             "pose (artificial joints or mesh points count too)"
         )
     x = np.array([as_points(f"marks[{n!r}]", marks[n], (2,)) for n in used])
-    X = np.array([position(n) for n in used])
+    X = _rest_positions(character, skel, used, pts)
     cam = recover(x, X, model=model, **kw)
     res = np.linalg.norm(np.asarray(cam.project(X)) - x, axis=1)
     rejected: tuple[str, ...] = ()
@@ -632,3 +615,532 @@ def recover_camera_from_rigid_marks(
     return RigidCameraResult(cam, tuple(used), {n: float(r) for n, r in zip(used, res,
                                                                            strict=True)},
                              rejected)
+
+
+def _check_points(points: Mapping[str, Any] | None) -> dict[str, np.ndarray]:
+    if points is not None and not isinstance(points, Mapping):
+        raise InputError(f"points must be a dict {{name: (x, y, z)}}, got "
+                         f"{type(points).__name__}")
+    return {str(k): as_points(f"points[{k!r}]", v, (3,)) for k, v in (points or {}).items()}
+
+
+def _rest_positions(character: Any, skel: Skeleton, names: Sequence[str],
+                    pts: Mapping[str, np.ndarray]) -> np.ndarray:
+    """(N, 3) rest-pose world positions of marks: keys of ``pts``, joints, or surface points
+    of the character."""
+    joint_names = set(skel.names)
+    surf = getattr(character, "surface_points", None)
+    out = np.zeros((len(names), 3))
+    for k, name in enumerate(names):
+        if name in pts:
+            out[k] = pts[name]
+        elif name in joint_names:
+            out[k] = skel.rest_positions[skel.index(name)]
+        elif surf is not None and name in getattr(surf, "names", ()):
+            i = surf.index(name)
+            tri = np.asarray(character.vertices)[np.asarray(character.faces)[surf.faces[i]]]
+            out[k] = surf.barycentric[i] @ tri
+        else:
+            raise InputError(
+                f"mark {name!r} is neither a joint, a key of points=, nor a surface point of "
+                "the character; give its rest position in points={name: (x, y, z)}"
+            )
+    return out
+
+
+def _rigid_names(skel: Skeleton, marks: Mapping[str, Any], rigid: Sequence[str] | str | None,
+                 *, require_root: bool = True) -> list[str]:
+    """The rigid marks, the root first (see :func:`recover_camera_from_rigid_marks`)."""
+    joint_names = set(skel.names)
+    root = skel.names[0]
+    if rigid is None:
+        joint_marks = [n for n in marks if n in joint_names]
+        plan = decompose_chains(skel, joint_marks)
+        used = [root] + [n for n in plan.fixed if n != root]
+        return used + [n for n in marks if n not in joint_names and n not in used]
+    if isinstance(rigid, str):
+        if rigid != "all":
+            raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
+        return [root] + [n for n in marks if n != root]
+    if not isinstance(rigid, Sequence):
+        raise InputError(f"rigid must be a list of mark names, 'all' or None, got {rigid!r}")
+    dup = sorted({n for n in rigid if list(rigid).count(n) > 1})
+    if dup:
+        raise InputError(f"rigid names {dup} more than once; name each mark once")
+    missing = [n for n in rigid if n not in marks]
+    if missing:
+        raise InputError(f"rigid names marks that are not given: {missing}")
+    if root not in rigid:
+        if not require_root:
+            return [str(n) for n in rigid]
+        raise InputError(
+            f"the rigid marks must include the root {root!r} (paper §4.2: the first mark "
+            "is the root)"
+        )
+    return [root] + [str(n) for n in rigid if n != root]
+
+
+# -- the camera and the pose together ------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class CameraPoseResult:
+    """What :func:`fit_camera_and_pose` returns.
+
+    camera: the refined :class:`vdanim.camera.Camera`; its ``fit`` holds the residuals of
+        ``camera_marks`` (``fit.initial_rms``: theirs after round 0, through the first
+        camera); when ``stage`` is "rigid", the first camera itself.
+    pose: the :class:`~vdanim.pose.Pose`.
+    residuals: {name: pixels} — every mark used (rigid and posed, and any rejected by a robust
+        first fit), between the mark and the projection of its point through ``camera``:
+        joints at ``pose``, other points at their rest positions.
+    rigid: the rigid marks (the root first): the first camera was fitted to these, and they
+        are not posed. posed: the joint marks that chains pose. rejected: rigid marks a
+        robust first fit rejected as mis-clicks (not used after it).
+    camera_marks: the marks the returned camera was fitted to — every mark used, or the
+        rigid ones alone when it is the first camera (none for a given ``camera=``).
+    chains: the chains posed; unreachable: effectors whose ray passes beyond their
+        chain's reach through the final camera.
+    history: the total reprojection RMS (pixels, over every mark used: rigid and posed)
+        after each step run, in order: Algorithm 1 through the first camera, the joint
+        refinement, then per re-posing round Algorithm 1 and the refinement again.
+    rounds: re-posing rounds run (after round 0).
+    iterations: Levenberg–Marquardt iterations of the joint refinement, summed over rounds.
+    stage: "rigid" — the first camera and Algorithm 1 through it (the refinement found
+        nothing better, or was not run) — or "joint" (the refined camera and pose).
+    rigid_camera: the first camera (a :class:`RigidCameraResult`), or None when a
+        starting ``camera=`` was given.
+    """
+
+    camera: Any
+    pose: Pose
+    residuals: dict[str, float]
+    rigid: tuple[str, ...]
+    posed: tuple[str, ...]
+    camera_marks: tuple[str, ...]
+    chains: tuple[tuple[str, ...], ...]
+    history: tuple[float, ...]
+    rounds: int
+    iterations: int
+    stage: str
+    rigid_camera: RigidCameraResult | None = None
+    rejected: tuple[str, ...] = ()
+    unreachable: tuple[str, ...] = ()
+
+    @property
+    def rms(self) -> float:
+        """RMS of the residuals of the marks used (all but ``rejected``), pixels."""
+        r = np.array([v for k, v in self.residuals.items() if k not in self.rejected])
+        return float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+
+    @property
+    def max_residual(self) -> float:
+        """Largest residual of the marks used (all but ``rejected``), pixels."""
+        return max((v for k, v in self.residuals.items() if k not in self.rejected),
+                   default=0.0)
+
+
+#: pose_to_sketch options fit_camera_and_pose passes on (the rest are its own)
+_POSE_OPTIONS = frozenset({"simultaneous", "max_segments", "goal", "limits", "pixel_tol",
+                           "max_rounds", "max_passes", "ik_options"})
+
+
+def fit_camera_and_pose(
+    character: Any,
+    marks: Mapping[str, Any],
+    model: str | None = None,
+    rigid: Sequence[str] | str | None = None,
+    *,
+    points: Mapping[str, Any] | None = None,
+    camera: Any = None,
+    pose: Pose | None = None,
+    chains: Sequence[Sequence[str | int]] | None = None,
+    rounds: int = 1,
+    refine: bool = True,
+    max_iterations: int = 50,
+    camera_options: Mapping[str, Any] | None = None,
+    pose_options: Mapping[str, Any] | None = None,
+) -> CameraPoseResult:
+    """Recover the camera and the pose of a sketch together: §4.2 and Algorithm 1, then the
+    paper's "refine a recovered view or pose" done automatically.
+
+    1. Round 0: the camera from the rigid marks (:func:`recover_camera_from_rigid_marks`,
+       or ``camera=`` as given), and the pose through it by Algorithm 1
+       (:func:`pose_to_sketch`, from ``pose``) for the joint marks that are not rigid.
+    2. Joint refinement (``refine``): Levenberg–Marquardt on the total reprojection error of
+       every mark — rigid and posed — over the camera's parameters (11, 8, 6 or 5: the
+       orthographic scale stays fixed) and the exp-maps of the chains' rotating joints
+       together. It is monotone: the error never grows.
+    3. Re-posing rounds (``rounds`` at most, while the camera still changes): Algorithm 1
+       again from the starting ``pose`` through the refined camera, then the joint
+       refinement again. Algorithm 1 chose each bone's depth branch through the first
+       camera; through a better one it may choose another, and it chooses as it would
+       have with the right camera from the start. A round is kept when it lowers the total
+       RMS by more than 0.1 %; within 0.1 % (a tie: a bone flipped in depth projects
+       alike) the pose nearer the starting pose wins (the least-movement rule of Eq. 4);
+       otherwise the rounds stop.
+
+    An 11-dof projective camera fitted to rigid marks of little depth (a torso) trades focal
+    length against distance, and limbs posed through it may be unable to reach their rays;
+    the joint refinement fits the camera to every mark at once, so that limbs whose rays are
+    out of reach pull it until they are not. (Where every posed joint reaches its ray,
+    round 0 is already the least-squares optimum — the posed marks fitted exactly, the
+    rigid ones by the camera — and the refinement changes nothing. The focal length stays
+    as ill-determined as the rigid marks leave it: a limb that reaches its ray says nothing
+    about the camera.)
+
+    marks: {name: (x, y)} pixels — joints, keys of ``points``, or surface points of the
+        character. Non-joint marks must be rigid (they are taken at their rest positions).
+    model: the camera model ("projective" by default, or the starting camera's); for
+        "orthographic" give camera_options={"scale": pixels per metre}.
+    rigid: the marks that have not moved from the rest pose, as for
+        :func:`recover_camera_from_rigid_marks` (None: the root, the joints no chain can move,
+        and every non-joint mark; "all"; or a list, the root among them). Rigid joints are
+        not posed; every other joint mark is.
+    points: {name: (3,)} rest-pose world positions of non-joint marks, metres.
+    camera: a starting camera instead of the rigid-marks one (its model is the model; the
+        root need not be marked then).
+    pose: the starting pose (default rest); chains: as for :func:`pose_to_sketch` (None: the
+        decomposition of the marked joints, keeping the chains that end at a posed mark).
+    rounds: re-posing rounds at most (≥ 0). refine: run the joint refinement (False: round
+        0 alone, the camera of the rigid marks and Algorithm 1 through it).
+    max_iterations: the refinement's Levenberg–Marquardt iteration cap (≥ 1).
+    camera_options: for :func:`vdanim.camera.recover`, the first camera (refine, robust,
+        scale, threshold, seed, max_trials, max_iterations, image_size). pose_options: for
+        :func:`pose_to_sketch` (simultaneous, max_segments, goal, limits, pixel_tol,
+        max_rounds, max_passes, ik_options); joint limits hold in the refinement too.
+
+    Returns a :class:`CameraPoseResult`. Raises :class:`InputError` for bad input and
+    :class:`DegenerateInputError` when the rigid marks cannot fix a camera.
+    """
+    from vdanim.camera import DOF, MODELS, Camera, CameraFit
+
+    skel = _skeleton_of(character)
+    if not isinstance(marks, Mapping):
+        raise InputError(f"marks must be a dict {{name: (x, y)}}, got {type(marks).__name__}")
+    rounds = as_int("rounds", rounds, minimum=0)
+    refine = as_flag("refine", refine)
+    max_iterations = as_int("max_iterations", max_iterations, minimum=1)
+    cam_kw = _options_dict("camera_options", camera_options, _RECOVER_OPTIONS, "camera")
+    pose_kw = _options_dict("pose_options", pose_options, _POSE_OPTIONS, "posing")
+    if camera is not None:
+        _check_camera(camera)
+        if model is not None and model != camera.model:
+            raise InputError(f"model={model!r} but the starting camera is {camera.model!r}; "
+                             "give one of them")
+        model = camera.model
+    model = "projective" if model is None else model
+    if model not in MODELS:
+        raise InputError(f"unknown camera model {model!r}; choose one of "
+                         + ", ".join(map(repr, MODELS)))
+    pts = _check_points(points)
+    limits = pose_kw.get("limits")
+    if isinstance(limits, Mapping):
+        limits = pose_kw["limits"] = JointLimits.from_dict(skel, limits)
+    start = Pose.rest(skel) if pose is None else check_pose(pose, skel).copy()
+
+    # the first camera
+    rigid_camera = None
+    if camera is None:
+        rigid_camera = recover_camera_from_rigid_marks(character, marks, model, rigid,
+                                                       points=pts, **cam_kw)
+        camera, used, rejected = rigid_camera.camera, rigid_camera.used, rigid_camera.rejected
+    else:  # a starting camera: the root need not be marked
+        used = tuple(n for n in _rigid_names(skel, marks, rigid, require_root=False)
+                     if n in marks)
+        rejected = ()
+
+    # the marks: rigid ones (fixed), and the joint marks that are posed
+    joint_set = set(skel.names)
+    jm_all = _joint_marks(skel, {n: xy for n, xy in marks.items() if n in joint_set})
+    good = [n for n in used if n not in rejected]
+    posed = tuple(skel.names[j] for j in sorted(jm_all) if skel.names[j] not in used)
+    if chains is None:
+        plan = decompose_chains(skel, [skel.names[j] for j in jm_all
+                                       if skel.names[j] not in rejected],
+                                max_segments=pose_kw.get("max_segments", 3))
+        chain_list: list[tuple[str, ...]] = [c for c in plan.chains if c[-1] in posed]
+    else:
+        chain_list = list(_explicit_plan(skel, chains, jm_all).chains)
+    fit_names = good + [n for n in posed if n not in good]   # every mark the fits use
+    jm = {n: marks[n] for n in fit_names if n in joint_set}
+    x_fit = np.array([as_points(f"marks[{n!r}]", marks[n], (2,)) for n in fit_names])
+    is_joint = np.array([n in joint_set for n in fit_names])
+    j_fit = np.array([skel.index(n) for n in fit_names if n in joint_set], dtype=np.int64)
+    X_static = _rest_positions(character, skel, [n for n in fit_names if n not in joint_set],
+                               pts)
+    posed_idx = skel.indices(list(posed)) if posed else np.zeros(0, dtype=np.int64)
+    X_start = skel.joint_positions(start)[posed_idx]
+    dofs = np.array(sorted({skel.index(j) for c in chain_list for j in c[:-1]}),
+                    dtype=np.int64)
+
+    def points_at(p: Pose) -> np.ndarray:
+        X = np.zeros((len(fit_names), 3))
+        X[is_joint] = skel.joint_positions(p)[j_fit]
+        X[~is_joint] = X_static
+        return X
+
+    def total(cam: Any, p: Pose) -> np.ndarray:
+        return np.linalg.norm(np.asarray(cam.project(points_at(p))) - x_fit, axis=1)
+
+    def change(p: Pose) -> float:  # Σ‖Xⱼ − Xⱼ(start)‖² over the posed joints (Eq. 4's rule)
+        d = skel.joint_positions(p)[posed_idx] - X_start
+        return float(np.einsum("ij,ij->", d, d))
+
+    history: list[float] = []
+    best: tuple[float, Any, Pose, str, int, bool] | None = None
+    r0 = np.zeros(len(fit_names))
+    iterations, n_rounds = 0, 0
+    cam = camera
+    for k in range(rounds + 1 if refine and chain_list else 1):
+        p = (pose_to_sketch(character, cam, jm, start, chain_list, **pose_kw).pose
+             if chain_list else start)
+        r = total(cam, p)
+        if k == 0:
+            r0 = r
+        history.append(_rms(r))
+        cand = (history[-1], cam, p, "rigid" if k == 0 else "joint", 0, True)
+        if refine and chain_list:
+            cam_j, p_j, it, conv = _joint_refine(skel, cam, p, dofs, x_fit, is_joint, j_fit,
+                                                 X_static, limits, max_iterations)
+            iterations += it
+            history.append(_rms(total(cam_j, p_j)))
+            if history[-1] < cand[0]:
+                cand = (history[-1], cam_j, p_j, "joint", it, conv)
+        n_rounds = k
+        if best is not None:
+            tie = cand[0] <= best[0] * (1 + 1e-3) + 1e-12
+            if not (cand[0] < best[0] * (1 - 1e-3) or (tie and change(cand[2]) <
+                                                         change(best[2]))):
+                break
+        best = cand
+        # another round only if the camera moved the marks' points by ≥ 0.01 px
+        X = points_at(best[2])
+        if np.abs(np.asarray(best[1].project(X)) - np.asarray(cam.project(X))).max() < 1e-2:
+            break
+        cam = best[1]
+    assert best is not None
+    _, camera, pose, stage, last_it, converged = best
+    if stage == "rigid":  # the first camera: the rigid marks' (none for a given camera)
+        camera_marks = tuple(good) if rigid_camera is not None else ()
+    else:
+        camera_marks = tuple(fit_names)
+    r = total(camera, pose)
+    if stage != "rigid":
+        fit = CameraFit(residuals=r, rms=_rms(r), inliers=np.ones(len(r), dtype=bool),
+                        iterations=last_it, converged=converged, dof=DOF[model],
+                        initial_rms=_rms(r0))
+        camera = Camera(camera.P, model, camera.image_size, fit)
+    residuals = {n: float(v) for n, v in zip(fit_names, r, strict=True)}
+    if rejected:
+        X_rej = np.array([skel.joint_positions(pose)[skel.index(n)] if n in joint_set else
+                          _rest_positions(character, skel, [n], pts)[0] for n in rejected])
+        x_rej = np.array([marks[n] for n in rejected], dtype=np.float64)
+        for n, v in zip(rejected, np.linalg.norm(camera.project(X_rej) - x_rej, axis=1),
+                        strict=True):
+            residuals[n] = float(v)
+    idx_chains = [[skel.index(j) for j in c] for c in chain_list]
+    return CameraPoseResult(
+        camera=camera, pose=pose, residuals=residuals, rigid=tuple(used), posed=posed,
+        camera_marks=camera_marks, chains=tuple(chain_list), history=tuple(history),
+        rounds=n_rounds, iterations=iterations, stage=stage, rigid_camera=rigid_camera,
+        rejected=tuple(rejected),
+        unreachable=_unreachable(skel, camera, pose, idx_chains, jm_all),
+    )
+
+
+def _rms(r: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+
+
+def _options_dict(name: str, options: Mapping[str, Any] | None, allowed: frozenset[str],
+                  what: str) -> dict[str, Any]:
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise InputError(f"{name} must be a dict, got {type(options).__name__}")
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise InputError(f"unknown {what} option(s) {unknown} in {name}; the options are "
+                         + ", ".join(sorted(allowed)))
+    return dict(options)
+
+
+def _joint_refine(
+    skel: Skeleton,
+    camera: Any,
+    pose: Pose,
+    dofs: np.ndarray,
+    x: np.ndarray,
+    is_joint: np.ndarray,
+    j_idx: np.ndarray,
+    X_static: np.ndarray,
+    limits: JointLimits | None,
+    max_iterations: int,
+) -> tuple[Any, Pose, int, bool]:
+    """Levenberg–Marquardt (:func:`vdanim.camera.lm.levenberg_marquardt`) on the problem of
+    :func:`_joint_problem`. Returns the camera, the pose, the iterations and whether it met
+    its tolerance."""
+    from vdanim.camera.lm import levenberg_marquardt
+
+    fun, step, state, finish = _joint_problem(skel, camera, pose, dofs, x, is_joint, j_idx,
+                                              X_static, limits)
+    res = levenberg_marquardt(fun, state, step, max_iterations=max_iterations,
+                              ftol=_JOINT_FTOL)
+    cam, p = finish(res.state)
+    return cam, p, res.iterations, res.converged
+
+
+_JOINT_FTOL = 1e-8
+
+
+def _joint_problem(
+    skel: Skeleton,
+    camera: Any,
+    pose: Pose,
+    dofs: np.ndarray,
+    x: np.ndarray,
+    is_joint: np.ndarray,
+    j_idx: np.ndarray,
+    X_static: np.ndarray,
+    limits: JointLimits | None,
+) -> tuple[Any, Any, Any, Any]:
+    """The joint problem: Σ‖π(P Xᵢ) − xᵢ‖² over the camera and the exp-maps of ``dofs``
+    together, from ``camera`` and ``pose``. Marks ``x`` (N, 2); ``is_joint`` (N,) says which
+    are the joints ``j_idx`` (moved by the pose), the others are ``X_static`` (rest).
+
+    Solved in normalised coordinates (HZ §4.4.4: similarities T of the marks and U of the
+    starting points, fixed for the solve; the pixel cost is a constant times the normalised
+    one, so the minimiser is the same). The camera's parameters, per model: projective, the
+    12 entries of P̃ on the unit sphere (the scale is a gauge, as in the Gold Standard);
+    affine, the 8 entries of its first two rows; weak perspective, s·R₂ and t (rotation step
+    exp([ω]×)·R, scale s·eʰ, t additive: 6); orthographic, the same with s fixed (5). The
+    pose's: the dofs' exp-maps, additive steps, reparametrised to |v| ≤ π and kept within
+    ``limits``. Residual Jacobian: ∂x̃/∂camera as in the resection solvers, and
+    ∂x̃/∂v = ∂x̃/∂X̃ · s_U · ∂X/∂v with ∂X/∂v from :func:`vdanim.ik.position_jacobian`.
+    Returns ``(fun, step, state, finish)``: ``fun(state) -> (r (2N,), J (2N, k))``,
+    ``step(state, h) -> state``, the starting state, and ``finish(state) -> (Camera, Pose)``.
+    """
+    from vdanim.camera import Camera
+    from vdanim.camera.normalize import denormalize_camera, normalize_points
+    from vdanim.camera.projective import _canonical
+    from vdanim.ik import _position_jacobian
+    from vdanim.kinematics import descendants_mask
+    from vdanim.rotations import expmap_to_matrix, reparametrize
+
+    model = camera.model
+    n, D = len(x), len(dofs)
+    X0 = np.zeros((n, 3))
+    X0[is_joint] = skel.joint_positions(pose)[j_idx]
+    X0[~is_joint] = X_static
+    T, xn = normalize_points(x, "marks")
+    U, _ = normalize_points(X0, "3D points")
+    sU, tU = U[0, 0], U[:3, 3]
+    Xs = X_static * sU + tU
+    U_inv = np.eye(4)
+    U_inv[:3, :3] /= sU
+    U_inv[:3, 3] = -tU / sU
+    Pn = T @ camera.P @ U_inv
+    mask = descendants_mask(skel.parents)[dofs][:, j_idx].T & (dofs[None, :] != j_idx[:, None])
+    root, v0 = pose.root, pose.rotations
+    rows_j = np.flatnonzero(is_joint)
+    Xh = np.ones((n, 4))
+    if model == "projective":
+        c0: Any = Pn.ravel() / np.linalg.norm(Pn)
+        nc = 12
+    elif model == "affine":
+        c0 = (Pn / Pn[2, 3])[:2].ravel()
+        nc = 8
+    else:
+        Pa = Pn / Pn[2, 3]
+        Uq, S, Vt = np.linalg.svd(Pa[:2, :3], full_matrices=False)
+        R2 = Uq @ Vt
+        c0 = (np.stack([R2[0], R2[1], np.cross(R2[0], R2[1])]), float(S.mean()),
+              Pa[:2, 3].copy())
+        nc = 6 if model == "weak_perspective" else 5
+
+    def matrix(c: Any) -> np.ndarray:
+        if model == "projective":
+            return c.reshape(3, 4)
+        P = np.zeros((3, 4))
+        P[2, 3] = 1.0
+        if model == "affine":
+            P[:2] = c.reshape(2, 4)
+        else:
+            R, s, t = c
+            P[:2, :3] = s * R[:2]
+            P[:2, 3] = t
+        return P
+
+    def fun(state: tuple[Any, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        c, vd = state
+        v = v0.copy()
+        v[dofs] = vd
+        p, dp = _position_jacobian(skel, root, v, j_idx, dofs, mask)
+        X = np.empty((n, 3))
+        X[rows_j] = p * sU + tU
+        X[~is_joint] = Xs
+        Xh[:, :3] = X
+        P = matrix(c)
+        h = Xh @ P.T
+        w = h[:, 2]
+        if np.abs(w).min() <= 1e-12 * np.abs(w).max():
+            return np.full(2 * n, np.inf), np.zeros((2 * n, nc + 3 * D))
+        u = h[:, :2] / w[:, None]
+        J = np.zeros((n, 2, nc + 3 * D))
+        if model == "projective":
+            Y = Xh / w[:, None]
+            J[:, 0, 0:4] = Y
+            J[:, 0, 8:12] = -u[:, 0:1] * Y
+            J[:, 1, 4:8] = Y
+            J[:, 1, 8:12] = -u[:, 1:2] * Y
+            # ∂(h₁/w)/∂X = (m₁ − u m₃)/w, likewise for the second row
+            du_dX = ((P[None, :2, :3] - u[:, :, None] * P[None, 2:3, :3])
+                     / w[:, None, None])[rows_j]
+        elif model == "affine":
+            J[:, 0, 0:4] = Xh
+            J[:, 1, 4:8] = Xh
+            du_dX = np.broadcast_to(P[:2, :3], (len(rows_j), 2, 3))
+        else:
+            R, s, _ = c
+            Yr = X @ R.T                  # ∂(R X)/∂ω = −[R X]× for R ← exp([ω]×) R
+            J[:, 0, 1] = s * Yr[:, 2]
+            J[:, 0, 2] = -s * Yr[:, 1]
+            J[:, 1, 0] = -s * Yr[:, 2]
+            J[:, 1, 2] = s * Yr[:, 0]
+            J[:, 0, 3] = 1.0
+            J[:, 1, 4] = 1.0
+            if nc == 6:
+                J[:, 0, 5] = s * Yr[:, 0]
+                J[:, 1, 5] = s * Yr[:, 1]
+            du_dX = np.broadcast_to(P[:2, :3], (len(rows_j), 2, 3))
+        J[rows_j, :, nc:] = sU * np.einsum("nik,nkd->nid", du_dX, dp.reshape(-1, 3, 3 * D))
+        return (u - xn).ravel(), J.reshape(2 * n, nc + 3 * D)
+
+    def step(state: tuple[Any, np.ndarray], h: np.ndarray) -> tuple[Any, np.ndarray]:
+        c, vd = state
+        hc = h[:nc]
+        if model == "projective":
+            q = c + hc
+            c = q / np.sqrt(q @ q)
+        elif model == "affine":
+            c = c + hc
+        else:
+            R, s, t = c
+            c = (expmap_to_matrix(hc[:3]) @ R, s * float(np.exp(hc[5])) if nc == 6 else s,
+                 t + hc[3:5])
+        vd = vd + h[nc:].reshape(D, 3)
+        if float(np.einsum("ij,ij->i", vd, vd).max()) > np.pi ** 2:
+            vd = reparametrize(vd)
+        if limits is not None:
+            vd = limits.project(dofs, vd)
+        return c, vd
+
+    def finish(state: tuple[Any, np.ndarray]) -> tuple[Any, Pose]:
+        c, vd = state
+        v = v0.copy()
+        v[dofs] = vd
+        P = denormalize_camera(matrix(c), T, U)
+        P = _canonical(P) if model == "projective" else P / P[2, 3]
+        return Camera(P, model, camera.image_size), Pose(root.copy(), v)
+
+    return fun, step, (c0, v0[dofs].copy()), finish
