@@ -7,7 +7,9 @@ paper's volume-fraction weights (``weights="cells"``, the default before the lat
 fitted to the skin); for the other builds and binds, a numpy copy of the points (the bytes
 every pass over them must at least touch); for posing, the asset's own linear blend skinning
 of the mesh (``Character.skinned_vertices``); for the DFFD solve, ``numpy.linalg.lstsq`` on
-the same dense point rows (numpy's minimum-norm least squares); for fidelity, the
+the same dense point rows over the same unknowns (numpy's minimum-norm least squares); for
+binding a million points to the default (copied, refined) lattice, the O(1) grid locator on
+the ``weights="cells"`` lattice; for fidelity, the
 ``weights="cells"`` lattice on the same poses.
 
 The large meshes are random points on the mannequin's surface (seeded), so the lattice
@@ -23,6 +25,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+import scipy.sparse as sp
 
 from _common import row, time_call
 from vdanim.binding import bind
@@ -118,6 +121,17 @@ def run() -> list[dict]:
         rows.append(row(f"binding: mesh from lattice, {n:,} vertices", ta.median_ms, "ms",
                         tm.median_ms, note="gathered (V, 4) blend; baseline: sparse B @ L"))
 
+    # -- binding 1M points to the mannequin's default lattice (copied and refined cells: the
+    # general locator) --------------------------------------------------------------------
+    pts = _surface_points(ch, 1_000_000, rng)
+    tdl = time_call(lambda p=pts: bind(lat, p), repeat=1, warmup=0)
+    tgrid = time_call(lambda p=pts: bind(cells, p), repeat=1, warmup=1)
+    rows.append(row("binding: bind 1,000,000 vertices, mannequin's default lattice (general)",
+                    tdl.median_ms, "ms", tgrid.median_ms,
+                    note=f"{lat.n_cells} cells (copied and refined: no grid); baseline: the "
+                    f"O(1) grid locator on weights='cells' ({cells.n_cells} cells)"))
+    del pts
+
     # -- posing per frame -----------------------------------------------------------------
     binding = lat.bind(ch.vertices)
     pose = _random_pose(ch, rng, 0.3)
@@ -131,21 +145,28 @@ def run() -> list[dict]:
                         "asset's LBS of the mesh"))
 
     # -- DFFD solves with 10 / 100 / 1000 points ----------------------------------------------
+    # copies="limbs" (the unknowns Algorithm 2 uses by default) and "apart" (every lattice
+    # vertex its own unknown); the baseline is lstsq on the same dense rows (over unknowns)
     posed = binding.apply(skin_lattice(lat, M))
     for s in (10, 100, 1000):
         idx = rng.choice(ch.n_vertices, s, replace=False)
         targets = posed[idx] + rng.normal(0.0, 0.01, (s, 3))
         reps = 5 if s < 1000 else 2
-        td = time_call(lambda i=idx, x=targets: solve_dffd(binding, i, x, posed), repeat=reps,
-                       warmup=1)
-        dense = point_rows(binding, idx).toarray()
         D = targets - posed[idx]
-        tl = time_call(lambda A=dense, d=D: np.linalg.lstsq(A, d, rcond=None), repeat=reps,
-                       warmup=1)
-        sol = solve_dffd(binding, idx, targets, posed)
-        rows.append(row(f"dffd: solve, {s} points", td.median_ms, "ms", tl.median_ms,
-                        note=f"rank {sol.rank}, max miss {sol.residuals.max():.2e} m; "
-                        "baseline: numpy lstsq on the dense rows"))
+        for copies in ("limbs", "apart"):
+            u = lat.unknowns(copies, ch.skeleton)
+            td = time_call(lambda i=idx, x=targets, uu=u: solve_dffd(binding, i, x, posed,
+                                                                      unknowns=uu),
+                           repeat=reps, warmup=1)
+            E = sp.csr_matrix((np.ones(lat.n_vertices), (np.arange(lat.n_vertices), u)))
+            dense = (point_rows(binding, idx) @ E).toarray()
+            tl = time_call(lambda A=dense, d=D: np.linalg.lstsq(A, d, rcond=None),
+                           repeat=reps, warmup=1)
+            sol = solve_dffd(binding, idx, targets, posed, unknowns=u)
+            rows.append(row(f"dffd: solve, {s} points, copies={copies}", td.median_ms, "ms",
+                            tl.median_ms, note=f"{int(u.max()) + 1} unknowns, rank "
+                            f"{sol.rank}, max miss {sol.residuals.max():.2e} m; baseline: "
+                            "numpy lstsq on the dense rows"))
 
     # -- Algorithm 2 end to end --------------------------------------------------------------
     cam = Camera.look_at([0.8, 1.2, 3.0], [0.0, 0.9, 0.0], focal_px=1200)

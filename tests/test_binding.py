@@ -205,3 +205,21 @@ def test_locate_in_children_after_refinement(arm, lat):
     T = np.array([[0, 4, 2, 3], [4, 1, 2, 3]])
     pts = np.array([[0.2, 0.1, 0.1], [1.5, 0.1, 0.1]])
     assert locate_in_children(V, T, np.array([0, 0]), pts, np.array([0, 0])).tolist() == [0, 1]
+
+
+def test_general_locator_in_chunks_and_past_the_nearest_centroids(arm, lat, monkeypatch):
+    fine = lat.refined((np.array([0.3, 0.0, 0.0]), 0.08), rounds=3)  # graded cells
+    p, _, _ = inside_points(fine, 4000, seed=9)
+    whole = TetLocator(fine.vertices, fine.tets)
+    c1, b1, o1 = whole.locate(p)
+    monkeypatch.setattr(TetLocator, "CHUNK", 700)
+    c2, b2, o2 = TetLocator(fine.vertices, fine.tets).locate(p)
+    np.testing.assert_array_equal(c1, c2)
+    np.testing.assert_array_equal(b1, b2)
+    assert not o1.any() and not o2.any()
+    # some points are in none of their 8 nearest cells' centroids, and still found exactly
+    _, cand = whole.tree.query(p, k=8)
+    held = (whole._bary(p, cand).min(axis=2) >= -1e-9).any(axis=1)
+    assert (~held).sum() > 0
+    np.testing.assert_allclose(np.einsum("nk,nkd->nd", b1, fine.vertices[fine.tets[c1]]), p,
+                               atol=1e-12)

@@ -14,8 +14,9 @@ Two locators:
 - **Kuhn grid, O(1)** (ALGORITHMS.md "Lattice"): the cube is ⌊(p − origin)/h⌋; for the local
   coordinates f sorted in descending order f_π1 ≥ f_π2 ≥ f_π3 the sort order names the
   tetrahedron and its barycentric coordinates are (1 − f_π1, f_π1 − f_π2, f_π2 − f_π3, f_π3).
-- **General**: a k-d tree on the cell centroids proposes the k nearest cells; each is tested
-  with λ = [b−a, c−a, d−a]⁻¹ (p − a), λ₀ = 1 − Σλ (inside when every λ ≥ −tol.inside). A point
+- **General**: a k-d tree on the cell centroids proposes the 8 nearest cells (then the next
+  24 for the few points none of those holds); each is tested with
+  λ = [b−a, c−a, d−a]⁻¹ (p − a), λ₀ = 1 − Σλ (inside when every λ ≥ −tol.inside). A point
   no proposal contains is tested against every cell whose centroid lies within the largest
   centroid-to-vertex distance of any cell, which is exact: a point inside a cell is that close
   to its centroid.
@@ -321,7 +322,9 @@ class TetLocator:
     """
 
     K_NEAREST = 8
+    K_RETRY = 32
     K_CLAMP = 16
+    CHUNK = 65_536
 
     def __init__(self, vertices: np.ndarray, tets: np.ndarray) -> None:
         V = np.asarray(vertices, dtype=np.float64)
@@ -357,6 +360,10 @@ class TetLocator:
     def locate(self, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``cells (N,)``, ``bary (N, 4)``, ``outside (N,)`` of points (N, 3)."""
         pts = np.asarray(points, dtype=np.float64)
+        if pts.shape[0] > self.CHUNK:                 # bounds the (N, k, 3, 3) temporaries
+            parts = [self.locate(pts[s:s + self.CHUNK])
+                     for s in range(0, pts.shape[0], self.CHUNK)]
+            return tuple(np.concatenate(x) for x in zip(*parts, strict=True))  # type: ignore
         n = pts.shape[0]
         cells = np.zeros(n, dtype=np.int64)
         bary = np.zeros((n, 4))
@@ -373,6 +380,19 @@ class TetLocator:
         cells[found] = cand[rows, best][found]
         bary[found] = b[rows, best][found]
         miss = np.flatnonzero(~found)
+        k2 = min(self.K_RETRY, self.n_cells)
+        if miss.size and k2 > k:                  # the next nearest cells (small, graded
+            _, c2 = self.tree.query(pts[miss], k=k2)      # cells leave a few misses)
+            c2 = c2.reshape(miss.size, k2)[:, k:]
+            b2 = self._bary(pts[miss], c2)
+            s2 = b2.min(axis=2)
+            best2 = np.argmax(s2, axis=1)
+            r2 = np.arange(miss.size)
+            ok = s2[r2, best2] >= -tol.inside
+            cells[miss[ok]] = c2[r2, best2][ok]
+            bary[miss[ok]] = b2[r2, best2][ok]
+            found[miss[ok]] = True
+            miss = miss[~ok]
         if miss.size:
             lists = self.tree.query_ball_point(pts[miss], r=self.radius * (1 + 1e-9))
             lengths = np.fromiter((len(x) for x in lists), dtype=np.int64, count=miss.size)
