@@ -533,6 +533,24 @@ def test_limbs_mode_keeps_a_chain_continuous(mannequin):
     none = build_lattice(ch.vertices, ch.skeleton, separate="none", **kw)
     assert none.n_vertices < limbs.n_vertices < skin.n_vertices
 
+    def split_along_the_leg(lat):
+        """Nodes where a thigh cell and a shin cell use different lattice vertices."""
+        hip, knee = ch.skeleton.index("L_Hip"), ch.skeleton.index("L_Knee")
+        corner = lat.tets.ravel()
+        bone = np.repeat(lat.cell_bones, 4)
+        node = lat.nodes[corner]
+        thigh = {(n, v) for n, v in zip(node[bone == hip], corner[bone == hip], strict=True)}
+        shin = {(n, v) for n, v in zip(node[bone == knee], corner[bone == knee], strict=True)}
+        by_node: dict = {}
+        for n, v in thigh | shin:
+            by_node.setdefault(n, set()).add(v)
+        both = {n for n, _ in thigh} & {n for n, _ in shin}
+        return sum(len(by_node[n]) > 1 and not ({v for m, v in thigh if m == n}
+                                                & {v for m, v in shin if m == n})
+                   for n in both)
+
+    assert split_along_the_leg(limbs) == 0 < split_along_the_leg(skin)
+
 
 def test_fitted_weights_follow_a_smooth_skin_better_than_volume_fractions(arm, arm_lattice):
     assert arm_lattice.weights_from == "skin" and arm_lattice.grid is not None  # not refined
