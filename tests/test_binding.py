@@ -223,3 +223,21 @@ def test_general_locator_in_chunks_and_past_the_nearest_centroids(arm, lat, monk
     assert (~held).sum() > 0
     np.testing.assert_allclose(np.einsum("nk,nkd->nd", b1, fine.vertices[fine.tets[c1]]), p,
                                atol=1e-12)
+
+
+def test_located_points_get_the_first_copy_of_overlapping_cells():
+    """Points that are not the lattice's own mesh are located; of copies of one cell (equal
+    geometry) they get the first, on the grid and with the general locator alike."""
+    from vdanim.lattice import Lattice
+
+    V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, 1.0]])
+    L = np.concatenate([V, V, V])
+    T = np.array([[0, 1, 2, 3], [4, 5, 6, 7], [8, 9, 10, 11]])
+    lat = Lattice(L, T, np.array([0, 1, 1]), np.tile([1.0, 0.0], (12, 1)), ("a", "b"))
+    rng = np.random.default_rng(3)
+    p = rng.dirichlet(np.ones(4), 300) @ V
+    b = lat.bind(p)
+    assert np.all(b.cells == 0)
+    np.testing.assert_allclose(b.apply(L), p, atol=1e-12)
+    cells, _, out = TetLocator(L, T[[2, 1, 0]]).locate(p)             # copies listed backwards
+    assert not out.any() and np.all(cells == 0)

@@ -371,7 +371,9 @@ class TetLocator:
             return cells, bary, np.zeros(0, dtype=bool)
         k = min(self.K_NEAREST, self.n_cells)
         _, cand = self.tree.query(pts, k=k)
-        cand = cand.reshape(n, k)
+        # by cell number, so that of overlapping copies of a cell (equal scores) the first
+        # copy wins whatever order the tree returns them in
+        cand = np.sort(cand.reshape(n, k), axis=1)
         b = self._bary(pts, cand)
         score = b.min(axis=2)                                      # ≥ −tol: inside
         best = np.argmax(score, axis=1)
@@ -383,7 +385,7 @@ class TetLocator:
         k2 = min(self.K_RETRY, self.n_cells)
         if miss.size and k2 > k:                  # the next nearest cells (small, graded
             _, c2 = self.tree.query(pts[miss], k=k2)      # cells leave a few misses)
-            c2 = c2.reshape(miss.size, k2)[:, k:]
+            c2 = np.sort(c2.reshape(miss.size, k2)[:, k:], axis=1)
             b2 = self._bary(pts[miss], c2)
             s2 = b2.min(axis=2)
             best2 = np.argmax(s2, axis=1)
@@ -402,7 +404,7 @@ class TetLocator:
                 bb = self._bary(pts[miss][owner], tid[:, None])[:, 0]
                 sc = bb.min(axis=1)
                 # per point, the candidate with the largest score
-                order = np.lexsort((-sc, owner))
+                order = np.lexsort((tid, -sc, owner))
                 first = np.r_[0, np.flatnonzero(np.diff(owner[order])) + 1]
                 pick = order[first]
                 pts_with = owner[pick]
