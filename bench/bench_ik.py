@@ -1,5 +1,6 @@
-"""IK and view-dependent posing: vdanim.ik beside ikpy on the same chains and goals, and
-full-body ``pose_to_sketch`` on the mannequin.
+"""IK and view-dependent posing: vdanim.ik beside ikpy on the same chains and goals,
+full-body ``pose_to_sketch`` on the mannequin, and the joint camera-and-pose fit
+(``fit_camera_and_pose``) of the full-body mannequin for the four camera models.
 
 Baseline: ``ikpy.chain.Chain.inverse_kinematics`` (ikpy 4, its SciPy-optimiser IK, default
 ``least_squares`` optimiser and tolerances), on an ikpy chain built from the same mannequin
@@ -21,7 +22,7 @@ from vdanim.camera import Camera
 from vdanim.character import load_character
 from vdanim.ik import ChainSet
 from vdanim.pose import Pose
-from vdanim.posing import pose_to_sketch
+from vdanim.posing import fit_camera_and_pose, pose_to_sketch
 
 N_GOALS = 30
 TOL = 1e-7
@@ -180,10 +181,82 @@ def _stacked_row(sk) -> list[dict]:
                      f"{np.median([r.iterations for r in res]):.0f}")]
 
 
+#: the torso joints, left at rest in the joint-fit sketches (rigid marks with 3 mesh points)
+RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Collar", "R_Collar",
+         "L_Shoulder", "R_Shoulder"]
+LIMBS = ["L_Hip", "R_Hip", "L_Knee", "R_Knee", "L_Ankle", "R_Ankle", "L_Shoulder", "R_Shoulder",
+         "L_Elbow", "R_Elbow"]
+N_SKETCHES = 12
+
+
+def _mesh_points(ch) -> dict[str, np.ndarray]:
+    """Rigid mesh points off the joints' near-plane: the front and back of the chest, the face."""
+    V = ch.vertices
+    torso = np.flatnonzero((V[:, 1] > 1.0) & (V[:, 1] < 1.45) & (np.abs(V[:, 0]) < 0.12))
+    head = np.flatnonzero(V[:, 1] > 1.5)
+    return {"chest": V[torso[np.argmax(V[torso, 2])]], "back": V[torso[np.argmin(V[torso, 2])]],
+            "face": V[head[np.argmax(V[head, 2])]]}
+
+
+def _joint_fit_rows(ch) -> list[dict]:
+    """fit_camera_and_pose on N_SKETCHES seeded sketches per camera model: the limbs posed at
+    σ = 0.12 rad per axis, the torso at rest, 21 joint marks and 3 mesh points by a known
+    camera with σ = 0.5 px noise; the camera from the 14 rigid marks, the 10 limb marks
+    posed. Beside it (baseline) the same without the joint refinement (refine=False: the
+    rigid-marks camera and Algorithm 1 through it)."""
+    sk = ch.skeleton
+    pts = _mesh_points(ch)
+    target = (0.0, 1.0, 0.0)
+    cams = {
+        "projective": Camera.look_at(eye=(1.5, 1.6, 3.0), target=target, focal_px=1200),
+        "affine": Camera.affine_look_at((0.4, 0.3, 1.0), target, scale=400, model="affine"),
+        "weak_perspective": Camera.affine_look_at((-0.6, 0.2, 1.0), target, scale=400,
+                                                  model="weak_perspective"),
+        "orthographic": Camera.affine_look_at((0.3, -0.1, 1.0), target, scale=400,
+                                              model="orthographic"),
+    }
+    rigid = RIGID + list(pts)
+    rows = []
+    for model, cam in cams.items():
+        rng = np.random.default_rng(17)
+        sketches = []
+        for _ in range(N_SKETCHES):
+            truth = Pose.rest(sk)
+            truth.rotations[sk.indices(LIMBS)] = rng.normal(scale=0.12, size=(len(LIMBS), 3))
+            X = sk.joint_positions(truth)
+            marks = {n: cam.project(X[sk.index(n)]) + rng.normal(scale=0.5, size=2)
+                     for n in MARKS}
+            marks.update({k: cam.project(p) + rng.normal(scale=0.5, size=2)
+                          for k, p in pts.items()})
+            sketches.append(marks)
+        kw = {"camera_options": {"scale": 400.0}} if model == "orthographic" else {}
+
+        def fit(marks, refine=True, kw=kw, model=model):
+            return fit_camera_and_pose(ch, marks, model, rigid, points=pts, refine=refine,
+                                       **kw)
+
+        joint = [fit(m) for m in sketches]
+        first = [fit(m, refine=False) for m in sketches]
+        t = time_call(_cycle(fit, sketches), repeat=3 * N_SKETCHES)
+        t0 = time_call(_cycle(lambda m: fit(m, refine=False), sketches), repeat=3 * N_SKETCHES)
+        rows.append(row(
+            f"posing: fit_camera_and_pose, full body, {model}", t.median_ms, "ms",
+            t0.median_ms,
+            note=f"mannequin, 24 marks (21 joints + 3 mesh points, σ 0.5 px), 14 rigid, "
+                 f"10 chains; baseline refine=False (round 0); min {t.min_ms:.1f} ms; "
+                 f"worst of {N_SKETCHES} sketches: rms {max(r.rms for r in first):.2f} → "
+                 f"{max(r.rms for r in joint):.2f} px, max residual "
+                 f"{max(r.max_residual for r in first):.2f} → "
+                 f"{max(r.max_residual for r in joint):.2f} px; LM iterations max "
+                 f"{max(r.iterations for r in joint)}; {sum(r.rounds > 0 for r in joint)}/"
+                 f"{N_SKETCHES} re-posed; target < 50 ms"))
+    return rows
+
+
 def run() -> list[dict]:
     ch = load_character("mannequin")
     sk = ch.skeleton
-    return _chain_rows(sk) + _stacked_row(sk) + _posing_rows(ch)
+    return _chain_rows(sk) + _stacked_row(sk) + _posing_rows(ch) + _joint_fit_rows(ch)
 
 
 if __name__ == "__main__":
