@@ -31,6 +31,7 @@ RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Coll
 POSED = ["L_Hip", "R_Hip", "L_Knee", "R_Knee", "L_Ankle", "R_Ankle", "L_Shoulder", "R_Shoulder",
          "L_Elbow", "R_Elbow"]
 SIGMA = 0.3  # pixel noise per coordinate
+POSED_MARKS = [n for n in MARKS if n not in RIGID]  # the limb marks
 
 
 @pytest.fixture(scope="module")
@@ -506,6 +507,15 @@ def test_joint_fit_options(mannequin):
                              camera_options={"robust": True})
     assert rb.rejected == ("Head",) and "Head" not in rb.camera_marks
     assert rb.residuals["Head"] > 20 and rb.max_residual < 5 * SIGMA
+    # explicit chains: the marks they move are posed; the limb marks they leave out are
+    # reported but left out of the fits (at rest they would pull the camera off)
+    ex = fit_camera_and_pose(mannequin, marks, rigid=rigid, points=pts,
+                             chains=[["L_Shoulder", "L_Elbow", "L_Wrist"]])
+    assert ex.posed == ("L_Elbow", "L_Wrist") and set(ex.unused) == set(POSED_MARKS) - {
+        "L_Elbow", "L_Wrist"}
+    assert set(ex.residuals) == set(rigid) | set(POSED_MARKS)
+    assert ex.max_residual < 5 * SIGMA and max(ex.residuals[n] for n in ex.unused) > 10
+    assert ex.camera_marks == tuple(rigid) + ex.posed
     # the default rigid marks: the root and the joints no chain moves (every other posed)
     rd = fit_camera_and_pose(mannequin, {n: marks[n] for n in MARKS}, model="affine")
     assert rd.rigid == ("Pelvis", "L_Hip", "R_Hip", "Spine1")

@@ -690,12 +690,16 @@ class CameraPoseResult:
         ``camera_marks`` (``fit.initial_rms``: theirs after round 0, through the first
         camera); when ``stage`` is "rigid", the first camera itself.
     pose: the :class:`~vdanim.pose.Pose`.
-    residuals: {name: pixels} — every mark used (rigid and posed, and any rejected by a robust
-        first fit), between the mark and the projection of its point through ``camera``:
-        joints at ``pose``, other points at their rest positions.
+    residuals: {name: pixels} — every mark (rigid, posed, rejected and unused), between the
+        mark and the projection of its point through ``camera``: joints at ``pose``, other
+        points at their rest positions.
     rigid: the rigid marks (the root first): the first camera was fitted to these, and they
-        are not posed. posed: the joint marks that chains pose. rejected: rigid marks a
-        robust first fit rejected as mis-clicks (not used after it).
+        are not posed. posed: the joint marks the chains move (every other joint mark, but
+        for marked joints no chain can move, which are rigid with the root). rejected: rigid
+        marks a robust first fit rejected as mis-clicks (not used after it). unused: joint
+        marks that are not rigid but that explicit ``chains`` leave out, left out of the
+        fits (they would pull the camera toward their starting positions); their residuals
+        are reported all the same.
     camera_marks: the marks the returned camera was fitted to — every mark used, or the
         rigid ones alone when it is the first camera (none for a given ``camera=``).
     chains: the chains posed; unreachable: effectors whose ray passes beyond their
@@ -724,19 +728,22 @@ class CameraPoseResult:
     stage: str
     rigid_camera: RigidCameraResult | None = None
     rejected: tuple[str, ...] = ()
+    unused: tuple[str, ...] = ()
     unreachable: tuple[str, ...] = ()
 
     @property
     def rms(self) -> float:
-        """RMS of the residuals of the marks used (all but ``rejected``), pixels."""
-        r = np.array([v for k, v in self.residuals.items() if k not in self.rejected])
+        """RMS of the residuals of the marks used (all but ``rejected`` and ``unused``),
+        pixels."""
+        out = set(self.rejected) | set(self.unused)
+        r = np.array([v for k, v in self.residuals.items() if k not in out])
         return float(np.sqrt(np.mean(r * r))) if r.size else 0.0
 
     @property
     def max_residual(self) -> float:
-        """Largest residual of the marks used (all but ``rejected``), pixels."""
-        return max((v for k, v in self.residuals.items() if k not in self.rejected),
-                   default=0.0)
+        """Largest residual of the marks used (all but ``rejected`` and ``unused``), pixels."""
+        out = set(self.rejected) | set(self.unused)
+        return max((v for k, v in self.residuals.items() if k not in out), default=0.0)
 
 
 #: pose_to_sketch options fit_camera_and_pose passes on (the rest are its own)
@@ -795,7 +802,7 @@ def fit_camera_and_pose(
     rigid: the marks that have not moved from the rest pose, as for
         :func:`recover_camera_from_rigid_marks` (None: the root, the joints no chain can move,
         and every non-joint mark; "all"; or a list, the root among them). Rigid joints are
-        not posed; every other joint mark is.
+        not posed; every other joint mark is (with explicit ``chains``, those they move).
     points: {name: (3,)} rest-pose world positions of non-joint marks, metres.
     camera: a starting camera instead of the rigid-marks one (its model is the model; the
         root need not be marked then).
@@ -853,15 +860,27 @@ def fit_camera_and_pose(
     joint_set = set(skel.names)
     jm_all = _joint_marks(skel, {n: xy for n, xy in marks.items() if n in joint_set})
     good = [n for n in used if n not in rejected]
-    posed = tuple(skel.names[j] for j in sorted(jm_all) if skel.names[j] not in used)
+    to_pose = [skel.names[j] for j in sorted(jm_all) if skel.names[j] not in used]
     if chains is None:
         plan = decompose_chains(skel, [skel.names[j] for j in jm_all
                                        if skel.names[j] not in rejected],
                                 max_segments=pose_kw.get("max_segments", 3))
-        chain_list: list[tuple[str, ...]] = [c for c in plan.chains if c[-1] in posed]
+        chain_list: list[tuple[str, ...]] = [c for c in plan.chains if c[-1] in to_pose]
     else:
         chain_list = list(_explicit_plan(skel, chains, jm_all).chains)
-    fit_names = good + [n for n in posed if n not in good]   # every mark the fits use
+    # the joint marks the chains move are posed; a mark neither rigid nor moved by a chain
+    # (explicit chains that leave it out) would pull the camera toward its rest position
+    turned = sorted({skel.index(j) for c in chain_list for j in c[:-1]})
+    moves = descendants_mask(skel.parents)[turned].copy()
+    moves[np.arange(len(turned)), turned] = False        # a joint does not move itself
+    moved = moves.any(axis=0)
+    posed = tuple(n for n in to_pose if moved[skel.index(n)])
+    # the others: with the decomposition, joints no chain can move (rigid with the root by
+    # construction), fitted where the pose puts them; with explicit chains, marks the chains
+    # leave out, unused
+    still = [n for n in to_pose if n not in posed]
+    unused = tuple(still) if chains is not None else ()
+    fit_names = good + list(posed) + ([] if unused else still)   # every mark the fits use
     jm = {n: marks[n] for n in fit_names if n in joint_set}
     x_fit = np.array([as_points(f"marks[{n!r}]", marks[n], (2,)) for n in fit_names])
     is_joint = np.array([n in joint_set for n in fit_names])
@@ -931,11 +950,12 @@ def fit_camera_and_pose(
                         initial_rms=_rms(r0))
         camera = Camera(camera.P, model, camera.image_size, fit)
     residuals = {n: float(v) for n, v in zip(fit_names, r, strict=True)}
-    if rejected:
-        X_rej = np.array([skel.joint_positions(pose)[skel.index(n)] if n in joint_set else
-                          _rest_positions(character, skel, [n], pts)[0] for n in rejected])
-        x_rej = np.array([marks[n] for n in rejected], dtype=np.float64)
-        for n, v in zip(rejected, np.linalg.norm(camera.project(X_rej) - x_rej, axis=1),
+    left_out = (*rejected, *unused)
+    if left_out:
+        X_out = np.array([skel.joint_positions(pose)[skel.index(n)] if n in joint_set else
+                          _rest_positions(character, skel, [n], pts)[0] for n in left_out])
+        x_out = np.array([marks[n] for n in left_out], dtype=np.float64)
+        for n, v in zip(left_out, np.linalg.norm(camera.project(X_out) - x_out, axis=1),
                         strict=True):
             residuals[n] = float(v)
     idx_chains = [[skel.index(j) for j in c] for c in chain_list]
@@ -943,7 +963,7 @@ def fit_camera_and_pose(
         camera=camera, pose=pose, residuals=residuals, rigid=tuple(used), posed=posed,
         camera_marks=camera_marks, chains=tuple(chain_list), history=tuple(history),
         rounds=n_rounds, iterations=iterations, stage=stage, rigid_camera=rigid_camera,
-        rejected=tuple(rejected),
+        rejected=tuple(rejected), unused=unused,
         unreachable=_unreachable(skel, camera, pose, idx_chains, jm_all),
     )
 
