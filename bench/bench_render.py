@@ -4,7 +4,8 @@
 Baselines:
 - *toon* against *plain* (what the outline pass and the bands cost);
 - *plain* against a bare moderngl draw of the same mesh — one pass, a one-line shader, the
-  normals uploaded once, read back — the floor any OpenGL renderer on this machine pays;
+  normals uploaded once, read back — the floor any OpenGL renderer on this machine pays; and
+  that floor with back faces culled against it two-sided;
 - the overlays (skeleton, sketch background) against the toon frame;
 - the per-frame vertex normals against the same sums with ``np.add.at``;
 - MP4 encoding per frame against rendering the frame.
@@ -54,8 +55,10 @@ def _camera(V: np.ndarray) -> np.ndarray:
     return K @ np.column_stack([R, -R @ eye])
 
 
-def _bare_gl(renderer: Renderer, V: np.ndarray, F: np.ndarray, P: np.ndarray):
-    """The floor: one draw with a trivial shader into an RGBA8 + depth target, read back."""
+def _bare_gl(renderer: Renderer, V: np.ndarray, F: np.ndarray, P: np.ndarray,
+            cull: bool = False):
+    """The floor: one draw with a trivial shader into an RGBA8 + depth target, read back
+    (``cull``: back faces culled, as the renderer does on a closed mesh)."""
     ctx = renderer._ctx
     prog = ctx.program(
         vertex_shader="#version 330\nin vec3 p; in vec3 n; uniform mat4 m; out vec3 c;"
@@ -73,10 +76,12 @@ def _bare_gl(renderer: Renderer, V: np.ndarray, F: np.ndarray, P: np.ndarray):
 
     def draw():
         fbo.use()
-        ctx.enable_only(ctx.DEPTH_TEST)
+        ctx.enable_only(ctx.DEPTH_TEST | (ctx.CULL_FACE if cull else 0))
+        ctx.front_face, ctx.cull_face = "cw", "back"   # outward faces, mirrored frame
         fbo.clear(1.0, 1.0, 1.0, 1.0, depth=1.0)
         vao.render()
         fbo.read_into(buf, components=3)
+        ctx.enable_only(0)
 
     def release():
         for o in (vao, vbo, ibo, fbo, prog):
@@ -104,6 +109,9 @@ def run() -> list[dict]:
         draw, release = _bare_gl(r, V, F, P)
         bare = time_call(draw, repeat=30)
         release()
+        draw, release = _bare_gl(r, V, F, P, cull=True)
+        bare_culled = time_call(draw, repeat=30)
+        release()
         skel = time_call(lambda: r.render(V, F, P, skeleton=(joints, parents)), repeat=20)
         sketch = np.random.default_rng(0).integers(0, 255, (H, W, 3), dtype=np.uint8)
         over = time_call(lambda: r.render(V, F, P, background=sketch), repeat=20)
@@ -113,6 +121,9 @@ def run() -> list[dict]:
                     note=f"baseline: plain frame; min {toon.min_ms:.1f} ms; {gpu}"))
     rows.append(row(f"render: plain frame, {tag}", plain.median_ms, "ms", bare.median_ms,
                     note=f"baseline: bare moderngl draw + readback; min {plain.min_ms:.1f} ms"))
+    rows.append(row(f"render: bare draw + readback, back faces culled, {tag}",
+                    bare_culled.median_ms, "ms", bare.median_ms,
+                    note="baseline: the same, two-sided (the renderer culls closed parts)"))
     rows.append(row(f"render: toon + skeleton overlay, {tag}", skel.median_ms, "ms",
                     toon.median_ms, note=f"baseline: toon frame; {len(joints)} joints"))
     rows.append(row(f"render: toon over a sketch image, {tag}", over.median_ms, "ms",

@@ -476,3 +476,96 @@ def test_outline_colour_is_an_option(renderer):
     assert np.mean((px[:, 0] > 150) & (px[:, 1] < 90) & (px[:, 2] < 90)) > 0.8
     with pytest.raises(InputError, match="outline_color"):
         renderer.render(V, F, P, outline_color=(2.0, 0.0, 0.0))
+
+
+@pytest.mark.parametrize("mesh", ["sphere", "inward sphere", "open sphere", "mannequin"])
+def test_back_face_culling_changes_no_pixel(posed_mannequin, mesh):
+    """Culling the back faces of closed parts (turned outward first when wound inward) gives
+    the very frame two-sided drawing gives; open parts are never culled (their inside shows
+    through the hole)."""
+    from vdanim.render.culling import cull_order
+
+    P = cameras()["projective"]
+    if mesh == "mannequin":
+        ch, V, _, _, _ = posed_mannequin
+        F = ch.faces
+        root = ch.skeleton.rest_positions[0]
+        P = look_at_P(root + np.array([0.9, 0.4, 2.6]), root, 140.0)
+    else:
+        V, F = uv_sphere(0.8)
+        if mesh == "inward sphere":
+            F = F[:, [0, 2, 1]]
+        elif mesh == "open sphere":
+            F = F[: -48]   # the bottom cap removed: the inside shows from below
+            P = look_at_P([0.3, -3.0, 1.5], [0.0, 0.0, 0.0], 110.0)
+    order = cull_order(F, V)
+    assert order.n_closed == (0 if mesh == "open sphere" else len(F))
+    for style in ("toon", "plain"):
+        with Renderer(W, H) as culled, Renderer(W, H, cull=False) as both:
+            a = culled.render(V, F, P, style=style)
+            b = both.render(V, F, P, style=style)
+        np.testing.assert_array_equal(a, b)
+        assert a.std() > 10
+
+
+def test_the_direct_path_matches_the_composite(renderer):
+    """An opaque toon model is drawn straight into the frame and its outlines blended over
+    it; a fill of 0.999 goes through the composite pass instead: the same frame to 8-bit
+    rounding."""
+    P = cameras()["projective"]
+    V, F = uv_sphere(0.8)
+    yy, xx = np.mgrid[0:H, 0:W]
+    sketch = np.stack([xx * 255 // W, yy * 255 // H, np.full_like(xx, 128)], -1).astype(np.uint8)
+    for bg in (None, sketch):
+        a = renderer.render(V, F, P, background=bg, overlay_alpha=1.0).astype(int)
+        b = renderer.render(V, F, P, background=bg, overlay_alpha=0.999).astype(int)
+        assert np.abs(a - b).max() <= 2
+
+
+@pytest.mark.parametrize("case", ["mannequin", "mannequin close-up", "affine", "overlay",
+                                  "long thin triangles"])
+def test_the_banded_passes_change_no_pixel(posed_mannequin, monkeypatch, case):
+    """The screen-space passes run only in bands around the projected mesh; the frame is the
+    one a pass over the mesh's whole screen box gives."""
+    from vdanim.camera import Camera
+
+    ch, V, _, _, _ = posed_mannequin
+    F = ch.faces
+    root = ch.skeleton.rest_positions[0]
+    size = (320, 240)
+    kw = {}
+    if case == "mannequin":
+        cam = Camera.look_at(root + np.array([1.0, 0.4, 3.0]), root, (0, 1, 0), 240.0, size)
+    elif case == "mannequin close-up":   # the head and hands fill the frame, some cut off
+        cam = Camera.look_at(root + np.array([0.2, 0.9, 0.9]), root + [0, 0.5, 0], (0, 1, 0),
+                             260.0, size)
+    elif case == "affine":
+        cam = Camera.affine_look_at((0.4, 0.3, 1.0), root, (0, 1, 0), 110.0, size, "affine")
+    elif case == "overlay":   # the composite pass, translucent fill over a sketch
+        cam = Camera.look_at(root + np.array([1.0, 0.4, 3.0]), root, (0, 1, 0), 240.0, size)
+        yy, xx = np.mgrid[0:240, 0:320]
+        kw = {"background": np.stack([xx % 256, yy, np.full_like(xx, 90)], -1).astype(
+            np.uint8), "overlay_alpha": 0.4}
+    else:   # a fan of slivers from one far vertex: bands as high as the tallest edge
+        t = np.linspace(-0.6, 0.6, 40)
+        V = np.concatenate([[[0.0, 1.5, 0.0]], np.stack([t, np.full_like(t, -0.8),
+                                                          0.1 * np.sin(9 * t)], 1)])
+        F = np.stack([np.zeros(39, int), np.arange(1, 40), np.arange(2, 41)], 1)
+        cam = Camera.look_at([0.3, 0.2, 3.0], [0.0, 0.2, 0.0], (0, 1, 0), 200.0, size)
+    with Renderer(*size) as r:
+        banded = r.render(V, F, cam, **kw)
+        n_bands = len(r._screen_rects(r.last_camera, _box(V), V.astype(np.float32)))
+        monkeypatch.setattr(Renderer, "_screen_rects",
+                            lambda self, cam, box, X: [] if self._screen_rect(cam, box) is None
+                            else [self._screen_rect(cam, box)])
+        whole = r.render(V, F, cam, **kw)
+    np.testing.assert_array_equal(banded, whole)
+    assert banded.std() > 10
+    if case in ("mannequin", "affine"):
+        assert n_bands >= 3
+
+
+def _box(V):
+    from vdanim.render.renderer import _box_corners
+
+    return _box_corners(np.asarray(V, float))

@@ -67,7 +67,8 @@ def programs() -> dict[str, Any]:
     """The compiled shader programs, by name, compiled once per process.
 
     ``mesh:TC`` for T (toon) and C (per-vertex colour) in {0, 1}, ``composite:OI`` for O
-    (outline) and I (background image) in {0, 1}, ``background``, ``lines`` and ``dots``.
+    (outline) and I (background image) in {0, 1}, ``outline`` (the lines alone, blended over
+    the frame), ``background``, ``lines`` and ``dots``.
     """
     if _programs:
         return _programs
@@ -81,14 +82,17 @@ def programs() -> dict[str, Any]:
             _programs[f"mesh:{int(toon)}{int(vcol)}"] = ctx.program(
                 vertex_shader=header + s.MESH_VS, fragment_shader=header + s.MESH_FS
             )
+    gather = "#version 330\n#extension GL_ARB_texture_gather : enable\n"
     for outline in (False, True):
         for image in (False, True):
-            header = "#version 330\n#extension GL_ARB_texture_gather : enable\n"
-            header += "#define OUTLINE\n" if outline else ""
+            header = gather + ("#define OUTLINE\n" if outline else "")
             header += "#define BACKGROUND_IMAGE\n" if image else ""
             _programs[f"composite:{int(outline)}{int(image)}"] = ctx.program(
                 vertex_shader=s.FULLSCREEN_VS, fragment_shader=header + s.COMPOSITE_FS
             )
+    _programs["outline"] = ctx.program(
+        vertex_shader=s.FULLSCREEN_VS,
+        fragment_shader=gather + "#define OUTLINE\n#define OUTLINE_ONLY\n" + s.COMPOSITE_FS)
     _programs["background"] = ctx.program(
         vertex_shader=s.FULLSCREEN_VS, fragment_shader=s.BACKGROUND_FS
     )

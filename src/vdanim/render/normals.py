@@ -37,17 +37,17 @@ def face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
     Their length is twice the triangle's area; the direction follows the winding (a, b, c).
     """
-    # one coordinate at a time (gathers of 1-D arrays are the fastest numpy offers), and the
-    # cross product written out: np.cross is several times slower on (F, 3) arrays
-    x, y, z = (np.ascontiguousarray(vertices[:, k]) for k in range(3))
-    i, j, k = faces[:, 0], faces[:, 1], faces[:, 2]
-    ax, ay, az = x[i], y[i], z[i]
-    ux, uy, uz = x[j] - ax, y[j] - ay, z[j] - az
-    vx, vy, vz = x[k] - ax, y[k] - ay, z[k] - az
-    n = np.empty((faces.shape[0], 3), dtype=vertices.dtype)
-    n[:, 0] = uy * vz - uz * vy
-    n[:, 1] = uz * vx - ux * vz
-    n[:, 2] = ux * vy - uy * vx
+    # one coordinate at a time, gathered for all three corners at once with np.take from a
+    # contiguous (3, F) index (the fastest gather numpy offers: ~3× fancy indexing of rows),
+    # and the cross product written out (np.cross is several times slower on (F, 3))
+    corners = np.ascontiguousarray(np.asarray(faces).T)
+    g = [np.take(np.ascontiguousarray(vertices[:, k]), corners) for k in range(3)]
+    u = [c[1] - c[0] for c in g]
+    v = [c[2] - c[0] for c in g]
+    n = np.empty((corners.shape[1], 3), dtype=np.result_type(vertices.dtype, np.float32))
+    n[:, 0] = u[1] * v[2] - u[2] * v[1]
+    n[:, 1] = u[2] * v[0] - u[0] * v[2]
+    n[:, 2] = u[0] * v[1] - u[1] * v[0]
     return n
 
 

@@ -25,6 +25,7 @@ import numpy as np
 
 from vdanim.errors import InputError, as_points
 from vdanim.render.camera_gl import GLCamera, camera_matrix, gl_camera
+from vdanim.render.culling import cull_order
 from vdanim.render.gl import gl_context, programs, renderer_name
 from vdanim.render.normals import vertex_face_matrix, vertex_normals
 
@@ -53,6 +54,9 @@ LATTICE_HALFWIDTH = 0.6
 DEPTH_JUMP_FRACTION = 0.02
 #: model opacity over a background image when ``overlay_alpha`` is not given
 DEFAULT_OVERLAY_ALPHA = 0.55
+#: the screen-space passes run in horizontal bands at least this high (pixels), each over the
+#: projected mesh's extent in it (:meth:`Renderer._screen_rects`)
+BAND_PX = 24
 
 
 def _rgb(name: str, value: object, n: int | None = None) -> np.ndarray:
@@ -123,19 +127,24 @@ def _lattice_arrays(lattice: object) -> tuple[np.ndarray, np.ndarray]:
 class Renderer:
     """Renders frames of ``width × height`` pixels; reuse one instance for a whole animation.
 
-    ``outline_px``: total width of toon outlines, pixels (default 2). The GL context is shared
+    ``outline_px``: total width of toon outlines, pixels (default 2). ``cull``: cull the back
+    faces of closed, consistently wound parts of the mesh (:mod:`vdanim.render.culling`;
+    the same picture at about half the triangle set-up cost); False draws every face
+    two-sided (for a mesh a deformation turns inside out). The GL context is shared
     by every renderer in the process (:func:`vdanim.render.gl.gl_context`); raises
     :class:`vdanim.render.gl.RenderBackendError` when OpenGL is unavailable. Call
     :meth:`close` (or use ``with``) to free the GPU memory.
     """
 
-    def __init__(self, width: int = 1280, height: int = 720, *, outline_px: float = 2.0):
+    def __init__(self, width: int = 1280, height: int = 720, *, outline_px: float = 2.0,
+                 cull: bool = True):
         if int(width) != width or int(height) != height or width < 1 or height < 1:
             raise InputError(f"frame size must be positive integers, got {width}×{height}")
         if not 0.0 <= outline_px <= 2.0:
             raise InputError(f"outline_px must be in [0, 2] pixels, got {outline_px}")
         self.width, self.height = int(width), int(height)
         self.outline_px = float(outline_px)
+        self.cull = bool(cull)
         ctx = gl_context()
         limit = int(ctx.info["GL_MAX_TEXTURE_SIZE"])
         if max(self.width, self.height) > limit:
@@ -149,6 +158,9 @@ class Renderer:
         self._geom_fbo = ctx.framebuffer([self._col], self._depth)
         self._out = ctx.renderbuffer(size, 4)
         self._out_fbo = ctx.framebuffer([self._out])
+        # the direct path (an opaque model): the mesh is drawn straight into the output,
+        # over the background, and the outline pass blends the lines on top
+        self._direct_fbo = ctx.framebuffer([self._out], self._depth)
         self._col.filter = (ctx.LINEAR, ctx.LINEAR)
         self._depth.filter = (ctx.NEAREST, ctx.NEAREST)
         for tex in (self._col, self._depth):
@@ -157,7 +169,8 @@ class Renderer:
         self._background_vao = ctx.vertex_array(self._prog["background"], [])
         self._fullscreen = {
             name: ctx.vertex_array(prog, [])
-            for name, prog in self._prog.items() if name.startswith("composite:")
+            for name, prog in self._prog.items()
+            if name.startswith("composite:") or name == "outline"
         }
         # mesh buffers, grown on demand
         self._vbo = ctx.buffer(reserve=24)
@@ -170,7 +183,10 @@ class Renderer:
                 if name.endswith("1"):
                     attrs.append((self._cbo, "3f", "in_col"))
                 self._mesh_vao[name] = ctx.vertex_array(prog, attrs, self._ibo)
-        self._faces: np.ndarray | None = None
+        self._faces: np.ndarray | None = None        # as given, to recognise the topology
+        self._draw_faces: np.ndarray | None = None   # as drawn: cullable first (culling.py)
+        self._n_closed = 0
+        self._edges: tuple[np.ndarray, np.ndarray] | None = None   # unique mesh edges
         self._incidence: Any = None
         self._colors: np.ndarray | None = None
         # overlay buffers
@@ -231,7 +247,7 @@ class Renderer:
         if style not in STYLES:
             raise InputError(f"style must be one of {STYLES}, got {style!r}")
         V = as_points("vertices", vertices, (None, 3))
-        F = self._check_faces(faces, V.shape[0])
+        F = self._check_faces(faces, V)
         P = camera_matrix(camera)
         col = _rgb("color", PALETTE["model"] if color is None else color, V.shape[0])
         bg_img = None
@@ -277,9 +293,17 @@ class Renderer:
         cam = gl_camera(P, (iw, ih), np.concatenate(drawn, axis=0), near, far)
         self.last_camera = cam
 
-        self._draw_mesh(V, F, col, cam, style)
-        self._composite(cam, box, bg_img, bg_col, float(overlay_alpha), bool(outline),
-                        line_col)
+        direct = bool(outline) and float(overlay_alpha) >= 1.0 and self.outline_px > 0.0
+        if direct:   # opaque with outlines (the toon look): no composite of the fill needed
+            self._background(self._direct_fbo, bg_img, bg_col)
+            X = self._draw_mesh(V, F, col, cam, style, self._direct_fbo)
+            self._outline(cam, box, line_col, self._screen_rects(cam, box, X))
+        else:
+            self._geom_fbo.use()
+            self._geom_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+            X = self._draw_mesh(V, F, col, cam, style, self._geom_fbo)
+            self._composite(cam, box, bg_img, bg_col, float(overlay_alpha), bool(outline),
+                            line_col, self._screen_rects(cam, box, X))
         self._draw_overlays(cam, skel, latt)
         buf = bytearray(self.width * self.height * 3)
         self._out_fbo.read_into(buf, components=3)
@@ -291,7 +315,7 @@ class Renderer:
             *self._mesh_vao.values(), self._line_vao, self._dot_vao, *self._fullscreen.values(),
             self._background_vao, self._vbo,
             self._cbo, self._ibo, self._ovbo, self._oibo, self._geom_fbo, self._out_fbo,
-            self._col, self._depth, self._out, self._bg_tex,
+            self._direct_fbo, self._col, self._depth, self._out, self._bg_tex,
         ):
             if obj is not None:
                 obj.release()
@@ -305,7 +329,10 @@ class Renderer:
 
     # ------------------------------------------------------------------ passes
 
-    def _check_faces(self, faces: object, n_vertices: int) -> np.ndarray:
+    def _check_faces(self, faces: object, V: np.ndarray) -> np.ndarray:
+        """``faces`` checked; on a new topology, ordered for culling (:mod:`culling`), the
+        index buffer and the normals' incidence matrix rebuilt. Returns the faces as drawn."""
+        n_vertices = V.shape[0]
         F = np.asarray(faces)
         if F.ndim != 2 or F.shape[1] != 3 or (F.size and F.dtype.kind not in "iu"):
             raise InputError(f"faces must be ints of shape (F, 3), got {F.dtype} {F.shape}")
@@ -314,28 +341,62 @@ class Renderer:
             cached is not None and cached.shape == F.shape and self._incidence is not None
             and self._incidence.shape[0] == n_vertices and np.array_equal(cached, F)
         ):
-            return cached
+            return self._draw_faces
         if F.size and (F.min() < 0 or F.max() >= n_vertices):
             raise InputError(f"faces must index the {n_vertices} vertices (0 … {n_vertices - 1})")
-        F = np.ascontiguousarray(F, dtype=np.int32)
-        self._faces = F
-        self._incidence = vertex_face_matrix(F, n_vertices)
-        _write(self._ibo, F)
+        self._faces = np.array(F, copy=True)
+        order = cull_order(F, V)
+        self._draw_faces, self._n_closed = order.faces, order.n_closed if self.cull else 0
+        self._incidence = vertex_face_matrix(order.faces, n_vertices)
+        e = np.sort(np.concatenate([order.faces[:, [0, 1]], order.faces[:, [1, 2]],
+                                    order.faces[:, [2, 0]]]), axis=1).astype(np.int64)
+        e = np.unique(e[:, 0] * n_vertices + e[:, 1])
+        self._edges = ((e // n_vertices).astype(np.int32), (e % n_vertices).astype(np.int32))
+        _write(self._ibo, order.faces)
         self._colors = None
-        return F
+        return self._draw_faces
+
+    def _background(self, fbo: Any, bg_img: np.ndarray | None, bg_col: np.ndarray) -> None:
+        """Clear ``fbo`` (colour and depth) and put the background in its colour buffer."""
+        ctx = self._ctx
+        fbo.use()
+        ctx.scissor = None
+        fbo.clear(*(float(c) for c in bg_col), 1.0, depth=1.0)
+        if bg_img is not None:
+            ctx.enable_only(0)
+            self._background_image(bg_img)
+
+    def _background_image(self, bg_img: np.ndarray) -> None:
+        """Draw ``bg_img`` (h, w, 3) uint8 stretched over the bound framebuffer."""
+        ctx = self._ctx
+        h, w = bg_img.shape[:2]
+        if self._bg_tex is None or self._bg_tex.size != (w, h):
+            if self._bg_tex is not None:
+                self._bg_tex.release()
+            self._bg_tex = ctx.texture((w, h), 3)
+            self._bg_tex.filter = (ctx.LINEAR, ctx.LINEAR)
+            self._bg_tex.repeat_x = self._bg_tex.repeat_y = False
+        self._bg_tex.write(bg_img)
+        self._bg_tex.use(2)
+        bgp = self._prog["background"]
+        bgp["u_bg"].value = 2
+        bgp["u_viewport"].value = (float(self.width), float(self.height))
+        self._background_vao.render(vertices=3)
 
     def _draw_mesh(
-        self, V: np.ndarray, F: np.ndarray, col: np.ndarray, cam: GLCamera, style: str
-    ) -> None:
+        self, V: np.ndarray, F: np.ndarray, col: np.ndarray, cam: GLCamera, style: str,
+        fbo: Any,
+    ) -> np.ndarray:
+        """The geometry pass into ``fbo`` (already cleared): the faces of closed components
+        with back faces culled, the others two-sided. Returns the vertices as uploaded,
+        (V, 3) float32."""
         ctx = self._ctx
-        self._geom_fbo.use()
-        self._geom_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+        fbo.use()
         if F.shape[0] == 0:
-            return
-        nrm = vertex_normals(V, F, self._incidence)
-        vb = np.empty((V.shape[0], 6), dtype=np.float32)
+            return np.zeros((0, 3), np.float32)
+        vb = np.empty((V.shape[0], 6), dtype=np.float32)   # interleaved position, normal
         vb[:, :3] = V
-        vb[:, 3:] = nrm
+        vb[:, 3:] = vertex_normals(vb[:, :3], F, self._incidence)
         _write(self._vbo, vb)
         per_vertex = col.ndim == 2
         name = f"mesh:{int(style == 'toon')}{int(per_vertex)}"
@@ -353,8 +414,55 @@ class Renderer:
         prog["u_eye"].value = tuple(cam.eye)
         prog["u_light"].value = tuple(_key_light(cam))
         _set(prog, "u_shadow_tint", PALETTE["shadow_tint"])
-        ctx.enable_only(ctx.DEPTH_TEST)
-        self._mesh_vao[name].render(vertices=F.size)
+        vao = self._mesh_vao[name]
+        n_cull = 3 * self._n_closed
+        if n_cull:
+            # outward faces wind clockwise in the framebuffer: it holds the picture in numpy
+            # row order, mirrored in GL's y (camera_gl.py)
+            ctx.enable_only(ctx.DEPTH_TEST | ctx.CULL_FACE)
+            ctx.front_face = "cw"
+            ctx.cull_face = "back"
+            vao.render(vertices=n_cull)
+        if F.size > n_cull:
+            ctx.enable_only(ctx.DEPTH_TEST)
+            vao.render(vertices=F.size - n_cull, first=n_cull)
+        ctx.enable_only(0)
+        return vb[:, :3]
+
+    def _outline(self, cam: GLCamera, box: np.ndarray, outline_color: np.ndarray,
+                 rects: list[tuple[int, int, int, int]]) -> None:
+        """The outline pass of the direct path: edges found in the depth buffer, blended
+        over the frame, only inside ``rects`` (where the projected mesh is)."""
+        if not rects:
+            return
+        ctx = self._ctx
+        name = "outline"
+        prog = self._prog[name]
+        self._out_fbo.use()
+        ctx.enable_only(ctx.BLEND)
+        ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
+        self._depth.use(1)
+        self._set_outline_uniforms(prog, cam, box, outline_color)
+        for rect in rects:
+            ctx.scissor = rect
+            self._fullscreen[name].render(vertices=3)
+        ctx.scissor = None
+        ctx.enable_only(0)
+
+    def _set_outline_uniforms(self, prog: Any, cam: GLCamera, box: np.ndarray,
+                              outline_color: np.ndarray) -> None:
+        hw = 0.5 * self.outline_px
+        _set(prog, "u_z", 1)
+        # opacity of a pixel whose differing neighbour is at distance 1 (4-neighbour) or √2:
+        # the coverage of a band of half-width hw centred on an edge that lies about half a
+        # pixel short of that neighbour, i.e. clamp(hw + 1 − distance)
+        _set(prog, "u_outline_weight", (
+            float(np.clip(hw, 0.0, 1.0)), float(np.clip(hw + 1.0 - np.sqrt(2.0), 0.0, 1.0))
+        ))
+        _set(prog, "u_outline_color", tuple(float(c) for c in outline_color))
+        _set(prog, "u_dzdd", tuple(_depth_slope_coefficients(cam)))
+        diag = float(np.linalg.norm(box[-1] - box[0])) if box.shape[0] else 1.0
+        _set(prog, "u_depth_jump", DEPTH_JUMP_FRACTION * max(diag, 1e-9))
 
     def _composite(
         self,
@@ -365,58 +473,98 @@ class Renderer:
         fill_alpha: float,
         outline: bool,
         outline_color: np.ndarray,
+        rects: list[tuple[int, int, int, int]],
     ) -> None:
+        """The composite pass (a translucent model, or no outlines): the background, the
+        mesh's colour texture at ``fill_alpha`` over it, and the outlines or the plain look's
+        softened silhouette."""
         ctx = self._ctx
-        hw = 0.5 * self.outline_px
-        outline = outline and hw > 0.0
+        outline = outline and self.outline_px > 0.0
         name = f"composite:{int(outline)}{int(bg_img is not None)}"
         prog = self._prog[name]
         self._out_fbo.use()
         ctx.enable_only(0)
         ctx.scissor = None
         if bg_img is not None:
-            h, w = bg_img.shape[:2]
-            if self._bg_tex is None or self._bg_tex.size != (w, h):
-                if self._bg_tex is not None:
-                    self._bg_tex.release()
-                self._bg_tex = ctx.texture((w, h), 3)
-                self._bg_tex.filter = (ctx.LINEAR, ctx.LINEAR)
-                self._bg_tex.repeat_x = self._bg_tex.repeat_y = False
-            self._bg_tex.write(bg_img.tobytes())
-            self._bg_tex.use(2)
-            bgp = self._prog["background"]
-            bgp["u_bg"].value = 2
-            bgp["u_viewport"].value = (float(self.width), float(self.height))
-            self._background_vao.render(vertices=3)
+            self._background_image(bg_img)
         else:
             self._out_fbo.clear(*(float(c) for c in bg_col), 1.0)
-        # the outline pass costs ~10 ns a pixel on llvmpipe: run it only where the model is
-        rect = self._screen_rect(cam, box)
-        if rect is None:
+        # the pass costs ~10 ns a pixel on llvmpipe: run it only where the model is
+        if not rects:
             return
-        ctx.scissor = rect
         self._col.use(0)
         self._depth.use(1)
         _set(prog, "u_col", 0)
-        _set(prog, "u_z", 1)
         _set(prog, "u_bg", 2)
         _set(prog, "u_bg_color", tuple(float(c) for c in bg_col))
         _set(prog, "u_fill_alpha", fill_alpha)
-        # opacity of a pixel whose differing neighbour is at distance 1 (4-neighbour) or √2:
-        # the coverage of a band of half-width hw centred on an edge that lies about half a
-        # pixel short of that neighbour, i.e. clamp(hw + 1 − distance)
-        _set(prog, "u_outline_weight", (
-            float(np.clip(hw, 0.0, 1.0)), float(np.clip(hw + 1.0 - np.sqrt(2.0), 0.0, 1.0))
-        ))
-        _set(prog, "u_outline_color", tuple(float(c) for c in outline_color))
-        _set(prog, "u_dzdd", tuple(_depth_slope_coefficients(cam)))
-        if box.shape[0]:
-            diag = float(np.linalg.norm(box[-1] - box[0]))
-        else:
-            diag = 1.0
-        _set(prog, "u_depth_jump", DEPTH_JUMP_FRACTION * max(diag, 1e-9))
-        self._fullscreen[name].render(vertices=3)
+        self._set_outline_uniforms(prog, cam, box, outline_color)
+        for rect in rects:
+            ctx.scissor = rect
+            self._fullscreen[name].render(vertices=3)
         ctx.scissor = None
+
+    def _screen_rects(self, cam: GLCamera, box: np.ndarray, X: np.ndarray
+                      ) -> list[tuple[int, int, int, int]]:
+        """Scissor boxes (x, y, w, h), window pixels, that hold every pixel the screen-space
+        pass can change: the projected mesh ``X`` (V, 3) and the outline's reach around it.
+
+        The mesh's screen box (:meth:`_screen_rect`) is cut into horizontal bands no lower
+        than the tallest projected mesh edge (and :data:`BAND_PX`); each band keeps the
+        x-range of the vertices in it and in the bands above and below, grown by the
+        outline's reach. Every edge then has both ends within one band of any of its points,
+        so every triangle — and every silhouette or contour, which runs along triangle
+        edges — lies inside the boxes. A standing figure fills ~15 % of its screen box; the
+        bands hold ~25 %. The whole box when the bands would not help (few bands, a point
+        behind a projective camera).
+        """
+        rect = self._screen_rect(cam, box)
+        if rect is None:
+            return []
+        if self._edges is None or X.shape[0] == 0:
+            return [rect]
+        x0, y0, rw, rh = rect
+        C = cam.clip[[0, 1, 3]].astype(np.float32)
+        clip = X @ C[:, :3].T + C[:, 3]
+        w = clip[:, 2]
+        if not w.min() > 1e-6:
+            return [rect]
+        px = (clip[:, 0] / w + 1.0) * (0.5 * self.width)
+        py = (clip[:, 1] / w + 1.0) * (0.5 * self.height)
+        e0, e1 = self._edges
+        tallest = float(np.abs(np.take(py, e0) - np.take(py, e1)).max())
+        hb = max(BAND_PX, int(np.ceil(tallest)) + 1)
+        nb = -(-rh // hb)
+        if nb < 3:
+            return [rect]
+        cell = 8   # x resolution of the bands' extents, pixels
+        cols = -(-self.width // cell)
+        # (a product and a cast toward zero: float floor division is ~10× slower; pixels
+        # left of or above the box fall in its first column or band either way)
+        band = np.clip(((py - y0) * np.float32(1.0 / hb)).astype(np.int32), 0, nb - 1)
+        col = np.clip((px * np.float32(1.0 / cell)).astype(np.int32), 0, cols - 1)
+        occ = np.zeros((nb, cols), bool)
+        occ[band, col] = True
+        near = occ.copy()
+        near[1:] |= occ[:-1]
+        near[:-1] |= occ[1:]
+        used = near.any(axis=1)
+        first = np.argmax(near, axis=1)
+        last = cols - 1 - np.argmax(near[:, ::-1], axis=1)
+        rects = []
+        for k in np.flatnonzero(used):
+            xa = max(x0, int(first[k]) * cell - 3)
+            xb = min(x0 + rw, (int(last[k]) + 1) * cell + 3)
+            ya, yb = y0 + int(k) * hb, min(y0 + rh, y0 + (int(k) + 1) * hb)
+            if xb <= xa or yb <= ya:
+                continue
+            last_rect = rects[-1] if rects else None
+            if last_rect and last_rect[0] == xa and last_rect[2] == xb - xa \
+                    and last_rect[1] + last_rect[3] == ya:   # the band above, as wide: merge
+                rects[-1] = (xa, last_rect[1], xb - xa, yb - last_rect[1])
+            else:
+                rects.append((xa, ya, xb - xa, yb - ya))
+        return rects
 
     def _screen_rect(self, cam: GLCamera, box: np.ndarray) -> tuple[int, int, int, int] | None:
         """Scissor box (x, y, w, h) in window pixels (y = image row) around the projected
@@ -498,16 +646,18 @@ class Renderer:
 
 def _write(buffer: Any, array: np.ndarray) -> None:
     """Write ``array`` into ``buffer``, growing it (same GL name) when it is too small."""
-    data = np.ascontiguousarray(array).tobytes()
-    if len(data) > buffer.size:
-        buffer.orphan(max(len(data), 2 * buffer.size))
+    data = np.ascontiguousarray(array)   # written from its memory, no bytes copy
+    if data.nbytes > buffer.size:
+        buffer.orphan(max(data.nbytes, 2 * buffer.size))
     buffer.write(data)
 
 
 def _box_corners(V: np.ndarray) -> np.ndarray:
     """The 8 corners (8, 3) of the axis-aligned bounding box of ``V`` (V, 3); corner 0 is the
     minimum, corner 7 the maximum."""
-    lo, hi = V.min(axis=0), V.max(axis=0)
+    # per column: numpy's reduction over axis 0 of an (N, 3) array is ~10× slower
+    lo = np.array([V[:, k].min() for k in range(3)])
+    hi = np.array([V[:, k].max() for k in range(3)])
     bits = (np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1
     return np.where(bits == 1, hi, lo)
 

@@ -1,11 +1,13 @@
 """GLSL 3.30 sources of the renderer's three programs.
 
 1. ``MESH``: the geometry pass. Writes the shaded colour (toon bands or smooth) with alpha = 1
-   (the framebuffer is cleared to 0, so it holds premultiplied colour) and the depth buffer.
+   and the depth buffer — straight into the frame over its background (the direct path, an
+   opaque model), or into a texture cleared to 0 (premultiplied colour) for the composite.
 2. ``COMPOSITE``: a full-screen pass. Background (image or colour), the model's fill at
    ``u_fill_alpha``, and outlines found in screen space from the depth buffer: silhouettes
    (covered vs. empty) and inner contours (depth jumps much larger than the local depth
-   slope), one pixel on each side of the edge with a softer diagonal fringe.
+   slope), one pixel on each side of the edge with a softer diagonal fringe. The direct
+   path runs only its outline part (``OUTLINE_ONLY``), blended over the frame.
 3. ``LINES`` / ``DOTS``: anti-aliased screen-space lines and disks (geometry shaders expand
    them to quads) for the skeleton and lattice overlays.
 
@@ -104,7 +106,9 @@ void main() {
 
 #: Compiled with ``#define OUTLINE`` (toon outlines; else the plain silhouette softening) and
 #: ``#define BACKGROUND_IMAGE`` as needed: llvmpipe runs both sides of a uniform branch, so the
-#: variants are separate programs (see :func:`vdanim.render.gl.composite_program`).
+#: variants are separate programs (see :func:`vdanim.render.gl.programs`). With
+#: ``OUTLINE_ONLY`` too it writes only the lines, (outline colour, coverage) to be blended over
+#: a frame that already holds the opaque model (the renderer's direct path).
 COMPOSITE_FS = """
 uniform sampler2D u_col;          // mesh colour, premultiplied: (rgb, 1) covered, 0 empty
 uniform sampler2D u_z;            // mesh depth buffer, window z in [0, 1]; 1 = empty
@@ -137,6 +141,7 @@ void main() {
     ivec2 p = ivec2(gl_FragCoord.xy);
     vec2 size = vec2(textureSize(u_z, 0));
     vec2 uv = gl_FragCoord.xy / size;
+#ifndef OUTLINE_ONLY
 #ifdef BACKGROUND_IMAGE
     vec3 bg = texture(u_bg, uv).rgb;
 #else
@@ -144,6 +149,7 @@ void main() {
 #endif
     vec4 c = texelFetch(u_col, p, 0);
     vec3 col = mix(bg, c.rgb, u_fill_alpha * c.a);
+#endif
 #ifdef OUTLINE
     // the 3×3 neighbourhood in four gathers: at the texel corner p + o a gather returns the
     // texels at offsets x: (-1, 0), y: (0, 0), z: (0, -1), w: (-1, -1) from p + o
@@ -163,7 +169,13 @@ void main() {
     vec4 e4 = edges(zc, cc, z4, z4.yxwz, tz);
     vec4 ed = edges(zc, cc, zd, zd.yxwz, tz);
     float a = max(maxc(e4) * u_outline_weight.x, maxc(ed) * u_outline_weight.y);
+#ifdef OUTLINE_ONLY
+    if (a <= 0.0) discard;             // blended over the frame: only the lines are written
+    o_col = vec4(u_outline_color, a);
+    return;
+#else
     col = mix(col, u_outline_color, a);
+#endif
 #else
     // no outline: soften the silhouette with a [1 2 1]² blur of the premultiplied colour
     vec2 h = 0.5 / size;
@@ -172,7 +184,9 @@ void main() {
     if (c.a < 1.0 && b.a > 0.0) col = mix(bg, b.rgb / b.a, u_fill_alpha * b.a);
     else if (c.a > 0.0 && b.a < 1.0) col = mix(bg, c.rgb, u_fill_alpha * (0.5 + 0.5 * b.a));
 #endif
+#ifndef OUTLINE_ONLY
     o_col = vec4(col, 1.0);
+#endif
 }
 """
 
