@@ -238,3 +238,40 @@ def test_pose_stage_reaches_the_joint_marks(ch):
     wrist = sk.joint_positions(m.pose)[sk.index("L_Wrist")]
     np.testing.assert_allclose(cam.project(wrist), marks["L_Wrist"], atol=0.05)
     assert np.abs(m.pose.rotations).max() > 0.05  # it did move the arm
+
+
+def test_refine_camera_fits_camera_and_pose_together(ch):
+    """A close projective camera from torso marks alone leaves the limbs off their marks
+    (focal length traded against distance); refining both together brings every mark to
+    within the noise, and never does worse than the two stages one after the other."""
+    sk = ch.skeleton
+    rng = np.random.default_rng(3)
+    truth = Pose.rest(sk)
+    for name in ("L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Hip", "R_Knee"):
+        truth.rotations[sk.index(name)] = rng.normal(scale=0.35, size=3)
+    root = sk.rest_positions[0]
+    cam = Camera.look_at(root + np.array([0.6, 0.3, 1.8]), root, focal_px=900,
+                         image_size=(800, 800))
+    sigma = 0.3
+    joints = sk.joint_positions(truth)
+    limbs = ["L_Wrist", "R_Wrist", "L_Elbow", "R_Elbow", "L_Ankle", "R_Ankle", "L_Knee",
+             "R_Knee"]
+    names = RIGID + limbs
+    x = cam.project(joints[sk.indices(names)]) + rng.normal(scale=sigma, size=(len(names), 2))
+    marks = dict(zip(names, x, strict=True))
+    sketch = Sketch((800, 800), {n: marks[n] for n in RIGID}, {n: marks[n] for n in limbs})
+    plain = build_model(ch, sketch)
+    joint = build_model(ch, sketch, refine_camera=True)
+    res = joint.results["pose"].residuals
+    assert set(res) == set(names)
+    err = np.array(list(res.values()))
+    assert np.sqrt(np.mean(err**2)) < 2 * sigma and err.max() < 5 * sigma
+    # the model's camera is the refined one, and it reprojects its own pose onto the marks
+    got = joint.camera.project(sk.joint_positions(joint.pose)[sk.indices(names)])
+    np.testing.assert_allclose(np.linalg.norm(got - x, axis=1), err, atol=1e-6)
+    before = np.array([np.linalg.norm(plain.camera.project(sk.joint_positions(plain.pose)[
+        sk.index(n)]) - marks[n]) for n in names])
+    assert np.sqrt(np.mean(err**2)) <= np.sqrt(np.mean(before**2)) + 1e-9
+    np.testing.assert_allclose(joint.viewpoint, joint.camera.viewpoint(joint.pose.root))
+    with pytest.raises(InputError, match="refine_camera"):
+        build_model(ch, sketch, refine_camera="yes")

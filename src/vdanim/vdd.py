@@ -249,6 +249,7 @@ def build_model(
     camera_options: Mapping[str, Any] | None = None,
     pose_options: Mapping[str, Any] | None = None,
     deform_options: Mapping[str, Any] | None = None,
+    refine_camera: bool = False,
 ) -> ViewDependentModel:
     """Run the VDD pipeline for one sketch: camera → pose → deformation.
 
@@ -257,6 +258,11 @@ def build_model(
     the kinematic chains for posing (Algorithm 1). decay: the radial decay of Algorithm 2.
     *_options: passed to :func:`vdanim.camera.recover`, :func:`vdanim.posing.pose_to_sketch`
     and :func:`vdanim.deform.deform_to_sketch`.
+    refine_camera: when both the camera and the pose are recovered, start from the
+    rigid-marks camera and then refine camera and pose together on every mark
+    (:func:`vdanim.posing.fit_camera_and_pose`): a projective camera fitted to a torso
+    alone trades focal length against distance, and the limbs' marks settle it.
+    ``results["pose"]`` is then the :class:`~vdanim.posing.CameraPoseResult`.
     """
     from vdanim.deform import KeyDeformation, deform_to_sketch
     from vdanim.posing import pose_to_sketch
@@ -282,10 +288,21 @@ def build_model(
                        ("character", "camera", "marks", "pose", "chains"))
     deform_kw = _options("deform_options", deform_options, deform_to_sketch,
                          ("character", "pose", "camera", "point_marks", "decay"))
+    if not isinstance(refine_camera, bool):
+        raise InputError(f"refine_camera must be True or False, got {refine_camera!r}")
     results: dict[str, Any] = {}
+    joint_fit = refine_camera and camera is None and pose is None and bool(sketch.joint_marks)
     if camera is None:
         camera = recover_sketch_camera(character, sketch, **cam_kw)
         results["camera"] = camera.fit
+    if joint_fit:
+        from vdanim.posing import fit_camera_and_pose
+
+        fit = fit_camera_and_pose(
+            character, {**sketch.joint_marks, **sketch.rigid_marks}, camera=camera,
+            rigid=list(sketch.rigid_marks), chains=chains, pose_options=pose_kw)
+        camera, pose = fit.camera, fit.pose
+        results["camera"], results["pose"] = camera.fit, fit
     if pose is None:
         if sketch.joint_marks:
             res = pose_to_sketch(character, camera, dict(sketch.joint_marks), pose=None,
