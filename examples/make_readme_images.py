@@ -16,7 +16,7 @@ from vdanim.demo import run_demo
 
 ROOT = Path(__file__).resolve().parents[1]
 FRAME_PX = 200      #: height of each orbit frame in the strip
-SHEET_WIDTH = 1200  #: width of the match sheet
+SHEET_WIDTH = 1400  #: width of the match sheet (two cells of three panels a row)
 
 
 def main() -> int:

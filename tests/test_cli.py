@@ -71,6 +71,38 @@ def test_help_everywhere():
         assert code == 0 and out.startswith(f"usage: vdanim {sub}"), sub
 
 
+def test_the_exit_code_table_is_the_one_the_cli_uses():
+    """docs/cli.md's table, the module docstring's and --help's epilog list the same codes
+    as the constants main() returns."""
+    doc = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text()
+    table = dict(re.findall(r"^\| (\d+) \| (.+?) \|$", doc, flags=re.M))
+    codes = {cli.EXIT_OK, cli.EXIT_FAILED, cli.EXIT_BAD_INPUT, cli.EXIT_NOT_AVAILABLE,
+             cli.EXIT_MISSING_DEPENDENCY, cli.EXIT_INTERNAL, cli.EXIT_INTERRUPTED,
+             cli.EXIT_BROKEN_PIPE}
+    assert {int(c) for c in table} == codes == {0, 1, 2, 3, 4, 5, 130, 141}
+    assert "check" in table["1"] and "bad input" in table["2"] and "not available" in table["3"]
+    assert "missing" in table["4"] and "internal" in table["5"] and "Ctrl-C" in table["130"]
+    assert {int(c) for c in re.findall(r"^(\d+) ", cli.__doc__, flags=re.M)} == codes
+    _, out, _ = run("--help")
+    assert {int(c) for c in re.findall(r"\b(\d+) (?:ok|a stage|bad|not|missing|internal|"
+                                       r"interrupted|output)", " ".join(out.split()))} == codes
+
+
+def test_a_missing_opengl_exits_4_naming_the_packages(copy, monkeypatch):
+    from vdanim.render import RenderBackendError, gl
+
+    def no_gl():
+        raise RenderBackendError("could not create an offscreen OpenGL 3.3 context through "
+                                 "EGL (libEGL.so.1: cannot open shared object file); install "
+                                 "the system libraries with `sudo apt-get install libegl1`")
+
+    monkeypatch.setattr(gl, "gl_context", no_gl)
+    monkeypatch.setattr("vdanim.render.renderer.gl_context", no_gl)
+    code, _, err = run("render", copy, "--size", "32", "--frames", "2", "--out", copy / "r")
+    assert code == EXIT_MISSING_DEPENDENCY == 4 and len(err.strip().splitlines()) == 1
+    assert "apt-get install libegl1" in err and "Traceback" not in err
+
+
 def test_usage_errors_exit_2_in_one_line():
     code, out, err = run()
     assert code == EXIT_BAD_INPUT and out == "" and "usage: vdanim" in err

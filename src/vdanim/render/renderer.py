@@ -2,8 +2,11 @@
 
 :class:`Renderer` owns the GPU buffers and framebuffers for one frame size and reuses them
 across frames: per frame it recomputes normals (:mod:`vdanim.render.normals`), uploads the
-vertex buffer, draws the geometry pass, the composite/outline pass and the overlays, and reads
-the frame back as an ``(H, W, 3)`` uint8 array in numpy row order (row 0 = top).
+vertex buffer, draws the geometry pass (back faces of closed parts culled,
+:mod:`vdanim.render.culling`) — straight into the frame for an opaque model, else into a
+texture — then the outline (or composite) pass in bands around the projected mesh, and the
+overlays, and reads the frame back as an ``(H, W, 3)`` uint8 array in numpy row order
+(row 0 = top).
 
 Looks (``style``):
 
