@@ -367,6 +367,35 @@ def test_render_writes_video_gif_and_frames(copy):
     assert not np.array_equal(first, read_png(pngs[2]))       # the camera moved
 
 
+def test_render_takes_the_frame_rate_and_duration(copy):
+    import imageio_ffmpeg
+
+    out = copy / "r12"
+    code, data, _ = run_json("render", copy, "--out", out, "--size", "48", "--fps", "12",
+                             "--duration", "1.5", "--preset", "orbit", "--format", "mp4")
+    # a closed orbit loops: 1.5 s at 12 fps is 18 frames, the last one not repeating the first
+    assert code == 0 and data["frames"] == 18 and data["fps"] == 12.0 and data["loop"]
+    frames = imageio_ffmpeg.read_frames(str(out / "animation.mp4"))
+    meta = next(frames)
+    assert meta["fps"] == 12.0 and tuple(meta["size"]) == (48, 48)
+    assert sum(1 for _ in frames) == 18
+    assert not (out / "animation.gif").exists()
+
+
+def test_a_jpeg_sketch_is_read(copy):
+    from PIL import Image
+
+    from vdanim.render import read_png
+
+    Image.new("RGB", (400, 300), (250, 250, 250)).save(copy / "sketches" / "left.jpg")
+    data = json.loads((copy / "project.json").read_text())
+    data["sketches"][1]["image"] = "sketches/left.jpg"
+    (copy / "project.json").write_text(json.dumps(data))
+    code, _, err = run("sheet", copy, "--out", copy / "sheet.png", "--panel", "64")
+    assert code == 0, err
+    assert read_png(copy / "sheet.png").shape[1] > 2 * 3 * 64
+
+
 def test_sheet_writes_the_match_sheet(copy):
     from vdanim.render import read_png
 

@@ -216,6 +216,15 @@ def test_image_size_reads_png_and_jpeg_headers(tmp_path):
     Image.new("RGB", (67, 89)).save(tmp_path / "b.png")
     assert image_size(tmp_path / "a.jpg") == (123, 45)
     assert image_size(tmp_path / "b.png") == (67, 89)
+    # a phone photo or scan stored sideways with an EXIF orientation: the size a viewer
+    # shows (the marks are clicked there), and the pixels read_png gives, are turned
+    from vdanim.render import read_png
+
+    exif = Image.Exif()
+    exif[0x0112] = 6   # rotate 90° clockwise to display
+    Image.new("RGB", (123, 45)).save(tmp_path / "turned.jpg", exif=exif)
+    assert image_size(tmp_path / "turned.jpg") == (45, 123)
+    assert read_png(tmp_path / "turned.jpg").shape == (123, 45, 3)
     (tmp_path / "c.png").write_bytes(b"not an image")
     with pytest.raises(ProjectError, match="not a PNG or JPEG"):
         image_size(tmp_path / "c.png")

@@ -1486,8 +1486,21 @@ def _marks_csv(p: Path) -> MarksUpdate:
 # ------------------------------------------------------------------------------------------
 # small helpers
 # ------------------------------------------------------------------------------------------
+def _exif_turned(path: Path) -> bool:
+    """True when a JPEG's EXIF orientation turns it a quarter (a phone photo or some scans):
+    viewers, and :func:`vdanim.render.read_png`, show it with width and height swapped."""
+    try:
+        from PIL import Image
+
+        with Image.open(path) as im:
+            return im.getexif().get(0x0112, 1) in (5, 6, 7, 8)
+    except (ImportError, OSError, ValueError):
+        return False
+
+
 def image_size(path: str | os.PathLike[str]) -> tuple[int, int]:
-    """(width, height) of a PNG or JPEG file, read from its header."""
+    """(width, height) of a PNG or JPEG file as a viewer shows it (its EXIF orientation
+    applied), read from its header."""
     p = Path(path)
     try:
         with open(p, "rb") as fh:
@@ -1515,6 +1528,8 @@ def image_size(path: str | os.PathLike[str]) -> tuple[int, int]:
                     if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
                         data = fh.read(5)
                         h, w = struct.unpack(">HH", data[1:5])
+                        if _exif_turned(p):   # shown turned a quarter: as a viewer shows it
+                            w, h = h, w
                         return int(w), int(h)
                     fh.seek(length - 2, 1)
     except OSError as exc:

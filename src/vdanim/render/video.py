@@ -62,14 +62,17 @@ def write_png(path: str | os.PathLike[str], image: object) -> Path:
 
 
 def read_png(path: str | os.PathLike[str]) -> np.ndarray:
-    """An image file (PNG, JPEG, …) as (H, W, 3) uint8 RGB (alpha composited over white)."""
-    from PIL import Image
+    """An image file (PNG, JPEG, …) as (H, W, 3) uint8 RGB (alpha composited over white), the
+    way a viewer shows it: a JPEG's EXIF orientation is applied, so marks clicked in any
+    image viewer are pixels of this array."""
+    from PIL import Image, ImageOps
 
     p = Path(path)
     if not p.is_file():
         raise InputError(f"no such image file: {p}")
-    with Image.open(p) as im:
-        im.load()
+    with Image.open(p) as src:
+        src.load()
+        im = ImageOps.exif_transpose(src)
         if im.mode in ("RGBA", "LA", "P"):
             rgba = im.convert("RGBA")
             paper = Image.new("RGBA", rgba.size, (255, 255, 255, 255))
