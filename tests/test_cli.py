@@ -382,6 +382,17 @@ def test_render_takes_the_frame_rate_and_duration(copy):
     assert not (out / "animation.gif").exists()
 
 
+def test_two_sketches_from_one_viewpoint_are_named(copy):
+    from project_helpers import write_png as blank
+
+    img = blank(copy.parent / "again.png")
+    assert run("add-sketch", copy, img, "--name", "front2")[0] == 0
+    assert run("mark", copy, "front2", write_marks(copy.parent, "front"))[0] == 0
+    code, _, err = run("build", copy)
+    assert code == EXIT_BAD_INPUT and len(err.strip().splitlines()) == 1
+    assert "view sphere: " in err and "4 = 'front2'" in err and "0 = 'front'" in err
+
+
 def test_a_jpeg_sketch_is_read(copy):
     from PIL import Image
 

@@ -1194,7 +1194,8 @@ class Project:
                                 sharpening=self.view_sphere["sharpening"],
                                 character=self.character())
         except VdanimError as exc:
-            raise type(exc)(f"view sphere: {exc}") from None
+            keys = ", ".join(f"{i} = {n!r}" for i, n in enumerate(models))
+            raise type(exc)(f"view sphere: {exc} (key viewpoints: {keys})") from None
         return BuildResult(models, sphere, reports)
 
     # -- animation -----------------------------------------------------------------------
