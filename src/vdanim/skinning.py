@@ -26,6 +26,26 @@ from vdanim.errors import InputError, as_points
 __all__ = ["linear_blend", "dual_quaternion_blend"]
 
 
+def _skin_arrays(
+    vertices: object, joints: object, weights: object, bone_transforms: object
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The checked (vertices, joints, weights, bone_transforms) both blends take."""
+    x = as_points("vertices", vertices, (None, 3))
+    T = as_points("bone_transforms", bone_transforms, (None, 4, 4))
+    w = as_points("weights", weights, (x.shape[0], None))
+    j = np.asarray(joints)
+    if j.shape != w.shape or j.dtype.kind not in "iu":
+        raise InputError(
+            f"joints must be an int array of the same shape as weights {w.shape}, "
+            f"got {j.dtype} {j.shape}"
+        )
+    if j.size and (j.min() < 0 or j.max() >= T.shape[0]):
+        raise InputError(
+            f"joints index bones 0..{T.shape[0] - 1} but contain {int(j.min())}..{int(j.max())}"
+        )
+    return x, j, w, T
+
+
 def linear_blend(
     vertices: np.ndarray,
     joints: np.ndarray,
@@ -43,19 +63,7 @@ def linear_blend(
     Returns (V, 3) float64 skinned positions. The blend is done on the 3×4 matrices, one
     influence column at a time, so the temporary memory is O(V), not O(V·K·16).
     """
-    x = as_points("vertices", vertices, (None, 3))
-    T = as_points("bone_transforms", bone_transforms, (None, 4, 4))
-    w = as_points("weights", weights, (x.shape[0], None))
-    j = np.asarray(joints)
-    if j.shape != w.shape or j.dtype.kind not in "iu":
-        raise InputError(
-            f"joints must be an int array of the same shape as weights {w.shape}, "
-            f"got {j.dtype} {j.shape}"
-        )
-    if j.size and (j.min() < 0 or j.max() >= T.shape[0]):
-        raise InputError(
-            f"joints index bones 0..{T.shape[0] - 1} but contain {int(j.min())}..{int(j.max())}"
-        )
+    x, j, w, T = _skin_arrays(vertices, joints, weights, bone_transforms)
     A = T[:, :3, :]  # (J, 3, 4)
     blended = np.zeros((x.shape[0], 3, 4))
     for k in range(w.shape[1]):
@@ -87,19 +95,7 @@ def dual_quaternion_blend(
     """
     from vdanim.rotations import matrix_to_quat
 
-    x = as_points("vertices", vertices, (None, 3))
-    T = as_points("bone_transforms", bone_transforms, (None, 4, 4))
-    w = as_points("weights", weights, (x.shape[0], None))
-    j = np.asarray(joints)
-    if j.shape != w.shape or j.dtype.kind not in "iu":
-        raise InputError(
-            f"joints must be an int array of the same shape as weights {w.shape}, "
-            f"got {j.dtype} {j.shape}"
-        )
-    if j.size and (j.min() < 0 or j.max() >= T.shape[0]):
-        raise InputError(
-            f"joints index bones 0..{T.shape[0] - 1} but contain {int(j.min())}..{int(j.max())}"
-        )
+    x, j, w, T = _skin_arrays(vertices, joints, weights, bone_transforms)
     Rm = T[:, :3, :3]
     off = (np.abs(np.einsum("jki,jkl->jil", Rm, Rm) - np.eye(3)).max(axis=(1, 2)) > 1e-6) | \
         (np.linalg.det(Rm) <= 0) | (np.abs(T[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 1e-9)
