@@ -704,7 +704,7 @@ def _skeleton_of(obj: object) -> Skeleton:
     skel = getattr(obj, "skeleton", obj)
     if not isinstance(skel, Skeleton):
         raise InputError(
-            f"expected a Skeleton or a character with .skeleton, got {type(obj).__name__}"
+            f"expected a character (with .skeleton) or a Skeleton, got {type(obj).__name__}"
         )
     return skel
 

@@ -57,7 +57,14 @@ from typing import Any
 import numpy as np
 
 from vdanim.errors import DegenerateInputError, InputError, as_flag, as_int, as_number, as_points
-from vdanim.ik import ChainSet, IKResult, JointLimits, _check_options, validate_chain
+from vdanim.ik import (
+    ChainSet,
+    IKResult,
+    JointLimits,
+    _check_options,
+    _skeleton_of,
+    validate_chain,
+)
 from vdanim.kinematics import depths, descendants_mask
 from vdanim.pose import Pose, check_pose
 from vdanim.skeleton import Skeleton
@@ -146,15 +153,6 @@ class RigidCameraResult:
 
 
 # -- inputs --------------------------------------------------------------------------------
-
-def _skeleton_of(obj: object) -> Skeleton:
-    skel = getattr(obj, "skeleton", obj)
-    if not isinstance(skel, Skeleton):
-        raise InputError(
-            f"expected a character (with .skeleton) or a Skeleton, got {type(obj).__name__}"
-        )
-    return skel
-
 
 def _check_camera(camera: object) -> None:
     for attr in ("project", "closest_on_ray"):
