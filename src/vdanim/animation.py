@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vdanim.errors import InputError
+from vdanim.errors import InputError, as_real
 from vdanim.pose import Pose, interpolate_poses
 
 __all__ = ["PoseKey", "PoseTrack"]
@@ -119,12 +119,4 @@ class PoseTrack:
 
 
 def _seconds(t: object) -> float:
-    if isinstance(t, bool | np.bool_ | str | bytes):
-        raise InputError(f"a time must be a number of seconds, got {t!r}")
-    try:
-        x = float(t)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"a time must be a number of seconds, got {t!r}") from None
-    if not np.isfinite(x):
-        raise InputError(f"a time must be finite, got {t!r}")
-    return x
+    return as_real("a time", t, what="a number of seconds")

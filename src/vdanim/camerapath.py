@@ -27,7 +27,7 @@ import numpy as np
 
 from vdanim.camera import Camera
 from vdanim.camera.model import check_model
-from vdanim.errors import DegenerateInputError, InputError, as_points
+from vdanim.errors import DegenerateInputError, InputError, as_points, as_real
 
 __all__ = [
     "CameraState",
@@ -71,19 +71,6 @@ def _directions(name: str, v: object) -> np.ndarray:
     return (a / big) / (n / big)
 
 
-def _number(name: str, value: object) -> float:
-    """A finite float, or an InputError naming the argument."""
-    if isinstance(value, bool | np.bool_ | str | bytes):
-        raise InputError(f"{name} must be a number, got {value!r}")
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number, got {value!r}") from None
-    if not np.isfinite(x):
-        raise InputError(f"{name} must be finite, got {value!r}")
-    return x
-
-
 def _image_size(size: object) -> tuple[int, int]:
     try:
         w, h = (float(v) for v in size)  # type: ignore[union-attr]
@@ -103,14 +90,14 @@ def _check_camera(model: object, fov_deg: object, scale: object) -> None:
         if fov_deg is None:
             raise InputError("a projective camera needs fov_deg (vertical field of view, "
                              "degrees), not scale; use an affine model for scale")
-        f = _number("fov_deg", fov_deg)
+        f = as_real("fov_deg", fov_deg)
         if not 0 < f < 180:
             raise InputError(f"fov_deg must be in (0, 180) degrees, got {fov_deg}")
     else:
         if scale is None:
             raise InputError(f"camera model {model!r} needs scale (pixels per world unit), not "
                              "fov_deg")
-        if not _number("scale", scale) > 0:
+        if not as_real("scale", scale) > 0:
             raise InputError(f"scale must be positive (pixels per world unit), got {scale}")
 
 
@@ -222,7 +209,7 @@ class CameraKey:
     up: np.ndarray = field(default_factory=lambda: _Y.copy())
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "time", _number("CameraKey.time", self.time))
+        object.__setattr__(self, "time", as_real("CameraKey.time", self.time))
         object.__setattr__(self, "eye", as_points("CameraKey.eye", self.eye, (3,)).copy())
         object.__setattr__(self, "target", as_points("CameraKey.target", self.target, (3,)).copy())
         object.__setattr__(self, "up", as_points("CameraKey.up", self.up, (3,)).copy())
@@ -391,7 +378,7 @@ class KeyframedPath(CameraPath):
         return m
 
     def state(self, t: float) -> CameraState:
-        t = float(np.clip(_number("t", t), self.start, self.end))
+        t = float(np.clip(as_real("t", t), self.start, self.end))
         i = int(np.clip(np.searchsorted(self.times, t, side="right") - 1, 0,
                         max(len(self.times) - 2, 0)))
         if len(self.times) == 1:
@@ -461,10 +448,10 @@ class OrbitPath(CameraPath):
         object.__setattr__(self, "target", as_points("target", self.target, (3,)).copy())
         if not isinstance(self.easing, str) or self.easing not in ("linear", "smooth"):
             raise InputError(f"unknown easing {self.easing!r}; use 'linear' or 'smooth'")
-        if not _number("radius", self.radius) > 0:
+        if not as_real("radius", self.radius) > 0:
             raise InputError(f"radius must be positive, got {self.radius}")
         for name in ("start", "end"):
-            object.__setattr__(self, name, _number(name, getattr(self, name)))
+            object.__setattr__(self, name, as_real(name, getattr(self, name)))
         if not self.end > self.start:
             raise InputError(f"end ({self.end}) must be after start ({self.start})")
         for name in ("azimuth_deg", "elevation_deg"):
@@ -473,7 +460,7 @@ class OrbitPath(CameraPath):
             except (TypeError, ValueError):
                 raise InputError(f"{name} must be (start, end) degrees, got "
                                  f"{getattr(self, name)!r}") from None
-            object.__setattr__(self, name, (_number(name, a), _number(name, b)))
+            object.__setattr__(self, name, (as_real(name, a), as_real(name, b)))
         _check_camera(self.model, self.fov_deg, self.scale)
         object.__setattr__(self, "image_size", _image_size(self.image_size))
 
@@ -487,7 +474,7 @@ class OrbitPath(CameraPath):
         return float(a), float(e)
 
     def state(self, t: float) -> CameraState:
-        a, e = self.angles(_number("t", t))
+        a, e = self.angles(as_real("t", t))
         d = np.array([np.cos(e) * np.sin(a), np.sin(e), np.cos(e) * np.cos(a)])
         up = np.array([-np.sin(e) * np.sin(a), np.cos(e), -np.sin(e) * np.cos(a)])
         return CameraState(self.target + self.radius * d, self.target.copy(), up, self.fov_deg,
@@ -502,9 +489,9 @@ def orbit(target: object = (0.0, 0.0, 0.0), radius: float = 4.0, *, elevation_de
           duration: float = 4.0, **camera: Any) -> OrbitPath:
     """A constant-speed orbit at fixed elevation, ``turns`` times round (negative: clockwise
     seen from above). camera: fov_deg / scale / image_size / model."""
-    start_azimuth_deg, turns = _number("start_azimuth_deg", start_azimuth_deg), _number(
+    start_azimuth_deg, turns = as_real("start_azimuth_deg", start_azimuth_deg), as_real(
         "turns", turns)
-    start, duration = _number("start", start), _number("duration", duration)
+    start, duration = as_real("start", start), as_real("duration", duration)
     return OrbitPath(np.asarray(target, float), radius,
                      (start_azimuth_deg, start_azimuth_deg + 360.0 * turns),
                      (elevation_deg, elevation_deg), start, start + duration, "linear", **camera)
@@ -516,9 +503,9 @@ def freeze_frame(target: object = (0.0, 0.0, 0.0), radius: float = 3.0, *,
                  **camera: Any) -> OrbitPath:
     """The *Matrix* freeze-frame shot: a circle about the frozen subject at its own height,
     ``arc_deg`` round, easing in and out (the camera accelerates from rest and stops)."""
-    start_azimuth_deg, arc_deg = _number("start_azimuth_deg", start_azimuth_deg), _number(
+    start_azimuth_deg, arc_deg = as_real("start_azimuth_deg", start_azimuth_deg), as_real(
         "arc_deg", arc_deg)
-    start, duration = _number("start", start), _number("duration", duration)
+    start, duration = as_real("start", start), as_real("duration", duration)
     return OrbitPath(np.asarray(target, float), radius,
                      (start_azimuth_deg, start_azimuth_deg + arc_deg),
                      (elevation_deg, elevation_deg), start, start + duration, "smooth", **camera)
@@ -529,8 +516,8 @@ def crane(target: object = (0.0, 0.0, 0.0), radius: float = 4.0, *, azimuth_deg:
           duration: float = 3.0, **camera: Any) -> OrbitPath:
     """A crane shot: from ``top_deg`` elevation down the meridian at ``azimuth_deg`` to
     ``bottom_deg``, easing in and out."""
-    top_deg, bottom_deg = _number("top_deg", top_deg), _number("bottom_deg", bottom_deg)
-    start, duration = _number("start", start), _number("duration", duration)
+    top_deg, bottom_deg = as_real("top_deg", top_deg), as_real("bottom_deg", bottom_deg)
+    start, duration = as_real("start", start), as_real("duration", duration)
     if not -90 <= bottom_deg < top_deg <= 90:
         raise InputError(f"need -90 ≤ bottom_deg < top_deg ≤ 90, got {bottom_deg}, {top_deg}")
     return OrbitPath(np.asarray(target, float), radius, (azimuth_deg, azimuth_deg),

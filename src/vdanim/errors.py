@@ -19,6 +19,7 @@ __all__ = [
     "as_int",
     "as_flag",
     "as_number",
+    "as_real",
 ]
 
 
@@ -127,3 +128,21 @@ def as_number(
     if nonnegative and not out >= 0:
         raise InputError(f"{name} must be ≥ 0, got {out}")
     return out
+
+
+def as_real(name: str, value: object, *, what: str = "a number", finite: bool = True) -> float:
+    """``value`` as a float, given as a number (not a bool, str or bytes, which ``float`` would
+    read), finite unless ``finite=False``; else :class:`InputError` "``name`` must be ``what``".
+
+    Unlike :func:`as_number` a numeric string is refused and ``what`` words the message (e.g.
+    "a number of seconds").
+    """
+    if isinstance(value, bool | np.bool_ | str | bytes):
+        raise InputError(f"{name} must be {what}, got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError(f"{name} must be {what}, got {value!r}") from None
+    if finite and not np.isfinite(x):
+        raise InputError(f"{name} must be finite, got {value!r}")
+    return x

@@ -40,7 +40,7 @@ from vdanim.animation import PoseKey, PoseTrack
 from vdanim.blending import LatticeRig, _check_dtype, blend_vertices
 from vdanim.camera import Camera
 from vdanim.camerapath import CameraPath
-from vdanim.errors import DegenerateInputError, InputError
+from vdanim.errors import DegenerateInputError, InputError, as_real
 from vdanim.pose import Pose, interpolate_poses
 from vdanim.vdd import Sketch, ViewDependentModel, model_from_pose, recover_sketch_camera
 from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere, lattice_blend
@@ -387,15 +387,7 @@ _T_SLACK = 1e-9
 
 def _time(name: str, value: object, unit: str = "seconds") -> float:
     """A finite number (a time, by default), or an InputError naming the argument."""
-    if isinstance(value, bool | np.bool_ | str | bytes):
-        raise InputError(f"{name} must be a number of {unit}, got {value!r}")
-    try:
-        t = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"{name} must be a number of {unit}, got {value!r}") from None
-    if not np.isfinite(t):
-        raise InputError(f"{name} must be finite, got {value!r}")
-    return t
+    return as_real(name, value, what=f"a number of {unit}")
 
 
 def _keyframes(i: int, seg: ViewDependentSegment

@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from vdanim.errors import DegenerateInputError, InputError, as_points
+from vdanim.errors import DegenerateInputError, InputError, as_points, as_real
 
 __all__ = [
     "ViewSphere",
@@ -142,12 +142,7 @@ def sharpen_angular(w: np.ndarray, theta: np.ndarray, alpha: float) -> np.ndarra
 
 
 def _check_sharpness(alpha: object) -> float:
-    if isinstance(alpha, bool | np.bool_ | str | bytes):
-        raise InputError(f"sharpness must be a positive number, got {alpha!r}")
-    try:
-        a = float(alpha)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InputError(f"sharpness must be a positive number, got {alpha!r}") from None
+    a = as_real("sharpness", alpha, what="a positive number", finite=False)  # ∞ is allowed
     if not a > 0:
         raise InputError(
             f"sharpness must be > 0 (1 is the paper's blend, larger is sharper), got {alpha!r}"
