@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pytest
 
 from vdanim.skeleton import Skeleton
 
@@ -75,6 +76,34 @@ def make_arm(skin: bool = True) -> ArmCharacter:
     V, F = tube()
     sj, sw = arm_skin(V) if skin else (None, None)
     return ArmCharacter(V, F, arm_skeleton(), sj, sw)
+
+
+def build_arm_lattice(arm: ArmCharacter, **options):
+    """The arm's lattice at resolution 12 from its skin (``options`` go to build_lattice)."""
+    from vdanim.lattice import build_lattice
+
+    return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
+                         skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
+                         resolution=12, **options)
+
+
+# Module-scoped fixtures shared by test_binding, test_dffd and test_lattice: a test module
+# imports the *_fixture objects and its tests ask for ``arm`` and ``lat`` / ``arm_lattice``
+# (the same lattice under each file's name).
+
+@pytest.fixture(scope="module", name="arm")
+def arm_fixture() -> ArmCharacter:
+    return make_arm()
+
+
+@pytest.fixture(scope="module", name="lat")
+def lat_fixture(arm):
+    return build_arm_lattice(arm)
+
+
+@pytest.fixture(scope="module", name="arm_lattice")
+def arm_lattice_fixture(arm):
+    return build_arm_lattice(arm)
 
 
 def split_nodes_across_edges(lattice, binding, edges: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from lattice_helpers import make_arm
+from lattice_helpers import arm_fixture, lat_fixture  # noqa: F401  (the arm, lat fixtures)
 from vdanim.binding import (
     OutsideLatticeError,
     TetLocator,
@@ -19,19 +19,6 @@ from vdanim.binding import (
     locate_in_children,
 )
 from vdanim.errors import DegenerateInputError
-from vdanim.lattice import build_lattice
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return make_arm()
-
-
-@pytest.fixture(scope="module")
-def lat(arm):
-    return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
-                         skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
-                         resolution=12)
 
 
 def inside_points(lat, n, seed=0):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lattice_helpers import make_arm
+from lattice_helpers import arm_fixture, lat_fixture  # noqa: F401  (the arm, lat fixtures)
 from vdanim.dffd import (
     DffdSolver,
     RadialDecay,
@@ -18,18 +18,6 @@ from vdanim.dffd import (
 )
 from vdanim.errors import InputError
 from vdanim.lattice import COPIES, build_lattice
-
-
-@pytest.fixture(scope="module")
-def arm():
-    return make_arm()
-
-
-@pytest.fixture(scope="module")
-def lat(arm):
-    return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
-                         skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
-                         resolution=12)
 
 
 @pytest.fixture(scope="module")

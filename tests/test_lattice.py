@@ -9,7 +9,11 @@ import os
 import numpy as np
 import pytest
 
-from lattice_helpers import make_arm
+from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice fixtures)
+    arm_fixture,
+    arm_lattice_fixture,
+    build_arm_lattice,
+)
 from vdanim.character import load_character
 from vdanim.errors import AssetError, DegenerateInputError, InputError
 from vdanim.io.tetgen import read_tetgen, read_tetrahedra, write_tetgen
@@ -30,23 +34,9 @@ from vdanim.skinning import dual_quaternion_blend, linear_blend
 
 
 @pytest.fixture(scope="module")
-def arm():
-    return make_arm()
-
-
-@pytest.fixture(scope="module")
-def arm_lattice(arm):
-    return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
-                         skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
-                         resolution=12)
-
-
-@pytest.fixture(scope="module")
 def arm_cells(arm):
     """The paper's rule: vertex weights = volume fractions of the cells' bones."""
-    return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
-                         skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
-                         resolution=12, weights="cells")
+    return build_arm_lattice(arm, weights="cells")
 
 
 def face_multiplicity(tets: np.ndarray) -> np.ndarray:
