@@ -123,3 +123,32 @@ def test_progress_bar_draws_on_its_stream():
     with ProgressBar(4, stream=quiet) as bar:  # not a terminal: silent by default
         bar.update(4)
     assert quiet.getvalue() == ""
+
+
+@pytest.mark.parametrize("ext", ["mp4", "gif"])
+def test_a_ctrl_c_swallowed_by_a_finaliser_still_stops_the_video(tmp_path, ext):
+    """SIGINT's KeyboardInterrupt raised inside a finaliser is only printed as "ignored";
+    the recorded interrupt stops the video at the next frame, and the old file stays."""
+    from vdanim import interrupt
+
+    path = tmp_path / f"v.{ext}"
+    write_video(path, frames(2), fps=10)
+    old = path.read_bytes()
+
+    def frames_with_a_lost_interrupt():
+        for i, f in enumerate(frames(8)):
+            if i == 3:
+                try:   # what happens when the signal lands in a __del__
+                    interrupt._handler(2, None)
+                except KeyboardInterrupt:
+                    pass
+            yield f
+
+    interrupt.reset()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            write_video(path, frames_with_a_lost_interrupt(), fps=10)
+    finally:
+        interrupt.reset()
+    assert path.read_bytes() == old
+    assert [p.name for p in tmp_path.iterdir()] == [path.name]

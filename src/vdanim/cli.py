@@ -32,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from vdanim import __version__
+from vdanim import __version__, interrupt
 from vdanim.errors import VdanimError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
@@ -807,6 +807,8 @@ def _exit_code(exc: BaseException) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code."""
+    interrupt.install()
+    interrupt.reset()
     try:
         return _main(argv)
     except BrokenPipeError:   # the reader went away (`vdanim … | head`): stop quietly

@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vdanim import interrupt
 from vdanim.errors import InputError
 from vdanim.io.atomic import atomic_path
 from vdanim.render.progress import ProgressBar
@@ -139,6 +140,7 @@ def _write_mp4(tmp: Path, frames: Iterable[object], fps: float, quality: float,
                     output_params=["-f", "mp4", "-movflags", "+faststart"],
                 )
                 writer.send(None)
+            interrupt.check()   # a Ctrl-C swallowed by a finaliser still stops the video
             writer.send(img.tobytes())
             n += 1
             bar.update()
@@ -156,6 +158,7 @@ def _write_gif(tmp: Path, frames: Iterable[object], fps: float, bar: ProgressBar
     size = None
     images = []
     for i, frame in enumerate(frames):
+        interrupt.check()
         img = _check_frame(frame, i, size)
         size = img.shape[:2]
         images.append(Image.fromarray(img).quantize(colors=256))
