@@ -160,6 +160,36 @@ def test_stage_commands_print_residuals_and_cache(copy):
     assert not data["results"][0]["cached"]
 
 
+def test_refine_camera_round_trips_and_reports_the_refined_camera(copy, tmp_path):
+    def saved():
+        return json.loads((copy / "project.json").read_text())["sketches"]
+
+    assert not any("refine_camera" in s for s in saved())   # absent by default
+    code, data, _ = run_json("mark", copy, "front", write_marks(tmp_path, "front"),
+                             "--refine-camera")
+    assert code == 0 and data["refine_camera"] is True
+    assert saved()[0]["refine_camera"] is True and load_project(copy).sketch("front").joint_fit
+    code, data, _ = run_json("pose", copy, "front")
+    assert code == 0
+    r = data["results"][0]
+    rc = r["refined_camera"]
+    assert rc["model"] == "projective" and rc["rms_px"] < 0.05 and rc["camera"]["P"]
+    assert rc["marks"] == len(r["residuals_px"]) > len(marks_for("front")["joints"])
+    code, out, _ = run("pose", copy, "front")
+    assert "[cached]" in out and "refined projective camera: rms" in out
+    code, data, _ = run_json("build", copy, "front")
+    assert code == 0
+    np.testing.assert_allclose(data["view_sphere"]["keys"][0]["viewpoint"], rc["viewpoint"],
+                               atol=1e-9)
+    # --no-refine-camera turns it off again (the field is dropped); add-sketch takes it too
+    code, data, _ = run_json("mark", copy, "front", write_marks(tmp_path, "front"),
+                             "--no-refine-camera")
+    assert code == 0 and data["refine_camera"] is False and "refine_camera" not in saved()[0]
+    code, data, _ = run_json("add-sketch", copy, write_png(tmp_path / "new.png"),
+                             "--refine-camera")
+    assert code == 0 and data["refine_camera"] is True and saved()[-1]["refine_camera"]
+
+
 def test_build_reports_the_view_sphere(copy):
     code, data, _ = run_json("build", copy)
     assert code == EXIT_OK and data["ok"]

@@ -89,6 +89,9 @@ def _broken(tmp_path, edit):
     (lambda d: d["sketches"][0].update(camera_model="fisheye"),
      ["sketches[0].camera_model", "projective"]),
     (lambda d: d["sketches"][0].update(camera_model="orthographic"), ["sketches[0].scale"]),
+    (lambda d: d["sketches"][0].update(refine_camera="yes"),
+     ["sketches[0].refine_camera must be true or false"]),
+    (lambda d: d["sketches"][0].update(refine_cam=True), ["did you mean 'refine_camera'"]),
     (lambda d: d["sketches"][0]["point_marks"][0].pop("xy"),
      ["sketches[0].point_marks[0].xy is missing"]),
     (lambda d: d.update(sketchs=[]), ["sketchs", "did you mean 'sketches'"]),
@@ -351,6 +354,91 @@ def test_a_hand_corrected_camera_skips_recovery(built, tmp_path):
     got, rep = p.camera("front")
     np.testing.assert_array_equal(got.P, cam.P)
     assert rep.info["hand_corrected"] and rep.rms_px > 10   # front marks, top camera
+
+
+def test_refine_camera_fits_camera_and_pose_together(tmp_path):
+    """A close projective sketch (known camera and pose, noisy marks): the rigid-marks camera
+    leaves the limbs off; with refine_camera the pose stage refines both, every mark lands
+    within the noise, the refined camera is the model's, and the result is cached."""
+    from vdanim.camera import Camera
+
+    proj = create_project(tmp_path / "p")
+    sk = proj.character().skeleton
+    rng = np.random.default_rng(3)
+    pose = Pose.rest(sk)
+    for name in ("L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Hip", "R_Knee"):
+        pose.rotations[sk.index(name)] = rng.normal(scale=0.35, size=3)
+    root = sk.rest_positions[0]
+    cam = Camera.look_at(root + np.array([0.6, 0.3, 1.8]), root, focal_px=900,
+                         image_size=(800, 800))
+    sigma = 0.3
+    rigid = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
+             "R_Collar", "Head"]
+    limbs = ["L_Wrist", "R_Wrist", "L_Elbow", "R_Elbow", "L_Ankle", "R_Ankle", "L_Knee",
+             "R_Knee"]
+    names = rigid + limbs
+    x = cam.project(sk.joint_positions(pose)[sk.indices(names)])
+    x = x + rng.normal(scale=sigma, size=x.shape)
+    marks = {n: (float(a), float(b)) for n, (a, b) in zip(names, x, strict=True)}
+    img = write_png(tmp_path / "close.png", (800, 800))
+    for name, refine in (("plain", False), ("joint", True)):
+        proj.add_sketch(img, name, refine_camera=refine)
+        proj.set_marks(name, MarksUpdate({n: marks[n] for n in rigid},
+                                         {n: marks[n] for n in limbs}))
+    proj.save()
+    assert "refine_camera" not in json.loads(proj.file.read_text())["sketches"][0]
+    proj = load_project(tmp_path / "p")
+    assert [s.refine_camera for s in proj.sketches] == [False, True]
+    # one build per sketch: the two share a viewpoint, which a view sphere refuses
+    plain, plain_reports = proj.model("plain")
+    built = proj.build(["joint"])
+
+    def per_mark(m):
+        got = m.camera.project(sk.joint_positions(m.pose)[sk.indices(names)])
+        return np.linalg.norm(got - x, axis=1)
+
+    def rms(e):
+        return float(np.sqrt(np.mean(np.square(e))))
+
+    joint = built.models["joint"]
+    before, after = per_mark(plain), per_mark(joint)
+    assert rms(after) <= 2 * sigma < rms(before)
+    # the pose stage reports every mark through the refined camera, and the refined camera's
+    # rms; the camera stage keeps the rigid-marks camera
+    reps = {(r.sketch, r.stage): r for r in built.reports + plain_reports}
+    rep = reps[("joint", "pose")]
+    assert set(rep.residuals) == set(names)
+    np.testing.assert_allclose([rep.residuals[n] for n in names], after, atol=1e-6)
+    rc = rep.info["refined_camera"]
+    assert rc["rms_px"] <= 2 * sigma and rc["marks"] == len(names)
+    np.testing.assert_allclose(Camera.from_dict(rc["camera"]).P, joint.camera.P)
+    cam0, _ = proj.camera("joint")
+    assert not np.array_equal(cam0.P, joint.camera.P)
+    np.testing.assert_allclose(proj.final_camera("joint").P, joint.camera.P)
+    np.testing.assert_allclose(joint.viewpoint, joint.camera.viewpoint(joint.pose.root))
+    assert "refined_camera" not in reps[("plain", "pose")].info
+    np.testing.assert_array_equal(proj.final_camera("plain").P, plain.camera.P)
+    # cached: a second build reuses every stage and gives the same camera and pose
+    again = load_project(tmp_path / "p").build(["joint"])
+    assert all(r.cached for r in again.reports)
+    np.testing.assert_array_equal(again.models["joint"].camera.P, joint.camera.P)
+    np.testing.assert_array_equal(again.models["joint"].pose.rotations, joint.pose.rotations)
+    # the flag is in the pose key (and so the deformation's), not the camera's
+    s = proj.sketch("joint")
+    off = dataclasses.replace(s, refine_camera=False)
+    assert proj.pose_key(off) != proj.pose_key(s)
+    assert proj.deformation_key(off) != proj.deformation_key(s)
+    assert proj.camera_key(off) == proj.camera_key(s)
+    plain_spec = proj.sketch("plain")
+    assert proj.pose_key(dataclasses.replace(off, name="plain")) == proj.pose_key(plain_spec)
+    # a hand-corrected camera (or pose) turns the joint fit off
+    hand = dataclasses.replace(s, camera=cam.to_dict())
+    assert not hand.joint_fit and not dataclasses.replace(s, pose=pose.to_dict()).joint_fit
+    assert proj.pose_key(hand) == proj.pose_key(dataclasses.replace(hand, refine_camera=False))
+    proj.sketches[proj.sketches.index(s)] = hand
+    _, rep = proj.pose("joint")
+    assert "refined_camera" not in rep.info and set(rep.residuals) == set(limbs)
+    np.testing.assert_array_equal(proj.final_camera("joint").P, cam.P)
 
 
 def test_marks_naming_unknown_joints_are_refused(built, tmp_path):

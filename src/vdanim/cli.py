@@ -22,6 +22,7 @@ stdout (``{"command": …, "ok": …, …}``), also on error (``"error"``, ``"ex
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -118,12 +119,13 @@ def _cmd_add_sketch(args: argparse.Namespace, out: _Out) -> int:
 
     proj = load_project(args.folder)
     s = proj.add_sketch(args.image, args.name, camera_model=args.camera_model,
-                        scale=args.scale)
+                        scale=args.scale, refine_camera=args.refine_camera)
     proj.save()
     out.data.update(project=str(proj.root), sketch=s.name, image=s.image, size=list(s.size),
-                    camera_model=s.camera_model)
+                    camera_model=s.camera_model, refine_camera=s.refine_camera)
     out.line(f"added sketch {s.name!r}: {s.image}, {s.size[0]}×{s.size[1]} px, "
-             f"{s.camera_model} camera")
+             f"{s.camera_model} camera"
+             + ("; camera refined with the pose" if s.refine_camera else ""))
     out.line(f"  next: vdanim mark {args.folder} {s.name} MARKS.json")
     return EXIT_OK
 
@@ -133,6 +135,8 @@ def _cmd_mark(args: argparse.Namespace, out: _Out) -> int:
 
     proj = load_project(args.folder)
     update = read_marks_file(args.marks)
+    if args.refine_camera is not None:   # the flag wins over the marks file's field
+        update = dataclasses.replace(update, refine_camera=args.refine_camera)
     s = proj.set_marks(args.sketch, update, replace_all=args.replace)
     ch = proj.character()
     known = set(ch.skeleton.names) | set(ch.surface_points.names)
@@ -166,13 +170,15 @@ def _cmd_mark(args: argparse.Namespace, out: _Out) -> int:
     proj.save()
     out.data.update(project=str(proj.root), sketch=s.name, read=update.count,
                     rigid_marks=len(s.rigid_marks), joint_marks=len(s.joint_marks),
-                    point_marks=len(s.point_marks), rescaled=scaled)
+                    point_marks=len(s.point_marks), rescaled=scaled,
+                    refine_camera=s.refine_camera)
     out.line(f"sketch {s.name!r}: read {update.count} marks from {args.marks}"
              + (f" (rescaled from {update.image_size[0]}×{update.image_size[1]} px)"
                 if scaled else "")
              + ("; replaced the old marks" if args.replace else ""))
     out.line(f"  now {len(s.rigid_marks)} rigid, {len(s.joint_marks)} joint, "
-             f"{len(s.point_marks)} point marks; {s.camera_model} camera")
+             f"{len(s.point_marks)} point marks; {s.camera_model} camera"
+             + (" refined with the pose" if s.refine_camera else ""))
     return EXIT_OK
 
 
@@ -230,6 +236,12 @@ def _report_line(r: Any) -> str:
                  if "chains" in i else "(hand-set pose)")
         if i.get("unreachable"):
             extra += f"  unreachable: {', '.join(i['unreachable'])}"
+        rc = i.get("refined_camera")
+        if rc:
+            head = f"camera and pose from {i['marks']} marks"
+            extra += (f"; refined {rc['model']} camera: rms {rc['rms_px']:.2f} px, max "
+                      f"{rc['max_px']:.2f} px over {rc['marks']} marks, viewpoint "
+                      f"{_vec(rc['viewpoint'])}")
     else:
         if i.get("note"):
             return f"  {r.sketch:<12} deformation: {i['note']}{tag}"
@@ -715,6 +727,9 @@ def build_parser() -> argparse.ArgumentParser:
                    choices=("projective", "affine", "weak_perspective", "orthographic"),
                    help="camera to recover (default projective; affine-type for distant views)")
     p.add_argument("--scale", type=float, help="pixels per metre (orthographic only)")
+    p.add_argument("--refine-camera", action="store_true",
+                   help="refine the camera and the pose together on every mark (the pose "
+                   "stage; for close projective views fitted to a torso)")
 
     p = add("mark", "set a sketch's marks from a JSON or CSV file of pixel positions",
             _cmd_mark)
@@ -724,6 +739,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "(kind,name,x,y); see docs/cli.md")
     p.add_argument("--replace", action="store_true",
                    help="drop the sketch's old marks first (default: merge, new ones win)")
+    p.add_argument("--refine-camera", action=argparse.BooleanOptionalAction, default=None,
+                   help="refine the camera and the pose together on every mark (saved in "
+                   "project.json as refine_camera; default: leave it as it is)")
 
     p = add("status", "list the sketches, their marks and what is cached", _cmd_status)
     p.add_argument("folder", help="the project folder")

@@ -30,6 +30,8 @@ is optional and has the default shown)::
         "camera_model": "projective",          # projective | affine | weak_perspective |
         "scale": null,                         #   orthographic (needs scale, px per metre)
         "robust": false,                       # RANSAC camera fit (rejects mis-clicks)
+        "refine_camera": false,                # refine camera and pose together on every
+                                               #   mark (the pose stage; see below)
         "rigid_marks": {"Pelvis": [256.0, 300.5]},   # camera (paper §4.2), pixels
         "joint_marks": {"L_Wrist": [100.0, 80.0]},   # posing (Algorithm 1)
         "point_marks": [{"point": 1234, "xy": [90.0, 400.0]}],  # Algorithm 2; point is a
@@ -47,6 +49,14 @@ is optional and has the default shown)::
       "timeline": null,                        # null: one view-dependent segment, all sketches
       "render": {"size": [640, 640], "fps": 24, "style": "toon"}
     }
+
+``refine_camera``: the pose stage starts from the camera stage's camera (fitted to the
+rigid marks alone) and refines camera and pose together on every mark
+(:func:`vdanim.posing.fit_camera_and_pose`); the refined camera is the sketch's camera from
+then on (deformation, model, key viewpoint, sheet). A close projective camera fitted to a
+torso alone trades focal length against distance; the limbs' marks settle it. A
+hand-corrected ``camera`` or ``pose`` turns the joint fit off for that sketch, as does a
+sketch without joint marks.
 
 Pixels are those of the sketch image (x right, y down, origin top-left), with its ``size``.
 Loading validates every field and names the one at fault (``sketches[2].size``); a project
@@ -309,6 +319,7 @@ class SketchSpec:
     camera_model: str = "projective"
     scale: float | None = None
     robust: bool = False
+    refine_camera: bool = False
     rigid_marks: dict[str, tuple[float, float]] = field(default_factory=dict)
     joint_marks: dict[str, tuple[float, float]] = field(default_factory=dict)
     point_marks: list[tuple[PointSpec, tuple[float, float]]] = field(default_factory=list)
@@ -317,8 +328,15 @@ class SketchSpec:
     camera: dict[str, Any] | None = None
     pose: dict[str, Any] | None = None
 
-    FIELDS = ("name", "image", "size", "camera_model", "scale", "robust", "rigid_marks",
-              "joint_marks", "point_marks", "chains", "decay", "camera", "pose")
+    FIELDS = ("name", "image", "size", "camera_model", "scale", "robust", "refine_camera",
+              "rigid_marks", "joint_marks", "point_marks", "chains", "decay", "camera", "pose")
+
+    @property
+    def joint_fit(self) -> bool:
+        """Whether the pose stage refines camera and pose together: ``refine_camera`` set,
+        joint marks to pose, and neither the camera nor the pose hand-corrected."""
+        return (self.refine_camera and bool(self.joint_marks) and self.camera is None
+                and self.pose is None)
 
     def sketch(self) -> Any:
         """The :class:`vdanim.vdd.Sketch` the pipeline runs on (point names resolved by the
@@ -335,6 +353,8 @@ class SketchSpec:
             d["scale"] = self.scale
         if self.robust:
             d["robust"] = True
+        if self.refine_camera:
+            d["refine_camera"] = True
         d["rigid_marks"] = {k: list(v) for k, v in self.rigid_marks.items()}
         d["joint_marks"] = {k: list(v) for k, v in self.joint_marks.items()}
         d["point_marks"] = [{"point": _point_to_json(p), "xy": list(xy)}
@@ -381,6 +401,7 @@ class SketchSpec:
         return cls(
             name=name, size=f.size("size", required=True), image=f.str_("image"),
             camera_model=model, scale=scale, robust=f.bool_("robust"),
+            refine_camera=f.bool_("refine_camera"),
             rigid_marks=_marks_from_json(f, "rigid_marks"),
             joint_marks=_marks_from_json(f, "joint_marks"),
             point_marks=_points_from_json(f, "point_marks"),
@@ -642,6 +663,7 @@ class MarksUpdate:
     decay: bool | float | None = None
     robust: bool | None = None
     image_size: tuple[int, int] | None = None
+    refine_camera: bool | None = None
 
     @property
     def count(self) -> int:
@@ -802,7 +824,7 @@ class Project:
 
     def add_sketch(self, image: str | os.PathLike[str], name: str | None = None, *,
                    camera_model: str = "projective", scale: float | None = None,
-                   copy: bool = True) -> SketchSpec:
+                   copy: bool = True, refine_camera: bool = False) -> SketchSpec:
         """Add a sketch image (PNG/JPEG): copied into ``sketches/`` (atomically) unless it is
         there already or ``copy`` is False. Call :meth:`save` afterwards."""
         src = Path(image)
@@ -836,8 +858,10 @@ class Project:
             rel = dest.relative_to(self.root).as_posix()
         else:
             rel = str(src.resolve())
+        if not isinstance(refine_camera, bool):
+            raise ProjectError(f"refine_camera must be True or False, got {refine_camera!r}")
         spec = SketchSpec(name=name, size=size, image=rel, camera_model=camera_model,
-                          scale=scale)
+                          scale=scale, refine_camera=refine_camera)
         self.sketches.append(spec)
         return spec
 
@@ -866,7 +890,7 @@ class Project:
         points += new_pts
         kw: dict[str, Any] = {"rigid_marks": rigid, "joint_marks": joints,
                               "point_marks": points}
-        for attr in ("chains", "camera_model", "scale", "decay", "robust"):
+        for attr in ("chains", "camera_model", "scale", "decay", "robust", "refine_camera"):
             v = getattr(update, attr)
             if v is not None:
                 kw[attr] = v
@@ -978,9 +1002,10 @@ class Project:
                           "hand": s.camera})
 
     def pose_key(self, s: SketchSpec) -> str:
+        extra = {"refine_camera": True} if s.joint_fit else {}   # absent: keys unchanged
         return self._key({"stage": "pose", "camera": self.camera_key(s),
                           "joints": sorted((k, list(v)) for k, v in s.joint_marks.items()),
-                          "chains": s.chains, "hand": s.pose})
+                          "chains": s.chains, "hand": s.pose, **extra})
 
     def deformation_key(self, s: SketchSpec) -> str:
         return self._key({"stage": "deformation", "pose": self.pose_key(s),
@@ -1059,18 +1084,69 @@ class Project:
         return cam, rep
 
     def pose(self, name: str, *, recompute: bool = False) -> tuple[Any, StageReport]:
-        """The sketch's pose (Algorithm 1) and its report: residuals of the joint marks."""
+        """The sketch's pose (Algorithm 1) and its report: residuals of the joint marks.
+
+        With ``refine_camera`` (:attr:`SketchSpec.joint_fit`), camera and pose fitted
+        together (:func:`vdanim.posing.fit_camera_and_pose`, from the camera stage's
+        camera): the residuals are those of every mark, and ``info["refined_camera"]``
+        holds the refined camera, its RMS and its viewpoint (see :meth:`final_camera`)."""
+        pose, rep, _ = self._pose_stage(name, recompute)
+        return pose, rep
+
+    def final_camera(self, name: str, *, recompute: bool = False) -> Any:
+        """The camera the sketch's model uses: the pose stage's refined camera with
+        ``refine_camera``, else the camera stage's."""
+        s = self.sketch(name)
+        if s.joint_fit:
+            return self._pose_stage(name, recompute)[2]
+        return self.camera(name, recompute=recompute)[0]
+
+    def _pose_stage(self, name: str, recompute: bool) -> tuple[Any, StageReport, Any]:
+        """(pose, report, refined camera or None)."""
+        from vdanim.camera import Camera
+
         s = self.sketch(name)
         key = self.pose_key(s)
         path = self._cache_file(s, "pose", key, "json")
         if not recompute and (d := self._read_json(path, key)) is not None:
-            return _pose_from_dict(d["pose"]), StageReport.from_dict(d["report"], True)
+            try:
+                refined = None if d.get("camera") is None else Camera.from_dict(d["camera"])
+                if refined is not None or not s.joint_fit:
+                    return (_pose_from_dict(d["pose"]), StageReport.from_dict(d["report"], True),
+                            refined)
+            except (VdanimError, KeyError, TypeError, ValueError):
+                pass   # unreadable: run the stage again
         ch = self.character()
         cam, _ = self.camera(name)
         from vdanim.pose import Pose
 
         info: dict[str, Any] = {}
-        if s.pose is not None:
+        refined = None
+        if s.joint_fit:
+            from vdanim.posing import fit_camera_and_pose
+
+            _check_mark_names(ch, s.joint_marks, f"sketch {s.name!r} joint mark",
+                              joints_only=True)
+            try:
+                fit = fit_camera_and_pose(ch, {**s.joint_marks, **s.rigid_marks}, camera=cam,
+                                          rigid=list(s.rigid_marks), chains=s.chains)
+            except VdanimError as exc:
+                raise type(exc)(f"sketch {s.name!r}, pose: {exc}") from None
+            pose, refined = fit.pose, fit.camera
+            residuals = {k: float(v) for k, v in fit.residuals.items()}
+            used = [residuals[k] for k in fit.camera_marks if k in residuals]
+            root = ch.skeleton.rest_positions[0]
+            info.update(chains=[list(c) for c in fit.chains], iterations=int(fit.iterations),
+                        rounds=int(fit.rounds), unreachable=list(fit.unreachable),
+                        refined_camera={
+                            "model": refined.model, "stage": fit.stage,
+                            "marks": len(used),
+                            "rms_px": float(np.sqrt(np.mean(np.square(used)))) if used else 0.0,
+                            "max_px": max(used, default=0.0),
+                            "initial_rms_px": float(fit.history[0]) if fit.history else None,
+                            "viewpoint": [float(v) for v in refined.viewpoint(root)],
+                            "camera": refined.to_dict()})
+        elif s.pose is not None:
             pose = _pose_from_dict(s.pose)
             try:
                 pose.check_matches(ch.skeleton)
@@ -1102,9 +1178,10 @@ class Project:
                         rounds=int(res.rounds), unreachable=list(res.unreachable))
         info["marks"] = len(residuals)
         rep = StageReport(s.name, "pose", False, residuals, info)
-        self._store(s, "pose", key, "json", _dumps({"key": key, "pose": pose.to_dict(),
-                                                    "report": rep.to_dict()}))
-        return pose, rep
+        self._store(s, "pose", key, "json", _dumps({
+            "key": key, "pose": pose.to_dict(), "report": rep.to_dict(),
+            "camera": None if refined is None else refined.to_dict()}))
+        return pose, rep, refined
 
     def deformation(self, name: str, *, recompute: bool = False
                     ) -> tuple[Any, StageReport]:
@@ -1130,7 +1207,7 @@ class Project:
             except (OSError, ValueError, KeyError):
                 pass
         ch = self.character()
-        cam, _ = self.camera(name)
+        cam = self.final_camera(name)
         pose, _ = self.pose(name)
         info: dict[str, Any] = {}
         if not s.point_marks:
@@ -1170,9 +1247,11 @@ class Project:
         from vdanim.vdd import build_model
 
         cam, r1 = self.camera(name, recompute=recompute)
-        pose, r2 = self.pose(name, recompute=recompute)
+        pose, r2, refined = self._pose_stage(name, recompute)
         kd, r3 = self.deformation(name, recompute=recompute)
         s = self.sketch(name)
+        if refined is not None:
+            cam = refined
         m = build_model(self.character(), s.sketch(), camera=cam, pose=pose,
                         deformation=False if kd is None else kd)
         return m, [r1, r2, r3]
@@ -1385,8 +1464,8 @@ def load_project(folder: str | os.PathLike[str]) -> Project:
 # marks files
 # ------------------------------------------------------------------------------------------
 _MARKS_FIELDS = ("sketch", "image_size", "rigid", "joints", "points", "chains",
-                 "camera_model", "scale", "decay", "robust", "rigid_marks", "joint_marks",
-                 "point_marks")
+                 "camera_model", "scale", "decay", "robust", "refine_camera", "rigid_marks",
+                 "joint_marks", "point_marks")
 
 
 def read_marks_file(path: str | os.PathLike[str]) -> MarksUpdate:
@@ -1399,7 +1478,8 @@ def read_marks_file(path: str | os.PathLike[str]) -> MarksUpdate:
          "joints": {"L_Wrist": [120, 80], …},       # posing marks (Algorithm 1)
          "points": [{"point": 1234, "xy": [90, 400]}, …],   # Algorithm 2
          "chains": [["L_Shoulder", "L_Elbow", "L_Wrist"]],  # optional
-         "camera_model": "affine", "scale": null, "decay": null, "robust": false}
+         "camera_model": "affine", "scale": null, "decay": null, "robust": false,
+         "refine_camera": false}
 
     (``rigid_marks``/``joint_marks``/``point_marks`` are accepted as the field names of
     ``project.json``.) CSV: rows ``kind,name,x,y`` with kind ``rigid``, ``joint`` or
@@ -1436,9 +1516,13 @@ def _marks_json(p: Path) -> MarksUpdate:
     robust = f.raw("robust")
     if robust is not None and not isinstance(robust, bool):
         f.fail(f"robust must be true or false, got {_kind(robust)}")
+    refine = f.raw("refine_camera")
+    if refine is not None and not isinstance(refine, bool):
+        f.fail(f"refine_camera must be true or false, got {_kind(refine)}")
     up = MarksUpdate(rigid, joints, points, _chains_from_json(f, "chains"),
                      f.str_("camera_model", None, choices=CAMERA_MODELS),
-                     f.num("scale", positive=True), decay, robust, f.size("image_size"))
+                     f.num("scale", positive=True), decay, robust, f.size("image_size"),
+                     refine)
     if up.count == 0 and up.chains is None and up.camera_model is None:
         f.fail("the file holds no marks (rigid, joints or points)")
     return up
