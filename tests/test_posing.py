@@ -727,3 +727,48 @@ def test_tweak_and_rigid_marks_reject_bad_input(mannequin):
         recover_camera_from_rigid_marks(mannequin, marks, "affin", "all")
     with pytest.raises(InputError, match="marked must be a list of joint names"):
         decompose_chains(mannequin, "Pelvis")
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_rigid_marks_stop_the_chains_and_never_move(mannequin, seed):
+    """With ``rigid=`` the decomposition treats the camera's marks as marked joints: the
+    arms' chains stop at the collars instead of turning the spine, so the torso stays exactly
+    where the camera fit put it (without it the spine turns and the torso leaves its marks by
+    up to tens of pixels). Limb marks an unreachable ray leaves off are the camera's
+    focal-length/distance ambiguity, which fit_camera_and_pose addresses."""
+    sk = mannequin.skeleton
+    rigid = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
+             "R_Collar", "Head"]
+    limbs = ["L_Wrist", "R_Wrist", "L_Elbow", "R_Elbow", "L_Ankle", "R_Ankle", "L_Knee",
+             "R_Knee"]
+    rng = np.random.default_rng(seed)
+    truth = Pose.rest(sk)
+    for name in ("L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Hip", "R_Knee"):
+        truth.rotations[sk.index(name)] = rng.normal(scale=0.35, size=3)
+    root = sk.rest_positions[0]
+    cam = Camera.look_at(root + np.array([0.6, 0.3, 1.8]), root, focal_px=900,
+                         image_size=(800, 800))
+    names = rigid + limbs
+    sigma = 0.3
+    x = cam.project(sk.joint_positions(truth)[sk.indices(names)])
+    x = x + rng.normal(scale=sigma, size=x.shape)
+    marks = dict(zip(names, x, strict=True))
+    cam0 = recover_camera_from_rigid_marks(mannequin, {n: marks[n] for n in rigid},
+                                           rigid=rigid).camera
+    res = pose_to_sketch(mannequin, cam0, {n: marks[n] for n in limbs}, rigid=rigid)
+    moved = sk.joint_positions(res.pose)[sk.indices(rigid)] - sk.rest_positions[sk.indices(rigid)]
+    assert np.abs(moved).max() < 1e-12                      # rigid joints stay at rest
+    assert all("Spine3" not in c[:-1] for c in res.chains)  # no chain turns the spine
+    fit = recover_camera_from_rigid_marks(mannequin, {n: marks[n] for n in rigid},
+                                          rigid=rigid).camera.fit
+    torso = np.linalg.norm(cam0.project(sk.joint_positions(res.pose)[sk.indices(rigid)])
+                           - x[: len(rigid)], axis=1)
+    np.testing.assert_allclose(torso, fit.residuals, atol=1e-9)   # the camera fit's own
+    assert np.sqrt(np.mean(torso**2)) < 2 * sigma
+    free = pose_to_sketch(mannequin, cam0, {n: marks[n] for n in limbs})
+    if any("Spine3" in c[:-1] for c in free.chains):   # the unconstrained plan turns the spine
+        loose = np.linalg.norm(cam0.project(sk.joint_positions(free.pose)[
+            sk.indices(rigid)]) - x[: len(rigid)], axis=1)
+        assert loose.max() > torso.max()
+    with pytest.raises(InputError, match="rigid must be a list"):
+        pose_to_sketch(mannequin, cam0, {n: marks[n] for n in limbs}, rigid="Pelvis")

@@ -51,7 +51,7 @@ fitted with them, it cannot.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -320,6 +320,17 @@ def _solve_rounds(
     return pose, err, rounds, iters
 
 
+def _rigid_joints(skel: Skeleton, rigid: Iterable[str] | None, jm: Mapping[int, Any]
+                  ) -> list[int]:
+    """Joint indices of the ``rigid`` mark names that are joints and not also joint marks."""
+    if rigid is None:
+        return []
+    if isinstance(rigid, str | bytes):
+        raise InputError(f"rigid must be a list of mark names, got the string {rigid!r}")
+    names = set(skel.names)
+    return [skel.index(n) for n in rigid if n in names and skel.index(n) not in jm]
+
+
 def pose_to_sketch(
     character: Any,
     camera: Any,
@@ -327,6 +338,7 @@ def pose_to_sketch(
     pose: Pose | None = None,
     chains: Sequence[Sequence[str | int]] | None = None,
     *,
+    rigid: Iterable[str] | None = None,
     simultaneous: bool = False,
     max_segments: int = 3,
     goal: str = "ray",
@@ -345,6 +357,11 @@ def pose_to_sketch(
         the order given; None decomposes the marked skeleton (:func:`decompose_chains`).
         Chains that share rotating joints (they meet at a branch) are solved together, by one
         stacked solve; the others one at a time, as in the paper.
+    rigid: names of the sketch's rigid marks (those the camera was recovered from, which have
+        not moved from the rest pose, §4.2). With ``chains=None`` the decomposition treats
+        the rigid joints as marked, so chains stop at them and never move them: without it, a
+        chain from a hand may climb through an unmarked collar and turn the spine, pulling
+        the torso off its rigid marks. Names that are not joints (mesh points) are ignored.
     simultaneous: after the chains are posed as above, solve every chain at once by one
         stacked solve ([BMW87]), warm-started from that pose, toward the points of the rays
         nearest the effectors (Eq. 4): it spreads the misfit of effectors whose rays are out
@@ -389,7 +406,11 @@ def pose_to_sketch(
     ik = {"tol": 1e-7 * _scale(skel), "limits": limits, **dict(ik_options or {})}
 
     if chains is None:
-        plan = decompose_chains(skel, jm, max_segments=max_segments)
+        fixed = _rigid_joints(skel, rigid, jm)
+        plan = decompose_chains(skel, [*jm, *fixed], max_segments=max_segments)
+        if fixed:
+            plan = replace(plan, chains=tuple(c for c in plan.chains
+                                              if skel.index(c[-1]) in jm))
     else:
         plan = _explicit_plan(skel, chains, jm)
         if not plan.chains:

@@ -1168,7 +1168,8 @@ class Project:
             _check_mark_names(ch, s.joint_marks, f"sketch {s.name!r} joint mark",
                               joints_only=True)
             try:
-                res = pose_to_sketch(ch, cam, dict(s.joint_marks), chains=s.chains)
+                res = pose_to_sketch(ch, cam, dict(s.joint_marks), chains=s.chains,
+                                     rigid=list(s.rigid_marks))
             except VdanimError as exc:
                 raise type(exc)(f"sketch {s.name!r}, pose: {exc}") from None
             pose = res.pose

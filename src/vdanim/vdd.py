@@ -305,8 +305,9 @@ def build_model(
         results["camera"], results["pose"] = camera.fit, fit
     if pose is None:
         if sketch.joint_marks:
+            kw = {"rigid": list(sketch.rigid_marks), **pose_kw}   # chains never move them
             res = pose_to_sketch(character, camera, dict(sketch.joint_marks), pose=None,
-                                 chains=chains, **pose_kw)
+                                 chains=chains, **kw)
             results["pose"] = res
             pose = res.pose
         else:
