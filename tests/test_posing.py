@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from _scenes import CLOSE_LIMBS, CLOSE_RIGID, close_projective_scene
 from _skeletons import humanoid
 from vdanim.camera import DOF, Camera
 from vdanim.character import load_character
@@ -737,22 +738,8 @@ def test_rigid_marks_stop_the_chains_and_never_move(mannequin, seed):
     up to tens of pixels). Limb marks an unreachable ray leaves off are the camera's
     focal-length/distance ambiguity, which fit_camera_and_pose addresses."""
     sk = mannequin.skeleton
-    rigid = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
-             "R_Collar", "Head"]
-    limbs = ["L_Wrist", "R_Wrist", "L_Elbow", "R_Elbow", "L_Ankle", "R_Ankle", "L_Knee",
-             "R_Knee"]
-    rng = np.random.default_rng(seed)
-    truth = Pose.rest(sk)
-    for name in ("L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Hip", "R_Knee"):
-        truth.rotations[sk.index(name)] = rng.normal(scale=0.35, size=3)
-    root = sk.rest_positions[0]
-    cam = Camera.look_at(root + np.array([0.6, 0.3, 1.8]), root, focal_px=900,
-                         image_size=(800, 800))
-    names = rigid + limbs
-    sigma = 0.3
-    x = cam.project(sk.joint_positions(truth)[sk.indices(names)])
-    x = x + rng.normal(scale=sigma, size=x.shape)
-    marks = dict(zip(names, x, strict=True))
+    scene = close_projective_scene(sk, seed)
+    rigid, limbs, x, sigma, marks = CLOSE_RIGID, CLOSE_LIMBS, scene.x, scene.sigma, scene.marks
     cam0 = recover_camera_from_rigid_marks(mannequin, {n: marks[n] for n in rigid},
                                            rigid=rigid).camera
     res = pose_to_sketch(mannequin, cam0, {n: marks[n] for n in limbs}, rigid=rigid)

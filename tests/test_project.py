@@ -9,6 +9,7 @@ import shutil
 import numpy as np
 import pytest
 
+from _scenes import CLOSE_LIMBS, CLOSE_RIGID, close_projective_scene
 from project_helpers import (
     EYES,
     POINT_SHIFT,
@@ -357,28 +358,16 @@ def test_a_hand_corrected_camera_skips_recovery(built, tmp_path):
 
 
 def test_refine_camera_fits_camera_and_pose_together(tmp_path):
-    """A close projective sketch (known camera and pose, noisy marks): the rigid-marks camera
-    leaves the limbs off; with refine_camera the pose stage refines both, every mark lands
-    within the noise, the refined camera is the model's, and the result is cached."""
+    """A close projective sketch (known camera and pose, noisy marks): with refine_camera
+    the pose stage refines camera and pose together, every mark lands within the noise, the
+    refined camera is the model's, and the result is cached."""
     from vdanim.camera import Camera
 
     proj = create_project(tmp_path / "p")
     sk = proj.character().skeleton
-    rng = np.random.default_rng(3)
-    pose = Pose.rest(sk)
-    for name in ("L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Hip", "R_Knee"):
-        pose.rotations[sk.index(name)] = rng.normal(scale=0.35, size=3)
-    root = sk.rest_positions[0]
-    cam = Camera.look_at(root + np.array([0.6, 0.3, 1.8]), root, focal_px=900,
-                         image_size=(800, 800))
-    sigma = 0.3
-    rigid = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
-             "R_Collar", "Head"]
-    limbs = ["L_Wrist", "R_Wrist", "L_Elbow", "R_Elbow", "L_Ankle", "R_Ankle", "L_Knee",
-             "R_Knee"]
-    names = rigid + limbs
-    x = cam.project(sk.joint_positions(pose)[sk.indices(names)])
-    x = x + rng.normal(scale=sigma, size=x.shape)
+    scene = close_projective_scene(sk, seed=3)
+    sigma, names, x, rigid, limbs = scene.sigma, scene.names, scene.x, CLOSE_RIGID, CLOSE_LIMBS
+    cam, pose = scene.camera, scene.truth
     marks = {n: (float(a), float(b)) for n, (a, b) in zip(names, x, strict=True)}
     img = write_png(tmp_path / "close.png", (800, 800))
     for name, refine in (("plain", False), ("joint", True)):

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from _scenes import close_projective_scene
 from vdanim.camera import Camera
 from vdanim.character import load_character
 from vdanim.deform import KeyDeformation
@@ -241,25 +242,13 @@ def test_pose_stage_reaches_the_joint_marks(ch):
 
 
 def test_refine_camera_fits_camera_and_pose_together(ch):
-    """A close projective camera from torso marks alone leaves the limbs off their marks
-    (focal length traded against distance); refining both together brings every mark to
-    within the noise, and never does worse than the two stages one after the other."""
+    """A close projective camera from torso marks alone trades focal length against
+    distance; refining camera and pose together brings every mark to within the noise, and
+    never does worse than the two stages one after the other."""
     sk = ch.skeleton
-    rng = np.random.default_rng(3)
-    truth = Pose.rest(sk)
-    for name in ("L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Hip", "R_Knee"):
-        truth.rotations[sk.index(name)] = rng.normal(scale=0.35, size=3)
-    root = sk.rest_positions[0]
-    cam = Camera.look_at(root + np.array([0.6, 0.3, 1.8]), root, focal_px=900,
-                         image_size=(800, 800))
-    sigma = 0.3
-    joints = sk.joint_positions(truth)
-    limbs = ["L_Wrist", "R_Wrist", "L_Elbow", "R_Elbow", "L_Ankle", "R_Ankle", "L_Knee",
-             "R_Knee"]
-    names = RIGID + limbs
-    x = cam.project(joints[sk.indices(names)]) + rng.normal(scale=sigma, size=(len(names), 2))
-    marks = dict(zip(names, x, strict=True))
-    sketch = Sketch((800, 800), {n: marks[n] for n in RIGID}, {n: marks[n] for n in limbs})
+    scene = close_projective_scene(sk, seed=3)
+    sigma, names, x, marks = scene.sigma, scene.names, scene.x, scene.marks
+    sketch = Sketch((800, 800), scene.rigid_marks, scene.limb_marks)
     plain = build_model(ch, sketch)
     joint = build_model(ch, sketch, refine_camera=True)
     res = joint.results["pose"].residuals
