@@ -19,8 +19,8 @@ import numpy as np
 
 from _common import row, time_call
 from vdanim.camera import Camera
-from vdanim.character import load_character
 from vdanim.ik import ChainSet
+from vdanim.io import load_character
 from vdanim.pose import Pose
 from vdanim.posing import fit_camera_and_pose, pose_to_sketch
 

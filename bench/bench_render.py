@@ -28,7 +28,7 @@ W, H = 1280, 720
 
 def _mesh():
     try:
-        from vdanim.character import load_character
+        from vdanim.io import load_character
 
         ch = load_character("mannequin")
         return (np.asarray(ch.vertices, float), np.asarray(ch.faces),

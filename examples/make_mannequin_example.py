@@ -33,10 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
+from vdanim.atomic import atomic_write_text
 from vdanim.camera import Camera
-from vdanim.character import load_character
 from vdanim.deform import KeyDeformation, deformed_vertices
-from vdanim.io.atomic import atomic_write_text
+from vdanim.io import load_character
 from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.project import MarksUpdate, create_project

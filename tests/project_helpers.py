@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from vdanim.camera import Camera
-from vdanim.character import load_character
+from vdanim.io import load_character
 from vdanim.pose import Pose
 
 RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from vdanim.blending import BLOCK, KeyMeshes, blend_vertices
-from vdanim.character import load_character
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError
+from vdanim.io import load_character
 from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.vdd import ViewDependentModel

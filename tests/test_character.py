@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vdanim.character import load_character
 from vdanim.errors import AssetError, InputError
+from vdanim.io import load_character, load_skeleton, save_character, save_skeleton
 from vdanim.pose import Pose
 from vdanim.skeleton import Skeleton
 
@@ -217,7 +217,7 @@ def test_mesh_plus_skeleton_json(tmp_path, fmt):
         load_character(mesh)
     # an edited character saves and reloads losslessly
     ch2 = ch.add_artificial_joint("mark", "mid", [0.1, 0.7, 0.0]).move_joint("mid", [0, 0.55, 0])
-    back = load_character(ch2.save(tmp_path / "edited.npz"))
+    back = load_character(save_character(ch2, tmp_path / "edited.npz"))
     np.testing.assert_array_equal(back.skeleton.rest_local, ch2.skeleton.rest_local)
     assert back.skeleton.artificial.tolist() == [False, False, False, True]
     assert back.skin_weights is None
@@ -233,7 +233,6 @@ def test_load_character_rejects_unknown_sources(tmp_path):
 # -- bad characters --------------------------------------------------------------------------
 def _tiny(**kw):
     from vdanim.character import Character
-    from vdanim.skeleton import Skeleton
 
     rest = np.tile(np.eye(4), (2, 1, 1))
     rest[1, :3, 3] = (0, 1, 0)
@@ -267,11 +266,11 @@ def test_bad_edits_and_paths_raise_input_errors(mannequin, tmp_path):
     with pytest.raises(InputError, match="non-empty string"):
         ch.add_surface_point("", face=0, barycentric=[1, 0, 0])
     with pytest.raises(InputError, match="saved as .npz"):
-        ch.save(tmp_path / "x.json")
+        save_character(ch, tmp_path / "x.json")
     with pytest.raises(InputError, match="folder .* does not exist"):
-        ch.save(tmp_path / "no" / "x.npz")
+        save_character(ch, tmp_path / "no" / "x.npz")
     with pytest.raises(InputError, match="folder .* does not exist"):
-        ch.skeleton.save(tmp_path / "no" / "x.json")
+        save_skeleton(ch.skeleton, tmp_path / "no" / "x.json")
     with pytest.raises(InputError, match="source must be 'mannequin' or a file path"):
         load_character(3)  # type: ignore[arg-type]
     with pytest.raises(InputError, match="skeleton must be a skeleton JSON path"):
@@ -290,7 +289,7 @@ def test_bad_character_file_raises_asset_error(tmp_path, edit, match):
     import json
 
     ch = _tiny().add_surface_point("p", face=0, barycentric=[1, 0, 0])
-    arrays = dict(np.load(ch.save(tmp_path / "ok.npz")))
+    arrays = dict(np.load(save_character(ch, tmp_path / "ok.npz")))
     header = json.loads(str(arrays.pop("header")))
     edit(header, arrays)
     np.savez(tmp_path / "bad.npz", header=np.array(json.dumps(header)), **arrays)
@@ -321,7 +320,7 @@ def test_embedding_edits_save_and_reload_losslessly(mannequin, tmp_path):
     ch = ch.add_artificial_joint("knee_cap", "L_Knee", [0.10, 0.50, 0.07])
     ch = ch.add_surface_point("nose", near=[0.0, 1.62, 0.11])
     ch = ch.add_surface_point("chin", face=1234, barycentric=[0.2, 0.3, 0.5])
-    back = load_character(ch.save(tmp_path / "edited.npz"))
+    back = load_character(save_character(ch, tmp_path / "edited.npz"))
 
     a, b = ch.skeleton, back.skeleton
     assert b.names == a.names and b.n_joints == 54 + 1 - 1 + 2
@@ -353,7 +352,7 @@ def test_embedding_edits_save_and_reload_losslessly(mannequin, tmp_path):
     np.testing.assert_allclose(a.joint_positions(pose)[a.index("forearm_mid")],
                                (M @ np.append(rest_mark, 1.0))[:3], atol=1e-12)
     # the edited skeleton alone, as JSON
-    again = Skeleton.load(a.save(tmp_path / "edited.json"))
+    again = load_skeleton(save_skeleton(a, tmp_path / "edited.json"))
     assert again.names == a.names
     np.testing.assert_array_equal(again.rest_local, a.rest_local)
     np.testing.assert_array_equal(again.artificial, a.artificial)

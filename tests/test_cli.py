@@ -520,7 +520,7 @@ def test_the_tutorial_commands(tmp_path, monkeypatch):
     of it made with known cameras; then the Python snippet. The marks file shown in the
     tutorial is the one used."""
     from project_helpers import TUTORIAL_VIEWS, tutorial_scene
-    from vdanim.character import load_character
+    from vdanim.io import load_character
     from vdanim.io.meshfile import read_obj
     from vdanim.render import Renderer, read_png, read_video, write_png
 

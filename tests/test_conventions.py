@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from vdanim.camera import Camera, recover
+from vdanim.io import save_character
 
 # ---------------------------------------------------------------------------------------------
 # Camera: image y down, camera +z forward, viewpoint toward the camera, affine last row,
@@ -179,7 +180,7 @@ def test_convention_skeleton_world_transform() -> None:
 
 @pytest.fixture(scope="module")
 def mannequin():
-    from vdanim.character import load_character
+    from vdanim.io import load_character
 
     return load_character("mannequin")
 
@@ -242,8 +243,8 @@ def test_convention_bad_input_raises_vdanim_errors(tmp_path, mannequin) -> None:
     """A sample of bad inputs across the public API: each raises a VdanimError (so a
     ValueError), never a numpy or Python error from inside."""
     from vdanim import errors
-    from vdanim.character import load_character
     from vdanim.ik import solve_chain
+    from vdanim.io import load_character
     from vdanim.pose import Pose
     from vdanim.posing import pose_to_sketch
     from vdanim.rotations import expmap_to_matrix
@@ -272,7 +273,7 @@ def test_convention_bad_input_raises_vdanim_errors(tmp_path, mannequin) -> None:
         lambda: Skeleton(["a", "b"], [-1, 3], np.tile(np.eye(4), (2, 1, 1))),
         lambda: load_character(tmp_path / "missing.glb"),
         lambda: load_character(None),  # type: ignore[arg-type]
-        lambda: ch.save(tmp_path / "no" / "such" / "folder.npz"),
+        lambda: save_character(ch, tmp_path / "no" / "such" / "folder.npz"),
     ]
     for k, case in enumerate(cases):
         with pytest.raises(errors.VdanimError):

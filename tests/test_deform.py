@@ -7,10 +7,10 @@ import pytest
 
 from lattice_helpers import make_arm
 from vdanim.camera import Camera
-from vdanim.character import load_character
 from vdanim.deform import KeyDeformation, deform_to_sketch, deformed_vertices
 from vdanim.dffd import SurfacePoint
 from vdanim.errors import InputError
+from vdanim.io import load_character
 from vdanim.lattice import build_lattice
 from vdanim.pose import Pose
 

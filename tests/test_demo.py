@@ -11,8 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vdanim.character import load_character
 from vdanim.demo import bundled_example, run_camera_showcase, run_demo
+from vdanim.io import load_character
 from vdanim.project import load_project
 
 EXAMPLE = bundled_example()

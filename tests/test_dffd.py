@@ -150,7 +150,7 @@ def test_bad_points_are_rejected(arm, binding):
 # -- copies of lattice nodes (the default lattice of a skinned character) ---------------------
 @pytest.fixture(scope="module")
 def mannequin():
-    from vdanim.character import load_character
+    from vdanim.io import load_character
 
     ch = load_character("mannequin")
     ch.lattice = build_lattice(ch.vertices, ch.skeleton, faces=ch.faces,

@@ -18,8 +18,8 @@ import pygltflib as gl
 import pytest
 from scipy.spatial.transform import Rotation
 
-from vdanim.character import load_character
 from vdanim.errors import AssetError
+from vdanim.io import load_character, save_character
 from vdanim.io.gltf import GltfFile
 from vdanim.pose import Pose
 
@@ -298,7 +298,7 @@ def test_packed_accessors_and_glb_decode_to_the_same_character(cylinder, tmp_pat
 def test_character_npz_round_trip(cylinder, tmp_path):
     ch, _ = cylinder
     ch = ch.add_surface_point("elbow_skin", near=ch.vertices[40] + 0.001)
-    back = load_character(ch.save(tmp_path / "cyl.npz"))
+    back = load_character(save_character(ch, tmp_path / "cyl.npz"))
     np.testing.assert_array_equal(back.vertices, ch.vertices)
     np.testing.assert_array_equal(back.skin_weights, ch.skin_weights)
     np.testing.assert_array_equal(back.skeleton.rest_local, ch.skeleton.rest_local)

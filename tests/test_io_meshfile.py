@@ -1,4 +1,4 @@
-"""Tests of vdanim.io.meshfile (OBJ/PLY) and vdanim.io.atomic."""
+"""Tests of vdanim.io.meshfile (OBJ/PLY) and vdanim.atomic."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import os
 import numpy as np
 import pytest
 
+from vdanim.atomic import atomic_path, atomic_write_bytes, atomic_write_text
 from vdanim.errors import AssetError
-from vdanim.io.atomic import atomic_path, atomic_write_bytes, atomic_write_text
 from vdanim.io.meshfile import read_mesh, read_obj, read_ply, write_obj, write_ply
 
 QUAD_V = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [0.5, 0.5, 1]])

@@ -14,8 +14,8 @@ from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice fixtures)
     arm_lattice_fixture,
     build_arm_lattice,
 )
-from vdanim.character import load_character
 from vdanim.errors import AssetError, DegenerateInputError, InputError
+from vdanim.io import load_character
 from vdanim.io.tetgen import read_tetgen, read_tetrahedra, write_tetgen
 from vdanim.lattice import (
     DEFAULT_MAX_CELLS,

@@ -10,8 +10,8 @@ import pytest
 from _scenes import CLOSE_LIMBS, CLOSE_RIGID, close_projective_scene
 from _skeletons import humanoid
 from vdanim.camera import DOF, Camera
-from vdanim.character import load_character
 from vdanim.errors import DegenerateInputError, InputError
+from vdanim.io import load_character
 from vdanim.pose import Pose
 from vdanim.posing import (
     chain_groups,

@@ -20,6 +20,7 @@ from project_helpers import (
     write_png,
 )
 from vdanim import project as P
+from vdanim.io import save_character
 from vdanim.pose import Pose
 from vdanim.project import (
     SCHEMA_VERSION,
@@ -473,7 +474,7 @@ def test_timeline_and_camera_path_from_the_project(built, tmp_path):
 def test_create_copies_a_character_asset(tmp_path):
     from project_helpers import mannequin
 
-    asset = mannequin().save(tmp_path / "hero.npz")
+    asset = save_character(mannequin(), tmp_path / "hero.npz")
     proj = create_project(tmp_path / "p", asset)
     assert proj.character_spec.source == "character/hero.npz"
     assert (tmp_path / "p" / "character" / "hero.npz").is_file()

@@ -388,7 +388,7 @@ JOINTS = ["Pelvis", "Head", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist", "L_Knee"
 def posed_mannequin():
     """(character, posed vertices, posed joints (J, 3) of ``JOINTS``, the whole skeleton's
     posed joints and parents)."""
-    from vdanim.character import load_character
+    from vdanim.io import load_character
     from vdanim.pose import Pose
 
     ch = load_character("mannequin")

@@ -7,9 +7,14 @@ import json
 import numpy as np
 import pytest
 
-from vdanim.character import load_character
 from vdanim.errors import AssetError, InputError
-from vdanim.io.skeleton_json import load_skeleton, skeleton_from_dict
+from vdanim.io import load_character
+from vdanim.io.skeleton_json import (
+    load_skeleton,
+    save_skeleton,
+    skeleton_from_dict,
+    skeleton_to_dict,
+)
 from vdanim.pose import Pose
 from vdanim.rotations import expmap_to_matrix
 from vdanim.skeleton import Skeleton, topological_order
@@ -204,15 +209,15 @@ def test_remove_joint(tree):
 def test_save_and_reload_is_lossless(tree, tmp_path, mannequin):
     sk = tree.add_artificial_joint("mark", "spine", [0.01, 1.3, 0.07])
     sk, _ = sk.reparent("leg_l", "spine")
-    path = sk.save(tmp_path / "skel.json")
-    back = Skeleton.load(path)
+    path = save_skeleton(sk, tmp_path / "skel.json")
+    back = load_skeleton(path)
     assert back.names == sk.names
     np.testing.assert_array_equal(back.parents, sk.parents)
     np.testing.assert_array_equal(back.rest_local, sk.rest_local)  # bit for bit
     np.testing.assert_array_equal(back.artificial, sk.artificial)
     assert not list(tmp_path.glob(".*tmp"))  # the atomic write left no temp file
     msk = mannequin.skeleton
-    back = Skeleton.from_dict(json.loads(json.dumps(msk.to_dict())))
+    back = skeleton_from_dict(json.loads(json.dumps(skeleton_to_dict(msk))))
     np.testing.assert_array_equal(back.rest_local, msk.rest_local)
 
 

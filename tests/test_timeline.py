@@ -8,9 +8,9 @@ from vdanim import viewsphere
 from vdanim.animation import PoseTrack
 from vdanim.camera import Camera
 from vdanim.camerapath import CameraKey, KeyframedPath, orbit
-from vdanim.character import load_character
 from vdanim.deform import KeyDeformation
 from vdanim.errors import DegenerateInputError, InputError
+from vdanim.io import load_character
 from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment

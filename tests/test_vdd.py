@@ -5,9 +5,9 @@ import pytest
 
 from _scenes import close_projective_scene
 from vdanim.camera import Camera
-from vdanim.character import load_character
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError
+from vdanim.io import load_character
 from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.vdd import Sketch, ViewDependentModel, build_model, model_from_pose

@@ -38,10 +38,8 @@ skeleton edit drops it (its cells index bones by joint number), so the next
 
 from __future__ import annotations
 
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -54,7 +52,6 @@ from vdanim.skinning import linear_blend
 __all__ = [
     "Character",
     "SurfacePoints",
-    "load_character",
     "check_skin",
     "closest_surface_point",
     "WEIGHT_SUM_TOL",
@@ -411,17 +408,6 @@ class Character:
                 out[k] = joints[self.skeleton.index(n)]
         return out
 
-    # -- saving --------------------------------------------------------------------------
-    def save(self, path: str | os.PathLike[str]) -> Path:
-        """Save losslessly to a vdanim character file ``.npz`` (atomic write); see
-        :mod:`vdanim.io.character_npz`. Reload with :func:`load_character`."""
-        from vdanim.io.character_npz import save_character
-
-        if Path(path).suffix.lower() != ".npz":
-            raise InputError(f"a character is saved as .npz (load_character reads it back by "
-                             f"that suffix), not {str(path)!r}")
-        return save_character(self, path)
-
     # -- editing (each returns a new Character) -----------------------------------------
     def _with_skeleton(self, skeleton: Skeleton, old_to_new: np.ndarray | None = None,
                        fallback: np.ndarray | None = None) -> Character:
@@ -529,79 +515,3 @@ class Character:
     def _check_mark_name(self, name: str) -> None:
         if name in self.surface_points.names or name in self.skeleton.names:
             raise InputError(f"the name {name!r} is already used by a joint or surface point")
-
-
-# ----------------------------------------------------------------------------------------
-# loading
-# ----------------------------------------------------------------------------------------
-def load_character(
-    source: str | os.PathLike[str],
-    *,
-    skeleton: str | os.PathLike[str] | Skeleton | None = None,
-    skin: int | str | None = None,
-    name: str | None = None,
-) -> Character:
-    """Load a character.
-
-    source:
-        ``"mannequin"`` — the bundled wooden mannequin (:mod:`vdanim.io.mannequin`);
-        a ``.glb``/``.gltf`` path — a skinned glTF 2.0 asset (:mod:`vdanim.io.gltf`; pick a
-        skin with ``skin=`` when the file has several);
-        an ``.obj``/``.ply`` path — a mesh, with ``skeleton=`` a skeleton JSON path or a
-        :class:`Skeleton` (:mod:`vdanim.io.skeleton_json`); no skin weights;
-        a ``.npz`` path — a character saved by :meth:`Character.save`.
-    name: optional label (default: the file's stem).
-
-    Raises :class:`AssetError` (naming the file and the joint/node/vertex) for a bad asset and
-    :class:`InputError` for an unknown source or a missing file.
-    """
-    if not isinstance(source, str | os.PathLike):
-        raise InputError(f"source must be 'mannequin' or a file path, got {source!r}")
-    if skeleton is not None and not isinstance(skeleton, str | os.PathLike | Skeleton):
-        raise InputError(f"skeleton must be a skeleton JSON path or a Skeleton, got {skeleton!r}")
-    if isinstance(source, str) and source.strip().lower() in ("mannequin", "mannequin:wooden"):
-        from vdanim.io.mannequin import load_mannequin
-
-        if skeleton is not None:
-            raise InputError("the mannequin has its own skeleton; do not pass skeleton=")
-        ch = load_mannequin()
-        return ch if name is None else replace(ch, name=name)
-
-    path = Path(source)
-    suffix = path.suffix.lower()
-    known = (".glb", ".gltf", ".obj", ".ply", ".npz")
-    if suffix not in known:
-        raise InputError(
-            f"cannot load a character from {str(source)!r}: use 'mannequin' or a file ending "
-            f"in {', '.join(known)}"
-        )
-    if not path.is_file():
-        raise InputError(f"no such file: {path}")
-    if suffix in (".glb", ".gltf"):
-        from vdanim.io.gltf import load_gltf
-
-        if skeleton is not None:
-            raise InputError("a glTF file carries its own skeleton; do not pass skeleton=")
-        return load_gltf(path, skin=skin, name=name)
-    if suffix == ".npz":
-        from vdanim.io.character_npz import load_character_npz
-
-        ch = load_character_npz(path)
-        return ch if name is None else replace(ch, name=name)
-    # mesh + skeleton JSON
-    from vdanim.io.meshfile import read_mesh
-    from vdanim.io.skeleton_json import load_skeleton
-
-    if skeleton is None:
-        raise InputError(
-            f"{path.name} is a bare mesh: pass its skeleton, "
-            "load_character(mesh_path, skeleton='skeleton.json')"
-        )
-    sk = skeleton if isinstance(skeleton, Skeleton) else load_skeleton(skeleton)
-    V, F = read_mesh(path)
-    try:
-        return Character(V, F, sk, name=name or path.stem, source=str(path),
-                         meta={"skeleton": None if isinstance(skeleton, Skeleton)
-                               else str(skeleton)})
-    except AssetError as exc:
-        raise AssetError(f"{path}: {exc}") from None

@@ -155,7 +155,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                   "strip": str(strip_path), "summary": str(out_dir / "summary.json")},
         "seconds": {"build": t_build, "render": t_render, "sheet": t_sheet, "total": total},
     }
-    from vdanim.io.atomic import atomic_write_text
+    from vdanim.atomic import atomic_write_text
 
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     pr.line(f"wrote {out_dir}/: animation.mp4, animation.gif, match_sheet.png, strip.png, "

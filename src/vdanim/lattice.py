@@ -45,6 +45,7 @@ import scipy.sparse as sp
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from vdanim.atomic import atomic_write_bytes
 from vdanim.errors import (
     AssetError,
     DegenerateInputError,
@@ -54,7 +55,6 @@ from vdanim.errors import (
     as_number,
     as_points,
 )
-from vdanim.io.atomic import atomic_write_bytes
 from vdanim.rotations import matrix_to_quat, quat_to_matrix
 from vdanim.skinning import dual_quaternion_blend, linear_blend
 from vdanim.tolerances import tol

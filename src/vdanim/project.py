@@ -61,7 +61,7 @@ sketch without joint marks.
 Pixels are those of the sketch image (x right, y down, origin top-left), with its ``size``.
 Loading validates every field and names the one at fault (``sketches[2].size``); a project
 written with a newer schema is refused with a message saying so. Saves are atomic (temp file
-+ rename, :mod:`vdanim.io.atomic`): an interrupted save leaves the previous ``project.json``.
++ rename, :mod:`vdanim.atomic`): an interrupted save leaves the previous ``project.json``.
 
 Cache. Each stage's result is stored under ``cache/<sketch>/`` in a file named by a hash of
 everything it depends on (vdanim's version, the character's geometry, skeleton, surface points
@@ -91,8 +91,8 @@ from typing import Any
 import numpy as np
 
 from vdanim import __version__
+from vdanim.atomic import atomic_write_bytes, atomic_write_text
 from vdanim.errors import InputError, VdanimError
-from vdanim.io.atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -906,7 +906,7 @@ class Project:
         """The :class:`~vdanim.character.Character` (loaded once), with the project's surface
         points added and its lattice built with the project's lattice settings."""
         if self._character is None:
-            from vdanim.character import load_character
+            from vdanim.io import load_character
 
             spec = self.character_spec
             src = spec.source
@@ -1391,7 +1391,7 @@ def create_project(folder: str | os.PathLike[str], character: str = "mannequin",
         src = Path(source)
         if not src.is_file():
             raise ProjectError(f"{src}: no such character file")
-        from vdanim.character import load_character
+        from vdanim.io import load_character
 
         try:  # check it loads before creating anything
             load_character(src, skeleton=skeleton)

@@ -35,18 +35,16 @@ atomic write; format in :mod:`vdanim.io.skeleton_json`).
 from __future__ import annotations
 
 import heapq
-import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from vdanim.errors import AssetError, InputError, as_number, as_points
 from vdanim.kinematics import forward_kinematics
 from vdanim.pose import Pose, check_pose
+from vdanim.rotations import matrix_to_expmap
 from vdanim.tolerances import tol
 
 __all__ = ["Skeleton", "topological_order", "rigid_inverse", "orthonormalize", "validate_tree"]
@@ -172,8 +170,6 @@ class Skeleton:
         joints are not used — bones are rigid — so a ``world`` that stretches bones comes back
         with the stretch dropped. Rotation vectors have |v| ≤ π.
         """
-        from vdanim.rotations import matrix_to_expmap
-
         W = np.asarray(world, dtype=np.float64)
         if W.shape != (self.n_joints, 4, 4) or not np.all(np.isfinite(W)):
             raise InputError(
@@ -210,31 +206,6 @@ class Skeleton:
             eps = tol.merge * max(float(np.ptp(self.rest_positions, axis=0).max()), 1.0)
         short = np.flatnonzero(self.bone_lengths() < eps)
         return [(self.names[self.parents[c]], self.names[c]) for c in short if c > 0]
-
-    # -- serialisation -------------------------------------------------------------------
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict (format of :mod:`vdanim.io.skeleton_json`), lossless."""
-        from vdanim.io.skeleton_json import skeleton_to_dict
-
-        return skeleton_to_dict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> Skeleton:
-        from vdanim.io.skeleton_json import skeleton_from_dict
-
-        return skeleton_from_dict(data)
-
-    def save(self, path: str | os.PathLike[str]) -> Path:
-        """Write the skeleton JSON to ``path`` atomically; returns the path."""
-        from vdanim.io.skeleton_json import save_skeleton
-
-        return save_skeleton(self, path)
-
-    @classmethod
-    def load(cls, path: str | os.PathLike[str]) -> Skeleton:
-        from vdanim.io.skeleton_json import load_skeleton
-
-        return load_skeleton(path)
 
     # -- editing (each returns a new Skeleton) --------------------------------------------
     def add_joint(

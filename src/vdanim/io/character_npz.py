@@ -13,16 +13,13 @@ import io
 import json
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vdanim.atomic import atomic_write_bytes
+from vdanim.character import Character, SurfacePoints
 from vdanim.errors import AssetError
-from vdanim.io.atomic import atomic_write_bytes
 from vdanim.io.skeleton_json import skeleton_from_dict, skeleton_to_dict
-
-if TYPE_CHECKING:
-    from vdanim.character import Character
 
 __all__ = ["save_character", "load_character_npz", "FORMAT", "VERSION"]
 
@@ -73,8 +70,6 @@ def save_character(character: Character, path: str | os.PathLike[str]) -> Path:
 
 def load_character_npz(path: str | os.PathLike[str]) -> Character:
     """Read a character written by :func:`save_character`."""
-    from vdanim.character import Character, SurfacePoints
-
     p = Path(path)
     try:
         with np.load(p, allow_pickle=False) as data:

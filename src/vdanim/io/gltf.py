@@ -46,16 +46,15 @@ import os
 import urllib.parse
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
+from vdanim.character import Character
 from vdanim.errors import AssetError, InputError
 from vdanim.rotations import quat_to_matrix
+from vdanim.skeleton import Skeleton, orthonormalize, rigid_inverse, topological_order
 from vdanim.skinning import linear_blend
-
-if TYPE_CHECKING:
-    from vdanim.character import Character
 
 __all__ = ["load_gltf", "GltfFile", "node_local_matrix"]
 
@@ -111,7 +110,7 @@ class GltfFile:
     """
 
     def __init__(self, path: str | os.PathLike[str]):
-        import pygltflib
+        import pygltflib  # lazy: only glTF loading needs it (a heavy import)
 
         self.path = Path(path)
         try:
@@ -343,8 +342,6 @@ def load_gltf(
     skin: which skin to use when meshes in the file use several (index or name).
     See the module docstring for how joints, rest frames, the rest mesh and weights are built.
     """
-    from vdanim.character import Character
-    from vdanim.skeleton import Skeleton, orthonormalize, rigid_inverse, topological_order
 
     doc = GltfFile(path)
     g = doc.gltf

@@ -39,14 +39,12 @@ from __future__ import annotations
 
 import importlib.util
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from vdanim.character import Character
 from vdanim.errors import AssetError
-
-if TYPE_CHECKING:
-    from vdanim.character import Character
+from vdanim.skeleton import Skeleton
 
 __all__ = ["asset_path", "load_mannequin", "ASSET_NAMES", "JOINT_NAMES"]
 
@@ -104,8 +102,6 @@ def load_mannequin() -> Character:
     """The wooden mannequin as a :class:`~vdanim.character.Character` (54 joints, 24 256
     vertices, 8 skin weights per vertex), rest T-pose, +Y up, facing +Z, metres, soles at
     ``y = 0``. See the module docstring for how the asset is interpreted."""
-    from vdanim.character import Character
-    from vdanim.skeleton import Skeleton
 
     path = asset_path("wooden")
     try:

@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vdanim.atomic import atomic_write_bytes, atomic_write_text
 from vdanim.errors import AssetError, InputError, as_points
-from vdanim.io.atomic import atomic_write_bytes, atomic_write_text
 
 __all__ = ["read_mesh", "read_obj", "read_ply", "write_obj", "write_ply"]
 

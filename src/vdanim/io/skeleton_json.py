@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from vdanim.atomic import atomic_write_text
 from vdanim.errors import AssetError, InputError
-from vdanim.io.atomic import atomic_write_text
 from vdanim.skeleton import Skeleton, rigid_inverse, topological_order
 
 __all__ = ["FORMAT", "VERSION", "skeleton_to_dict", "skeleton_from_dict", "save_skeleton",

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vdanim.atomic import atomic_write_text
 from vdanim.errors import AssetError, InputError
-from vdanim.io.atomic import atomic_write_text
 
 __all__ = ["read_tetgen", "write_tetgen", "read_tetrahedra"]
 

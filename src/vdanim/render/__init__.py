@@ -4,7 +4,7 @@
   skeleton, lattice and sketch overlays; OpenGL through EGL (the GPU, or Mesa's llvmpipe on
   the CPU). Raises :class:`RenderBackendError` saying what to install when OpenGL is missing.
 - :func:`write_png`, :func:`write_video` (MP4 H.264 or GIF, by extension), :func:`read_video`,
-  :func:`read_png` — atomic writes (:func:`vdanim.io.atomic.atomic_path`), with a progress
+  :func:`read_png` — atomic writes (:func:`vdanim.atomic.atomic_path`), with a progress
   bar on long renders.
 - :func:`render_match_sheet` — each sketch, its key model through the recovered camera and the
   model over the sketch, with residuals (paper Fig. 6).

@@ -2,7 +2,7 @@
 
 Frames are ``(H, W, 3)`` uint8 RGB arrays, row 0 at the top (what
 :meth:`vdanim.render.Renderer.render` returns). Every write is atomic
-(:func:`vdanim.io.atomic.atomic_path`): the file is written to a temporary name in the same
+(:func:`vdanim.atomic.atomic_path`): the file is written to a temporary name in the same
 folder and then renamed over the target with :func:`os.replace`, so a crash or an
 interrupted render never leaves a truncated file under the real name; a new file is
 readable by all (0o644), a replaced one keeps its permission bits.
@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from vdanim import interrupt
+from vdanim.atomic import atomic_path
 from vdanim.errors import InputError
-from vdanim.io.atomic import atomic_path
 from vdanim.render.progress import ProgressBar
 
 __all__ = ["write_png", "write_video", "read_video", "read_png", "VIDEO_FORMATS"]
