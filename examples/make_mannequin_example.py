@@ -411,7 +411,7 @@ def make(out: Path) -> dict:
                     "points": [[int(v), x.tolist()] for v, x in zip(pts, pt_x, strict=True)]},
                 "deformed_points": [[int(v), mesh[v].tolist()] for v in pts],
             }
-    proj.camera_path = {
+    proj.camera_path_spec = {
         "keys": [{"time": 0.0, "eye": _eye(root, 0, 25), "target": "root", "fov_deg": 40.0},
                  {"time": 1.0, "eye": _eye(root, 90, -30), "target": "root", "fov_deg": 40.0},
                  {"time": 2.0, "eye": _eye(root, 180, 30), "target": "root", "fov_deg": 40.0},

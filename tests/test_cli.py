@@ -23,9 +23,12 @@ from vdanim.cli import (
     EXIT_MISSING_DEPENDENCY,
     EXIT_NOT_AVAILABLE,
     EXIT_OK,
+    commands,
     main,
 )
+from vdanim.cli.parser import size_arg
 from vdanim.project import load_project
+from vdanim.project.pipeline import spec_refines_camera
 
 
 def run(*argv):
@@ -168,7 +171,8 @@ def test_refine_camera_round_trips_and_reports_the_refined_camera(copy, tmp_path
     code, data, _ = run_json("mark", copy, "front", write_marks(tmp_path, "front"),
                              "--refine-camera")
     assert code == 0 and data["refine_camera"] is True
-    assert saved()[0]["refine_camera"] is True and load_project(copy).sketch("front").joint_fit
+    assert saved()[0]["refine_camera"] is True
+    assert spec_refines_camera(load_project(copy).sketch("front"))
     code, data, _ = run_json("pose", copy, "front")
     assert code == 0
     r = data["results"][0]
@@ -479,7 +483,7 @@ def test_an_internal_error_is_one_line_and_exit_5(copy, monkeypatch):
     def boom(*a, **k):
         raise ZeroDivisionError("division by zero")
 
-    monkeypatch.setattr(cli, "_report_line", boom)
+    monkeypatch.setattr(commands, "_report_line", boom)
     code, _, err = run("camera", copy, "front")
     assert code == EXIT_INTERNAL and "internal error: ZeroDivisionError" in err
     assert "--debug" in err and len(err.strip().splitlines()) == 1
@@ -491,7 +495,7 @@ def test_a_missing_project_says_how_to_make_one(tmp_path):
 
 
 def test_sizes_are_checked():
-    assert cli._size_arg("64x48") == (64, 48) and cli._size_arg("100") == (100, 100)
+    assert size_arg("64x48") == (64, 48) and size_arg("100") == (100, 100)
     code, _, err = run("render", "x", "--size", "big")
     assert code == EXIT_BAD_INPUT and "WIDTHxHEIGHT" in err
 

@@ -151,7 +151,7 @@ def test_the_match_sheet_overlays_each_key_model_on_its_sketch(demo, tmp_path):
     not."""
     from scipy import ndimage
 
-    from vdanim.cli import render_sheet
+    from vdanim.project.output import render_sheet
     from vdanim.render import read_png
     from vdanim.render.sheet import sheet_layout, text_line_height
 

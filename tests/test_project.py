@@ -19,7 +19,6 @@ from project_helpers import (
     write_marks,
     write_png,
 )
-from vdanim import project as P
 from vdanim.io import save_character
 from vdanim.pose import Pose
 from vdanim.project import (
@@ -31,6 +30,9 @@ from vdanim.project import (
     load_project,
     read_marks_file,
 )
+from vdanim.project import schema as P
+from vdanim.project import workspace as W
+from vdanim.project.pipeline import spec_refines_camera
 
 
 def _angle(u, v):
@@ -144,7 +146,7 @@ def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypat
     from vdanim.lattice import build_lattice
 
     proj, data = _project_dict(tmp_path)
-    default_key = proj._key({"stage": "lattice"})
+    default_key = proj.cache.lattice_key()
     settings = proj.lattice_settings()
     assert settings["version"] == lattice.LATTICE_VERSION
     assert settings["options"]["refine_error"] == lattice.DEFAULT_REFINE_ERROR
@@ -158,13 +160,13 @@ def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypat
                         skin_weights=ch.skin_weights, weights="cells", separate="none")
     assert (ch.lattice.n_cells, ch.lattice.n_vertices) == (ref.n_cells, ref.n_vertices)
     np.testing.assert_array_equal(ch.lattice.weights, ref.weights)
-    assert p._key({"stage": "lattice"}) != default_key
+    assert p.cache.lattice_key() != default_key
     # a new lattice format invalidates the cached lattice and everything after it
     fresh = load_project(proj.root)
-    before = (fresh._key({"stage": "lattice"}), fresh.camera_key(fresh.sketch("front")))
+    before = (fresh.cache.lattice_key(), fresh.cache.camera_key(fresh.sketch("front")))
     monkeypatch.setattr(lattice, "LATTICE_VERSION", lattice.LATTICE_VERSION + 1)
     bumped = load_project(proj.root)
-    after = (bumped._key({"stage": "lattice"}), bumped.camera_key(bumped.sketch("front")))
+    after = (bumped.cache.lattice_key(), bumped.cache.camera_key(bumped.sketch("front")))
     assert before[0] != after[0] and before[1] != after[1]
 
 
@@ -325,13 +327,13 @@ def test_an_upstream_edit_invalidates_downstream_results(built, tmp_path):
     proj, _ = built
     shutil.copytree(proj.root, tmp_path / "p")
     p = load_project(tmp_path / "p")
-    keys = (p.camera_key(p.sketch("left")), p.pose_key(p.sketch("left")),
-            p.deformation_key(p.sketch("left")))
+    keys = (p.cache.camera_key(p.sketch("left")), p.cache.pose_key(p.sketch("left")),
+            p.cache.deformation_key(p.sketch("left")))
     m = marks_for("left")
     p.set_marks("left", MarksUpdate({"Head": (m["rigid"]["Head"][0] + 2.0,
                                               m["rigid"]["Head"][1])}))
     s = p.sketch("left")
-    new = (p.camera_key(s), p.pose_key(s), p.deformation_key(s))
+    new = (p.cache.camera_key(s), p.cache.pose_key(s), p.cache.deformation_key(s))
     assert all(a != b for a, b in zip(keys, new, strict=True))
     _, reps = p.model("left")
     assert not any(r.cached for r in reps)
@@ -419,15 +421,17 @@ def test_refine_camera_fits_camera_and_pose_together(tmp_path):
     # the flag is in the pose key (and so the deformation's), not the camera's
     s = proj.sketch("joint")
     off = dataclasses.replace(s, refine_camera=False)
-    assert proj.pose_key(off) != proj.pose_key(s)
-    assert proj.deformation_key(off) != proj.deformation_key(s)
-    assert proj.camera_key(off) == proj.camera_key(s)
+    assert proj.cache.pose_key(off) != proj.cache.pose_key(s)
+    assert proj.cache.deformation_key(off) != proj.cache.deformation_key(s)
+    assert proj.cache.camera_key(off) == proj.cache.camera_key(s)
     plain_spec = proj.sketch("plain")
-    assert proj.pose_key(dataclasses.replace(off, name="plain")) == proj.pose_key(plain_spec)
+    key = proj.cache.pose_key
+    assert key(dataclasses.replace(off, name="plain")) == key(plain_spec)
     # a hand-corrected camera (or pose) turns the joint fit off
     hand = dataclasses.replace(s, camera=cam.to_dict())
-    assert not hand.joint_fit and not dataclasses.replace(s, pose=pose.to_dict()).joint_fit
-    assert proj.pose_key(hand) == proj.pose_key(dataclasses.replace(hand, refine_camera=False))
+    assert not spec_refines_camera(hand)
+    assert not spec_refines_camera(dataclasses.replace(s, pose=pose.to_dict()))
+    assert key(hand) == key(dataclasses.replace(hand, refine_camera=False))
     proj.sketches[proj.sketches.index(s)] = hand
     _, rep = proj.pose("joint")
     assert "refined_camera" not in rep.info and set(rep.residuals) == set(limbs)
@@ -447,27 +451,27 @@ def test_timeline_and_camera_path_from_the_project(built, tmp_path):
     proj, b = built
     shutil.copytree(proj.root, tmp_path / "p")
     p = load_project(tmp_path / "p")
-    p.camera_path = {"preset": "orbit", "radius": 3.0, "duration": 2.0, "elevation_deg": 10}
-    p.timeline = {"segments": [
+    p.camera_path_spec = {"preset": "orbit", "radius": 3.0, "duration": 2.0, "elevation_deg": 10}
+    p.timeline_spec = {"segments": [
         {"kind": "ik", "start": 0.0, "end": 1.0,
          "keys": [{"time": 0.0, "rest": True}, {"time": 1.0, "sketch": "front"}]},
         {"kind": "view_dependent", "start": 1.0, "end": 2.0}]}
     p.save()
     p = load_project(tmp_path / "p")
-    path = p.camera_path_object(image_size=(64, 64))
+    path = p.camera_path(image_size=(64, 64))
     root = p.character().skeleton.rest_positions[0]
     np.testing.assert_allclose(path.state(0.5).target, root)
     assert path.end == 2.0
-    tl = p.timeline_object(p.build(), path)
+    tl = p.timeline(p.build(), path)
     f0, f1 = tl.frame(0.0), tl.frame(1.5)
     assert (f0.kind, f1.kind) == ("ik", "view_dependent")
     np.testing.assert_allclose(f0.vertices, p.character().posed_vertices(
         Pose.rest(p.character().skeleton)), atol=1e-9)
-    keyed = p.camera_path_object()
+    keyed = p.camera_path()
     assert keyed.start == 0.0
-    p.camera_path = {"keys": [{"time": 0, "eye": [0, 1, 4], "fov_deg": 30},
+    p.camera_path_spec = {"keys": [{"time": 0, "eye": [0, 1, 4], "fov_deg": 30},
                               {"time": 2, "eye": [4, 1, 0], "fov_deg": 30}]}
-    kp = p.camera_path_object()
+    kp = p.camera_path()
     np.testing.assert_allclose(kp.state(0).eye, [0, 1, 4])
 
 
@@ -509,11 +513,11 @@ def test_a_duration_does_not_silently_retime_a_keyframed_path(built, tmp_path):
     proj, _ = built
     shutil.copytree(proj.root, tmp_path / "p")
     p = load_project(tmp_path / "p")
-    p.camera_path = {"keys": [{"time": 0, "eye": [0, 1, 4], "fov_deg": 30},
+    p.camera_path_spec = {"keys": [{"time": 0, "eye": [0, 1, 4], "fov_deg": 30},
                               {"time": 2, "eye": [4, 1, 0], "fov_deg": 30}]}
     with pytest.raises(ProjectError, match="keyframed"):
-        p.camera_path_object(duration=5.0)
-    assert p.camera_path_object("orbit", duration=5.0).end == 5.0
+        p.camera_path(duration=5.0)
+    assert p.camera_path("orbit", duration=5.0).end == 5.0
 
 
 def test_a_gltf_brings_its_buffer_and_image_files(tmp_path):
@@ -521,4 +525,4 @@ def test_a_gltf_brings_its_buffer_and_image_files(tmp_path):
         "buffers": [{"uri": "hero.bin"}, {"uri": "data:application/octet-stream;base64,AA=="}],
         "images": [{"uri": "tex/skin%20tone.png"}, {"uri": "https://example.com/x.png"},
                    {"uri": "../outside.png"}]}))
-    assert P._gltf_uris(tmp_path / "hero.gltf") == ["hero.bin", "tex/skin tone.png"]
+    assert W._gltf_uris(tmp_path / "hero.gltf") == ["hero.bin", "tex/skin tone.png"]

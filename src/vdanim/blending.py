@@ -30,7 +30,10 @@ from typing import Any
 import numpy as np
 from scipy.linalg import blas
 
+from vdanim.character import Character
+from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError, as_points
+from vdanim.lattice import BLENDS, character_lattice, lattice_rotations, skin_lattice
 from vdanim.pose import Pose
 from vdanim.rotations import quat_blend, quat_to_expmap
 
@@ -207,9 +210,6 @@ class LatticeRig:
 
     def __init__(self, character: Any, *, blend: str = "linear", dtype: Any = np.float64,
                  binding: Any = None) -> None:
-        from vdanim.character import Character
-        from vdanim.lattice import BLENDS, character_lattice
-
         if not isinstance(character, Character):
             raise InputError(f"character must be a Character, got {type(character).__name__}")
         if blend not in BLENDS:
@@ -227,8 +227,6 @@ class LatticeRig:
     def check_key(self, key: Any, name: str = "key deformation") -> None:
         """Raise :class:`InputError` unless ``key`` is a KeyDeformation for this lattice and
         mesh."""
-        from vdanim.deform import KeyDeformation
-
         if not isinstance(key, KeyDeformation):
             raise InputError(f"{name} must be a KeyDeformation, got {type(key).__name__}")
         if key.offsets.shape != (self.lattice.n_vertices, 3):
@@ -242,8 +240,6 @@ class LatticeRig:
                           ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
         """(L, 3) skinned lattice with the decay-free offsets added; the (L, 3, 3) blended
         bone rotations (None without keys); the bone transforms (J, 4, 4)."""
-        from vdanim.lattice import lattice_rotations, skin_lattice
-
         M = self.skeleton.bone_transforms(pose)
         Lp = skin_lattice(self.lattice, M, self.blend)
         R = None

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from vdanim.camera import Camera
 from vdanim.dffd import (
     DffdSolver,
     SurfacePoint,
@@ -216,8 +217,6 @@ def deform_to_sketch(
     (usually after one iteration: the solve is exact when the points' lattice rows are
     independent), when the residuals stop shrinking, or after ``max_iterations``.
     """
-    from vdanim.camera import Camera
-
     if blend not in BLENDS:
         raise InputError(f"unknown blend {blend!r}; choose one of {', '.join(BLENDS)}")
     if copies not in COPIES:

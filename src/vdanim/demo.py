@@ -26,9 +26,13 @@ from typing import Any
 
 import numpy as np
 
+from vdanim.atomic import atomic_write_text
 from vdanim.camera import MODELS, Camera, recover
 from vdanim.camera.synthetic import mannequin_joints
 from vdanim.errors import InputError
+from vdanim.project import PROJECT_FILE, SKETCH_DIR, load_project
+from vdanim.project.output import render_animation, render_sheet
+from vdanim.render import write_png
 
 __all__ = ["run_demo", "run_camera_showcase", "bundled_example", "DEFAULT_FRAMES",
            "DEFAULT_SIZE"]
@@ -63,8 +67,6 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     ``json_output``, or into ``out``, the CLI's collector). Returns the exit code (0)."""
     if camera_only:
         return run_camera_showcase(json_output, out=out)
-    from vdanim.cli import render_animation, render_sheet
-    from vdanim.project import PROJECT_FILE, SKETCH_DIR, load_project
 
     pr = _Print(out, json_output)
     t_start = time.perf_counter()
@@ -131,8 +133,6 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                                formats=("mp4", "gif"), gif_width=min(size, 320),
                                progress=progress, frame_callback=on_frame)
     t_render = time.perf_counter() - t0
-    from vdanim.render import write_png
-
     strip_path = out_dir / "strip.png"
     write_png(strip_path, np.concatenate(strip, axis=1))
     t0 = time.perf_counter()
@@ -155,8 +155,6 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                   "strip": str(strip_path), "summary": str(out_dir / "summary.json")},
         "seconds": {"build": t_build, "render": t_render, "sheet": t_sheet, "total": total},
     }
-    from vdanim.atomic import atomic_write_text
-
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     pr.line(f"wrote {out_dir}/: animation.mp4, animation.gif, match_sheet.png, strip.png, "
             f"summary.json  ({total:.1f} s)")

@@ -6,7 +6,8 @@ says what was wrong and what to do about it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -15,11 +16,14 @@ __all__ = [
     "InputError",
     "DegenerateInputError",
     "AssetError",
+    "MissingDependencyError",
     "as_points",
     "as_int",
     "as_flag",
     "as_number",
     "as_real",
+    "add_context",
+    "check_options",
 ]
 
 
@@ -33,6 +37,10 @@ class InputError(VdanimError):
 
 class DegenerateInputError(VdanimError):
     """The input is well-formed but geometrically degenerate (too few, coplanar, collinear …)."""
+
+
+class MissingDependencyError(VdanimError):
+    """A package or system library a feature needs is missing (the CLI's exit code 4)."""
 
 
 class AssetError(VdanimError):
@@ -146,3 +154,34 @@ def as_real(name: str, value: object, *, what: str = "a number", finite: bool = 
     if finite and not np.isfinite(x):
         raise InputError(f"{name} must be finite, got {value!r}")
     return x
+
+
+def add_context(exc: VdanimError, prefix: str, suffix: str = "") -> VdanimError:
+    """``exc`` with ``prefix`` put before its message (e.g. ``"sketch 'front', camera: "``)
+    and ``suffix`` after it,
+    for re-raising where the caller knows more about where it happened.
+
+    The exception itself is changed and returned — not rebuilt from its class, whose
+    constructor may take other arguments (:class:`vdanim.lattice.binding.OutsideLatticeError`
+    takes the points), so its type and attributes are kept."""
+    exc.args = (f"{prefix}{exc}{suffix}",)
+    return exc
+
+
+def check_options(name: str, options: object, allowed: Iterable[str], where: str
+                  ) -> dict[str, Any]:
+    """``options`` (a mapping of keyword arguments, or None) as a dict, or
+    :class:`InputError` naming the unknown options and listing ``allowed``; ``where`` names
+    what takes them (e.g. ``"vdanim.camera.recover"``)."""
+    if options is None:
+        return {}
+    if not isinstance(options, Mapping):
+        raise InputError(f"{name} must map option names to values, got "
+                         f"{type(options).__name__}")
+    allowed = tuple(allowed)
+    unknown = [k for k in options if k not in allowed]
+    if unknown:
+        more = f" (and {len(unknown) - 1} more)" if len(unknown) > 1 else ""
+        raise InputError(f"{name}: unknown option {unknown[0]!r}{more} for {where}; the "
+                         f"options are {', '.join(allowed) or 'none'}")
+    return dict(options)

@@ -22,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from vdanim.errors import InputError, as_points
+from vdanim.rotations import matrix_to_quat
 
 __all__ = ["linear_blend", "dual_quaternion_blend"]
 
@@ -93,8 +94,6 @@ def dual_quaternion_blend(
     A rigid motion stays rigid (no candy-wrapper collapse), and when every influence has the
     same transform the result is that transform, exactly.
     """
-    from vdanim.rotations import matrix_to_quat
-
     x, j, w, T = _skin_arrays(vertices, joints, weights, bone_transforms)
     Rm = T[:, :3, :3]
     off = (np.abs(np.einsum("jki,jkl->jil", Rm, Rm) - np.eye(3)).max(axis=(1, 2)) > 1e-6) | \

@@ -40,9 +40,11 @@ from vdanim.animation import PoseKey, PoseTrack
 from vdanim.blending import LatticeRig, _check_dtype, blend_vertices
 from vdanim.camera import Camera
 from vdanim.camerapath import CameraPath
+from vdanim.character import Character
 from vdanim.errors import DegenerateInputError, InputError, as_real
 from vdanim.pose import Pose, interpolate_poses
-from vdanim.vdd import Sketch, ViewDependentModel, model_from_pose, recover_sketch_camera
+from vdanim.sketch import Sketch, ViewDependentModel, model_from_pose
+from vdanim.stages import camera_stage
 from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere, lattice_blend
 
 __all__ = ["IKSegment", "ViewDependentSegment", "Timeline", "Frame", "MODES"]
@@ -147,8 +149,6 @@ class Timeline:
     def __init__(self, character: Any, segments: Sequence[IKSegment | ViewDependentSegment],
                  camera: CameraPath, *, mode: str = "vertex", dtype: Any = np.float64,
                  fade: float | None = None) -> None:
-        from vdanim.character import Character
-
         if not isinstance(mode, str) or mode not in MODES:
             raise InputError(f"unknown blend mode {mode!r}; use 'vertex' or 'layered'")
         if not isinstance(character, Character):
@@ -242,7 +242,7 @@ class Timeline:
             vp = path_vp
             cam = None
             if seg.entry_sketch is not None:
-                cam = recover_sketch_camera(self.character, seg.entry_sketch)
+                cam = camera_stage(self.character, seg.entry_sketch).value
                 vp = cam.viewpoint(last.root)
                 ang = float(np.arccos(np.clip(vp @ path_vp, -1.0, 1.0)))
                 if ang > _VIEW_MATCH:

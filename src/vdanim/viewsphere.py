@@ -54,7 +54,11 @@ from typing import Any
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from vdanim.blending import KeyLayers, KeyMeshes, LatticeRig
+from vdanim.character import Character
+from vdanim.deform import KeyDeformation
 from vdanim.errors import DegenerateInputError, InputError, as_points, as_real
+from vdanim.pose import Pose
 
 __all__ = [
     "ViewSphere",
@@ -364,8 +368,6 @@ class ViewSphere:
         dtype: Any = np.float64,
         rig: Any = None,
     ) -> None:
-        from vdanim.pose import Pose
-
         if isinstance(models, str | bytes) or not isinstance(models, Iterable):
             raise InputError("a ViewSphere needs a sequence of view-dependent models, got "
                              f"{type(models).__name__}")
@@ -381,16 +383,12 @@ class ViewSphere:
             ) from None
         self.viewpoints = _unit_rows("viewpoints", as_points("viewpoints", vps, (None, 3)))
         if character is not None:
-            from vdanim.character import Character
-
             if not isinstance(character, Character):
                 raise InputError(f"character must be a Character, got {type(character).__name__}")
         if base is not None and not isinstance(base, Pose):
             raise InputError(f"base must be a Pose (or None for the rest pose), got "
                              f"{type(base).__name__}")
         if rig is not None:
-            from vdanim.blending import LatticeRig
-
             if not isinstance(rig, LatticeRig):
                 raise InputError(f"rig must be a LatticeRig, got {type(rig).__name__}")
         self.models = models
@@ -496,8 +494,6 @@ class ViewSphere:
 
     # -- meshes ----------------------------------------------------------------------------
     def _rig(self) -> Any:
-        from vdanim.blending import LatticeRig
-
         if self.character is None:
             raise InputError("ViewSphere.deform needs the character: ViewSphere(models, "
                              "character=ch)")
@@ -518,8 +514,6 @@ class ViewSphere:
         """The precomputed key meshes of the "vertex" mode (:class:`vdanim.blending.KeyMeshes`),
         built on first use: each model's deformed mesh at its key pose, and the base mesh."""
         if self._vertex is None:
-            from vdanim.blending import KeyMeshes
-
             rig = self._rig()
             meshes = []
             for k, m in enumerate(self.models):
@@ -536,16 +530,12 @@ class ViewSphere:
         """The precomputed key poses and offsets of the "layered" mode
         (:class:`vdanim.blending.KeyLayers`), built on first use."""
         if self._layered is None:
-            from vdanim.blending import KeyLayers
-
             self._layered = KeyLayers(self._rig(), [_model_pose(m) for m in self.models],
                                       [getattr(m, "deformation", None) for m in self.models],
                                       self._base_pose())
         return self._layered
 
     def _base_pose(self) -> Any:
-        from vdanim.pose import Pose
-
         if self.base is not None:
             return self.base
         return Pose.rest(self.character.skeleton)
@@ -574,8 +564,6 @@ def lattice_blend(models: Sequence[Any]) -> str | None:
     """The lattice blend ("linear" / "dual_quaternion") the models' key deformations were made
     with, None if no model has one; an error if they mix blends or a deformation is not a
     :class:`~vdanim.deform.KeyDeformation`."""
-    from vdanim.deform import KeyDeformation
-
     blends = set()
     for k, m in enumerate(models):
         d = getattr(m, "deformation", None)
@@ -592,8 +580,6 @@ def lattice_blend(models: Sequence[Any]) -> str | None:
 
 
 def _model_pose(m: Any) -> Any:
-    from vdanim.pose import Pose
-
     try:
         p = m.pose
     except AttributeError:

@@ -14,6 +14,7 @@ from __future__ import annotations
 from typing import Any
 
 from vdanim.errors import VdanimError
+from vdanim.render import shaders as s
 
 __all__ = ["RenderBackendError", "APT_PACKAGES", "gl_context", "programs"]
 
@@ -72,8 +73,6 @@ def programs() -> dict[str, Any]:
     """
     if _programs:
         return _programs
-    from vdanim.render import shaders as s
-
     ctx = gl_context()
     for toon in (False, True):
         for vcol in (False, True):

@@ -1,0 +1,311 @@
+"""The ``vdanim`` commands: each takes the parsed arguments and the
+:class:`~vdanim.cli.base.Output` collector, runs the project's stages (app layer: no geometry
+here) and returns an exit code. :mod:`vdanim.cli.parser` imports this module only when a
+command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vdanim.cli.base import (
+    EXIT_FAILED,
+    EXIT_OK,
+    NotAvailableError,
+    Output,
+    vec,
+)
+from vdanim.demo import run_demo
+from vdanim.errors import InputError
+from vdanim.io.meshfile import write_obj
+from vdanim.project import ProjectError, create_project, load_project, read_marks_file
+from vdanim.project.output import render_animation, render_sheet
+
+__all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "sheet",
+           "not_yet", "demo"]
+
+
+# ------------------------------------------------------------------------------------------
+# project set-up: new, add-sketch, mark, status
+# ------------------------------------------------------------------------------------------
+def new(args: argparse.Namespace, out: Output) -> int:
+    proj = create_project(args.folder, args.character, skeleton=args.skeleton, name=args.name)
+    ch = proj.character()
+    out.data.update(project=str(proj.root), character=proj.character_spec.source,
+                    joints=ch.skeleton.n_joints, vertices=ch.n_vertices,
+                    lattice_vertices=ch.lattice.n_vertices, lattice_cells=ch.lattice.n_cells)
+    out.line(f"created {proj.file}")
+    out.line(f"  character {proj.character_spec.source}: {ch.skeleton.n_joints} joints, "
+             f"{ch.n_vertices} vertices; lattice {ch.lattice.n_cells} cells, "
+             f"{ch.lattice.n_vertices} vertices")
+    out.line(f"  next: vdanim add-sketch {args.folder} SKETCH.png")
+    return EXIT_OK
+
+
+def add_sketch(args: argparse.Namespace, out: Output) -> int:
+    proj = load_project(args.folder)
+    s = proj.add_sketch(args.image, args.name, camera_model=args.camera_model,
+                        scale=args.scale, refine_camera=args.refine_camera)
+    proj.save()
+    out.data.update(project=str(proj.root), sketch=s.name, image=s.image, size=list(s.size),
+                    camera_model=s.camera_model, refine_camera=s.refine_camera)
+    out.line(f"added sketch {s.name!r}: {s.image}, {s.size[0]}×{s.size[1]} px, "
+             f"{s.camera_model} camera"
+             + ("; camera refined with the pose" if s.refine_camera else ""))
+    out.line(f"  next: vdanim mark {args.folder} {s.name} MARKS.json")
+    return EXIT_OK
+
+
+def mark(args: argparse.Namespace, out: Output) -> int:
+    proj = load_project(args.folder)
+    update = read_marks_file(args.marks)
+    if args.refine_camera is not None:   # the flag wins over the marks file's field
+        update = dataclasses.replace(update, refine_camera=args.refine_camera)
+    s = proj.set_marks(args.sketch, update, replace_all=args.replace)
+    ch = proj.character()
+    known = set(ch.skeleton.names) | set(ch.surface_points.names)
+    unknown = sorted(n for n in (*s.rigid_marks, *s.joint_marks) if n not in known)
+    if unknown:
+        raise ProjectError(f"{args.marks}: {', '.join(map(repr, unknown))} "
+                           f"{'is not a joint' if len(unknown) == 1 else 'are not joints'} "
+                           "or surface points of the character; fix the names (see "
+                           f"`vdanim status {args.folder} --joints`)")
+    scaled = update.image_size is not None and tuple(update.image_size) != tuple(s.size)
+    new = ([(f"rigid mark {n!r}", s.rigid_marks[n]) for n in update.rigid]
+           + [(f"joint mark {n!r}", s.joint_marks[n]) for n in update.joints]
+           + [(f"point mark {i}", xy) for i, (_, xy) in
+              enumerate(s.point_marks[len(s.point_marks) - len(update.points):])])
+    w, h = s.size
+    outside = [(what, xy) for what, xy in new if not (0 <= xy[0] <= w and 0 <= xy[1] <= h)]
+    if outside:
+        what, xy = outside[0]
+        more = f" (and {len(outside) - 1} more)" if len(outside) > 1 else ""
+        how = (f", rescaled from image_size {update.image_size[0]}×{update.image_size[1]},"
+               if scaled else "")
+        raise ProjectError(
+            f"{args.marks}: {what} at ({xy[0]:g}, {xy[1]:g}) px{how}{more} is outside the "
+            f"{w}×{h} px sketch {s.name!r}; marks are pixels of the sketch (x right, y down "
+            "from its top-left corner) — if you clicked on a resized copy, give that copy's "
+            "size as \"image_size\"; nothing was saved")
+    proj.save()
+    out.data.update(project=str(proj.root), sketch=s.name, read=update.count,
+                    rigid_marks=len(s.rigid_marks), joint_marks=len(s.joint_marks),
+                    point_marks=len(s.point_marks), rescaled=scaled,
+                    refine_camera=s.refine_camera)
+    out.line(f"sketch {s.name!r}: read {update.count} marks from {args.marks}"
+             + (f" (rescaled from {update.image_size[0]}×{update.image_size[1]} px)"
+                if scaled else "")
+             + ("; replaced the old marks" if args.replace else ""))
+    out.line(f"  now {len(s.rigid_marks)} rigid, {len(s.joint_marks)} joint, "
+             f"{len(s.point_marks)} point marks; {s.camera_model} camera"
+             + (" refined with the pose" if s.refine_camera else ""))
+    return EXIT_OK
+
+
+def status(args: argparse.Namespace, out: Output) -> int:
+    proj = load_project(args.folder)
+    ch = proj.character()
+    rows = []
+    out.line(f"project {proj.name!r} ({proj.root}): character {proj.character_spec.source}, "
+             f"{len(proj.sketches)} sketch(es)")
+    for s in proj.sketches:
+        cached = proj.cached_stages(s.name)
+        rows.append({"sketch": s.name, "image": s.image, "size": list(s.size),
+                     "camera_model": s.camera_model, "rigid_marks": len(s.rigid_marks),
+                     "joint_marks": len(s.joint_marks), "point_marks": len(s.point_marks),
+                     "cached": cached})
+        done = ", ".join(k for k, v in cached.items() if v) or "nothing"
+        out.line(f"  {s.name:<12} {s.camera_model:<17} {len(s.rigid_marks):3d} rigid "
+                 f"{len(s.joint_marks):3d} joint {len(s.point_marks):3d} point marks   "
+                 f"cached: {done}")
+    out.data.update(project=str(proj.root), name=proj.name, sketches=rows)
+    if args.joints:
+        out.data["joints"] = list(ch.skeleton.names)
+        out.data["surface_points"] = list(ch.surface_points.names)
+        out.line("joints: " + " ".join(ch.skeleton.names))
+        if len(ch.surface_points):
+            out.line("surface points: " + " ".join(ch.surface_points.names))
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------
+# the stages: camera, pose, deform, build
+# ------------------------------------------------------------------------------------------
+def _report_line(r: Any) -> str:
+    i = r.info
+    tag = " [cached]" if r.cached else ""
+    if r.stage == "camera":
+        extra = f"viewpoint {vec(i['viewpoint'])}"
+        if i.get("rejected"):
+            extra += f"  rejected {', '.join(i['rejected'])}"
+        if i.get("hand_corrected"):
+            extra += "  (hand-set camera)"
+        if i.get("ambiguous"):
+            extra += "  AMBIGUOUS (mirror solution fits as well)"
+        head = f"{i['model']} camera from {i['marks']} rigid marks"
+    elif r.stage == "pose":
+        if i.get("note"):
+            return f"  {r.sketch:<12} pose: {i['note']}{tag}"
+        n = len(i.get("chains", []))
+        head = f"pose from {i['marks']} joint marks"
+        extra = (f"{n} chains, {i.get('iterations', 0)} IK iterations"
+                 if "chains" in i else "(hand-set pose)")
+        if i.get("unreachable"):
+            extra += f"  unreachable: {', '.join(i['unreachable'])}"
+        rc = i.get("refined_camera")
+        if rc:
+            head = f"camera and pose from {i['marks']} marks"
+            extra += (f"; refined {rc['model']} camera: rms {rc['rms_px']:.2f} px, max "
+                      f"{rc['max_px']:.2f} px over {rc['marks']} marks, viewpoint "
+                      f"{vec(rc['viewpoint'])}")
+    else:
+        if i.get("note"):
+            return f"  {r.sketch:<12} deformation: {i['note']}{tag}"
+        head = f"deformation from {i['marks']} point marks"
+        extra = (f"{i['iterations']} iterations, lattice moved ≤ "
+                 f"{1000 * i['max_offset_m']:.1f} mm")
+    return (f"  {r.sketch:<12} {head}: rms {r.rms_px:.2f} px, max {r.max_px:.2f} px   "
+            f"{extra}{tag}")
+
+
+def _check(reports: Sequence[Any], max_rms: float, out: Output) -> int:
+    bad = [r for r in reports if r.rms_px > max_rms]
+    out.data["max_rms_px"] = max_rms
+    out.data["failed"] = [f"{r.sketch}:{r.stage}" for r in bad]
+    if bad:
+        for r in bad:
+            out.line(f"  CHECK FAILED: {r.sketch} {r.stage} rms {r.rms_px:.2f} px > "
+                     f"{max_rms:g} px (check those marks, or pass --max-rms)")
+        return EXIT_FAILED
+    return EXIT_OK
+
+
+def stage(args: argparse.Namespace, out: Output) -> int:
+    """``vdanim camera|pose|deform``: one stage (``args.stage``) for the named sketches."""
+    name = args.stage
+    proj = load_project(args.folder)
+    t0 = time.perf_counter()
+    reports = []
+    sketches = proj.select(args.sketches)
+    out.line(f"{name} ({proj.name}):")
+    for s in sketches:
+        _, rep = getattr(proj, name)(s.name, recompute=args.recompute)
+        reports.append(rep)
+        out.line(_report_line(rep))
+    out.data.update(project=str(proj.root), stage=name, results=[r.to_dict() for r in reports],
+                    seconds=time.perf_counter() - t0)
+    return _check(reports, args.max_rms, out)
+
+
+def build(args: argparse.Namespace, out: Output) -> int:
+    proj = load_project(args.folder)
+    t0 = time.perf_counter()
+    proj.select(args.sketches)   # unknown names fail before anything is printed
+    out.line(f"build ({proj.name}): camera → pose → deformation for each sketch")
+    built = proj.build(args.sketches, recompute=args.recompute)
+    for r in built.reports:
+        out.line(_report_line(r))
+    sph = built.sphere
+    names = list(built.models)
+    out.line(f"view sphere: {sph.n_keys} key viewpoints, rule {sph.kind!r}, sharpness "
+             f"{sph.sharpness:g}")
+    keys = []
+    for n, m in built.models.items():
+        keys.append({"sketch": n, "viewpoint": m.viewpoint.tolist(),
+                     "deformed": m.deformation is not None})
+        out.line(f"  {n:<12} key viewpoint {vec(m.viewpoint)}"
+                 + ("  + key deformation" if m.deformation is not None else ""))
+    V = sph.viewpoints
+    if len(names) > 1:
+        ang = np.degrees(np.arccos(np.clip(V @ V.T, -1, 1)))
+        np.fill_diagonal(ang, np.inf)
+        out.line(f"  nearest key viewpoints are {ang.min():.1f}° apart")
+    if args.obj:
+        folder = Path(args.obj)
+        folder.mkdir(parents=True, exist_ok=True)
+        ch = proj.character()
+        files = []
+        for k, (n, m) in zip(keys, built.models.items(), strict=True):
+            k["obj"] = str(write_obj(folder / f"{n}.obj", m.mesh(ch), ch.faces))
+            files.append(k["obj"])
+        out.line(f"wrote {len(files)} key models (posed and deformed meshes, OBJ) to {folder}")
+    out.data.update(project=str(proj.root), results=[r.to_dict() for r in built.reports],
+                    view_sphere={"keys": keys, "kind": sph.kind,
+                                 "sharpness": sph.sharpness},
+                    seconds=time.perf_counter() - t0)
+    # a sketch with point marks is matched by its deformation: a pose residual left for the
+    # deformation to absorb (a stretched limb the skeleton cannot reach) is not a failure
+    deformed = {n for n, m in built.models.items() if m.deformation is not None}
+    checked = [r for r in built.reports if not (r.stage == "pose" and r.sketch in deformed)]
+    return _check(checked, args.max_rms, out)
+
+
+# ------------------------------------------------------------------------------------------
+# output: render, sheet
+# ------------------------------------------------------------------------------------------
+def render(args: argparse.Namespace, out: Output) -> int:
+    formats = [f.strip() for f in args.format.split(",") if f.strip()]
+    bad = [f for f in formats if f not in ("mp4", "gif", "png")]
+    if bad or not formats:
+        raise InputError(f"--format {args.format!r}: use mp4, gif and/or png, comma-separated")
+    for opt, v in (("--fps", args.fps), ("--duration", args.duration)):
+        if v is not None and not (np.isfinite(v) and v > 0):
+            raise InputError(f"{opt} must be a positive number, got {v:g}")
+    if args.frames is not None and args.frames < 1:
+        raise InputError(f"--frames must be ≥ 1, got {args.frames}")
+    proj = load_project(args.folder)
+    built = proj.build()
+    out_dir = Path(args.out) if args.out else proj.root / "render"
+    written = render_animation(proj, built, out_dir, preset=args.preset, size=args.size,
+                               fps=args.fps, duration=args.duration, frames=args.frames,
+                               style=args.style, formats=formats)
+    out.data.update(project=str(proj.root), **written)
+    out.line(f"rendered {written['frames']} frames ({written['size'][0]}×"
+             f"{written['size'][1]}, {written['fps']:g} fps, {written['style']}) of "
+             f"{written['seconds_of_animation']:.2f} s along "
+             f"{'the ' + args.preset + ' preset' if args.preset else 'the camera path'} in "
+             f"{written['render_seconds']:.1f} s")
+    for k in ("mp4", "gif", "png"):
+        if k in written:
+            out.line(f"  wrote {written[k]}")
+    return EXIT_OK
+
+
+def sheet(args: argparse.Namespace, out: Output) -> int:
+    if not 16 <= args.panel <= 4096:
+        raise InputError(f"--panel must be 16–4096 pixels, got {args.panel}")
+    if args.out and Path(args.out).suffix.lower() != ".png":
+        raise InputError(f"--out {args.out}: the match sheet is a PNG; give a path ending "
+                          "in .png")
+    proj = load_project(args.folder)
+    built = proj.build()
+    path = Path(args.out) if args.out else proj.root / "render" / "match_sheet.png"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    info = render_sheet(proj, built, path, panel=args.panel)
+    out.data.update(project=str(proj.root), **info,
+                    results=[r.to_dict() for r in built.reports])
+    out.line(f"wrote the match sheet of {info['panels']} sketches: {path}")
+    for r in built.reports:
+        out.line(_report_line(r))
+    return EXIT_OK
+
+
+# ------------------------------------------------------------------------------------------
+# not yet: export, edit; the demo
+# ------------------------------------------------------------------------------------------
+def not_yet(args: argparse.Namespace, out: Output) -> int:
+    """A planned command: exit 3 saying what to use meanwhile (``args.what``,
+    ``args.instead``)."""
+    raise NotAvailableError(f"{args.what} is not available yet in vdanim; {args.instead}")
+
+
+def demo(args: argparse.Namespace, out: Output) -> int:
+    return run_demo(json_output=out.json, out_dir=args.out, camera_only=args.camera_only,
+                    frames=args.frames, size=args.size, example=args.example, out=out)

@@ -1,0 +1,161 @@
+"""Marks files: the marks of a sketch read from a file another tool (or a person) wrote —
+vdanim's own JSON and CSV — as a :class:`MarksUpdate` that
+:meth:`vdanim.project.Project.set_marks` merges into the sketch.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vdanim.project.schema import (
+    CAMERA_MODELS,
+    Fields,
+    PointSpec,
+    ProjectError,
+    chains_from_json,
+    is_num,
+    kind_of,
+    marks_from_json,
+    points_from_json,
+    short,
+)
+
+__all__ = ["MarksUpdate", "read_marks_file"]
+
+
+@dataclass(frozen=True)
+class MarksUpdate:
+    """Marks read from a file (:func:`read_marks_file`): pixels of an image of
+    ``image_size`` (None: the sketch's own size)."""
+
+    rigid: dict[str, tuple[float, float]] = field(default_factory=dict)
+    joints: dict[str, tuple[float, float]] = field(default_factory=dict)
+    points: list[tuple[PointSpec, tuple[float, float]]] = field(default_factory=list)
+    chains: list[list[str]] | None = None
+    camera_model: str | None = None
+    scale: float | None = None
+    decay: bool | float | None = None
+    robust: bool | None = None
+    image_size: tuple[int, int] | None = None
+    refine_camera: bool | None = None
+    threshold: float | None = None
+
+    @property
+    def count(self) -> int:
+        return len(self.rigid) + len(self.joints) + len(self.points)
+
+
+
+_MARKS_FIELDS = ("sketch", "image_size", "rigid", "joints", "points", "chains",
+                 "camera_model", "scale", "decay", "robust", "threshold", "refine_camera",
+                 "rigid_marks",
+                 "joint_marks", "point_marks")
+
+
+def read_marks_file(path: str | os.PathLike[str]) -> MarksUpdate:
+    """Marks from a JSON or CSV file (chosen by extension).
+
+    JSON::
+
+        {"image_size": [512, 512],                  # optional: pixels of another size
+         "rigid":  {"Pelvis": [256, 300], …},       # camera marks (paper §4.2)
+         "joints": {"L_Wrist": [120, 80], …},       # posing marks (Algorithm 1)
+         "points": [{"point": 1234, "xy": [90, 400]}, …],   # Algorithm 2
+         "chains": [["L_Shoulder", "L_Elbow", "L_Wrist"]],  # optional
+         "camera_model": "affine", "scale": null, "decay": null, "robust": false,
+         "refine_camera": false}
+
+    (``rigid_marks``/``joint_marks``/``point_marks`` are accepted as the field names of
+    ``project.json``.) CSV: rows ``kind,name,x,y`` with kind ``rigid``, ``joint`` or
+    ``point`` (a point's name is a vertex index or a surface point name); a header row
+    ``kind,name,x,y`` is optional.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise ProjectError(f"{p}: no such marks file")
+    suffix = p.suffix.lower()
+    if suffix == ".json":
+        return _marks_json(p)
+    if suffix == ".csv":
+        return _marks_csv(p)
+    raise ProjectError(f"{p}: a marks file must be .json or .csv")
+
+
+def _marks_json(p: Path) -> MarksUpdate:
+    file = str(p)
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ProjectError(f"{file}: not valid JSON ({exc})") from None
+    f = Fields(data, "", file, _MARKS_FIELDS)
+    for a, b in (("rigid", "rigid_marks"), ("joints", "joint_marks"), ("points", "point_marks")):
+        if f.has(a) and f.has(b):
+            f.fail(f"give {a} or {b}, not both")
+    rigid = marks_from_json(f, "rigid" if f.has("rigid") else "rigid_marks")
+    joints = marks_from_json(f, "joints" if f.has("joints") else "joint_marks")
+    points = points_from_json(f, "points" if f.has("points") else "point_marks")
+    decay = f.raw("decay")
+    if decay is not None and not (isinstance(decay, bool) or (is_num(decay) and decay > 0)):
+        f.fail(f"decay must be null, true/false or a radius in metres, got {short(decay)}")
+    robust = f.raw("robust")
+    if robust is not None and not isinstance(robust, bool):
+        f.fail(f"robust must be true or false, got {kind_of(robust)}")
+    refine = f.raw("refine_camera")
+    if refine is not None and not isinstance(refine, bool):
+        f.fail(f"refine_camera must be true or false, got {kind_of(refine)}")
+    up = MarksUpdate(rigid, joints, points, chains_from_json(f, "chains"),
+                     f.str_("camera_model", None, choices=CAMERA_MODELS),
+                     f.num("scale", positive=True), decay, robust, f.size("image_size"),
+                     refine, f.num("threshold", positive=True))
+    if up.count == 0 and up.chains is None and up.camera_model is None:
+        f.fail("the file holds no marks (rigid, joints or points)")
+    return up
+
+
+def _marks_csv(p: Path) -> MarksUpdate:
+    rigid: dict[str, tuple[float, float]] = {}
+    joints: dict[str, tuple[float, float]] = {}
+    points: list[tuple[PointSpec, tuple[float, float]]] = []
+    try:
+        rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise ProjectError(f"{p}: cannot read it as CSV ({exc})") from None
+    for n, row in enumerate(rows, start=1):
+        row = [c.strip() for c in row]
+        if not row or not any(row) or row[0].startswith("#"):
+            continue
+        if n == 1 and [c.lower() for c in row[:4]] == ["kind", "name", "x", "y"]:
+            continue
+        if len(row) != 4:
+            raise ProjectError(f"{p}: line {n}: expected 4 columns kind,name,x,y, got "
+                               f"{len(row)}")
+        kind, name, xs, ys = row
+        try:
+            xy = (float(xs), float(ys))
+        except ValueError:
+            raise ProjectError(f"{p}: line {n}: x and y must be numbers, got {xs!r}, {ys!r}"
+                               ) from None
+        if not all(math.isfinite(c) for c in xy):
+            raise ProjectError(f"{p}: line {n}: x and y must be finite")
+        kind = kind.lower()
+        if kind == "rigid":
+            rigid[name] = xy
+        elif kind == "joint":
+            joints[name] = xy
+        elif kind == "point":
+            points.append((int(name) if re.fullmatch(r"\d+", name) else name, xy))
+        else:
+            raise ProjectError(f"{p}: line {n}: kind must be rigid, joint or point, got "
+                               f"{kind!r}")
+    if not (rigid or joints or points):
+        raise ProjectError(f"{p}: the file holds no marks (rows kind,name,x,y)")
+    return MarksUpdate(rigid, joints, points)
+
+

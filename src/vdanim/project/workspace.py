@@ -1,0 +1,569 @@
+"""The project folder as one object (:class:`Project`): its validated ``project.json``
+(:mod:`vdanim.project.schema`), loading and saving it, adding sketches and editing marks,
+the character and its lattice, and the stages run through the cache
+(:mod:`vdanim.project.pipeline`) — plus :func:`create_project` and :func:`load_project`.
+"""
+
+from __future__ import annotations
+
+import inspect
+import json
+import os
+import shutil
+import struct
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+from urllib.parse import unquote
+
+from PIL import Image
+
+from vdanim import __version__
+from vdanim import lattice as lattice_module
+from vdanim.atomic import atomic_write_bytes, atomic_write_text
+from vdanim.camera import Camera
+from vdanim.camerapath import CameraPath
+from vdanim.character import Character
+from vdanim.deform import KeyDeformation
+from vdanim.errors import VdanimError
+from vdanim.io import load_character
+from vdanim.lattice import build_lattice, character_lattice, load_lattice
+from vdanim.pose import Pose
+from vdanim.project import scene
+from vdanim.project.cache import StageCache, character_fingerprint
+from vdanim.project.marks import MarksUpdate
+from vdanim.project.pipeline import (
+    BuildResult,
+    StageReport,
+    run_build,
+    run_camera,
+    run_deformation,
+    run_model,
+    run_pose,
+)
+from vdanim.project.schema import (
+    CACHE_DIR,
+    CAMERA_MODELS,
+    CHARACTER_DIR,
+    FORMAT,
+    IMAGE_SUFFIXES,
+    LATTICE_OPTIONS,
+    NAME_PATTERN,
+    PROJECT_FILE,
+    SCHEMA_VERSION,
+    SKETCH_DIR,
+    CharacterSpec,
+    Fields,
+    ProjectError,
+    SketchSpec,
+    check_camera_path,
+    check_render,
+    check_timeline,
+    check_view_sphere,
+    kind_of,
+    point_to_json,
+    short,
+)
+from vdanim.sketch import ViewDependentModel
+from vdanim.timeline import Timeline
+
+__all__ = ["Project", "create_project", "load_project", "image_size"]
+
+
+class Project:
+    """A project folder (``root``) and its validated ``project.json``.
+
+    Build one with :func:`create_project` or :func:`load_project`; edit the fields (or use
+    :meth:`add_sketch`, :meth:`set_marks`) and :meth:`save`. The stage methods
+    (:meth:`camera`, :meth:`pose`, :meth:`deformation`, :meth:`model`, :meth:`build`) run
+    the VDD pipeline through the cache.
+    """
+
+    def __init__(self, root: str | os.PathLike[str], name: str, character: CharacterSpec,
+                 sketches: Sequence[SketchSpec] = (), *, view_sphere: Mapping | None = None,
+                 camera_path: Mapping | None = None, timeline: Mapping | None = None,
+                 render: Mapping | None = None) -> None:
+        self.root = Path(root)
+        self.name = name
+        self.character_spec = character
+        self.sketches = list(sketches)
+        self.view_sphere = check_view_sphere(dict(view_sphere or {}), PROJECT_FILE)
+        self.camera_path_spec = None if camera_path is None else check_camera_path(
+            dict(camera_path), PROJECT_FILE)
+        self.timeline_spec = None if timeline is None else check_timeline(dict(timeline),
+                                                                      PROJECT_FILE)
+        self.render = check_render(dict(render or {}), PROJECT_FILE)
+        self._character: Character | None = None
+        self._cache: StageCache | None = None
+
+    # -- schema ------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        d: dict[str, Any] = {"format": FORMAT, "schema": SCHEMA_VERSION, "name": self.name,
+                             "vdanim": __version__,
+                             "character": self.character_spec.to_dict(),
+                             "sketches": [s.to_dict() for s in self.sketches],
+                             "view_sphere": dict(self.view_sphere)}
+        if self.camera_path_spec is not None:
+            d["camera_path"] = dict(self.camera_path_spec)
+        if self.timeline_spec is not None:
+            d["timeline"] = dict(self.timeline_spec)
+        d["render"] = dict(self.render)
+        return d
+
+    @classmethod
+    def from_dict(cls, data: Any, root: str | os.PathLike[str],
+                  file: str = PROJECT_FILE) -> Project:
+        """Validate ``data`` (the parsed project.json); errors name the field."""
+        if not isinstance(data, Mapping):
+            raise ProjectError(f"{file}: the file must hold a JSON object, got {kind_of(data)}")
+        if data.get("format") != FORMAT:
+            raise ProjectError(f"{file}: format is {short(data.get('format'))}, expected "
+                               f"{FORMAT!r}: this is not a vdanim project file")
+        schema = data.get("schema")
+        if not isinstance(schema, int) or isinstance(schema, bool) or schema < 1:
+            raise ProjectError(f"{file}: schema is {short(schema)}; expected a version "
+                               f"number (this vdanim writes {SCHEMA_VERSION})")
+        if schema > SCHEMA_VERSION:
+            by = data.get("vdanim")
+            raise ProjectError(
+                f"{file}: the project uses schema {schema}"
+                + (f" (written by vdanim {by})" if isinstance(by, str) else "")
+                + f", but this vdanim ({__version__}) reads schema {SCHEMA_VERSION} at most; "
+                "upgrade vdanim to open it")
+        f = Fields(data, "", file, ("format", "schema", "vdanim", "name", "character",
+                                     "sketches", "view_sphere", "camera_path", "timeline",
+                                     "render"))
+        name = f.str_("name", Path(root).resolve().name) or "project"
+        character = CharacterSpec.from_dict(f.raw("character", required=True), file)
+        sk = f.raw("sketches", []) or []
+        if not isinstance(sk, list):
+            f.fail(f"sketches must be a list, got {kind_of(sk)}")
+        sketches = [SketchSpec.from_dict(s, f"sketches[{i}]", file) for i, s in enumerate(sk)]
+        seen: set[str] = set()
+        for i, s in enumerate(sketches):
+            if s.name in seen:
+                f.fail(f"sketches[{i}].name {s.name!r} is used twice; sketch names are unique")
+            seen.add(s.name)
+        cp = f.raw("camera_path")
+        tl = f.raw("timeline")
+        proj = cls(root, name, character, sketches,
+                   view_sphere=check_view_sphere(f.raw("view_sphere", {}) or {}, file),
+                   camera_path=None if cp is None else check_camera_path(cp, file),
+                   timeline=None if tl is None else check_timeline(tl, file),
+                   render=check_render(f.raw("render", {}) or {}, file))
+        proj._check_timeline_names(file)
+        return proj
+
+    def _check_timeline_names(self, file: str) -> None:
+        if self.timeline_spec is None:
+            return
+        names = {s.name for s in self.sketches}
+        for i, seg in enumerate(self.timeline_spec["segments"]):
+            refs = [(f"keyframes[{j}].sketches", n) for j, kf in enumerate(seg.get("keyframes")
+                                                                           or [])
+                    for n in kf["sketches"]]
+            refs += [(f"keys[{j}].sketch", k["sketch"]) for j, k in enumerate(seg.get("keys")
+                                                                              or [])
+                     if k.get("sketch") is not None]
+            for where, n in refs:
+                if n not in names:
+                    raise ProjectError(f"{file}: timeline.segments[{i}].{where} names the "
+                                       f"sketch {n!r}, which the project does not have")
+
+    # -- files ---------------------------------------------------------------------------
+    @property
+    def file(self) -> Path:
+        return self.root / PROJECT_FILE
+
+    @property
+    def cache_dir(self) -> Path:
+        return self.root / CACHE_DIR
+
+    def save(self) -> Path:
+        """Write ``project.json`` atomically (the whole text is built first, then written to a
+        temporary file and renamed over the old one)."""
+        text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+        return atomic_write_text(self.file, text)
+
+    def path(self, relative: str) -> Path:
+        """A path of the project (relative to its folder) as an absolute path."""
+        p = Path(relative)
+        return p if p.is_absolute() else self.root / p
+
+    # -- sketches and marks --------------------------------------------------------------
+    def sketch(self, name: str) -> SketchSpec:
+        for s in self.sketches:
+            if s.name == name:
+                return s
+        known = ", ".join(s.name for s in self.sketches) or "none yet"
+        raise ProjectError(f"the project has no sketch named {name!r} (sketches: {known}); "
+                           "add it with `vdanim add-sketch`")
+
+    def select(self, names: Iterable[str] | None) -> list[SketchSpec]:
+        """The named sketches (all of them for None or empty), in project order."""
+        names = list(names or [])
+        if not names:
+            if not self.sketches:
+                raise ProjectError(f"{self.file}: the project has no sketches; add one with "
+                                   "`vdanim add-sketch`")
+            return list(self.sketches)
+        return [self.sketch(n) for n in names]
+
+    def add_sketch(self, image: str | os.PathLike[str], name: str | None = None, *,
+                   camera_model: str = "projective", scale: float | None = None,
+                   copy: bool = True, refine_camera: bool = False) -> SketchSpec:
+        """Add a sketch image (PNG/JPEG): copied into ``sketches/`` (atomically) unless it is
+        there already or ``copy`` is False. Call :meth:`save` afterwards."""
+        src = Path(image)
+        if src.suffix.lower() not in IMAGE_SUFFIXES:
+            raise ProjectError(f"{src}: a sketch must be a PNG or JPEG image (.png, .jpg)")
+        if not src.is_file():
+            raise ProjectError(f"{src}: no such image file")
+        size = image_size(src)
+        name = name or src.stem
+        if not NAME_PATTERN.match(name):
+            raise ProjectError(f"sketch name {name!r}: use letters, digits, '_', '-' or '.'")
+        if any(s.name == name for s in self.sketches):
+            raise ProjectError(f"the project already has a sketch named {name!r}; pick another "
+                               "with --name")
+        if camera_model not in CAMERA_MODELS:
+            raise ProjectError(f"camera model {camera_model!r}: choose one of "
+                               + ", ".join(CAMERA_MODELS))
+        if camera_model == "orthographic" and scale is None:
+            raise ProjectError("an orthographic camera needs --scale (pixels per metre)")
+        sketch_dir = self.root / SKETCH_DIR
+        try:
+            inside = src.resolve().is_relative_to(self.root.resolve())
+        except OSError:
+            inside = False
+        if inside:
+            rel = src.resolve().relative_to(self.root.resolve()).as_posix()
+        elif copy:
+            sketch_dir.mkdir(exist_ok=True)
+            dest = sketch_dir / f"{name}{src.suffix.lower()}"
+            atomic_write_bytes(dest, src.read_bytes())
+            rel = dest.relative_to(self.root).as_posix()
+        else:
+            rel = str(src.resolve())
+        if not isinstance(refine_camera, bool):
+            raise ProjectError(f"refine_camera must be True or False, got {refine_camera!r}")
+        spec = SketchSpec(name=name, size=size, image=rel, camera_model=camera_model,
+                          scale=scale, refine_camera=refine_camera)
+        self.sketches.append(spec)
+        return spec
+
+    def set_marks(self, name: str, update: MarksUpdate, *, replace_all: bool = False
+                  ) -> SketchSpec:
+        """Merge (or with ``replace_all``, replace) a sketch's marks and options with
+        ``update``; marks given for another ``image_size`` are scaled to the sketch's pixels.
+        Call :meth:`save` afterwards."""
+        s = self.sketch(name)
+        sx = sy = 1.0
+        if update.image_size is not None and tuple(update.image_size) != tuple(s.size):
+            sx = s.size[0] / update.image_size[0]
+            sy = s.size[1] / update.image_size[1]
+
+        def scaled(xy: tuple[float, float]) -> tuple[float, float]:
+            return (xy[0] * sx, xy[1] * sy)
+
+        rigid = {} if replace_all else dict(s.rigid_marks)
+        joints = {} if replace_all else dict(s.joint_marks)
+        rigid.update({k: scaled(v) for k, v in update.rigid.items()})
+        joints.update({k: scaled(v) for k, v in update.joints.items()})
+        points = [] if replace_all else list(s.point_marks)
+        new_pts = [(p, scaled(xy)) for p, xy in update.points]
+        new_keys = {json.dumps(point_to_json(p)) for p, _ in new_pts}
+        points = [pm for pm in points if json.dumps(point_to_json(pm[0])) not in new_keys]
+        points += new_pts
+        kw: dict[str, Any] = {"rigid_marks": rigid, "joint_marks": joints,
+                              "point_marks": points}
+        for attr in ("chains", "camera_model", "scale", "decay", "robust", "refine_camera"):
+            v = getattr(update, attr)
+            if v is not None:
+                kw[attr] = v
+        new = replace(s, **kw)
+        if new.camera_model == "orthographic" and new.scale is None:
+            raise ProjectError(f"sketch {name!r}: an orthographic camera needs a scale "
+                               "(pixels per metre) in the marks file")
+        self.sketches[self.sketches.index(s)] = new
+        return new
+
+    # -- the character -------------------------------------------------------------------
+    def character(self) -> Any:
+        """The :class:`~vdanim.character.Character` (loaded once), with the project's surface
+        points added and its lattice built with the project's lattice settings."""
+        if self._character is None:
+            spec = self.character_spec
+            src = spec.source
+            try:
+                if src.strip().lower().startswith("mannequin"):
+                    ch = load_character(src)
+                else:
+                    skel = None if spec.skeleton is None else self.path(spec.skeleton)
+                    ch = load_character(self.path(src), skeleton=skel)
+            except VdanimError as exc:
+                raise ProjectError(f"{self.file}: character.source {src!r}: {exc}") from None
+            for pname, (face, bary) in spec.surface_points.items():
+                try:
+                    ch = ch.add_surface_point(pname, face, bary)
+                except VdanimError as exc:
+                    raise ProjectError(
+                        f"{self.file}: character.surface_points[{pname!r}]: {exc}") from None
+            self._character = ch
+            self._attach_lattice(ch)
+        return self._character
+
+    def _attach_lattice(self, ch: Any) -> None:
+        """Give ``ch`` its lattice: from ``cache/lattice-<key>.npz`` when the character and
+        the lattice settings are those it was built for, else built (and cached)."""
+        spec = self.character_spec
+        path = self.cache.lattice_file()
+        if path.is_file():
+            try:
+                lat = load_lattice(path)
+                lat.check_skeleton(ch.skeleton)
+                ch.lattice = lat
+                return
+            except (VdanimError, OSError, ValueError, KeyError):
+                path.unlink(missing_ok=True)   # unreadable: rebuild it
+        try:
+            lat = character_lattice(ch, **spec.lattice)
+        except (VdanimError, TypeError) as exc:
+            self._character = None
+            raise ProjectError(f"{self.file}: character.lattice: {exc}") from None
+        try:
+            self.cache_dir.mkdir(exist_ok=True)
+            for old in self.cache_dir.glob("lattice-*.npz"):
+                old.unlink(missing_ok=True)
+            lat.save(path)
+        except OSError:
+            pass   # a read-only project still works, it only rebuilds the lattice each time
+
+    def lattice_settings(self) -> dict[str, Any]:
+        """What the character's lattice is built from, for the cache keys: the lattice format
+        (:data:`vdanim.lattice.LATTICE_VERSION`) and every option of
+        :func:`vdanim.lattice.build_lattice` the project may set, its default where the
+        project sets none — so a new lattice format or new defaults rebuild the lattice and
+        every result that depends on it."""
+        params = inspect.signature(build_lattice).parameters
+        options = {k: params[k].default for k in LATTICE_OPTIONS if k in params}
+        options.update(self.character_spec.lattice)
+        return {"version": lattice_module.LATTICE_VERSION, "options": options}
+
+    @property
+    def cache(self) -> StageCache:
+        """The project's :class:`~vdanim.project.cache.StageCache` (the character is loaded
+        for its fingerprint on first use)."""
+        if self._cache is None:
+            ch = self._character if self._character is not None else self.character()
+            self._cache = StageCache(self.cache_dir,
+                                     character_fingerprint(ch, self.lattice_settings()))
+        return self._cache
+
+    def cached_stages(self, name: str) -> dict[str, bool]:
+        """{stage: whether its result for the sketch's current marks is in the cache}."""
+        s = self.sketch(name)
+        keys = {"camera": self.cache.camera_key(s), "pose": self.cache.pose_key(s),
+                "deformation": self.cache.deformation_key(s)}
+        return {st: self.cache.has(s.name, st, k) for st, k in keys.items()}
+
+    def clear_cache(self) -> None:
+        """Delete every cached result (they are rebuilt on demand)."""
+        shutil.rmtree(self.cache_dir, ignore_errors=True)
+
+    # -- stages (the stage engine through the cache: vdanim.project.pipeline) --------------
+    def camera(self, name: str, *, recompute: bool = False) -> tuple[Camera, StageReport]:
+        """The sketch's camera (paper §4.2) and its report: residuals of the rigid marks."""
+        return run_camera(self, name, recompute)
+
+    def pose(self, name: str, *, recompute: bool = False) -> tuple[Pose, StageReport]:
+        """The sketch's pose (Algorithm 1) and its report: residuals of the joint marks.
+
+        With ``refine_camera``, camera and pose fitted together
+        (:func:`vdanim.posing.fit_camera_and_pose`, from the camera stage's camera): the
+        residuals are those of every mark, and ``info["refined_camera"]`` holds the refined
+        camera, its RMS and its viewpoint (see :meth:`final_camera`)."""
+        pose, rep, _ = run_pose(self, name, recompute)
+        return pose, rep
+
+    def final_camera(self, name: str, *, recompute: bool = False) -> Camera:
+        """The camera the sketch's model uses: the pose stage's refined camera with
+        ``refine_camera``, else the camera stage's."""
+        return run_pose(self, name, recompute)[2]
+
+    def deformation(self, name: str, *, recompute: bool = False
+                    ) -> tuple[KeyDeformation | None, StageReport]:
+        """The sketch's key deformation (Algorithm 2, or None without point marks) and its
+        report: residuals of the point marks."""
+        return run_deformation(self, name, recompute)
+
+    def model(self, name: str, *, recompute: bool = False
+              ) -> tuple[ViewDependentModel, list[StageReport]]:
+        """The sketch's :class:`~vdanim.sketch.ViewDependentModel` and the three reports."""
+        return run_model(self, name, recompute)
+
+    def build(self, names: Iterable[str] | None = None, *, recompute: bool = False
+              ) -> BuildResult:
+        """Every (or the named) sketch's model and the :class:`~vdanim.viewsphere.ViewSphere`
+        over them."""
+        return run_build(self, names, recompute)
+
+    # -- the shot (vdanim.project.scene) ---------------------------------------------------
+    def camera_path(self, preset: str | None = None, *,
+                    image_size: Sequence[int] | None = None,
+                    duration: float | None = None) -> CameraPath:
+        """The :class:`~vdanim.camerapath.CameraPath` of ``camera_path_spec`` (or of
+        ``preset`` with its defaults), aimed at the root's rest position unless a target is
+        given."""
+        return scene.camera_path(self, preset, image_size=image_size, duration=duration)
+
+    def timeline(self, built: BuildResult, path: CameraPath, *, default: bool = False
+                 ) -> Timeline:
+        """The :class:`~vdanim.timeline.Timeline` of ``timeline_spec`` (default, or with
+        ``default=True``: one view-dependent segment over the whole camera path with every
+        built model)."""
+        return scene.timeline(self, built, path, default=default)
+
+
+# ------------------------------------------------------------------------------------------
+# creating and loading
+# ------------------------------------------------------------------------------------------
+def create_project(folder: str | os.PathLike[str], character: str = "mannequin", *,
+                   skeleton: str | os.PathLike[str] | None = None, name: str | None = None,
+                   exist_ok: bool = False) -> Project:
+    """Create a project folder with ``project.json``, ``sketches/`` and the character asset
+    copied into ``character/`` (glTF buffers and images it references, and an OBJ/PLY's
+    skeleton JSON, come along). ``character``: "mannequin" or an asset path."""
+    root = Path(folder)
+    if (root / PROJECT_FILE).exists() and not exist_ok:
+        raise ProjectError(f"{root / PROJECT_FILE} already exists; open it instead, or choose "
+                           "another folder")
+    if root.exists() and not root.is_dir():
+        raise ProjectError(f"{root} exists and is not a folder")
+    source = str(character)
+    skel_rel = None
+    to_copy: list[tuple[Path, Path]] = []
+    if not source.strip().lower().startswith("mannequin"):
+        src = Path(source)
+        if not src.is_file():
+            raise ProjectError(f"{src}: no such character file")
+        try:  # check it loads before creating anything
+            load_character(src, skeleton=skeleton)
+        except VdanimError as exc:
+            raise ProjectError(f"{src}: {exc}") from None
+        to_copy.append((src, Path(CHARACTER_DIR) / src.name))
+        if src.suffix.lower() == ".gltf":
+            to_copy += [(src.parent / u, Path(CHARACTER_DIR) / u) for u in _gltf_uris(src)]
+        source = (Path(CHARACTER_DIR) / src.name).as_posix()
+        if skeleton is not None:
+            sk = Path(skeleton)
+            to_copy.append((sk, Path(CHARACTER_DIR) / sk.name))
+            skel_rel = (Path(CHARACTER_DIR) / sk.name).as_posix()
+    elif skeleton is not None:
+        raise ProjectError("the mannequin has its own skeleton; do not pass --skeleton")
+    root.mkdir(parents=True, exist_ok=True)
+    (root / SKETCH_DIR).mkdir(exist_ok=True)
+    for src, rel in to_copy:
+        dest = root / rel
+        dest.parent.mkdir(parents=True, exist_ok=True)
+        if src.resolve() != dest.resolve():
+            atomic_write_bytes(dest, src.read_bytes())
+    proj = Project(root, name or root.resolve().name, CharacterSpec(source, skel_rel))
+    proj.save()
+    return proj
+
+
+def _gltf_uris(path: Path) -> list[str]:
+    """The relative file URIs (buffers, images) a .gltf references."""
+    try:
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return []
+    uris = []
+    for key in ("buffers", "images"):
+        for item in doc.get(key) or []:
+            u = item.get("uri") if isinstance(item, dict) else None
+            if isinstance(u, str) and not u.startswith("data:") and "://" not in u:
+                u = unquote(u)
+                if not Path(u).is_absolute() and ".." not in Path(u).parts:
+                    uris.append(u)
+    return uris
+
+
+def load_project(folder: str | os.PathLike[str]) -> Project:
+    """Open a project folder (or its ``project.json``) and validate it."""
+    p = Path(folder)
+    if p.name == PROJECT_FILE and p.is_file():
+        p = p.parent
+    file = p / PROJECT_FILE
+    if not file.is_file():
+        hint = ("create one with `vdanim new " + str(p) + "`") if not p.exists() or p.is_dir() \
+            else "give the project folder"
+        raise ProjectError(f"{file}: no project here; {hint}")
+    try:
+        text = file.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ProjectError(f"{file}: cannot read it ({exc})") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ProjectError(f"{file}: not valid JSON (line {exc.lineno}, column {exc.colno}: "
+                           f"{exc.msg}); fix the file or restore it from version control"
+                           ) from None
+    return Project.from_dict(data, p, str(file))
+
+
+
+# ------------------------------------------------------------------------------------------
+# small helpers
+# ------------------------------------------------------------------------------------------
+def _exif_turned(path: Path) -> bool:
+    """True when a JPEG's EXIF orientation turns it a quarter (a phone photo or some scans):
+    viewers, and :func:`vdanim.render.read_png`, show it with width and height swapped."""
+    try:
+        with Image.open(path) as im:
+            return im.getexif().get(0x0112, 1) in (5, 6, 7, 8)
+    except (OSError, ValueError):
+        return False
+
+
+def image_size(path: str | os.PathLike[str]) -> tuple[int, int]:
+    """(width, height) of a PNG or JPEG file as a viewer shows it (its EXIF orientation
+    applied), read from its header."""
+    p = Path(path)
+    try:
+        with open(p, "rb") as fh:
+            head = fh.read(32)
+            if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
+                w, h = struct.unpack(">II", head[16:24])
+                return int(w), int(h)
+            if head[:2] == b"\xff\xd8":
+                fh.seek(2)
+                while True:
+                    b = fh.read(1)
+                    while b and b != b"\xff":
+                        b = fh.read(1)
+                    while b == b"\xff":
+                        b = fh.read(1)
+                    if not b:
+                        break
+                    marker = b[0]
+                    if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
+                        continue
+                    seg = fh.read(2)
+                    if len(seg) < 2:
+                        break
+                    length = struct.unpack(">H", seg)[0]
+                    if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
+                        data = fh.read(5)
+                        h, w = struct.unpack(">HH", data[1:5])
+                        if _exif_turned(p):   # shown turned a quarter: as a viewer shows it
+                            w, h = h, w
+                        return int(w), int(h)
+                    fh.seek(length - 2, 1)
+    except OSError as exc:
+        raise ProjectError(f"{p}: cannot read it ({exc})") from None
+    raise ProjectError(f"{p}: not a PNG or JPEG image (or a damaged one)")
+
+

@@ -1,0 +1,408 @@
+"""The stage engine of the VDD pipeline (paper §3–4): one sketch → one
+:class:`~vdanim.sketch.ViewDependentModel`, in stages that are pure functions.
+
+Each stage takes its inputs and returns a :class:`StageResult` — its value, the residual of
+every mark in pixels, JSON-safe details and warnings — and can be run alone, for one sketch,
+with a hand-corrected value in place of the computed one (the paper's "correct the recovered
+view or pose by hand"):
+
+1. :func:`camera_stage` (§4.2) — the camera from the sketch's *rigid marks* (joints,
+   artificial joints or surface points that did not move from the base model), the points
+   taken at the rest pose (:func:`vdanim.camera.recover`);
+2. :func:`pose_stage` (§4.3.1, Algorithm 1) — the skeleton posed to the sketch's *joint
+   marks* through the camera (:func:`vdanim.posing.pose_to_sketch`; the rest pose without
+   marks), or with ``Sketch.refine_camera`` the camera and the pose refined together on every
+   mark (:func:`vdanim.posing.fit_camera_and_pose`), which then also gives the camera;
+3. :func:`deformation_stage` (§4.3.2, Algorithm 2) — the lattice deformed so the sketch's
+   *point marks* are met (:func:`vdanim.deform.deform_to_sketch`), kept relative to the
+   skeleton; none without point marks (a mannequin sketch: the posed mesh is the key
+   deformation, §4.3.1);
+4. :func:`key_model` — the key viewpoint (the camera's viewpoint seen from the key pose's root)
+   with the key pose and deformation.
+
+:func:`build_model` runs them in order. The project (:mod:`vdanim.project`) and the editor
+call the same functions and only add caching and files.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from vdanim.camera import Camera, recover
+from vdanim.character import Character
+from vdanim.deform import KeyDeformation, deform_to_sketch, deformed_vertices
+from vdanim.dffd import parse_points, point_positions
+from vdanim.errors import InputError, VdanimError, add_context, check_options
+from vdanim.pose import Pose
+from vdanim.posing import fit_camera_and_pose, pose_to_sketch
+from vdanim.sketch import Sketch, ViewDependentModel
+
+__all__ = [
+    "StageResult",
+    "STAGES",
+    "camera_stage",
+    "pose_stage",
+    "deformation_stage",
+    "key_model",
+    "build_model",
+    "refines_camera",
+    "check_mark_names",
+    "CAMERA_OPTIONS",
+    "POSE_OPTIONS",
+    "DEFORM_OPTIONS",
+]
+
+#: the stages, in order
+STAGES = ("camera", "pose", "deformation")
+#: keywords of :func:`vdanim.camera.recover` a caller may pass (the sketch sets the rest)
+#: (robust, threshold and scale, given here, override the sketch's own)
+CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations")
+#: keywords of :func:`vdanim.posing.pose_to_sketch` a caller may pass
+POSE_OPTIONS = ("simultaneous", "max_segments", "goal", "limits", "pixel_tol", "max_rounds",
+                "max_passes", "ik_options")
+#: keywords of :func:`vdanim.deform.deform_to_sketch` a caller may pass
+DEFORM_OPTIONS = ("blend", "max_iterations", "tolerance", "damping", "copies")
+
+
+@dataclass(frozen=True, eq=False)
+class StageResult:
+    """What one stage made of one sketch, and how well.
+
+    stage: "camera", "pose" or "deformation". value: the stage's result — a
+    :class:`~vdanim.camera.Camera`, a :class:`~vdanim.pose.Pose`, or a
+    :class:`~vdanim.deform.KeyDeformation` (None: no deformation). residuals: {mark: pixels},
+    the distance between each mark and where the result puts it. info: JSON-safe details
+    (camera model and viewpoint, chains, iterations, converged …). warnings: what the user
+    should know about the result, one sentence each. camera: the camera the sketch uses from
+    this stage on (the pose stage's refined camera with ``refine_camera``; otherwise the
+    camera it was given). detail: the solver's own result object (``CameraFit``,
+    ``PoseResult``, ``CameraPoseResult``, ``SketchDeformation``), or None when hand-set.
+    """
+
+    stage: str
+    value: Any
+    residuals: Mapping[str, float]
+    info: Mapping[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    camera: Camera | None = None
+    detail: Any = field(default=None, repr=False)
+
+    @property
+    def rms_px(self) -> float:
+        """RMS of the residuals, pixels (0 without marks)."""
+        r = np.array(list(self.residuals.values()), dtype=float)
+        return float(np.sqrt(np.mean(r * r))) if r.size else 0.0
+
+    @property
+    def max_px(self) -> float:
+        """Largest residual, pixels."""
+        return float(max(self.residuals.values(), default=0.0))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe: the residuals, their RMS and maximum, the warnings and the details
+        (not the value, which each stage stores in its own form)."""
+        return {"stage": self.stage, "rms_px": self.rms_px, "max_px": self.max_px,
+                "residuals_px": dict(self.residuals), "warnings": list(self.warnings),
+                **self.info}
+
+
+def _check(character: Any, sketch: Any, what: str) -> None:
+    if not isinstance(character, Character):
+        raise InputError(f"character must be a Character, got {type(character).__name__}")
+    if not isinstance(sketch, Sketch):
+        raise InputError(f"{what} needs a Sketch, got {type(sketch).__name__}")
+
+
+def _check_camera(camera: Any, what: str) -> None:
+    if not isinstance(camera, Camera):
+        raise InputError(f"{what} must be a Camera, got {type(camera).__name__}")
+
+
+def _reprojection(camera: Camera, X: np.ndarray, x: Sequence[Sequence[float]]) -> list[float]:
+    if len(x) == 0:
+        return []
+    d = np.asarray(camera.project(X)) - np.asarray(x, float)
+    return [float(r) for r in np.linalg.norm(d, axis=1)]
+
+
+def check_mark_names(character: Character, marks: Mapping[str, Any], what: str, *,
+                     joints_only: bool = False, error: type[VdanimError] = InputError) -> None:
+    """Raise ``error`` unless every mark of ``marks`` names a joint of the character (or,
+    unless ``joints_only``, one of its surface points): the first unknown name, a "did you
+    mean", and how many there are."""
+    sk = character.skeleton
+    known = set(sk.names) | (set() if joints_only else set(character.surface_points.names))
+    bad = [n for n in marks if n not in known]
+    if bad:
+        kind = "joint" if joints_only else "joint or surface point"
+        near = difflib.get_close_matches(bad[0], sorted(known), n=1)
+        hint = f" (did you mean {near[0]!r}?)" if near else ""
+        more = f" (and {len(bad) - 1} more unknown names)" if len(bad) > 1 else ""
+        raise error(f"{what} {bad[0]!r} is not a {kind} of the character{hint}{more}")
+
+
+def refines_camera(sketch: Sketch, *, camera: Any = None, pose: Any = None) -> bool:
+    """Whether the pose stage refines camera and pose together: ``sketch.refine_camera``
+    set, joint marks to pose, and neither the camera nor the pose hand-set."""
+    return (sketch.refine_camera and bool(sketch.joint_marks) and camera is None
+            and pose is None)
+
+
+# -- stage 1: the camera -------------------------------------------------------------------
+def camera_stage(character: Character, sketch: Sketch, *, camera: Camera | None = None,
+                 options: Mapping[str, Any] | None = None) -> StageResult:
+    """The sketch's camera (paper §4.2) from its rigid marks, at the rest pose.
+
+    camera: a hand-set camera, used as given (its residuals are reported). options: further
+    keywords of :func:`vdanim.camera.recover` (:data:`CAMERA_OPTIONS`); the sketch sets the
+    model, the image size, ``scale``, ``robust`` and ``threshold``.
+    """
+    _check(character, sketch, "camera_stage")
+    kw = check_options("camera_options", options, CAMERA_OPTIONS, "vdanim.camera.recover")
+    names = list(sketch.rigid_marks)
+    check_mark_names(character, sketch.rigid_marks, "rigid mark")
+    x = [sketch.rigid_marks[n] for n in names]
+    X = character.marker_positions(names) if names else np.zeros((0, 3))
+    info: dict[str, Any] = {"model": sketch.camera_model}
+    warnings: list[str] = []
+    detail = None
+    if camera is not None:
+        _check_camera(camera, "camera")
+        cam = camera
+        residuals = dict(zip(names, _reprojection(cam, X, x), strict=True))
+        info.update(hand_corrected=True, rejected=[])
+    else:
+        if not names:
+            raise InputError("the sketch has no rigid marks to recover a camera from: mark the "
+                             "root and the joints (or surface points) that did not move from "
+                             "the rest pose, or give the camera")
+        if sketch.camera_model == "orthographic" and sketch.scale is None \
+                and kw.get("scale") is None:
+            raise InputError("the sketch's camera model is 'orthographic', which needs its "
+                             "scale: set Sketch.scale (pixels per world unit) or use "
+                             "'weak_perspective' to estimate it")
+        if sketch.scale is not None:
+            kw.setdefault("scale", sketch.scale)
+        if sketch.robust:
+            kw.setdefault("robust", True)
+        if sketch.threshold is not None:
+            kw.setdefault("threshold", sketch.threshold)
+        cam = recover(np.array(x), X, model=sketch.camera_model, image_size=sketch.size, **kw)
+        fit = cam.fit
+        detail = fit
+        residuals = {n: float(r) for n, r in zip(names, fit.residuals, strict=True)}
+        info.update(iterations=int(fit.iterations), converged=bool(fit.converged),
+                    rejected=[names[i] for i in fit.rejected])
+        if fit.ambiguous:
+            info["ambiguous"] = True
+            warnings.append("the marks fit a mirror view (reversed in depth) exactly as well")
+        warnings += list(getattr(fit, "warnings", ()))
+    root = character.skeleton.rest_positions[0]
+    info["viewpoint"] = [float(v) for v in cam.viewpoint(root)]
+    info["marks"] = len(residuals)
+    return StageResult("camera", cam, residuals, info, tuple(warnings), cam, detail)
+
+
+# -- stage 2: the pose ---------------------------------------------------------------------
+def pose_stage(character: Character, sketch: Sketch, camera: Camera, *,
+               pose: Pose | None = None, hand_camera: bool = False,
+               options: Mapping[str, Any] | None = None) -> StageResult:
+    """The sketch's pose (Algorithm 1) through ``camera`` (the camera stage's), and the
+    camera the sketch uses from now on (``result.camera``).
+
+    pose: a hand-set pose, used as given (its residuals are reported). hand_camera: the
+    camera was hand-set (then it is not refined). With ``sketch.refine_camera`` (and neither
+    hand-set) camera and pose are fitted together on every mark from ``camera``
+    (:func:`vdanim.posing.fit_camera_and_pose`): the residuals are those of every mark and
+    ``info["refined_camera"]`` describes the refined camera. Without joint marks: the rest
+    pose. options: keywords of :func:`vdanim.posing.pose_to_sketch` (:data:`POSE_OPTIONS`).
+    """
+    _check(character, sketch, "pose_stage")
+    _check_camera(camera, "camera")
+    kw = check_options("pose_options", options, POSE_OPTIONS, "vdanim.posing.pose_to_sketch")
+    sk = character.skeleton
+    info: dict[str, Any] = {}
+    warnings: list[str] = []
+    detail = None
+    out_camera = camera
+    chains = None if sketch.chains is None else [list(c) for c in sketch.chains]
+    if pose is not None:
+        if not isinstance(pose, Pose):
+            raise InputError(f"pose must be a Pose (or None to pose to the marks), got "
+                             f"{type(pose).__name__}")
+        pose.check_matches(sk)
+        names = list(sketch.joint_marks)
+        check_mark_names(character, sketch.joint_marks, "joint mark", joints_only=True)
+        X = character.marker_positions(names, pose) if names else np.zeros((0, 3))
+        residuals = dict(zip(names, _reprojection(camera, X, [sketch.joint_marks[n]
+                                                                for n in names]), strict=True))
+        info["hand_corrected"] = True
+    elif not sketch.joint_marks:
+        pose = Pose.rest(sk)
+        residuals = {}
+        info["note"] = "no joint marks: the rest pose"
+    elif sketch.refine_camera and not hand_camera:
+        check_mark_names(character, sketch.joint_marks, "joint mark", joints_only=True)
+        fit = fit_camera_and_pose(character, {**sketch.joint_marks, **sketch.rigid_marks},
+                                  camera=camera, rigid=list(sketch.rigid_marks),
+                                  chains=chains, pose_options=kw)
+        detail, pose, out_camera = fit, fit.pose, fit.camera
+        residuals = {k: float(v) for k, v in fit.residuals.items()}
+        used = [residuals[k] for k in fit.camera_marks if k in residuals]
+        root = sk.rest_positions[0]
+        info.update(chains=[list(c) for c in fit.chains], iterations=int(fit.iterations),
+                    rounds=int(fit.rounds), unreachable=list(fit.unreachable),
+                    refined_camera={
+                        "model": out_camera.model, "stage": fit.stage, "marks": len(used),
+                        "rms_px": float(np.sqrt(np.mean(np.square(used)))) if used else 0.0,
+                        "max_px": max(used, default=0.0),
+                        "initial_rms_px": float(fit.history[0]) if fit.history else None,
+                        "viewpoint": [float(v) for v in out_camera.viewpoint(root)],
+                        "camera": out_camera.to_dict()})
+    else:
+        check_mark_names(character, sketch.joint_marks, "joint mark", joints_only=True)
+        res = pose_to_sketch(character, camera, dict(sketch.joint_marks), chains=chains,
+                             rigid=list(sketch.rigid_marks), **kw)
+        detail, pose = res, res.pose
+        residuals = {k: float(v) for k, v in res.residuals.items()}
+        info.update(chains=[list(c) for c in res.chains], fixed=list(res.fixed),
+                    converged=bool(res.converged), iterations=int(res.iterations),
+                    rounds=int(res.rounds), unreachable=list(res.unreachable))
+    if info.get("unreachable"):
+        warnings.append("the chains of " + ", ".join(info["unreachable"]) + " cannot reach "
+                        "their marks' rays (the limbs drawn are longer than the skeleton's)")
+    info["marks"] = len(residuals)
+    return StageResult("pose", pose, residuals, info, tuple(warnings), out_camera, detail)
+
+
+# -- stage 3: the deformation ------------------------------------------------------------
+def deformation_stage(character: Character, sketch: Sketch, camera: Camera, pose: Pose, *,
+                      deformation: KeyDeformation | None | bool = None,
+                      options: Mapping[str, Any] | None = None) -> StageResult:
+    """The sketch's key deformation (Algorithm 2) at ``pose`` through ``camera``.
+
+    deformation: a hand-set :class:`~vdanim.deform.KeyDeformation`, used as given (its
+    residuals are reported), or False to skip the stage (no deformation, whatever the point
+    marks). Without point marks: no deformation (the posed mesh is the key deformation).
+    options: keywords of :func:`vdanim.deform.deform_to_sketch` (:data:`DEFORM_OPTIONS`).
+    """
+    _check(character, sketch, "deformation_stage")
+    _check_camera(camera, "camera")
+    if not isinstance(pose, Pose):
+        raise InputError(f"pose must be a Pose, got {type(pose).__name__}")
+    kw = check_options("deform_options", options, DEFORM_OPTIONS,
+                       "vdanim.deform.deform_to_sketch")
+    info: dict[str, Any] = {}
+    labels = [_point_label(p) for p, _ in sketch.point_marks]
+    if deformation is False or (deformation is None and not sketch.point_marks):
+        info["note"] = ("deformation skipped" if deformation is False
+                        else "no point marks: the posed mesh is the key deformation")
+        return StageResult("deformation", None, {}, {**info, "marks": 0}, (), camera)
+    if deformation is not None:
+        if not isinstance(deformation, KeyDeformation):
+            raise InputError(f"deformation must be a KeyDeformation, None (run the stage) or "
+                             f"False (skip it), got {type(deformation).__name__}")
+        mesh = deformed_vertices(character, pose, deformation)
+        pts = parse_points([p for p, _ in sketch.point_marks], character.n_vertices,
+                           len(character.faces))
+        X = point_positions(pts, mesh, character.faces)
+        r = _reprojection(camera, X, [xy for _, xy in sketch.point_marks])
+        info.update(hand_corrected=True, marks=len(r))
+        return StageResult("deformation", deformation, dict(zip(labels, r, strict=True)),
+                           info, (), camera)
+    decay = None if sketch.decay is False else sketch.decay
+    res = deform_to_sketch(character, pose, camera, list(sketch.point_marks), decay, **kw)
+    residuals = dict(zip(labels, (float(v) for v in res.residuals), strict=True))
+    info.update(iterations=int(res.iterations), converged=bool(res.converged),
+                rank=int(res.rank),
+                max_offset_m=float(np.linalg.norm(res.offsets, axis=1).max()),
+                marks=len(residuals))
+    return StageResult("deformation", res.key, residuals, info, (), camera, res)
+
+
+def _point_label(p: Any) -> str:
+    """A point mark's name in residual tables: its surface point name, "vertex i" or
+    "face f (b0, b1, b2)"."""
+    if isinstance(p, tuple):
+        return f"face {p[0]} {tuple(round(float(b), 3) for b in p[1])}"
+    return f"vertex {p}" if isinstance(p, int | np.integer) else str(p)
+
+
+# -- the key model -----------------------------------------------------------------------
+def key_model(sketch: Sketch | None, camera: Camera, pose: Pose,
+              deformation: KeyDeformation | None = None,
+              stages: Mapping[str, StageResult] | None = None) -> ViewDependentModel:
+    """The view-dependent model: the key viewpoint is ``camera``'s viewpoint seen from the
+    key pose's root. stages: the :class:`StageResult` of each stage that made it."""
+    _check_camera(camera, "camera")
+    stages = dict(stages or {})
+    results = {k: r.detail for k, r in stages.items() if r.detail is not None}
+    return ViewDependentModel(camera.viewpoint(pose.root), pose, deformation, camera, sketch,
+                              results, stages)
+
+
+def build_model(
+    character: Character,
+    sketch: Sketch,
+    *,
+    camera: Camera | None = None,
+    pose: Pose | None = None,
+    deformation: Any = None,
+    chains: Any = None,
+    decay: Any = None,
+    camera_options: Mapping[str, Any] | None = None,
+    pose_options: Mapping[str, Any] | None = None,
+    deform_options: Mapping[str, Any] | None = None,
+    refine_camera: bool | None = None,
+) -> ViewDependentModel:
+    """Run the VDD pipeline for one sketch: camera → pose → deformation → key model.
+
+    camera / pose / deformation: a hand-corrected result for that stage, used as given
+    (``deformation=False`` skips the mesh deformation even with point marks). chains, decay,
+    refine_camera: override the sketch's own (``Sketch.chains``, ``Sketch.decay``,
+    ``Sketch.refine_camera``). *_options: passed to :func:`vdanim.camera.recover`,
+    :func:`vdanim.posing.pose_to_sketch` and :func:`vdanim.deform.deform_to_sketch`.
+    ``model.results`` holds the :class:`StageResult` of every stage.
+    """
+    _check(character, sketch, "build_model")
+    changes = {k: v for k, v in (("chains", chains), ("decay", decay),
+                                 ("refine_camera", refine_camera)) if v is not None}
+    if changes:
+        sketch = sketch.with_options(**changes)
+    # everything is checked before any stage runs
+    if camera is not None and not isinstance(camera, Camera):
+        raise InputError(f"camera must be a Camera (or None to recover it), got "
+                         f"{type(camera).__name__}")
+    if pose is not None:
+        if not isinstance(pose, Pose):
+            raise InputError(f"pose must be a Pose (or None to pose to the marks), got "
+                             f"{type(pose).__name__}")
+        pose.check_matches(character.skeleton)
+    if not (deformation is None or deformation is False
+            or isinstance(deformation, KeyDeformation)):
+        raise InputError(f"deformation must be a KeyDeformation, None (run the stage) or False "
+                         f"(skip it), got {type(deformation).__name__}")
+    check_options("camera_options", camera_options, CAMERA_OPTIONS, "vdanim.camera.recover")
+    check_options("pose_options", pose_options, POSE_OPTIONS, "vdanim.posing.pose_to_sketch")
+    check_options("deform_options", deform_options, DEFORM_OPTIONS,
+                  "vdanim.deform.deform_to_sketch")
+    results: dict[str, StageResult] = {}
+    try:
+        stage = "camera"
+        results[stage] = camera_stage(character, sketch, camera=camera,
+                                      options=camera_options)
+        stage = "pose"
+        results[stage] = pose_stage(character, sketch, results["camera"].value, pose=pose,
+                                    hand_camera=camera is not None, options=pose_options)
+        stage = "deformation"
+        cam, p = results["pose"].camera, results["pose"].value
+        results[stage] = deformation_stage(character, sketch, cam, p,
+                                           deformation=deformation, options=deform_options)
+    except VdanimError as exc:
+        raise add_context(exc, f"{stage} stage: ") from None
+    return key_model(sketch, cam, p, results["deformation"].value, results)
