@@ -28,12 +28,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from _common import row, time_call
-from vdanim.binding import bind
 from vdanim.camera import Camera
 from vdanim.character import load_character
 from vdanim.deform import deform_to_sketch
 from vdanim.dffd import point_rows, solve_dffd
 from vdanim.lattice import DEFAULT_RESOLUTION, build_lattice, skin_lattice
+from vdanim.lattice.binding import bind
 from vdanim.pose import Pose
 
 #: the rows of docs/lattice.md's before/after table: label, build_lattice options

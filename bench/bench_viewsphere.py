@@ -35,11 +35,11 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 
 from _common import row, time_call  # noqa: E402
-from vdanim.binding import Binding  # noqa: E402
 from vdanim.blending import KeyLayers, KeyMeshes, LatticeRig  # noqa: E402
 from vdanim.character import load_character  # noqa: E402
 from vdanim.deform import KeyDeformation  # noqa: E402
 from vdanim.lattice import character_lattice  # noqa: E402
+from vdanim.lattice.binding import Binding  # noqa: E402
 from vdanim.pose import Pose  # noqa: E402
 from vdanim.viewsphere import ViewSphere  # noqa: E402
 

@@ -8,17 +8,17 @@ import pytest
 import scipy.sparse as sp
 
 from lattice_helpers import arm_fixture, lat_fixture  # noqa: F401  (the arm, lat fixtures)
-from vdanim.binding import (
+from vdanim.errors import DegenerateInputError
+from vdanim.lattice.binding import (
     OutsideLatticeError,
     TetLocator,
     barycentric,
     bind,
     bind_in_cells,
     locate,
-    locate_grid,
     locate_in_children,
 )
-from vdanim.errors import DegenerateInputError
+from vdanim.lattice.grid import locate_grid
 
 
 def inside_points(lat, n, seed=0):

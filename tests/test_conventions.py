@@ -185,8 +185,8 @@ def mannequin():
 
 
 def test_convention_arrays_float64_points_int_cells(tmp_path, mannequin) -> None:
-    from vdanim.binding import barycentric
     from vdanim.io.tetgen import read_tetgen, write_tetgen
+    from vdanim.lattice.binding import barycentric
     from vdanim.pose import Pose
 
     ch = mannequin

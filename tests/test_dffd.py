@@ -226,7 +226,7 @@ def test_a_dffd_edit_never_tears_a_connected_mesh_piece(mannequin, copies):
     under an edge (the control) fails the same check."""
     from lattice_helpers import max_gradient, split_nodes_across_edges, stretch_ratio
     from vdanim.lattice import Lattice
-    from vdanim.lattice_skin import mesh_edges
+    from vdanim.lattice.skin_fit import mesh_edges
 
     ch, lat = mannequin, mannequin.lattice
     b = lat.bind(ch.vertices)

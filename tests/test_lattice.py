@@ -16,15 +16,14 @@ from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice fixtures)
 )
 from vdanim.character import load_character
 from vdanim.errors import AssetError, DegenerateInputError, InputError
-from vdanim.io.tetgen import read_tetgen, read_tetrahedra, write_tetgen
+from vdanim.io.lattice_npz import load_lattice, save_lattice
+from vdanim.io.tetgen import lattice_from_file, read_tetgen, read_tetrahedra, write_tetgen
 from vdanim.lattice import (
     DEFAULT_MAX_CELLS,
     KUHN_CORNERS,
     build_lattice,
-    lattice_from_file,
     lattice_from_tetrahedra,
     lattice_rotations,
-    load_lattice,
     posed_vertices,
     skin_lattice,
     tet_volumes,
@@ -263,7 +262,7 @@ def test_refining_a_region_is_conforming_and_keeps_the_mesh(arm, arm_lattice):
 
 # -- files ------------------------------------------------------------------------------------
 def test_save_and_load_round_trip(tmp_path, arm, arm_lattice):
-    path = arm_lattice.save(tmp_path / "sub" / "arm.lattice.npz")
+    path = save_lattice(arm_lattice, tmp_path / "sub" / "arm.lattice.npz")
     assert sorted(os.listdir(path.parent)) == ["arm.lattice.npz"]   # no temp file left
     back = load_lattice(path)
     for name in ("vertices", "tets", "cell_bones", "weights"):
@@ -273,14 +272,14 @@ def test_save_and_load_round_trip(tmp_path, arm, arm_lattice):
     b1, b2 = back.bind(arm.vertices), arm_lattice.bind(arm.vertices)
     np.testing.assert_array_equal(b1.cells, b2.cells)
     fine = arm_lattice.refined(np.arange(10), rounds=1)
-    back = load_lattice(fine.save(tmp_path / "fine.npz"))
+    back = load_lattice(save_lattice(fine, tmp_path / "fine.npz"))
     assert back.grid is None and back.n_cells == fine.n_cells
 
 
 def test_version_1_files_still_load(tmp_path, arm_cells):
     import json
 
-    path = arm_cells.save(tmp_path / "v2.npz")
+    path = save_lattice(arm_cells, tmp_path / "v2.npz")
     with np.load(path) as data:
         arrays = {k: data[k] for k in data.files}
     header = json.loads(str(arrays.pop("header")))
@@ -498,7 +497,7 @@ def test_copies_never_tear_a_connected_mesh():
     b = lat.bind(ch.vertices)
     # wherever two cells holding the two ends of a mesh edge meet, they share the lattice
     # vertex there: the piecewise-linear map is continuous along every edge
-    from vdanim.lattice_skin import mesh_edges
+    from vdanim.lattice.skin_fit import mesh_edges
 
     E = mesh_edges(ch.faces)
     ca, cb = lat.tets[b.cells[E[:, 0]]], lat.tets[b.cells[E[:, 1]]]
@@ -560,7 +559,7 @@ def test_fitted_weights_follow_a_smooth_skin_better_than_volume_fractions(arm, a
 
 def test_first_order_error_estimate_matches_small_rotations(arm, arm_lattice):
     """skin_error is sqrt(Σ over joints and three orthogonal axes of |d(error)/dθ|²)."""
-    from vdanim.lattice_skin import skin_error, skin_matrix
+    from vdanim.lattice.skin_fit import skin_error, skin_matrix
 
     lat = arm_lattice
     b = lat.bind(arm.vertices)
@@ -623,7 +622,7 @@ def test_edits_of_a_skin_lattice_keep_its_mesh_and_weights(tmp_path, arm):
     np.testing.assert_array_equal(edited.weights[others], lat.weights[others])
     assert edited.weights_from == "skin"
     # files keep the mesh's cells and where the weights came from
-    back = load_lattice(lat.save(tmp_path / "legs.npz"))
+    back = load_lattice(save_lattice(lat, tmp_path / "legs.npz"))
     assert back.weights_from == "skin"
     np.testing.assert_array_equal(back.mesh_cells, lat.mesh_cells)
     np.testing.assert_array_equal(back.mesh_vertices, lat.mesh_vertices)
@@ -703,8 +702,8 @@ def test_moving_lattice_vertices_never_tears_a_connected_mesh(mannequin, mannequ
     (the knee ball's instead of the thigh's), and its piece of the mesh would tear. The
     control, the same points located anew (first copies), tears thousands of edges."""
     from lattice_helpers import split_nodes_across_edges
-    from vdanim.binding import bind
-    from vdanim.lattice_skin import mesh_edges
+    from vdanim.lattice.binding import bind
+    from vdanim.lattice.skin_fit import mesh_edges
 
     ch, lat = mannequin, mannequin_lattice
     E = mesh_edges(ch.faces)
@@ -749,7 +748,7 @@ def test_edits_are_saved_and_loaded(tmp_path, mannequin, mannequin_lattice):
     edited = edited.refined((lat.centroids[cell], 0.1), rounds=3)
     assert edited.n_cells > lat.n_cells and edited.cell_bones[
         edited.mesh_cells[100]] == ch.skeleton.index("Spine1")
-    back = load_lattice(edited.save(tmp_path / "edited.npz"))
+    back = load_lattice(save_lattice(edited, tmp_path / "edited.npz"))
     for name in ("vertices", "tets", "cell_bones", "weights", "mesh_vertices", "mesh_cells"):
         np.testing.assert_array_equal(getattr(back, name), getattr(edited, name))
     assert back.weights_from == edited.weights_from
@@ -819,7 +818,7 @@ def test_without_meshio_other_formats_are_refused(tmp_path, monkeypatch):
 def test_truncated_or_corrupt_lattice_files_are_refused(tmp_path, arm_lattice):
     import json
 
-    path = arm_lattice.save(tmp_path / "good.npz")
+    path = save_lattice(arm_lattice, tmp_path / "good.npz")
     data = path.read_bytes()
     cases = {"truncated.npz": data[: len(data) // 2], "tail.npz": data[:-40], "empty.npz": b""}
     corrupt = bytearray(data)
@@ -952,7 +951,7 @@ def test_bad_build_and_edit_options_are_refused(arm, arm_lattice):
     with pytest.raises(InputError, match="clamp must be True or False"):
         lat.bind(arm.vertices, clamp="no")
     with pytest.raises(AssetError, match="sum to 1"):
-        lat._like(weights=0.5 * lat.weights)
+        lat.replace(weights=0.5 * lat.weights)
     M = sk.bone_transforms(Pose.rest(sk)).copy()
     M[1, :3, :3] *= 2.0                                              # a scaled bone
     skin_lattice(lat, M, "linear")                                    # fine for LBS

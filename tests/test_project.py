@@ -129,7 +129,7 @@ def test_every_lattice_option_of_build_lattice_is_a_project_option():
     import inspect
 
     from vdanim.lattice import build_lattice
-    from vdanim.lattice_skin import SEPARATE_MODES
+    from vdanim.lattice.skin_fit import SEPARATE_MODES
 
     params = inspect.signature(build_lattice).parameters
     options = [k for k, p in params.items() if p.kind is p.KEYWORD_ONLY
@@ -140,12 +140,13 @@ def test_every_lattice_option_of_build_lattice_is_a_project_option():
 
 def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypatch):
     from vdanim import lattice
+    from vdanim.io import lattice_npz
     from vdanim.lattice import build_lattice
 
     proj, data = _project_dict(tmp_path)
     default_key = proj._key({"stage": "lattice"})
     settings = proj.lattice_settings()
-    assert settings["version"] == lattice.LATTICE_VERSION
+    assert settings["version"] == lattice_npz.LATTICE_VERSION
     assert settings["options"]["refine_error"] == lattice.DEFAULT_REFINE_ERROR
     assert settings["options"]["weights"] == "auto"
     data["character"]["lattice"] = {"weights": "cells", "separate": "none",
@@ -161,7 +162,7 @@ def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypat
     # a new lattice format invalidates the cached lattice and everything after it
     fresh = load_project(proj.root)
     before = (fresh._key({"stage": "lattice"}), fresh.camera_key(fresh.sketch("front")))
-    monkeypatch.setattr(lattice, "LATTICE_VERSION", lattice.LATTICE_VERSION + 1)
+    monkeypatch.setattr(lattice_npz, "LATTICE_VERSION", lattice_npz.LATTICE_VERSION + 1)
     bumped = load_project(proj.root)
     after = (bumped._key({"stage": "lattice"}), bumped.camera_key(bumped.sketch("front")))
     assert before[0] != after[0] and before[1] != after[1]

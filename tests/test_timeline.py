@@ -184,6 +184,7 @@ def test_animated_view_dependent_models(ch):
 def test_frames_are_precomputed(ch, monkeypatch, mode):
     """Iterating frames rebuilds no hull, binding, rig, key meshes or key layers."""
     from vdanim import blending, deform, lattice
+    from vdanim.lattice import posed
 
     tl = _timeline(ch, mode)
 
@@ -194,6 +195,7 @@ def test_frames_are_precomputed(ch, monkeypatch, mode):
     monkeypatch.setattr(viewsphere, "triangulate_viewpoints", boom)
     monkeypatch.setattr(type(character_lattice(ch)), "bind", boom)
     monkeypatch.setattr(lattice, "character_lattice", boom)
+    monkeypatch.setattr(posed, "character_lattice", boom)         # posed_vertices' own name
     monkeypatch.setattr(deform, "deformed_vertices", boom)
     for cls in (blending.LatticeRig, blending.KeyMeshes, blending.KeyLayers, ViewSphere):
         monkeypatch.setattr(cls, "__init__", boom)

@@ -3,7 +3,7 @@
 paper §4.3.2), and its radial decay.
 
 Array forms: the mesh is ``M = B L`` with ``B (V, L)`` the sparse barycentric binding
-(:mod:`vdanim.binding`). Constrained points are mesh vertices (int) or surface points
+(:mod:`vdanim.lattice.binding`). Constrained points are mesh vertices (int) or surface points
 (:class:`SurfacePoint`: a face and barycentric coordinates in it); their lattice rows
 ``B_S (S, L)`` are the rows of B, or the barycentric combination of the face vertices' rows.
 
@@ -14,7 +14,7 @@ their targets; otherwise ΔL is the minimum-norm least-squares solution. Every m
 then moves by ``B ΔL`` — the whole cells around the points follow.
 
 **Copies of a lattice node.** A lattice that follows an artist's skin copies cells where
-they hold independently skinned parts (:mod:`vdanim.lattice_skin`); copies that are joined
+they hold independently skinned parts (:mod:`vdanim.lattice.skin_fit`); copies that are joined
 are one lattice vertex, so they always move together and no connected mesh piece tears.
 Copies that are split may be moved as one unknown too: with ``unknowns`` (L,) (see
 :meth:`vdanim.lattice.Lattice.unknowns`) the solve is over ``B_S E`` with E (L, G) the 0/1
@@ -41,8 +41,8 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
-from vdanim.binding import Binding
 from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, as_points
+from vdanim.lattice.binding import Binding
 from vdanim.tolerances import tol
 
 __all__ = [

@@ -931,7 +931,8 @@ class Project:
     def _attach_lattice(self, ch: Any) -> None:
         """Give ``ch`` its lattice: from ``cache/lattice-<key>.npz`` when the character and
         the lattice settings are those it was built for, else built (and cached)."""
-        from vdanim.lattice import character_lattice, load_lattice
+        from vdanim.io.lattice_npz import load_lattice, save_lattice
+        from vdanim.lattice import character_lattice
 
         spec = self.character_spec
         path = self.cache_dir / f"lattice-{self._key({'stage': 'lattice'})}.npz"
@@ -952,7 +953,7 @@ class Project:
             self.cache_dir.mkdir(exist_ok=True)
             for old in self.cache_dir.glob("lattice-*.npz"):
                 old.unlink(missing_ok=True)
-            lat.save(path)
+            save_lattice(lat, path)
         except OSError:
             pass   # a read-only project still works, it only rebuilds the lattice each time
 
@@ -976,13 +977,14 @@ class Project:
 
     def lattice_settings(self) -> dict[str, Any]:
         """What the character's lattice is built from, for the cache keys: the lattice format
-        (:data:`vdanim.lattice.LATTICE_VERSION`) and every option of
+        (:data:`vdanim.io.lattice_npz.LATTICE_VERSION`) and every option of
         :func:`vdanim.lattice.build_lattice` the project may set, its default where the
         project sets none — so a new lattice format or new defaults rebuild the lattice and
         every result that depends on it."""
         import inspect
 
-        from vdanim.lattice import LATTICE_VERSION, build_lattice
+        from vdanim.io.lattice_npz import LATTICE_VERSION
+        from vdanim.lattice import build_lattice
 
         params = inspect.signature(build_lattice).parameters
         options = {k: params[k].default for k in LATTICE_OPTIONS if k in params}

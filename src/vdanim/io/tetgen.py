@@ -2,7 +2,8 @@
 volume format meshio reads when meshio is installed (optional).
 
 Returns ``nodes (L, 3)`` float64, ``tets (T, 4)`` int64 (0-based) and ``attributes (T,)``
-float64 or None (TetGen's per-tetrahedron region attribute, e.g. a bone number).
+float64 or None (TetGen's per-tetrahedron region attribute, e.g. a bone number);
+:func:`lattice_from_file` makes a :class:`~vdanim.lattice.Lattice` of them.
 
 TetGen's file formats (TetGen manual, §5.2.1 ``.node``, §5.2.4 ``.ele``): ``#`` starts a
 comment; the ``.node`` header is ``<#points> <dimension = 3> <#attributes> <boundary marker
@@ -18,13 +19,17 @@ import contextlib
 import io
 import os
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from vdanim.errors import AssetError, InputError
+from vdanim.errors import AssetError, DegenerateInputError, InputError
 from vdanim.io.atomic import atomic_write_text
+from vdanim.lattice.build import lattice_from_tetrahedra
+from vdanim.lattice.model import Lattice
+from vdanim.skeleton import Skeleton
 
-__all__ = ["read_tetgen", "write_tetgen", "read_tetrahedra"]
+__all__ = ["read_tetgen", "write_tetgen", "read_tetrahedra", "lattice_from_file"]
 
 
 def _stem(path: str | os.PathLike[str]) -> Path:
@@ -155,7 +160,7 @@ def read_tetrahedra(path: str | os.PathLike[str]
     if not p.is_file():
         raise InputError(f"no such file: {p}")
     try:
-        import meshio  # type: ignore[import-not-found]
+        import meshio  # type: ignore[import-not-found]  # optional dependency
     except ImportError:
         raise InputError(
             f"reading {p.suffix or p.name} tetrahedral meshes needs meshio "
@@ -198,3 +203,32 @@ def _used_nodes(nodes: np.ndarray, tets: np.ndarray, attrs: np.ndarray | None
         return nodes, tets, attrs
     new = np.cumsum(used) - 1
     return nodes[used], new[tets], attrs
+
+
+def lattice_from_file(
+    path: str | os.PathLike[str],
+    skeleton: Skeleton,
+    *,
+    cell_bones: Any = "auto",
+    **options: Any,
+) -> Lattice:
+    """A lattice from a tetrahedral mesh file: TetGen ``.node``/``.ele`` (or their stem), or
+    any volume mesh meshio reads (optional), through :func:`read_tetrahedra`.
+    ``cell_bones="attribute"`` takes each cell's bone from the file's region attribute
+    (TetGen) or ``bone`` cell data; other values and ``options`` are as in
+    :func:`vdanim.lattice.lattice_from_tetrahedra`. Errors name the file."""
+    nodes, tets, attrs = read_tetrahedra(path)
+    if isinstance(cell_bones, str) and cell_bones == "attribute":
+        if attrs is None:
+            raise AssetError(f"{path} has no per-cell attribute to take the bones from; "
+                             "use cell_bones='auto'")
+        if not np.all(np.isfinite(attrs) & (attrs == np.round(attrs))):
+            raise AssetError(f"{path}: cell attributes must be joint numbers (integers)")
+        cell_bones = attrs.astype(np.int64)
+    try:
+        return lattice_from_tetrahedra(nodes, tets, skeleton, cell_bones=cell_bones,
+                                       **options)
+    except (AssetError, DegenerateInputError, InputError) as exc:
+        if type(exc) in (AssetError, DegenerateInputError, InputError):   # say which file
+            raise type(exc)(f"{path}: {exc}") from None
+        raise

@@ -1,6 +1,12 @@
 """Making a lattice follow an artist's skin: cell copies, fitted weights, error estimate.
 
-Used by :func:`vdanim.lattice.build_lattice` when the mesh comes with skin weights (see
+Array forms: the lattice ``vertices (L, 3)``, ``tets (T, 4)``, ``cell_bones (T,)``; the mesh
+``(V, 3)``, its ``faces (F, 3)`` or ``edges (E, 2)``, the cell of each mesh vertex
+``mesh_cells (V,)`` and its barycentric coordinates ``bary (V, 4)``; the skin in compact
+form ``skin_joints (V, K)``, ``skin_weights (V, K)`` or sparse ``skin (V, J)``; weights
+``W (L, J)``. Nothing here needs the ``Lattice`` class: these are array functions.
+
+Used by :func:`vdanim.lattice.build.build_lattice` when the mesh comes with skin weights (see
 docs/lattice.md, "Following the artist's skin"). Three pieces:
 
 - :func:`separate_cells` — **cell copies.** A coarse cell often holds parts of the mesh that
@@ -36,17 +42,15 @@ rows per mesh vertex). The weights are recovered as Wⱼ = Dⱼ − Σ_{children
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 from scipy.sparse.linalg import splu
 
 from vdanim.errors import InputError
-
-if TYPE_CHECKING:
-    from vdanim.skeleton import Skeleton
+from vdanim.lattice.bones import skinned_ancestor
+from vdanim.lattice.cells import vertex_adjacency
+from vdanim.skeleton import Skeleton
 
 __all__ = [
     "SEPARATE_MODES",
@@ -83,17 +87,6 @@ def subtree_matrix(parents: np.ndarray) -> np.ndarray:
             A[p, j] = 1.0
             p = int(parents[p])
     return A
-
-
-def _skinned_ancestor(parents: np.ndarray, has_skin: np.ndarray) -> np.ndarray:
-    """(J,) the nearest ancestor of each joint that some mesh vertex is weighted to, or −1."""
-    out = np.full(parents.shape[0], -1, dtype=np.int64)
-    for b in range(parents.shape[0]):
-        p = int(parents[b])
-        while p >= 0 and not has_skin[p]:
-            p = int(parents[p])
-        out[b] = p
-    return out
 
 
 def mesh_edges(faces: np.ndarray | None) -> np.ndarray:
@@ -181,7 +174,7 @@ def separate_cells(
         assert parents is not None, "mode 'limbs' needs the skeleton's parents"
         has = np.zeros(J, dtype=bool)
         has[sj[sw > 0]] = True
-        anc = _skinned_ancestor(np.asarray(parents), has)
+        anc = skinned_ancestor(np.asarray(parents), has)
         a = anc[key_bone]
         cand = np.where(a >= 0, key_cell * J + np.maximum(a, 0), -1)
         pos = np.clip(np.searchsorted(keys, cand), 0, n_keys - 1)
@@ -306,9 +299,7 @@ def fit_skin_weights(
     var = (See @ d.multiply(d)).toarray() / c_safe - mean * mean
     fixed_val = np.where(seen[:, None], mean, D0)
     mixed = seen[:, None] & (var > 1e-12)
-    from vdanim.lattice import _vertex_adjacency
-
-    Adj = _vertex_adjacency(T, L)
+    Adj = vertex_adjacency(T, L)
     free_all = mixed | (((Adj @ mixed.astype(np.float64)) > 0) & seen[:, None])
     Dfit = fixed_val.copy()
     n_free = int(free_all.sum())

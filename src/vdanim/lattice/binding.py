@@ -11,50 +11,68 @@ same barycentric coordinates a locator would find there.
 
 Two locators:
 
-- **Kuhn grid, O(1)** (ALGORITHMS.md "Lattice"): the cube is ⌊(p − origin)/h⌋; for the local
-  coordinates f sorted in descending order f_π1 ≥ f_π2 ≥ f_π3 the sort order names the
-  tetrahedron and its barycentric coordinates are (1 − f_π1, f_π1 − f_π2, f_π2 − f_π3, f_π3).
-- **General**: a k-d tree on the cell centroids proposes the 8 nearest cells (then the next
-  24 for the few points none of those holds); each is tested with
+- **Kuhn grid, O(1)** (:func:`vdanim.lattice.grid.locate_grid`), on a lattice whose cells
+  are still the Kuhn tetrahedra of its grid.
+- **General** (:class:`TetLocator`): a k-d tree on the cell centroids proposes the 8 nearest
+  cells (then the next 24 for the few points none of those holds); each is tested with
   λ = [b−a, c−a, d−a]⁻¹ (p − a), λ₀ = 1 − Σλ (inside when every λ ≥ −tol.inside). A point
   no proposal contains is tested against every cell whose centroid lies within the largest
   centroid-to-vertex distance of any cell, which is exact: a point inside a cell is that close
   to its centroid.
+
+:func:`bind` and :func:`bind_in_cells` read a lattice through :class:`LatticeCells` (what
+:class:`vdanim.lattice.Lattice` provides), so this module sits below the ``Lattice`` class.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from vdanim.errors import DegenerateInputError, as_flag, as_points
+from vdanim.lattice.grid import GridInfo, locate_grid
 from vdanim.tolerances import tol
-
-if TYPE_CHECKING:
-    from vdanim.lattice import GridInfo, Lattice
 
 __all__ = [
     "Binding",
+    "LatticeCells",
     "OutsideLatticeError",
     "TetLocator",
     "barycentric",
     "bind",
     "bind_in_cells",
     "locate",
-    "locate_grid",
     "locate_in_children",
 ]
 
-# permutation code π1·3 + π2 → Kuhn tetrahedron number (see vdanim.lattice.KUHN_PERMUTATIONS)
-_CODE_TO_KUHN = np.full(9, -1, dtype=np.int64)
-for _k, (_a, _b) in enumerate([(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)]):
-    _CODE_TO_KUHN[_a * 3 + _b] = _k
-_KUHN_ODD = np.array([False, True, True, False, False, True])
+
+class LatticeCells(Protocol):
+    """What binding reads of a lattice (a :class:`vdanim.lattice.Lattice` has all of it):
+    ``vertices (L, 3)``, ``tets (T, 4)``, its Kuhn ``grid`` or None, ``n_vertices``, the
+    ``nodes (L,)`` copies of one rest position share, and its general ``locator``."""
+
+    @property
+    def vertices(self) -> np.ndarray: ...
+
+    @property
+    def tets(self) -> np.ndarray: ...
+
+    @property
+    def grid(self) -> GridInfo | None: ...
+
+    @property
+    def n_vertices(self) -> int: ...
+
+    @property
+    def nodes(self) -> np.ndarray: ...
+
+    @property
+    def locator(self) -> TetLocator: ...
 
 
 class OutsideLatticeError(DegenerateInputError):
@@ -111,7 +129,7 @@ class Binding:
         return self.matrix[np.asarray(indices, dtype=np.int64)]
 
 
-def bind(lattice: Lattice, points: np.ndarray, *, clamp: bool = False) -> Binding:
+def bind(lattice: LatticeCells, points: np.ndarray, *, clamp: bool = False) -> Binding:
     """Bind ``points`` (V, 3) to ``lattice``: each point's cell and barycentric coordinates.
 
     Points in no cell raise :class:`OutsideLatticeError` (it counts and locates them) unless
@@ -121,17 +139,17 @@ def bind(lattice: Lattice, points: np.ndarray, *, clamp: bool = False) -> Bindin
     pts = as_points("points", points, (None, 3))
     clamp = as_flag("clamp", clamp)
     cells, bary, outside = locate(lattice.vertices, lattice.tets, pts, grid=lattice.grid,
-                                  locator=lambda: lattice_locator(lattice))
+                                  locator=lambda: lattice.locator)
     if np.any(outside):
         out = np.flatnonzero(outside)
         if not clamp:
             raise OutsideLatticeError(out, pts[out], pts.shape[0])
-        c, b = lattice_locator(lattice).nearest(pts[out])
+        c, b = lattice.locator.nearest(pts[out])
         cells[out], bary[out] = c, b
     return Binding(cells, bary, lattice.tets[cells], lattice.n_vertices, outside)
 
 
-def bind_in_cells(lattice: Lattice, points: np.ndarray, cells: np.ndarray, *,
+def bind_in_cells(lattice: LatticeCells, points: np.ndarray, cells: np.ndarray, *,
                   clamp: bool = False) -> Binding:
     """Bind ``points`` (V, 3) in the given ``cells`` (V,) (a lattice's recorded mesh cells).
 
@@ -160,7 +178,7 @@ def bind_in_cells(lattice: Lattice, points: np.ndarray, cells: np.ndarray, *,
         # could be another part's copy, or meet the cells of the point's mesh neighbours at
         # a split node, and tear its piece of the mesh.
         c0, _, far = locate(lattice.vertices, lattice.tets, pts[out], grid=lattice.grid,
-                            locator=lambda: lattice_locator(lattice))
+                            locator=lambda: lattice.locator)
         nodes = lattice.nodes
         single = np.bincount(nodes)[nodes] == 1                     # (L,) not copied
         plain = ~far & single[lattice.tets[c0]].all(axis=1)
@@ -172,7 +190,7 @@ def bind_in_cells(lattice: Lattice, points: np.ndarray, cells: np.ndarray, *,
         if lost.size:
             if not clamp:
                 raise OutsideLatticeError(lost, pts[lost], pts.shape[0])
-            cells[lost], bary[lost] = lattice_locator(lattice).nearest(pts[lost])
+            cells[lost], bary[lost] = lattice.locator.nearest(pts[lost])
             clamped[lost] = True
     keep = np.ones(pts.shape[0], dtype=bool)
     keep[extrapolated] = False
@@ -236,15 +254,6 @@ def _bary_in_cells(vertices: np.ndarray, tets: np.ndarray, cells: np.ndarray,
     return np.concatenate([1.0 - lam.sum(axis=1, keepdims=True), lam], axis=1)
 
 
-def lattice_locator(lattice: Lattice) -> TetLocator:
-    """The general locator of ``lattice``, built once and kept on it."""
-    loc = lattice._cache.get("locator")
-    if loc is None:
-        loc = TetLocator(lattice.vertices, lattice.tets)
-        lattice._cache["locator"] = loc
-    return loc
-
-
 def locate(
     vertices: np.ndarray,
     tets: np.ndarray,
@@ -278,25 +287,6 @@ def locate(
         c, b, out = loc.locate(pts[idx])
         cells[idx], bary[idx], outside[idx] = c, b, out
     return cells, bary, outside
-
-
-def locate_grid(grid: GridInfo, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """O(1) location in a Kuhn-grid lattice: ``cells (N,)``, ``bary (N, 4)``, ``found (N,)``."""
-    f = (points - grid.origin) / grid.spacing
-    c = np.floor(f).astype(np.int64)
-    local = f - c
-    inside = np.all((c >= 0) & (c < grid.shape), axis=1)
-    cube = np.full(points.shape[0], -1, dtype=np.int64)
-    cube[inside] = grid.cube_lookup[tuple(c[inside].T)]
-    found = cube >= 0
-    perm = np.argsort(-local, axis=1, kind="stable")               # descending: π1, π2, π3
-    s = np.take_along_axis(local, perm, axis=1)
-    k = _CODE_TO_KUHN[perm[:, 0] * 3 + perm[:, 1]]
-    bary = np.stack([1.0 - s[:, 0], s[:, 0] - s[:, 1], s[:, 1] - s[:, 2], s[:, 2]], axis=1)
-    odd = _KUHN_ODD[k]
-    bary[odd] = bary[odd][:, [0, 1, 3, 2]]                          # stored corner order
-    cells = np.where(found, 6 * cube + k, 0)
-    return cells, bary, found
 
 
 def barycentric(points: np.ndarray, corners: np.ndarray) -> np.ndarray:

@@ -1,0 +1,99 @@
+"""The lattice posed by the skeleton — bones blending of its vertices [KZ03] and their
+blended rotations — and the character glue: a character's lattice and its *posed mesh
+model* (paper §4.3.1).
+
+Array forms: ``bone_transforms (J, 4, 4)`` float64 rest → posed world motions
+(``Skeleton.bone_transforms``); posed lattice vertices ``(L, 3)`` metres; rotations
+``(L, 3, 3)``; the character's mesh ``(V, 3)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from vdanim.errors import InputError, as_points
+from vdanim.lattice.build import build_lattice
+from vdanim.lattice.model import Lattice
+from vdanim.pose import Pose
+from vdanim.rotations import matrix_to_quat, quat_to_matrix
+from vdanim.skinning import dual_quaternion_blend, linear_blend
+
+__all__ = [
+    "BLENDS",
+    "skin_lattice",
+    "lattice_rotations",
+    "character_lattice",
+    "posed_vertices",
+]
+
+#: the blends that pose lattice vertices
+BLENDS = ("linear", "dual_quaternion")
+
+
+def skin_lattice(lattice: Lattice, bone_transforms: np.ndarray,
+                 blend: str = "linear") -> np.ndarray:
+    """(L, 3) posed lattice vertices: bones blending of their rest positions.
+
+    bone_transforms: (J, 4, 4) rest → posed world motions (``Skeleton.bone_transforms``).
+    blend: ``"linear"`` — x′ = Σ_k w_k M_{j_k} x, the bones blending of [KZ03] in its linear
+    form, through :func:`vdanim.skinning.linear_blend` (the one skinning formula);
+    ``"dual_quaternion"`` — Kavan et al. 2008, through
+    :func:`vdanim.skinning.dual_quaternion_blend`. Both keep a rigid motion of the whole
+    skeleton rigid, exactly.
+    """
+    M = _check_transforms(bone_transforms, lattice.n_bones)
+    joints, weights = lattice.influences
+    if blend == "linear":
+        return linear_blend(lattice.vertices, joints, weights, M)
+    if blend == "dual_quaternion":
+        return dual_quaternion_blend(lattice.vertices, joints, weights, M)
+    raise InputError(f"unknown blend {blend!r}; choose one of {', '.join(BLENDS)}")
+
+
+def lattice_rotations(lattice: Lattice, bone_transforms: np.ndarray) -> np.ndarray:
+    """(L, 3, 3) the blended bone rotation of each lattice vertex.
+
+    The unit quaternions of the bones' rotations, flipped into the hemisphere of the vertex's
+    dominant bone, summed with the vertex's weights and normalised (ALGORITHMS.md, "Blending
+    rotations"; this is also the rotation part of the dual-quaternion blend). It is what
+    carries a key deformation's offsets with the skeleton (:mod:`vdanim.deform`).
+    """
+    M = _check_transforms(bone_transforms, lattice.n_bones)
+    joints, weights = lattice.influences
+    q = matrix_to_quat(M[:, :3, :3])[joints]                     # (L, K, 4)
+    sign = np.sign(np.einsum("lki,li->lk", q, q[:, 0]))
+    sign[sign == 0] = 1.0
+    b = np.einsum("lk,lki->li", weights * sign, q)
+    return quat_to_matrix(b)
+
+
+def character_lattice(character: Any, **build_options: Any) -> Lattice:
+    """The lattice ``character`` holds, built with defaults (and stored on it) on first use.
+
+    The character needs ``vertices`` (V, 3), ``faces`` (F, 3), ``skeleton`` and optionally
+    ``skin_joints``/``skin_weights`` (V, K); its ``lattice`` attribute is read and set.
+    """
+    lat = getattr(character, "lattice", None)
+    if lat is None:
+        lat = build_lattice(
+            character.vertices, character.skeleton, faces=getattr(character, "faces", None),
+            skin_joints=getattr(character, "skin_joints", None),
+            skin_weights=getattr(character, "skin_weights", None), **build_options)
+        character.lattice = lat
+    lat.check_skeleton(character.skeleton)
+    return lat
+
+
+def posed_vertices(character: Any, pose: Pose, blend: str = "linear") -> np.ndarray:
+    """(V, 3) the paper's *posed mesh model*: the mesh carried by the lattice as the skeleton
+    takes ``pose`` — bones blending of the lattice vertices, then the mesh by its barycentric
+    coordinates (§4.3.1)."""
+    lat = character_lattice(character)
+    binding = lat.bind(character.vertices)
+    return binding.apply(skin_lattice(lat, character.skeleton.bone_transforms(pose), blend))
+
+
+def _check_transforms(M: Any, J: int) -> np.ndarray:
+    return as_points("bone_transforms", M, (J, 4, 4))
