@@ -1,5 +1,5 @@
-"""Binding: O(1) Kuhn-grid location, general location, the sparse B, outside points, and
-binding a lattice's own mesh in its recorded cells (copied cells overlap)."""
+"""Binding: general location, the sparse B, outside points, and binding a lattice's own mesh
+in its recorded cells (copied cells overlap) (vdanim.lattice.binding)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from lattice_helpers import arm_fixture, lat_fixture  # noqa: F401  (the arm, lat fixtures)
+from lattice_helpers import (  # noqa: F401  (the arm, lat fixtures)
+    arm_fixture,
+    inside_points,
+    lat_fixture,
+)
 from vdanim.errors import DegenerateInputError
 from vdanim.lattice.binding import (
     OutsideLatticeError,
@@ -18,15 +22,6 @@ from vdanim.lattice.binding import (
     locate,
     locate_in_children,
 )
-from vdanim.lattice.grid import locate_grid
-
-
-def inside_points(lat, n, seed=0):
-    """Random points inside random cells (uniform barycentric)."""
-    rng = np.random.default_rng(seed)
-    cells = rng.integers(0, lat.n_cells, n)
-    b = rng.dirichlet(np.ones(4), n)
-    return np.einsum("nk,nkd->nd", b, lat.vertices[lat.tets[cells]]), cells, b
 
 
 def test_barycentric_of_a_known_tetrahedron():
@@ -35,14 +30,6 @@ def test_barycentric_of_a_known_tetrahedron():
     np.testing.assert_allclose(b, [[0.25, 0.25, 0.25, 0.25]])
     with pytest.raises(DegenerateInputError):
         barycentric(np.zeros((1, 3)), np.zeros((1, 4, 3)))
-
-
-def test_grid_location_finds_the_cell_and_coordinates(lat):
-    p, cells, b = inside_points(lat, 2000)
-    c, bb, found = locate_grid(lat.grid, p)
-    assert found.all()
-    np.testing.assert_array_equal(c, cells)
-    np.testing.assert_allclose(bb, b, atol=1e-12)
 
 
 def test_general_location_agrees_with_the_grid(lat):
