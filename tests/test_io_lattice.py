@@ -40,6 +40,12 @@ def test_save_and_load_round_trip(tmp_path, arm, arm_lattice):
     assert back.grid is None and back.n_cells == fine.n_cells
 
 
+def test_only_a_lattice_is_saved(tmp_path, arm_lattice):
+    with pytest.raises(InputError, match="expected a vdanim Lattice, got dict"):
+        save_lattice({"vertices": arm_lattice.vertices}, tmp_path / "x.npz")
+    assert not (tmp_path / "x.npz").exists()
+
+
 def test_version_1_files_still_load(tmp_path, arm_cells):
     import json
 

@@ -154,6 +154,22 @@ def test_moving_lattice_vertices_never_tears_a_connected_mesh(mannequin, mannequ
     assert pushed_out > 0                                          # the case was exercised
 
 
+def test_replace_gives_a_fresh_lattice_and_a_binding_can_be_cached(arm, arm_lattice):
+    from vdanim.lattice.binding import TetLocator, bind
+
+    lat = arm_lattice.replace()                           # same fields, no cached bindings
+    for name in ("vertices", "tets", "cell_bones", "weights", "mesh_cells"):
+        np.testing.assert_array_equal(getattr(lat, name), getattr(arm_lattice, name))
+    located = bind(lat, arm.vertices)                     # located, not the recorded cells
+    lat.cache_binding(arm.vertices, located)
+    assert lat.bind(arm.vertices) is located
+    assert lat.replace().bind(arm.vertices) is not located
+    with pytest.raises(InputError, match="expected 10 points"):
+        lat.cache_binding(arm.vertices[:10], located)
+    assert isinstance(lat.locator, TetLocator) and lat.locator is lat.locator
+    assert lat.locator.n_cells == lat.n_cells
+
+
 # -- bad input -----------------------------------------------------------------------------------
 def test_bad_edit_options_are_refused(arm, arm_lattice):
     sk = arm.skeleton
