@@ -1,6 +1,7 @@
 """The lattice package's structure: its modules import each other without a cycle (counting
 function-local and TYPE_CHECKING imports), never import vdanim.io (files live there), keep
-no function-local imports, and vdanim.lattice still exports its public names."""
+no function-local imports, no module imports their private names, and vdanim.lattice still
+exports its public names."""
 
 from __future__ import annotations
 
@@ -38,6 +39,17 @@ def test_the_lattice_package_never_imports_io():
     found += [("vdanim.lattice", name) for name, _ in _imports(PACKAGE / "__init__.py")
               if name.startswith("vdanim.io")]
     assert found == []
+
+
+def test_no_private_name_crosses_modules():
+    """Nothing in src/vdanim imports a leading-underscore name from a lattice module."""
+    private = []
+    for path in sorted(PACKAGE.parent.rglob("*.py")):
+        for name, _ in _imports(path):
+            mod, _, last = name.rpartition(".")
+            if mod.startswith("vdanim.lattice") and last.startswith("_") and last != "__future__":
+                private.append((path.name, name))
+    assert private == []
 
 
 def test_the_lattice_package_has_no_function_local_imports():
