@@ -132,7 +132,7 @@ def test_every_lattice_option_of_build_lattice_is_a_project_option():
     import inspect
 
     from vdanim.lattice import build_lattice
-    from vdanim.lattice_skin import SEPARATE_MODES
+    from vdanim.lattice.skin_fit import SEPARATE_MODES
 
     params = inspect.signature(build_lattice).parameters
     options = [k for k, p in params.items() if p.kind is p.KEYWORD_ONLY
@@ -143,12 +143,13 @@ def test_every_lattice_option_of_build_lattice_is_a_project_option():
 
 def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypatch):
     from vdanim import lattice
+    from vdanim.io import lattice_npz
     from vdanim.lattice import build_lattice
 
     proj, data = _project_dict(tmp_path)
     default_key = proj.cache.lattice_key()
     settings = proj.lattice_settings()
-    assert settings["version"] == lattice.LATTICE_VERSION
+    assert settings["version"] == lattice_npz.LATTICE_VERSION
     assert settings["options"]["refine_error"] == lattice.DEFAULT_REFINE_ERROR
     assert settings["options"]["weights"] == "auto"
     data["character"]["lattice"] = {"weights": "cells", "separate": "none",
@@ -164,7 +165,7 @@ def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypat
     # a new lattice format invalidates the cached lattice and everything after it
     fresh = load_project(proj.root)
     before = (fresh.cache.lattice_key(), fresh.cache.camera_key(fresh.sketch("front")))
-    monkeypatch.setattr(lattice, "LATTICE_VERSION", lattice.LATTICE_VERSION + 1)
+    monkeypatch.setattr(lattice_npz, "LATTICE_VERSION", lattice_npz.LATTICE_VERSION + 1)
     bumped = load_project(proj.root)
     after = (bumped.cache.lattice_key(), bumped.cache.camera_key(bumped.sketch("front")))
     assert before[0] != after[0] and before[1] != after[1]

@@ -4,12 +4,12 @@ build_model, hand-set values reported, errors that keep their type."""
 import numpy as np
 import pytest
 
-from vdanim.binding import OutsideLatticeError
 from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError, add_context, check_options
 from vdanim.io import load_character
 from vdanim.lattice import character_lattice
+from vdanim.lattice.binding import OutsideLatticeError
 from vdanim.pose import Pose
 from vdanim.sketch import Sketch
 from vdanim.stages import (

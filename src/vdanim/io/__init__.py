@@ -8,7 +8,10 @@ imports ``io``; ``io`` imports the model).
 - :mod:`vdanim.io.meshfile` — OBJ and PLY triangle meshes.
 - :mod:`vdanim.io.skeleton_json` — the skeleton JSON format (joint heads or rest frames).
 - :mod:`vdanim.io.character_npz` — vdanim's lossless character file (``.npz``).
-- :mod:`vdanim.io.tetgen` — user lattices from TetGen ``.node``/``.ele`` or meshio files.
+- :mod:`vdanim.io.lattice_npz` — vdanim's lattice file (``.npz``): ``save_lattice``,
+  ``load_lattice``.
+- :mod:`vdanim.io.tetgen` — tetrahedral meshes (TetGen ``.node``/``.ele``, meshio formats)
+  and ``lattice_from_file``.
 
 Writes go through :mod:`vdanim.atomic` (temp file + ``os.replace``). Loaders raise
 :class:`vdanim.errors.AssetError` naming the file and the joint, node or vertex at fault.

@@ -20,15 +20,15 @@ from urllib.parse import unquote
 from PIL import Image
 
 from vdanim import __version__
-from vdanim import lattice as lattice_module
 from vdanim.atomic import atomic_write_bytes, atomic_write_text
 from vdanim.camera import Camera
 from vdanim.camerapath import CameraPath
 from vdanim.character import Character
 from vdanim.deform import KeyDeformation
 from vdanim.errors import VdanimError
-from vdanim.io import load_character
-from vdanim.lattice import build_lattice, character_lattice, load_lattice
+from vdanim.io import lattice_npz, load_character
+from vdanim.io.lattice_npz import load_lattice, save_lattice
+from vdanim.lattice import build_lattice, character_lattice
 from vdanim.pose import Pose
 from vdanim.project import scene
 from vdanim.project.cache import StageCache, character_fingerprint
@@ -336,20 +336,20 @@ class Project:
             self.cache_dir.mkdir(exist_ok=True)
             for old in self.cache_dir.glob("lattice-*.npz"):
                 old.unlink(missing_ok=True)
-            lat.save(path)
+            save_lattice(lat, path)
         except OSError:
             pass   # a read-only project still works, it only rebuilds the lattice each time
 
     def lattice_settings(self) -> dict[str, Any]:
         """What the character's lattice is built from, for the cache keys: the lattice format
-        (:data:`vdanim.lattice.LATTICE_VERSION`) and every option of
+        (:data:`vdanim.io.lattice_npz.LATTICE_VERSION`) and every option of
         :func:`vdanim.lattice.build_lattice` the project may set, its default where the
         project sets none — so a new lattice format or new defaults rebuild the lattice and
         every result that depends on it."""
         params = inspect.signature(build_lattice).parameters
         options = {k: params[k].default for k in LATTICE_OPTIONS if k in params}
         options.update(self.character_spec.lattice)
-        return {"version": lattice_module.LATTICE_VERSION, "options": options}
+        return {"version": lattice_npz.LATTICE_VERSION, "options": options}
 
     @property
     def cache(self) -> StageCache:
