@@ -9,9 +9,13 @@ import pytest
 from _skeletons import humanoid, straight_chain
 from vdanim.errors import InputError
 from vdanim.ik import (
+    SOLVE_OPTIONS,
     ChainSet,
     JointLimits,
+    PositionJacobian,
+    check_ik_options,
     position_jacobian,
+    skeleton_of,
     solve_chain,
     solve_chains,
     validate_chain,
@@ -114,6 +118,45 @@ def test_position_jacobian_of_any_joints(random_frames):
     cs = ChainSet.build(sk, [ARM])
     _, Jc = position_jacobian(sk, pose, ["L_Wrist"], cs.dofs)
     np.testing.assert_allclose(Jc, cs.jacobian(pose), atol=1e-12)
+
+
+def test_position_jacobian_built_once_evaluated_many_times(sk):
+    """PositionJacobian: built once for joints and dofs (names or indices alike), evaluated
+    at several poses from their raw arrays, it gives position_jacobian's (p, J) at each (the
+    latter checked against finite differences above), and the true joint positions."""
+    joints = ["Pelvis", "L_Hip", "L_Wrist", "Head", "R_Ankle"]
+    dofs = ["Spine1", "L_Shoulder", "L_Elbow", "R_Hip"]
+    pj = PositionJacobian.build(sk, joints, dofs)
+    assert pj.joints.dtype == np.int64 and pj.joints.shape == (5,) and pj.mask.shape == (5, 4)
+    by_index = PositionJacobian.build(sk, sk.indices(joints), sk.indices(dofs))
+    np.testing.assert_array_equal(by_index.mask, pj.mask)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        pose = _random_pose(sk, np.arange(sk.n_joints), 0.6, rng)
+        pose.root[:] = rng.normal(size=3)
+        p, J = pj.evaluate(pose.root, pose.rotations)
+        p_ref, J_ref = position_jacobian(sk, pose, joints, dofs)
+        assert J.shape == (3 * len(joints), 3 * len(dofs))
+        np.testing.assert_allclose(p, sk.joint_positions(pose)[sk.indices(joints)], atol=1e-14)
+        np.testing.assert_allclose(J, J_ref, atol=1e-14)
+        np.testing.assert_allclose(p, p_ref, atol=1e-14)
+    with pytest.raises(InputError, match="joints must be a list"):
+        PositionJacobian.build(sk, "L_Wrist", dofs)
+    with pytest.raises(InputError, match="no joint named 'Nose'"):
+        PositionJacobian.build(sk, joints, ["Nose"])
+
+
+def test_skeleton_of_and_option_checks(sk):
+    class Holder:
+        skeleton = sk
+
+    assert skeleton_of(sk) is sk and skeleton_of(Holder()) is sk
+    with pytest.raises(InputError, match="character .*or a Skeleton, got int"):
+        skeleton_of(3)
+    check_ik_options({"tol": 1e-6, "limits": None}, SOLVE_OPTIONS)   # known: no error
+    with pytest.raises(InputError, match=r"unknown IK option\(s\) \['tolerance'\]; the "
+                                         r"options are clamp, damping"):
+        check_ik_options({"tolerance": 1e-3}, SOLVE_OPTIONS)
 
 
 # -- single chains -------------------------------------------------------------------------

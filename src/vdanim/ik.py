@@ -63,6 +63,10 @@ __all__ = [
     "solve_chain",
     "solve_chains",
     "position_jacobian",
+    "PositionJacobian",
+    "skeleton_of",
+    "check_ik_options",
+    "SOLVE_OPTIONS",
 ]
 
 ChainSpec = Sequence[str | int]
@@ -700,7 +704,9 @@ def _dls_step(
 
 # -- one-call helpers ----------------------------------------------------------------------
 
-def _skeleton_of(obj: object) -> Skeleton:
+def skeleton_of(obj: object) -> Skeleton:
+    """The :class:`~vdanim.skeleton.Skeleton` of ``obj``: a character's ``.skeleton``, or
+    ``obj`` itself when it is a Skeleton; anything else is an :class:`InputError`."""
     skel = getattr(obj, "skeleton", obj)
     if not isinstance(skel, Skeleton):
         raise InputError(
@@ -722,9 +728,9 @@ def solve_chain(
     Options as in :meth:`ChainSet.solve` (``limits``, ``tol``, ``max_iter``, ``damping``,
     ``max_step``, ``clamp``, ``directions``).
     """
-    skel = _skeleton_of(skeleton)
+    skel = skeleton_of(skeleton)
     pose = Pose.rest(skel) if pose is None else pose
-    _check_options(options, SOLVE_OPTIONS | {"direction"})
+    check_ik_options(options, SOLVE_OPTIONS | {"direction"})
     cs = ChainSet.build(skel, [chain])
     d = options.pop("direction", None)
     if d is not None:
@@ -745,9 +751,9 @@ def solve_chains(
     The chains may share joints or hang below one another; each joint's columns are filled
     for every goal it moves. Options as in :meth:`ChainSet.solve` (``weights`` too).
     """
-    skel = _skeleton_of(skeleton)
+    skel = skeleton_of(skeleton)
     pose = Pose.rest(skel) if pose is None else pose
-    _check_options(options, SOLVE_OPTIONS)
+    check_ik_options(options, SOLVE_OPTIONS)
     return ChainSet.build(skel, chains).solve(pose, targets, **options)
 
 
@@ -758,35 +764,68 @@ def position_jacobian(
     dofs: Sequence[str | int],
 ) -> tuple[np.ndarray, np.ndarray]:
     """World positions of ``joints`` and their Jacobian with respect to the exp-maps of
-    ``dofs`` at ``pose``, for any joints (not only chain effectors): ``(p (n, 3),
-    J (3n, 3D))``, rows joint-major (x, y, z per joint), columns dof-major (3 per dof).
+    ``dofs`` at ``pose``, for any joints (not only chain effectors): ``(p (n, 3) float64
+    metres, J (3n, 3D) float64 metres per radian)``, rows joint-major (x, y, z per joint),
+    columns dof-major (3 per dof).
 
     The formula is the chains' (module doc): block (j, i) is [oᵢ − pⱼ]× G J_l(vᵢ) when dof i
     is a proper ancestor of joint j, else 0 (a joint does not move when it turns itself).
-    One full forward kinematics per call; for the joint camera-and-pose fit of
-    :func:`vdanim.posing.fit_camera_and_pose`.
+    One call: :meth:`PositionJacobian.build` then :meth:`PositionJacobian.evaluate`; build
+    once and evaluate many times in a loop.
     """
-    skel = _skeleton_of(skeleton)
-    check_pose(pose, skel)
-    jidx = np.array([skel.index(j) for j in joints], dtype=np.int64)
-    didx = np.array([skel.index(d) for d in dofs], dtype=np.int64)
-    mask = descendants_mask(skel.parents)[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
-    return _position_jacobian(skel, pose.root, pose.rotations, jidx, didx, mask)
+    check_pose(pose, skeleton_of(skeleton))
+    return PositionJacobian.build(skeleton, joints, dofs).evaluate(pose.root, pose.rotations)
 
 
-def _position_jacobian(skel: Skeleton, root: np.ndarray, v: np.ndarray, jidx: np.ndarray,
-                       didx: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`position_jacobian` on checked arrays; ``mask`` (n, D) bool: dof i moves joint j."""
-    W = forward_kinematics(skel.parents, skel.rest_local, root, v)
-    p = W[jidx, :3, 3]
-    _, Jl = _expmap_and_left_jacobian(v[didx])
-    par = skel.parents[didx]
-    Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
-    M = Gp @ skel.rest_local[didx, :3, :3] @ Jl                      # (D, 3, 3) G J_l(v)
-    n, D = len(jidx), len(didx)
-    Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ _SKEW_BASIS).reshape(n, D, 3, 3)
-    C = (Kr @ M[None]) * mask[:, :, None, None]                      # (n, D, 3, 3)
-    return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D)
+@dataclass(frozen=True, eq=False)
+class PositionJacobian:
+    """The positions of a fixed set of joints and their Jacobian with respect to the exp-maps
+    of a fixed set of dofs, precomputed once (:meth:`build`: indices and the dependency mask)
+    and evaluated for any root and rotations (:meth:`evaluate`: one full forward kinematics,
+    no checks) — for loops such as the joint camera-and-pose fit of
+    :func:`vdanim.posing.fit_camera_and_pose`.
+
+    skeleton: the :class:`~vdanim.skeleton.Skeleton`. joints: (n,) int64 joint indices.
+    dofs: (D,) int64 indices of the joints whose exp-maps vary. mask: (n, D) bool, dof i
+    moves joint j (i is a proper ancestor of j).
+    """
+
+    skeleton: Skeleton
+    joints: np.ndarray
+    dofs: np.ndarray
+    mask: np.ndarray
+
+    @classmethod
+    def build(cls, skeleton: Skeleton | Any, joints: Sequence[str | int],
+              dofs: Sequence[str | int]) -> PositionJacobian:
+        """For ``joints`` and ``dofs`` of ``skeleton`` (a Skeleton or a character), each a
+        list (or (n,) int array) of joint names or indices."""
+        skel = skeleton_of(skeleton)
+        for name, seq in (("joints", joints), ("dofs", dofs)):
+            if isinstance(seq, str | bytes):
+                raise InputError(f"{name} must be a list of joint names or indices, got the "
+                                 f"string {seq!r}")
+        jidx = np.array([skel.index(j) for j in joints], dtype=np.int64)
+        didx = np.array([skel.index(d) for d in dofs], dtype=np.int64)
+        mask = descendants_mask(skel.parents)[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
+        return cls(skel, jidx, didx, mask)
+
+    def evaluate(self, root: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(p (n, 3), J (3n, 3D))`` at the pose with root position ``root`` (3,) metres
+        and exp-maps ``rotations`` (J, 3) radians (float64; not checked: this is the inner
+        loop), as :func:`position_jacobian` returns them."""
+        skel, jidx, didx = self.skeleton, self.joints, self.dofs
+        W = forward_kinematics(skel.parents, skel.rest_local, root, rotations)
+        p = W[jidx, :3, 3]
+        _, Jl = _expmap_and_left_jacobian(rotations[didx])
+        par = skel.parents[didx]
+        Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
+        M = Gp @ skel.rest_local[didx, :3, :3] @ Jl                  # (D, 3, 3) G J_l(v)
+        n, D = len(jidx), len(didx)
+        Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ _SKEW_BASIS).reshape(
+            n, D, 3, 3)
+        C = (Kr @ M[None]) * self.mask[:, :, None, None]             # (n, D, 3, 3)
+        return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D)
 
 
 #: the keyword options of :meth:`ChainSet.solve`
@@ -794,7 +833,9 @@ SOLVE_OPTIONS = frozenset({"directions", "weights", "limits", "tol", "max_iter",
                            "max_step", "clamp"})
 
 
-def _check_options(options: Mapping[str, Any], allowed: frozenset[str]) -> None:
+def check_ik_options(options: Mapping[str, Any], allowed: frozenset[str]) -> None:
+    """Raise an :class:`InputError` listing ``allowed`` when ``options`` (a dict of keyword
+    options) has a key outside it; e.g. ``check_ik_options(kw, SOLVE_OPTIONS)``."""
     unknown = sorted(set(options) - allowed)
     if unknown:
         raise InputError(f"unknown IK option(s) {unknown}; the options are "

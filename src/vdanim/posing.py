@@ -61,8 +61,9 @@ from vdanim.ik import (
     ChainSet,
     IKResult,
     JointLimits,
-    _check_options,
-    _skeleton_of,
+    PositionJacobian,
+    check_ik_options,
+    skeleton_of,
     validate_chain,
 )
 from vdanim.kinematics import depths, descendants_mask
@@ -200,7 +201,7 @@ def decompose_chains(
 
     marked: joint names/indices with marks. max_segments: bones per chain (≥ 1).
     """
-    skel = _skeleton_of(skeleton)
+    skel = skeleton_of(skeleton)
     max_segments = as_int("max_segments", max_segments, minimum=1)
     if isinstance(marked, str | bytes):
         raise InputError(f"marked must be a list of joint names, got the string {marked!r}")
@@ -240,7 +241,7 @@ def chain_groups(skeleton: Skeleton | Any, chains: Sequence[Sequence[str | int]]
     each a list of positions into ``chains``, groups ordered by their first chain. A group
     of one chain is the paper's single-chain step; a larger one (chains meeting at a branch,
     e.g. the neck and both collars under the chest) is solved by one stacked solve."""
-    skel = _skeleton_of(skeleton)
+    skel = skeleton_of(skeleton)
     rot = [set(validate_chain(skel, c)[:-1].tolist()) for c in chains]
     label = list(range(len(chains)))
 
@@ -383,7 +384,7 @@ def pose_to_sketch(
 
     Returns a :class:`PoseResult` (pose, per-mark pixel residuals, chains, …).
     """
-    skel = _skeleton_of(character)
+    skel = skeleton_of(character)
     _check_camera(camera)
     if goal not in _GOALS:
         raise InputError(f"unknown goal {goal!r}; use 'ray' or 'nearest' (paper Eq. 4)")
@@ -402,7 +403,7 @@ def pose_to_sketch(
                          f"None, got {type(limits).__name__}")
     if ik_options is not None and not isinstance(ik_options, Mapping):
         raise InputError(f"ik_options must be a dict, got {type(ik_options).__name__}")
-    _check_options(ik_options or {}, _POSING_IK_OPTIONS)
+    check_ik_options(ik_options or {}, _POSING_IK_OPTIONS)
     ik = {"tol": 1e-7 * _scale(skel), "limits": limits, **dict(ik_options or {})}
 
     if chains is None:
@@ -535,7 +536,7 @@ def tweak_joint(
         above it, stopping below the skeleton root.
     Returns the :class:`~vdanim.ik.IKResult` (its ``pose`` is the tweaked pose).
     """
-    skel = _skeleton_of(character)
+    skel = skeleton_of(character)
     check_pose(pose, skel)
     j = skel.index(joint)
     if chain is None:
@@ -550,7 +551,7 @@ def tweak_joint(
     if int(idx[-1]) != j:
         raise InputError(f"chain {list(chain)!r} must end at the tweaked joint "
                          f"{skel.names[j]!r}")
-    _check_options(ik_options, _POSING_IK_OPTIONS | {"limits"})
+    check_ik_options(ik_options, _POSING_IK_OPTIONS | {"limits"})
     try:
         t = np.asarray(target, dtype=np.float64)
     except (TypeError, ValueError):
@@ -601,7 +602,7 @@ def recover_camera_from_rigid_marks(
     """
     from vdanim.camera import MIN_POINTS, recover
 
-    skel = _skeleton_of(character)
+    skel = skeleton_of(character)
     if not isinstance(marks, Mapping):
         raise InputError(f"marks must be a dict {{name: (x, y)}}, got {type(marks).__name__}")
     root = skel.names[0]
@@ -840,7 +841,7 @@ def fit_camera_and_pose(
     """
     from vdanim.camera import DOF, MODELS, Camera, CameraFit
 
-    skel = _skeleton_of(character)
+    skel = skeleton_of(character)
     if not isinstance(marks, Mapping):
         raise InputError(f"marks must be a dict {{name: (x, y)}}, got {type(marks).__name__}")
     rounds = as_int("rounds", rounds, minimum=0)
@@ -1062,8 +1063,6 @@ def _joint_problem(
     from vdanim.camera import Camera
     from vdanim.camera.normalize import denormalize_camera, normalize_points
     from vdanim.camera.projective import _canonical
-    from vdanim.ik import _position_jacobian
-    from vdanim.kinematics import descendants_mask
     from vdanim.rotations import expmap_to_matrix, reparametrize
 
     model = camera.model
@@ -1079,7 +1078,7 @@ def _joint_problem(
     U_inv[:3, :3] /= sU
     U_inv[:3, 3] = -tU / sU
     Pn = T @ camera.P @ U_inv
-    mask = descendants_mask(skel.parents)[dofs][:, j_idx].T & (dofs[None, :] != j_idx[:, None])
+    jac = PositionJacobian.build(skel, j_idx, dofs)
     root, v0 = pose.root, pose.rotations
     rows_j = np.flatnonzero(is_joint)
     Xh = np.ones((n, 4))
@@ -1114,7 +1113,7 @@ def _joint_problem(
         c, vd = state
         v = v0.copy()
         v[dofs] = vd
-        p, dp = _position_jacobian(skel, root, v, j_idx, dofs, mask)
+        p, dp = jac.evaluate(root, v)
         X = np.empty((n, 3))
         X[rows_j] = p * sU + tU
         X[~is_joint] = Xs
