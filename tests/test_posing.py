@@ -449,7 +449,7 @@ def test_joint_fit_from_a_wrong_camera_with_exact_marks(mannequin, model):
 def test_joint_problem_jacobian(mannequin, model):
     """The refinement's analytic Jacobian (camera parameters and exp-maps together, in
     normalised coordinates) against central finite differences of its own steps."""
-    from vdanim.posing import _joint_problem
+    from vdanim.posing.joint_problem import JointProblem
 
     sk = mannequin.skeleton
     pts = _mesh_points(mannequin)
@@ -458,10 +458,12 @@ def test_joint_problem_jacobian(mannequin, model):
     dofs = sk.indices(["Spine1", "L_Hip", "L_Knee", "L_Shoulder", "R_Elbow"])
     pose = Pose.rest(sk)
     pose.rotations[dofs] = np.random.default_rng(0).normal(scale=0.5, size=(len(dofs), 3))
-    fun, step, state, _ = _joint_problem(
-        sk, _start_cameras()[model], pose, dofs, np.array([marks[n] for n in names]),
+    problem = JointProblem(
+        sk, tuple(names), np.array([marks[n] for n in names]),
         np.array([n in MARKS for n in names]), sk.indices(MARKS), np.array(list(pts.values())),
-        None)
+        dofs)
+    lsq = problem.least_squares(_start_cameras()[model], pose)
+    fun, step, state = lsq.fun, lsq.step, lsq.start
     _, J = fun(state)
     assert J.shape == (2 * len(names), DOF[model] + (model == "projective") + 3 * len(dofs))
     h = 1e-6

@@ -1,0 +1,279 @@
+"""The least-squares problem of the joint camera + pose fit
+(:func:`vdanim.posing.fit_camera_and_pose`): Σ‖π(P Xᵢ) − xᵢ‖² over the camera's parameters
+and the exp-maps of the chains' rotating joints together, every mark used — rigid marks at
+their rest positions, posed joints where the pose puts them.
+
+:class:`JointProblem` holds what stays fixed during a fit (the marks, which of them are
+joints, the dofs, the limits, the chains); :meth:`JointProblem.least_squares` sets up the
+Levenberg–Marquardt problem from a camera and a pose (:class:`JointLeastSquares`), and
+:meth:`JointProblem.refine` solves it (:func:`vdanim.camera.lm.levenberg_marquardt`).
+
+Solved in normalised coordinates (HZ §4.4.4: similarities T of the marks and U of the
+starting points, fixed for the solve; the pixel cost is a constant times the normalised one,
+so the minimiser is the same). The camera's parameters, per model: projective, the 12
+entries of P̃ on the unit sphere (the scale is a gauge, as in the Gold Standard); affine, the
+8 entries of its first two rows; weak perspective, s·R₂ and t (rotation step exp([ω]×)·R,
+scale s·eʰ, t additive: 6); orthographic, the same with s fixed (5). The pose's: the dofs'
+exp-maps, additive steps, reparametrised to |v| ≤ π and kept within the limits. Residual
+Jacobian: ∂x̃/∂camera as in the resection solvers, and ∂x̃/∂v = ∂x̃/∂X̃ · s_U · ∂X/∂v with
+∂X/∂v from :class:`vdanim.ik.PositionJacobian`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from vdanim.camera import Camera
+from vdanim.camera.lm import levenberg_marquardt
+from vdanim.camera.normalize import denormalize_camera, normalize_points
+
+# the resection solvers' scaling of a projective P (det M > 0, ‖m₃‖ = 1); camera/ keeps it
+# private and is not this module's to change
+from vdanim.camera.projective import _canonical
+from vdanim.errors import InputError
+from vdanim.ik import JointLimits, PositionJacobian
+from vdanim.pose import Pose
+from vdanim.rotations import expmap_to_matrix, reparametrize
+from vdanim.skeleton import Skeleton
+
+__all__ = ["JointProblem", "JointLeastSquares", "JOINT_FTOL"]
+
+#: the refinement's stop: the cost change below this, relative
+JOINT_FTOL = 1e-8
+
+#: a camera state: projective (12,) and affine (8,) arrays; weak perspective and
+#: orthographic (R (3, 3), s, t (2,))
+CameraState = Any
+
+
+@dataclass(frozen=True, eq=False)
+class JointProblem:
+    """What a joint camera + pose fit holds fixed. N marks, Nj of them joints.
+
+    skeleton: the :class:`~vdanim.skeleton.Skeleton`.
+    names: (N) the marks the fits use, in the order of the arrays below.
+    x: (N, 2) float64 their marks, pixels.
+    is_joint: (N,) bool — the marks that are joints (moved by the pose); the others are rigid
+        points at their rest positions.
+    joints: (Nj,) int64 the joint indices of the ``is_joint`` rows, in order.
+    static: (N − Nj, 3) float64 the rest positions of the other rows, metres.
+    dofs: (D,) int64 the joints whose exp-maps the refinement varies (the chains' rotating
+        joints).
+    limits: joint limits every step is kept within, or None.
+    chains: the chains Algorithm 1 poses (joint names, chain root first).
+    posed: the joint marks the chains move.
+    rigid: the rigid marks (the root first); rejected: those a robust first camera rejected
+        (not in ``names``); unused: joint marks left out of the fits.
+    """
+
+    skeleton: Skeleton
+    names: tuple[str, ...]
+    x: np.ndarray
+    is_joint: np.ndarray
+    joints: np.ndarray
+    static: np.ndarray
+    dofs: np.ndarray
+    limits: JointLimits | None = None
+    chains: tuple[tuple[str, ...], ...] = ()
+    posed: tuple[str, ...] = ()
+    rigid: tuple[str, ...] = ()
+    rejected: tuple[str, ...] = ()
+    unused: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        n = len(self.names)
+        nj = int(np.count_nonzero(self.is_joint))
+        shapes = {"x": (self.x, (n, 2)), "is_joint": (self.is_joint, (n,)),
+                  "joints": (self.joints, (nj,)), "static": (self.static, (n - nj, 3))}
+        for name, (a, shape) in shapes.items():
+            if np.shape(a) != shape:
+                raise InputError(f"JointProblem.{name} must have shape {shape} for {n} marks "
+                                 f"({nj} joints), got {np.shape(a)}")
+        if np.asarray(self.is_joint).dtype != bool or np.ndim(self.dofs) != 1:
+            raise InputError("JointProblem.is_joint must be bool (N,) and dofs (D,) indices")
+
+    @cached_property
+    def jacobian(self) -> PositionJacobian:
+        """The joints' positions and their Jacobian with respect to the dofs' exp-maps."""
+        return PositionJacobian.build(self.skeleton, self.joints, self.dofs)
+
+    def joint_marks(self) -> dict[str, np.ndarray]:
+        """{joint name: (2,) pixel} of the joint marks the fits use."""
+        return {n: self.x[k] for k, n in enumerate(self.names) if self.is_joint[k]}
+
+    def points(self, pose: Pose) -> np.ndarray:
+        """(N, 3) the marks' 3D points, metres: the joints at ``pose``, the others at rest."""
+        X = np.zeros((len(self.names), 3))
+        X[self.is_joint] = self.skeleton.joint_positions(pose)[self.joints]
+        X[~self.is_joint] = self.static
+        return X
+
+    def residuals(self, camera: Camera, pose: Pose) -> np.ndarray:
+        """(N,) pixels between each mark and the projection of its point through ``camera``."""
+        return np.linalg.norm(np.asarray(camera.project(self.points(pose))) - self.x, axis=1)
+
+    def least_squares(self, camera: Camera, pose: Pose) -> JointLeastSquares:
+        """The Levenberg–Marquardt problem from ``camera`` and ``pose``."""
+        return JointLeastSquares(self, camera, pose)
+
+    def refine(self, camera: Camera, pose: Pose, max_iterations: int
+               ) -> tuple[Camera, Pose, int, bool]:
+        """Levenberg–Marquardt from ``camera`` and ``pose``: the camera, the pose, the
+        iterations and whether it met its tolerance (:data:`JOINT_FTOL`)."""
+        lsq = self.least_squares(camera, pose)
+        res = levenberg_marquardt(lsq.fun, lsq.start, lsq.step, max_iterations=max_iterations,
+                                  ftol=JOINT_FTOL)
+        cam, p = lsq.finish(res.state)
+        return cam, p, res.iterations, res.converged
+
+
+class JointLeastSquares:
+    """The joint problem set up from a camera and a pose, in normalised coordinates (module
+    doc). State: (camera state, (D, 3) exp-maps of the dofs); ``start`` the starting state;
+    ``nc`` the camera's parameter count (12, 8, 6 or 5).
+
+    ``fun(state) -> (r (2N,), J (2N, nc + 3D))``, ``step(state, h (nc + 3D,)) -> state``,
+    ``finish(state) -> (Camera, Pose)``.
+    """
+
+    def __init__(self, problem: JointProblem, camera: Camera, pose: Pose) -> None:
+        self.problem = problem
+        self.model = camera.model
+        self.image_size = camera.image_size
+        self._root, self._v0 = pose.root, pose.rotations
+        self._T, self._xn = normalize_points(problem.x, "marks")
+        self._U, _ = normalize_points(problem.points(pose), "3D points")
+        self._sU, self._tU = self._U[0, 0], self._U[:3, 3]
+        self._Xs = problem.static * self._sU + self._tU
+        U_inv = np.eye(4)
+        U_inv[:3, :3] /= self._sU
+        U_inv[:3, 3] = -self._tU / self._sU
+        c0, self.nc = _camera_start(self.model, self._T @ camera.P @ U_inv)
+        self.start: tuple[CameraState, np.ndarray] = (c0, self._v0[problem.dofs].copy())
+        self._rows_j = np.flatnonzero(problem.is_joint)
+        self._Xh = np.ones((len(problem.names), 4))
+
+    def fun(self, state: tuple[CameraState, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals (2N,) in normalised pixels and their Jacobian (2N, nc + 3D)."""
+        c, vd = state
+        pb, rows_j, sU = self.problem, self._rows_j, self._sU
+        n, D, nc = len(pb.names), len(pb.dofs), self.nc
+        v = self._v0.copy()
+        v[pb.dofs] = vd
+        p, dp = pb.jacobian.evaluate(self._root, v)
+        X = np.empty((n, 3))
+        X[rows_j] = p * sU + self._tU
+        X[~pb.is_joint] = self._Xs
+        Xh = self._Xh
+        Xh[:, :3] = X
+        P = _camera_matrix(self.model, c)
+        h = Xh @ P.T
+        w = h[:, 2]
+        if np.abs(w).min() <= 1e-12 * np.abs(w).max():
+            return np.full(2 * n, np.inf), np.zeros((2 * n, nc + 3 * D))
+        u = h[:, :2] / w[:, None]
+        J = np.zeros((n, 2, nc + 3 * D))
+        du_dX = _camera_jacobian(self.model, c, P, X, Xh, u, w, J)[rows_j]
+        J[rows_j, :, nc:] = sU * np.einsum("nik,nkd->nid", du_dX, dp.reshape(-1, 3, 3 * D))
+        return (u - self._xn).ravel(), J.reshape(2 * n, nc + 3 * D)
+
+    def step(self, state: tuple[CameraState, np.ndarray], h: np.ndarray
+             ) -> tuple[CameraState, np.ndarray]:
+        """The state moved by the local step ``h`` (nc + 3D,)."""
+        c, vd = state
+        dofs, limits = self.problem.dofs, self.problem.limits
+        c = _camera_step(self.model, self.nc, c, h[:self.nc])
+        vd = vd + h[self.nc:].reshape(len(dofs), 3)
+        if float(np.einsum("ij,ij->i", vd, vd).max()) > np.pi ** 2:
+            vd = reparametrize(vd)
+        if limits is not None:
+            vd = limits.project(dofs, vd)
+        return c, vd
+
+    def finish(self, state: tuple[CameraState, np.ndarray]) -> tuple[Camera, Pose]:
+        """The camera (pixels, world) and the pose of ``state``."""
+        c, vd = state
+        v = self._v0.copy()
+        v[self.problem.dofs] = vd
+        P = denormalize_camera(_camera_matrix(self.model, c), self._T, self._U)
+        P = _canonical(P) if self.model == "projective" else P / P[2, 3]
+        return Camera(P, self.model, self.image_size), Pose(self._root.copy(), v)
+
+
+# -- the camera's parameters, per model ----------------------------------------------------
+
+def _camera_start(model: str, Pn: np.ndarray) -> tuple[CameraState, int]:
+    """The state of the normalised camera ``Pn`` (3, 4) and its parameter count."""
+    if model == "projective":
+        return Pn.ravel() / np.linalg.norm(Pn), 12
+    if model == "affine":
+        return (Pn / Pn[2, 3])[:2].ravel(), 8
+    Pa = Pn / Pn[2, 3]
+    Uq, S, Vt = np.linalg.svd(Pa[:2, :3], full_matrices=False)
+    R2 = Uq @ Vt
+    c0 = (np.stack([R2[0], R2[1], np.cross(R2[0], R2[1])]), float(S.mean()), Pa[:2, 3].copy())
+    return c0, 6 if model == "weak_perspective" else 5
+
+
+def _camera_matrix(model: str, c: CameraState) -> np.ndarray:
+    """(3, 4) the normalised camera of state ``c``."""
+    if model == "projective":
+        return c.reshape(3, 4)
+    P = np.zeros((3, 4))
+    P[2, 3] = 1.0
+    if model == "affine":
+        P[:2] = c.reshape(2, 4)
+    else:
+        R, s, t = c
+        P[:2, :3] = s * R[:2]
+        P[:2, 3] = t
+    return P
+
+
+def _camera_step(model: str, nc: int, c: CameraState, hc: np.ndarray) -> CameraState:
+    """State ``c`` moved by the camera's part ``hc`` (nc,) of a step."""
+    if model == "projective":
+        q = c + hc
+        return q / np.sqrt(q @ q)
+    if model == "affine":
+        return c + hc
+    R, s, t = c
+    return (expmap_to_matrix(hc[:3]) @ R, s * float(np.exp(hc[5])) if nc == 6 else s,
+            t + hc[3:5])
+
+
+def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
+                     Xh: np.ndarray, u: np.ndarray, w: np.ndarray, J: np.ndarray
+                     ) -> np.ndarray:
+    """Fill the camera's columns of ``J`` (N, 2, nc + 3D) — ∂ũ/∂camera at the normalised
+    points ``X`` (N, 3) (``Xh`` homogeneous), projections ``u`` (N, 2), depths ``w`` (N,) —
+    and return ∂ũ/∂X (N, 2, 3)."""
+    n = len(X)
+    if model == "projective":
+        Y = Xh / w[:, None]
+        J[:, 0, 0:4] = Y
+        J[:, 0, 8:12] = -u[:, 0:1] * Y
+        J[:, 1, 4:8] = Y
+        J[:, 1, 8:12] = -u[:, 1:2] * Y
+        # ∂(h₁/w)/∂X = (m₁ − u m₃)/w, likewise for the second row
+        return (P[None, :2, :3] - u[:, :, None] * P[None, 2:3, :3]) / w[:, None, None]
+    if model == "affine":
+        J[:, 0, 0:4] = Xh
+        J[:, 1, 4:8] = Xh
+        return np.broadcast_to(P[:2, :3], (n, 2, 3))
+    R, s, _ = c
+    Yr = X @ R.T                  # ∂(R X)/∂ω = −[R X]× for R ← exp([ω]×) R
+    J[:, 0, 1] = s * Yr[:, 2]
+    J[:, 0, 2] = -s * Yr[:, 1]
+    J[:, 1, 0] = -s * Yr[:, 2]
+    J[:, 1, 2] = s * Yr[:, 0]
+    J[:, 0, 3] = 1.0
+    J[:, 1, 4] = 1.0
+    if model == "weak_perspective":
+        J[:, 0, 5] = s * Yr[:, 0]
+        J[:, 1, 5] = s * Yr[:, 1]
+    return np.broadcast_to(P[:2, :3], (n, 2, 3))
