@@ -31,6 +31,8 @@ every goal it actually moves.
 Precomputation is split from the solve: :class:`ChainSet` is built once for a set of chains
 (indices, the joints whose transforms must be recomputed, dependency masks) and then solves
 for any pose and targets; :func:`solve_chain` and :func:`solve_chains` do both in one call.
+:class:`PositionJacobian` does the same for the positions of any joints and their Jacobian
+with respect to any dofs (:func:`position_jacobian` in one call).
 """
 
 from __future__ import annotations
