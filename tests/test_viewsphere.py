@@ -57,7 +57,7 @@ def test_kind_of_each_key_set(name):
 
 
 @pytest.mark.parametrize("rule", ["angular", "power"])
-@pytest.mark.parametrize("sharpness", [1.0, 3.0])
+@pytest.mark.parametrize("sharpness", [0.5, 1.0, 3.0])
 @pytest.mark.parametrize("name", KEY_SETS)
 def test_exact_at_every_key_viewpoint(name, sharpness, rule):
     keys = KEY_SETS[name]

@@ -66,6 +66,7 @@ __all__ = [
     "SHARPENING",
     "MIN_SEPARATION_DEG",
     "DEGENERATE_DEG",
+    "SNAP",
 ]
 
 #: key viewpoints closer than this (degrees) are an error
@@ -75,7 +76,7 @@ MIN_SEPARATION_DEG = 0.5
 #: between keys on a great circle within it of 180° is uncovered
 DEGENERATE_DEG = 1.0
 #: barycentric weights within this of 0 or 1 are snapped, so a key viewpoint gives its key exactly
-_SNAP = 1e-12
+SNAP = 1e-12
 #: the sharpening rules (see the module docstring)
 SHARPENING = ("angular", "power")
 
@@ -444,7 +445,7 @@ class ViewSphere:
             ta = _angle(d, self.viewpoints[0])
             tb = _angle(d, self.viewpoints[1])
             w2 = np.stack([tb, ta], axis=1) / (ta + tb)[:, None]
-            w2 = _snap(self._sharpen(w2, np.stack([ta, tb], axis=1)))
+            w2 = _snap(self._sharpen(_snap(w2), np.stack([ta, tb], axis=1)))
             idx = np.tile(np.array([0, 1, -1]), (N, 1))
             w = np.concatenate([w2, np.zeros((N, 1))], axis=1)
             return SphereWeights(idx, w, np.zeros(N))
@@ -460,8 +461,9 @@ class ViewSphere:
                 f"{self.kind!r}); this is a bug: please report the viewpoints")
         bary /= total
         corners = tri.simplices[f]
-        if self.sharpness != 1.0:
-            bary = self._sharpen(bary, _unit_angle(d[:, None, :], tri.points[corners]))
+        if self.sharpness != 1.0:  # snapped first: at a key the other corners' rounding
+            # noise (~1e-17) would outweigh the key's own θ ≈ 0 term when α < 1
+            bary = self._sharpen(_snap(bary), _unit_angle(d[:, None, :], tri.points[corners]))
         bary = _snap(bary)
         virtual = corners >= tri.n_keys
         idx = np.where(virtual, -1, corners)
@@ -633,11 +635,11 @@ class _Viewpoint:
 
 
 def _snap(w: np.ndarray) -> np.ndarray:
-    """Weights within _SNAP of 0 become 0 and rows within _SNAP of a one-hot become it, so a
+    """Weights within SNAP of 0 become 0 and rows within SNAP of a one-hot become it, so a
     key viewpoint reproduces its key deformation exactly (to the last bit)."""
-    w = np.where(w < _SNAP, 0.0, w)
+    w = np.where(w < SNAP, 0.0, w)
     w /= w.sum(axis=-1, keepdims=True)
-    hot = w.max(axis=-1, keepdims=True) > 1.0 - _SNAP
+    hot = w.max(axis=-1, keepdims=True) > 1.0 - SNAP
     if np.any(hot):
         one = np.zeros_like(w)
         np.put_along_axis(one, np.argmax(w, axis=-1)[..., None], 1.0, axis=-1)
