@@ -150,6 +150,9 @@ def pose_vectors() -> dict[str, Any]:
     # wide poses (up to 3.1 rad: quaternions of opposite hemispheres), one with |v| > π
     # (w < 0 as vdanim stores it), and the base away from the rest pose
     keys = [random_pose(3.1) for _ in range(4)]
+    wide = keys[0].rotations[:3] * (2.9 / np.linalg.norm(keys[0].rotations[:3], axis=1))[:, None]
+    keys[0].rotations[:3] = wide
+    keys[1].rotations[:3] = -0.97 * wide + rng.normal(scale=0.05, size=(3, 3))
     keys[3] = Pose(keys[3].root, keys[3].rotations * 1.35)
     base = random_pose(1.0)
     # KeyLayers.state reads only the rig's skeleton (it blends poses, not meshes)
