@@ -1,13 +1,14 @@
 # vdanim — every set-up step lives here, so a fresh machine needs only python3 and make.
 #   make demo    run the main job on the bundled example
-#   make test    lint + the whole test suite
+#   make test    lint + the whole test suite + the web tests (web/: npm ci, build, Vitest)
 #   make bench   every benchmark in bench/, printed as one table
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 BSTAMP := $(VENV)/.installed-bench
+WSTAMP := web/node_modules/.installed
 
-.PHONY: demo test lint bench clean sysdeps
+.PHONY: demo test lint bench clean sysdeps node web-test
 
 $(VENV)/bin/python:
 	@python3 -m venv $(VENV) 2>/dev/null || { \
@@ -33,14 +34,26 @@ $(BSTAMP): $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/vdanim demo
 
+# Node.js >= 18 and npm for web/; installs Debian's when missing and run as root
+node:
+	@bash scripts/install-node.sh
+
+# npm ci from the committed lock file, again whenever the lock (or a package.json) is newer
+$(WSTAMP): web/package-lock.json web/package.json web/vdanim-three/package.json | node
+	cd web && npm ci --prefer-offline --no-audit --no-fund
+	@touch $@
+
+web-test: $(WSTAMP)
+	cd web && npm run build && npm test
+
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench examples
 
-test: lint
+test: lint web-test
 	$(PY) -m pytest -q
 
 bench: $(BSTAMP)
 	$(PY) bench/run.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info
+	rm -rf $(VENV) build *.egg-info src/*.egg-info web/node_modules web/*/dist
