@@ -37,9 +37,9 @@ from typing import Any
 
 import numpy as np
 
+from vdanim.atomic import atomic_write_text
 from vdanim.blending import KeyLayers, KeyMeshes
 from vdanim.export.viewsphere_data import view_sphere_data
-from vdanim.io.atomic import atomic_write_text
 from vdanim.pose import Pose, interpolate_poses
 from vdanim.rotations import expmap_to_matrix
 from vdanim.skeleton import Skeleton
