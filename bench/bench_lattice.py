@@ -35,6 +35,7 @@ from vdanim.io import load_character
 from vdanim.lattice import DEFAULT_RESOLUTION, build_lattice, skin_lattice
 from vdanim.lattice.binding import bind
 from vdanim.pose import Pose
+from vdanim.rig import Rig
 
 #: the rows of docs/lattice.md's before/after table: label, build_lattice options
 TABLE_ROWS = [
@@ -92,7 +93,7 @@ def run() -> list[dict]:
                     f"resolution {DEFAULT_RESOLUTION}, h = {lat.cell_size * 100:.1f} cm, cells "
                     f"copied and refined); baseline: weights='cells' ({cells.n_cells} cells, "
                     f"{cells.n_vertices} lattice vertices)"))
-    ch.lattice = lat
+    rig = Rig.from_lattice(ch, lat)
 
     # -- build and bind at 10k / 100k / 1M vertices ------------------------------------------
     for n in (10_000, 100_000, 1_000_000):
@@ -173,8 +174,8 @@ def run() -> list[dict]:
     idx = rng.choice(ch.n_vertices, 20, replace=False)
     marks = cam.project(posed[idx]) + rng.uniform(-5, 5, (20, 2))
     pm = list(zip(idx.tolist(), marks, strict=True))
-    ta = time_call(lambda: deform_to_sketch(ch, pose, cam, pm), repeat=5, warmup=1)
-    res = deform_to_sketch(ch, pose, cam, pm)
+    ta = time_call(lambda: deform_to_sketch(rig, pose, cam, pm), repeat=5, warmup=1)
+    res = deform_to_sketch(rig, pose, cam, pm)
     rows.append(row("deform: Algorithm 2, 20 marks, mannequin", ta.median_ms, "ms",
                     base.median_ms, note=f"max residual {res.max_residual:.1e} px after "
                     f"{res.iterations} iteration(s); baseline: one asset LBS of the mesh"))
@@ -188,7 +189,7 @@ def run() -> list[dict]:
         for _ in range(20):
             p = _random_pose(ch, prng, sigma)
             ref = ch.skinned_vertices(p)
-            d_new.append(np.linalg.norm(ch.posed_vertices(p) - ref, axis=1) / height)
+            d_new.append(np.linalg.norm(rig.posed_vertices(p) - ref, axis=1) / height)
             Mp = ch.skeleton.bone_transforms(p)
             d_old.append(np.linalg.norm(cells_binding.apply(skin_lattice(cells, Mp)) - ref,
                                         axis=1) / height)

@@ -35,12 +35,13 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(__file__))
 
 from _common import row, time_call  # noqa: E402
-from vdanim.blending import KeyLayers, KeyMeshes, LatticeRig  # noqa: E402
+from vdanim.blending import KeyLayers, KeyMeshes, MeshBlender  # noqa: E402
+from vdanim.character import Character  # noqa: E402
 from vdanim.deform import KeyDeformation  # noqa: E402
 from vdanim.io import load_character  # noqa: E402
-from vdanim.lattice import character_lattice  # noqa: E402
 from vdanim.lattice.binding import Binding  # noqa: E402
 from vdanim.pose import Pose  # noqa: E402
+from vdanim.rig import Rig  # noqa: E402
 from vdanim.viewsphere import ViewSphere  # noqa: E402
 
 SIZES = (10_000, 100_000, 1_000_000)
@@ -87,19 +88,22 @@ def _vertex_rows(n: int, dtype: type) -> list[dict]:
                       f"{bmed / omed:.2f}×"))]
 
 
-def _synthetic_rig(ch, n: int, dtype: type) -> LatticeRig:
-    lat = character_lattice(ch)
+def _synthetic_rig(ch, n: int, dtype: type) -> MeshBlender:
+    """A MeshBlender of n synthetic points bound in the mannequin's lattice (a character of
+    n vertices and no faces on the mannequin's skeleton)."""
+    lat = ch.default_rig.lattice
     rng = np.random.default_rng(1)
     cells = np.sort(rng.integers(0, lat.n_cells, n))  # sorted: mesh-like locality
     bary = rng.random((n, 4))
     bary /= bary.sum(axis=1, keepdims=True)
     binding = Binding(cells, bary, lat.tets[cells], lat.n_vertices, np.zeros(n, bool))
-    return LatticeRig(ch, dtype=dtype, binding=binding)
+    fake = Character(binding.apply(lat.vertices), np.zeros((0, 3), np.int64), ch.skeleton)
+    return MeshBlender(Rig(fake, lat, binding), dtype=dtype)
 
 
 def _layered_rows(ch, n: int, dtype: type) -> list[dict]:
     sk = ch.skeleton
-    lat = character_lattice(ch)
+    lat = ch.default_rig.lattice
     rng = np.random.default_rng(2)
     poses, defs = [], []
     for _ in range(3):
@@ -133,7 +137,7 @@ def _timeline_rows(ch) -> list[dict]:
     from vdanim.vdd import ViewDependentModel
 
     sk = ch.skeleton
-    lat = character_lattice(ch)
+    lat = ch.default_rig.lattice
     rng = np.random.default_rng(4)
     dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0.3, 0.2, 1]]
 

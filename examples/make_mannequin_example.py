@@ -37,7 +37,6 @@ from vdanim.atomic import atomic_write_text
 from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation, deformed_vertices
 from vdanim.io import load_character
-from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.project import MarksUpdate, create_project
 
@@ -205,7 +204,7 @@ def stretch_deformation(ch, joint: str, factor: float) -> KeyDeformation:
     """A key deformation stretching the segment of limb below ``joint`` by ``factor``: each
     lattice vertex of the segment (and everything beyond it) moves along the bone, in the rest
     frame, by (factor − 1) × its distance below the joint, weighted by its bones."""
-    lat = character_lattice(ch)
+    lat = ch.default_rig.lattice
     sk = ch.skeleton
     j = sk.index(joint)
     child = [c for c in range(sk.n_joints) if sk.parents[c] == j][0]
@@ -258,7 +257,7 @@ def drawn_joints(ch, pose: Pose, key: KeyDeformation | None, names: list[str]) -
     X = ch.marker_positions(names, pose)
     if key is None:
         return X
-    lat = character_lattice(ch)
+    lat = ch.default_rig.lattice
     moved = lat.bind(ch.marker_positions(names), clamp=True).apply(
         key.to_world(lat, ch.skeleton, pose))
     return X + moved
@@ -347,7 +346,7 @@ def make(out: Path) -> dict:
 
     base = load_character("mannequin")
     ch = with_surface_points(base)
-    character_lattice(ch)   # the default lattice: the legs, touching at rest, do not drag
+
     sk = ch.skeleton
     root = sk.rest_positions[0]
     if out.exists():

@@ -11,11 +11,10 @@ tests/test_io_lattice.py.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 import pytest
 
+from vdanim.character import Character
 from vdanim.io import load_character
 from vdanim.lattice import build_lattice, skin_lattice
 from vdanim.pose import Pose
@@ -69,25 +68,13 @@ def arm_skin(V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return joints, np.stack([1 - w1, w1], axis=1)
 
 
-@dataclass
-class ArmCharacter:
-    """Stands in for vdanim.character.Character in these tests (same attribute names)."""
-
-    vertices: np.ndarray
-    faces: np.ndarray
-    skeleton: Skeleton
-    skin_joints: np.ndarray | None = None
-    skin_weights: np.ndarray | None = None
-    lattice: object = field(default=None)
-
-
-def make_arm(skin: bool = True) -> ArmCharacter:
+def make_arm(skin: bool = True) -> Character:
     V, F = tube()
     sj, sw = arm_skin(V) if skin else (None, None)
-    return ArmCharacter(V, F, arm_skeleton(), sj, sw)
+    return Character(V, F, arm_skeleton(), sj, sw, name="arm")
 
 
-def build_arm_lattice(arm: ArmCharacter, **options):
+def build_arm_lattice(arm: Character, **options):
     """The arm's lattice at resolution 12 from its skin (``options`` go to build_lattice)."""
     return build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
                          skin_joints=arm.skin_joints, skin_weights=arm.skin_weights,
@@ -100,7 +87,7 @@ def build_arm_lattice(arm: ArmCharacter, **options):
 # ``mannequin_lattice``.
 
 @pytest.fixture(scope="module", name="arm")
-def arm_fixture() -> ArmCharacter:
+def arm_fixture() -> Character:
     return make_arm()
 
 
@@ -127,11 +114,10 @@ def mannequin_fixture():
 
 @pytest.fixture(scope="module", name="mannequin_lattice")
 def mannequin_lattice_fixture(mannequin):
-    """The mannequin's default lattice, built on first use by its posed mesh model."""
-    mannequin.lattice = None
+    """The mannequin's default lattice (its default rig's, built on first use)."""
     rest = mannequin.posed_vertices(Pose.rest(mannequin.skeleton))     # built with defaults
     np.testing.assert_allclose(rest, mannequin.vertices, atol=1e-12)   # rest: exact
-    return mannequin.lattice
+    return mannequin.default_rig.lattice
 
 
 def split_nodes_across_edges(lattice, binding, edges: np.ndarray) -> np.ndarray:
@@ -220,7 +206,7 @@ def two_legs(gap: float = 0.02, bridge: bool = False):
     rest = np.stack([translation([0.0, 0.0, 0.0]), translation([off, 0.0, 0.0]),
                      translation([-off, 0.0, 0.0])])
     sk = Skeleton(["root", "left", "right"], np.array([-1, 0, 0]), rest)
-    return ArmCharacter(V, F, sk, sj, np.ones((2 * n, 1)))
+    return Character(V, F, sk, sj, np.ones((2 * n, 1)), name="two legs")
 
 
 def legs_pose(sk):

@@ -7,7 +7,6 @@ from vdanim.blending import BLOCK, KeyMeshes, blend_vertices
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError
 from vdanim.io import load_character
-from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.vdd import ViewDependentModel
 from vdanim.viewsphere import ViewSphere
@@ -25,7 +24,7 @@ def _arm_pose(ch, angle):
 
 
 def _bump(ch, seed, size=0.03, decay=False):
-    lat = character_lattice(ch)
+    lat = ch.default_rig.lattice
     rng = np.random.default_rng(seed)
     c = lat.vertices[rng.integers(lat.n_vertices)]
     r = np.linalg.norm(lat.vertices - c, axis=1)
@@ -60,7 +59,7 @@ def test_exact_at_every_key_viewpoint(ch, models, mode):
 def test_vertex_mode_is_equation_5(ch, models, rig, sharpness):
     """v = Σ wᵢ vⁱ with the sphere's weights, over directions all round the sphere; at α = 1
     the weights are the barycentric coordinates of the view in its hull triangle."""
-    sphere = ViewSphere(models, sharpness, character=ch, rig=rig)
+    sphere = ViewSphere(models, sharpness, character=ch, blender=rig)
     keys = [m.mesh(ch) for m in models]
     rng = np.random.default_rng(5)
     for d in rng.normal(size=(12, 3)):
@@ -95,9 +94,9 @@ def _orbit_jumps(sphere, mode, ns, n_vertices, tilt=0.35):
 
 @pytest.fixture(scope="module")
 def rig(ch):
-    from vdanim.blending import LatticeRig
+    from vdanim.blending import MeshBlender
 
-    return LatticeRig(ch)
+    return MeshBlender(ch)
 
 
 @pytest.mark.parametrize("sharpness, ns", [(1.0, (24, 96, 384)), (4.0, (96, 384))])
@@ -107,7 +106,7 @@ def test_continuity_along_a_fine_orbit(ch, models, rig, mode, sharpness, ns):
     the lattice) shrinks in proportion to the step: a discontinuity of size J anywhere on the
     orbit would keep every level's jump ≥ J. (Sharper blends change faster, so their
     proportional regime starts at finer steps.)"""
-    sphere = ViewSphere(models, sharpness, character=ch, rig=rig)
+    sphere = ViewSphere(models, sharpness, character=ch, blender=rig)
     jumps = _orbit_jumps(sphere, mode, ns, ch.n_vertices)
     assert jumps[0] > 0.01  # the keys really differ along the orbit (centimetres)
     for coarse, fine in zip(jumps, jumps[1:], strict=False):
@@ -122,7 +121,7 @@ def test_continuity_where_the_base_fills_in(ch, rig, mode):
     ms = [ViewDependentModel(d, _arm_pose(ch, a), _bump(ch, i))
           for i, (d, a) in enumerate(zip([[0, 0, 1], [0.8, 0.3, 0.6], [-0.7, 0.5, 0.5]],
                                          [-1.0, 0.0, 1.0], strict=True))]
-    sphere = ViewSphere(ms, character=ch, base=base, rig=rig)
+    sphere = ViewSphere(ms, character=ch, base=base, blender=rig)
     assert sphere.kind == "one_sided"
     rest = [sphere.rest_weight(np.array([np.sin(a), 0.0, np.cos(a)]))
             for a in np.linspace(0, 2 * np.pi, 50)]
@@ -264,7 +263,7 @@ def test_key_meshes_need_a_base_for_rest_weight():
 def test_dual_quaternion_keys_are_blended_with_their_blend(ch):
     """Key deformations made with the dual-quaternion lattice blend are evaluated with it
     (at a key the mesh is the model's own), and a rig with another blend is refused."""
-    from vdanim.blending import LatticeRig
+    from vdanim.blending import MeshBlender
 
     ms = [ViewDependentModel(d, _arm_pose(ch, a), KeyDeformation(_bump(ch, i).offsets,
                                                                  blend="dual_quaternion"))
@@ -274,7 +273,7 @@ def test_dual_quaternion_keys_are_blended_with_their_blend(ch):
         np.testing.assert_allclose(sphere.deform(ms[3].viewpoint, mode), ms[3].mesh(ch),
                                    atol=1e-12)
     with pytest.raises(InputError, match="dual_quaternion"):
-        ViewSphere(ms, character=ch, rig=LatticeRig(ch)).deform(ms[0].viewpoint)
+        ViewSphere(ms, character=ch, blender=MeshBlender(ch)).deform(ms[0].viewpoint)
     mixed = [ms[0], ViewDependentModel(DIRS[1], _arm_pose(ch, 0.2), _bump(ch, 9))]
     with pytest.raises(InputError, match="mix lattice blends"):
         ViewSphere(mixed, character=ch).deform(DIRS[0])

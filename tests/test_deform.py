@@ -13,22 +13,24 @@ from vdanim.errors import InputError
 from vdanim.io import load_character
 from vdanim.lattice import build_lattice
 from vdanim.pose import Pose
+from vdanim.rig import Rig
 
 
 @pytest.fixture(scope="module")
 def mannequin():
-    ch = load_character("mannequin")
-    ch.lattice = None
-    return ch
+    return load_character("mannequin")
 
 
 @pytest.fixture(scope="module")
 def arm():
-    ch = make_arm()
-    ch.lattice = build_lattice(ch.vertices, ch.skeleton, faces=ch.faces,
-                               skin_joints=ch.skin_joints, skin_weights=ch.skin_weights,
-                               resolution=24)
-    return ch
+    """The arm's rig, on a resolution-24 lattice."""
+    return Rig.build(make_arm(), resolution=24)
+
+
+def _coarse_arm() -> Rig:
+    arm = make_arm()
+    return Rig.from_lattice(arm, build_lattice(arm.vertices, arm.skeleton, faces=arm.faces,
+                                               resolution=3, dilation=0))
 
 
 def mannequin_pose(ch):
@@ -61,31 +63,31 @@ def test_input_points_project_onto_their_marks(mannequin, kind):
     # the targets lie on the marks' rays, nearest the input points (Eq. 4)
     np.testing.assert_allclose(res.targets, cam.closest_on_ray(marks, posed[idx]), atol=1e-9)
     assert res.vertices.shape == ch.vertices.shape and res.offsets.shape == (
-        ch.lattice.n_vertices, 3)
+        ch.default_rig.lattice.n_vertices, 3)
 
 
 def test_marks_on_surface_points_and_by_name(mannequin):
+    # a new character (its surface point added) on the mannequin's lattice
     ch = mannequin.add_surface_point("nose", near=[0.0, 1.6, 0.2])
-    ch.lattice = mannequin.lattice
+    rig = Rig.from_lattice(ch, mannequin.default_rig.lattice)
     cam = CAMERAS["projective"]()
     pose = mannequin_pose(ch)
-    posed = ch.posed_vertices(pose)
+    posed = rig.posed_vertices(pose)
     nose = ch.surface_point_positions(posed)[0]
     target_px = cam.project(nose) + [4.0, -3.0]
     sp_ = SurfacePoint(int(ch.surface_points.faces[0]), tuple(ch.surface_points.barycentric[0]))
     for point in ("nose", sp_):
-        res = deform_to_sketch(ch, pose, cam, [(point, target_px), (10, cam.project(posed[10]))])
+        res = deform_to_sketch(rig, pose, cam,
+                               [(point, target_px), (10, cam.project(posed[10]))])
         assert res.converged
         np.testing.assert_allclose(cam.project(ch.surface_point_positions(res.vertices)[0]),
                                    target_px, atol=1e-6)
     with pytest.raises(InputError, match="no surface point"):
-        deform_to_sketch(ch, pose, cam, [("chin", target_px)])
+        deform_to_sketch(rig, pose, cam, [("chin", target_px)])
 
 
 def test_too_many_marks_in_one_cell_iterate_towards_the_marks():
-    arm = make_arm()
-    arm.lattice = build_lattice(arm.vertices, arm.skeleton, faces=arm.faces, resolution=3,
-                                dilation=0)
+    arm = _coarse_arm()
     cam = Camera.look_at([0.3, 0.0, 1.0], [0.3, 0.0, 0.0], focal_px=1500)
     pose = Pose.rest(arm.skeleton)
     front = np.flatnonzero((arm.vertices[:, 2] > 0.03) & (np.abs(arm.vertices[:, 0] - 0.5) < 0.05))
@@ -127,9 +129,10 @@ def test_key_deformation_is_exact_at_its_pose(mannequin, blend):
     res = deform_to_sketch(ch, pose, cam, list(zip(idx, marks, strict=True)), decay=True,
                            blend=blend)
     np.testing.assert_allclose(deformed_vertices(ch, pose, res.key), res.vertices, atol=1e-12)
-    world = res.key.to_world(ch.lattice, ch.skeleton, pose)
+    lat = ch.default_rig.lattice
+    world = res.key.to_world(lat, ch.skeleton, pose)
     np.testing.assert_allclose(world, res.offsets, atol=1e-15)
-    again = KeyDeformation.from_world(ch.lattice, ch.skeleton, pose, world)
+    again = KeyDeformation.from_world(lat, ch.skeleton, pose, world)
     np.testing.assert_allclose(again.offsets, res.key.offsets, atol=1e-15)
 
 
@@ -174,9 +177,7 @@ def test_bad_calls_are_rejected(arm):
 
 
 def test_residuals_are_the_pixel_distances_of_the_deformed_mesh():
-    arm = make_arm()
-    arm.lattice = build_lattice(arm.vertices, arm.skeleton, faces=arm.faces, resolution=3,
-                                dilation=0)
+    arm = _coarse_arm()
     cam = Camera.look_at([0.3, 0.0, 1.0], [0.3, 0.0, 0.0], focal_px=1500)
     pose = Pose.rest(arm.skeleton)
     front = np.flatnonzero((arm.vertices[:, 2] > 0.03) & (np.abs(arm.vertices[:, 0] - 0.5) < 0.05))

@@ -152,10 +152,7 @@ def test_bad_points_are_rejected(arm, binding):
 def mannequin():
     from vdanim.io import load_character
 
-    ch = load_character("mannequin")
-    ch.lattice = build_lattice(ch.vertices, ch.skeleton, faces=ch.faces,
-                               skin_joints=ch.skin_joints, skin_weights=ch.skin_weights)
-    return ch
+    return load_character("mannequin")
 
 
 def dominant_bones(ch):
@@ -164,7 +161,7 @@ def dominant_bones(ch):
 
 @pytest.mark.parametrize("copies", COPIES)
 def test_solves_over_unknowns_are_minimum_norm_and_move_copies_as_one(mannequin, copies):
-    ch, lat = mannequin, mannequin.lattice
+    ch, lat = mannequin, mannequin.default_rig.lattice
     b = lat.bind(ch.vertices)
     u = lat.unknowns(copies, ch.skeleton)
     assert u.shape == (lat.n_vertices,) and u.min() == 0
@@ -228,7 +225,7 @@ def test_a_dffd_edit_never_tears_a_connected_mesh_piece(mannequin, copies):
     from vdanim.lattice import Lattice
     from vdanim.lattice.skin_fit import mesh_edges
 
-    ch, lat = mannequin, mannequin.lattice
+    ch, lat = mannequin, mannequin.default_rig.lattice
     b = lat.bind(ch.vertices)
     E = mesh_edges(ch.faces)
     assert not split_nodes_across_edges(lat, b, E).any()
@@ -276,7 +273,7 @@ def test_copies_decide_what_a_thigh_move_drags(mannequin):
     2's default) and "together" they follow (1.6 cm on average within 12 cm, as with the
     paper's lattice without copies); a move of the inner left knee drags the right leg only
     with "together"."""
-    ch, lat = mannequin, mannequin.lattice
+    ch, lat = mannequin, mannequin.default_rig.lattice
     sk, b = ch.skeleton, lat.bind(ch.vertices)
     dom = dominant_bones(ch)
     knee, hip = sk.rest_positions[sk.index("L_Knee")], sk.rest_positions[sk.index("L_Hip")]
@@ -307,7 +304,7 @@ def test_copies_decide_what_a_thigh_move_drags(mannequin):
 
 
 def test_unknowns_options_are_checked(mannequin):
-    ch, lat = mannequin, mannequin.lattice
+    ch, lat = mannequin, mannequin.default_rig.lattice
     with pytest.raises(InputError, match="unknown copies"):
         lat.unknowns("merged", ch.skeleton)
     with pytest.raises(InputError, match="needs the skeleton"):

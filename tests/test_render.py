@@ -566,6 +566,6 @@ def test_the_banded_passes_change_no_pixel(posed_mannequin, monkeypatch, case):
 
 
 def _box(V):
-    from vdanim.render.renderer import _box_corners
+    from vdanim.render.frame_helpers import box_corners as _box_corners
 
     return _box_corners(np.asarray(V, float))

@@ -8,7 +8,6 @@ from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError, add_context, check_options
 from vdanim.io import load_character
-from vdanim.lattice import character_lattice
 from vdanim.lattice.binding import OutsideLatticeError
 from vdanim.pose import Pose
 from vdanim.sketch import Sketch
@@ -88,7 +87,7 @@ def test_hand_set_values_are_used_and_their_residuals_reported(ch, scene):
     rest = pose_stage(ch, sketch, cam, pose=Pose.rest(ch.skeleton))
     assert rest.residuals["L_Wrist"] > 50
     # a hand-set deformation: zero offsets leave the point mark 6 px off
-    zero = KeyDeformation.zero(character_lattice(ch))
+    zero = KeyDeformation.zero(ch.default_rig.lattice)
     d = deformation_stage(ch, sketch, cam, truth, deformation=zero)
     assert d.info["hand_corrected"] and d.max_px == pytest.approx(6.0, abs=1e-6)
     skipped = deformation_stage(ch, sketch, cam, truth, deformation=False)

@@ -11,7 +11,6 @@ from vdanim.camerapath import CameraKey, KeyframedPath, orbit
 from vdanim.deform import KeyDeformation
 from vdanim.errors import DegenerateInputError, InputError
 from vdanim.io import load_character
-from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
 from vdanim.vdd import Sketch, ViewDependentModel
@@ -33,7 +32,7 @@ def _pose(ch, shoulder=0.0, elbow=0.0, dx=0.0):
 
 
 def _bump(ch, seed, size=0.04):
-    lat = character_lattice(ch)
+    lat = ch.default_rig.lattice
     rng = np.random.default_rng(seed)
     c = lat.vertices[rng.integers(lat.n_vertices)]
     r = np.linalg.norm(lat.vertices - c, axis=1)
@@ -183,8 +182,8 @@ def test_animated_view_dependent_models(ch):
 @pytest.mark.parametrize("mode", ["vertex", "layered"])
 def test_frames_are_precomputed(ch, monkeypatch, mode):
     """Iterating frames rebuilds no hull, binding, rig, key meshes or key layers."""
-    from vdanim import blending, deform, lattice
-    from vdanim.lattice import posed
+    from vdanim import blending, deform, rig
+    from vdanim.lattice.model import Lattice
 
     tl = _timeline(ch, mode)
 
@@ -193,11 +192,11 @@ def test_frames_are_precomputed(ch, monkeypatch, mode):
 
     monkeypatch.setattr(viewsphere, "ConvexHull", boom)
     monkeypatch.setattr(viewsphere, "triangulate_viewpoints", boom)
-    monkeypatch.setattr(type(character_lattice(ch)), "bind", boom)
-    monkeypatch.setattr(lattice, "character_lattice", boom)
-    monkeypatch.setattr(posed, "character_lattice", boom)         # posed_vertices' own name
+    monkeypatch.setattr(Lattice, "bind", boom)
+    monkeypatch.setattr(rig, "build_lattice", boom)
+    monkeypatch.setattr(rig.Rig, "__init__", boom)
     monkeypatch.setattr(deform, "deformed_vertices", boom)
-    for cls in (blending.LatticeRig, blending.KeyMeshes, blending.KeyLayers, ViewSphere):
+    for cls in (blending.MeshBlender, blending.KeyMeshes, blending.KeyLayers, ViewSphere):
         monkeypatch.setattr(cls, "__init__", boom)
     frames = list(tl.frames(fps=5))
     assert len(frames) == 21 and frames[-1].time == 4.0
@@ -352,7 +351,7 @@ def test_key_deformations_keep_their_lattice_blend(ch):
     cam = KeyframedPath([CameraKey(0.0, root + [4.0, 0, 0], root, fov_deg=40)])
     for mode in ("vertex", "layered"):
         tl = Timeline(ch, [ViewDependentSegment(0, 1, [(0.0, ms)])], cam, mode=mode)
-        assert tl.rig.blend == "dual_quaternion"
+        assert tl.blender.blend == "dual_quaternion"
         np.testing.assert_allclose(_mesh(tl, 0.5), ms[0].mesh(ch), atol=1e-12)
     with pytest.raises(InputError, match="mix lattice blends"):
         Timeline(ch, [ViewDependentSegment(0, 1, [(0.0, ms[:2] + _vd_models(ch)[2:])])], cam)

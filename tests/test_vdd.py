@@ -8,7 +8,6 @@ from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError
 from vdanim.io import load_character
-from vdanim.lattice import character_lattice
 from vdanim.pose import Pose
 from vdanim.vdd import Sketch, ViewDependentModel, build_model, model_from_pose
 
@@ -144,7 +143,7 @@ def test_every_stage_can_be_replaced_by_a_hand_corrected_result(ch):
                               ch.skeleton.rest_positions[0])
     pose = Pose.rest(ch.skeleton)
     pose.rotations[ch.skeleton.index("R_Elbow")] = [0.5, 0, 0]
-    key = KeyDeformation.zero(character_lattice(ch))
+    key = KeyDeformation.zero(ch.default_rig.lattice)
     m = build_model(ch, Sketch((800, 800), rigid, {"R_Wrist": (1.0, 2.0)}, [(5, (1.0, 1.0))]),
                     camera=hand_cam, pose=pose, deformation=key)
     assert m.camera is hand_cam and m.deformation is key and m.results == {}

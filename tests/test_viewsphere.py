@@ -418,8 +418,8 @@ def test_bad_sharpness(alpha):
         ({"dtype": "quad"}, "dtype"),
         ({"dtype": np.int32}, "dtype"),
         ({"base": "rest"}, "base must be a Pose"),
-        ({"character": "mannequin"}, "character must be a Character"),
-        ({"rig": object()}, "rig must be a LatticeRig"),
+        ({"character": "mannequin"}, "character must be a Rig or a Character"),
+        ({"rig": object()}, "rig must be a MeshBlender"),
     ],
 )
 def test_bad_options(kwargs, match):

@@ -17,7 +17,7 @@ Two modes (paper §5 and its layered extension):
   binding ``B`` (paper §4.3.1). Limbs keep their length however different the key poses
   are, because every frame is a real pose of the skeleton.
 
-:class:`LatticeRig` holds what the layered mode and the key meshes need about a character (its
+:class:`MeshBlender` holds what the layered mode and the key meshes need about a character (its
 lattice, binding matrix and skeleton), built once.
 """
 
@@ -31,13 +31,13 @@ import numpy as np
 from scipy.linalg import blas
 
 from vdanim.character import Character
-from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError, as_points
-from vdanim.lattice import BLENDS, character_lattice, lattice_rotations, skin_lattice
+from vdanim.lattice import BLENDS, lattice_rotations, skin_lattice
 from vdanim.pose import Pose
+from vdanim.rig import KeyDeformation, Rig
 from vdanim.rotations import quat_blend, quat_to_expmap
 
-__all__ = ["blend_vertices", "KeyMeshes", "LatticeRig", "KeyLayers", "BLOCK", "AXPY_CHUNK"]
+__all__ = ["blend_vertices", "KeyMeshes", "MeshBlender", "KeyLayers", "BLOCK", "AXPY_CHUNK"]
 
 #: elements per block of :func:`blend_vertices` (312 KiB of float32, 624 KiB of float64: the
 #: output block stays in L2 while each key streams through it once)
@@ -198,29 +198,30 @@ def _floats(name: str, values: Any) -> list[float]:
     return out
 
 
-class LatticeRig:
-    """A character's lattice machinery, precomputed: lattice, skeleton, the binding of its
-    mesh as a sparse (V, L) matrix in ``dtype``, and the lattice blend ("linear" or
-    "dual_quaternion").
+class MeshBlender:
+    """A :class:`~vdanim.rig.Rig` precomputed for blending key deformations: its binding as a
+    sparse (V, L) matrix in ``dtype``, and the lattice blend ("linear" or "dual_quaternion").
 
     :meth:`mesh` gives ``B · (skin(L, pose) + R(pose) Σ wᵢ oᵢ)`` for key deformations
     without radial decay, plus ``Σ wᵢ dᵢ ∘ B · R(pose) oᵢ`` for those with decay weights dᵢ —
     the deformed mesh of :func:`vdanim.deform.deformed_vertices`, for a blend of keys.
     """
 
-    def __init__(self, character: Any, *, blend: str = "linear", dtype: Any = np.float64,
-                 binding: Any = None) -> None:
-        if not isinstance(character, Character):
-            raise InputError(f"character must be a Character, got {type(character).__name__}")
+    def __init__(self, rig: Rig | Character, *, blend: str = "linear",
+                 dtype: Any = np.float64) -> None:
+        if not isinstance(rig, Rig | Character):
+            raise InputError(f"a MeshBlender needs a Rig (or a Character: its default rig), "
+                             f"got {type(rig).__name__}")
         if blend not in BLENDS:
             raise InputError(f"unknown lattice blend {blend!r}; choose one of "
                              + ", ".join(BLENDS))
-        self.character = character
-        self.skeleton = character.skeleton
-        self.lattice = character_lattice(character)
+        self.rig = Rig.of(rig)
+        self.character = self.rig.character
+        self.skeleton = self.rig.skeleton
+        self.lattice = self.rig.lattice
         self.blend = blend
         self.dtype = _check_dtype(dtype)
-        self.binding = self.lattice.bind(character.vertices) if binding is None else binding
+        self.binding = self.rig.binding
         self.B = self.binding.matrix.astype(self.dtype)
         self.n_vertices = int(self.binding.n_points)
 
@@ -273,7 +274,7 @@ class KeyLayers:
     """The "layered" mode's precomputed data: key poses as quaternions (K, J, 4) and roots
     (K, 3), the key deformations (or None), the base pose, and the rig."""
 
-    def __init__(self, rig: LatticeRig, poses: Sequence[Pose], deformations: Sequence[Any],
+    def __init__(self, rig: MeshBlender, poses: Sequence[Pose], deformations: Sequence[Any],
                  base: Pose) -> None:
         poses, deformations = list(poses), list(deformations)
         if len(poses) != len(deformations) or not poses:

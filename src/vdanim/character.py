@@ -22,7 +22,7 @@ Conventions (DESIGN.md; pinned by ``test_convention_*`` tests)
 
 Editing
 -------
-A ``Character`` is treated as immutable: the embedding-tool edits (:meth:`add_joint`,
+A ``Character`` is immutable (a frozen dataclass): the embedding-tool edits (:meth:`add_joint`,
 :meth:`move_joint`, :meth:`rename_joint`, :meth:`reparent`, :meth:`remove_joint`,
 :meth:`add_artificial_joint`, :meth:`add_surface_point`, …) return a **new** Character whose
 skin indices follow the new joint order; the mesh never moves. They delegate to the
@@ -30,22 +30,25 @@ skin indices follow the new joint order; the mesh never moves. They delegate to 
 
 Lattice
 -------
-``lattice`` holds the tetrahedral :class:`~vdanim.lattice.Lattice` that carries the mesh
-(paper §4.3.1); :meth:`Character.posed_vertices` builds one with defaults on first use. A
-skeleton edit drops it (its cells index bones by joint number), so the next
-``posed_vertices`` rebuilds it for the edited skeleton.
+The tetrahedral lattice that carries the mesh (paper §4.3.1) is not part of the character:
+a :class:`vdanim.rig.Rig` holds the character, its lattice and the binding of its mesh.
+:attr:`Character.default_rig` is the rig with a default lattice, built once on first use
+(:meth:`Character.posed_vertices` uses it); an edited character is a new object, so it gets
+its own.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from vdanim.errors import AssetError, InputError, as_int, as_points
 from vdanim.pose import Pose
+from vdanim.rig import Rig
 from vdanim.skeleton import Skeleton, rigid_inverse
 from vdanim.skinning import linear_blend
 
@@ -207,6 +210,11 @@ def closest_surface_point(
     return f, bf / bf.sum(), float(dist[f])
 
 
+def _set(obj: object, name: str, value: object) -> None:
+    """Set a field of a frozen dataclass while it is being made (``__post_init__``)."""
+    object.__setattr__(obj, name, value)
+
+
 # ----------------------------------------------------------------------------------------
 # skin validation
 # ----------------------------------------------------------------------------------------
@@ -269,7 +277,7 @@ def check_skin(
 # ----------------------------------------------------------------------------------------
 # the character
 # ----------------------------------------------------------------------------------------
-@dataclass(eq=False)
+@dataclass(frozen=True, eq=False)
 class Character:
     """vertices: (V, 3) float64 rest positions, metres, world (+Y up, facing +Z).
     faces: (F, 3) int64 triangles. skeleton: the embedded :class:`Skeleton`.
@@ -287,19 +295,16 @@ class Character:
     name: str = "character"
     source: str | None = None
     meta: dict[str, Any] = field(default_factory=dict, repr=False)
-    #: the tetrahedral :class:`~vdanim.lattice.Lattice` that carries the mesh (paper §4.3.1);
-    #: None until first needed, then built with defaults by :meth:`posed_vertices`
-    lattice: Any = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         try:
-            self.vertices = as_points("vertices", self.vertices, (None, 3)).copy()
+            _set(self, "vertices", as_points("vertices", self.vertices, (None, 3)).copy())
         except InputError as exc:
             raise AssetError(str(exc)) from None
         faces = np.asarray(self.faces)
         if faces.ndim != 2 or faces.shape[1] != 3 or (faces.size and faces.dtype.kind not in "iu"):
             raise AssetError(f"faces must be an (F, 3) int array, got {faces.dtype} {faces.shape}")
-        self.faces = faces.astype(np.int64)
+        _set(self, "faces", faces.astype(np.int64))
         V = self.vertices.shape[0]
         if self.faces.size and (self.faces.min() < 0 or self.faces.max() >= V):
             bad = np.flatnonzero((self.faces < 0).any(1) | (self.faces >= V).any(1))
@@ -312,14 +317,14 @@ class Character:
             j = np.asarray(self.skin_joints)
             if j.dtype.kind not in "iu":
                 raise AssetError(f"skin_joints must be integers, got {j.dtype}")
-            self.skin_joints = j.astype(np.int64)
+            _set(self, "skin_joints", j.astype(np.int64))
             try:
-                self.skin_weights = np.asarray(self.skin_weights, dtype=np.float64)
+                _set(self, "skin_weights", np.asarray(self.skin_weights, dtype=np.float64))
             except (TypeError, ValueError) as exc:
                 raise AssetError(f"skin_weights must be (V, K) numbers ({exc})") from None
             check_skin(self.skeleton, V, self.skin_joints, self.skin_weights)
             # zero-weight slots may hold any index; make them valid for gathering
-            self.skin_joints = np.where(self.skin_weights > 0, self.skin_joints, 0)
+            _set(self, "skin_joints", np.where(self.skin_weights > 0, self.skin_joints, 0))
         if self.surface_points.faces.size and self.surface_points.faces.max() >= len(self.faces):
             raise AssetError("a surface point references a face that does not exist")
         clash = set(self.surface_points.names) & set(self.skeleton.names)
@@ -360,14 +365,18 @@ class Character:
             self.vertices, self.skin_joints, self.skin_weights, self.skeleton.bone_transforms(pose)
         )
 
+    @cached_property
+    def default_rig(self) -> Rig:
+        """The :class:`~vdanim.rig.Rig` of this character with a lattice built with the
+        defaults of :func:`vdanim.lattice.build_lattice` (once, on first use)."""
+        return Rig.build(self)
+
     def posed_vertices(self, pose: Pose, blend: str = "linear") -> np.ndarray:
         """(V, 3) the paper's *posed mesh model*: the mesh carried by the lattice as the
         skeleton takes ``pose`` (bones blending of the lattice vertices, ``blend`` "linear" or
-        "dual_quaternion", then barycentric coordinates). Uses :attr:`lattice`, building one
-        with defaults on first use; see :func:`vdanim.lattice.posed_vertices`."""
-        from vdanim.lattice import posed_vertices
-
-        return posed_vertices(self, pose, blend)
+        "dual_quaternion", then barycentric coordinates), through :attr:`default_rig`; for
+        another lattice, ``Rig.from_lattice(ch, lattice).posed_vertices(pose)``."""
+        return self.default_rig.posed_vertices(pose, blend)
 
     # -- marks (correspondence points) ----------------------------------------------------
     def surface_point_positions(self, vertices: np.ndarray | None = None) -> np.ndarray:
@@ -415,15 +424,15 @@ class Character:
         whose weight moves to ``fallback[old]``, the new index of an ancestor).
 
         Every skeleton edit goes through here: anything else indexed by joint must be remapped
-        or rebuilt here too. The lattice (cell → bone map, per-bone coordinates) is dropped,
-        to be rebuilt on the edited skeleton by the next :meth:`posed_vertices`."""
+        or rebuilt here too. The new character has its own default rig, built for the edited
+        skeleton on first use."""
         joints = self.skin_joints
         if joints is not None and old_to_new is not None:
             mapped = old_to_new[joints]
             if fallback is not None:
                 mapped = np.where(mapped < 0, fallback[joints], mapped)
             joints = mapped
-        return replace(self, skeleton=skeleton, skin_joints=joints, lattice=None,
+        return replace(self, skeleton=skeleton, skin_joints=joints,
                        skin_weights=None if self.skin_weights is None else self.skin_weights.copy())
 
     def add_joint(self, name: str, parent: str | int, position: Sequence[float]) -> Character:

@@ -3,6 +3,9 @@ relative to the skeleton.
 
 Array forms: lattice offsets ``(L, 3)`` metres; mesh ``(V, 3)``; marks ``(N, 2)`` pixels.
 
+The key deformation itself (:class:`~vdanim.rig.KeyDeformation`) and the mesh it gives
+(:meth:`vdanim.rig.Rig.deformed_vertices`) are the rig's; this module finds one for a sketch.
+
 **Relative to the skeleton.** A key deformation keeps its lattice offsets in the frames of
 their bones: the world offset ``d_l`` of lattice vertex l made at pose p is stored as
 ``o_l = R_l(p)ᵀ d_l``, where ``R_l(p)`` is the blended rotation of l's bones' rest → posed
@@ -21,7 +24,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -36,16 +39,12 @@ from vdanim.dffd import (
     resolve_decay,
 )
 from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, as_points
-from vdanim.lattice import (
-    BLENDS,
-    COPIES,
-    Lattice,
-    character_lattice,
-    lattice_rotations,
-    skin_lattice,
-)
+from vdanim.lattice import BLENDS, COPIES
 from vdanim.pose import Pose
-from vdanim.skeleton import Skeleton
+from vdanim.rig import KeyDeformation, Rig
+
+if TYPE_CHECKING:
+    from vdanim.character import Character
 
 __all__ = [
     "KeyDeformation",
@@ -61,96 +60,12 @@ DEFAULT_MAX_ITERATIONS = 20
 DEFAULT_TOLERANCE_PX = 1e-3
 
 
-@dataclass(frozen=True, eq=False)
-class KeyDeformation:
-    """A key deformation: lattice offsets in the frames of their bones.
-
-    offsets: (L, 3) metres, each lattice vertex's offset rotated back by the blended rotation
-    of its bones (so at the rest pose they are world offsets). vertex_weights: (V,) radial
-    decay weights of the mesh vertices, or None (every vertex follows the lattice fully).
-    blend: the lattice blend the offsets were made with (their rotations are the same for
-    both blends; kept so the mesh is evaluated the way it was made).
-    """
-
-    offsets: np.ndarray
-    vertex_weights: np.ndarray | None = None
-    blend: str = "linear"
-
-    def __post_init__(self) -> None:
-        o = np.array(as_points("offsets", self.offsets, (None, 3)))
-        o.setflags(write=False)
-        object.__setattr__(self, "offsets", o)
-        if self.vertex_weights is not None:
-            w = np.array(as_points("vertex_weights", self.vertex_weights, (None,)))
-            if np.any(w < 0) or np.any(w > 1):
-                raise InputError("vertex_weights must lie in [0, 1]")
-            w.setflags(write=False)
-            object.__setattr__(self, "vertex_weights", w)
-        if self.blend not in BLENDS:
-            raise InputError(f"unknown blend {self.blend!r}; choose one of {', '.join(BLENDS)}")
-
-    @classmethod
-    def zero(cls, lattice: Lattice, blend: str = "linear") -> KeyDeformation:
-        """No deformation: the posed mesh model itself."""
-        return cls(np.zeros((lattice.n_vertices, 3)), None, blend)
-
-    @classmethod
-    def from_world(cls, lattice: Lattice, skeleton: Skeleton, pose: Pose,
-                   world_offsets: np.ndarray, vertex_weights: np.ndarray | None = None,
-                   blend: str = "linear") -> KeyDeformation:
-        """The key deformation of world lattice offsets (L, 3) made at ``pose``."""
-        d = as_points("world_offsets", world_offsets, (lattice.n_vertices, 3))
-        R = lattice_rotations(lattice, _bone_transforms(lattice, skeleton, pose))
-        return cls(np.einsum("lji,lj->li", R, d), vertex_weights, blend)
-
-    def to_world(self, lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
-        """(L, 3) world lattice offsets at ``pose``: ``R_l(pose) · offsets_l``."""
-        self._check(lattice)
-        R = lattice_rotations(lattice, _bone_transforms(lattice, skeleton, pose))
-        return np.einsum("lij,lj->li", R, self.offsets)
-
-    def lattice_positions(self, lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
-        """(L, 3) the deformed lattice at ``pose``: skin(lattice, pose) + world offsets."""
-        M = _bone_transforms(lattice, skeleton, pose)
-        return skin_lattice(lattice, M, self.blend) + self.to_world(lattice, skeleton, pose)
-
-    def _check(self, lattice: Lattice) -> None:
-        if self.offsets.shape[0] != lattice.n_vertices:
-            raise InputError(f"the key deformation has offsets for {self.offsets.shape[0]} "
-                             f"lattice vertices but the lattice has {lattice.n_vertices}; "
-                             "it was made on another lattice")
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """Arrays to save (``offsets``, and ``vertex_weights`` when there are any)."""
-        out = {"offsets": np.asarray(self.offsets)}
-        if self.vertex_weights is not None:
-            out["vertex_weights"] = np.asarray(self.vertex_weights)
-        return out
-
-
-def deformed_vertices(character: Any, pose: Pose, key: KeyDeformation | None = None,
-                      ) -> np.ndarray:
-    """(V, 3) the deformed mesh at ``pose``: ``B · skin(L, pose) + w ∘ (B · R(pose) o)``.
-
-    With ``key`` None it is the posed mesh model (:func:`vdanim.lattice.posed_vertices`).
-    """
-    if key is not None and not isinstance(key, KeyDeformation):
-        raise InputError(f"key must be a KeyDeformation or None, got {type(key).__name__}")
-    lat = character_lattice(character)
-    binding = lat.bind(character.vertices)
-    blend = "linear" if key is None else key.blend
-    M = _bone_transforms(lat, character.skeleton, pose)
-    mesh = binding.apply(skin_lattice(lat, M, blend))
-    if key is None:
-        return mesh
-    key._check(lat)
-    if key.vertex_weights is not None and key.vertex_weights.shape[0] != binding.n_points:
-        raise InputError(f"the key deformation has weights for {key.vertex_weights.shape[0]} "
-                         f"mesh vertices but the mesh has {binding.n_points}")
-    d = binding.apply(key.to_world(lat, character.skeleton, pose))
-    if key.vertex_weights is not None:
-        d = d * key.vertex_weights[:, None]
-    return mesh + d
+def deformed_vertices(character: Character | Rig, pose: Pose,
+                      key: KeyDeformation | None = None) -> np.ndarray:
+    """(V, 3) the deformed mesh at ``pose``: ``B · skin(L, pose) + w ∘ (B · R(pose) o)``,
+    through the rig (or the character's default rig); with ``key`` None the posed mesh
+    model. See :meth:`vdanim.rig.Rig.deformed_vertices`."""
+    return Rig.of(character).deformed_vertices(pose, key)
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,7 +96,7 @@ class SketchDeformation:
 
 
 def deform_to_sketch(
-    character: Any,
+    character: Character | Rig,
     pose: Pose,
     camera: Any,
     point_marks: Sequence[tuple[Any, Sequence[float]]],
@@ -195,10 +110,9 @@ def deform_to_sketch(
 ) -> SketchDeformation:
     """Algorithm 2: deform the posed mesh so that the input points project onto their marks.
 
-    character: has ``vertices``, ``faces``, ``skeleton`` and a ``lattice`` (built with
-    defaults on first use). pose: the pose found by Algorithm 1. camera: the recovered
-    camera (``closest_on_ray`` — paper Eq. 4 — and ``project``). point_marks:
-    ``[(point, (x, y)), …]`` with point a mesh vertex index, a
+    character: the :class:`~vdanim.rig.Rig` (or a Character: its default rig). pose: the pose
+    found by Algorithm 1. camera: the recovered camera (``closest_on_ray`` — paper Eq. 4 — and
+    ``project``). point_marks: ``[(point, (x, y)), …]`` with point a mesh vertex index, a
     :class:`~vdanim.dffd.SurfacePoint`, ``(face, (b0, b1, b2))`` or the name of one of the
     character's surface points; (x, y) in pixels of the sketch. decay: None (off), True
     (Wendland, radius one lattice cell), a radius in metres, or a
@@ -227,15 +141,13 @@ def deform_to_sketch(
     if not isinstance(camera, Camera):
         raise InputError(f"camera must be a vdanim.camera.Camera (recovered, or built with "
                          f"Camera(P)), got {type(camera).__name__}")
-    lat = character_lattice(character)
-    sk = character.skeleton
-    binding = lat.bind(character.vertices)
-    faces = getattr(character, "faces", None)
-    specs, pixels = _parse_marks(character, point_marks)
-    pts = parse_points(specs, binding.n_points, None if faces is None else len(faces))
+    rig = Rig.of(character)
+    lat, sk, binding = rig.lattice, rig.skeleton, rig.binding
+    faces = rig.character.faces
+    specs, pixels = _parse_marks(rig.character, point_marks)
+    pts = parse_points(specs, binding.n_points, len(faces))
 
-    M = _bone_transforms(lat, sk, pose)
-    posed = binding.apply(skin_lattice(lat, M, blend))
+    posed = rig.posed_vertices(pose, blend)
     E0 = point_positions(pts, posed, faces)
     dec = resolve_decay(decay, lat.cell_size)
     w = None
@@ -309,8 +221,3 @@ def _check_in_front(camera: Any, points: np.ndarray, what: str) -> None:
         raise DegenerateInputError(
             f"mark {', '.join(str(int(k)) for k in behind[:6])}: the {what} lies behind the "
             "camera (depth ≤ 0); check the camera and the marks")
-
-
-def _bone_transforms(lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
-    lattice.check_skeleton(skeleton)
-    return skeleton.bone_transforms(pose)

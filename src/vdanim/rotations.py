@@ -18,6 +18,8 @@ from vdanim.errors import InputError
 from vdanim.tolerances import tol
 
 __all__ = [
+    "SKEW_BASIS",
+    "expmap_and_left_jacobian_unchecked",
     "skew",
     "expmap_to_quat",
     "expmap_to_matrix",
@@ -38,8 +40,8 @@ __all__ = [
 
 _SMALL = tol.small_angle ** 0.5  # below this |v| the Taylor series are exact to rounding
 
-# skew(v).reshape(9) = v @ _SKEW_BASIS: the cross-product matrix as one product
-_SKEW_BASIS = np.array([
+# skew(v).reshape(9) = v @ SKEW_BASIS: the cross-product matrix as one product
+SKEW_BASIS = np.array([
     [0, 0, 0, 0, 0, -1, 0, 1, 0],
     [0, 0, 1, 0, 0, 0, -1, 0, 0],
     [0, -1, 0, 1, 0, 0, 0, 0, 0],
@@ -146,7 +148,7 @@ def expmap_to_matrix(v: np.ndarray) -> np.ndarray:
     v2 = v.reshape(-1, 3)
     t2 = np.einsum("ij,ij->i", v2, v2)
     a, b = _series_ab(np.sqrt(t2))
-    K = v2 @ _SKEW_BASIS
+    K = v2 @ SKEW_BASIS
     K2 = (v2[:, :, None] * v2[:, None, :]).reshape(-1, 9) - t2[:, None] * _EYE9
     return (_EYE9 + a[:, None] * K + b[:, None] * K2).reshape(lead + (3, 3))
 
@@ -259,17 +261,17 @@ def expmap_and_left_jacobian(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     The two share [v]× and [v]×² = v vᵀ − θ² I, which is why the IK solvers ask for both
     (written with few numpy calls: it runs once per IK iteration). Valid for any |v|.
     """
-    return _expmap_and_left_jacobian(_checked("v", v, (3,)))
+    return expmap_and_left_jacobian_unchecked(_checked("v", v, (3,)))
 
 
-def _expmap_and_left_jacobian(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def expmap_and_left_jacobian_unchecked(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`expmap_and_left_jacobian` without the input check: ``v`` (..., 3) float64,
     finite — the IK solvers' per-iteration path, on arrays they have checked."""
     lead = v.shape[:-1]
     v2 = v.reshape(-1, 3)
     t2 = np.einsum("ij,ij->i", v2, v2)
     a, b, c = _series_abc(np.sqrt(t2))
-    K = v2 @ _SKEW_BASIS                                           # (n, 9)
+    K = v2 @ SKEW_BASIS                                           # (n, 9)
     K2 = (v2[:, :, None] * v2[:, None, :]).reshape(-1, 9) - t2[:, None] * _EYE9
     R = _EYE9 + a[:, None] * K + b[:, None] * K2
     Jl = _EYE9 + b[:, None] * K + c[:, None] * K2

@@ -12,13 +12,17 @@ from __future__ import annotations
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vdanim.camera import MODELS, Camera
 from vdanim.errors import InputError, as_flag, as_number, as_points
 from vdanim.pose import Pose
+from vdanim.rig import Rig
+
+if TYPE_CHECKING:
+    from vdanim.character import Character
 
 __all__ = ["Sketch", "ViewDependentModel", "model_from_pose", "check_chains", "check_decay"]
 
@@ -214,11 +218,10 @@ class ViewDependentModel:
         if not isinstance(self.pose, Pose):
             raise InputError(f"a ViewDependentModel needs a Pose, got {type(self.pose).__name__}")
 
-    def mesh(self, character: Any) -> np.ndarray:
-        """(V, 3) the key deformed mesh (at the key pose)."""
-        from vdanim.deform import deformed_vertices
-
-        return deformed_vertices(character, self.pose, self.deformation)
+    def mesh(self, rig: Rig | Character) -> np.ndarray:
+        """(V, 3) the key deformed mesh (at the key pose), carried by ``rig`` (or a
+        character's default rig)."""
+        return Rig.of(rig).deformed_vertices(self.pose, self.deformation)
 
     @property
     def warnings(self) -> tuple[str, ...]:

@@ -35,11 +35,12 @@ import numpy as np
 
 from vdanim.camera import Camera, recover
 from vdanim.character import Character
-from vdanim.deform import KeyDeformation, deform_to_sketch, deformed_vertices
+from vdanim.deform import deform_to_sketch
 from vdanim.dffd import parse_points, point_positions
 from vdanim.errors import InputError, VdanimError, add_context, check_options
 from vdanim.pose import Pose
 from vdanim.posing import fit_camera_and_pose, pose_to_sketch
+from vdanim.rig import KeyDeformation, Rig
 from vdanim.sketch import Sketch, ViewDependentModel
 
 __all__ = [
@@ -111,11 +112,15 @@ class StageResult:
                 **self.info}
 
 
-def _check(character: Any, sketch: Any, what: str) -> None:
-    if not isinstance(character, Character):
-        raise InputError(f"character must be a Character, got {type(character).__name__}")
+def _check(character: Any, sketch: Any, what: str) -> Character:
+    """The character of ``character`` (a Rig, or a Character), once it and ``sketch`` are
+    checked (the camera and the pose need the character alone; the deformation the rig)."""
+    if not isinstance(character, Rig | Character):
+        raise InputError(f"character must be a Rig or a Character, got "
+                         f"{type(character).__name__}")
     if not isinstance(sketch, Sketch):
         raise InputError(f"{what} needs a Sketch, got {type(sketch).__name__}")
+    return character.character if isinstance(character, Rig) else character
 
 
 def _check_camera(camera: Any, what: str) -> None:
@@ -154,7 +159,8 @@ def refines_camera(sketch: Sketch, *, camera: Any = None, pose: Any = None) -> b
 
 
 # -- stage 1: the camera -------------------------------------------------------------------
-def camera_stage(character: Character, sketch: Sketch, *, camera: Camera | None = None,
+def camera_stage(character: Character | Rig, sketch: Sketch, *,
+                 camera: Camera | None = None,
                  options: Mapping[str, Any] | None = None) -> StageResult:
     """The sketch's camera (paper §4.2) from its rigid marks, at the rest pose.
 
@@ -162,7 +168,7 @@ def camera_stage(character: Character, sketch: Sketch, *, camera: Camera | None 
     keywords of :func:`vdanim.camera.recover` (:data:`CAMERA_OPTIONS`); the sketch sets the
     model, the image size, ``scale``, ``robust`` and ``threshold``.
     """
-    _check(character, sketch, "camera_stage")
+    character = _check(character, sketch, "camera_stage")
     kw = check_options("camera_options", options, CAMERA_OPTIONS, "vdanim.camera.recover")
     names = list(sketch.rigid_marks)
     check_mark_names(character, sketch.rigid_marks, "rigid mark")
@@ -209,7 +215,7 @@ def camera_stage(character: Character, sketch: Sketch, *, camera: Camera | None 
 
 
 # -- stage 2: the pose ---------------------------------------------------------------------
-def pose_stage(character: Character, sketch: Sketch, camera: Camera, *,
+def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
                pose: Pose | None = None, hand_camera: bool = False,
                options: Mapping[str, Any] | None = None) -> StageResult:
     """The sketch's pose (Algorithm 1) through ``camera`` (the camera stage's), and the
@@ -222,7 +228,7 @@ def pose_stage(character: Character, sketch: Sketch, camera: Camera, *,
     ``info["refined_camera"]`` describes the refined camera. Without joint marks: the rest
     pose. options: keywords of :func:`vdanim.posing.pose_to_sketch` (:data:`POSE_OPTIONS`).
     """
-    _check(character, sketch, "pose_stage")
+    character = _check(character, sketch, "pose_stage")
     _check_camera(camera, "camera")
     kw = check_options("pose_options", options, POSE_OPTIONS, "vdanim.posing.pose_to_sketch")
     sk = character.skeleton
@@ -281,7 +287,7 @@ def pose_stage(character: Character, sketch: Sketch, camera: Camera, *,
 
 
 # -- stage 3: the deformation ------------------------------------------------------------
-def deformation_stage(character: Character, sketch: Sketch, camera: Camera, pose: Pose, *,
+def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera, pose: Pose, *,
                       deformation: KeyDeformation | None | bool = None,
                       options: Mapping[str, Any] | None = None) -> StageResult:
     """The sketch's key deformation (Algorithm 2) at ``pose`` through ``camera``.
@@ -293,6 +299,7 @@ def deformation_stage(character: Character, sketch: Sketch, camera: Camera, pose
     """
     _check(character, sketch, "deformation_stage")
     _check_camera(camera, "camera")
+    rig = Rig.of(character)
     if not isinstance(pose, Pose):
         raise InputError(f"pose must be a Pose, got {type(pose).__name__}")
     kw = check_options("deform_options", options, DEFORM_OPTIONS,
@@ -307,16 +314,16 @@ def deformation_stage(character: Character, sketch: Sketch, camera: Camera, pose
         if not isinstance(deformation, KeyDeformation):
             raise InputError(f"deformation must be a KeyDeformation, None (run the stage) or "
                              f"False (skip it), got {type(deformation).__name__}")
-        mesh = deformed_vertices(character, pose, deformation)
-        pts = parse_points([p for p, _ in sketch.point_marks], character.n_vertices,
-                           len(character.faces))
-        X = point_positions(pts, mesh, character.faces)
+        mesh = rig.deformed_vertices(pose, deformation)
+        pts = parse_points([p for p, _ in sketch.point_marks], rig.n_vertices,
+                           len(rig.character.faces))
+        X = point_positions(pts, mesh, rig.character.faces)
         r = _reprojection(camera, X, [xy for _, xy in sketch.point_marks])
         info.update(hand_corrected=True, marks=len(r))
         return StageResult("deformation", deformation, dict(zip(labels, r, strict=True)),
                            info, (), camera)
     decay = None if sketch.decay is False else sketch.decay
-    res = deform_to_sketch(character, pose, camera, list(sketch.point_marks), decay, **kw)
+    res = deform_to_sketch(rig, pose, camera, list(sketch.point_marks), decay, **kw)
     residuals = dict(zip(labels, (float(v) for v in res.residuals), strict=True))
     info.update(iterations=int(res.iterations), converged=bool(res.converged),
                 rank=int(res.rank),
@@ -347,7 +354,7 @@ def key_model(sketch: Sketch | None, camera: Camera, pose: Pose,
 
 
 def build_model(
-    character: Character,
+    character: Character | Rig,
     sketch: Sketch,
     *,
     camera: Camera | None = None,
@@ -369,7 +376,7 @@ def build_model(
     :func:`vdanim.posing.pose_to_sketch` and :func:`vdanim.deform.deform_to_sketch`.
     ``model.results`` holds the :class:`StageResult` of every stage.
     """
-    _check(character, sketch, "build_model")
+    ch = _check(character, sketch, "build_model")
     changes = {k: v for k, v in (("chains", chains), ("decay", decay),
                                  ("refine_camera", refine_camera)) if v is not None}
     if changes:
@@ -382,7 +389,7 @@ def build_model(
         if not isinstance(pose, Pose):
             raise InputError(f"pose must be a Pose (or None to pose to the marks), got "
                              f"{type(pose).__name__}")
-        pose.check_matches(character.skeleton)
+        pose.check_matches(ch.skeleton)
     if not (deformation is None or deformation is False
             or isinstance(deformation, KeyDeformation)):
         raise InputError(f"deformation must be a KeyDeformation, None (run the stage) or False "

@@ -37,12 +37,13 @@ from typing import Any
 import numpy as np
 
 from vdanim.animation import PoseKey, PoseTrack
-from vdanim.blending import LatticeRig, _check_dtype, blend_vertices
+from vdanim.blending import MeshBlender, _check_dtype, blend_vertices
 from vdanim.camera import Camera
 from vdanim.camerapath import CameraPath
 from vdanim.character import Character
 from vdanim.errors import DegenerateInputError, InputError, as_real
 from vdanim.pose import Pose, interpolate_poses
+from vdanim.rig import Rig
 from vdanim.sketch import Sketch, ViewDependentModel, model_from_pose
 from vdanim.stages import camera_stage
 from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere, lattice_blend
@@ -146,13 +147,17 @@ class Timeline:
     size), else :class:`DegenerateInputError` (merge them, or put the other kind between).
     """
 
-    def __init__(self, character: Any, segments: Sequence[IKSegment | ViewDependentSegment],
-                 camera: CameraPath, *, mode: str = "vertex", dtype: Any = np.float64,
+    def __init__(self, character: Rig | Character,
+                 segments: Sequence[IKSegment | ViewDependentSegment], camera: CameraPath, *,
+                 mode: str = "vertex", dtype: Any = np.float64,
                  fade: float | None = None) -> None:
         if not isinstance(mode, str) or mode not in MODES:
             raise InputError(f"unknown blend mode {mode!r}; use 'vertex' or 'layered'")
-        if not isinstance(character, Character):
-            raise InputError(f"character must be a Character, got {type(character).__name__}")
+        if not isinstance(character, Rig | Character):
+            raise InputError(f"character must be a Rig or a Character, got "
+                             f"{type(character).__name__}")
+        rig = Rig.of(character)
+        character = rig.character
         if isinstance(segments, str | bytes) or not isinstance(segments, Iterable):
             raise InputError(f"segments must be a sequence of IKSegment / ViewDependentSegment, "
                              f"got {type(segments).__name__}")
@@ -183,13 +188,15 @@ class Timeline:
                 raise InputError(f"fade must be a positive number of seconds (or None), got "
                                  f"{fade}")
         self.character = character
+        #: the rig the mesh is carried by
+        self.rig = rig
         self.camera = camera
         self.mode = mode
         self.dtype = _check_dtype(dtype)
         models = [m for i, s in enumerate(segments) if isinstance(s, ViewDependentSegment)
                   for _, ms in _keyframes(i, s)[1] for m in ms]
-        self.rig = LatticeRig(character, blend=lattice_blend(models) or "linear",
-                              dtype=self.dtype)
+        self.blender = MeshBlender(rig, blend=lattice_blend(models) or "linear",
+                                   dtype=self.dtype)
         self.segments = segments
         self.starts = np.array([float(s.start) for s in segments])
         self.start, self.end = float(segments[0].start), float(segments[-1].end)
@@ -242,7 +249,7 @@ class Timeline:
             vp = path_vp
             cam = None
             if seg.entry_sketch is not None:
-                cam = camera_stage(self.character, seg.entry_sketch).value
+                cam = camera_stage(self.rig, seg.entry_sketch).value
                 vp = cam.viewpoint(last.root)
                 ang = float(np.arccos(np.clip(vp @ path_vp, -1.0, 1.0)))
                 if ang > _VIEW_MATCH:
@@ -258,8 +265,8 @@ class Timeline:
         for t, ms in kfs:
             try:
                 sph = ViewSphere(ms, seg.sharpness, sharpening=seg.sharpening,
-                                 character=self.character, base=base, dtype=self.dtype,
-                                 rig=self.rig, min_separation_deg=seg.min_separation_deg)
+                                 character=self.rig, base=base, dtype=self.dtype,
+                                 blender=self.blender, min_separation_deg=seg.min_separation_deg)
             except DegenerateInputError as exc:
                 extra = (" (key 0 is the previous IK segment's last pose, added as the "
                          "transition key at the camera's viewpoint)") if isinstance(prev, _IK) \
@@ -290,7 +297,7 @@ class Timeline:
                 part.fade_keys = keys
             else:
                 mesh = self._vd_mesh(prev, T, d, None)
-                part.fade_mesh = mesh - self.rig.mesh(pose)
+                part.fade_mesh = mesh - self.blender.mesh(pose)
                 self._fade_buf = np.empty_like(part.fade_mesh)
         return part
 
@@ -316,7 +323,7 @@ class Timeline:
                  ) -> np.ndarray:
         if self.mode == "layered":
             pose, keys = self._vd_state(part, t, d)
-            return self.rig.mesh(pose, keys, out=out)
+            return self.blender.mesh(pose, keys, out=out)
         i, j, s = part.around(t)
         meshes, ws = [], []
         for k, f in ((i, 1.0 - s), (j, s)):
@@ -334,7 +341,7 @@ class Timeline:
                 meshes.append(km.base)
                 ws.append(f * rest)
         if out is None:
-            out = np.empty((self.rig.n_vertices, 3), dtype=self.dtype)
+            out = np.empty((self.blender.n_vertices, 3), dtype=self.dtype)
         return blend_vertices(meshes, ws, out)
 
     def segment_at(self, t: float) -> int:
@@ -350,7 +357,7 @@ class Timeline:
         pose = part.track.pose(t)
         c = part.fade(t)
         keys = [(c * w, key) for w, key in part.fade_keys] if c > 0 else []
-        mesh = self.rig.mesh(pose, keys, out=out)
+        mesh = self.blender.mesh(pose, keys, out=out)
         if part.fade_mesh is not None and c > 0:
             blend_vertices([part.fade_mesh], [c], self._fade_buf)
             mesh += self._fade_buf

@@ -54,11 +54,18 @@ from typing import Any
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-from vdanim.blending import KeyLayers, KeyMeshes, LatticeRig
+from vdanim.blending import KeyLayers, KeyMeshes, MeshBlender
 from vdanim.character import Character
-from vdanim.deform import KeyDeformation
-from vdanim.errors import DegenerateInputError, InputError, as_points, as_real
+from vdanim.errors import DegenerateInputError, InputError, as_points
 from vdanim.pose import Pose
+from vdanim.rig import KeyDeformation, Rig
+from vdanim.sharpening import (
+    SHARPENING,
+    check_sharpening,
+    check_sharpness,
+    sharpen,
+    sharpen_angular,
+)
 
 __all__ = [
     "ViewSphere",
@@ -81,87 +88,6 @@ MIN_SEPARATION_DEG = 0.5
 DEGENERATE_DEG = 1.0
 #: barycentric weights within this of 0 or 1 are snapped, so a key viewpoint gives its key exactly
 SNAP = 1e-12
-#: the sharpening rules (see the module docstring)
-SHARPENING = ("angular", "power")
-
-
-def sharpen(w: np.ndarray, alpha: float) -> np.ndarray:
-    """Rademacher's exponential sharpening, ``wᵢ^α / Σⱼ wⱼ^α`` along the last axis.
-
-    w: (..., n) non-negative weights, each row summing to 1. alpha > 0 (1 leaves w as it is);
-    ``np.inf`` gives the one-hot of the largest weight (the first on ties). Computed as
-    (wᵢ / max w)^α, which stays finite for any α.
-    """
-    alpha = _check_sharpness(alpha)
-    w = np.asarray(w, dtype=np.float64)
-    if alpha == 1.0:
-        return w
-    if np.isinf(alpha):
-        out = np.zeros_like(w)
-        np.put_along_axis(out, np.argmax(w, axis=-1)[..., None], 1.0, axis=-1)
-        return out
-    wmax = w.max(axis=-1, keepdims=True)
-    r = np.power(w / wmax, alpha)
-    return r / r.sum(axis=-1, keepdims=True)
-
-
-def sharpen_angular(w: np.ndarray, theta: np.ndarray, alpha: float) -> np.ndarray:
-    """Angular sharpening of barycentric weights: ``wᵢ θᵢ^(1−α) / Σⱼ wⱼ θⱼ^(1−α)``.
-
-    w: (..., n) barycentric weights of a view in a triangle (or on an arc), ≥ 0, rows summing
-    to 1. theta: (..., n) angles (radians) from the view to those corners. alpha > 0.
-
-    - α = 1 returns w: the paper's blend.
-    - Continuous wherever w and θ are: a corner whose weight goes to 0 takes its term with it
-      (its θ stays away from 0), so neighbouring triangles agree along their shared edge; at a
-      corner (θᵢ → 0, wᵢ → 1) the weights tend to its one-hot.
-    - A row with one non-zero weight (a key viewpoint) is returned unchanged.
-    - Near a corner and along an edge, where wᵢ/wⱼ ≈ θⱼ/θᵢ, this is ``wᵢ^α`` renormalised.
-    - As α → ∞ the weight goes to the nearest corner (smallest θ) among those with wᵢ > 0;
-      ``np.inf`` gives that one-hot (the first on ties). For α < 1 the weights flatten.
-
-    Computed in log space relative to the nearest positive-weight corner, so any α is finite.
-    """
-    alpha = _check_sharpness(alpha)
-    w = np.asarray(w, dtype=np.float64)
-    theta = np.asarray(theta, dtype=np.float64)
-    if w.shape != theta.shape:
-        raise InputError(f"w and theta must have one shape, got {w.shape} and {theta.shape}")
-    if alpha == 1.0:
-        return w
-    pos = w > 0
-    th = np.where(pos, theta, np.inf)
-    near = np.argmin(th, axis=-1)[..., None]
-    if np.isinf(alpha):
-        out = np.zeros_like(w)
-        np.put_along_axis(out, near, 1.0, axis=-1)
-        return out
-    logt = np.log(np.maximum(theta, np.finfo(np.float64).tiny))
-    gap = logt - np.take_along_axis(logt, near, axis=-1)  # ≥ 0 on positive-weight corners
-    gap[~pos] = 0.0  # (zero-weight corners get log 0 = −inf below, whatever their angle)
-    with np.errstate(divide="ignore"):
-        z = np.log(w) - (alpha - 1.0) * gap
-    z -= z.max(axis=-1, keepdims=True)
-    r = np.exp(z)
-    return r / r.sum(axis=-1, keepdims=True)
-
-
-def _check_sharpness(alpha: object) -> float:
-    a = as_real("sharpness", alpha, what="a positive number", finite=False)  # ∞ is allowed
-    if not a > 0:
-        raise InputError(
-            f"sharpness must be > 0 (1 is the paper's blend, larger is sharper), got {alpha!r}"
-        )
-    return a
-
-
-def _check_sharpening(rule: object) -> str:
-    if not isinstance(rule, str) or rule not in SHARPENING:
-        raise InputError(f"unknown sharpening {rule!r}; use 'angular' (default: α → ∞ picks "
-                         "the nearest key) or 'power' (Rademacher's wᵢ^α)")
-    return rule
-
-
 def _check_separation_deg(value: object) -> float:
     try:
         v = float(value)  # type: ignore[arg-type]
@@ -344,12 +270,12 @@ class ViewSphere:
     the one-hot limit). sharpening: "angular" (default; α → ∞ picks the nearest corner of the
     view's triangle) or "power" (Rademacher's wᵢ^α; α → ∞ picks the largest barycentric
     weight); see the module docstring. min_separation_deg: closer key viewpoints are an error.
-    character: the :class:`~vdanim.character.Character` the models deform (needed by
-    :meth:`deform`, not by the weights). base: the undeformed :class:`Pose` that directions no
-    key covers blend toward (see the module docstring; default the rest pose), posed without
-    offsets. dtype: float64 or float32 for the blended meshes (float32 halves the bytes a
-    frame moves). rig: a :class:`vdanim.blending.LatticeRig` to share (else one is built for
-    the character on first use); its lattice blend must be the key deformations'.
+    character: the :class:`~vdanim.rig.Rig` the models deform, or a Character (its default rig)
+    — needed by :meth:`deform`, not by the weights. base: the undeformed :class:`Pose` that
+    directions no key covers blend toward (see the module docstring; default the rest pose),
+    posed without offsets. dtype: float64 or float32 for the blended meshes (float32 halves the
+    bytes a frame moves). blender: a :class:`vdanim.blending.MeshBlender` to share (else one is
+    built for the rig on first use); its lattice blend must be the key deformations'.
 
     Models for :meth:`deform` need ``pose`` (a :class:`Pose`) and ``deformation`` (a
     :class:`~vdanim.deform.KeyDeformation`, or None for the posed mesh alone), as
@@ -364,10 +290,10 @@ class ViewSphere:
         *,
         sharpening: str = "angular",
         min_separation_deg: float = MIN_SEPARATION_DEG,
-        character: Any = None,
-        base: Any = None,
+        character: Rig | Character | None = None,
+        base: Pose | None = None,
         dtype: Any = np.float64,
-        rig: Any = None,
+        blender: MeshBlender | None = None,
     ) -> None:
         if isinstance(models, str | bytes) or not isinstance(models, Iterable):
             raise InputError("a ViewSphere needs a sequence of view-dependent models, got "
@@ -383,17 +309,18 @@ class ViewSphere:
                 "ViewSphere.from_viewpoints(dirs)"
             ) from None
         self.viewpoints = _unit_rows("viewpoints", as_points("viewpoints", vps, (None, 3)))
-        if character is not None:
-            if not isinstance(character, Character):
-                raise InputError(f"character must be a Character, got {type(character).__name__}")
+        if character is not None and not isinstance(character, Rig | Character):
+            raise InputError(f"character must be a Rig or a Character, got "
+                             f"{type(character).__name__}")
         if base is not None and not isinstance(base, Pose):
             raise InputError(f"base must be a Pose (or None for the rest pose), got "
                              f"{type(base).__name__}")
-        if rig is not None:
-            if not isinstance(rig, LatticeRig):
-                raise InputError(f"rig must be a LatticeRig, got {type(rig).__name__}")
+        if blender is not None and not isinstance(blender, MeshBlender):
+            raise InputError(f"blender must be a MeshBlender, got {type(blender).__name__}")
         self.models = models
-        self.character = character
+        #: the rig the models deform (None: weights only)
+        self.rig = None if character is None else Rig.of(character)
+        self.character = None if self.rig is None else self.rig.character
         self.base = base
         try:
             self.dtype = np.dtype(dtype)
@@ -401,8 +328,8 @@ class ViewSphere:
             raise InputError(f"dtype must be float32 or float64, got {dtype!r}") from None
         if self.dtype not in (np.float32, np.float64):
             raise InputError(f"dtype must be float32 or float64, got {self.dtype}")
-        self.sharpness = _check_sharpness(sharpness)
-        self.sharpening = _check_sharpening(sharpening)
+        self.sharpness = check_sharpness(sharpness)
+        self.sharpening = check_sharpening(sharpening)
         min_separation_deg = _check_separation_deg(min_separation_deg)
         self.n_keys = self.viewpoints.shape[0]
         if self.n_keys >= 3:
@@ -417,7 +344,7 @@ class ViewSphere:
                 _check_separation(self.viewpoints, 2, min_separation_deg)
         self._vertex: Any = None
         self._layered: Any = None
-        self._rig_cache = rig
+        self._blender = blender
 
     @classmethod
     def from_viewpoints(
@@ -495,22 +422,23 @@ class ViewSphere:
         return self.weights_batch(directions).dense(self.n_keys)
 
     # -- meshes ----------------------------------------------------------------------------
-    def _rig(self) -> Any:
-        if self.character is None:
-            raise InputError("ViewSphere.deform needs the character: ViewSphere(models, "
-                             "character=ch)")
-        rig = self._rig_cache
+    def _rig(self) -> MeshBlender:
+        if self.rig is None:
+            raise InputError("ViewSphere.deform needs the rig or character: ViewSphere(models, "
+                             "character=rig)")
+        blender = self._blender
         blend = lattice_blend(self.models)
-        if rig is None:
-            rig = LatticeRig(self.character, blend=blend or "linear", dtype=self.dtype)
-            self._rig_cache = rig
-        elif blend is not None and rig.blend != blend:
+        if blender is None:
+            blender = MeshBlender(self.rig, blend=blend or "linear", dtype=self.dtype)
+            self._blender = blender
+        elif blend is not None and blender.blend != blend:
             raise InputError(f"the key deformations were made with the {blend!r} lattice blend "
-                             f"but the rig given uses {rig.blend!r}; build the rig with "
-                             f"LatticeRig(character, blend={blend!r})")
-        if rig.dtype != self.dtype:
-            raise InputError(f"the rig's dtype {rig.dtype} is not the sphere's {self.dtype}")
-        return rig
+                             f"but the blender given uses {blender.blend!r}; build it with "
+                             f"MeshBlender(rig, blend={blend!r})")
+        if blender.dtype != self.dtype:
+            raise InputError(f"the blender's dtype {blender.dtype} is not the sphere's "
+                             f"{self.dtype}")
+        return blender
 
     def vertex_blender(self) -> Any:
         """The precomputed key meshes of the "vertex" mode (:class:`vdanim.blending.KeyMeshes`),

@@ -83,7 +83,7 @@ def test_the_lattice_modules_import_each_other_without_a_cycle():
 def test_vdanim_lattice_keeps_its_public_names_and_the_old_modules_are_gone():
     names = ["Lattice", "GridInfo", "build_lattice", "lattice_from_tetrahedra", "cell_weights",
              "compact_weights", "split_unrelated_bones", "nearest_bones", "skin_lattice",
-             "lattice_rotations", "character_lattice", "posed_vertices", "tet_volumes",
+             "lattice_rotations", "tet_volumes",
              "KUHN_CORNERS", "KUHN_PERMUTATIONS", "DEFAULT_RESOLUTION", "DEFAULT_DILATION",
              "DEFAULT_REFINE_ERROR", "DEFAULT_MAX_CELLS", "DEFAULT_MAX_INFLUENCES",
              "MAX_REFINE_LEVELS", "MAX_GRID_VOXELS", "WEIGHT_SOURCES", "BLENDS", "COPIES"]

@@ -1,5 +1,6 @@
 """Posing the lattice: bones blending (linear, dual quaternion), blended rotations, a
-character's lattice and its posed mesh model, rigid motions exact (vdanim.lattice.posed)."""
+character's posed mesh model through its rig, rigid motions exact (vdanim.lattice.posed,
+vdanim.rig)."""
 
 from __future__ import annotations
 
@@ -14,8 +15,9 @@ from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice, mannequin fi
     random_rigid,
 )
 from vdanim.errors import InputError
-from vdanim.lattice import build_lattice, lattice_rotations, posed_vertices, skin_lattice
+from vdanim.lattice import build_lattice, lattice_rotations, skin_lattice
 from vdanim.pose import Pose
+from vdanim.rig import Rig
 from vdanim.skinning import dual_quaternion_blend, linear_blend
 
 
@@ -33,10 +35,9 @@ def test_local_coordinates_give_the_same_bones_blending(arm, arm_lattice):
 
 
 def test_undeformed_lattice_reproduces_the_mesh(arm):
-    arm.lattice = None
-    v = posed_vertices(arm, Pose.rest(arm.skeleton))
+    v = arm.posed_vertices(Pose.rest(arm.skeleton))
     np.testing.assert_allclose(v, arm.vertices, atol=1e-12)
-    assert arm.lattice is not None                                  # built on first use
+    assert arm.default_rig is Rig.of(arm)                           # built once, on first use
 
 
 @pytest.mark.parametrize("blend", ["linear", "dual_quaternion"])
@@ -48,8 +49,7 @@ def test_rigid_motion_of_the_whole_skeleton_is_exact(arm, arm_lattice, blend):
     pose = Pose.rest(arm.skeleton)
     pose.rotations[0] = matrix_to_expmap(R)
     pose.root = R @ arm.skeleton.rest_positions[0] + t
-    arm.lattice = arm_lattice
-    v = posed_vertices(arm, pose, blend)
+    v = Rig.from_lattice(arm, arm_lattice).posed_vertices(pose, blend)
     np.testing.assert_allclose(v, arm.vertices @ R.T + t, atol=1e-12)
 
 
@@ -97,13 +97,13 @@ def test_skin_errors(arm, arm_lattice):
 
 
 def test_lattice_for_another_skeleton_is_refused(arm_lattice):
-    from lattice_helpers import ArmCharacter
+    from vdanim.character import Character
     from vdanim.skeleton import Skeleton
 
     sk = Skeleton(["a", "b", "c"], np.array([-1, 0, 1]), np.tile(np.eye(4), (3, 1, 1)))
-    ch = ArmCharacter(np.zeros((1, 3)), np.zeros((0, 3), int), sk, lattice=arm_lattice)
+    ch = Character(np.zeros((1, 3)), np.zeros((0, 3), int), sk)
     with pytest.raises(InputError, match="rebuild the lattice"):
-        posed_vertices(ch, Pose.rest(sk))
+        Rig.from_lattice(ch, arm_lattice)
 
 
 @pytest.mark.parametrize("angle", [0.7, np.pi - 1e-3, np.pi])

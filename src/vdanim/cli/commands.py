@@ -37,14 +37,14 @@ __all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "s
 # ------------------------------------------------------------------------------------------
 def new(args: argparse.Namespace, out: Output) -> int:
     proj = create_project(args.folder, args.character, skeleton=args.skeleton, name=args.name)
-    ch = proj.character()
+    ch, lat = proj.character(), proj.rig().lattice
     out.data.update(project=str(proj.root), character=proj.character_spec.source,
                     joints=ch.skeleton.n_joints, vertices=ch.n_vertices,
-                    lattice_vertices=ch.lattice.n_vertices, lattice_cells=ch.lattice.n_cells)
+                    lattice_vertices=lat.n_vertices, lattice_cells=lat.n_cells)
     out.line(f"created {proj.file}")
     out.line(f"  character {proj.character_spec.source}: {ch.skeleton.n_joints} joints, "
-             f"{ch.n_vertices} vertices; lattice {ch.lattice.n_cells} cells, "
-             f"{ch.lattice.n_vertices} vertices")
+             f"{ch.n_vertices} vertices; lattice {lat.n_cells} cells, "
+             f"{lat.n_vertices} vertices")
     out.line(f"  next: vdanim add-sketch {args.folder} SKETCH.png")
     return EXIT_OK
 
@@ -233,7 +233,7 @@ def build(args: argparse.Namespace, out: Output) -> int:
         ch = proj.character()
         files = []
         for k, (n, m) in zip(keys, built.models.items(), strict=True):
-            k["obj"] = str(write_obj(folder / f"{n}.obj", m.mesh(ch), ch.faces))
+            k["obj"] = str(write_obj(folder / f"{n}.obj", m.mesh(proj.rig()), ch.faces))
             files.append(k["obj"])
         out.line(f"wrote {len(files)} key models (posed and deformed meshes, OBJ) to {folder}")
     out.data.update(project=str(proj.root), results=[r.to_dict() for r in built.reports],

@@ -52,9 +52,7 @@ from vdanim.lattice.grid import KUHN_CORNERS, KUHN_PERMUTATIONS, MAX_GRID_VOXELS
 from vdanim.lattice.model import COPIES, WEIGHT_SOURCES, Lattice
 from vdanim.lattice.posed import (
     BLENDS,
-    character_lattice,
     lattice_rotations,
-    posed_vertices,
     skin_lattice,
 )
 from vdanim.lattice.weights import DEFAULT_MAX_INFLUENCES, cell_weights, compact_weights
@@ -70,8 +68,6 @@ __all__ = [
     "nearest_bones",
     "skin_lattice",
     "lattice_rotations",
-    "character_lattice",
-    "posed_vertices",
     "tet_volumes",
     "KUHN_CORNERS",
     "KUHN_PERMUTATIONS",

@@ -1,6 +1,6 @@
 """The lattice posed by the skeleton — bones blending of its vertices [KZ03] and their
-blended rotations — and the character glue: a character's lattice and its *posed mesh
-model* (paper §4.3.1).
+blended rotations — (paper §4.3.1); a character's posed mesh model is the rig's
+(:meth:`vdanim.rig.Rig.posed_vertices`).
 
 Array forms: ``bone_transforms (J, 4, 4)`` float64 rest → posed world motions
 (``Skeleton.bone_transforms``); posed lattice vertices ``(L, 3)`` metres; rotations
@@ -14,9 +14,7 @@ from typing import Any
 import numpy as np
 
 from vdanim.errors import InputError, as_points
-from vdanim.lattice.build import build_lattice
 from vdanim.lattice.model import Lattice
-from vdanim.pose import Pose
 from vdanim.rotations import matrix_to_quat, quat_to_matrix
 from vdanim.skinning import dual_quaternion_blend, linear_blend
 
@@ -24,8 +22,6 @@ __all__ = [
     "BLENDS",
     "skin_lattice",
     "lattice_rotations",
-    "character_lattice",
-    "posed_vertices",
 ]
 
 #: the blends that pose lattice vertices
@@ -67,32 +63,6 @@ def lattice_rotations(lattice: Lattice, bone_transforms: np.ndarray) -> np.ndarr
     sign[sign == 0] = 1.0
     b = np.einsum("lk,lki->li", weights * sign, q)
     return quat_to_matrix(b)
-
-
-def character_lattice(character: Any, **build_options: Any) -> Lattice:
-    """The lattice ``character`` holds, built with defaults (and stored on it) on first use.
-
-    The character needs ``vertices`` (V, 3), ``faces`` (F, 3), ``skeleton`` and optionally
-    ``skin_joints``/``skin_weights`` (V, K); its ``lattice`` attribute is read and set.
-    """
-    lat = getattr(character, "lattice", None)
-    if lat is None:
-        lat = build_lattice(
-            character.vertices, character.skeleton, faces=getattr(character, "faces", None),
-            skin_joints=getattr(character, "skin_joints", None),
-            skin_weights=getattr(character, "skin_weights", None), **build_options)
-        character.lattice = lat
-    lat.check_skeleton(character.skeleton)
-    return lat
-
-
-def posed_vertices(character: Any, pose: Pose, blend: str = "linear") -> np.ndarray:
-    """(V, 3) the paper's *posed mesh model*: the mesh carried by the lattice as the skeleton
-    takes ``pose`` — bones blending of the lattice vertices, then the mesh by its barycentric
-    coordinates (§4.3.1)."""
-    lat = character_lattice(character)
-    binding = lat.bind(character.vertices)
-    return binding.apply(skin_lattice(lat, character.skeleton.bone_transforms(pose), blend))
 
 
 def _check_transforms(M: Any, J: int) -> np.ndarray:

@@ -168,7 +168,7 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
         w, h = s.size
         k = panel / max(w, h)
         rw, rh = max(2, round(w * k)), max(2, round(h * k))
-        mesh = m.mesh(ch)
+        mesh = m.mesh(proj.rig())
         # the sketch filtered down to the panel's pixels (the GL texture has no mipmaps: a
         # big sketch sampled straight into a small frame would lose its thin pencil lines)
         small = np.asarray(Image.fromarray(sketch_img).resize((rw, rh),

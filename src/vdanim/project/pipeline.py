@@ -194,10 +194,9 @@ def run_deformation(project: Project, name: str, recompute: bool = False
             return kd, StageReport.from_dict(meta["report"], True)
         except (VdanimError, KeyError, TypeError):
             pass   # unreadable: run the stage again
-    ch = project.character()
     pose, _, cam = run_pose(project, name)
     try:
-        res = deformation_stage(ch, s.sketch(), cam, pose)
+        res = deformation_stage(project.rig(), s.sketch(), cam, pose)
     except VdanimError as exc:
         raise _stage_error(s, "deformation", exc) from None
     rep = StageReport.of(s.name, res)
@@ -230,7 +229,7 @@ def run_build(project: Project, names: Iterable[str] | None = None, recompute: b
     vs = project.view_sphere
     try:
         sphere = ViewSphere(list(models.values()), vs["sharpness"], sharpening=vs["sharpening"],
-                            character=project.character())
+                            character=project.rig())
     except VdanimError as exc:
         keys = ", ".join(f"{i} = {n!r}" for i, n in enumerate(models))
         raise add_context(exc, "view sphere: ", f" (key viewpoints: {keys})") from None

@@ -68,7 +68,7 @@ def timeline(project: Project, built: BuildResult, path: cp.CameraPath, *,
              default: bool = False) -> Timeline:
     """The timeline of the project's ``timeline`` (or, when there is none or ``default``,
     one view-dependent segment over the whole camera path with every built model)."""
-    ch = project.character()
+    ch = project.rig()
     vs = project.view_sphere
     by_name = built.models
     if project.timeline_spec is None or default:

@@ -28,7 +28,7 @@ from vdanim.deform import KeyDeformation
 from vdanim.errors import VdanimError
 from vdanim.io import lattice_npz, load_character
 from vdanim.io.lattice_npz import load_lattice, save_lattice
-from vdanim.lattice import build_lattice, character_lattice
+from vdanim.lattice import Lattice, build_lattice
 from vdanim.pose import Pose
 from vdanim.project import scene
 from vdanim.project.cache import StageCache, character_fingerprint
@@ -65,6 +65,7 @@ from vdanim.project.schema import (
     point_to_json,
     short,
 )
+from vdanim.rig import Rig
 from vdanim.sketch import ViewDependentModel
 from vdanim.timeline import Timeline
 
@@ -95,6 +96,7 @@ class Project:
                                                                       PROJECT_FILE)
         self.render = check_render(dict(render or {}), PROJECT_FILE)
         self._character: Character | None = None
+        self._rig: Rig | None = None
         self._cache: StageCache | None = None
 
     # -- schema ------------------------------------------------------------------------
@@ -289,10 +291,10 @@ class Project:
         self.sketches[self.sketches.index(s)] = new
         return new
 
-    # -- the character -------------------------------------------------------------------
-    def character(self) -> Any:
+    # -- the character and its rig ---------------------------------------------------------
+    def character(self) -> Character:
         """The :class:`~vdanim.character.Character` (loaded once), with the project's surface
-        points added and its lattice built with the project's lattice settings."""
+        points added."""
         if self._character is None:
             spec = self.character_spec
             src = spec.source
@@ -311,32 +313,44 @@ class Project:
                     raise ProjectError(
                         f"{self.file}: character.surface_points[{pname!r}]: {exc}") from None
             self._character = ch
-            self._attach_lattice(ch)
         return self._character
 
-    def _attach_lattice(self, ch: Any) -> None:
-        """Give ``ch`` its lattice: from ``cache/lattice-<key>.npz`` when the character and
-        the lattice settings are those it was built for, else built (and cached)."""
-        spec = self.character_spec
+    def rig(self) -> Rig:
+        """The character's :class:`~vdanim.rig.Rig` (built once): its lattice from
+        ``cache/lattice-<key>.npz`` when the character and the lattice settings are those it
+        was built for, else built with the project's lattice settings (and cached)."""
+        if self._rig is None:
+            ch = self.character()
+            lat = self._cached_lattice(ch)
+            if lat is None:
+                try:
+                    rig = Rig.build(ch, **self.character_spec.lattice)
+                except (VdanimError, TypeError) as exc:
+                    raise ProjectError(f"{self.file}: character.lattice: {exc}") from None
+                self._store_lattice(rig.lattice)
+            else:
+                rig = Rig.from_lattice(ch, lat)
+            self._rig = rig
+        return self._rig
+
+    def _cached_lattice(self, ch: Character) -> Lattice | None:
         path = self.cache.lattice_file()
-        if path.is_file():
-            try:
-                lat = load_lattice(path)
-                lat.check_skeleton(ch.skeleton)
-                ch.lattice = lat
-                return
-            except (VdanimError, OSError, ValueError, KeyError):
-                path.unlink(missing_ok=True)   # unreadable: rebuild it
+        if not path.is_file():
+            return None
         try:
-            lat = character_lattice(ch, **spec.lattice)
-        except (VdanimError, TypeError) as exc:
-            self._character = None
-            raise ProjectError(f"{self.file}: character.lattice: {exc}") from None
+            lat = load_lattice(path)
+            lat.check_skeleton(ch.skeleton)
+            return lat
+        except (VdanimError, OSError, ValueError, KeyError):
+            path.unlink(missing_ok=True)   # unreadable: rebuild it
+            return None
+
+    def _store_lattice(self, lat: Lattice) -> None:
         try:
             self.cache_dir.mkdir(exist_ok=True)
             for old in self.cache_dir.glob("lattice-*.npz"):
                 old.unlink(missing_ok=True)
-            save_lattice(lat, path)
+            save_lattice(lat, self.cache.lattice_file())
         except OSError:
             pass   # a read-only project still works, it only rebuilds the lattice each time
 

@@ -29,6 +29,17 @@ import numpy as np
 from vdanim.errors import InputError, as_points
 from vdanim.render.camera_gl import GLCamera, camera_matrix, gl_camera
 from vdanim.render.culling import cull_order
+from vdanim.render.frame_helpers import (
+    background_image,
+    box_corners,
+    depth_slope_coefficients,
+    key_light,
+    lattice_arrays,
+    rgb,
+    set_uniform,
+    skeleton_arrays,
+    write,
+)
 from vdanim.render.gl import gl_context, programs, renderer_name
 from vdanim.render.normals import vertex_face_matrix, vertex_normals
 
@@ -60,71 +71,6 @@ DEFAULT_OVERLAY_ALPHA = 0.55
 #: the screen-space passes run in horizontal bands at least this high (pixels), each over the
 #: projected mesh's extent in it (:meth:`Renderer._screen_rects`)
 BAND_PX = 24
-
-
-def _rgb(name: str, value: object, n: int | None = None) -> np.ndarray:
-    """A colour (3,) or per-vertex colours (n, 3), floats in [0, 1] (uint8 is scaled by 1/255)."""
-    arr = np.asarray(value)
-    scale = 1.0 / 255.0 if arr.dtype == np.uint8 else 1.0
-    if arr.ndim == 1:
-        out = as_points(name, arr, (3,)) * scale
-    else:
-        out = as_points(name, arr, (n, 3)) * scale
-    if out.min() < 0.0 or out.max() > 1.0:
-        raise InputError(f"{name} must be RGB in [0, 1] (or uint8 0–255); got values outside")
-    return out
-
-
-def _background_image(value: np.ndarray) -> np.ndarray:
-    """An (H, W, 3) uint8 contiguous image from (H, W), (H, W, 3) or (H, W, 4) uint8/float."""
-    img = np.asarray(value)
-    if img.ndim == 2:
-        img = img[:, :, None].repeat(3, axis=2)
-    if img.ndim != 3 or img.shape[2] not in (3, 4) or min(img.shape[:2]) < 1:
-        raise InputError(
-            "background must be an RGB colour (3,) or an image (H, W), (H, W, 3) or (H, W, 4); "
-            f"got shape {img.shape}"
-        )
-    if img.dtype != np.uint8:
-        f = np.asarray(img, dtype=np.float64)
-        if not np.all(np.isfinite(f)) or f.min() < 0.0 or f.max() > 1.0:
-            raise InputError("a float background image must hold values in [0, 1]")
-        img = np.round(f * 255.0).astype(np.uint8)
-    if img.shape[2] == 4:  # over white paper
-        a = img[:, :, 3:4].astype(np.float32) / 255.0
-        img = np.round(img[:, :, :3] * a + 255.0 * (1.0 - a)).astype(np.uint8)
-    return np.ascontiguousarray(img)
-
-
-def _skeleton_arrays(skeleton: object) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        positions, parents = skeleton  # type: ignore[misc]
-    except (TypeError, ValueError):
-        raise InputError("skeleton must be a pair (positions (J, 3), parents (J,))") from None
-    X = as_points("skeleton positions", positions, (None, 3))
-    par = np.asarray(parents)
-    if par.shape != (X.shape[0],) or par.dtype.kind not in "iu":
-        raise InputError(
-            f"skeleton parents must be ints of shape ({X.shape[0]},), got {par.dtype} {par.shape}"
-        )
-    if par.size and (par.min() < -1 or par.max() >= X.shape[0]):
-        raise InputError("skeleton parents must be −1 (root) or a joint index")
-    child = np.nonzero(par >= 0)[0]
-    return X, np.stack([par[child], child], axis=1).astype(np.int64)
-
-
-def _lattice_arrays(lattice: object) -> tuple[np.ndarray, np.ndarray]:
-    try:
-        points, edges = lattice  # type: ignore[misc]
-    except (TypeError, ValueError):
-        raise InputError("lattice must be a pair (points (L, 3), edges (E, 2))") from None
-    X = as_points("lattice points", points, (None, 3))
-    E = np.asarray(edges)
-    if E.ndim != 2 or E.shape[1] != 2 or (E.size and E.dtype.kind not in "iu"):
-        raise InputError(f"lattice edges must be ints of shape (E, 2), got {E.dtype} {E.shape}")
-    if E.size and (E.min() < 0 or E.max() >= X.shape[0]):
-        raise InputError(f"lattice edges must index the {X.shape[0]} lattice points")
-    return X, E.astype(np.int64).reshape(-1, 2)
 
 
 class Renderer:
@@ -252,15 +198,15 @@ class Renderer:
         V = as_points("vertices", vertices, (None, 3))
         F = self._check_faces(faces, V)
         P = camera_matrix(camera)
-        col = _rgb("color", PALETTE["model"] if color is None else color, V.shape[0])
+        col = rgb("color", PALETTE["model"] if color is None else color, V.shape[0])
         bg_img = None
         bg_col = np.asarray(PALETTE["background"])
         if background is not None:
             b = np.asarray(background)
             if b.ndim == 1:
-                bg_col = _rgb("background", b)
+                bg_col = rgb("background", b)
             else:
-                bg_img = _background_image(b)
+                bg_img = background_image(b)
         if image_size is None:
             image_size = getattr(camera, "image_size", None)
         if image_size is None:
@@ -284,14 +230,14 @@ class Renderer:
             raise InputError(f"overlay_alpha must be in [0, 1], got {overlay_alpha}")
         if outline is None:
             outline = style == "toon"
-        line_col = _rgb("outline_color", PALETTE["outline"] if outline_color is None
+        line_col = rgb("outline_color", PALETTE["outline"] if outline_color is None
                         else outline_color)
-        skel = None if skeleton is None else _skeleton_arrays(skeleton)
-        latt = None if lattice is None else _lattice_arrays(lattice)
+        skel = None if skeleton is None else skeleton_arrays(skeleton)
+        latt = None if lattice is None else lattice_arrays(lattice)
 
         # the mesh enters the depth range and the outline pass's scissor box through the 8
         # corners of its bounding box: conservative, and 24k vertices cost nothing extra
-        box = _box_corners(V) if F.shape[0] else np.zeros((0, 3))
+        box = box_corners(V) if F.shape[0] else np.zeros((0, 3))
         drawn = [box] + [a[0] for a in (skel, latt) if a is not None]
         cam = gl_camera(P, (iw, ih), np.concatenate(drawn, axis=0), near, far)
         self.last_camera = cam
@@ -355,7 +301,7 @@ class Renderer:
                                     order.faces[:, [2, 0]]]), axis=1).astype(np.int64)
         e = np.unique(e[:, 0] * n_vertices + e[:, 1])
         self._edges = ((e // n_vertices).astype(np.int32), (e % n_vertices).astype(np.int32))
-        _write(self._ibo, order.faces)
+        write(self._ibo, order.faces)
         self._colors = None
         return self._draw_faces
 
@@ -400,7 +346,7 @@ class Renderer:
         vb = np.empty((V.shape[0], 6), dtype=np.float32)   # interleaved position, normal
         vb[:, :3] = V
         vb[:, 3:] = vertex_normals(vb[:, :3], F, self._incidence)
-        _write(self._vbo, vb)
+        write(self._vbo, vb)
         per_vertex = col.ndim == 2
         name = f"mesh:{int(style == 'toon')}{int(per_vertex)}"
         prog = self._prog[name]
@@ -409,14 +355,14 @@ class Renderer:
             if self._colors is None or self._colors.shape != col32.shape or not np.array_equal(
                 self._colors, col32
             ):
-                _write(self._cbo, col32)
+                write(self._cbo, col32)
                 self._colors = col32
         else:
             prog["u_color"].value = tuple(float(c) for c in col)
         prog["u_clip"].write(cam.clip.T.astype("f4").tobytes())
         prog["u_eye"].value = tuple(cam.eye)
-        prog["u_light"].value = tuple(_key_light(cam))
-        _set(prog, "u_shadow_tint", PALETTE["shadow_tint"])
+        prog["u_light"].value = tuple(key_light(cam))
+        set_uniform(prog, "u_shadow_tint", PALETTE["shadow_tint"])
         vao = self._mesh_vao[name]
         n_cull = 3 * self._n_closed
         if n_cull:
@@ -455,17 +401,17 @@ class Renderer:
     def _set_outline_uniforms(self, prog: Any, cam: GLCamera, box: np.ndarray,
                               outline_color: np.ndarray) -> None:
         hw = 0.5 * self.outline_px
-        _set(prog, "u_z", 1)
+        set_uniform(prog, "u_z", 1)
         # opacity of a pixel whose differing neighbour is at distance 1 (4-neighbour) or √2:
         # the coverage of a band of half-width hw centred on an edge that lies about half a
         # pixel short of that neighbour, i.e. clamp(hw + 1 − distance)
-        _set(prog, "u_outline_weight", (
+        set_uniform(prog, "u_outline_weight", (
             float(np.clip(hw, 0.0, 1.0)), float(np.clip(hw + 1.0 - np.sqrt(2.0), 0.0, 1.0))
         ))
-        _set(prog, "u_outline_color", tuple(float(c) for c in outline_color))
-        _set(prog, "u_dzdd", tuple(_depth_slope_coefficients(cam)))
+        set_uniform(prog, "u_outline_color", tuple(float(c) for c in outline_color))
+        set_uniform(prog, "u_dzdd", tuple(depth_slope_coefficients(cam)))
         diag = float(np.linalg.norm(box[-1] - box[0])) if box.shape[0] else 1.0
-        _set(prog, "u_depth_jump", DEPTH_JUMP_FRACTION * max(diag, 1e-9))
+        set_uniform(prog, "u_depth_jump", DEPTH_JUMP_FRACTION * max(diag, 1e-9))
 
     def _composite(
         self,
@@ -497,10 +443,10 @@ class Renderer:
             return
         self._col.use(0)
         self._depth.use(1)
-        _set(prog, "u_col", 0)
-        _set(prog, "u_bg", 2)
-        _set(prog, "u_bg_color", tuple(float(c) for c in bg_col))
-        _set(prog, "u_fill_alpha", fill_alpha)
+        set_uniform(prog, "u_col", 0)
+        set_uniform(prog, "u_bg", 2)
+        set_uniform(prog, "u_bg_color", tuple(float(c) for c in bg_col))
+        set_uniform(prog, "u_fill_alpha", fill_alpha)
         self._set_outline_uniforms(prog, cam, box, outline_color)
         for rect in rects:
             ctx.scissor = rect
@@ -614,9 +560,9 @@ class Renderer:
         n_latt_edges = 0 if latt is None else latt[1].shape[0]
         if X.shape[0] == 0:
             return
-        _write(self._ovbo, X)
+        write(self._ovbo, X)
         if E.size:
-            _write(self._oibo, E)
+            write(self._oibo, E)
         ctx.enable_only(ctx.BLEND)
         ctx.blend_func = ctx.SRC_ALPHA, ctx.ONE_MINUS_SRC_ALPHA
         clip = cam.clip.T.astype("f4").tobytes()
@@ -645,48 +591,3 @@ class Renderer:
             dots["u_edge"].value = PALETTE["joint_edge"]
             self._dot_vao.render(self._ctx.POINTS, vertices=skel[0].shape[0], first=n_latt)
         ctx.enable_only(0)
-
-
-def _write(buffer: Any, array: np.ndarray) -> None:
-    """Write ``array`` into ``buffer``, growing it (same GL name) when it is too small."""
-    data = np.ascontiguousarray(array)   # written from its memory, no bytes copy
-    if data.nbytes > buffer.size:
-        buffer.orphan(max(data.nbytes, 2 * buffer.size))
-    buffer.write(data)
-
-
-def _box_corners(V: np.ndarray) -> np.ndarray:
-    """The 8 corners (8, 3) of the axis-aligned bounding box of ``V`` (V, 3); corner 0 is the
-    minimum, corner 7 the maximum."""
-    # per column: numpy's reduction over axis 0 of an (N, 3) array is ~10× slower
-    lo = np.array([V[:, k].min() for k in range(3)])
-    hi = np.array([V[:, k].max() for k in range(3)])
-    bits = (np.arange(8)[:, None] >> np.arange(3)[None, :]) & 1
-    return np.where(bits == 1, hi, lo)
-
-
-def _set(prog: Any, name: str, value: Any) -> None:
-    """Set a uniform if the program uses it (the GLSL compiler drops unused ones)."""
-    if name in prog:
-        prog[name].value = value
-
-
-def _depth_slope_coefficients(cam: GLCamera) -> np.ndarray:
-    """(κ, α, β) with dz/dd = κ (α z + β)² at window depth z ∈ [0, 1], d the camera depth.
-
-    From the depth row of :func:`~vdanim.render.camera_gl.clip_from_camera`. Projective:
-    ``2z − 1 = A + B/d`` (A = (f + n)/(f − n), B = −2fn/(f − n)), so ``1/d = (2z − 1 − A)/B``
-    and ``dz/dd = −B/(2d²) = −(2z − 1 − A)²/(2B)``. Affine: ``z = (d − n)/(f − n)``.
-    """
-    n, f = cam.near, cam.far
-    if cam.affine:
-        return np.array([1.0 / (f - n), 0.0, 1.0])
-    A = (f + n) / (f - n)
-    B = -2.0 * f * n / (f - n)
-    return np.array([-1.0 / (2.0 * B), 2.0, -(1.0 + A)])
-
-
-def _key_light(cam: GLCamera) -> np.ndarray:
-    """Unit vector toward the key light: above-left of the camera, toward the viewer."""
-    d = -0.45 * cam.right - 0.6 * cam.down - 0.66 * cam.forward
-    return d / np.linalg.norm(d)

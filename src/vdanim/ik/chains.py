@@ -1,39 +1,7 @@
-"""Inverse kinematics on simple kinematic chains by damped least squares through the SVD.
-
-A **chain** is a run of joints ``[c₀, c₁, …, c_k]`` (names or indices), each the parent of
-the next, with no branch in between: ``c₀`` is the chain root, ``c_k`` the end effector (not
-necessarily a leaf). Its **rotating joints** are ``c₀ … c_{k−1}``: turning the effector itself
-does not move its position. A **goal** is a target position (3,) for the effector, in world
-metres — or, with a direction, the line through that point (the error is then the distance to
-the line; this is how a back-projected ray is used as a goal).
-
-The state is the pose's exponential maps ``v`` (J, 3) (Grassia 1998). For a rotating joint i
-whose parent frame has world rotation G (parent world rotation × rest rotation), a change dvᵢ
-turns it at world angular velocity ω = G J_l(vᵢ) dvᵢ, so an effector at p moves by
-ω × (p − oᵢ), oᵢ the joint's origin:
-
-    ∂p/∂vᵢ = −[p − oᵢ]× G J_l(vᵢ)          (ALGORITHMS.md; J_l the SO(3) left Jacobian)
-
-Each iteration solves J Δθ = e by damped least squares through the SVD J = U Σ Vᵀ
-(Wampler 1986; Buss, *Introduction to inverse kinematics …*, 2004, Eq. 11 and §5):
-
-    Δθ = Σᵢ σᵢ / (σᵢ² + λ²) · vᵢ uᵢᵀ e
-
-with λ chosen by numerical filtering (Maciejewski & Klein 1988): λ² = λ_max² (1 − (σ_min/ε)²)
-when σ_min < ε, else 0 — pure Gauss–Newton away from singularities, bounded steps near them —
-plus a Levenberg–Marquardt term that grows when a step would increase the error, so that every
-accepted step decreases it. The error e is clamped per goal (Buss 2004, §7 "clamping the
-target"), the step per joint, and |v| is reparametrised to ≤ π after every step
-(Grassia 1998). Several chains reaching several goals are solved at once by stacking their
-Jacobians over the union of their rotating joints ([BMW87]); a joint's columns are filled for
-every goal it actually moves.
-
-Precomputation is split from the solve: :class:`ChainSet` is built once for a set of chains
-(indices, the joints whose transforms must be recomputed, dependency masks) and then solves
-for any pose and targets; :func:`solve_chain` and :func:`solve_chains` do both in one call.
-:class:`PositionJacobian` does the same for the positions of any joints and their Jacobian
-with respect to any dofs (:func:`position_jacobian` in one call).
-"""
+"""Damped least squares IK on simple kinematic chains, several at once (the module doc of
+:mod:`vdanim.ik` has the formulas): :class:`ChainSet` precomputed once for a set of chains and
+solved for any pose and goals, :class:`IKResult`, :func:`validate_chain`, and the one-call
+:func:`solve_chain` / :func:`solve_chains`."""
 
 from __future__ import annotations
 
@@ -44,139 +12,23 @@ from typing import Any
 import numpy as np
 
 from vdanim.errors import InputError, as_int, as_number, as_points
-from vdanim.kinematics import ancestors, descendants_mask, forward_kinematics
+from vdanim.ik.common import SOLVE_OPTIONS, ChainSpec, check_ik_options, skeleton_of
+from vdanim.ik.limits import JointLimits
+from vdanim.kinematics import ancestors
 from vdanim.pose import Pose, check_pose
 from vdanim.rotations import (
-    _SKEW_BASIS,
-    _expmap_and_left_jacobian,
+    SKEW_BASIS,
+    expmap_and_left_jacobian_unchecked,
     expmap_to_matrix,
     reparametrize,
 )
 from vdanim.skeleton import Skeleton
 from vdanim.tolerances import tol as _tol
 
+__all__ = ["IKResult", "ChainSet", "validate_chain", "solve_chain", "solve_chains"]
+
 _EYE4 = np.eye(4)
 
-__all__ = [
-    "JointLimits",
-    "IKResult",
-    "ChainSet",
-    "validate_chain",
-    "solve_chain",
-    "solve_chains",
-    "position_jacobian",
-    "PositionJacobian",
-    "skeleton_of",
-    "check_ik_options",
-    "SOLVE_OPTIONS",
-]
-
-ChainSpec = Sequence[str | int]
-
-
-# -- joint limits --------------------------------------------------------------------------
-
-@dataclass(frozen=True, eq=False)
-class JointLimits:
-    """Optional limits on the exponential maps ``v`` (J, 3), relative to the rest frames.
-
-    max_angle: (J,) radians, the largest rotation angle |vᵢ| from rest (a cone-and-twist
-        bound, a ball in exp-map space); ``inf`` = free.
-    lower, upper: (J, 3) radians, a box on the exp-map components in the joint's rest frame,
-        ``lower ≤ vᵢ ≤ upper`` (``∓inf`` = free). Near rest the components are rotations
-        about the joint's own x, y, z axes, so a hinge-like knee is e.g.
-        lower = (0, −0.05, −0.05), upper = (2.6, 0.05, 0.05).
-
-    The rest pose (v = 0) must satisfy every limit. The solvers keep every iterate inside:
-    box axes that a step would leave are frozen at their bound and the step recomputed for
-    the remaining ones (Baerlocher 2001's clamping loop); the angle bound is kept by scaling
-    vᵢ back onto the ball.
-    """
-
-    max_angle: np.ndarray
-    lower: np.ndarray
-    upper: np.ndarray
-
-    def __post_init__(self) -> None:
-        a = as_points("JointLimits.max_angle", self.max_angle, (None,), finite=False)
-        J = a.shape[0]
-        lo = as_points("JointLimits.lower", self.lower, (J, 3), finite=False)
-        hi = as_points("JointLimits.upper", self.upper, (J, 3), finite=False)
-        if np.any(np.isnan(a)) or np.any(a < 0):
-            raise InputError("JointLimits.max_angle must be ≥ 0 (inf for a free joint)")
-        if np.any(np.isnan(lo)) or np.any(np.isnan(hi)) or np.any(lo > 0) or np.any(hi < 0):
-            bad = int(np.argwhere((lo > 0) | (hi < 0) | np.isnan(lo) | np.isnan(hi))[0, 0])
-            raise InputError(
-                f"JointLimits: joint {bad} has a box that excludes its rest pose (lower must "
-                "be ≤ 0 ≤ upper on every axis)"
-            )
-        for name, val in (("max_angle", a), ("lower", lo), ("upper", hi)):
-            val.setflags(write=False)
-            object.__setattr__(self, name, val)
-
-    @property
-    def n_joints(self) -> int:
-        return int(self.max_angle.shape[0])
-
-    @classmethod
-    def free(cls, n_joints: int) -> JointLimits:
-        """No limit on any of ``n_joints`` joints."""
-        return cls(np.full(n_joints, np.inf), np.full((n_joints, 3), -np.inf),
-                   np.full((n_joints, 3), np.inf))
-
-    @classmethod
-    def from_dict(cls, skeleton: Skeleton, spec: Mapping[str | int, Mapping[str, Any]]) -> (
-            JointLimits):
-        """Limits from ``{joint: {"max_angle": rad, "lower": (3,), "upper": (3,)}}``; joints
-        not named are free, and each key of a joint's entry is optional."""
-        lim = cls.free(skeleton.n_joints)
-        a, lo, hi = lim.max_angle.copy(), lim.lower.copy(), lim.upper.copy()
-        if not isinstance(spec, Mapping):
-            raise InputError(f"joint limits must be a dict {{joint: {{max_angle, lower, "
-                             f"upper}}}}, got {type(spec).__name__}")
-        for joint, entry in spec.items():
-            i = skeleton.index(joint)
-            if not isinstance(entry, Mapping):
-                raise InputError(f"the limits of {skeleton.names[i]!r} must be a dict with "
-                                 f"max_angle, lower and/or upper, got {entry!r}")
-            unknown = set(entry) - {"max_angle", "lower", "upper"}
-            if unknown:
-                raise InputError(
-                    f"unknown joint-limit key(s) {sorted(unknown)} for {skeleton.names[i]!r}; "
-                    "use max_angle, lower, upper"
-                )
-            if "max_angle" in entry:
-                amax = entry["max_angle"]
-                a[i] = np.inf if amax == np.inf else as_number(
-                    f"limits[{skeleton.names[i]!r}].max_angle", amax, nonnegative=True)
-            if "lower" in entry:
-                lo[i] = as_points(f"limits[{skeleton.names[i]!r}].lower", entry["lower"], (3,),
-                                  finite=False)
-            if "upper" in entry:
-                hi[i] = as_points(f"limits[{skeleton.names[i]!r}].upper", entry["upper"], (3,),
-                                  finite=False)
-        return cls(a, lo, hi)
-
-    def violation(self, rotations: np.ndarray) -> float:
-        """Largest amount (radians) by which ``rotations`` (J, 3) exceed the limits (0 if none)."""
-        v = np.asarray(rotations, dtype=np.float64)
-        over_box = np.maximum(self.lower - v, v - self.upper).max(initial=0.0)
-        over_ang = (np.linalg.norm(v, axis=1) - self.max_angle).max(initial=0.0)
-        return float(max(over_box, over_ang, 0.0))
-
-    def project(self, joints: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """``v`` (D, 3) of ``joints`` (D,) moved into the limits: clipped to the box, then
-        scaled onto the angle ball (which stays inside the box, since the box holds 0)."""
-        v = np.clip(v, self.lower[joints], self.upper[joints])
-        n = np.linalg.norm(v, axis=1)
-        amax = self.max_angle[joints]
-        over = n > amax
-        if np.any(over):
-            v[over] *= (amax[over] / n[over])[:, None]
-        return v
-
-
-# -- results -------------------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
 class IKResult:
@@ -390,7 +242,7 @@ class ChainSet:
             """FK of the chain nodes only; the effectors (G, 3), their residuals (G, 3) and
             errors (G,), the cost, the stacked Jacobian (3G, 3D), the dofs' world origins
             (D, 3) and G·J_l (D, 3, 3)."""
-            Rd, Jl = _expmap_and_left_jacobian(vd)
+            Rd, Jl = expmap_and_left_jacobian_unchecked(vd)
             L4[dof_node, :3, :3] = Rd if rest_R is None else rest_R @ Rd
             W: list = [None] * N
             for k in range(N):  # W[k] = W[parent] @ L[k], one 4×4 product per joint
@@ -404,7 +256,7 @@ class ChainSet:
                            enumerate(dof_parent)])[:, :3, :3]
             M = Wp @ (Jl if rest_R is None else rest_R @ Jl)       # (D, 3, 3) G J_l(v)
             # ∂p/∂vᵢ = −[p − oᵢ]× G J_l(vᵢ) = [oᵢ − p]× M
-            Kr = ((O[None, :, :] - P[:, None, :]).reshape(-1, 3) @ _SKEW_BASIS).reshape(
+            Kr = ((O[None, :, :] - P[:, None, :]).reshape(-1, 3) @ SKEW_BASIS).reshape(
                 G, D, 3, 3)
             C = Kr @ M
             if dep4 is not None:
@@ -704,19 +556,6 @@ def _dls_step(
     return step
 
 
-# -- one-call helpers ----------------------------------------------------------------------
-
-def skeleton_of(obj: object) -> Skeleton:
-    """The :class:`~vdanim.skeleton.Skeleton` of ``obj``: a character's ``.skeleton``, or
-    ``obj`` itself when it is a Skeleton; anything else is an :class:`InputError`."""
-    skel = getattr(obj, "skeleton", obj)
-    if not isinstance(skel, Skeleton):
-        raise InputError(
-            f"expected a character (with .skeleton) or a Skeleton, got {type(obj).__name__}"
-        )
-    return skel
-
-
 def solve_chain(
     skeleton: Skeleton | Any,
     pose: Pose | None,
@@ -757,88 +596,3 @@ def solve_chains(
     pose = Pose.rest(skel) if pose is None else pose
     check_ik_options(options, SOLVE_OPTIONS)
     return ChainSet.build(skel, chains).solve(pose, targets, **options)
-
-
-def position_jacobian(
-    skeleton: Skeleton | Any,
-    pose: Pose,
-    joints: Sequence[str | int],
-    dofs: Sequence[str | int],
-) -> tuple[np.ndarray, np.ndarray]:
-    """World positions of ``joints`` and their Jacobian with respect to the exp-maps of
-    ``dofs`` at ``pose``, for any joints (not only chain effectors): ``(p (n, 3) float64
-    metres, J (3n, 3D) float64 metres per radian)``, rows joint-major (x, y, z per joint),
-    columns dof-major (3 per dof).
-
-    The formula is the chains' (module doc): block (j, i) is [oᵢ − pⱼ]× G J_l(vᵢ) when dof i
-    is a proper ancestor of joint j, else 0 (a joint does not move when it turns itself).
-    One call: :meth:`PositionJacobian.build` then :meth:`PositionJacobian.evaluate`; build
-    once and evaluate many times in a loop.
-    """
-    check_pose(pose, skeleton_of(skeleton))
-    return PositionJacobian.build(skeleton, joints, dofs).evaluate(pose.root, pose.rotations)
-
-
-@dataclass(frozen=True, eq=False)
-class PositionJacobian:
-    """The positions of a fixed set of joints and their Jacobian with respect to the exp-maps
-    of a fixed set of dofs, precomputed once (:meth:`build`: indices and the dependency mask)
-    and evaluated for any root and rotations (:meth:`evaluate`: one full forward kinematics,
-    no checks) — for loops such as the joint camera-and-pose fit of
-    :func:`vdanim.posing.fit_camera_and_pose`.
-
-    skeleton: the :class:`~vdanim.skeleton.Skeleton`. joints: (n,) int64 joint indices.
-    dofs: (D,) int64 indices of the joints whose exp-maps vary. mask: (n, D) bool, dof i
-    moves joint j (i is a proper ancestor of j).
-    """
-
-    skeleton: Skeleton
-    joints: np.ndarray
-    dofs: np.ndarray
-    mask: np.ndarray
-
-    @classmethod
-    def build(cls, skeleton: Skeleton | Any, joints: Sequence[str | int],
-              dofs: Sequence[str | int]) -> PositionJacobian:
-        """For ``joints`` and ``dofs`` of ``skeleton`` (a Skeleton or a character), each a
-        list (or (n,) int array) of joint names or indices."""
-        skel = skeleton_of(skeleton)
-        for name, seq in (("joints", joints), ("dofs", dofs)):
-            if isinstance(seq, str | bytes):
-                raise InputError(f"{name} must be a list of joint names or indices, got the "
-                                 f"string {seq!r}")
-        jidx = np.array([skel.index(j) for j in joints], dtype=np.int64)
-        didx = np.array([skel.index(d) for d in dofs], dtype=np.int64)
-        mask = descendants_mask(skel.parents)[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
-        return cls(skel, jidx, didx, mask)
-
-    def evaluate(self, root: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(p (n, 3), J (3n, 3D))`` at the pose with root position ``root`` (3,) metres
-        and exp-maps ``rotations`` (J, 3) radians (float64; not checked: this is the inner
-        loop), as :func:`position_jacobian` returns them."""
-        skel, jidx, didx = self.skeleton, self.joints, self.dofs
-        W = forward_kinematics(skel.parents, skel.rest_local, root, rotations)
-        p = W[jidx, :3, 3]
-        _, Jl = _expmap_and_left_jacobian(rotations[didx])
-        par = skel.parents[didx]
-        Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
-        M = Gp @ skel.rest_local[didx, :3, :3] @ Jl                  # (D, 3, 3) G J_l(v)
-        n, D = len(jidx), len(didx)
-        Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ _SKEW_BASIS).reshape(
-            n, D, 3, 3)
-        C = (Kr @ M[None]) * self.mask[:, :, None, None]             # (n, D, 3, 3)
-        return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D)
-
-
-#: the keyword options of :meth:`ChainSet.solve`
-SOLVE_OPTIONS = frozenset({"directions", "weights", "limits", "tol", "max_iter", "damping",
-                           "max_step", "clamp"})
-
-
-def check_ik_options(options: Mapping[str, Any], allowed: frozenset[str]) -> None:
-    """Raise an :class:`InputError` listing ``allowed`` when ``options`` (a dict of keyword
-    options) has a key outside it; e.g. ``check_ik_options(kw, SOLVE_OPTIONS)``."""
-    unknown = sorted(set(options) - allowed)
-    if unknown:
-        raise InputError(f"unknown IK option(s) {unknown}; the options are "
-                         + ", ".join(sorted(allowed)))

@@ -1,0 +1,91 @@
+"""Positions of any joints and their Jacobian with respect to any dofs' exponential maps
+(the chains' formula, :mod:`vdanim.ik`): :class:`PositionJacobian` built once, evaluated per
+pose; :func:`position_jacobian` in one call."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vdanim.errors import InputError
+from vdanim.ik.common import skeleton_of
+from vdanim.kinematics import descendants_mask, forward_kinematics
+from vdanim.pose import Pose, check_pose
+from vdanim.rotations import SKEW_BASIS, expmap_and_left_jacobian_unchecked
+from vdanim.skeleton import Skeleton
+
+__all__ = ["position_jacobian", "PositionJacobian"]
+
+
+def position_jacobian(
+    skeleton: Skeleton | Any,
+    pose: Pose,
+    joints: Sequence[str | int],
+    dofs: Sequence[str | int],
+) -> tuple[np.ndarray, np.ndarray]:
+    """World positions of ``joints`` and their Jacobian with respect to the exp-maps of
+    ``dofs`` at ``pose``, for any joints (not only chain effectors): ``(p (n, 3) float64
+    metres, J (3n, 3D) float64 metres per radian)``, rows joint-major (x, y, z per joint),
+    columns dof-major (3 per dof).
+
+    The formula is the chains' (module doc): block (j, i) is [oᵢ − pⱼ]× G J_l(vᵢ) when dof i
+    is a proper ancestor of joint j, else 0 (a joint does not move when it turns itself).
+    One call: :meth:`PositionJacobian.build` then :meth:`PositionJacobian.evaluate`; build
+    once and evaluate many times in a loop.
+    """
+    check_pose(pose, skeleton_of(skeleton))
+    return PositionJacobian.build(skeleton, joints, dofs).evaluate(pose.root, pose.rotations)
+
+
+@dataclass(frozen=True, eq=False)
+class PositionJacobian:
+    """The positions of a fixed set of joints and their Jacobian with respect to the exp-maps
+    of a fixed set of dofs, precomputed once (:meth:`build`: indices and the dependency mask)
+    and evaluated for any root and rotations (:meth:`evaluate`: one full forward kinematics,
+    no checks) — for loops such as the joint camera-and-pose fit of
+    :func:`vdanim.posing.fit_camera_and_pose`.
+
+    skeleton: the :class:`~vdanim.skeleton.Skeleton`. joints: (n,) int64 joint indices.
+    dofs: (D,) int64 indices of the joints whose exp-maps vary. mask: (n, D) bool, dof i
+    moves joint j (i is a proper ancestor of j).
+    """
+
+    skeleton: Skeleton
+    joints: np.ndarray
+    dofs: np.ndarray
+    mask: np.ndarray
+
+    @classmethod
+    def build(cls, skeleton: Skeleton | Any, joints: Sequence[str | int],
+              dofs: Sequence[str | int]) -> PositionJacobian:
+        """For ``joints`` and ``dofs`` of ``skeleton`` (a Skeleton or a character), each a
+        list (or (n,) int array) of joint names or indices."""
+        skel = skeleton_of(skeleton)
+        for name, seq in (("joints", joints), ("dofs", dofs)):
+            if isinstance(seq, str | bytes):
+                raise InputError(f"{name} must be a list of joint names or indices, got the "
+                                 f"string {seq!r}")
+        jidx = np.array([skel.index(j) for j in joints], dtype=np.int64)
+        didx = np.array([skel.index(d) for d in dofs], dtype=np.int64)
+        mask = descendants_mask(skel.parents)[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
+        return cls(skel, jidx, didx, mask)
+
+    def evaluate(self, root: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(p (n, 3), J (3n, 3D))`` at the pose with root position ``root`` (3,) metres
+        and exp-maps ``rotations`` (J, 3) radians (float64; not checked: this is the inner
+        loop), as :func:`position_jacobian` returns them."""
+        skel, jidx, didx = self.skeleton, self.joints, self.dofs
+        W = forward_kinematics(skel.parents, skel.rest_local, root, rotations)
+        p = W[jidx, :3, 3]
+        _, Jl = expmap_and_left_jacobian_unchecked(rotations[didx])
+        par = skel.parents[didx]
+        Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
+        M = Gp @ skel.rest_local[didx, :3, :3] @ Jl                  # (D, 3, 3) G J_l(v)
+        n, D = len(jidx), len(didx)
+        Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ SKEW_BASIS).reshape(
+            n, D, 3, 3)
+        C = (Kr @ M[None]) * self.mask[:, :, None, None]             # (n, D, 3, 3)
+        return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D)

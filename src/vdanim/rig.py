@@ -1,0 +1,213 @@
+"""The rig: a character, the tetrahedral lattice that carries its mesh, and the binding of the
+mesh in that lattice — built once, frozen, and passed to every stage that moves the mesh
+(posing's lattice, Algorithm 2, the view sphere's blends, the timeline, the exporter).
+
+Paper §4.1/§4.3.1: every lattice cell belongs to one bone; the lattice vertices follow the
+bones by bones blending (:func:`vdanim.lattice.skin_lattice`), the mesh follows the lattice by
+its barycentric coordinates (``B (V, L)``, :class:`~vdanim.lattice.binding.Binding`):
+
+    mesh(pose, key) = B · skin(L, pose) + w ∘ (B · R(pose) o)
+
+with ``o (L, 3)`` a key deformation's offsets in their bones' frames
+(:class:`KeyDeformation`), ``R (L, 3, 3)`` the blended rotations of the lattice vertices'
+bones and ``w (V,)`` its radial-decay weights.
+
+:meth:`Rig.of` gives a character's default rig (lattice built with default options, once per
+character); a project builds its own with its lattice settings (:meth:`Rig.build`, or
+:meth:`Rig.from_lattice` for a lattice loaded from its cache).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from vdanim.errors import InputError, as_points
+from vdanim.lattice import BLENDS, Lattice, build_lattice, lattice_rotations, skin_lattice
+from vdanim.lattice.binding import Binding
+from vdanim.pose import Pose
+from vdanim.skeleton import Skeleton
+
+if TYPE_CHECKING:   # the character module builds default rigs, so rig must not import it
+    from vdanim.character import Character
+
+__all__ = ["Rig", "KeyDeformation"]
+
+
+@dataclass(frozen=True, eq=False)
+class KeyDeformation:
+    """A key deformation: lattice offsets in the frames of their bones.
+
+    offsets: (L, 3) metres, each lattice vertex's offset rotated back by the blended rotation
+    of its bones (so at the rest pose they are world offsets). vertex_weights: (V,) radial
+    decay weights of the mesh vertices, or None (every vertex follows the lattice fully).
+    blend: the lattice blend the offsets were made with (their rotations are the same for
+    both blends; kept so the mesh is evaluated the way it was made).
+    """
+
+    offsets: np.ndarray
+    vertex_weights: np.ndarray | None = None
+    blend: str = "linear"
+
+    def __post_init__(self) -> None:
+        o = np.array(as_points("offsets", self.offsets, (None, 3)))
+        o.setflags(write=False)
+        object.__setattr__(self, "offsets", o)
+        if self.vertex_weights is not None:
+            w = np.array(as_points("vertex_weights", self.vertex_weights, (None,)))
+            if np.any(w < 0) or np.any(w > 1):
+                raise InputError("vertex_weights must lie in [0, 1]")
+            w.setflags(write=False)
+            object.__setattr__(self, "vertex_weights", w)
+        if self.blend not in BLENDS:
+            raise InputError(f"unknown blend {self.blend!r}; choose one of {', '.join(BLENDS)}")
+
+    @classmethod
+    def zero(cls, lattice: Lattice, blend: str = "linear") -> KeyDeformation:
+        """No deformation: the posed mesh model itself."""
+        return cls(np.zeros((lattice.n_vertices, 3)), None, blend)
+
+    @classmethod
+    def from_world(cls, lattice: Lattice, skeleton: Skeleton, pose: Pose,
+                   world_offsets: np.ndarray, vertex_weights: np.ndarray | None = None,
+                   blend: str = "linear") -> KeyDeformation:
+        """The key deformation of world lattice offsets (L, 3) made at ``pose``."""
+        d = as_points("world_offsets", world_offsets, (lattice.n_vertices, 3))
+        R = lattice_rotations(lattice, _bone_transforms(lattice, skeleton, pose))
+        return cls(np.einsum("lji,lj->li", R, d), vertex_weights, blend)
+
+    def to_world(self, lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
+        """(L, 3) world lattice offsets at ``pose``: ``R_l(pose) · offsets_l``."""
+        self.check(lattice)
+        R = lattice_rotations(lattice, _bone_transforms(lattice, skeleton, pose))
+        return np.einsum("lij,lj->li", R, self.offsets)
+
+    def lattice_positions(self, lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
+        """(L, 3) the deformed lattice at ``pose``: skin(lattice, pose) + world offsets."""
+        M = _bone_transforms(lattice, skeleton, pose)
+        return skin_lattice(lattice, M, self.blend) + self.to_world(lattice, skeleton, pose)
+
+    def check(self, lattice: Lattice, n_vertices: int | None = None) -> None:
+        """Raise :class:`InputError` unless the offsets are for ``lattice`` (and the decay
+        weights for a mesh of ``n_vertices``)."""
+        if self.offsets.shape[0] != lattice.n_vertices:
+            raise InputError(f"the key deformation has offsets for {self.offsets.shape[0]} "
+                             f"lattice vertices but the lattice has {lattice.n_vertices}; "
+                             "it was made on another lattice")
+        if (n_vertices is not None and self.vertex_weights is not None
+                and self.vertex_weights.shape[0] != n_vertices):
+            raise InputError(f"the key deformation has decay weights for "
+                             f"{self.vertex_weights.shape[0]} mesh vertices but the mesh has "
+                             f"{n_vertices}")
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Arrays to save (``offsets``, and ``vertex_weights`` when there are any)."""
+        out = {"offsets": np.asarray(self.offsets)}
+        if self.vertex_weights is not None:
+            out["vertex_weights"] = np.asarray(self.vertex_weights)
+        return out
+
+
+def _bone_transforms(lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
+    lattice.check_skeleton(skeleton)
+    return skeleton.bone_transforms(pose)
+
+
+@dataclass(frozen=True, eq=False)
+class Rig:
+    """A character (``V (V, 3)``, ``F (F, 3)``, skeleton, skin), its lattice and the binding
+    of its rest mesh in the lattice. Frozen: build it once, pass it everywhere.
+
+    Build with :meth:`of` (the character's default rig), :meth:`build` (a lattice built with
+    options) or :meth:`from_lattice` (a lattice you have, e.g. loaded from a file).
+    """
+
+    character: Character
+    lattice: Lattice
+    binding: Binding
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.lattice, Lattice):
+            raise InputError(f"a Rig needs a Lattice, got {type(self.lattice).__name__}")
+        self.lattice.check_skeleton(self.character.skeleton)
+        if self.binding.n_points != self.character.n_vertices:
+            raise InputError(f"the rig's binding holds {self.binding.n_points} points but the "
+                             f"character has {self.character.n_vertices} vertices")
+
+    # -- construction ----------------------------------------------------------------------
+    @classmethod
+    def of(cls, source: Any) -> Rig:
+        """``source`` itself if it is a Rig, else the default rig of the character
+        ``source`` (:attr:`vdanim.character.Character.default_rig`, built once)."""
+        if isinstance(source, Rig):
+            return source
+        rig = getattr(source, "default_rig", None)
+        if not isinstance(rig, Rig):
+            raise InputError(f"expected a Character or a Rig, got {type(source).__name__}")
+        return rig
+
+    @classmethod
+    def build(cls, character: Character, **lattice_options: Any) -> Rig:
+        """The rig of ``character`` with a lattice built by
+        :func:`vdanim.lattice.build_lattice` with ``lattice_options`` (around its mesh,
+        following its skin where it has one)."""
+        lat = build_lattice(character.vertices, character.skeleton, faces=character.faces,
+                            skin_joints=character.skin_joints,
+                            skin_weights=character.skin_weights, **lattice_options)
+        return cls.from_lattice(character, lat)
+
+    @classmethod
+    def from_lattice(cls, character: Character, lattice: Lattice) -> Rig:
+        """The rig of ``character`` carried by ``lattice`` (its rest mesh bound in it)."""
+        if not isinstance(lattice, Lattice):
+            raise InputError(f"a Rig needs a Lattice, got {type(lattice).__name__}")
+        lattice.check_skeleton(character.skeleton)
+        return cls(character, lattice, lattice.bind(character.vertices))
+
+    # -- evaluation --------------------------------------------------------------------------
+    @property
+    def skeleton(self) -> Skeleton:
+        return self.character.skeleton
+
+    @property
+    def n_vertices(self) -> int:
+        return self.character.n_vertices
+
+    @property
+    def vertices(self) -> np.ndarray:
+        """(V, 3) the character's rest mesh."""
+        return self.character.vertices
+
+    @property
+    def faces(self) -> np.ndarray:
+        """(F, 3) the character's triangles."""
+        return self.character.faces
+
+    def bone_transforms(self, pose: Pose) -> np.ndarray:
+        """(J, 4, 4) rest → posed world motions of the bones."""
+        return self.skeleton.bone_transforms(pose)
+
+    def posed_lattice(self, pose: Pose, blend: str = "linear") -> np.ndarray:
+        """(L, 3) the lattice vertices carried by the bones at ``pose`` (bones blending)."""
+        return skin_lattice(self.lattice, self.bone_transforms(pose), blend)
+
+    def posed_vertices(self, pose: Pose, blend: str = "linear") -> np.ndarray:
+        """(V, 3) the paper's *posed mesh model*: the mesh carried by the lattice as the
+        skeleton takes ``pose`` (§4.3.1)."""
+        return self.binding.apply(self.posed_lattice(pose, blend))
+
+    def deformed_vertices(self, pose: Pose, key: KeyDeformation | None = None) -> np.ndarray:
+        """(V, 3) the *deformed mesh model* at ``pose``: ``B · skin(L, pose) + w ∘ (B · R(pose)
+        o)``; with ``key`` None the posed mesh model."""
+        if key is None:
+            return self.posed_vertices(pose)
+        if not isinstance(key, KeyDeformation):
+            raise InputError(f"key must be a KeyDeformation or None, got {type(key).__name__}")
+        key.check(self.lattice, self.n_vertices)
+        mesh = self.posed_vertices(pose, key.blend)
+        d = self.binding.apply(key.to_world(self.lattice, self.skeleton, pose))
+        if key.vertex_weights is not None:
+            d = d * key.vertex_weights[:, None]
+        return mesh + d
