@@ -48,7 +48,7 @@ from vdanim.sketch import Sketch, ViewDependentModel, model_from_pose
 from vdanim.stages import camera_stage
 from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere, lattice_blend
 
-__all__ = ["IKSegment", "ViewDependentSegment", "Timeline", "Frame", "MODES"]
+__all__ = ["IKSegment", "ViewDependentSegment", "Timeline", "Frame", "SegmentPlan", "MODES"]
 
 MODES = ("vertex", "layered")
 #: the camera recovered from an entry sketch must agree with the path this well (radians)
@@ -99,6 +99,30 @@ class Frame:
     viewpoint: np.ndarray
     segment: int
     kind: str
+
+
+@dataclass(frozen=True)
+class SegmentPlan:
+    """What a built timeline evaluates in one segment (:meth:`Timeline.plan`; the exporter
+    writes it out). kind: "ik" or "view_dependent"; start, end: seconds.
+
+    View-dependent: ``spheres`` one :class:`ViewSphere` per keyframe (the transition key of a
+    preceding IK segment included, as key 0 of the first), ``times`` (n,) their times.
+    IK: ``track`` the :class:`PoseTrack` (with the transition key of a preceding
+    view-dependent segment), and the leftover deformation that fades out by ``fade_end``
+    (seconds, linearly from 1 at ``start``): ``fade_keys`` [(weight, KeyDeformation), …]
+    ("layered" mode) or ``fade_mesh`` (V, 3) ("vertex" mode); none when nothing fades.
+    """
+
+    kind: str
+    start: float
+    end: float
+    spheres: tuple[ViewSphere, ...] = ()
+    times: np.ndarray | None = field(default=None, repr=False)
+    track: PoseTrack | None = None
+    fade_end: float = 0.0
+    fade_keys: tuple[tuple[float, Any], ...] = ()
+    fade_mesh: np.ndarray | None = field(default=None, repr=False)
 
 
 class _IK:
@@ -188,6 +212,7 @@ class Timeline:
                 raise InputError(f"fade must be a positive number of seconds (or None), got "
                                  f"{fade}")
         self.character = character
+        self.fade = fade
         #: the rig the mesh is carried by
         self.rig = rig
         self.camera = camera
@@ -300,6 +325,27 @@ class Timeline:
                 part.fade_mesh = mesh - self.blender.mesh(pose)
                 self._fade_buf = np.empty_like(part.fade_mesh)
         return part
+
+    # -- what was built ---------------------------------------------------------------------
+    def plan(self) -> tuple[SegmentPlan, ...]:
+        """One :class:`SegmentPlan` per segment: the spheres, tracks and fades the timeline
+        evaluates (read-only views of what was precomputed; the exporter writes them)."""
+        out = []
+        for seg, part in zip(self.segments, self._parts, strict=True):
+            if isinstance(part, _VD):
+                out.append(SegmentPlan("view_dependent", float(seg.start), float(seg.end),
+                                       tuple(part.spheres), part.times.copy()))
+            else:
+                fade_mesh = None if part.fade_mesh is None else part.fade_mesh.copy()
+                out.append(SegmentPlan("ik", float(seg.start), float(seg.end), track=part.track,
+                                       fade_end=float(part.fade_end),
+                                       fade_keys=tuple(part.fade_keys), fade_mesh=fade_mesh))
+        return tuple(out)
+
+    def with_mode(self, mode: str) -> Timeline:
+        """The same segments, camera path, dtype and fade, blended in ``mode``."""
+        return Timeline(self.rig, self.segments, self.camera, mode=mode, dtype=self.dtype,
+                        fade=self.fade)
 
     # -- evaluating ----------------------------------------------------------------------------
     def _sphere_state(self, sph: ViewSphere, d: np.ndarray
