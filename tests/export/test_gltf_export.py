@@ -1,0 +1,256 @@
+"""glTF 2.0 exports (vdanim.export): both forms of the bundled example and of a timeline with
+IK segments, checked by the Khronos validator, read back (pygltflib, vdanim's own glTF loader,
+the reference runtime) and compared with vdanim's frames and blends."""
+
+from __future__ import annotations
+
+import shutil
+
+import numpy as np
+import pytest
+from web_tools import validate
+
+from vdanim.animation import PoseTrack
+from vdanim.camerapath import orbit
+from vdanim.demo import bundled_example
+from vdanim.errors import InputError
+from vdanim.export import EXTENSION, export_baked, export_rigged
+from vdanim.export.project_export import export_project
+from vdanim.export.runtime import ExportedCharacter
+from vdanim.io import load_character
+from vdanim.io.gltf import GltfFile, load_gltf
+from vdanim.pose import Pose
+from vdanim.project import load_project
+from vdanim.rig import KeyDeformation
+from vdanim.rotations import quat_to_matrix
+from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
+from vdanim.vdd import ViewDependentModel
+from vdanim.viewsphere import ViewSphere
+
+
+@pytest.fixture(scope="module")
+def example(tmp_path_factory):
+    root = tmp_path_factory.mktemp("export")
+    shutil.copytree(bundled_example(), root / "mannequin",
+                    ignore=shutil.ignore_patterns("cache"))
+    proj = load_project(root / "mannequin")
+    built = proj.build()
+    files = {
+        "baked": export_project(proj, root / "baked.glb", "baked", built=built),
+        "rigged": export_project(proj, root / "rigged.glb", "rigged", built=built),
+        "rigged8": export_project(proj, root / "rigged8.gltf", "rigged", built=built,
+                                  max_influences=8),
+    }
+    path = proj.camera_path()
+    return proj, built, path, proj.timeline(built, path), files
+
+
+def _directions(n, seed):
+    d = np.random.default_rng(seed).normal(size=(n, 3))
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def test_every_export_passes_the_khronos_validator(example):
+    files = [r.files[-1] for r in example[4].values()]
+    report = validate(files)
+    for f in files:
+        r = report[str(f)]
+        assert (r["errors"], r["warnings"]) == (0, 0), r["messages"]
+        # the one info: the validator does not know our extension (it is not required)
+        assert {m["code"] for m in r["messages"]} <= {"UNSUPPORTED_EXTENSION"}
+
+
+def test_the_extension_is_used_not_required(example):
+    for rep in example[4].values():
+        g = GltfFile(rep.files[-1]).gltf
+        assert g.extensionsUsed == [EXTENSION]
+        assert not g.extensionsRequired
+        assert g.extensions[EXTENSION]["form"] == rep.form[:6]
+
+
+def test_buffer_views_are_aligned_and_accessors_carry_min_max(example):
+    for rep in example[4].values():
+        doc = GltfFile(rep.files[-1])
+        assert all(v.byteOffset % 4 == 0 for v in doc.gltf.bufferViews)
+        for i, acc in enumerate(doc.gltf.accessors):
+            a = doc.accessor(i)
+            if doc.gltf.accessors[i].type == "MAT4":
+                a = a.reshape(a.shape[0], -1)
+            assert acc.min is not None and acc.max is not None
+            np.testing.assert_array_equal(np.asarray(acc.min), a.min(axis=0))
+            np.testing.assert_array_equal(np.asarray(acc.max), a.max(axis=0))
+
+
+def test_baked_animation_plays_vdanims_frames(example):
+    """At every sample of the weights channel, base + Σ w δ (the file's float32 data) is
+    vdanim's frame (vertex mode), and the camera node is the path's camera."""
+    _, _, path, tl, files = example
+    rep = files["baked"]
+    doc = GltfFile(rep.files[0])
+    g = doc.gltf
+    ext = g.extensions[EXTENSION]
+    anim = g.animations[ext["cameraPath"]["animation"]]
+    by_path = {c.target.path: anim.samplers[c.sampler] for c in anim.channels}
+    times = doc.accessor(by_path["weights"].input)[:, 0]
+    W = doc.accessor(by_path["weights"].output).reshape(len(times), -1)
+    eye = doc.accessor(by_path["translation"].output)
+    prim = g.meshes[g.nodes[ext["mesh"]].mesh].primitives[0]
+    base = doc.accessor(prim.attributes.POSITION)
+    deltas = np.stack([doc.accessor(t["POSITION"]) for t in prim.targets])
+    assert g.meshes[0].extras["targetNames"][:6] == [f"key:{n}" for n in example[1].models]
+    worst = 0.0
+    for i, t in enumerate(times):
+        mesh = base + np.einsum("k,kvi->vi", W[i], deltas)
+        worst = max(worst, np.abs(mesh - tl.frame(float(t)).vertices).max())
+        np.testing.assert_allclose(eye[i], path.state(float(t)).eye, atol=1e-5)
+    assert worst < 1e-5                                   # metres: float32 rounding
+    assert rep.details["max_error_mm"] < 1e-2
+    assert len(times) == 97 and times[0] == 0.0 and times[-1] == pytest.approx(4.0)
+
+
+def test_baked_live_runtime_is_the_vertex_blend(example):
+    _, built, _, _, files = example
+    ch = ExportedCharacter(files["baked"].files[0])
+    dirs = np.vstack([np.array([m.viewpoint for m in built.models.values()]), _directions(20, 1)])
+    for d in dirs:
+        want = built.sphere.deform(d, "vertex")
+        assert np.abs(ch.mesh(d) - want).max() < 1e-5
+
+
+def test_rigged_runtime_is_the_layered_blend_to_the_skin_error(example):
+    """At each key viewpoint and 20 random views, the rigged file skinned as glTF does equals
+    vdanim's layered blend up to what the skin costs (measured, mm)."""
+    _, built, _, _, files = example
+    for name in ("rigged", "rigged8"):
+        rep = files[name]
+        ch = ExportedCharacter(rep.files[-1])
+        dirs = np.vstack([np.array([m.viewpoint for m in built.models.values()]),
+                          _directions(20, 2)])
+        errs = np.array([np.linalg.norm(ch.mesh(d) - built.sphere.deform(d, "layered"),
+                                        axis=1) for d in dirs]) * 1000.0
+        skin = rep.details["skin"]
+        # measured on the mannequin: 12.1 mm at worst (a bent finger), 0.4 mm RMS
+        assert errs.max() < 15.0 and np.sqrt(np.mean(errs ** 2)) < 1.0
+        # at the key viewpoints the file is the key pose: exactly the skin error there
+        assert errs[:6].max() <= skin["max_mm"] + 1e-3
+        assert skin["max_mm"] < 15.0 and skin["rms_mm"] < 1.0
+
+
+def test_rigged_reloads_as_the_same_character(example):
+    proj, _, _, _, files = example
+    ch = load_gltf(files["rigged"].files[0])
+    ours = proj.character()
+    assert ch.skeleton.names == ours.skeleton.names
+    np.testing.assert_allclose(ch.skeleton.rest_world, ours.skeleton.rest_world, atol=1e-6)
+    np.testing.assert_allclose(ch.vertices, ours.vertices, atol=1e-6)
+    np.testing.assert_array_equal(ch.faces, ours.faces)
+
+
+def test_rigged_key_pose_animations_are_the_key_poses(example):
+    """Each ``pose:<name>`` animation sets every joint node to q_rest ⊗ q_pose; through the
+    node hierarchy that is vdanim's forward kinematics."""
+    proj, built, _, _, files = example
+    doc = GltfFile(files["rigged"].files[0])
+    g = doc.gltf
+    ext = g.extensions[EXTENSION]
+    sk = proj.character().skeleton
+    for name, m in built.models.items():
+        anim = next(a for a in g.animations if a.name == f"pose:{name}")
+        local = doc.local.copy()
+        for c in anim.channels:
+            v = doc.accessor(anim.samplers[c.sampler].output)[0]
+            n = c.target.node
+            if c.target.path == "translation":
+                local[n][:3, 3] = v
+            else:
+                local[n][:3, :3] = quat_to_matrix(v[[3, 0, 1, 2]] / np.linalg.norm(v))
+        world = doc.world_matrices(local)[ext["joints"]]
+        np.testing.assert_allclose(world, sk.world_transforms(m.pose), atol=1e-5)
+
+
+# -- a timeline with IK segments -----------------------------------------------------------
+@pytest.fixture(scope="module")
+def ik_shot(tmp_path_factory):
+    ch = load_character("mannequin")
+    rig = ch.default_rig
+    sk = ch.skeleton
+
+    def pose(shoulder=0.0, elbow=0.0):
+        p = Pose.rest(sk)
+        p.rotations[sk.index("L_Shoulder")] = [0.0, 0.0, shoulder]
+        p.rotations[sk.index("R_Elbow")] = [elbow, 0.0, 0.0]
+        return p
+
+    lat = rig.lattice
+    r = np.linalg.norm(lat.vertices - lat.vertices[100], axis=1)
+    bump = KeyDeformation(0.04 * np.exp(-((r / 0.2) ** 2))[:, None] * np.array([1.0, 0.5, 0]))
+    dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]
+    models = {f"k{i}": ViewDependentModel(d, pose(0.5 * i - 1.0), bump if i == 2 else None)
+              for i, d in enumerate(dirs)}
+    later = [ViewDependentModel(d, pose(0.5 * i - 0.7)) for i, d in enumerate(dirs)]
+    segs = [IKSegment(0.0, 1.0, PoseTrack.from_poses([0.0, 1.0], [pose(), pose(0.7, 0.4)])),
+            ViewDependentSegment(1.0, 3.0, [(1.0, list(models.values())), (3.0, later)]),
+            IKSegment(3.0, 4.0, PoseTrack.from_poses([3.5, 4.0], [pose(elbow=-0.5),
+                                                                  pose(-0.3)]))]
+    cam = orbit(sk.rest_positions[0], 4.0, elevation_deg=20, start_azimuth_deg=10, turns=0.8)
+    root = tmp_path_factory.mktemp("ik")
+    sphere = ViewSphere(list(models.values()), character=rig)
+    tl = Timeline(rig, segs, cam, mode="vertex")
+    baked = export_baked(rig, models, sphere, cam, tl, root / "ik_baked.glb", fps=12)
+    rigged = export_rigged(rig, models, sphere, cam, tl, root / "ik_rigged.glb", fps=12)
+    return rig, tl, baked, rigged
+
+
+def test_ik_timeline_exports_are_valid(ik_shot):
+    _, _, baked, rigged = ik_shot
+    report = validate([baked.files[0], rigged.files[0]])
+    for r in report.values():
+        assert (r["errors"], r["warnings"]) == (0, 0), r["messages"]
+
+
+def test_ik_timeline_baked_reproduces_every_frame(ik_shot):
+    rig, tl, baked, _ = ik_shot
+    assert baked.details["max_error_mm"] < 1e-2
+    ch = ExportedCharacter(baked.files[0])
+    kinds = [s["kind"] for s in ch.ext["segments"]]
+    assert kinds == ["ik", "view_dependent", "ik"]
+    for t in np.linspace(0.0, 4.0, 49):      # on the samples (12 fps) and half-way between
+        d = tl.camera.viewpoint(t)
+        err = np.abs(ch.mesh(d, t) - tl.frame(t).vertices).max()
+        on_sample = abs(t * 12 - round(t * 12)) < 1e-9
+        assert err < (1e-5 if on_sample else 0.02), (t, err)
+
+
+def test_ik_timeline_rigged_follows_the_layered_timeline(ik_shot):
+    """Along the whole timeline — IK, the transitions, the animated view-dependent models,
+    the fade — the rigged file as the runtime plays it is vdanim's layered timeline up to
+    the skin's error."""
+    rig, tl, _, rigged = ik_shot
+    layered = tl.with_mode("layered")
+    ch = ExportedCharacter(rigged.files[0])
+    worst = 0.0
+    for t in np.linspace(0.0, 4.0, 41):
+        d = tl.camera.viewpoint(t)
+        worst = max(worst, np.linalg.norm(ch.mesh(d, t) - layered.frame(t).vertices,
+                                          axis=1).max())
+    assert worst * 1000 < 15.0
+    seg = ch.ext["segments"][2]
+    assert seg["kind"] == "ik" and seg["track"][0]["time"] == 3.0   # the transition key
+    assert seg["fade"]["end"] == pytest.approx(3.5)
+
+
+# -- errors ------------------------------------------------------------------------------------
+def test_bad_paths_and_forms(example, tmp_path):
+    proj, built = example[0], example[1]
+    with pytest.raises(InputError, match=r"\.glb .*or \.gltf"):
+        export_project(proj, tmp_path / "shot.obj", built=built)
+    with pytest.raises(InputError, match="does not exist"):
+        export_project(proj, tmp_path / "nowhere" / "shot.glb", built=built)
+    with pytest.raises(InputError, match="is a folder"):
+        (tmp_path / "d.glb").mkdir()
+        export_project(proj, tmp_path / "d.glb", built=built)
+    with pytest.raises(InputError, match="unknown export form 'fbx'"):
+        export_project(proj, tmp_path / "shot.glb", "fbx", built=built)
+    with pytest.raises(InputError, match="max_influences must be 4 or 8"):
+        export_project(proj, tmp_path / "shot.glb", "rigged", built=built, max_influences=6)
+    assert not list(tmp_path.glob("*.glb*"))[1:]      # nothing but the folder was left
