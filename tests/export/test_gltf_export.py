@@ -4,15 +4,12 @@ the reference runtime) and compared with vdanim's frames and blends."""
 
 from __future__ import annotations
 
-import shutil
-
 import numpy as np
 import pytest
 from web_tools import validate
 
 from vdanim.animation import PoseTrack
 from vdanim.camerapath import orbit
-from vdanim.demo import bundled_example
 from vdanim.errors import InputError
 from vdanim.export import EXTENSION, export_baked, export_rigged
 from vdanim.export.project_export import export_project
@@ -20,29 +17,11 @@ from vdanim.export.runtime import ExportedCharacter
 from vdanim.io import load_character
 from vdanim.io.gltf import GltfFile, load_gltf
 from vdanim.pose import Pose
-from vdanim.project import load_project
 from vdanim.rig import KeyDeformation
 from vdanim.rotations import quat_to_matrix
 from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
 from vdanim.vdd import ViewDependentModel
 from vdanim.viewsphere import ViewSphere
-
-
-@pytest.fixture(scope="module")
-def example(tmp_path_factory):
-    root = tmp_path_factory.mktemp("export")
-    shutil.copytree(bundled_example(), root / "mannequin",
-                    ignore=shutil.ignore_patterns("cache"))
-    proj = load_project(root / "mannequin")
-    built = proj.build()
-    files = {
-        "baked": export_project(proj, root / "baked.glb", "baked", built=built),
-        "rigged": export_project(proj, root / "rigged.glb", "rigged", built=built),
-        "rigged8": export_project(proj, root / "rigged8.gltf", "rigged", built=built,
-                                  max_influences=8),
-    }
-    path = proj.camera_path()
-    return proj, built, path, proj.timeline(built, path), files
 
 
 def _directions(n, seed):
