@@ -24,12 +24,14 @@ from vdanim.cli.base import (
 )
 from vdanim.demo import run_demo
 from vdanim.errors import InputError
+from vdanim.export.bundles import write_blender_addon, write_viewer
+from vdanim.export.project_export import check_export_path, export_project
 from vdanim.io.meshfile import write_obj
 from vdanim.project import ProjectError, create_project, load_project, read_marks_file
 from vdanim.project.output import render_animation, render_sheet
 
 __all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "sheet",
-           "not_yet", "demo"]
+           "export", "not_yet", "demo"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -297,8 +299,42 @@ def sheet(args: argparse.Namespace, out: Output) -> int:
     return EXIT_OK
 
 
+def export(args: argparse.Namespace, out: Output) -> int:
+    if args.fps is not None and not (np.isfinite(args.fps) and args.fps > 0):
+        raise InputError(f"--fps must be a positive number, got {args.fps:g}")
+    path = check_export_path(args.out)      # before the build, so a bad path fails at once
+    proj = load_project(args.folder)
+    rep = export_project(proj, path, args.form, fps=args.fps,
+                         max_influences=args.max_influences)
+    data = rep.to_dict()
+    out.line(f"exported the {rep.form} form: {rep.vertices} vertices, {rep.morph_targets} "
+             f"morph targets, {rep.samples} samples, {rep.bytes / 1e6:.2f} MB in "
+             f"{rep.seconds:.1f} s")
+    for f in rep.files:
+        out.line(f"  wrote {f}")
+    if "skin" in rep.details:
+        sk = rep.details["skin"]
+        out.line(f"  skin: {sk['max_influences']} joints a vertex, {sk['max_mm']:.2f} mm at "
+                 f"worst ({sk['rms_mm']:.2f} mm RMS) from vdanim's lattice over "
+                 f"{sk['poses']} poses")
+    if "max_error_mm" in rep.details:
+        out.line(f"  every sample reproduces vdanim's frame to "
+                 f"{rep.details['max_error_mm']:.2g} mm")
+    for w in rep.warnings:
+        out.line(f"  warning: {w}")
+    if args.viewer:
+        data["viewer"] = str(write_viewer(path))
+        out.line(f"  wrote {data['viewer']} (open it in a browser)")
+    if args.blender_addon:
+        data["blender_addon"] = str(write_blender_addon(path.parent / "vdanim_import.zip"))
+        out.line(f"  wrote {data['blender_addon']} (Blender: Edit > Preferences > Add-ons > "
+                 "Install from Disk)")
+    out.data.update(project=str(proj.root), **data)
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------------------
-# not yet: export, edit; the demo
+# not yet: edit; the demo
 # ------------------------------------------------------------------------------------------
 def not_yet(args: argparse.Namespace, out: Output) -> int:
     """A planned command: exit 3 saying what to use meanwhile (``args.what``,

@@ -164,11 +164,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="PNG path (default: FOLDER/render/match_sheet.png)")
     p.add_argument("--panel", type=int, default=320, help="panel size, pixels (default 320)")
 
-    p = add("export", "export glTF 2.0 with the view-dependent data (not available yet)",
-            "not_yet", what="export (glTF 2.0 with morph targets and the view-dependent runtime)",
-            instead="render frames and video with `vdanim render` meanwhile")
-    p.add_argument("folder", nargs="?", help="the project folder")
-    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    p = add("export", "export the shot as glTF 2.0 with the view-dependent data", "export",
+            "Write the project's shot as glTF 2.0: --form baked (the key models as morph "
+            "targets, the camera path and the weights along it animated: plays in any glTF "
+            "viewer) or --form rigged (skin, key poses and offsets, IK animations, key "
+            "cameras, for live cameras through the VDANIM_view_dependent extension).")
+    p.add_argument("folder", help="the project folder")
+    p.add_argument("-o", "--out", required=True, metavar="FILE",
+                   help="the file to write: .glb (one file) or .gltf (+ .bin beside it)")
+    p.add_argument("--form", default="baked", choices=("baked", "rigged"),
+                   help="baked (default) or rigged")
+    p.add_argument("--max-influences", type=int, default=4, choices=(4, 8),
+                   help="joint weights per vertex of the rigged form (default 4)")
+    p.add_argument("--fps", type=float,
+                   help="animation samples per second (default: the project's render fps)")
+    p.add_argument("--viewer", action="store_true",
+                   help="also write viewer.html beside the file (three.js, orbit the export)")
+    p.add_argument("--blender-addon", action="store_true",
+                   help="also write the Blender add-on that imports rigged exports "
+                   "(vdanim_import.zip beside the file)")
 
     p = add("edit", "open the web editor (not available yet)",
             "not_yet", what="the web editor", instead="write the marks as a JSON file of "
@@ -232,7 +246,7 @@ def _main(argv: Sequence[str] | None) -> int:
     if not getattr(args, "handler", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
-    if args.command in ("export", "edit"):   # their arguments are taken whole, --json too
+    if args.command == "edit":   # its arguments are taken whole, --json too
         args.json = getattr(args, "json", False) or "--json" in args.rest
         args.debug = getattr(args, "debug", False) or "--debug" in args.rest
     out = Output(args.command, bool(getattr(args, "json", False)))
