@@ -156,11 +156,11 @@ def test_lattice_options_reach_the_lattice_and_its_cache_key(tmp_path, monkeypat
                                     "refine_error": None, "max_cells": 5000}
     proj.file.write_text(json.dumps(data))
     p = load_project(proj.root)
-    ch = p.character()
+    ch, lat = p.character(), p.rig().lattice
     ref = build_lattice(ch.vertices, ch.skeleton, faces=ch.faces, skin_joints=ch.skin_joints,
                         skin_weights=ch.skin_weights, weights="cells", separate="none")
-    assert (ch.lattice.n_cells, ch.lattice.n_vertices) == (ref.n_cells, ref.n_vertices)
-    np.testing.assert_array_equal(ch.lattice.weights, ref.weights)
+    assert (lat.n_cells, lat.n_vertices) == (ref.n_cells, ref.n_vertices)
+    np.testing.assert_array_equal(lat.weights, ref.weights)
     assert p.cache.lattice_key() != default_key
     # a new lattice format invalidates the cached lattice and everything after it
     fresh = load_project(proj.root)

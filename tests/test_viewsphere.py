@@ -419,7 +419,7 @@ def test_bad_sharpness(alpha):
         ({"dtype": np.int32}, "dtype"),
         ({"base": "rest"}, "base must be a Pose"),
         ({"character": "mannequin"}, "character must be a Rig or a Character"),
-        ({"rig": object()}, "rig must be a MeshBlender"),
+        ({"blender": object()}, "blender must be a MeshBlender"),
     ],
 )
 def test_bad_options(kwargs, match):
