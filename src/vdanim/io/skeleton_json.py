@@ -36,6 +36,7 @@ import numpy as np
 
 from vdanim.errors import AssetError, InputError
 from vdanim.io.atomic import atomic_write_text
+from vdanim.io.jsonfile import read_json
 from vdanim.skeleton import Skeleton, rigid_inverse, topological_order
 
 __all__ = ["FORMAT", "VERSION", "skeleton_to_dict", "skeleton_from_dict", "save_skeleton",
@@ -198,10 +199,7 @@ def load_skeleton(path: str | os.PathLike[str]) -> Skeleton:
     p = Path(path)
     if not p.is_file():
         raise InputError(f"no such skeleton file: {p}")
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise AssetError(f"{p}: not valid JSON ({exc})") from None
+    data = read_json(p, error=AssetError, allow_nan=True)   # NaN: reported naming the joint
     try:
         return skeleton_from_dict(data)
     except AssetError as exc:
