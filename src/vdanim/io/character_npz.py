@@ -19,6 +19,8 @@ import numpy as np
 
 from vdanim.errors import AssetError
 from vdanim.io.atomic import atomic_write_bytes
+from vdanim.io.jsonfile import parse_json
+from vdanim.io.npzfile import read_npz
 from vdanim.io.skeleton_json import skeleton_from_dict, skeleton_to_dict
 
 if TYPE_CHECKING:
@@ -76,17 +78,14 @@ def load_character_npz(path: str | os.PathLike[str]) -> Character:
     from vdanim.character import Character, SurfacePoints
 
     p = Path(path)
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            files = set(data.files)
-            if "header" not in files:
-                raise AssetError(f"{p}: not a vdanim character file (no 'header' array)")
-            header = json.loads(str(data["header"]))
-            arr = {k: data[k] for k in files - {"header"}}
-    except AssetError:
-        raise
-    except (OSError, ValueError, json.JSONDecodeError) as exc:
-        raise AssetError(f"{p}: cannot read the character file ({exc})") from None
+    arr = read_npz(p, error=AssetError)
+    if "header" not in arr:
+        raise AssetError(f"{p}: not a vdanim character file (no 'header' array)")
+    head = arr.pop("header")
+    if head.dtype.kind != "U" or head.ndim != 0:
+        raise AssetError(f"{p}: the 'header' array must be one JSON string, got "
+                         f"{head.dtype} {head.shape}")
+    header = parse_json(str(head), where=f"{p}: header", error=AssetError)
     if not isinstance(header, dict):
         raise AssetError(f"{p}: the header must be a JSON object, got {type(header).__name__}")
     if header.get("format") != FORMAT:
@@ -102,6 +101,12 @@ def load_character_npz(path: str | os.PathLike[str]) -> Character:
             raise AssetError(f"{p}: the header has no {key!r}")
     if not isinstance(header.get("meta") or {}, dict):
         raise AssetError(f"{p}: the header's meta must be a JSON object")
+    names = header["surface_names"]
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise AssetError(f"{p}: the header's surface_names must be a list of strings")
+    for key in ("name", "source"):
+        if not isinstance(header.get(key), str | None):
+            raise AssetError(f"{p}: the header's {key} must be a string")
     try:
         skeleton = skeleton_from_dict(header["skeleton"])
         return Character(
@@ -111,7 +116,7 @@ def load_character_npz(path: str | os.PathLike[str]) -> Character:
             skin_joints=arr.get("skin_joints"),
             skin_weights=arr.get("skin_weights"),
             surface_points=SurfacePoints(
-                tuple(header.get("surface_names", [])), arr["surface_faces"],
+                tuple(names), arr["surface_faces"],
                 arr["surface_barycentric"],
             ),
             name=header.get("name") or p.stem,
