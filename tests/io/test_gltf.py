@@ -311,8 +311,9 @@ def test_character_npz_round_trip(cylinder, tmp_path):
 # ----------------------------------------------------------------------------------------
 def _testdata_dir() -> Path | None:
     env = os.environ.get("VDANIM_TESTDATA")
+    # the shared testdata folder beside the checkout (or a worktree's folder of checkouts)
     candidates = ([Path(env) / "gltf", Path(env)] if env else []) + [
-        Path(__file__).resolve().parents[2] / "shared/testdata/gltf"]
+        p / "shared/testdata/gltf" for p in Path(__file__).resolve().parents]
     for c in candidates:
         if (c / "RiggedFigure.gltf").is_file():
             return c
