@@ -1,10 +1,11 @@
 """Skinned characters from glTF 2.0 (``.gltf`` with external or data-URI buffers, or ``.glb``).
 
-pygltflib parses the container (JSON, GLB chunks); everything numeric is decoded here with
-numpy: accessors of every component type, ``normalized`` integers, ``byteStride``, matrix
-column padding and sparse accessors (glTF 2.0 spec §3.6.2 "Accessors"), node transforms as
-``matrix`` or TRS (§3.5.3 "Transformations": ``M = T · R · S``, quaternions stored (x, y, z, w)),
-and skins (§3.7.3 "Skins"). References are to the Khronos glTF 2.0.1 specification.
+:mod:`vdanim.io.gltf_container` reads and checks the container (JSON, GLB chunks, the files it
+references); everything numeric is decoded here with numpy: accessors of every component
+type, ``normalized`` integers, ``byteStride``, matrix column padding and sparse accessors
+(glTF 2.0 spec §3.6.2 "Accessors"), node transforms as ``matrix`` or TRS (§3.5.3
+"Transformations": ``M = T · R · S``, quaternions stored (x, y, z, w)), and skins (§3.7.3
+"Skins"). References are to the Khronos glTF 2.0.1 specification.
 
 What the loader makes of a skin
 -------------------------------
@@ -41,9 +42,7 @@ Errors are :class:`AssetError` naming the file and the node, joint, accessor or 
 
 from __future__ import annotations
 
-import base64
 import os
-import urllib.parse
 import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -51,19 +50,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from vdanim.errors import AssetError, InputError
+from vdanim.io.gltf_container import (
+    COMPONENTS,
+    WIDTH,
+    JsonView,
+    gltf_dependencies,
+    read_container,
+)
 from vdanim.rotations import quat_to_matrix
 from vdanim.skinning import linear_blend
 
 if TYPE_CHECKING:
     from vdanim.character import Character
 
-__all__ = ["load_gltf", "GltfFile", "node_local_matrix"]
+__all__ = ["load_gltf", "GltfFile", "node_local_matrix", "gltf_dependencies"]
 
-_COMPONENTS = {
-    5120: np.dtype("<i1"), 5121: np.dtype("<u1"), 5122: np.dtype("<i2"),
-    5123: np.dtype("<u2"), 5125: np.dtype("<u4"), 5126: np.dtype("<f4"),
-}
-_WIDTH = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
 #: extensions that do not change geometry or are handled by the accessor decoder
 _HARMLESS = ("KHR_mesh_quantization", "KHR_materials_", "KHR_texture_", "KHR_lights_punctual",
              "EXT_texture_", "KHR_xmp", "KHR_animation_pointer")
@@ -103,23 +104,26 @@ def node_local_matrix(node: Any, where: str = "node") -> np.ndarray:
 
 
 class GltfFile:
-    """A parsed glTF/GLB file: the pygltflib document, its buffers as bytes, and numpy views.
+    """A parsed glTF/GLB file: the checked document, its buffers as bytes, and numpy views.
 
-    path: the file; ``gltf``: the pygltflib ``GLTF2``; ``buffers``: list of bytes;
+    path: the file; ``gltf``: the checked JSON document as a
+    :class:`~vdanim.io.gltf_container.JsonView` (``gltf.nodes[3].children``, fields named as in
+    the spec); ``container``: the :class:`~vdanim.io.gltf_container.GltfContainer`;
+    ``buffers``: list of bytes-like;
     ``parents``: (N,) int parent node of each node (−1 for scene roots);
     ``local``: (N, 4, 4) node local transforms; ``world``: (N, 4, 4) node world transforms.
+
+    The file, its JSON fields and the files it references are read and checked by
+    :mod:`vdanim.io.gltf_container` first (:class:`AssetError` for a malformed file,
+    :class:`InputError` for a reference outside the asset's folder, a non-regular file or one
+    over the size limit). (pygltflib's dataclass decoding took 6 ms a node — a minute for a
+    10,000-node file — so the checked JSON is read through a plain view instead.)
     """
 
     def __init__(self, path: str | os.PathLike[str]):
-        import pygltflib
-
         self.path = Path(path)
-        try:
-            self.gltf = pygltflib.GLTF2().load(str(self.path))
-        except Exception as exc:  # pygltflib raises json/IO/KeyError/... for broken files
-            raise AssetError(f"{self.path}: not a readable glTF 2.0 file ({exc})") from None
-        if self.gltf is None:
-            raise AssetError(f"{self.path}: not a readable glTF 2.0 file (no JSON chunk)")
+        self.container = read_container(self.path)
+        self.gltf = JsonView(self.container.doc)
         version = str(getattr(self.gltf.asset, "version", "") or "")
         if not version.startswith("2"):
             raise AssetError(f"{self.path}: glTF version {version!r}; vdanim reads glTF 2.0")
@@ -130,7 +134,7 @@ class GltfFile:
                 f"{self.path}: requires unsupported extension(s) {required} (e.g. Draco or "
                 "meshopt compression); re-export it uncompressed"
             )
-        self.buffers = [self._buffer(i) for i in range(len(self.gltf.buffers))]
+        self.buffers = [self.container.buffer(i) for i in range(len(self.gltf.buffers or []))]
         self.parents = self._hierarchy()
         self.local = np.stack([node_local_matrix(nd, self.fail_where(_node_name(self.gltf, i)))
                                for i, nd in enumerate(self.gltf.nodes)]) \
@@ -143,32 +147,6 @@ class GltfFile:
 
     def error(self, message: str) -> AssetError:
         return AssetError(f"{self.path}: {message}")
-
-    def _buffer(self, i: int) -> bytes:
-        b = self.gltf.buffers[i]
-        uri = b.uri
-        if uri is None:
-            blob = self.gltf.binary_blob()
-            if i != 0 or blob is None:
-                raise self.error(f"buffer {i} has no uri and there is no GLB binary chunk")
-            data = bytes(blob)
-        elif uri.startswith("data:"):
-            head, _, payload = uri.partition(",")
-            if not head.endswith(";base64"):
-                raise self.error(f"buffer {i}: only base64 data URIs are supported")
-            try:
-                data = base64.b64decode(payload, validate=False)
-            except ValueError as exc:
-                raise self.error(f"buffer {i}: bad base64 data ({exc})") from None
-        else:
-            f = self.path.parent / urllib.parse.unquote(uri)
-            try:
-                data = f.read_bytes()
-            except OSError as exc:
-                raise self.error(f"buffer {i}: cannot read {f} ({exc})") from None
-        if b.byteLength is not None and len(data) < b.byteLength:
-            raise self.error(f"buffer {i} has {len(data)} bytes, byteLength says {b.byteLength}")
-        return data
 
     def _hierarchy(self) -> np.ndarray:
         nodes = self.gltf.nodes or []
@@ -186,15 +164,20 @@ class GltfFile:
                         f"{_node_name(self.gltf, n)}); the node hierarchy must be a forest"
                     )
                 parents[c] = n
-        for n in range(N):  # a cycle has no root: walking up never ends
-            seen = set()
+        # a cycle has no root: walking up never ends. Each node is walked once (0: not
+        # seen, 1: on the current walk, 2: leads to a root), so a long chain stays linear
+        state = np.zeros(N, dtype=np.int8)
+        for n in range(N):
+            walk = []
             k = n
-            while k >= 0:
-                if k in seen:
-                    raise self.error(f"the node hierarchy has a cycle through "
-                                     f"{_node_name(self.gltf, k)}")
-                seen.add(k)
+            while k >= 0 and state[k] == 0:
+                state[k] = 1
+                walk.append(k)
                 k = int(parents[k])
+            if k >= 0 and state[k] == 1:
+                raise self.error(f"the node hierarchy has a cycle through "
+                                 f"{_node_name(self.gltf, k)}")
+            state[walk] = 2
         return parents
 
     def world_matrices(self, local: np.ndarray) -> np.ndarray:
@@ -223,11 +206,11 @@ class GltfFile:
             raise self.error(f"{what} refers to accessor {index}, which does not exist")
         acc = acc_list[index]
         name = f"accessor {index}" + (f" ({acc.name!r})" if acc.name else "") + f" ({what})"
-        if acc.componentType not in _COMPONENTS or acc.type not in _WIDTH:
+        if acc.componentType not in COMPONENTS or acc.type not in WIDTH:
             raise self.error(f"{name}: unknown componentType {acc.componentType} or "
                              f"type {acc.type!r}")
-        dt = _COMPONENTS[acc.componentType]
-        width = _WIDTH[acc.type]
+        dt = COMPONENTS[acc.componentType]
+        width = WIDTH[acc.type]
         count = int(acc.count or 0)
         if acc.bufferView is None:
             out = np.zeros((count, width), dtype=dt)
@@ -239,7 +222,7 @@ class GltfFile:
             if sp.indices.componentType not in (5121, 5123, 5125):
                 raise self.error(f"{name}: sparse indices must be unsigned integers")
             idx = self._view(sp.indices.bufferView, sp.indices.byteOffset or 0,
-                             _COMPONENTS[sp.indices.componentType], "SCALAR", sp.count,
+                             COMPONENTS[sp.indices.componentType], "SCALAR", sp.count,
                              name + " sparse indices")[:, 0].astype(np.int64)
             if idx.size and (idx.min() < 0 or idx.max() >= count):
                 raise self.error(f"{name}: sparse index out of range 0..{count - 1}")
@@ -270,7 +253,7 @@ class GltfFile:
         if bv.byteLength is None:
             raise self.error(f"bufferView {bv_index} has no byteLength")
         buf = self.buffers[bv.buffer]
-        width = _WIDTH[type_]
+        width = WIDTH[type_]
         if type_.startswith("MAT"):
             rows = int(round(width**0.5))
             col_stride = -(-rows * dt.itemsize // 4) * 4  # columns start on 4-byte boundaries
@@ -280,6 +263,9 @@ class GltfFile:
             elem = width * dt.itemsize
             inner_shape, inner_strides = (width,), (dt.itemsize,)
         stride = bv.byteStride or elem
+        if stride < elem:
+            raise self.error(f"{name}: bufferView {bv_index} has byteStride {stride}, less "
+                             f"than one {type_} element ({elem} bytes)")
         start = (bv.byteOffset or 0) + byte_offset
         need = stride * (count - 1) + elem if count else 0
         if byte_offset + need > bv.byteLength or start + need > len(buf):
@@ -365,13 +351,14 @@ def load_gltf(
     slot = {n: k for k, n in enumerate(joint_nodes)}
 
     # joint names: node names, made unique
-    names, renamed = [], {}
+    names, renamed, taken = [], {}, set()
     for n in joint_nodes:
-        base = g.nodes[n].name or f"node{n}"
-        nm = base if base not in names else f"{base}_{n}"
+        base = str(g.nodes[n].name or f"node{n}")
+        nm = base if base not in taken else f"{base}_{n}"
         if nm != (g.nodes[n].name or ""):
             renamed[nm] = n
         names.append(nm)
+        taken.add(nm)
 
     # parent = nearest joint ancestor (non-joint nodes in between are folded in)
     jparents = np.full(J, -1, dtype=np.int64)
@@ -474,7 +461,7 @@ def load_gltf(
                 if Jm.shape != Wm.shape or Jm.shape[0] != X.shape[0]:
                     raise doc.error(f"{label}: JOINTS/WEIGHTS must be VEC4 with one entry per "
                                     "vertex")
-                if Jm.dtype.kind == "f":
+                if Jm.dtype.kind == "f" or (Jm.size and Jm.min() < 0):
                     raise doc.error(f"{label}: JOINTS must be unsigned integers")
                 blocks[key] = nverts
                 Xs.append(X)
@@ -485,6 +472,8 @@ def load_gltf(
             count = doc.gltf.accessors[attrs.POSITION].count
             idx = (np.arange(count, dtype=np.int64) if prim.indices is None
                    else doc.accessor(prim.indices, what=f"{label} indices")[:, 0])
+            if idx.dtype.kind == "f":
+                raise doc.error(f"{label}: indices must be unsigned integers")
             if idx.size and (idx.min() < 0 or idx.max() >= count):
                 raise doc.error(f"{label}: index {int(idx.max())} is out of range 0..{count - 1}")
             Fs.append(_triangles(mode, idx) + base)
