@@ -65,7 +65,11 @@ def write_png(path: str | os.PathLike[str], image: object) -> Path:
 def read_png(path: str | os.PathLike[str]) -> np.ndarray:
     """An image file (PNG, JPEG, …) as (H, W, 3) uint8 RGB (alpha composited over white), the
     way a viewer shows it: a JPEG's EXIF orientation is applied, so marks clicked in any
-    image viewer are pixels of this array."""
+    image viewer are pixels of this array.
+
+    This reads back the frames and sheets vdanim writes. Sketches (untrusted files) are read
+    by the app layer with :func:`vdanim.io.image.read_image`, which refuses damaged files and
+    decompression bombs up front and scales 16-bit greyscale, and passed here as arrays."""
     from PIL import Image, ImageOps
 
     p = Path(path)
