@@ -191,7 +191,12 @@ def _acc(i, **kw):
     (lambda d: d["meshes"][0]["primitives"][0].update(mode=9), r"primitives\[0\].mode is 9"),
     (lambda d: d["meshes"][0]["primitives"][0]["attributes"].update(POSITION=-1),
      r"attributes.POSITION is -1"),
+    (lambda d: (d["nodes"][0].update(scale=[1e200] * 3), d["nodes"][2].update(
+        scale=[1e200] * 3)), r"the world transform of node 2 \('offset'\) overflows"),
+    (lambda d: d["nodes"][0].update(scale=[1e-300] * 3), r"joint node 1 \('root_bone'\) has "
+                                                          r"a degenerate world transform"),
     (lambda d: d.update(buffers={"uri": "hero.bin"}), r"buffers must be a list of objects"),
+    (lambda d: d.update(meshes=1), r"meshes must be a list of objects"),     # found by fuzzing
     (lambda d: d.update(extensionsRequired="KHR_draco"), r"extensionsRequired must be a list"),
 ])
 def test_bad_numbers_are_asset_errors_naming_the_field(scene, edit, match):

@@ -49,7 +49,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdanim.errors import AssetError, InputError
+from vdanim.errors import AssetError, InputError, VdanimError
 from vdanim.io.gltf_container import (
     COMPONENTS,
     WIDTH,
@@ -139,7 +139,13 @@ class GltfFile:
         self.local = np.stack([node_local_matrix(nd, self.fail_where(_node_name(self.gltf, i)))
                                for i, nd in enumerate(self.gltf.nodes)]) \
             if self.gltf.nodes else np.zeros((0, 4, 4))
-        self.world = self.world_matrices(self.local)
+        with np.errstate(over="ignore", invalid="ignore"):
+            self.world = self.world_matrices(self.local)
+        bad = np.flatnonzero(~np.isfinite(self.world).all(axis=(1, 2)))
+        if bad.size:
+            raise self.error(f"the world transform of {_node_name(self.gltf, int(bad[0]))} "
+                             "overflows (huge scales or translations multiplied along the "
+                             "hierarchy); fix the node transforms")
 
     # -- plumbing ------------------------------------------------------------------------
     def fail_where(self, what: str) -> str:
@@ -393,7 +399,11 @@ def load_gltf(
                             "scale in its world transform); apply the mirror to the mesh")
         if sv[0] - sv[-1] > 1e-5 * sv[0]:
             nonuniform.append(names[k])
-        R[k] = orthonormalize(M)
+        try:
+            R[k] = orthonormalize(M)
+        except VdanimError as exc:
+            raise doc.error(f"joint {_node_name(g, joint_nodes[k])} has a degenerate world "
+                            f"transform ({exc})") from None
     W = np.tile(np.eye(4), (J, 1, 1))
     W[:, :3, :3] = R
     W[:, :3, 3] = G[:, :3, 3]
@@ -547,5 +557,5 @@ def load_gltf(
             source=str(doc.path),
             meta=meta,
         )
-    except AssetError as exc:
+    except VdanimError as exc:   # Character's checks (AssetError, InputError) name no file
         raise doc.error(str(exc)) from None

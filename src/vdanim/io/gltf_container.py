@@ -230,6 +230,9 @@ def _check_document(path: Path, doc: Any) -> None:
     if not isinstance(doc, dict):
         raise AssetError(f"{path}: the glTF JSON must be an object, got {type(doc).__name__}")
     c = _Check(path, doc)
+    for key in ("buffers", "bufferViews", "accessors", "nodes", "meshes", "skins", "scenes",
+                "images"):
+        c.items(key)    # every list is a list of objects before indices into it are checked
     if not isinstance(doc.get("asset", {}), dict):
         raise c.fail("asset must be an object")
     for key in ("extensionsRequired", "extensionsUsed"):
