@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 import os
+import tokenize
 import zipfile
 import zlib
 from typing import Any
@@ -36,9 +37,10 @@ MAX_NPZ_BYTES = 2 * 2**30
 MAX_NPZ_UNPACKED_BYTES = 4 * 2**30
 _MAX_MEMBERS = 10_000
 
-# what zipfile and numpy's format reader raise for a damaged archive or member
+# what zipfile and numpy's format reader raise for a damaged archive or member (numpy parses
+# an .npy header with the tokenize module)
 _BROKEN = (zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error, OSError, EOFError, ValueError,
-           NotImplementedError, RuntimeError, SyntaxError)
+           NotImplementedError, RuntimeError, SyntaxError, tokenize.TokenError)
 
 
 def _read_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo, where: str,
