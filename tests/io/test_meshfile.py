@@ -161,3 +161,13 @@ def test_atomic_path_failure_keeps_the_old_file(tmp_path, exc):
         pass
     with pytest.raises(Exception, match="is a folder"), atomic_path(tmp_path):
         pass
+
+
+def test_mesh_readers_read_regular_files_only(tmp_path):
+    os.mkfifo(tmp_path / "pipe.obj")
+    os.mkfifo(tmp_path / "pipe.ply")
+    (tmp_path / "dir.obj").mkdir()
+    for name, match in (("pipe.obj", "FIFO"), ("pipe.ply", "FIFO"), ("dir.obj", "a folder"),
+                        ("gone.ply", "no such file")):
+        with pytest.raises(AssetError, match=f"{name}: .*{match}"):   # and no hang on a FIFO
+            read_mesh(tmp_path / name)

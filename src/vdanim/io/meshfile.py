@@ -12,6 +12,8 @@ Small hand-written readers (no trimesh dependency: vdanim needs only positions a
 
 Files carry no frame or unit: the coordinates are taken to be vdanim's (metres, +Y up, facing
 +Z). Errors are :class:`~vdanim.errors.AssetError` naming the file and the line or element.
+A file is read only if it is a regular file of at most :data:`MAX_MESH_BYTES`
+(:mod:`vdanim.io.files`).
 """
 
 from __future__ import annotations
@@ -24,8 +26,12 @@ import numpy as np
 
 from vdanim.errors import AssetError, InputError, as_points
 from vdanim.io.atomic import atomic_write_bytes, atomic_write_text
+from vdanim.io.files import read_regular
 
-__all__ = ["read_mesh", "read_obj", "read_ply", "write_obj", "write_ply"]
+__all__ = ["read_mesh", "read_obj", "read_ply", "write_obj", "write_ply", "MAX_MESH_BYTES"]
+
+#: largest OBJ or PLY file read (bytes)
+MAX_MESH_BYTES = 1 * 2**30
 
 
 def read_mesh(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
@@ -65,10 +71,8 @@ def _finish(p: Path, V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarr
 def read_obj(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """``(V, F)`` from a Wavefront OBJ file; polygons fan-triangulated."""
     p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8", errors="replace")
-    except OSError as exc:
-        raise AssetError(f"{p}: cannot read ({exc})") from None
+    text = read_regular(p, what=str(p), max_bytes=MAX_MESH_BYTES, error=AssetError).decode(
+        "utf-8", errors="replace")
     verts: list[tuple[float, float, float]] = []
     polys: list[list[int]] = []
     for lineno, line in enumerate(text.splitlines(), start=1):
@@ -170,10 +174,7 @@ def _ply_header(p: Path, data: bytes) -> tuple[str, list[tuple[str, int, list]],
 def read_ply(path: str | os.PathLike[str]) -> tuple[np.ndarray, np.ndarray]:
     """``(V, F)`` from a PLY file (ascii or binary, either endianness)."""
     p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as exc:
-        raise AssetError(f"{p}: cannot read ({exc})") from None
+    data = read_regular(p, what=str(p), max_bytes=MAX_MESH_BYTES, error=AssetError)
     fmt, elements, offset = _ply_header(p, data)
     names = [e[0] for e in elements]
     if "vertex" not in names:
