@@ -217,7 +217,7 @@ def test_image_uris_follow_the_same_rules(scene):
         return lambda d: d.update(images=[{"uri": u} for u in uris])
 
     path = write(images("tex/skin%20tone.png", "data:image/png;base64,AA==",
-                        "tex/skin%20tone.png"))
+                        "./tex//skin%20tone.png", "tex\\skin tone.png"))
     assert gltf_dependencies(path) == [Path("hero.bin"), Path("tex/skin tone.png")]
     load_character(path)
     for uri, rule in (("../outside/secret.bin", "'..' part"), ("/etc/passwd", "absolute path"),

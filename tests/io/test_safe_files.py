@@ -4,13 +4,19 @@ and nothing outside the folder opened (audited with tests/_audit.py)."""
 from __future__ import annotations
 
 import os
-from pathlib import Path
+from pathlib import Path, PurePosixPath
 
 import pytest
 
 from _audit import assert_opened_only_inside, opened_files, outside
 from vdanim.errors import AssetError, InputError
-from vdanim.io.files import check_regular, format_bytes, read_regular, resolve_inside
+from vdanim.io.files import (
+    check_regular,
+    format_bytes,
+    read_regular,
+    reference_path,
+    resolve_inside,
+)
 
 
 @pytest.fixture
@@ -87,6 +93,12 @@ def test_read_regular_reads_no_more_than_asked(folder):
     assert log == [(folder / "a.bin").resolve()]
     assert_opened_only_inside(log, folder)
     assert outside(log, folder / "sub") == log
+
+
+def test_reference_path_is_the_path_resolve_inside_reads(folder):
+    for ref in ("sub/b.bin", "./sub//b.bin", "sub\\b.bin", "sub/./b.bin"):
+        assert reference_path(ref) == PurePosixPath("sub/b.bin")
+        assert resolve_inside(folder, ref, what=ref) == folder / reference_path(ref)
 
 
 def test_format_bytes():

@@ -27,7 +27,8 @@ from typing import BinaryIO
 
 from vdanim.errors import InputError, VdanimError
 
-__all__ = ["resolve_inside", "check_regular", "read_regular", "open_regular", "format_bytes"]
+__all__ = ["resolve_inside", "reference_path", "check_regular", "read_regular", "open_regular",
+           "format_bytes"]
 
 #: a URI scheme ("http:", "file:") or a Windows drive ("C:")
 _SCHEME = re.compile(r"^[A-Za-z][A-Za-z0-9+.\-]*:")
@@ -69,11 +70,19 @@ def resolve_inside(folder: str | os.PathLike[str], reference: str, *, what: str,
         raise error(f"{what}: has a '..' part; only files inside the folder (and its "
                     "subfolders) may be named")
     base = Path(folder).resolve()
-    target = (base / PurePosixPath(*[p for p in parts if p not in ("", ".")])).resolve()
+    target = (base / reference_path(reference)).resolve()
     if not target.is_relative_to(base):
         raise error(f"{what}: is a symbolic link that leads outside the folder {base}; copy "
                     "the file into the folder instead")
     return target
+
+
+def reference_path(reference: str) -> PurePosixPath:
+    """The relative path a reference names, as :func:`resolve_inside` reads it: ``/`` or ``\\``
+    separated, empty and ``.`` parts dropped (``./tex//a.png`` → ``tex/a.png``). Call it on a
+    reference :func:`resolve_inside` accepted; copying ``folder / reference_path(r)`` to
+    ``destination / reference_path(r)`` keeps ``r`` valid beside the copy."""
+    return PurePosixPath(*[p for p in re.split(r"[/\\]", reference) if p not in ("", ".")])
 
 
 def check_regular(path: str | os.PathLike[str], *, what: str, max_bytes: int,

@@ -42,13 +42,19 @@ import os
 import struct
 import urllib.parse
 from dataclasses import dataclass, field
-from pathlib import Path, PurePosixPath
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from vdanim.errors import AssetError, InputError
-from vdanim.io.files import check_regular, format_bytes, read_regular, resolve_inside
+from vdanim.io.files import (
+    check_regular,
+    format_bytes,
+    read_regular,
+    reference_path,
+    resolve_inside,
+)
 from vdanim.io.jsonfile import parse_json
 
 __all__ = ["GltfContainer", "JsonView", "read_container", "gltf_dependencies", "Reference",
@@ -356,7 +362,7 @@ def _references(path: Path, doc: dict[str, Any]) -> list[Reference]:
             what = f"{path}: {kind} {i} uri {uri!r}"
             rel = urllib.parse.unquote(uri)
             resolved = resolve_inside(path.parent, rel, what=what)
-            refs.append(Reference(kind, i, uri, Path(PurePosixPath(rel)), resolved))
+            refs.append(Reference(kind, i, uri, Path(reference_path(rel)), resolved))
     return refs
 
 
