@@ -150,8 +150,7 @@ def test_a_buffer_is_read_only_up_to_its_byte_length(scene, cylinder_doc):
     (asset / "hero.bin").write_bytes(blob[:-10])
     _load_audited(write(), InputError, rf"hero.bin': has {len(blob) - 10} bytes")
     path = write(lambda d: d["buffers"][0].update(byteLength=MAX_BUFFER_BYTES + 1))
-    _load_audited(path, AssetError, r"buffers\[0\].byteLength is 1073741825; it must be in "
-                                    r"1..1073741824")
+    _load_audited(path, AssetError, r"buffers\[0\].byteLength is 1073741825, more than 1 GiB")
 
 
 def _bv(i, **kw):
@@ -163,23 +162,24 @@ def _acc(i, **kw):
 
 
 @pytest.mark.parametrize("edit, match", [
-    (_bv(0, byteOffset=-4), r"bufferViews\[0\].byteOffset is -4; it must be in 0\.\."),
+    (_bv(0, byteOffset=-4), r"bufferViews\[0\].byteOffset is -4; it must be ≥ 0$"),
     (_bv(0, byteOffset=1.5), r"bufferViews\[0\].byteOffset must be an integer, got 1.5"),
     (_bv(0, byteLength="96"), r"bufferViews\[0\].byteLength must be an integer, got '96'"),
-    (_bv(0, byteLength=0), r"bufferViews\[0\].byteLength is 0"),
+    (_bv(0, byteLength=0), r"bufferViews\[0\].byteLength is 0; it must be ≥ 1"),
     (_bv(0, byteLength=10**9), r"bufferViews\[0\] \(bytes 0\.\.1000000000\) reaches past "
                                r"the end of buffer 0"),
-    (_bv(0, byteStride=2), r"bufferViews\[0\].byteStride is 2; it must be in 4\.\.252"),
+    (_bv(0, byteStride=2), r"bufferViews\[0\].byteStride is 2; it must be ≥ 4"),
     (_bv(0, byteStride=4), r"byteStride 4, less than one VEC3 element \(12 bytes\)"),
     (_bv(0, buffer=7), r"bufferViews\[0\].buffer is 7, but there are 1 buffers"),
     (_bv(0, buffer=True), r"bufferViews\[0\].buffer must be an integer, got True"),
     (_acc(0, byteOffset=-12), r"accessors\[0\].byteOffset is -12"),
     (_acc(0, byteOffset=10**6), r"accessor 0 .*reads past the end of bufferView 0"),
-    (_acc(0, count=-1), r"accessors\[0\].count is -1"),
+    (_acc(0, count=-1), r"accessors\[0\].count is -1; it must be ≥ 1"),
     (_acc(0, count=2.5), r"accessors\[0\].count must be an integer, got 2.5"),
     (_acc(0, count=10**6), r"accessor 0 .*reads past the end of bufferView"),
     (_acc(0, bufferView=None, count=10**12), r"accessors\[0\] holds more than 1 GiB"),
-    (_acc(0, count=int("9" * 30)), r"accessors\[0\].count is 9999.*; it must be in 1\.\."),
+    (_acc(0, count=int("9" * 30)), r"accessors\[0\].count is 9999.*; it must be at most "
+                                   r"9007199254740992"),
     (_acc(0, componentType=5130), r"componentType 5130 is not a glTF component type"),
     (_acc(0, type=["VEC3"]), r"accessors\[0\].type must be one of SCALAR"),
     (_acc(0, bufferView=99), r"accessors\[0\].bufferView is 99, but there are \d+ bufferViews"),
@@ -188,7 +188,8 @@ def _acc(i, **kw):
     (lambda d: d["nodes"][3].update(translation=[0, "1", 0]), r"nodes\[3\].translation must "
                                                               r"be 3 numbers"),
     (lambda d: d["skins"][0].update(joints=[4, 1, 300]), r"skins\[0\].joints\[2\] is 300"),
-    (lambda d: d["meshes"][0]["primitives"][0].update(mode=9), r"primitives\[0\].mode is 9"),
+    (lambda d: d["meshes"][0]["primitives"][0].update(mode=9),
+     r"primitives\[0\].mode is 9; it must be at most 6"),
     (lambda d: d["meshes"][0]["primitives"][0]["attributes"].update(POSITION=-1),
      r"attributes.POSITION is -1"),
     (lambda d: (d["nodes"][0].update(scale=[1e200] * 3), d["nodes"][2].update(

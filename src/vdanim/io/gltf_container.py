@@ -194,8 +194,12 @@ class _Check:
             return None
         if isinstance(v, bool) or not isinstance(v, int):
             raise self.fail(f"{where}.{key} must be an integer, got {_short(v)}")
-        if not lo <= v <= hi:
-            raise self.fail(f"{where}.{key} is {_short(v)}; it must be in {lo}..{hi}")
+        if v < lo:
+            raise self.fail(f"{where}.{key} is {_short(v)}; it must be ≥ {lo}")
+        if v > hi:
+            raise self.fail(f"{where}.{key} is {_short(v)}, more than {format_bytes(hi)}"
+                            if "byte" in key else
+                            f"{where}.{key} is {_short(v)}; it must be at most {hi}")
         return v
 
     def index(self, d: dict[str, Any], key: str, where: str, target: str, *,
