@@ -28,6 +28,7 @@ from vdanim.cli import (
 )
 from vdanim.cli.parser import size_arg
 from vdanim.project import load_project
+from vdanim.project.lock import LOCK_FILE
 from vdanim.project.pipeline import spec_refines_camera
 
 
@@ -251,7 +252,8 @@ def test_an_interrupted_save_leaves_the_old_project(copy, monkeypatch):
     assert code == EXIT_BAD_INPUT and "No space left on device" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert (copy / "project.json").read_bytes() == before
-    assert not [p for p in copy.iterdir() if p.name.startswith(".")]   # no temp file left
+    assert not [p for p in copy.iterdir() if p.name.startswith(".")
+                and p.name != LOCK_FILE]   # no temp file left (the lock file stays)
     assert load_project(copy).sketch("top").rigid_marks == {
         k: tuple(v) for k, v in marks_for("top")["rigid"].items()}
 
@@ -297,7 +299,8 @@ def test_ctrl_c_exits_130_in_one_line_and_leaves_the_old_files(copy, monkeypatch
     monkeypatch.undo()
     for p, data in before.items():
         assert p.read_bytes() == data, p
-    leftovers = [p for d in (copy, out) for p in d.iterdir() if p.name.startswith(".")]
+    leftovers = [p for d in (copy, out) for p in d.iterdir()
+                 if p.name.startswith(".") and p.name != LOCK_FILE]
     assert not leftovers
 
 

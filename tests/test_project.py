@@ -5,6 +5,7 @@ import dataclasses
 import json
 import os
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,19 +20,17 @@ from project_helpers import (
     write_marks,
     write_png,
 )
-from vdanim.io import save_character
+from vdanim.io import load_character, save_character
 from vdanim.pose import Pose
 from vdanim.project import (
     SCHEMA_VERSION,
     MarksUpdate,
     ProjectError,
     create_project,
-    image_size,
     load_project,
     read_marks_file,
 )
 from vdanim.project import schema as P
-from vdanim.project import workspace as W
 from vdanim.project.pipeline import spec_refines_camera
 
 
@@ -217,27 +216,6 @@ def test_a_serializer_failure_leaves_the_old_file(tmp_path):
 
 
 # -- sketches and marks ----------------------------------------------------------------------
-def test_image_size_reads_png_and_jpeg_headers(tmp_path):
-    from PIL import Image
-
-    Image.new("RGB", (123, 45)).save(tmp_path / "a.jpg", quality=80)
-    Image.new("RGB", (67, 89)).save(tmp_path / "b.png")
-    assert image_size(tmp_path / "a.jpg") == (123, 45)
-    assert image_size(tmp_path / "b.png") == (67, 89)
-    # a phone photo or scan stored sideways with an EXIF orientation: the size a viewer
-    # shows (the marks are clicked there), and the pixels read_png gives, are turned
-    from vdanim.render import read_png
-
-    exif = Image.Exif()
-    exif[0x0112] = 6   # rotate 90° clockwise to display
-    Image.new("RGB", (123, 45)).save(tmp_path / "turned.jpg", exif=exif)
-    assert image_size(tmp_path / "turned.jpg") == (45, 123)
-    assert read_png(tmp_path / "turned.jpg").shape == (123, 45, 3)
-    (tmp_path / "c.png").write_bytes(b"not an image")
-    with pytest.raises(ProjectError, match="not a PNG or JPEG"):
-        image_size(tmp_path / "c.png")
-
-
 def test_add_sketch_refuses_duplicates_and_other_formats(tmp_path):
     proj, _ = _project_dict(tmp_path)
     with pytest.raises(ProjectError, match="already has a sketch named 'front'"):
@@ -443,7 +421,14 @@ def test_marks_naming_unknown_joints_are_refused(built, tmp_path):
     proj, _ = built
     shutil.copytree(proj.root, tmp_path / "p")
     p = load_project(tmp_path / "p")
-    p.set_marks("front", MarksUpdate({"Pelvs": (1.0, 1.0)}))
+    # refused when set (issue 11: not only at build), the project unchanged
+    before = p.sketch("front")
+    with pytest.raises(ProjectError, match="did you mean 'Pelvis'"):
+        p.set_marks("front", MarksUpdate({"Pelvs": (1.0, 1.0)}))
+    assert p.sketch("front") is before
+    # a project.json edited by hand is still checked when the stage runs
+    p.sketches[0] = dataclasses.replace(before, rigid_marks={**before.rigid_marks,
+                                                             "Pelvs": (1.0, 1.0)})
     with pytest.raises(ProjectError, match="did you mean 'Pelvis'"):
         p.camera("front")
 
@@ -521,9 +506,26 @@ def test_a_duration_does_not_silently_retime_a_keyframed_path(built, tmp_path):
     assert p.camera_path("orbit", duration=5.0).end == 5.0
 
 
-def test_a_gltf_brings_its_buffer_and_image_files(tmp_path):
-    (tmp_path / "hero.gltf").write_text(json.dumps({
-        "buffers": [{"uri": "hero.bin"}, {"uri": "data:application/octet-stream;base64,AA=="}],
-        "images": [{"uri": "tex/skin%20tone.png"}, {"uri": "https://example.com/x.png"},
-                   {"uri": "../outside.png"}]}))
-    assert W._gltf_uris(tmp_path / "hero.gltf") == ["hero.bin", "tex/skin tone.png"]
+def test_a_gltf_brings_its_buffer_files_and_nothing_outside(tmp_path):
+    """`new` copies the buffers a .gltf references (inside its folder) with it; an asset that
+    references a file outside its folder is refused before anything is created (the rules
+    themselves: tests/io/test_gltf_references.py)."""
+    import base64
+
+    sample = Path(__file__).resolve().parents[2] / "shared" / "testdata" / "gltf"
+    doc = json.loads((sample / "RiggedSimple.gltf").read_text())
+    data = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
+    asset = tmp_path / "asset"
+    (asset / "bin").mkdir(parents=True)
+    (asset / "bin" / "hero data.bin").write_bytes(data)
+    doc["buffers"][0]["uri"] = "bin/hero%20data.bin"
+    (asset / "hero.gltf").write_text(json.dumps(doc))
+    proj = create_project(tmp_path / "p", str(asset / "hero.gltf"))
+    assert (proj.root / "character" / "bin" / "hero data.bin").read_bytes() == data
+    assert proj.character().n_vertices == load_character(asset / "hero.gltf").n_vertices
+    doc["buffers"][0]["uri"] = "../outside.bin"
+    (asset / "bad.gltf").write_text(json.dumps(doc))
+    with pytest.raises(ProjectError, match=r"\.\.' part"):
+        create_project(tmp_path / "q", str(asset / "bad.gltf"))
+    assert not (tmp_path / "q").exists()
+

@@ -25,7 +25,7 @@ from vdanim.cli.base import (
 from vdanim.demo import run_demo
 from vdanim.errors import InputError
 from vdanim.io.meshfile import write_obj
-from vdanim.project import ProjectError, create_project, load_project, read_marks_file
+from vdanim.project import create_project, edit_project, load_project, read_marks_file
 from vdanim.project.output import render_animation, render_sheet
 
 __all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "sheet",
@@ -50,10 +50,9 @@ def new(args: argparse.Namespace, out: Output) -> int:
 
 
 def add_sketch(args: argparse.Namespace, out: Output) -> int:
-    proj = load_project(args.folder)
-    s = proj.add_sketch(args.image, args.name, camera_model=args.camera_model,
-                        scale=args.scale, refine_camera=args.refine_camera)
-    proj.save()
+    with edit_project(args.folder) as proj:   # under the write lock; saved at the end
+        s = proj.add_sketch(args.image, args.name, camera_model=args.camera_model,
+                            scale=args.scale, refine_camera=args.refine_camera)
     out.data.update(project=str(proj.root), sketch=s.name, image=s.image, size=list(s.size),
                     camera_model=s.camera_model, refine_camera=s.refine_camera)
     out.line(f"added sketch {s.name!r}: {s.image}, {s.size[0]}×{s.size[1]} px, "
@@ -64,37 +63,13 @@ def add_sketch(args: argparse.Namespace, out: Output) -> int:
 
 
 def mark(args: argparse.Namespace, out: Output) -> int:
-    proj = load_project(args.folder)
     update = read_marks_file(args.marks)
     if args.refine_camera is not None:   # the flag wins over the marks file's field
         update = dataclasses.replace(update, refine_camera=args.refine_camera)
-    s = proj.set_marks(args.sketch, update, replace_all=args.replace)
-    ch = proj.character()
-    known = set(ch.skeleton.names) | set(ch.surface_points.names)
-    unknown = sorted(n for n in (*s.rigid_marks, *s.joint_marks) if n not in known)
-    if unknown:
-        raise ProjectError(f"{args.marks}: {', '.join(map(repr, unknown))} "
-                           f"{'is not a joint' if len(unknown) == 1 else 'are not joints'} "
-                           "or surface points of the character; fix the names (see "
-                           f"`vdanim status {args.folder} --joints`)")
+    with edit_project(args.folder) as proj:   # checked, then saved, under the write lock
+        s = proj.set_marks(args.sketch, update, replace_all=args.replace,
+                           source=str(args.marks))
     scaled = update.image_size is not None and tuple(update.image_size) != tuple(s.size)
-    new = ([(f"rigid mark {n!r}", s.rigid_marks[n]) for n in update.rigid]
-           + [(f"joint mark {n!r}", s.joint_marks[n]) for n in update.joints]
-           + [(f"point mark {i}", xy) for i, (_, xy) in
-              enumerate(s.point_marks[len(s.point_marks) - len(update.points):])])
-    w, h = s.size
-    outside = [(what, xy) for what, xy in new if not (0 <= xy[0] <= w and 0 <= xy[1] <= h)]
-    if outside:
-        what, xy = outside[0]
-        more = f" (and {len(outside) - 1} more)" if len(outside) > 1 else ""
-        how = (f", rescaled from image_size {update.image_size[0]}×{update.image_size[1]},"
-               if scaled else "")
-        raise ProjectError(
-            f"{args.marks}: {what} at ({xy[0]:g}, {xy[1]:g}) px{how}{more} is outside the "
-            f"{w}×{h} px sketch {s.name!r}; marks are pixels of the sketch (x right, y down "
-            "from its top-left corner) — if you clicked on a resized copy, give that copy's "
-            "size as \"image_size\"; nothing was saved")
-    proj.save()
     out.data.update(project=str(proj.root), sketch=s.name, read=update.count,
                     rigid_marks=len(s.rigid_marks), joint_marks=len(s.joint_marks),
                     point_marks=len(s.point_marks), rescaled=scaled,

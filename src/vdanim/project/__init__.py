@@ -65,15 +65,28 @@ written with a newer schema is refused with a message saying so. Saves are atomi
 + rename, :mod:`vdanim.atomic`): an interrupted save leaves the previous ``project.json``.
 
 Cache. Each stage's result is stored under ``cache/<sketch>/`` in a file named by a hash of
+everything it depends on (vdanim's version, the character's geometry, skeleton, surface points
+and lattice settings — the lattice format version and every build option, defaults included —
+the sketch's marks and options, and the key of the stage before), so an
+edit anywhere upstream makes it miss and the stage runs again; stale files are removed when a
+new result is stored. Deleting ``cache/`` is always safe.
+
+Concurrency. Every change to ``project.json`` is made under the project's write lock
+(:func:`edit_project`: read afresh, change, check, write atomically), so concurrent commands
+never lose an edit; a save is refused if the new file would not load back.
 
 The package: :mod:`~vdanim.project.schema` (the fields and their validation),
-:mod:`~vdanim.project.workspace` (:class:`Project`: load, save, sketches, marks, the
-character), :mod:`~vdanim.project.cache` (keys and storage), :mod:`~vdanim.project.pipeline`
-(the stage engine run through the cache), :mod:`~vdanim.project.scene` (camera path and
-timeline objects), :mod:`~vdanim.project.marks` (marks files) and
-:mod:`~vdanim.project.output` (render jobs and match sheets).
+:mod:`~vdanim.project.workspace` (:class:`Project`: save, sketches, marks, the character and its
+rig), :mod:`~vdanim.project.folder` (create, load, edit under the write lock:
+:mod:`~vdanim.project.lock`), :mod:`~vdanim.project.cache` (keys and storage),
+:mod:`~vdanim.project.pipeline` (the stage engine run through the cache),
+:mod:`~vdanim.project.scene` (camera path and timeline objects), :mod:`~vdanim.project.marks`
+(marks files) and :mod:`~vdanim.project.output` (render jobs and match sheets).
 """
 
+from vdanim.io.image import image_size
+from vdanim.project.folder import create_project, edit_project, load_project
+from vdanim.project.lock import project_lock
 from vdanim.project.marks import MarksUpdate, read_marks_file
 from vdanim.project.pipeline import BuildResult, StageReport
 from vdanim.project.schema import (
@@ -84,7 +97,7 @@ from vdanim.project.schema import (
     ProjectError,
     SketchSpec,
 )
-from vdanim.project.workspace import Project, create_project, image_size, load_project
+from vdanim.project.workspace import Project
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -98,6 +111,8 @@ __all__ = [
     "BuildResult",
     "MarksUpdate",
     "create_project",
+    "edit_project",
+    "project_lock",
     "load_project",
     "read_marks_file",
     "image_size",

@@ -29,6 +29,9 @@ import numpy as np
 from vdanim import __version__
 from vdanim.atomic import atomic_write_bytes
 from vdanim.character import Character
+from vdanim.errors import InputError, VdanimError
+from vdanim.io.jsonfile import parse_json, read_json
+from vdanim.io.npzfile import read_npz
 from vdanim.project.schema import SketchSpec, point_to_json
 from vdanim.stages import refines_camera
 
@@ -113,10 +116,13 @@ class StageCache:
 
     def read_json(self, sketch: str, stage: str, key: str) -> dict[str, Any] | None:
         """The stored JSON result, or None when there is none or it is unreadable."""
-        try:
-            d = json.loads(self.file(sketch, stage, key, "json").read_text())
-        except (OSError, ValueError):
+        path = self.file(sketch, stage, key, "json")
+        if not path.is_file():
             return None
+        try:
+            d = read_json(path, error=InputError)
+        except VdanimError:
+            return None          # unreadable: the stage runs again
         return d if isinstance(d, dict) and d.get("key") == key else None
 
     def store_json(self, sketch: str, stage: str, key: str, data: Mapping[str, Any]) -> None:
@@ -129,11 +135,10 @@ class StageCache:
         if not path.is_file():
             return None
         try:
-            with np.load(path, allow_pickle=False) as z:
-                meta = json.loads(str(z["meta"]))
-                arrays = {k: z[k] for k in z.files if k != "meta"}
-        except (OSError, ValueError, KeyError):
-            return None
+            arrays = read_npz(path, error=InputError)
+            meta = parse_json(str(arrays.pop("meta")), where=str(path), error=InputError)
+        except (VdanimError, KeyError):
+            return None          # unreadable: the stage runs again
         return (meta, arrays) if isinstance(meta, dict) and meta.get("key") == key else None
 
     def store_npz(self, sketch: str, stage: str, key: str, meta: Mapping[str, Any],

@@ -7,13 +7,14 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
 import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from vdanim.io.files import read_regular
+from vdanim.io.jsonfile import read_json
 from vdanim.project.schema import (
     CAMERA_MODELS,
     Fields,
@@ -27,7 +28,10 @@ from vdanim.project.schema import (
     short,
 )
 
-__all__ = ["MarksUpdate", "read_marks_file"]
+__all__ = ["MarksUpdate", "read_marks_file", "MAX_MARKS_BYTES"]
+
+#: the largest marks file read
+MAX_MARKS_BYTES = 64 << 20
 
 
 @dataclass(frozen=True)
@@ -90,10 +94,7 @@ def read_marks_file(path: str | os.PathLike[str]) -> MarksUpdate:
 
 def _marks_json(p: Path) -> MarksUpdate:
     file = str(p)
-    try:
-        data = json.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ProjectError(f"{file}: not valid JSON ({exc})") from None
+    data = read_json(p, max_bytes=MAX_MARKS_BYTES, error=ProjectError)
     f = Fields(data, "", file, _MARKS_FIELDS)
     for a, b in (("rigid", "rigid_marks"), ("joints", "joint_marks"), ("points", "point_marks")):
         if f.has(a) and f.has(b):
@@ -123,9 +124,13 @@ def _marks_csv(p: Path) -> MarksUpdate:
     rigid: dict[str, tuple[float, float]] = {}
     joints: dict[str, tuple[float, float]] = {}
     points: list[tuple[PointSpec, tuple[float, float]]] = []
+    raw = read_regular(p, what=str(p), max_bytes=MAX_MARKS_BYTES, error=ProjectError)
     try:
-        rows = list(csv.reader(io.StringIO(p.read_text(encoding="utf-8"))))
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        rows = list(csv.reader(io.StringIO(raw.decode("utf-8-sig"))))
+    except UnicodeDecodeError as exc:
+        raise ProjectError(f"{p}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
+                           f"{exc.start}); save it as UTF-8") from None
+    except csv.Error as exc:
         raise ProjectError(f"{p}: cannot read it as CSV ({exc})") from None
     for n, row in enumerate(rows, start=1):
         row = [c.strip() for c in row]

@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from PIL import Image, ImageDraw
 
-from vdanim.errors import InputError, MissingDependencyError
+from vdanim.errors import InputError, MissingDependencyError, VdanimError
+from vdanim.io.image import read_image
 from vdanim.project.pipeline import BuildResult
 from vdanim.project.schema import ProjectError
 
@@ -149,15 +150,14 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
         s = proj.sketch(name)
         where = f"{proj.file}: sketches[{proj.sketches.index(s)}]"
         if s.image:
-            file = proj.path(s.image)
+            file = proj.path(s.image, f"sketches[{proj.sketches.index(s)}].image")
             if not file.is_file():
                 raise ProjectError(f"{where}.image {s.image!r}: no such image file ({file}); "
                                    "put the sketch back or fix the path")
             try:
-                sketch_img = render.read_png(file)
-            except OSError as exc:
-                raise ProjectError(f"{where}.image {s.image!r}: cannot read it as an image "
-                                   f"({exc})") from None
+                sketch_img = read_image(file)
+            except VdanimError as exc:
+                raise ProjectError(f"{where}.image {s.image!r}: {exc}") from None
             if sketch_img.shape[1::-1] != tuple(s.size):
                 raise ProjectError(
                     f"{where}.size is {s.size[0]}×{s.size[1]} but {s.image} is "

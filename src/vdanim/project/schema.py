@@ -115,6 +115,20 @@ class Fields:
             self.fail(f"{self.path(key)} must be positive, got {v}")
         return float(v)
 
+    def relative_path(self, key: str) -> str | None:
+        """A path of a file in the project: a relative path, ``/``-separated, with no ``..``
+        part (every path in project.json stays inside the project's folder; symbolic links
+        are checked when the file is used)."""
+        v = self.str_(key)
+        if v is None:
+            return None
+        if (not v or "\x00" in v or v.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:", v)
+                or "://" in v or ".." in re.split(r"[/\\]", v)):
+            self.fail(f"{self.path(key)} is {v!r}; a path in project.json must be relative to "
+                      "the project folder and stay inside it (no absolute path, no '..'): "
+                      "copy the file into the project")
+        return v
+
     def bool_(self, key: str, default: bool = False) -> bool:
         v = self.raw(key, default)
         if not isinstance(v, bool):
@@ -325,7 +339,7 @@ class SketchSpec:
             except (VdanimError, ValueError, TypeError) as exc:
                 f.fail(f"{f.path('pose')}: {exc}")
         return cls(
-            name=name, size=f.size("size", required=True), image=f.str_("image"),
+            name=name, size=f.size("size", required=True), image=f.relative_path("image"),
             camera_model=model, scale=scale, robust=f.bool_("robust"),
             threshold=f.num("threshold", positive=True),
             refine_camera=f.bool_("refine_camera"),
@@ -399,7 +413,10 @@ class CharacterSpec:
         g.str_("cell_bones", "auto", choices=("auto", "skin", "nearest"))
         g.str_("weights", "auto", choices=LATTICE_WEIGHTS)
         g.str_("separate", "auto", choices=LATTICE_SEPARATE)
-        return cls(f.str_("source", required=True), f.str_("skeleton"), points, dict(lat))
+        source = f.str_("source", required=True)
+        if not source.strip().lower().startswith("mannequin"):
+            f.relative_path("source")
+        return cls(source, f.relative_path("skeleton"), points, dict(lat))
 
 
 # ------------------------------------------------------------------------------------------

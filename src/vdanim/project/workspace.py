@@ -1,7 +1,7 @@
 """The project folder as one object (:class:`Project`): its validated ``project.json``
-(:mod:`vdanim.project.schema`), loading and saving it, adding sketches and editing marks,
-the character and its lattice, and the stages run through the cache
-(:mod:`vdanim.project.pipeline`) — plus :func:`create_project` and :func:`load_project`.
+(:mod:`vdanim.project.schema`), saving it, adding sketches and editing marks, the character
+and its rig, and the stages run through the cache (:mod:`vdanim.project.pipeline`).
+Creating, loading and locked editing are :mod:`vdanim.project.folder`'s.
 """
 
 from __future__ import annotations
@@ -10,14 +10,10 @@ import inspect
 import json
 import os
 import shutil
-import struct
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
-from urllib.parse import unquote
-
-from PIL import Image
 
 from vdanim import __version__
 from vdanim.atomic import atomic_write_bytes, atomic_write_text
@@ -27,11 +23,14 @@ from vdanim.character import Character
 from vdanim.deform import KeyDeformation
 from vdanim.errors import VdanimError
 from vdanim.io import lattice_npz, load_character
+from vdanim.io.files import read_regular, resolve_inside
+from vdanim.io.image import MAX_IMAGE_BYTES, check_image
 from vdanim.io.lattice_npz import load_lattice, save_lattice
 from vdanim.lattice import Lattice, build_lattice
 from vdanim.pose import Pose
 from vdanim.project import scene
 from vdanim.project.cache import StageCache, character_fingerprint
+from vdanim.project.checks import check_marks
 from vdanim.project.marks import MarksUpdate
 from vdanim.project.pipeline import (
     BuildResult,
@@ -45,7 +44,6 @@ from vdanim.project.pipeline import (
 from vdanim.project.schema import (
     CACHE_DIR,
     CAMERA_MODELS,
-    CHARACTER_DIR,
     FORMAT,
     IMAGE_SUFFIXES,
     LATTICE_OPTIONS,
@@ -69,7 +67,7 @@ from vdanim.rig import Rig
 from vdanim.sketch import ViewDependentModel
 from vdanim.timeline import Timeline
 
-__all__ = ["Project", "create_project", "load_project", "image_size"]
+__all__ = ["Project"]
 
 
 class Project:
@@ -183,15 +181,28 @@ class Project:
         return self.root / CACHE_DIR
 
     def save(self) -> Path:
-        """Write ``project.json`` atomically (the whole text is built first, then written to a
-        temporary file and renamed over the old one)."""
-        text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+        """Write ``project.json`` atomically: the whole text is built and checked first — it
+        must be a project :func:`~vdanim.project.load_project` reads back (every field valid,
+        every path inside the folder) — then written to a temporary file and renamed over the
+        old one. Commands that change a project do it under its write lock
+        (:func:`~vdanim.project.edit_project`)."""
+        try:
+            text = json.dumps(self.to_dict(), indent=2, allow_nan=False) + "\n"
+        except ValueError as exc:    # NaN or inf somewhere
+            raise ProjectError(f"{self.file}: not saved: {exc}") from None
+        try:
+            Project.from_dict(json.loads(text), self.root, str(self.file))
+        except VdanimError as exc:
+            raise ProjectError(f"{self.file}: not saved, the project would not load back: "
+                               f"{exc}") from None
         return atomic_write_text(self.file, text)
 
-    def path(self, relative: str) -> Path:
-        """A path of the project (relative to its folder) as an absolute path."""
-        p = Path(relative)
-        return p if p.is_absolute() else self.root / p
+    def path(self, relative: str, what: str = "a path") -> Path:
+        """A path of the project, given relative to its folder (as project.json holds them),
+        as an absolute path inside the folder; :class:`ProjectError` naming ``what`` for an
+        absolute path, a ``..`` part or a symbolic link that leaves the folder."""
+        return resolve_inside(self.root, relative, what=f"{self.file}: {what} {relative!r}",
+                              error=ProjectError)
 
     # -- sketches and marks --------------------------------------------------------------
     def sketch(self, name: str) -> SketchSpec:
@@ -214,15 +225,17 @@ class Project:
 
     def add_sketch(self, image: str | os.PathLike[str], name: str | None = None, *,
                    camera_model: str = "projective", scale: float | None = None,
-                   copy: bool = True, refine_camera: bool = False) -> SketchSpec:
-        """Add a sketch image (PNG/JPEG): copied into ``sketches/`` (atomically) unless it is
-        there already or ``copy`` is False. Call :meth:`save` afterwards."""
+                   refine_camera: bool = False) -> SketchSpec:
+        """Add a sketch image (PNG/JPEG, decoded whole first): copied into ``sketches/``
+        (atomically) unless it is in the project already. Call :meth:`save` afterwards (or
+        change the project in :func:`~vdanim.project.edit_project`, which saves it)."""
         src = Path(image)
         if src.suffix.lower() not in IMAGE_SUFFIXES:
             raise ProjectError(f"{src}: a sketch must be a PNG or JPEG image (.png, .jpg)")
-        if not src.is_file():
-            raise ProjectError(f"{src}: no such image file")
-        size = image_size(src)
+        try:   # decoded whole before anything is saved: a damaged image never gets in
+            size = check_image(src)
+        except VdanimError as exc:
+            raise ProjectError(str(exc)) from None
         name = name or src.stem
         if not NAME_PATTERN.match(name):
             raise ProjectError(f"sketch name {name!r}: use letters, digits, '_', '-' or '.'")
@@ -241,13 +254,13 @@ class Project:
             inside = False
         if inside:
             rel = src.resolve().relative_to(self.root.resolve()).as_posix()
-        elif copy:
+        else:   # the project holds its sketches: copied in, never referenced outside
             sketch_dir.mkdir(exist_ok=True)
             dest = sketch_dir / f"{name}{src.suffix.lower()}"
-            atomic_write_bytes(dest, src.read_bytes())
+            atomic_write_bytes(dest, read_regular(src, what=str(src),
+                                                  max_bytes=MAX_IMAGE_BYTES,
+                                                  error=ProjectError))
             rel = dest.relative_to(self.root).as_posix()
-        else:
-            rel = str(src.resolve())
         if not isinstance(refine_camera, bool):
             raise ProjectError(f"refine_camera must be True or False, got {refine_camera!r}")
         spec = SketchSpec(name=name, size=size, image=rel, camera_model=camera_model,
@@ -255,11 +268,13 @@ class Project:
         self.sketches.append(spec)
         return spec
 
-    def set_marks(self, name: str, update: MarksUpdate, *, replace_all: bool = False
-                  ) -> SketchSpec:
+    def set_marks(self, name: str, update: MarksUpdate, *, replace_all: bool = False,
+                  source: str = "marks") -> SketchSpec:
         """Merge (or with ``replace_all``, replace) a sketch's marks and options with
         ``update``; marks given for another ``image_size`` are scaled to the sketch's pixels.
-        Call :meth:`save` afterwards."""
+        The result is checked against the character and the sketch
+        (:func:`vdanim.project.checks.check_marks`; ``source`` starts the messages, e.g. the
+        marks file) before anything changes. Call :meth:`save` afterwards."""
         s = self.sketch(name)
         sx = sy = 1.0
         if update.image_size is not None and tuple(update.image_size) != tuple(s.size):
@@ -280,7 +295,8 @@ class Project:
         points += new_pts
         kw: dict[str, Any] = {"rigid_marks": rigid, "joint_marks": joints,
                               "point_marks": points}
-        for attr in ("chains", "camera_model", "scale", "decay", "robust", "refine_camera"):
+        for attr in ("chains", "camera_model", "scale", "decay", "robust", "threshold",
+                     "refine_camera"):
             v = getattr(update, attr)
             if v is not None:
                 kw[attr] = v
@@ -288,6 +304,10 @@ class Project:
         if new.camera_model == "orthographic" and new.scale is None:
             raise ProjectError(f"sketch {name!r}: an orthographic camera needs a scale "
                                "(pixels per metre) in the marks file")
+        if new.threshold is not None and not new.robust:
+            raise ProjectError(f"sketch {name!r}: a threshold is the robust camera fit's "
+                               "inlier threshold (pixels): set robust to true, or drop it")
+        check_marks(self.character(), new, source)
         self.sketches[self.sketches.index(s)] = new
         return new
 
@@ -298,12 +318,12 @@ class Project:
         if self._character is None:
             spec = self.character_spec
             src = spec.source
+            bundled = src.strip().lower().startswith("mannequin")
+            path = None if bundled else self.path(src, "character.source")
+            skel = (None if spec.skeleton is None
+                    else self.path(spec.skeleton, "character.skeleton"))
             try:
-                if src.strip().lower().startswith("mannequin"):
-                    ch = load_character(src)
-                else:
-                    skel = None if spec.skeleton is None else self.path(spec.skeleton)
-                    ch = load_character(self.path(src), skeleton=skel)
+                ch = load_character(src) if path is None else load_character(path, skeleton=skel)
             except VdanimError as exc:
                 raise ProjectError(f"{self.file}: character.source {src!r}: {exc}") from None
             for pname, (face, bary) in spec.surface_points.items():
@@ -438,146 +458,3 @@ class Project:
         ``default=True``: one view-dependent segment over the whole camera path with every
         built model)."""
         return scene.timeline(self, built, path, default=default)
-
-
-# ------------------------------------------------------------------------------------------
-# creating and loading
-# ------------------------------------------------------------------------------------------
-def create_project(folder: str | os.PathLike[str], character: str = "mannequin", *,
-                   skeleton: str | os.PathLike[str] | None = None, name: str | None = None,
-                   exist_ok: bool = False) -> Project:
-    """Create a project folder with ``project.json``, ``sketches/`` and the character asset
-    copied into ``character/`` (glTF buffers and images it references, and an OBJ/PLY's
-    skeleton JSON, come along). ``character``: "mannequin" or an asset path."""
-    root = Path(folder)
-    if (root / PROJECT_FILE).exists() and not exist_ok:
-        raise ProjectError(f"{root / PROJECT_FILE} already exists; open it instead, or choose "
-                           "another folder")
-    if root.exists() and not root.is_dir():
-        raise ProjectError(f"{root} exists and is not a folder")
-    source = str(character)
-    skel_rel = None
-    to_copy: list[tuple[Path, Path]] = []
-    if not source.strip().lower().startswith("mannequin"):
-        src = Path(source)
-        if not src.is_file():
-            raise ProjectError(f"{src}: no such character file")
-        try:  # check it loads before creating anything
-            load_character(src, skeleton=skeleton)
-        except VdanimError as exc:
-            raise ProjectError(f"{src}: {exc}") from None
-        to_copy.append((src, Path(CHARACTER_DIR) / src.name))
-        if src.suffix.lower() == ".gltf":
-            to_copy += [(src.parent / u, Path(CHARACTER_DIR) / u) for u in _gltf_uris(src)]
-        source = (Path(CHARACTER_DIR) / src.name).as_posix()
-        if skeleton is not None:
-            sk = Path(skeleton)
-            to_copy.append((sk, Path(CHARACTER_DIR) / sk.name))
-            skel_rel = (Path(CHARACTER_DIR) / sk.name).as_posix()
-    elif skeleton is not None:
-        raise ProjectError("the mannequin has its own skeleton; do not pass --skeleton")
-    root.mkdir(parents=True, exist_ok=True)
-    (root / SKETCH_DIR).mkdir(exist_ok=True)
-    for src, rel in to_copy:
-        dest = root / rel
-        dest.parent.mkdir(parents=True, exist_ok=True)
-        if src.resolve() != dest.resolve():
-            atomic_write_bytes(dest, src.read_bytes())
-    proj = Project(root, name or root.resolve().name, CharacterSpec(source, skel_rel))
-    proj.save()
-    return proj
-
-
-def _gltf_uris(path: Path) -> list[str]:
-    """The relative file URIs (buffers, images) a .gltf references."""
-    try:
-        doc = json.loads(path.read_text())
-    except (OSError, ValueError):
-        return []
-    uris = []
-    for key in ("buffers", "images"):
-        for item in doc.get(key) or []:
-            u = item.get("uri") if isinstance(item, dict) else None
-            if isinstance(u, str) and not u.startswith("data:") and "://" not in u:
-                u = unquote(u)
-                if not Path(u).is_absolute() and ".." not in Path(u).parts:
-                    uris.append(u)
-    return uris
-
-
-def load_project(folder: str | os.PathLike[str]) -> Project:
-    """Open a project folder (or its ``project.json``) and validate it."""
-    p = Path(folder)
-    if p.name == PROJECT_FILE and p.is_file():
-        p = p.parent
-    file = p / PROJECT_FILE
-    if not file.is_file():
-        hint = ("create one with `vdanim new " + str(p) + "`") if not p.exists() or p.is_dir() \
-            else "give the project folder"
-        raise ProjectError(f"{file}: no project here; {hint}")
-    try:
-        text = file.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ProjectError(f"{file}: cannot read it ({exc})") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise ProjectError(f"{file}: not valid JSON (line {exc.lineno}, column {exc.colno}: "
-                           f"{exc.msg}); fix the file or restore it from version control"
-                           ) from None
-    return Project.from_dict(data, p, str(file))
-
-
-
-# ------------------------------------------------------------------------------------------
-# small helpers
-# ------------------------------------------------------------------------------------------
-def _exif_turned(path: Path) -> bool:
-    """True when a JPEG's EXIF orientation turns it a quarter (a phone photo or some scans):
-    viewers, and :func:`vdanim.render.read_png`, show it with width and height swapped."""
-    try:
-        with Image.open(path) as im:
-            return im.getexif().get(0x0112, 1) in (5, 6, 7, 8)
-    except (OSError, ValueError):
-        return False
-
-
-def image_size(path: str | os.PathLike[str]) -> tuple[int, int]:
-    """(width, height) of a PNG or JPEG file as a viewer shows it (its EXIF orientation
-    applied), read from its header."""
-    p = Path(path)
-    try:
-        with open(p, "rb") as fh:
-            head = fh.read(32)
-            if head[:8] == b"\x89PNG\r\n\x1a\n" and head[12:16] == b"IHDR":
-                w, h = struct.unpack(">II", head[16:24])
-                return int(w), int(h)
-            if head[:2] == b"\xff\xd8":
-                fh.seek(2)
-                while True:
-                    b = fh.read(1)
-                    while b and b != b"\xff":
-                        b = fh.read(1)
-                    while b == b"\xff":
-                        b = fh.read(1)
-                    if not b:
-                        break
-                    marker = b[0]
-                    if marker in (0xD8, 0x01) or 0xD0 <= marker <= 0xD7:
-                        continue
-                    seg = fh.read(2)
-                    if len(seg) < 2:
-                        break
-                    length = struct.unpack(">H", seg)[0]
-                    if 0xC0 <= marker <= 0xCF and marker not in (0xC4, 0xC8, 0xCC):
-                        data = fh.read(5)
-                        h, w = struct.unpack(">HH", data[1:5])
-                        if _exif_turned(p):   # shown turned a quarter: as a viewer shows it
-                            w, h = h, w
-                        return int(w), int(h)
-                    fh.seek(length - 2, 1)
-    except OSError as exc:
-        raise ProjectError(f"{p}: cannot read it ({exc})") from None
-    raise ProjectError(f"{p}: not a PNG or JPEG image (or a damaged one)")
-
-
