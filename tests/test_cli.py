@@ -82,14 +82,15 @@ def test_the_exit_code_table_is_the_one_the_cli_uses():
     table = dict(re.findall(r"^\| (\d+) \| (.+?) \|$", doc, flags=re.M))
     codes = {cli.EXIT_OK, cli.EXIT_FAILED, cli.EXIT_BAD_INPUT, cli.EXIT_NOT_AVAILABLE,
              cli.EXIT_MISSING_DEPENDENCY, cli.EXIT_INTERNAL, cli.EXIT_INTERRUPTED,
-             cli.EXIT_BROKEN_PIPE}
-    assert {int(c) for c in table} == codes == {0, 1, 2, 3, 4, 5, 130, 141}
+             cli.EXIT_TERMINATED, cli.EXIT_BROKEN_PIPE}
+    assert {int(c) for c in table} == codes == {0, 1, 2, 3, 4, 5, 130, 141, 143}
     assert "check" in table["1"] and "bad input" in table["2"] and "not available" in table["3"]
     assert "missing" in table["4"] and "internal" in table["5"] and "Ctrl-C" in table["130"]
     assert {int(c) for c in re.findall(r"^(\d+) ", cli.__doc__, flags=re.M)} == codes
     _, out, _ = run("--help")
     assert {int(c) for c in re.findall(r"\b(\d+) (?:ok|a stage|bad|not|missing|internal|"
-                                       r"interrupted|output)", " ".join(out.split()))} == codes
+                                       r"interrupted|terminated|output)",
+                                       " ".join(out.split()))} == codes
 
 
 def test_a_missing_opengl_exits_4_naming_the_packages(copy, monkeypatch):

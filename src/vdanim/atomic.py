@@ -7,19 +7,35 @@ A reader never sees a half-written file, and a crash mid-save leaves the old fil
   path for any writer that opens a file by name (Pillow, ffmpeg, ``np.savez`` …) and renames
   it over the target when the block succeeds.
 - :func:`atomic_write_bytes`, :func:`atomic_write_text` — bytes or text already in memory.
+- :func:`staged` — several outputs (files or folders) made under temporary names and
+  committed together (:func:`commit`) by a journal, so an interrupted job leaves the old set
+  or, once :func:`recover` has run (every job runs it first), the new one.
+- :func:`remove_stale` — temporary files of processes that died (``kill -9``) are removed.
+
+Temporary names are ``.<name>.vdtmp-<pid>-<random><suffix>``: the pid says whether the
+process that made one is still alive.
 """
 
 from __future__ import annotations
 
+import json
 import os
+import re
+import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
 from vdanim.errors import InputError
 
-__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_write_bytes", "atomic_write_text", "temp_prefix", "staged",
+           "commit", "recover", "remove_stale", "TEMP_TAG"]
+
+#: the tag of vdanim's temporary names: ``.<name>.vdtmp-<pid>-<random>…``
+TEMP_TAG = ".vdtmp-"
+_TEMP = re.compile(r"^\..*\.vdtmp-(\d+)-")
+_JOURNAL = ".vdanim-commit"
 
 #: permission bits of a new file (``mkstemp`` alone would leave it private, ``0o600``)
 NEW_FILE_MODE = 0o644
@@ -48,9 +64,12 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None
         mode = target.stat().st_mode & 0o7777
     except FileNotFoundError:
         mode = NEW_FILE_MODE
-    fd, name = tempfile.mkstemp(prefix=f".{target.name}.",
-                                suffix=".tmp" + target.suffix if suffix is None else suffix,
-                                dir=target.parent)
+    try:
+        fd, name = tempfile.mkstemp(prefix=temp_prefix(target),
+                                    suffix=".tmp" + target.suffix if suffix is None else suffix,
+                                    dir=target.parent)
+    except OSError as exc:   # named by the file the user asked for, not the temporary one
+        raise OSError(exc.errno, exc.strerror, str(target)) from None
     tmp = Path(name)
     try:
         os.close(fd)
@@ -59,6 +78,11 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None
         with open(tmp, "rb+") as fh:   # the writer may have closed without syncing
             os.fsync(fh.fileno())
         os.replace(tmp, target)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        if exc.filename in (str(tmp), None):
+            raise OSError(exc.errno, exc.strerror, str(target)) from None
+        raise
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
@@ -82,3 +106,136 @@ def atomic_write_text(
 ) -> Path:
     """Write ``text`` to ``path`` atomically (see :func:`atomic_write_bytes`); return the path."""
     return atomic_write_bytes(path, text.encode(encoding))
+
+
+def temp_prefix(target: str | os.PathLike[str]) -> str:
+    """The prefix of a temporary name for ``target``: ``.<name>.vdtmp-<pid>-``."""
+    return f".{Path(target).name}{TEMP_TAG}{os.getpid()}-"
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # another user's process: alive
+        return True
+    return True
+
+
+def remove_stale(folder: str | os.PathLike[str]) -> list[Path]:
+    """Remove the temporary files and folders in ``folder`` left by processes that are no
+    longer running (a ``kill -9`` mid-write); returns what was removed. Unfinished commit
+    journals are finished first (:func:`recover`)."""
+    recover(folder)
+    out = []
+    d = Path(folder)
+    if not d.is_dir():
+        return out
+    for entry in d.iterdir():
+        m = _TEMP.match(entry.name)
+        if m and not _alive(int(m.group(1))):
+            if entry.is_dir() and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            else:
+                entry.unlink(missing_ok=True)
+            out.append(entry)
+    return out
+
+
+class Staging:
+    """Outputs being made for one commit: :meth:`path` gives the temporary path (in the
+    target's folder) that stands for a target until :func:`commit`."""
+
+    def __init__(self) -> None:
+        self.pairs: list[tuple[Path, Path]] = []
+
+    def path(self, target: str | os.PathLike[str], *, folder: bool = False) -> Path:
+        t = Path(target)
+        if not t.parent.is_dir():
+            raise InputError(f"cannot write {t}: the folder {t.parent} does not exist")
+        try:
+            if folder:
+                tmp = Path(tempfile.mkdtemp(prefix=temp_prefix(t), dir=t.parent))
+            else:
+                fd, name = tempfile.mkstemp(prefix=temp_prefix(t), suffix=".tmp" + t.suffix,
+                                            dir=t.parent)
+                os.close(fd)
+                tmp = Path(name)
+                os.chmod(tmp, NEW_FILE_MODE)
+        except OSError as exc:
+            raise OSError(exc.errno, exc.strerror, str(t)) from None
+        self.pairs.append((tmp, t))
+        return tmp
+
+
+@contextmanager
+def staged() -> Iterator[Staging]:
+    """Make several outputs and replace them together: write each to ``stage.path(target)``
+    (``folder=True`` for a folder of files); when the ``with`` block ends normally they are
+    committed (:func:`commit`), when it raises every temporary output is removed and the old
+    ones are left as they were."""
+    stage = Staging()
+    try:
+        yield stage
+    except BaseException:
+        for tmp, _ in stage.pairs:
+            _remove(tmp)
+        raise
+    commit(stage.pairs)
+
+
+def commit(pairs: Sequence[tuple[Path, Path]]) -> None:
+    """Replace each target by its temporary output (files and folders), as one commit: a
+    journal listing the replacements is written first (atomically, beside the first
+    target), then each is a rename; if the process dies in between, :func:`recover` (run by
+    the next job on the folder) finishes the journal, so the outputs are the new set."""
+    if not pairs:
+        return
+    folder = Path(pairs[0][1]).parent
+    journal = folder / f"{_JOURNAL}{TEMP_TAG}{os.getpid()}-{os.urandom(4).hex()}.json"
+    atomic_write_text(journal, json.dumps([[str(a), str(b)] for a, b in pairs]))
+    _replay(pairs)
+    journal.unlink(missing_ok=True)
+
+
+def recover(folder: str | os.PathLike[str]) -> None:
+    """Finish the commits in ``folder`` that a dead process left half done."""
+    d = Path(folder)
+    if not d.is_dir():
+        return
+    for journal in d.glob(f"{_JOURNAL}{TEMP_TAG}*.json"):
+        m = re.search(r"vdtmp-(\d+)-", journal.name)
+        if m is None or _alive(int(m.group(1))):
+            continue
+        try:
+            pairs = [(Path(a), Path(b)) for a, b in json.loads(journal.read_text())]
+        except (OSError, ValueError, TypeError):
+            journal.unlink(missing_ok=True)
+            continue
+        _replay([(a, b) for a, b in pairs if a.exists()])
+        journal.unlink(missing_ok=True)
+
+
+def _replay(pairs: Sequence[tuple[Path, Path]]) -> None:
+    for tmp, target in pairs:
+        if tmp.is_dir() and not tmp.is_symlink():
+            old = None
+            if target.exists():
+                old = Path(tempfile.mkdtemp(prefix=temp_prefix(target), dir=target.parent))
+                os.rmdir(old)
+                os.rename(target, old)
+            os.rename(tmp, target)
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, target)
+
+
+def _remove(p: Path) -> None:
+    if p.is_dir() and not p.is_symlink():
+        shutil.rmtree(p, ignore_errors=True)
+    else:
+        p.unlink(missing_ok=True)

@@ -14,20 +14,31 @@ import signal
 import threading
 from types import FrameType
 
-__all__ = ["install", "check", "requested", "reset"]
+__all__ = ["install", "check", "requested", "reset", "Terminated"]
 
 _requested = threading.Event()
+_terminated = threading.Event()
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (``kill``, a job manager): stop as for Ctrl-C — files being written are
+    left as they were — and exit with 143."""
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
     _requested.set()
+    if signum == signal.SIGTERM:
+        _terminated.set()
+        raise Terminated
     raise KeyboardInterrupt
 
 
 def install() -> None:
-    """Route SIGINT through the recording handler (main thread only; a no-op elsewhere)."""
+    """Route SIGINT and SIGTERM through the recording handler (main thread only; a no-op
+    elsewhere): both unwind the stack, so temporary files are removed and the old files kept."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, _handler)
+        signal.signal(signal.SIGTERM, _handler)
 
 
 def requested() -> bool:
@@ -37,9 +48,13 @@ def requested() -> bool:
 
 def reset() -> None:
     _requested.clear()
+    _terminated.clear()
 
 
 def check() -> None:
-    """Raise :class:`KeyboardInterrupt` if SIGINT has arrived (call once per loop step)."""
+    """Raise :class:`KeyboardInterrupt` (:class:`Terminated` for SIGTERM) if the signal has
+    arrived (call once per loop step)."""
+    if _terminated.is_set():
+        raise Terminated
     if _requested.is_set():
         raise KeyboardInterrupt

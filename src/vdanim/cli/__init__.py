@@ -11,6 +11,7 @@ Exit codes (scripts may rely on them):
 4     a dependency is missing (the renderer's OpenGL/moderngl, Pillow, ffmpeg)
 5     internal error (a bug in vdanim: rerun with ``--debug`` and report the traceback)
 130   interrupted (Ctrl-C)
+143   terminated (SIGTERM): as for Ctrl-C, the files being written are left as they were
 141   the output pipe was closed (``vdanim … | head``)
 ====  ======================================================================================
 
@@ -32,9 +33,10 @@ from vdanim.cli.base import (
     EXIT_MISSING_DEPENDENCY,
     EXIT_NOT_AVAILABLE,
     EXIT_OK,
+    EXIT_TERMINATED,
 )
 from vdanim.cli.parser import build_parser, main
 
 __all__ = ["main", "build_parser", "EXIT_OK", "EXIT_FAILED", "EXIT_BAD_INPUT",
            "EXIT_NOT_AVAILABLE", "EXIT_MISSING_DEPENDENCY", "EXIT_INTERNAL",
-           "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE"]
+           "EXIT_INTERRUPTED", "EXIT_TERMINATED", "EXIT_BROKEN_PIPE"]

@@ -17,6 +17,7 @@ from vdanim.errors import VdanimError
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 EXIT_NOT_AVAILABLE, EXIT_MISSING_DEPENDENCY, EXIT_INTERNAL = 3, 4, 5
 EXIT_INTERRUPTED = 130
+EXIT_TERMINATED = 143     #: 128 + SIGTERM
 EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, as a shell reports a command killed by a closed pipe
 
 #: default check of the stage commands: RMS residual, pixels
@@ -24,7 +25,7 @@ DEFAULT_MAX_RMS = 5.0
 
 __all__ = ["Output", "NotAvailableError", "vec", "DEFAULT_MAX_RMS", "EXIT_OK", "EXIT_FAILED",
            "EXIT_BAD_INPUT", "EXIT_NOT_AVAILABLE", "EXIT_MISSING_DEPENDENCY", "EXIT_INTERNAL",
-           "EXIT_INTERRUPTED", "EXIT_BROKEN_PIPE"]
+           "EXIT_INTERRUPTED", "EXIT_TERMINATED", "EXIT_BROKEN_PIPE"]
 
 
 class NotAvailableError(VdanimError):

@@ -20,6 +20,7 @@ from vdanim.cli.base import (
     EXIT_INTERRUPTED,
     EXIT_MISSING_DEPENDENCY,
     EXIT_NOT_AVAILABLE,
+    EXIT_TERMINATED,
     NotAvailableError,
     Output,
 )
@@ -68,8 +69,8 @@ def build_parser() -> argparse.ArgumentParser:
         "(Chaudhuri, Kalra & Banerjee 2004). Each subcommand runs one stage of the paper on "
         "a project folder; `vdanim COMMAND --help` for its options.",
         epilog="exit codes: 0 ok, 1 a stage failed its check, 2 bad input, 3 not available "
-        "yet, 4 missing dependency, 5 internal error, 130 interrupted, 141 output pipe "
-        "closed (docs/cli.md)")
+        "yet, 4 missing dependency, 5 internal error, 130 interrupted, 143 terminated, 141 "
+        "output pipe closed (docs/cli.md)")
     parser.add_argument("--debug", action="store_true", help="show full tracebacks on error")
     parser.add_argument("--json", action="store_true",
                         help="print the result as one JSON object on stdout")
@@ -242,12 +243,14 @@ def _main(argv: Sequence[str] | None) -> int:
         from vdanim.cli import commands
 
         return out.finish(int(getattr(commands, args.handler)(args, out)))
-    except KeyboardInterrupt:
-        msg = "interrupted; files being written were left as they were before"
+    except KeyboardInterrupt as exc:
+        code = EXIT_TERMINATED if isinstance(exc, interrupt.Terminated) else EXIT_INTERRUPTED
+        what = "terminated" if code == EXIT_TERMINATED else "interrupted"
+        msg = f"{what}; files being written were left as they were before"
         print(f"vdanim {args.command}: {msg}", file=sys.stderr)
         if out.json:
-            out.finish_error(EXIT_INTERRUPTED, msg)
-        return EXIT_INTERRUPTED
+            out.finish_error(code, msg)
+        return code
     except BrokenPipeError:
         raise
     except Exception as exc:  # one line, never a traceback (unless --debug)

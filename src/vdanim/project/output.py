@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from PIL import Image, ImageDraw
 
+from vdanim.atomic import remove_stale, staged
 from vdanim.errors import InputError, MissingDependencyError, VdanimError
 from vdanim.io.image import read_image
 from vdanim.project.pipeline import BuildResult
@@ -88,10 +89,14 @@ def render_animation(proj: Project, built: BuildResult, out_dir: Path, *, preset
     gif_frames: list[np.ndarray] = []
     gw = _even(min(gif_width, w))
     gh = _even(round(h * gw / w))
-    if "png" in formats:
-        (out_dir / "frames").mkdir(exist_ok=True)
+    remove_stale(out_dir)   # a killed render's temporaries; finishes its half-done commit
     t0 = time.perf_counter()
-    with render.Renderer(w, h) as r:
+    # the outputs are made under temporary names and replaced together at the end (the
+    # frames as one folder): an interrupted render leaves the old set, a shorter one leaves no
+    # stale frames (atomic.staged)
+    with staged() as stage, render.Renderer(w, h) as r:
+        frames_dir = stage.path(out_dir / "frames", folder=True) if "png" in formats else None
+
         def gen():
             buf = np.empty((ch.n_vertices, 3))
             for i, t in enumerate(times):
@@ -102,12 +107,12 @@ def render_animation(proj: Project, built: BuildResult, out_dir: Path, *, preset
                 if "gif" in formats:
                     gif_frames.append(np.asarray(Image.fromarray(img).resize(
                         (gw, gh), Image.Resampling.LANCZOS)))
-                if "png" in formats:
-                    render.write_png(out_dir / "frames" / f"frame_{i:04d}.png", img)
+                if frames_dir is not None:
+                    render.write_png(frames_dir / f"frame_{i:04d}.png", img)
                 yield img
 
         if "mp4" in formats:
-            render.write_video(out_dir / "animation.mp4", gen(), fps, total=n,
+            render.write_video(stage.path(out_dir / "animation.mp4"), gen(), fps, total=n,
                                progress=progress)
             written["mp4"] = str(out_dir / "animation.mp4")
         else:
@@ -115,11 +120,11 @@ def render_animation(proj: Project, built: BuildResult, out_dir: Path, *, preset
             with bar:
                 for _ in gen():
                     bar.update()
-    if "gif" in formats:
-        step = max(1, round(fps / 12.0))   # GIFs at ≤ ~12 fps stay small
-        render.write_video(out_dir / "animation.gif", gif_frames[::step], fps / step,
-                           progress=False)
-        written["gif"] = str(out_dir / "animation.gif")
+        if "gif" in formats:
+            step = max(1, round(fps / 12.0))   # GIFs at ≤ ~12 fps stay small
+            render.write_video(stage.path(out_dir / "animation.gif"), gif_frames[::step],
+                               fps / step, progress=False)
+            written["gif"] = str(out_dir / "animation.gif")
     if "png" in formats:
         written["png"] = str(out_dir / "frames")
     written["render_seconds"] = time.perf_counter() - t0

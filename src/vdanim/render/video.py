@@ -16,10 +16,15 @@ readable by all (0o644), a replaced one keeps its permission bits.
 
 from __future__ import annotations
 
+import ctypes
+import errno
 import os
+import signal
+import subprocess
 from collections.abc import Iterable
 from pathlib import Path
 
+import imageio_ffmpeg
 import numpy as np
 
 from vdanim import interrupt
@@ -30,6 +35,7 @@ from vdanim.render.progress import ProgressBar
 __all__ = ["write_png", "write_video", "read_video", "read_png", "VIDEO_FORMATS"]
 
 VIDEO_FORMATS = (".mp4", ".gif")
+_PR_SET_PDEATHSIG = 1   # prctl(2)
 
 
 def _check_frame(frame: object, index: int, size: tuple[int, int] | None) -> np.ndarray:
@@ -120,17 +126,38 @@ def write_video(
     return n
 
 
+def _die_with_parent() -> None:
+    """In the ffmpeg child, before exec: ignore Ctrl-C (vdanim decides: it stops feeding
+    frames and removes the file) and ask Linux to kill the encoder when vdanim dies
+    (``kill -9``, SIGTERM), so no orphaned encoder keeps writing a file nobody will rename."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+    except (OSError, AttributeError):   # not Linux: the encoder stops when its stdin closes
+        pass
+
+
+def _ffmpeg_command(tmp: Path, w: int, h: int, fps: float, quality: float) -> list[str]:
+    """The encoder: raw RGB frames on stdin → H.264 (libx264, yuv420p) in an MP4 at ``tmp``;
+    ``quality`` 0–10 maps to CRF 51–0 (8 → CRF 10, as imageio-ffmpeg maps it)."""
+    crf = int(round((1.0 - quality / 10.0) * 51))
+    return [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-nostdin",
+            "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", f"{w}x{h}", "-r", f"{fps:.6g}",
+            "-i", "-", "-an", "-c:v", "libx264", "-pix_fmt", "yuv420p", "-crf", str(crf),
+            "-f", "mp4", "-movflags", "+faststart", str(tmp)]
+
+
 def _write_mp4(tmp: Path, frames: Iterable[object], fps: float, quality: float,
                bar: ProgressBar) -> int:
-    import imageio_ffmpeg
-
-    writer = None
+    proc = None
     size = None
     n = 0
+    err = b""
     try:
         for i, frame in enumerate(frames):
             img = _check_frame(frame, i, size)
-            if writer is None:
+            if proc is None:
                 size = img.shape[:2]
                 h, w = size
                 if w % 2 or h % 2:
@@ -138,19 +165,30 @@ def _write_mp4(tmp: Path, frames: Iterable[object], fps: float, quality: float,
                         f"MP4 (H.264, yuv420p) needs an even frame size, got {w}×{h}; "
                         "render at an even width and height"
                     )
-                writer = imageio_ffmpeg.write_frames(
-                    str(tmp), (w, h), fps=fps, codec="libx264", pix_fmt_out="yuv420p",
-                    quality=quality, macro_block_size=2, ffmpeg_log_level="error",
-                    output_params=["-f", "mp4", "-movflags", "+faststart"],
-                )
-                writer.send(None)
+                proc = subprocess.Popen(_ffmpeg_command(tmp, w, h, fps, quality),
+                                        stdin=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.PIPE, preexec_fn=_die_with_parent)
             interrupt.check()   # a Ctrl-C swallowed by a finaliser still stops the video
-            writer.send(img.tobytes())
+            try:
+                proc.stdin.write(img.tobytes())
+            except BrokenPipeError:       # the encoder stopped: its message says why
+                break
             n += 1
             bar.update()
     finally:
-        if writer is not None:
-            writer.close()
+        if proc is not None:
+            try:
+                proc.stdin.close()
+            except OSError:
+                pass
+            err = proc.stderr.read()
+            proc.wait()
+    interrupt.check()   # the encoder stopped because of a Ctrl-C: report that, not its error
+    if proc is not None and proc.returncode != 0:
+        msg = " ".join(err.decode(errors="replace").split()) or f"exit {proc.returncode}"
+        if "No space left" in msg:
+            raise OSError(errno.ENOSPC, "No space left on device", str(tmp))
+        raise InputError(f"the video encoder (ffmpeg) failed writing {tmp.name}: {msg}")
     if n == 0:
         raise InputError("no frames to write")
     return n
@@ -187,8 +225,6 @@ def read_video(path: str | os.PathLike[str]) -> np.ndarray:
         with Image.open(p) as im:
             return np.stack([np.asarray(f.convert("RGB")) for f in ImageSequence.Iterator(im)])
     if ext == ".mp4":
-        import imageio_ffmpeg
-
         gen = imageio_ffmpeg.read_frames(str(p))
         meta = gen.__next__()
         w, h = meta["size"]
