@@ -23,9 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.camera import decompose as _decompose
-from vdanim.camera import geometry as _geometry
+from vdanim.camera.decompose import decompose_affine, decompose_projective
 from vdanim.camera.fit import CameraFit
+from vdanim.camera.geometry import center as _center
+from vdanim.camera.geometry import closest_on_ray as _closest_on_ray
+from vdanim.camera.geometry import forward as _forward
+from vdanim.camera.geometry import project as _project
+from vdanim.camera.geometry import rays as _rays
+from vdanim.camera.geometry import viewpoint as _viewpoint
 from vdanim.errors import DegenerateInputError, InputError, as_number, as_points
 from vdanim.tolerances import tol
 
@@ -142,21 +147,21 @@ class Camera:
         """Pixels (N, 2) of world points ``points3d`` (N, 3) (or (2,) for one (3,) point)."""
         X = np.asarray(points3d, dtype=np.float64)
         if X.ndim == 1:
-            return _geometry.project(self.P, as_points("points3d", X, (3,))[None])[0]
-        return _geometry.project(self.P, as_points("points3d", X, (None, 3)))
+            return _project(self.P, as_points("points3d", X, (3,))[None])[0]
+        return _project(self.P, as_points("points3d", X, (None, 3)))
 
     def center(self) -> np.ndarray:
         """Homogeneous camera centre (4,): (C, 1) for a projective camera; for affine cameras
         the point at infinity (v, 0) with v the unit direction toward the camera."""
-        return _geometry.center(self.P, self.is_affine)
+        return _center(self.P, self.is_affine)
 
     def viewpoint(self, target: object = (0.0, 0.0, 0.0)) -> np.ndarray:
         """Unit vector (3,) from ``target`` (3,) (e.g. the skeleton root) toward the camera."""
-        return _geometry.viewpoint(self.P, as_points("target", target, (3,)), self.is_affine)
+        return _viewpoint(self.P, as_points("target", target, (3,)), self.is_affine)
 
     def forward(self) -> np.ndarray:
         """Unit viewing direction (3,): the camera's +z axis in world coordinates."""
-        return _geometry.forward(self.P, self.is_affine)
+        return _forward(self.P, self.is_affine)
 
     def ray(self, points2d: object) -> tuple[np.ndarray, np.ndarray]:
         """Back-projected rays (paper Eq. 3) of pixels ``points2d`` (N, 2).
@@ -166,7 +171,7 @@ class Camera:
         camera's rays are parallel and their origins are the points of the rays nearest the
         world origin.
         """
-        return _geometry.rays(self.P, as_points("points2d", points2d, (None, 2)), self.is_affine)
+        return _rays(self.P, as_points("points2d", points2d, (None, 2)), self.is_affine)
 
     def closest_on_ray(self, pixel: object, point: object) -> np.ndarray:
         """Paper Eq. 4: the point that ``P`` projects onto ``pixel`` nearest to ``point``.
@@ -183,15 +188,15 @@ class Camera:
             raise InputError(
                 f"pixel and point must have the same number of rows, got {len(x)} and {len(E)}"
             )
-        out = _geometry.closest_on_ray(self.P, x, E)
+        out = _closest_on_ray(self.P, x, E)
         return out[0] if single else out
 
     def decompose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``K, R, t`` — see :func:`vdanim.camera.decompose.decompose_projective` and, for the
         affine models, :func:`vdanim.camera.decompose.decompose_affine`."""
         if self.is_affine:
-            return _decompose.decompose_affine(self.P)
-        return _decompose.decompose_projective(self.P)
+            return decompose_affine(self.P)
+        return decompose_projective(self.P)
 
     # -- constructors -----------------------------------------------------------------------
     @classmethod
