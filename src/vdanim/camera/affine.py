@@ -16,7 +16,7 @@ from vdanim.camera.normalize import denormalize_camera, normalize_points
 from vdanim.errors import DegenerateInputError
 from vdanim.tolerances import tol
 
-__all__ = ["affine_rows", "resect_affine"]
+__all__ = ["affine_rows", "resect_affine", "mirror_depth"]
 
 
 def affine_rows(xn: np.ndarray, Xn: np.ndarray) -> np.ndarray:
@@ -40,4 +40,20 @@ def resect_affine(x: np.ndarray, X: np.ndarray) -> SolverResult:
     Pn[:2, :3] = affine_rows(xn, Xn)
     Pn[2, 3] = 1.0
     P = denormalize_camera(Pn, T, U)
-    return SolverResult(P, P, 0, True)
+    return SolverResult(P, P, 0, True, others=(mirror_depth(P, X),))
+
+
+def mirror_depth(P: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """The affine camera (3, 4) that sees the points ``X`` (N, 3) through their best plane
+    reflected — M' = M·H, H = I − 2nnᵀ with n the plane's normal, t' keeping the centroid's
+    pixel: the Necker reversal. Points on the plane project exactly as with ``P``; a point
+    off it moves by twice its distance times the depth column M n, so for nearly planar
+    points the mirror fits almost as well. Its viewpoint is the original's turned 180° about
+    n (M' has the opposite handedness, and the affine viewpoint follows m₁ × m₂)."""
+    c = X.mean(axis=0)
+    normal = np.linalg.svd(X - c, full_matrices=False)[2][-1]
+    H = np.eye(3) - 2.0 * np.outer(normal, normal)
+    out = P.copy()
+    out[:2, :3] = P[:2, :3] @ H
+    out[:2, 3] = P[:2, 3] + P[:2, :3] @ c - out[:2, :3] @ c
+    return out

@@ -20,41 +20,54 @@ scale as s·eʰ), the lowest cost winning:
 
 For coplanar points (and so for exactly 3 marks) both signs project every point identically:
 the camera is genuinely two-fold ambiguous. The solver then returns the better one (the
-first, on a tie) and reports the other as ``alternative``.
+first, on a tie) and reports the other as ``alternative``. For nearly planar points the two
+are distinct local minima of nearly equal cost; every distinct one is in ``others``. A view
+hint chooses among them (:func:`vdanim.camera.branches.meet_view`).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from vdanim.camera.affine import affine_rows
+from vdanim.camera.branches import (
+    ViewTarget,
+    distinct,
+    look_rotation,
+    meet_view,
+    rotation,
+    solve_starts,
+)
 from vdanim.camera.fit import SolverResult
-from vdanim.camera.lm import levenberg_marquardt
 from vdanim.camera.normalize import denormalize_camera, normalize_points
 from vdanim.errors import DegenerateInputError
-from vdanim.rotations import expmap_to_matrix
 from vdanim.tolerances import tol
 
-__all__ = ["resect_scaled_orthographic"]
+__all__ = ["resect_scaled_orthographic", "affine_start", "planar_starts", "rotation_from_rows"]
 
 _TIE = 1e-6  #: relative cost difference below which two mirror solutions count as tied
 
+State = tuple[np.ndarray, float]  #: (R (3, 3) world→camera, s) in normalised coordinates
 
-def _rotation_from_rows(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
+
+def rotation_from_rows(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
+    """The rotation (3, 3) with rows ``r1``, ``r2`` (3,) (orthonormal) and r1 × r2."""
     return np.stack([r1, r2, np.cross(r1, r2)])
 
 
-def _affine_start(xn: np.ndarray, Xn: np.ndarray) -> tuple[np.ndarray, float]:
-    """Nearest scaled orthographic camera (R (3, 3), s) to the affine Gold Standard."""
+def affine_start(xn: np.ndarray, Xn: np.ndarray) -> State:
+    """Nearest scaled orthographic camera (R (3, 3), s) to the affine Gold Standard of
+    centred normalised marks ``xn`` (N, 2) and points ``Xn`` (N, 3), N ≥ 4, not coplanar."""
     U2, S2, V2t = np.linalg.svd(affine_rows(xn, Xn), full_matrices=False)
     R2 = U2 @ V2t
-    return _rotation_from_rows(R2[0], R2[1]), float(S2.mean())
+    return rotation_from_rows(R2[0], R2[1]), float(S2.mean())
 
 
-def _planar_starts(
-    xn: np.ndarray, Xn: np.ndarray, basis: np.ndarray
-) -> list[tuple[np.ndarray, float]]:
-    """The two mirror-image cameras (R, s) that fit the points' best plane (module doc, 2).
+def planar_starts(xn: np.ndarray, Xn: np.ndarray, basis: np.ndarray) -> list[State]:
+    """The two mirror-image cameras (R, s) that fit the points' best plane (module doc, 2),
+    for centred normalised marks ``xn`` (N, 2) and points ``Xn`` (N, 3).
     ``basis`` (3, 3): rows = two in-plane axes and the normal, right-handed."""
     a = Xn @ basis[:2].T  # (N, 2) in-plane coordinates
     A = np.linalg.lstsq(a, xn, rcond=None)[0].T  # x̃ ≈ A a
@@ -67,33 +80,44 @@ def _planar_starts(
     for sign in (1.0, -1.0):
         W = np.column_stack([C, sign * q])  # (2, 3), orthonormal rows, plane frame
         R2 = W @ basis
-        starts.append((_rotation_from_rows(R2[0], R2[1]), float(Sa[0])))
+        starts.append((rotation_from_rows(R2[0], R2[1]), float(Sa[0])))
     return starts
 
 
-def _residuals(
-    state: tuple[np.ndarray, float], Xn: np.ndarray, xn: np.ndarray, fixed_scale: bool
-) -> tuple[np.ndarray, np.ndarray]:
-    """Residuals (2N,) s·(R X̃ᵢ)[:2] − x̃ᵢ and the Jacobian (2N, 3 or 4) w.r.t. the rotation
-    step ω (∂(RX)/∂ω = −[RX]×) and, unless the scale is fixed, log s."""
-    R, s = state
-    n = len(Xn)
-    Y = Xn @ R.T
-    r = np.concatenate([s * Y[:, 0] - xn[:, 0], s * Y[:, 1] - xn[:, 1]])
-    J = np.zeros((2 * n, 3 if fixed_scale else 4))
-    J[:n, 1] = s * Y[:, 2]
-    J[:n, 2] = -s * Y[:, 1]
-    J[n:, 0] = -s * Y[:, 2]
-    J[n:, 2] = s * Y[:, 0]
-    if not fixed_scale:
-        J[:n, 3] = s * Y[:, 0]
-        J[n:, 3] = s * Y[:, 1]
-    return r, J
+class ScaledOrthographicProblem:
+    """Residuals s·(R X̃ᵢ)[:2] − x̃ᵢ of centred normalised marks ``xn`` (N, 2) and points
+    ``Xn`` (N, 3); the scale is fitted unless ``fixed_scale``."""
 
+    def __init__(self, xn: np.ndarray, Xn: np.ndarray, fixed_scale: bool) -> None:
+        self.xn, self.Xn, self.fixed = xn, Xn, fixed_scale
 
-def _step(state: tuple[np.ndarray, float], h: np.ndarray) -> tuple[np.ndarray, float]:
-    R, s = state
-    return expmap_to_matrix(h[:3]) @ R, (s * float(np.exp(h[3])) if len(h) > 3 else s)
+    def fun(self, state: State) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals (2N,) and the Jacobian (2N, 3 or 4) w.r.t. the rotation step ω
+        (∂(RX)/∂ω = −[RX]×) and, unless the scale is fixed, log s."""
+        R, s = state
+        xn, n = self.xn, len(self.Xn)
+        Y = self.Xn @ R.T
+        r = np.concatenate([s * Y[:, 0] - xn[:, 0], s * Y[:, 1] - xn[:, 1]])
+        J = np.zeros((2 * n, 3 if self.fixed else 4))
+        J[:n, 1] = s * Y[:, 2]
+        J[:n, 2] = -s * Y[:, 1]
+        J[n:, 0] = -s * Y[:, 2]
+        J[n:, 2] = s * Y[:, 0]
+        if not self.fixed:
+            J[:n, 3] = s * Y[:, 0]
+            J[n:, 3] = s * Y[:, 1]
+        return r, J
+
+    def step(self, state: State, h: np.ndarray) -> State:
+        R, s = state
+        return rotation(h[:3]) @ R, (s * float(np.exp(h[3])) if len(h) > 3 else s)
+
+    def viewpoint(self, state: State) -> np.ndarray:
+        """−(camera forward) = −r₃: the same from every point (the centre is at infinity)."""
+        return -state[0][2]
+
+    def seen_from(self, direction: np.ndarray, like: State) -> State:
+        return look_rotation(-direction, -like[0][1]), like[1]
 
 
 def resect_scaled_orthographic(
@@ -102,9 +126,15 @@ def resect_scaled_orthographic(
     scale: float | None = None,
     refine: bool = True,
     max_iterations: int = 100,
+    view: ViewTarget | None = None,
 ) -> SolverResult:
     """Weak perspective camera (``scale`` None) or orthographic camera with ``scale`` pixels
-    per world unit, from ``x`` (N, 2) pixels and ``X`` (N, 3), N ≥ 3 not collinear."""
+    per world unit, from ``x`` (N, 2) pixels and ``X`` (N, 3), N ≥ 3 not collinear.
+
+    ``view``: a hint (unit viewpoint, tolerance) the returned camera meets if it can; the
+    result's ``view`` is then None and :func:`vdanim.camera.resection.recover` measures it.
+    ``others`` holds the other distinct solutions, best first.
+    """
     T, xn = normalize_points(x, "marks")
     U, Xn = normalize_points(X, "3D points")
     _, sv, Vt = np.linalg.svd(Xn, full_matrices=False)
@@ -114,47 +144,49 @@ def resect_scaled_orthographic(
             "add a mark off that line"
         )
     coplanar = len(Xn) < 4 or sv[2] <= tol.rank * sv[0]
-    basis = _rotation_from_rows(Vt[0], Vt[1])
-    starts = [] if coplanar else [_affine_start(xn, Xn)]
-    starts += _planar_starts(xn, Xn, basis)
+    basis = rotation_from_rows(Vt[0], Vt[1])
+    starts = [] if coplanar else [affine_start(xn, Xn)]
+    starts += planar_starts(xn, Xn, basis)
     fixed = scale is not None
     if fixed:
         s_fixed = float(scale) * T[0, 0] / U[0, 0]  # pixels per world unit, normalised
         starts = [(R, s_fixed) for R, _ in starts]
+    problem = ScaledOrthographicProblem(xn, Xn, fixed)
+    branches = solve_starts(problem, starts, refine, max_iterations)
+    if not branches:
+        raise DegenerateInputError("no scaled orthographic camera fits these marks")
 
-    def fun(state: tuple[np.ndarray, float]) -> tuple[np.ndarray, np.ndarray]:
-        return _residuals(state, Xn, xn, fixed)
-
-    solutions = []  # (cost, R, s, iterations, converged)
-    for start in starts:
-        if refine:
-            res = levenberg_marquardt(fun, start, _step, max_iterations=max_iterations)
-            solutions.append((res.cost, *res.state, res.iterations, res.converged))
-        else:
-            r, _ = fun(start)
-            solutions.append((float(r @ r), *start, 0, True))
-
-    def camera(R: np.ndarray, s: float) -> np.ndarray:
+    def camera(state: Any) -> np.ndarray:
+        R, s = state
         Pn = np.zeros((3, 4))
         Pn[:2, :3] = s * R[:2]
         Pn[2, 3] = 1.0
         return denormalize_camera(Pn, T, U)
 
-    order = sorted(range(len(solutions)), key=lambda i: solutions[i][0])
-    best = solutions[order[0]]
+    best = branches[0]
+    iterations = sum(b.iterations for b in branches)
+    constrained = False
+    if view is not None:
+        chosen, constrained = meet_view(problem, distinct(branches), view, refine,
+                                        max_iterations)
+        iterations += 0 if any(chosen is b for b in branches) else chosen.iterations
+        best = chosen
     alternative = None
-    for i in order[1:]:
-        other = solutions[i]
-        tied = other[0] - best[0] <= _TIE * max(best[0], other[0]) + tol.zero**2 * len(xn)
-        distinct = np.abs(other[1][2] - best[1][2]).max() > np.sqrt(tol.rank)
-        if tied and distinct:
-            alternative = camera(other[1], other[2])
+    for other in branches:
+        if other is best:
+            continue
+        tied = other.cost - best.cost <= _TIE * max(best.cost, other.cost) + tol.zero**2 * len(xn)
+        apart = np.abs(other.state[0][2] - best.state[0][2]).max() > np.sqrt(tol.rank)
+        if tied and apart:
+            alternative = camera(other.state)
             break
-    iterations = sum(sol[3] for sol in solutions)
+    others = tuple(camera(b.state) for b in distinct([best] + branches)[1:])
     return SolverResult(
-        camera(best[1], best[2]),
-        camera(*starts[0]),
+        camera(best.state),
+        camera(starts[0]),
         iterations,
-        bool(best[4]),
+        bool(best.converged),
         alternative,
+        others,
+        constrained=constrained,
     )

@@ -1,0 +1,216 @@
+"""The solutions of the rotation-based camera models (weak perspective, orthographic,
+perspective): several starting guesses refined by Levenberg–Marquardt, the distinct local
+minima among them, and a view hint applied to them.
+
+A *problem* (:class:`Problem`) is one model's least-squares problem in normalised coordinates
+(HZ §4.4.4: similarities, so directions — and viewpoints — are the world's): residuals and
+Jacobian of a state, a step on the state's manifold, the viewpoint of a state, and a state
+seen from a given direction. Working on states rather than matrices keeps the view penalty
+generic: it is one more residual, differentiated numerically through the problem's step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from vdanim.camera.lm import levenberg_marquardt
+from vdanim.tolerances import tol
+
+__all__ = [
+    "Problem", "Branch", "ViewTarget", "solve_starts", "distinct", "meet_view", "rotation",
+    "look_rotation", "DISTINCT_DEG",
+]
+
+#: two solutions whose viewpoints are closer than this (degrees) are the same solution
+DISTINCT_DEG = 2.0
+#: weight of the view penalty: normalised pixels (mean mark distance √2) per radian outside
+#: the tolerance — one degree outside costs about as much as a mark off by the figure's size
+VIEW_WEIGHT = 100.0
+#: a constrained fit counts as meeting the hint when it is this close (degrees) to the cone
+VIEW_SLACK_DEG = 0.5
+_FD_STEP = 1e-7  #: forward-difference step of the view penalty's Jacobian row
+
+
+class Problem(Protocol):
+    """One model's resection problem in normalised coordinates."""
+
+    def fun(self, state: Any) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals r (2N,) and Jacobian J (2N, k) with respect to a local step."""
+
+    def step(self, state: Any, h: np.ndarray) -> Any:
+        """The state after a local step ``h`` (k,)."""
+
+    def viewpoint(self, state: Any) -> np.ndarray:
+        """Unit viewpoint (3,), from the view origin toward the camera."""
+
+    def seen_from(self, direction: np.ndarray, like: Any) -> Any:
+        """A state looking from ``direction`` (3,) at the view origin, otherwise like ``like``
+        (its scale, image up, distance)."""
+
+
+@dataclass(frozen=True, eq=False)
+class Branch:
+    """One refined start: ``state``, ``cost`` ‖r‖² (normalised units, without any view
+    penalty), LM ``iterations``, ``converged``, its unit ``viewpoint`` (3,), and the
+    ``start`` it was refined from."""
+
+    state: Any
+    cost: float
+    iterations: int
+    converged: bool
+    viewpoint: np.ndarray
+    start: Any
+
+
+@dataclass(frozen=True)
+class ViewTarget:
+    """A view hint in the problem's frame: unit ``direction`` (3,) and ``tolerance_deg``."""
+
+    direction: np.ndarray
+    tolerance_deg: float
+
+    def angle_deg(self, v: np.ndarray) -> float:
+        return float(np.degrees(np.arccos(np.clip(float(v @ self.direction), -1.0, 1.0))))
+
+
+def rotation(w: np.ndarray) -> np.ndarray:
+    """exp([w]×) (3, 3) for one rotation vector ``w`` (3,) — Rodrigues, Taylor near 0. (A
+    plain-numpy copy of :func:`vdanim.rotations.expmap_to_matrix` without its input checks,
+    which cost more than the whole LM step here.)"""
+    t2 = float(w @ w)
+    if t2 < 1e-12:
+        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    else:
+        th = np.sqrt(t2)
+        a, b = np.sin(th) / th, 2.0 * np.sin(0.5 * th) ** 2 / t2
+    K = np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+    return np.eye(3) + a * K + b * (K @ K)
+
+
+def look_rotation(forward: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """World→camera rotation (3, 3), rows = camera right, down, forward (along ``forward``
+    (3,)), image up as near ``up`` (3,) as possible; when ``up`` is parallel to ``forward``,
+    the world axis least parallel to it is used."""
+    f = forward / np.linalg.norm(forward)
+    right = np.cross(f, up)
+    if np.linalg.norm(right) <= 1e-6 * max(np.linalg.norm(up), tol.zero):
+        right = np.cross(f, np.eye(3)[int(np.argmin(np.abs(f)))])
+    right /= np.linalg.norm(right)
+    return np.stack([right, np.cross(f, right), f])
+
+
+def _refine(problem: Problem, start: Any, refine: bool, max_iterations: int,
+            fun: Any = None) -> tuple[Any, int, bool]:
+    if not refine:
+        return start, 0, True
+    res = levenberg_marquardt(fun or problem.fun, start, problem.step,
+                              max_iterations=max_iterations)
+    return res.state, res.iterations, res.converged
+
+
+def _branch(problem: Problem, start: Any, state: Any, iterations: int,
+            converged: bool) -> Branch:
+    r, _ = problem.fun(state)
+    return Branch(state, float(r @ r), iterations, converged, problem.viewpoint(state), start)
+
+
+def solve_starts(problem: Problem, starts: list[Any], refine: bool = True,
+                 max_iterations: int = 100, screen: int | None = None,
+                 keep: int = 4) -> list[Branch]:
+    """Refine every start (``refine=False``: keep it); the branches sorted by cost.
+
+    ``screen``: with more than ``keep`` starts, first run every start for at most ``screen``
+    iterations, then refine to convergence only the cheapest ``keep`` with distinct
+    viewpoints (:func:`distinct`) — most starts of a multi-start search are only there to
+    find the right basin."""
+    if refine and screen is not None and len(starts) > keep:
+        screened = solve_starts(problem, starts, True, min(screen, max_iterations))
+        chosen = distinct(screened)[:keep]
+        out = []
+        for b in chosen:
+            state, it, conv = _refine(problem, b.state, True, max_iterations)
+            nb = _branch(problem, b.start, state, it + b.iterations, conv)
+            if np.isfinite(nb.cost):
+                out.append(nb)
+        out.sort(key=lambda b: b.cost)
+        return out
+    out = []
+    for start in starts:
+        state, it, conv = _refine(problem, start, refine, max_iterations)
+        b = _branch(problem, start, state, it, conv)
+        if np.isfinite(b.cost):
+            out.append(b)
+    out.sort(key=lambda b: b.cost)
+    return out
+
+
+def distinct(branches: list[Branch], min_angle_deg: float = DISTINCT_DEG) -> list[Branch]:
+    """The branches (sorted by cost) whose viewpoints differ from every cheaper one's by
+    more than ``min_angle_deg`` degrees."""
+    cos_min = np.cos(np.radians(min_angle_deg))
+    kept: list[Branch] = []
+    for b in branches:
+        if all(float(b.viewpoint @ k.viewpoint) < cos_min for k in kept):
+            kept.append(b)
+    return kept
+
+
+def _penalised(problem: Problem, target: ViewTarget) -> Any:
+    """``fun`` with one more residual, VIEW_WEIGHT·max(0, θ − tolerance) (θ in radians, the
+    angle between the state's viewpoint and the hint), its Jacobian row by forward
+    differences through ``problem.step``."""
+    limit = np.radians(target.tolerance_deg)
+
+    def excess(state: Any) -> float:
+        v = problem.viewpoint(state)
+        theta = float(np.arccos(np.clip(float(v @ target.direction), -1.0, 1.0)))
+        return VIEW_WEIGHT * max(0.0, theta - limit)
+
+    def fun(state: Any) -> tuple[np.ndarray, np.ndarray]:
+        r, J = problem.fun(state)
+        e = excess(state)
+        row = np.zeros(J.shape[1])
+        if e > 0.0:
+            for j in range(J.shape[1]):
+                h = np.zeros(J.shape[1])
+                h[j] = _FD_STEP
+                row[j] = (excess(problem.step(state, h)) - e) / _FD_STEP
+        return np.append(r, e), np.vstack([J, row])
+
+    return fun
+
+
+def meet_view(problem: Problem, branches: list[Branch], target: ViewTarget, refine: bool,
+              max_iterations: int) -> tuple[Branch, bool]:
+    """The branch that meets a view hint, and whether the fit had to be constrained.
+
+    1. The cheapest of ``branches`` within the tolerance, if any.
+    2. Else a search: the free fit refined from a start seen from the hinted direction
+       (it finds the local minimum nearest the hint, e.g. the mirror view).
+    3. Else a constrained fit: LM with the view penalty (:func:`_penalised`) from that start
+       and from the best branch; the cheaper result (by the penalised cost). It sits on the
+       tolerance cone, up to :data:`VIEW_SLACK_DEG`.
+    """
+    inside = [b for b in branches if target.angle_deg(b.viewpoint) <= target.tolerance_deg]
+    if inside:
+        return inside[0], False
+    best = branches[0]
+    start = problem.seen_from(target.direction, best.state)
+    state, it, conv = _refine(problem, start, refine, max_iterations)
+    searched = _branch(problem, start, state, it, conv)
+    if np.isfinite(searched.cost) and (target.angle_deg(searched.viewpoint)
+                                       <= target.tolerance_deg):
+        return searched, False
+    fun = _penalised(problem, target)
+    tried = []
+    for s in (start, best.state):
+        state, it, conv = _refine(problem, s, True, max_iterations, fun)
+        r, _ = fun(state)
+        tried.append((float(r @ r), _branch(problem, s, state, it, conv)))
+    tried = [t for t in tried if np.isfinite(t[0])]
+    if not tried:
+        return best, True
+    return min(tried, key=lambda t: t[0])[1], True
