@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vdanim.camera import DOF, MIN_POINTS, MODELS, Camera, recover
+from vdanim.camera import CAMERA_MODELS, DOF, MIN_POINTS, MODELS, Camera, recover
 from vdanim.camera.fit import ml_residual
 from vdanim.camera.synthetic import make_scene, mannequin_joints
 from vdanim.errors import DegenerateInputError, InputError, VdanimError
@@ -58,7 +58,7 @@ def _hand_placed(view: str, model: str) -> Camera:
     return cam
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", CAMERA_MODELS)
 @pytest.mark.parametrize("view", list(_VIEWS))
 def test_viewpoint_of_hand_placed_cameras(view: str, model: str) -> None:
     truth = _hand_placed(view, model)
@@ -196,7 +196,7 @@ def test_residual_reaches_the_ml_bound(model: str, n: int) -> None:
     assert np.sqrt(np.mean(eps**2)) / expected == pytest.approx(1.0, abs=0.05)
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", CAMERA_MODELS)
 def test_viewpoint_error_shrinks_with_more_marks(model: str) -> None:
     """The median viewpoint error over 60 seeded scenes (σ = 1 px) falls at every doubling
     of n = 8 … 64 and by more than half overall (≈ 1/√n; checked on 20 other seeds too)."""
@@ -214,7 +214,7 @@ def test_viewpoint_error_shrinks_with_more_marks(model: str) -> None:
 
 
 # ----------------------------------------------------------------------------- robust
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", CAMERA_MODELS)
 def test_robust_rejects_misclicked_marks(model: str) -> None:
     rng = np.random.default_rng(21)
     sc = _scene(rng, 16, model, 0.5)
@@ -261,7 +261,7 @@ def _good(n: int = 12):
     return sc.marks, sc.points3d
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", CAMERA_MODELS)
 def test_too_few_marks(model: str) -> None:
     x, X = _good()
     k = MIN_POINTS[model] - 1
@@ -297,7 +297,7 @@ def test_wrong_shapes() -> None:
         recover([["a", "b"]] * 6, X[:6])
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", CAMERA_MODELS)
 def test_duplicate_points(model: str) -> None:
     x, X = _good()
     X = X.copy()
@@ -316,7 +316,7 @@ def test_coplanar_points_rejected(model: str) -> None:
         recover(x, X, model)
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", CAMERA_MODELS)
 def test_collinear_points_rejected(model: str) -> None:
     x, _ = _good()
     X = np.outer(np.linspace(-1, 1, len(x)), [0.2, 1.0, 0.3]) + [0.0, 1.0, 0.0]
@@ -325,7 +325,7 @@ def test_collinear_points_rejected(model: str) -> None:
         recover(x, X, model, **kw)
 
 
-@pytest.mark.parametrize("model", ["perspective", "Projective", "", None, 3])
+@pytest.mark.parametrize("model", ["Perspective", "Projective", "pinhole", "", None, 3])
 def test_unknown_model(model: object) -> None:
     x, X = _good()
     with pytest.raises(InputError, match="unknown camera model"):
@@ -392,7 +392,7 @@ def test_errors_are_value_errors() -> None:
     assert issubclass(InputError, ValueError) and issubclass(DegenerateInputError, ValueError)
 
 
-@pytest.mark.parametrize("model", MODELS)
+@pytest.mark.parametrize("model", CAMERA_MODELS)
 def test_no_linalg_error_escapes(model: str) -> None:
     """Degenerate and extreme inputs raise a vdanim error (or succeed), never LinAlgError."""
     rng = np.random.default_rng(33)

@@ -15,16 +15,34 @@ Modules, one concept each: :mod:`.model` (the Camera class and the four models),
 :mod:`.decompose` (K, R, t), :mod:`.fit` (fit quality), :mod:`.synthetic` (test scenes).
 """
 
-from vdanim.camera.fit import CameraFit, ml_residual
-from vdanim.camera.model import AFFINE_MODELS, DOF, MIN_POINTS, MODELS, Camera
+from vdanim.camera.fit import CameraFit, Candidate, ModelSelection, ViewCheck, ml_residual
+from vdanim.camera.model import (
+    AFFINE_MODELS,
+    CAMERA_MODELS,
+    DOF,
+    FIT_MODELS,
+    MIN_POINTS,
+    MODELS,
+    Camera,
+)
 from vdanim.camera.resection import recover
+from vdanim.camera.views import VIEWS, azimuth_elevation, describe_viewpoint, view_direction
 
 __all__ = [
     "recover",
     "Camera",
     "CameraFit",
+    "ModelSelection",
+    "Candidate",
+    "ViewCheck",
+    "describe_viewpoint",
+    "azimuth_elevation",
+    "view_direction",
+    "VIEWS",
     "ml_residual",
     "MODELS",
+    "CAMERA_MODELS",
+    "FIT_MODELS",
     "AFFINE_MODELS",
     "MIN_POINTS",
     "DOF",

@@ -9,10 +9,16 @@ Camera models (paper §4.2; Hartley & Zisserman ch. 6):
 model                   form of P                              marks  dof  3D points
 ======================  =====================================  =====  ===  ==============
 ``projective``          K [R | t], general 3×4, finite centre  ≥ 6    11   not coplanar
+``perspective``         K [R | t], K = [[f, 0, cx], [0, f, cy],  ≥ 4  7    not collinear
+                        [0, 0, 1]], (cx, cy) given              (3)  (6)  (f given)
 ``affine``              [M₂ₓ₃ | t; 0 0 0 1]                    ≥ 4    8    not coplanar
 ``weak_perspective``    [s·R₂ | t; 0 0 0 1], R₂ orthonormal    ≥ 3    6    not collinear
 ``orthographic``        [s·R₂ | t; 0 0 0 1], s given           ≥ 3    5    not collinear
 ======================  =====================================  =====  ===  ==============
+
+A perspective camera *is* a projective matrix with priors (square pixels, zero skew, a known
+principal point): its :attr:`Camera.model` is ``"projective"`` and its ``fit.model`` says
+``"perspective"``. ``"auto"`` is not a model a camera has but a choice ``recover`` makes.
 """
 
 from __future__ import annotations
@@ -31,26 +37,54 @@ from vdanim.camera.geometry import forward as _forward
 from vdanim.camera.geometry import project as _project
 from vdanim.camera.geometry import rays as _rays
 from vdanim.camera.geometry import viewpoint as _viewpoint
+from vdanim.camera.views import describe_viewpoint
 from vdanim.errors import DegenerateInputError, InputError, as_number, as_points
 from vdanim.tolerances import tol
 
-__all__ = ["Camera", "MODELS", "AFFINE_MODELS", "MIN_POINTS", "DOF", "check_model"]
+__all__ = [
+    "Camera", "MODELS", "CAMERA_MODELS", "FIT_MODELS", "AFFINE_MODELS", "MIN_POINTS", "DOF",
+    "check_model", "check_recover_model", "check_image_size",
+]
 
-MODELS: tuple[str, ...] = ("projective", "affine", "weak_perspective", "orthographic")
+#: the structure of a camera's P: what :attr:`Camera.model` can be
+CAMERA_MODELS: tuple[str, ...] = ("projective", "affine", "weak_perspective", "orthographic")
+#: what a fit can be (:attr:`CameraFit.model`): the camera models and the pinhole with priors
+FIT_MODELS: tuple[str, ...] = (*CAMERA_MODELS, "perspective")
+#: what ``recover(model=...)`` accepts: every fit model, and ``"auto"`` (choose among them)
+MODELS: tuple[str, ...] = (*FIT_MODELS, "auto")
 AFFINE_MODELS: frozenset[str] = frozenset({"affine", "weak_perspective", "orthographic"})
-#: the fewest marks each model can be recovered from
+#: the fewest marks each model can be recovered from (perspective with a given focal length
+#: needs 3; ``auto`` as many as its simplest candidate)
 MIN_POINTS: Mapping[str, int] = {
-    "projective": 6, "affine": 4, "weak_perspective": 3, "orthographic": 3,
+    "projective": 6, "affine": 4, "weak_perspective": 3, "orthographic": 3, "perspective": 4,
+    "auto": 3,
 }
-#: degrees of freedom d of each model (the d of Hartley & Zisserman's Result 5.2)
-DOF: Mapping[str, int] = {"projective": 11, "affine": 8, "weak_perspective": 6, "orthographic": 5}
+#: degrees of freedom d of each model (the d of Hartley & Zisserman's Result 5.2); a
+#: perspective fit with a given focal length has 6, and upright one fewer (``fit.dof``)
+DOF: Mapping[str, int] = {
+    "projective": 11, "affine": 8, "weak_perspective": 6, "orthographic": 5, "perspective": 7,
+}
 
 _FORMAT = "vdanim.camera"
 _VERSION = 1
 
 
 def check_model(model: object) -> str:
-    """Return ``model`` if it is one of :data:`MODELS`, else raise :class:`InputError`."""
+    """Return ``model`` if it is one of :data:`CAMERA_MODELS` (the structure of a camera's
+    P), else raise :class:`InputError`."""
+    if not isinstance(model, str) or model not in CAMERA_MODELS:
+        hint = ("; a perspective camera is a 'projective' camera (its fit.model says "
+                "'perspective')" if model in ("perspective", "auto") else "")
+        raise InputError(
+            f"unknown camera model {model!r}; choose one of "
+            + ", ".join(map(repr, CAMERA_MODELS)) + hint
+        )
+    return model
+
+
+def check_recover_model(model: object) -> str:
+    """Return ``model`` if it is one of :data:`MODELS` (what ``recover`` fits), else raise
+    :class:`InputError`."""
     if not isinstance(model, str) or model not in MODELS:
         raise InputError(
             f"unknown camera model {model!r}; choose one of " + ", ".join(map(repr, MODELS))
@@ -58,7 +92,8 @@ def check_model(model: object) -> str:
     return model
 
 
-def _check_image_size(image_size: object) -> tuple[int, int] | None:
+def check_image_size(image_size: object) -> tuple[int, int] | None:
+    """``image_size`` as (width, height) whole positive pixels, or None; else InputError."""
     if image_size is None:
         return None
     try:
@@ -120,7 +155,7 @@ class Camera:
     ----------
     P : (3, 4) float, read-only. Affine models have last row (0, 0, 0, 1); a projective P is
         only defined up to scale (sign included) and every method is invariant to it.
-    model : one of :data:`MODELS`.
+    model : one of :data:`CAMERA_MODELS` (a perspective fit is a ``"projective"`` camera).
     image_size : (width, height) in pixels, or None when unknown.
     fit : how well the camera fits the marks it was recovered from (None if built by hand).
     """
@@ -134,7 +169,7 @@ class Camera:
         model = check_model(self.model)
         P = _check_P(as_points("P", self.P, (3, 4)), model)
         object.__setattr__(self, "P", P)
-        object.__setattr__(self, "image_size", _check_image_size(self.image_size))
+        object.__setattr__(self, "image_size", check_image_size(self.image_size))
 
     # -- properties -------------------------------------------------------------------------
     @property
@@ -158,6 +193,11 @@ class Camera:
     def viewpoint(self, target: object = (0.0, 0.0, 0.0)) -> np.ndarray:
         """Unit vector (3,) from ``target`` (3,) (e.g. the skeleton root) toward the camera."""
         return _viewpoint(self.P, as_points("target", target, (3,)), self.is_affine)
+
+    def describe(self, target: object = (0.0, 0.0, 0.0)) -> str:
+        """The viewpoint from ``target`` (3,) in words, e.g. "front, 12° from below, 5° to
+        the character's left" (:func:`vdanim.camera.views.describe_viewpoint`)."""
+        return describe_viewpoint(self.viewpoint(target))
 
     def forward(self) -> np.ndarray:
         """Unit viewing direction (3,): the camera's +z axis in world coordinates."""
@@ -233,7 +273,7 @@ class Camera:
         """
         eye = as_points("eye", eye, (3,))
         R = _look_rotation(as_points("target", target, (3,)) - eye, as_points("up", up, (3,)))
-        size = _check_image_size(image_size)
+        size = check_image_size(image_size)
         focal_px = as_number("focal_px", focal_px, positive=True)
         K = np.array([[focal_px, 0, size[0] / 2], [0, focal_px, size[1] / 2], [0, 0, 1.0]])
         return cls.from_KRt(K, R, -R @ eye, size)
@@ -260,7 +300,7 @@ class Camera:
             raise InputError(f"affine_look_at makes affine cameras, not {model!r}")
         target = as_points("target", target, (3,))
         R = _look_rotation(-as_points("direction", direction, (3,)), as_points("up", up, (3,)))
-        size = _check_image_size(image_size)
+        size = check_image_size(image_size)
         scale = as_number("scale", scale, positive=True)  # pixels per world unit
         P = np.zeros((3, 4))
         P[:2, :3] = scale * R[:2]
@@ -299,7 +339,7 @@ class Camera:
             as_points("camera.P", data["P"], (3, 4)),
             data["model"],
             data.get("image_size"),
-            None if fit is None else CameraFit.from_dict(fit),
+            None if fit is None else CameraFit.from_dict(fit, cls.from_dict),
         )
 
 
