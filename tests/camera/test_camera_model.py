@@ -3,12 +3,15 @@ JSON serialisation of Camera."""
 
 from __future__ import annotations
 
+import ast
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from vdanim.camera import Camera, recover
+import vdanim.camera
+from vdanim.camera import CAMERA_MODELS, FIT_MODELS, MODELS, Camera, recover
 from vdanim.camera.decompose import compose_affine, rq
 from vdanim.camera.synthetic import make_scene
 from vdanim.errors import DegenerateInputError, InputError
@@ -152,3 +155,34 @@ def test_from_dict_errors_name_the_field() -> None:
         Camera.from_dict({**good, "fit": {"residuals": [0.0], "inliers": [True]}})
     with pytest.raises(InputError, match="JSON object"):
         Camera.from_dict([1, 2])  # type: ignore[arg-type]
+
+
+# ----------------------------------------------------------------------------- model names
+def test_model_names() -> None:
+    """recover() takes the four camera models, 'perspective' and 'auto'; a Camera's model is
+    one of the four (a perspective fit is a projective camera)."""
+    assert MODELS[:4] == CAMERA_MODELS == ("projective", "affine", "weak_perspective",
+                                           "orthographic")
+    assert set(MODELS) == set(CAMERA_MODELS) | {"perspective", "auto"}
+    assert set(FIT_MODELS) == set(CAMERA_MODELS) | {"perspective"}
+    P = Camera.look_at((0, 1, 3), (0, 1, 0)).P
+    for name in ("perspective", "auto"):
+        with pytest.raises(InputError, match="a perspective camera is a 'projective' camera"):
+            Camera(P, name)
+
+
+def test_camera_submodules_do_not_import_their_package() -> None:
+    """No import cycle: a submodule of vdanim.camera imports its siblings directly, never
+    from the package (whose __init__ only re-exports)."""
+    folder = Path(vdanim.camera.__file__).parent
+    offenders = []
+    for path in sorted(folder.glob("*.py")):
+        if path.name == "__init__.py":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module == "vdanim.camera":
+                offenders.append(f"{path.name}:{node.lineno}")
+            if isinstance(node, ast.Import) and any(a.name == "vdanim.camera"
+                                                     for a in node.names):
+                offenders.append(f"{path.name}:{node.lineno}")
+    assert offenders == []

@@ -6,7 +6,7 @@ A *problem* (:class:`Problem`) is one model's least-squares problem in normalise
 (HZ §4.4.4: similarities, so directions — and viewpoints — are the world's): residuals and
 Jacobian of a state, a step on the state's manifold, the viewpoint of a state, and a state
 seen from a given direction. Working on states rather than matrices keeps the view penalty
-generic: it is one more residual, differentiated numerically through the problem's step.
+generic: it is one more residual, differentiated through the problem's viewpoint Jacobian.
 """
 
 from __future__ import annotations
@@ -31,7 +31,6 @@ DISTINCT_DEG = 2.0
 VIEW_WEIGHT = 100.0
 #: a constrained fit counts as meeting the hint when it is this close (degrees) to the cone
 VIEW_SLACK_DEG = 0.5
-_FD_STEP = 1e-7  #: forward-difference step of the view penalty's Jacobian row
 
 
 class Problem(Protocol):
@@ -49,6 +48,9 @@ class Problem(Protocol):
     def seen_from(self, direction: np.ndarray, like: Any) -> Any:
         """A state looking from ``direction`` (3,) at the view origin, otherwise like ``like``
         (its scale, image up, distance)."""
+
+    def viewpoint_jacobian(self, state: Any) -> np.ndarray:
+        """∂viewpoint/∂h (3, k) at ``state``, for the same local step as :meth:`fun`."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,23 +121,31 @@ def _branch(problem: Problem, start: Any, state: Any, iterations: int,
 
 def solve_starts(problem: Problem, starts: list[Any], refine: bool = True,
                  max_iterations: int = 100, screen: int | None = None,
-                 keep: int = 4) -> list[Branch]:
+                 keep: int = 3, others_iterations: int = 25) -> list[Branch]:
     """Refine every start (``refine=False``: keep it); the branches sorted by cost.
 
     ``screen``: with more than ``keep`` starts, first run every start for at most ``screen``
-    iterations, then refine to convergence only the cheapest ``keep`` with distinct
-    viewpoints (:func:`distinct`) — most starts of a multi-start search are only there to
-    find the right basin."""
+    iterations, then keep the cheapest ``keep`` with distinct viewpoints (:func:`distinct`):
+    refine the cheapest to convergence (``max_iterations``) and the others — candidates
+    for alternatives, which often creep toward the affine limit without converging — for at
+    most ``others_iterations``. Most starts of a multi-start search are only there to find
+    the right basin."""
     if refine and screen is not None and len(starts) > keep:
         screened = solve_starts(problem, starts, True, min(screen, max_iterations))
-        chosen = distinct(screened)[:keep]
         out = []
-        for b in chosen:
-            state, it, conv = _refine(problem, b.state, True, max_iterations)
+        for i, b in enumerate(distinct(screened)[:keep]):
+            cap = max_iterations if i == 0 else min(others_iterations, max_iterations)
+            state, it, conv = _refine(problem, b.state, True, cap)
             nb = _branch(problem, b.start, state, it + b.iterations, conv)
             if np.isfinite(nb.cost):
                 out.append(nb)
         out.sort(key=lambda b: b.cost)
+        if out and out[0].start is not screened[0].start and not out[0].converged:
+            # a capped branch overtook the fully refined one: finish it
+            b = out[0]
+            state, it, conv = _refine(problem, b.state, True, max_iterations)
+            out[0] = _branch(problem, b.start, state, it + b.iterations, conv)
+            out.sort(key=lambda b: b.cost)
         return out
     out = []
     for start in starts:
@@ -160,24 +170,21 @@ def distinct(branches: list[Branch], min_angle_deg: float = DISTINCT_DEG) -> lis
 
 def _penalised(problem: Problem, target: ViewTarget) -> Any:
     """``fun`` with one more residual, VIEW_WEIGHT·max(0, θ − tolerance) (θ in radians, the
-    angle between the state's viewpoint and the hint), its Jacobian row by forward
-    differences through ``problem.step``."""
+    angle between the state's viewpoint v and the hint d); its Jacobian row is
+    −VIEW_WEIGHT·dᵀ(∂v/∂h)/sin θ outside the tolerance and 0 inside."""
     limit = np.radians(target.tolerance_deg)
-
-    def excess(state: Any) -> float:
-        v = problem.viewpoint(state)
-        theta = float(np.arccos(np.clip(float(v @ target.direction), -1.0, 1.0)))
-        return VIEW_WEIGHT * max(0.0, theta - limit)
+    d = target.direction
 
     def fun(state: Any) -> tuple[np.ndarray, np.ndarray]:
         r, J = problem.fun(state)
-        e = excess(state)
+        v = problem.viewpoint(state)
+        c = float(np.clip(v @ d, -1.0, 1.0))
+        theta = float(np.arccos(c))
         row = np.zeros(J.shape[1])
+        e = VIEW_WEIGHT * max(0.0, theta - limit)
         if e > 0.0:
-            for j in range(J.shape[1]):
-                h = np.zeros(J.shape[1])
-                h[j] = _FD_STEP
-                row[j] = (excess(problem.step(state, h)) - e) / _FD_STEP
+            sin = max(np.sqrt(max(0.0, 1.0 - c * c)), 1e-9)
+            row = -VIEW_WEIGHT * (d @ problem.viewpoint_jacobian(state)) / sin
         return np.append(r, e), np.vstack([J, row])
 
     return fun

@@ -69,7 +69,7 @@ def check_duplicates(X: np.ndarray) -> None:
         d2.flat[:: n + 1] = np.inf  # a point is not its own duplicate
         pairs = np.argwhere(np.triu(d2 <= r * r)) if d2.min() <= r * r else ()
     else:
-        from scipy.spatial import cKDTree
+        from scipy.spatial import cKDTree  # lazy: scipy.spatial is heavy and rarely needed
 
         pairs = cKDTree(X).query_pairs(r, output_type="ndarray")
     if len(pairs):

@@ -52,6 +52,9 @@ __all__ = ["resect_perspective", "PerspectiveProblem", "DEPTHS", "perspective_do
 DEPTHS = (2.0, 8.0)
 #: LM iterations every start gets before only the best distinct ones are refined further
 _SCREEN = 5
+#: the DLT start is tried only for points at least this thick (σ₃/σ₁): thinner, its depth
+#: column is guessed from the thickness (vdanim.camera.selection.THIN)
+_DLT_THICKNESS = 0.1
 _UP = np.array([0.0, 1.0, 0.0])
 _MIN_DEPTH = 1e-6  #: a point nearer the camera plane than this (× the scene) is behind it
 
@@ -149,6 +152,23 @@ class PerspectiveProblem:
         d = self.center(state) - self.origin
         return d / max(float(np.linalg.norm(d)), tol.zero)
 
+    def viewpoint_jacobian(self, state: State) -> np.ndarray:
+        """∂v/∂h (3, k), v = (C − o)/‖C − o‖, C = −Rᵀt: the rotation step moves C by
+        −Rᵀ[t]×ω, the translation step by −Rᵀ δt; the focal length does not move it."""
+        R, t, _ = state
+        d = self.center(state) - self.origin
+        dist = max(float(np.linalg.norm(d)), tol.zero)
+        v = d / dist
+        proj = (np.eye(3) - np.outer(v, v)) / dist
+        tx = np.array([[0.0, -t[2], t[1]], [t[2], 0.0, -t[0]], [-t[1], t[0], 0.0]])
+        dC_dw = -R.T @ tx
+        if self.upright:  # ω = a·e₁ − b·R·Ŷ
+            dC_dw = np.column_stack([dC_dw[:, 0], -dC_dw @ R[:, 1]])
+        cols = [dC_dw, -R.T]
+        if self.focal is None:
+            cols.append(np.zeros((3, 1)))
+        return proj @ np.hstack(cols)
+
     def seen_from(self, direction: np.ndarray, like: State) -> State:
         R0, _, f = like
         distance = float(np.linalg.norm(self.center(like) - self.origin))
@@ -215,11 +235,12 @@ def _dlt_start(u: np.ndarray, Xn: np.ndarray, focal: float | None,
     """The DLT's rotation, centre and mean focal length, or None when it is not defined."""
     try:
         P = dlt(u, Xn)
-    except DegenerateInputError:
-        return None
-    K, R, _ = decompose_projective(P)
-    det = np.linalg.det(P[:, :3])
-    if not np.isfinite(det) or abs(det) <= tol.zero:
+        det = np.linalg.det(P[:, :3])
+        if not np.isfinite(det) or abs(det) <= tol.rank * np.prod(np.linalg.norm(P[:, :3],
+                                                                                axis=1)):
+            return None  # centre at infinity: no pinhole to start from
+        K, R, _ = decompose_projective(P)
+    except (DegenerateInputError, np.linalg.LinAlgError):
         return None
     C = np.linalg.solve(P[:, :3], -P[:, 3])
     f = focal if focal is not None else float(np.sqrt(K[0, 0] * K[1, 1]))
@@ -267,7 +288,8 @@ def resect_perspective(
     focal = None if focal_px is None else float(focal_px) * k
     origin = np.zeros(3) if view_origin is None else sU * (view_origin - m)
     problem = PerspectiveProblem(u, Xn, focal, upright, origin)
-    dlt_start = None if coplanar or len(x) < 6 else _dlt_start(u, Xn, focal, upright)
+    thin = len(Xn) < 4 or sv[2] < _DLT_THICKNESS * sv[0]
+    dlt_start = None if thin or len(x) < 6 else _dlt_start(u, Xn, focal, upright)
     starts = problem.starts(rotations, dlt_start)
     branches = _solve_starts(problem, starts, refine, max_iterations, screen=_SCREEN)
     if not branches:

@@ -119,6 +119,14 @@ class ScaledOrthographicProblem:
     def seen_from(self, direction: np.ndarray, like: State) -> State:
         return look_rotation(-direction, -like[0][1]), like[1]
 
+    def viewpoint_jacobian(self, state: State) -> np.ndarray:
+        """∂(−r₃)/∂h (3, 3 or 4): the step exp([ω]×)·R moves r₃ by ω₁ r₂ − ω₂ r₁."""
+        R = state[0]
+        J = np.zeros((3, 3 if self.fixed else 4))
+        J[:, 0] = -R[1]
+        J[:, 1] = R[0]
+        return J
+
 
 def resect_scaled_orthographic(
     x: np.ndarray,

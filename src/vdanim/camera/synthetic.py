@@ -15,6 +15,9 @@ from vdanim.camera.model import Camera
 
 __all__ = [
     "MANNEQUIN_JOINTS",
+    "TORSO_JOINTS",
+    "torso_joints",
+    "pinhole_camera",
     "mannequin_joints",
     "random_direction",
     "random_points",
@@ -44,6 +47,37 @@ MANNEQUIN_JOINTS: dict[str, tuple[float, float, float]] = {
     "r_knee": (-0.1, 0.52, 0.0),
     "r_ankle": (-0.1, 0.08, -0.05),
 }
+
+
+#: The six rigid marks a drawing has — pelvis, hips, shoulders, head — placed like the bundled
+#: mannequin's (metres, +Y up, facing +Z): 0.33 m wide, 0.59 m tall and only 4.5 cm deep, a
+#: thickness σ₃/σ₁ of 2 %. Nearly planar: the case the perspective priors are for.
+TORSO_JOINTS: dict[str, tuple[float, float, float]] = {
+    "pelvis": (0.0, 0.97, 0.028),
+    "l_hip": (0.081, 0.88, 0.025),
+    "r_hip": (-0.081, 0.88, 0.025),
+    "l_shoulder": (0.165, 1.398, -0.017),
+    "r_shoulder": (-0.165, 1.398, -0.017),
+    "head": (0.0, 1.559, -0.016),
+}
+
+
+def torso_joints() -> tuple[list[str], np.ndarray]:
+    """Names (6,) and positions (6, 3), metres, of :data:`TORSO_JOINTS`; row 0 is the root."""
+    return list(TORSO_JOINTS), np.array(list(TORSO_JOINTS.values()), dtype=np.float64)
+
+
+def pinhole_camera(viewpoint: object, target: object, distance: float, focal_px: float,
+                   image_size: tuple[int, int] = (1024, 1024),
+                   aim: object = (0.0, 0.0, 0.0)) -> Camera:
+    """A pinhole that satisfies the perspective model's priors (square pixels, no skew, the
+    principal point at the image centre, no roll): ``distance`` metres from ``target`` (3,)
+    along ``viewpoint`` (3,), looking at ``target + aim`` (3,), focal ``focal_px`` pixels."""
+    v = np.asarray(viewpoint, dtype=np.float64)
+    target = np.asarray(target, dtype=np.float64)
+    eye = target + distance * v / np.linalg.norm(v)
+    return Camera.look_at(eye, target + np.asarray(aim, dtype=np.float64), (0, 1, 0), focal_px,
+                          image_size)
 
 
 def mannequin_joints() -> tuple[list[str], np.ndarray]:
