@@ -142,6 +142,8 @@ def test_auto_with_scale_includes_orthographic() -> None:
     cam = recover(x, X, "auto", scale=250.0)
     assert "orthographic" in {c.model for c in cam.fit.selection.candidates}
     assert cam.fit.selection.winner == "orthographic"
+    weak = {c.model: c for c in cam.fit.selection.candidates}["weak_perspective"]
+    assert weak.rms == pytest.approx(recover(x, X, "weak_perspective").fit.rms)  # own scale
 
 
 def test_auto_options_are_checked() -> None:

@@ -9,12 +9,13 @@ Camera models (paper §4.2; Hartley & Zisserman ch. 6):
 model                   form of P                              marks  dof  3D points
 ======================  =====================================  =====  ===  ==============
 ``projective``          K [R | t], general 3×4, finite centre  ≥ 6    11   not coplanar
-``perspective``         K [R | t], K = [[f, 0, cx], [0, f, cy],  ≥ 4  7    not collinear
-                        [0, 0, 1]], (cx, cy) given              (3)  (6)  (f given)
+``perspective``         K [R | t], K = [[f, 0, cx], [0, f, cy]  ≥ 4    7    not collinear
 ``affine``              [M₂ₓ₃ | t; 0 0 0 1]                    ≥ 4    8    not coplanar
 ``weak_perspective``    [s·R₂ | t; 0 0 0 1], R₂ orthonormal    ≥ 3    6    not collinear
 ``orthographic``        [s·R₂ | t; 0 0 0 1], s given           ≥ 3    5    not collinear
 ======================  =====================================  =====  ===  ==============
+
+(perspective: (cx, cy) known; with f given 3 marks and 6 dof, upright one dof fewer.)
 
 A perspective camera *is* a projective matrix with priors (square pixels, zero skew, a known
 principal point): its :attr:`Camera.model` is ``"projective"`` and its ``fit.model`` says

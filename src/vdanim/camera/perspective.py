@@ -14,15 +14,23 @@ from their centroid), so the principal point stays at 0; world: HZ §4.4.4 — b
 so the pixel cost is k² times the normalised one and the minimiser the same camera.
 
 Starting guesses, each refined by Levenberg–Marquardt (rotation exp([ω]×)·R, translation
-additive, focal f·eʰ), the lowest cost winning:
+additive, focal f·eʰ):
 
-1. the rotations of the scaled orthographic fits (the nearest scaled orthographic camera to
-   the affine fit when the points are not coplanar, and both mirror-image planar solutions —
-   see :mod:`vdanim.camera.scaled_orthographic`), each placed at several depths of the
-   points' centroid (:data:`DEPTHS` × the points' radius), the focal length f = s·depth
-   matching the scale s (with f given: the one depth f/s);
-2. the normalised DLT (N ≥ 6, not coplanar) decomposed (HZ §6.2.4) and projected onto the
-   priors: its rotation and centre, f = √(fx·fy).
+1. the rotations of the scaled orthographic fits — the nearest scaled orthographic camera to
+   the affine fit when the points are not coplanar, and both mirror-image planar solutions
+   (:mod:`vdanim.camera.scaled_orthographic`) — each with
+   a. f and t by linear least squares for that rotation: ũ·(r₃·X̃ + t_z) = f·(r₁·X̃ + t_x)
+      and likewise for ṽ are linear in (f, f·t_x, f·t_y, t_z)
+      (:meth:`PerspectiveProblem.linear_start`), and
+   b. the centroid at :data:`DEPTHS` × the points' radius, f = s·depth matching the scale s
+      (with f given: the one depth f/s);
+2. the normalised DLT (N ≥ 6, points at least 10 % thick) decomposed (HZ §6.2.4) and
+   projected onto the priors: its rotation and centre, f = √(fx·fy).
+
+Every start gets a few iterations; the cheapest with distinct viewpoints go on (the best to
+convergence, the others — candidates for ``alternatives`` — for a few more), see
+:func:`vdanim.camera.branches.solve_starts`. The other distinct local minima are returned as
+``others``: for nearly planar marks and far cameras they include the Necker twin.
 
 Upright: a start's rotation is projected (x axis made horizontal), and each LM step turns
 the camera about its own x axis and about world +Y only — R ← Rx(a)·R·Ry(b)ᵀ — which keeps
@@ -35,8 +43,14 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.camera.branches import ViewTarget, distinct, look_rotation, meet_view, rotation
-from vdanim.camera.branches import solve_starts as _solve_starts
+from vdanim.camera.branches import (
+    ViewTarget,
+    distinct,
+    look_rotation,
+    meet_view,
+    rotation,
+    solve_starts,
+)
 from vdanim.camera.decompose import decompose_projective
 from vdanim.camera.fit import SolverResult
 from vdanim.camera.normalize import normalize_points
@@ -291,7 +305,7 @@ def resect_perspective(
     thin = len(Xn) < 4 or sv[2] < _DLT_THICKNESS * sv[0]
     dlt_start = None if thin or len(x) < 6 else _dlt_start(u, Xn, focal, upright)
     starts = problem.starts(rotations, dlt_start)
-    branches = _solve_starts(problem, starts, refine, max_iterations, screen=_SCREEN)
+    branches = solve_starts(problem, starts, refine, max_iterations, screen=_SCREEN)
     if not branches:
         raise DegenerateInputError(
             "no perspective camera puts every point in front of it; check the marks"

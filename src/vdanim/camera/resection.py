@@ -33,7 +33,7 @@ from vdanim.camera.checks import (
 from vdanim.camera.fit import CameraFit, SolverResult, ViewCheck
 from vdanim.camera.geometry import project
 from vdanim.camera.model import DOF, MIN_POINTS, Camera, check_image_size, check_recover_model
-from vdanim.camera.perspective import perspective_dof, resect_perspective
+from vdanim.camera.perspective import resect_perspective
 from vdanim.camera.projective import resect_projective
 from vdanim.camera.robust import default_threshold, ransac
 from vdanim.camera.scaled_orthographic import resect_scaled_orthographic
@@ -249,12 +249,6 @@ def _need(model: str, o: _Options) -> int:
     return 3 if model == "perspective" and o.focal is not None else MIN_POINTS[model]
 
 
-def _dof(model: str, o: _Options) -> int:
-    if model == "perspective":
-        return perspective_dof(o.focal is not None, o.upright)
-    return DOF[model]
-
-
 def _fit_model(x: np.ndarray, X: np.ndarray, model: str, o: _Options) -> Camera:
     """One model's camera, its view hint, alternatives and warnings (model ≠ 'auto')."""
     need = _need(model, o)
@@ -363,7 +357,8 @@ def _solve(x: np.ndarray, X: np.ndarray, refine: bool, *, model: str, o: _Option
         assert o.principal_point is not None  # recover() sets it
         return resect_perspective(x, X, o.principal_point, o.focal, o.upright, refine,
                                   o.max_iterations, target, origin)
-    return resect_scaled_orthographic(x, X, o.scale, refine, o.max_iterations, target)
+    scale = o.scale if model == "orthographic" else None  # auto passes scale= for ortho only
+    return resect_scaled_orthographic(x, X, scale, refine, o.max_iterations, target)
 
 
 def _apply_view(found: list[_Found], o: _Options, target: ViewTarget | None,
