@@ -24,11 +24,15 @@ __all__ = [
     "look_rotation", "DISTINCT_DEG",
 ]
 
+#: LM's relative cost-decrease stop for these problems: near a fronto-parallel view the
+#: focal length and the distance trade off along a flat valley that LM would otherwise creep
+#: down for its whole iteration budget, for a change in the viewpoint far below a degree
+FTOL = 1e-8
 #: two solutions whose viewpoints are closer than this (degrees) are the same solution
 DISTINCT_DEG = 2.0
-#: weight of the view penalty: normalised pixels (mean mark distance √2) per radian outside
-#: the tolerance — one degree outside costs about as much as a mark off by the figure's size
-VIEW_WEIGHT = 100.0
+#: weight of the view penalty: normalised pixels (mean mark distance √2) per radian off the
+#: tolerance cone — a tenth of a degree costs about as much as a mark off by the figure's size
+VIEW_WEIGHT = 1000.0
 #: a constrained fit counts as meeting the hint when it is this close (degrees) to the cone
 VIEW_SLACK_DEG = 0.5
 
@@ -109,7 +113,7 @@ def _refine(problem: Problem, start: Any, refine: bool, max_iterations: int,
     if not refine:
         return start, 0, True
     res = levenberg_marquardt(fun or problem.fun, start, problem.step,
-                              max_iterations=max_iterations)
+                              max_iterations=max_iterations, ftol=FTOL)
     return res.state, res.iterations, res.converged
 
 
@@ -169,23 +173,21 @@ def distinct(branches: list[Branch], min_angle_deg: float = DISTINCT_DEG) -> lis
 
 
 def _penalised(problem: Problem, target: ViewTarget) -> Any:
-    """``fun`` with one more residual, VIEW_WEIGHT·max(0, θ − tolerance) (θ in radians, the
-    angle between the state's viewpoint v and the hint d); its Jacobian row is
-    −VIEW_WEIGHT·dᵀ(∂v/∂h)/sin θ outside the tolerance and 0 inside."""
+    """``fun`` with one more residual, VIEW_WEIGHT·(θ − tolerance) (θ in radians, the angle
+    between the state's viewpoint v and the hint d), Jacobian row −VIEW_WEIGHT·dᵀ(∂v/∂h)/sin θ.
+
+    An equality, not a one-sided penalty: it is used only when no free solution is inside
+    the tolerance cone, and then the constrained optimum is on the cone (a hinge, zero inside,
+    makes LM crawl along the edge as the residual switches on and off)."""
     limit = np.radians(target.tolerance_deg)
     d = target.direction
 
     def fun(state: Any) -> tuple[np.ndarray, np.ndarray]:
         r, J = problem.fun(state)
-        v = problem.viewpoint(state)
-        c = float(np.clip(v @ d, -1.0, 1.0))
-        theta = float(np.arccos(c))
-        row = np.zeros(J.shape[1])
-        e = VIEW_WEIGHT * max(0.0, theta - limit)
-        if e > 0.0:
-            sin = max(np.sqrt(max(0.0, 1.0 - c * c)), 1e-9)
-            row = -VIEW_WEIGHT * (d @ problem.viewpoint_jacobian(state)) / sin
-        return np.append(r, e), np.vstack([J, row])
+        c = float(np.clip(problem.viewpoint(state) @ d, -1.0, 1.0))
+        sin = max(np.sqrt(max(0.0, 1.0 - c * c)), 1e-9)
+        row = -VIEW_WEIGHT * (d @ problem.viewpoint_jacobian(state)) / sin
+        return np.append(r, VIEW_WEIGHT * (np.arccos(c) - limit)), np.vstack([J, row])
 
     return fun
 
@@ -199,7 +201,7 @@ def meet_view(problem: Problem, branches: list[Branch], target: ViewTarget, refi
        (it finds the local minimum nearest the hint, e.g. the mirror view).
     3. Else a constrained fit: LM with the view penalty (:func:`_penalised`) from that start
        and from the best branch; the cheaper result (by the penalised cost). It sits on the
-       tolerance cone, up to :data:`VIEW_SLACK_DEG`.
+       tolerance cone, to within :data:`VIEW_SLACK_DEG`.
     """
     inside = [b for b in branches if target.angle_deg(b.viewpoint) <= target.tolerance_deg]
     if inside:

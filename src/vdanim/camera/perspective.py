@@ -59,7 +59,7 @@ from vdanim.camera.scaled_orthographic import affine_start, planar_starts, rotat
 from vdanim.errors import DegenerateInputError
 from vdanim.tolerances import tol
 
-__all__ = ["resect_perspective", "PerspectiveProblem", "DEPTHS", "perspective_dof"]
+__all__ = ["resect_perspective", "PerspectiveProblem", "DEPTHS", "MAX_DEPTH", "perspective_dof"]
 
 #: starting depths of the points' centroid, in units of the points' radius (their largest
 #: distance from the centroid): from a close-up to nearly affine
@@ -71,6 +71,9 @@ _SCREEN = 5
 _DLT_THICKNESS = 0.1
 _UP = np.array([0.0, 1.0, 0.0])
 _MIN_DEPTH = 1e-6  #: a point nearer the camera plane than this (× the scene) is behind it
+#: the farthest a perspective camera goes, in radii of the points (their largest distance
+#: from the centroid): beyond it the image differs from weak perspective by < 0.1 %
+MAX_DEPTH = 1000.0
 
 State = tuple[np.ndarray, np.ndarray, float]  #: (R (3, 3), t (3,), f), normalised
 
@@ -101,6 +104,7 @@ class PerspectiveProblem:
                  origin: np.ndarray) -> None:
         self.u, self.Xn, self.focal, self.upright, self.origin = u, Xn, focal, upright, origin
         self.depth_floor = _MIN_DEPTH * max(1.0, float(np.abs(Xn).max()))
+        self.max_depth = MAX_DEPTH * float(np.linalg.norm(Xn, axis=1).max())
         self._jw = np.empty((2 * len(Xn), 3))  # scratch for the rotation columns
 
     @property
@@ -120,7 +124,8 @@ class PerspectiveProblem:
         r = np.concatenate([pu - self.u[:, 0], pv - self.u[:, 1]])
         fz, uz, vz = f * iz, pu * iz, pv * iz
         # ∂u/∂Xc = (f/z, 0, −u/z), ∂v/∂Xc = (0, f/z, −v/z); ∂Xc/∂ω = −[Y]× (left-multiplied
-        # rotation step), ∂Xc/∂t = I, ∂(u, v)/∂log f = (u, v)
+        # rotation step); ∂Xc/∂(a, b, log t_z) = (t_z e₁, t_z e₂, t) (:meth:`step`);
+        # ∂(u, v)/∂log f = (u, v)
         J = np.zeros((2 * n, self.n_params))
         Jw = self._jw
         Jw[:n, 0] = -uz * Y[:, 1]
@@ -136,16 +141,22 @@ class PerspectiveProblem:
         else:
             J[:, :3] = Jw
             k = 3
-        J[:n, k] = fz
-        J[:n, k + 2] = -uz
-        J[n:, k + 1] = fz
-        J[n:, k + 2] = -vz
+        tx, ty, tz = t
+        J[:n, k] = fz * tz
+        J[:n, k + 2] = fz * tx - uz * tz
+        J[n:, k + 1] = fz * tz
+        J[n:, k + 2] = fz * ty - vz * tz
         if self.focal is None:
             J[:n, k + 3] = pu
             J[n:, k + 3] = pv
         return r, J
 
     def step(self, state: State, h: np.ndarray) -> State:
+        """Rotation exp([ω]×)·R (upright: Rx(a)·R·Ry(b)ᵀ); translation t = t_z·(a, b, 1) with
+        a, b additive and t_z multiplicative, f multiplicative. In (log t_z, log f) the far
+        limit — both growing at a fixed ratio, the camera tending to weak perspective — is
+        a straight line that LM follows in a few steps instead of creeping along a curve;
+        the depth stops at :data:`MAX_DEPTH` radii (perspective effects below 0.1 %)."""
         R, t, f = state
         if self.upright:
             R = rotation(np.array([h[0], 0.0, 0.0])) @ R @ rotation(-h[1] * _UP)
@@ -153,9 +164,13 @@ class PerspectiveProblem:
         else:
             R = rotation(h[:3]) @ R
             k = 3
-        t = t + h[k:k + 3]
+        tz = t[2] * float(np.exp(h[k + 2]))
+        ratio = 1.0
+        if tz > self.max_depth:
+            ratio, tz = self.max_depth / tz, self.max_depth
+        t = tz * np.array([t[0] / t[2] + h[k], t[1] / t[2] + h[k + 1], 1.0])
         if self.focal is None:
-            f = f * float(np.exp(h[k + 3]))
+            f = f * float(np.exp(h[k + 3])) * ratio  # at the depth limit, keep f/t_z
         return R, t, f
 
     def center(self, state: State) -> np.ndarray:
@@ -168,7 +183,8 @@ class PerspectiveProblem:
 
     def viewpoint_jacobian(self, state: State) -> np.ndarray:
         """∂v/∂h (3, k), v = (C − o)/‖C − o‖, C = −Rᵀt: the rotation step moves C by
-        −Rᵀ[t]×ω, the translation step by −Rᵀ δt; the focal length does not move it."""
+        −Rᵀ[t]×ω, the translation step by −Rᵀ δt with δt = (t_z δa, t_z δb, t δlog t_z);
+        the focal length does not move it."""
         R, t, _ = state
         d = self.center(state) - self.origin
         dist = max(float(np.linalg.norm(d)), tol.zero)
@@ -178,7 +194,8 @@ class PerspectiveProblem:
         dC_dw = -R.T @ tx
         if self.upright:  # ω = a·e₁ − b·R·Ŷ
             dC_dw = np.column_stack([dC_dw[:, 0], -dC_dw @ R[:, 1]])
-        cols = [dC_dw, -R.T]
+        M = np.array([[t[2], 0.0, t[0]], [0.0, t[2], t[1]], [0.0, 0.0, t[2]]])
+        cols = [dC_dw, -R.T @ M]
         if self.focal is None:
             cols.append(np.zeros((3, 1)))
         return proj @ np.hstack(cols)
