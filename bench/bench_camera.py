@@ -1,5 +1,6 @@
-"""Camera recovery: vdanim.camera.recover beside OpenCV's calibrateCamera, and recovery time
-against the number of marks for every model.
+"""Camera recovery: vdanim.camera.recover beside OpenCV's calibrateCamera, recovery time
+against the number of marks for every model, and the priors (perspective, auto, view hints)
+against the projective baseline from the six nearly planar torso marks of a drawing.
 
 Baseline: ``cv2.calibrateCamera`` on the same 12 marks of one view, with
 CALIB_USE_INTRINSIC_GUESS (a generic guess: f = image width, principal point at the image
@@ -14,8 +15,16 @@ from __future__ import annotations
 import numpy as np
 
 from _common import row, time_call
-from vdanim.camera import DOF, MIN_POINTS, MODELS, ml_residual, recover
-from vdanim.camera.synthetic import closeup_camera, distant_camera, make_scene, random_points
+from vdanim.camera import CAMERA_MODELS, DOF, MIN_POINTS, ml_residual, recover
+from vdanim.camera.synthetic import (
+    closeup_camera,
+    distant_camera,
+    make_scene,
+    pinhole_camera,
+    random_points,
+    torso_joints,
+)
+from vdanim.errors import VdanimError
 
 IMAGE = (1024, 1024)
 N_MARKS = 12
@@ -98,7 +107,7 @@ def _versus_opencv() -> list[dict]:
 
 def _scaling() -> list[dict]:
     rows = []
-    for model in MODELS:
+    for model in CAMERA_MODELS:
         for n in (6, 12, 25, 50, 100):
             if n < MIN_POINTS[model]:
                 continue
@@ -129,7 +138,7 @@ def _accuracy() -> list[dict]:
     Projective: close-ups; affine: general affine cameras; weak perspective / orthographic:
     scaled orthographic cameras (each model fitted to data it can explain exactly)."""
     rows = []
-    for model in MODELS:
+    for model in CAMERA_MODELS:
         for n in (8, 12, 25, 50, 100):
             rng = np.random.default_rng(1000 + n)
             eps, errs = [], []
@@ -150,8 +159,121 @@ def _accuracy() -> list[dict]:
     return rows
 
 
+# ------------------------------------------------------------------------------------------
+# priors: six nearly planar torso marks (pelvis, hips, shoulders, head; 2 % thick)
+# ------------------------------------------------------------------------------------------
+TORSO_SCENES = 100
+#: (label, model, options); the first is the baseline of every row
+ROUTES = (
+    ("projective", "projective", {}),
+    ("affine", "affine", {}),
+    ("weak_perspective", "weak_perspective", {}),
+    ("perspective", "perspective", {"image_size": IMAGE}),
+    ("perspective upright", "perspective", {"image_size": IMAGE, "upright": True}),
+    ("auto", "auto", {"image_size": IMAGE}),
+)
+HINTED = (
+    ("perspective view=front", "perspective", {"image_size": IMAGE, "view": "front"}),
+    ("weak_perspective view=front", "weak_perspective", {"view": "front"}),
+    ("auto view=front", "auto", {"image_size": IMAGE, "view": "front"}),
+)
+
+
+def _direction(az_deg: float, el_deg: float) -> np.ndarray:
+    az, el = np.radians(az_deg), np.radians(el_deg)
+    return np.array([np.cos(el) * np.sin(az), np.sin(el), np.cos(el) * np.cos(az)])
+
+
+def _torso_scenes(seed: int, max_az: float, max_el: float, sigma: float,
+                  widen: float = 1.0) -> list:
+    """Seeded drawings of the torso marks: a pinhole with the priors (square pixels, centred
+    principal point, no roll) 2–6 m away, 200–400 px per metre at the figure, looking at the
+    chest; |azimuth| ≤ max_az, |elevation| ≤ max_el degrees; noise sigma px. ``widen``: the
+    drawn body is that much wider than the model's (x scaled about the root) — a drawing in
+    other proportions, fitted with the model's."""
+    _, X = torso_joints()
+    root = X[0]
+    drawn = root + (X - root) * np.array([widen, 1.0, 1.0])
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(TORSO_SCENES):
+        v = _direction(rng.uniform(-max_az, max_az), rng.uniform(-max_el, max_el))
+        dist = rng.uniform(2.0, 6.0)
+        cam = pinhole_camera(v, root, dist, dist * rng.uniform(200.0, 400.0), IMAGE,
+                             aim=np.array([0.0, 0.3, 0.0]) + rng.normal(0.0, 0.05, 3))
+        out.append((cam, cam.project(drawn) + rng.normal(0.0, sigma, X.shape[:1] + (2,))))
+    return out
+
+
+def _route_errors(scenes: list, model: str, kw: dict) -> tuple[np.ndarray, np.ndarray]:
+    """Viewpoint errors (deg) of the chosen camera and of the best of it and its
+    alternatives; a fit that raises counts as 180°."""
+    _, X = torso_joints()
+    root = X[0]
+    chosen, best = [], []
+    for truth, x in scenes:
+        v = truth.viewpoint(root)
+        try:
+            cam = recover(x, X, model, view_origin=root, **kw)
+        except VdanimError:
+            chosen.append(180.0)
+            best.append(180.0)
+            continue
+        errs = [_angle_deg(c.viewpoint(root), v) for c in (cam, *cam.fit.alternatives)]
+        chosen.append(errs[0])
+        best.append(min(errs))
+    return np.array(chosen), np.array(best)
+
+
+def _prior_rows(label: str, scenes: list, routes: tuple, base: float, note: str) -> list[dict]:
+    rows = []
+    for name, model, kw in routes:
+        e, b = _route_errors(scenes, model, kw)
+        rows.append(row(f"camera priors: {name} viewpoint error, {label}", float(np.median(e)),
+                        "deg", base, f"{note}; median; p90 {np.percentile(e, 90):.1f}, "
+                        f"{100 * np.mean(e > 30):.0f} % over 30°, best of the alternatives "
+                        f"{np.median(b):.2f} (p90 {np.percentile(b, 90):.1f}, "
+                        f"{100 * np.mean(b > 30):.0f} % over 30°)"))
+    return rows
+
+
+def _priors() -> list[dict]:
+    """Viewpoint error from the six torso marks per route, the projective fit (of the same
+    marks) as the baseline of every row; then recovery times against projective's."""
+    rows = []
+    for sigma in (1.0, 2.0):
+        scenes = _torso_scenes(70, 50.0, 30.0, sigma)
+        base = float(np.median(_route_errors(scenes, "projective", {})[0]))
+        note = (f"6 torso marks, sigma {sigma:g} px, {TORSO_SCENES} views |az| <= 50, |el| "
+                f"<= 30; baseline = projective")
+        rows += _prior_rows(f"sigma {sigma:g}", scenes, ROUTES, base, note)
+    near = _torso_scenes(71, 20.0, 10.0, 1.0)
+    base = float(np.median(_route_errors(near, "projective", {})[0]))
+    note = f"6 torso marks, sigma 1 px, {TORSO_SCENES} near-front views |az| <= 20, |el| <= 10"
+    rows += _prior_rows("near front", near, ROUTES[2:4] + HINTED, base,
+                        note + "; baseline = projective")
+    wide = _torso_scenes(73, 20.0, 10.0, 1.0, widen=1.3)
+    base = float(np.median(_route_errors(wide, "projective", {})[0]))
+    tight = ("perspective view=front, 15°", "perspective",
+             {"image_size": IMAGE, "view": "front", "view_tolerance_deg": 15.0})
+    rows += _prior_rows("drawn 30 % wider", wide, ROUTES[2:4] + HINTED[:1] + (tight,), base,
+                        note.replace("near-front views", "near-front views of a body drawn "
+                                     "30 % wider than the model") + "; baseline = projective")
+    _, X = torso_joints()
+    timed = _torso_scenes(72, 50.0, 30.0, 1.0)[:20]
+    t_proj = np.median([time_call(lambda x=x: recover(x, X), repeat=10).median
+                        for _, x in timed])
+    for name, model, kw in (ROUTES[3], ROUTES[5], HINTED[0]):
+        t = np.median([time_call(lambda x=x, m=model, kw=kw: recover(x, X, m, **kw),
+                                 repeat=10).median for _, x in timed])
+        rows.append(row(f"camera priors: {name} recover time, 6 torso marks", 1e3 * t, "ms",
+                        1e3 * t_proj, "baseline = projective recover of the same marks; "
+                        "median over 20 scenes of the median of 10 calls"))
+    return rows
+
+
 def run() -> list[dict]:
-    return _versus_opencv() + _scaling() + _accuracy()
+    return _versus_opencv() + _scaling() + _accuracy() + _priors()
 
 
 if __name__ == "__main__":
