@@ -124,6 +124,20 @@ def _scaling() -> list[dict]:
                           repeat=30)
             rows.append(row(f"camera: {model} recover, N={n}", t.median_ms, "ms",
                             note=f"min {t.min_ms:.3f} ms"))
+    for n in (6, 12, 25, 50, 100):  # perspective and auto on pinhole close-ups, vs projective
+        rng = np.random.default_rng(n)
+        X = random_points(rng, n)
+        cam = pinhole_camera(_direction(rng.uniform(-180, 180), rng.uniform(-30, 40)),
+                             X.mean(axis=0), rng.uniform(1.5, 3.0), rng.uniform(600, 1000),
+                             IMAGE)
+        x = cam.project(X) + rng.normal(0.0, SIGMA, (n, 2))
+        base = time_call(lambda x=x, X=X: recover(x, X), repeat=30)
+        for model in ("perspective", "auto"):
+            t = time_call(lambda x=x, X=X, m=model: recover(x, X, m, image_size=IMAGE),
+                          repeat=30)
+            rows.append(row(f"camera: {model} recover, N={n}", t.median_ms, "ms",
+                            base.median_ms, f"baseline = projective recover of the same marks "
+                            f"(a pinhole close-up); min {t.min_ms:.3f} ms"))
     rng = np.random.default_rng(5)
     _, X, x, _ = _closeup(rng, 20)
     x[[2, 11]] += 80.0
