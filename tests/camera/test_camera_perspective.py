@@ -88,7 +88,7 @@ def test_projective_from_six_torso_marks_fits_exactly_and_warns() -> None:
     x = truth.project(TORSO) + np.random.default_rng(3).normal(0.0, 1.0, (6, 2))
     cam = recover(x, TORSO)
     assert cam.fit.rms < 0.5  # 12 numbers, 11 unknowns
-    assert any("6 marks fix a 11-dof projective camera exactly: nothing checks this camera"
+    assert any("6 marks fix the 11 dof of a projective camera exactly: nothing checks this camera"
                in w for w in cam.fit.warnings)
     assert any("nearly coplanar" in w for w in cam.fit.warnings)
 
@@ -148,7 +148,7 @@ def test_true_focal_given_recovers_the_view_from_three_marks() -> None:
                   focal_px=900.0)
     found = [cam, *cam.fit.alternatives]  # 3 marks: P3P's branches
     assert min(_angle_deg(c.viewpoint(ROOT), truth.viewpoint(ROOT)) for c in found) < 1e-4
-    assert any("3 marks fix a 6-dof" in w for w in cam.fit.warnings)
+    assert any("3 marks fix the 6 dof" in w for w in cam.fit.warnings)
 
 
 def test_upright_keeps_roll_zero() -> None:

@@ -3,6 +3,7 @@ generated the marks, says which and why, and every fit warns when its marks cann
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 
 import numpy as np
@@ -128,7 +129,7 @@ def test_auto_with_three_marks_has_nothing_checked_and_warns() -> None:
     X, x, _ = _scene(rng, "weak_perspective", 3, sigma=0.0)
     cam = recover(x, X, "auto", image_size=SIZE)
     assert cam.fit.selection.winner == "weak_perspective"
-    assert any("3 marks fix a 6-dof weak_perspective camera exactly" in w
+    assert any("3 marks fix the 6 dof of a weak_perspective camera exactly" in w
                for w in cam.fit.warnings)
     assert "no fit has residual degrees of freedom" in cam.fit.selection.sigma_source
 
@@ -160,7 +161,7 @@ def test_selection_round_trips_through_json() -> None:
     rng = np.random.default_rng(48)
     X, x, _ = _scene(rng, "pinhole", 12)
     cam = recover(x, X, "auto", image_size=SIZE, view="front", view_tolerance_deg=180.0)
-    back = Camera.from_dict(cam.to_dict())
+    back = Camera.from_dict(json.loads(json.dumps(cam.to_dict())))
     assert back.fit.selection == cam.fit.selection
     assert back.fit.model == cam.fit.model and back.fit.warnings == cam.fit.warnings
     assert back.fit.view.angle_deg == pytest.approx(cam.fit.view.angle_deg)
@@ -191,7 +192,7 @@ def test_warnings_exist_exactly_when_the_marks_cannot_check_the_camera(model, n)
     assert (2 * n - cam.fit.dof < CHECK_MARGIN) == _WARNS[(model, n)]
     if _WARNS[(model, n)]:
         assert len(cam.fit.warnings) == 1
-        assert f"{n} marks" in cam.fit.warnings[0] and f"{cam.fit.dof}-dof {model}" in \
+        assert f"{n} marks" in cam.fit.warnings[0] and f"{cam.fit.dof} dof of a {model}" in \
             cam.fit.warnings[0]
     else:
         assert cam.fit.warnings == ()

@@ -3,6 +3,8 @@ nearly planar marks cannot tell apart (``fit.alternatives``), and ``recover(view
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -180,6 +182,11 @@ def test_mirror_views_are_returned_as_alternatives(model: str) -> None:
 def test_a_view_hint_chooses_between_mirror_views(model: str) -> None:
     X, x, c, truth_v, twin = _slab_scene(model)
     kw = {"image_size": SIZE} if model == "perspective" else {}
+    free = recover(x, X, model, **kw)
+    saved = Camera.from_dict(json.loads(json.dumps(free.to_dict())))  # alternatives included
+    assert len(saved.fit.alternatives) == len(free.fit.alternatives) >= 1
+    np.testing.assert_allclose(saved.fit.alternatives[0].P, free.fit.alternatives[0].P)
+    assert saved.fit.alternatives[0].fit.rms == pytest.approx(free.fit.alternatives[0].fit.rms)
     front = recover(x, X, model, view="front", **kw)
     assert _angle_deg(front.viewpoint(c), truth_v) < 3.0
     assert front.fit.view is not None and front.fit.view.met and not front.fit.view.constrained

@@ -66,10 +66,10 @@ def redundancy_warning(n: int, dof: int, model: str) -> str | None:
     if left >= CHECK_MARGIN:
         return None
     if left <= 1:
-        return (f"{n} marks fix a {dof}-dof {model} camera exactly: nothing checks this "
-                f"camera; add marks or use a model with fewer dof (e.g. 'perspective')")
-    return (f"{n} marks leave only {left} numbers to check a {dof}-dof {model} camera: its "
-            f"residual says little; add marks or use a model with fewer dof")
+        return (f"{n} marks fix the {dof} dof of a {model} camera exactly: nothing checks "
+                f"this camera; add marks or use a model with fewer dof (e.g. 'perspective')")
+    return (f"{n} marks leave only {left} numbers to check the {dof} dof of a {model} camera: "
+            f"its residual says little; add marks or use a model with fewer dof")
 
 
 def thin_warning(thinness: float, model: str) -> str | None:
