@@ -41,10 +41,11 @@ def test_every_export_passes_the_khronos_validator(example):
 
 def test_the_extension_is_used_not_required(example):
     for rep in example[4].values():
-        g = GltfFile(rep.files[-1]).gltf
+        doc = GltfFile(rep.files[-1])
+        g = doc.gltf
         assert g.extensionsUsed == [EXTENSION]
         assert not g.extensionsRequired
-        assert g.extensions[EXTENSION]["form"] == rep.form[:6]
+        assert doc.container.doc["extensions"][EXTENSION]["form"] == rep.form[:6]
 
 
 def test_buffer_views_are_aligned_and_accessors_carry_min_max(example):
@@ -67,7 +68,7 @@ def test_baked_animation_plays_vdanims_frames(example):
     rep = files["baked"]
     doc = GltfFile(rep.files[0])
     g = doc.gltf
-    ext = g.extensions[EXTENSION]
+    ext = doc.container.doc["extensions"][EXTENSION]
     anim = g.animations[ext["cameraPath"]["animation"]]
     by_path = {c.target.path: anim.samplers[c.sampler] for c in anim.channels}
     times = doc.accessor(by_path["weights"].input)[:, 0]
@@ -75,8 +76,9 @@ def test_baked_animation_plays_vdanims_frames(example):
     eye = doc.accessor(by_path["translation"].output)
     prim = g.meshes[g.nodes[ext["mesh"]].mesh].primitives[0]
     base = doc.accessor(prim.attributes.POSITION)
-    deltas = np.stack([doc.accessor(t["POSITION"]) for t in prim.targets])
-    assert g.meshes[0].extras["targetNames"][:6] == [f"key:{n}" for n in example[1].models]
+    deltas = np.stack([doc.accessor(t.POSITION) for t in prim.targets])
+    names = doc.container.doc["meshes"][0]["extras"]["targetNames"]
+    assert names[:6] == [f"key:{n}" for n in example[1].models]
     worst = 0.0
     for i, t in enumerate(times):
         mesh = base + np.einsum("k,kvi->vi", W[i], deltas)
@@ -131,7 +133,7 @@ def test_rigged_key_pose_animations_are_the_key_poses(example):
     proj, built, _, _, files = example
     doc = GltfFile(files["rigged"].files[0])
     g = doc.gltf
-    ext = g.extensions[EXTENSION]
+    ext = doc.container.doc["extensions"][EXTENSION]
     sk = proj.character().skeleton
     for name, m in built.models.items():
         anim = next(a for a in g.animations if a.name == f"pose:{name}")

@@ -54,7 +54,7 @@ class ExportedCharacter:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         doc = GltfFile(path)
-        ext = (doc.gltf.extensions or {}).get(EXTENSION)
+        ext = (doc.container.doc.get("extensions") or {}).get(EXTENSION)   # the raw JSON
         if not isinstance(ext, dict):
             raise InputError(f"{path}: no {EXTENSION} extension; it is not a vdanim export")
         self.ext = ext
@@ -63,7 +63,7 @@ class ExportedCharacter:
         prim = doc.gltf.meshes[node.mesh].primitives[0]
         self.base = doc.accessor(prim.attributes.POSITION)
         self.faces = doc.accessor(prim.indices).reshape(-1, 3)
-        self.deltas = [doc.accessor(t["POSITION"]) for t in (prim.targets or [])]
+        self.deltas = [doc.accessor(t.POSITION) for t in (prim.targets or [])]
         self.spheres = [ViewSphereData.from_dict(s["viewSphere"]) for s in ext["spheres"]]
         self.origin = np.asarray(ext["origin"], dtype=np.float64)
         if self.form == "rigged":
