@@ -41,7 +41,7 @@ def test_the_blender_addon_zip(example, tmp_path):
     assert code == 0, err
     with zipfile.ZipFile(tmp_path / "vdanim_import.zip") as z:
         names = z.namelist()
-    assert "vdanim_import/__init__.py" in names and "vdanim_import/weights.py" in names
+    assert "vdanim_import/__init__.py" in names and "vdanim_import/runtime.py" in names
 
 
 def test_bad_export_arguments_are_one_line_errors(example, tmp_path):
