@@ -47,7 +47,7 @@ web-test: $(WSTAMP)
 	cd web && npm run build && npm test
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check src tests bench examples scripts
+	$(VENV)/bin/ruff check src tests bench examples scripts blender
 
 test: lint web-test
 	$(PY) -m pytest -q

@@ -211,7 +211,7 @@ class _Character:
             for m, kb in enumerate(keys.key_blocks[1:]):
                 if abs(kb.value - morphs[m]) > 1e-12:
                     kb.value = float(morphs[m])
-        for name, B in zip(self.bones, basis):
+        for name, B in zip(self.bones, basis, strict=True):
             arm.pose.bones[name].matrix_basis = Matrix(B.tolist())
         return True
 

@@ -136,13 +136,14 @@ class Runtime:
         entry = self.ext["spheres"][s]
         keys, base = self.ext["keys"], self.ext["bases"][entry["base"]]
         idx, w, rest = self.spheres[s].weights(d)
-        for a, b in zip(idx, w):
+        for a, b in zip(idx, w, strict=True):
             m = keys[entry["keys"][int(a)]]["morph"]
             if m is not None:
                 morphs[m] += f * b
         if rest > 0 and base["morph"] is not None:
             morphs[base["morph"]] += f * rest
-        sel = [(keys[entry["keys"][int(a)]]["pose"], float(b)) for a, b in zip(idx, w) if b != 0]
+        sel = [(keys[entry["keys"][int(a)]]["pose"], float(b))
+               for a, b in zip(idx, w, strict=True) if b != 0]
         if rest == 0 and len(sel) == 1:
             r, q = self.poses[sel[0][0]]
             return r.copy(), q.copy()

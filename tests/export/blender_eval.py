@@ -42,7 +42,7 @@ def main(addon_zip: str, export: str, cases_json: str, out: str) -> None:
     with zipfile.ZipFile(addon_zip) as z:
         z.extractall(folder)
     sys.path.insert(0, folder)
-    import vdanim_import          # from the zip just extracted (sys.path set above)
+    import vdanim_import  # from the zip just extracted (sys.path set above)
     vdanim_import.register()
     scene = bpy.context.scene
     arm = vdanim_import.import_export(export)

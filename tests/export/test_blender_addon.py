@@ -1,0 +1,138 @@
+"""The Blender add-on (blender/vdanim_import).
+
+Its numpy runtime equals vdanim's reference runtime (always run). Against real Blender —
+the ``bpy`` module from PyPI (Blender 4.5 as a Python module, built for Python 3.11; a
+373 MB wheel pinning numpy < 2, so it is not in the dev extras: ``pip install 'bpy==4.5.*'``)
+— the add-on installed from the zip ``vdanim export --blender-addon`` writes imports the
+bundled example's rigged export, and at each key viewpoint, at 20 random views and along
+the path camera the evaluated (depsgraph) mesh equals the reference runtime to Blender's
+float32 (measured 5.6e-7 m at worst) and vdanim's layered blend to the skin's measured error.
+Those tests run only where ``bpy`` imports (skipped otherwise, with the reason).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vdanim.export.bundles import addon_folder, write_blender_addon
+from vdanim.export.runtime import ExportedCharacter
+
+HERE = Path(__file__).parent
+HAVE_BPY = importlib.util.find_spec("bpy") is not None
+needs_bpy = pytest.mark.skipif(
+    not HAVE_BPY, reason="bpy (Blender 4.5 as a Python module, Python 3.11) is not installed: "
+    "pip install 'bpy==4.5.*'")
+
+
+def _addon_runtime():
+    """blender/vdanim_import/runtime.py, loaded by path (it needs numpy only, not bpy)."""
+    spec = importlib.util.spec_from_file_location("vdanim_addon_runtime",
+                                                  addon_folder() / "runtime.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _main_file(rep):
+    """The .glb or .gltf of an export (a .gltf comes with its .bin)."""
+    return next(f for f in rep.files if f.suffix in (".glb", ".gltf"))
+
+
+def _directions(built, n=20, seed=11):
+    keys = [np.asarray(m.viewpoint, dtype=np.float64) for m in built.models.values()]
+    return keys, list(np.random.default_rng(seed).normal(size=(n, 3)))
+
+
+def test_the_addon_runtime_is_the_reference_runtime(example):
+    """Morph weights, pose and skin matrices of the add-on's numpy code equal
+    vdanim.export.runtime's for key, random and timeline views (both influence counts)."""
+    _, built, path, tl, files = example
+    rt = _addon_runtime()
+    keys, rand = _directions(built)
+    times = np.linspace(tl.start, tl.end, 13)
+    for name in ("rigged", "rigged8"):
+        ref = ExportedCharacter(_main_file(files[name]))
+        run = rt.Runtime(ref.ext, ref.n_morphs)
+        sk = rt.Skeleton(ref.parents, ref.rest_q, ref.rest_t)
+        cases = [(d, None) for d in keys + rand] + [(path.viewpoint(float(t)), float(t))
+                                                    for t in times]
+        for d, t in cases:
+            want = ref.state(d, t)
+            morphs, root, quats = run.state(d, t)
+            np.testing.assert_allclose(morphs, want.morphs, atol=1e-12)
+            np.testing.assert_allclose(root, want.root, atol=1e-12)
+            np.testing.assert_allclose(quats, want.quats, atol=1e-12)
+            # inverse bind matrices from the rest frames = the file's (float32) ones
+            np.testing.assert_allclose(sk.skin_matrices(root, quats),
+                                       ref.bone_transforms(root, quats), atol=2e-6)
+
+
+def test_the_addon_refuses_a_baked_export(example):
+    ref = ExportedCharacter(_main_file(example[4]["baked"]))
+    with pytest.raises(ValueError, match="--form rigged"):
+        _addon_runtime().Runtime(ref.ext, ref.n_morphs)
+
+
+def _blender(tmp_path, export, cases):
+    addon = write_blender_addon(tmp_path / "vdanim_import.zip")
+    (tmp_path / "cases.json").write_text(json.dumps(cases))
+    out = tmp_path / "blender.npz"
+    proc = subprocess.run([sys.executable, str(HERE / "blender_eval.py"), str(addon),
+                           str(export), str(tmp_path / "cases.json"), str(out)],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0 and out.is_file(), proc.stderr[-3000:]
+    return np.load(out)
+
+
+@needs_bpy
+@pytest.mark.parametrize("name", ["rigged", "rigged8"])
+def test_blender_shows_vdanims_blend(example, tmp_path, name):
+    """Blender's glTF importer plus the add-on, evaluated by Blender's depsgraph: the rest
+    mesh is the file's; at the key viewpoints the mesh is vdanim's key model (the layered
+    blend there) and at 20 random views and along the path vdanim's layered blend — up to the
+    glTF skin's measured error — and the reference runtime's mesh to float32. With 8
+    influences Blender skins with all eight (JOINTS_0 and JOINTS_1), as the reference does."""
+    _, built, path, tl, files = example
+    rep = files[name]
+    ref = ExportedCharacter(_main_file(rep))
+    keys, rand = _directions(built)
+    fps = 24.0                                  # the factory scene's, which the import keeps
+    frames = np.linspace(0, round(tl.end * fps), 7).round()
+    cases = ([{"direction": list(map(float, d)), "time": None} for d in keys + rand]
+             + [{"direction": None, "time": float(f / fps)} for f in frames])
+    got = _blender(tmp_path, _main_file(rep), cases)
+    np.testing.assert_allclose(got["rest"], ref.base, atol=1e-6)
+    skin_mm = rep.details["skin"]["max_mm"]
+    layered = tl.with_mode("layered")
+    to_runtime, to_vdanim = [], []
+    for i, case in enumerate(cases):
+        mesh = got[f"mesh{i}"]
+        if case["time"] is None:
+            d = np.asarray(case["direction"])
+            want = built.sphere.deform(d, "layered")
+        else:
+            t = case["time"]
+            eye = path.state(t).eye
+            # the path camera's animation is sampled at the frames: there it is the path
+            np.testing.assert_allclose(got[f"eye{i}"], eye, atol=1e-4)
+            d = got[f"eye{i}"] - ref.origin
+            want = layered.frame(t).vertices
+        st = ref.state(d, case["time"])
+        np.testing.assert_allclose(got[f"morphs{i}"], st.morphs, atol=1e-6)
+        to_runtime.append(np.abs(mesh - ref.mesh(d, case["time"])).max())
+        to_vdanim.append(np.linalg.norm(mesh - want, axis=1).max() * 1000.0)
+    # measured (mannequin): 5.6e-7 m from the reference (4 influences; 5.4e-7 with 8), from
+    # Blender's float32 matrices and the float32 camera position
+    assert max(to_runtime) < 5e-6, max(to_runtime)
+    # at the key viewpoints the mesh is the key model up to the skin's own error exactly
+    assert max(to_vdanim[:len(keys)]) <= skin_mm + 0.01, (to_vdanim[:len(keys)], skin_mm)
+    # elsewhere the layered blend, to the skin's error: measured 8.9 mm at worst over the 20
+    # random views and 4.4 mm along the path (the key views: 12.05 mm, the skin's own worst)
+    assert max(to_vdanim) <= skin_mm + 0.5, (max(to_vdanim), skin_mm)
