@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from vdanim.demo import bundled_example, run_camera_showcase, run_demo
+from vdanim.export.runtime import ExportedCharacter
 from vdanim.io import load_character
 from vdanim.project import load_project
 
@@ -98,6 +99,10 @@ def test_demo_writes_the_animation_sheet_and_summary(demo):
     dominant = {max(w["weights"], key=w["weights"].get)
                 for w in summary["orbit"]["weights_along_the_orbit"]}
     assert len(dominant) >= 3
+    # the shot exported in both glTF forms (issue 13), read back as vdanim exports
+    for name, form in (("mannequin.glb", "baked"), ("mannequin-rigged.glb", "rigged")):
+        assert summary["files"][f"gltf_{form}"] == str(out / name)
+        assert ExportedCharacter(out / name).form == form
     sheet = read_png(out / "match_sheet.png")
     assert sheet.shape[0] > 3 * 96 and sheet.shape[1] > 6 * 96   # 3 rows of 2 × 3 panels
     # the demo works on a copy: the pipeline never saw the ground truth, and the bundled

@@ -30,6 +30,7 @@ from vdanim.atomic import atomic_write_text
 from vdanim.camera import MODELS, Camera, recover
 from vdanim.camera.synthetic import mannequin_joints
 from vdanim.errors import InputError
+from vdanim.export.project_export import export_project
 from vdanim.project import PROJECT_FILE, SKETCH_DIR, load_project
 from vdanim.project.output import render_animation, render_sheet
 from vdanim.render import write_png
@@ -139,12 +140,19 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     sheet = render_sheet(proj, built, out_dir / "match_sheet.png", panel=min(size, 320),
                          columns=2)
     t_sheet = time.perf_counter() - t0
+    # the shot leaves vdanim: both glTF forms (docs/export.md)
+    t0 = time.perf_counter()
+    exports = {form: export_project(proj, out_dir / name, form, built=built)
+               for form, name in (("baked", "mannequin.glb"), ("rigged", "mannequin-rigged.glb"))}
+    t_export = time.perf_counter() - t0
     pr.line(f"orbit: {written['frames']} frames {size}×{size} along the camera path "
             f"({written['seconds_of_animation']:.1f} s of animation) rendered in "
             f"{t_render:.1f} s; the blend of key models seen along it:")
     for w in weights_log:
         pr.line(f"  t = {w['time']:4.2f} s  "
                 + ", ".join(f"{k} {v:.2f}" for k, v in w["weights"].items()))
+    for form, rep in exports.items():
+        pr.line(f"exported the {form} form: {rep.files[-1]} ({rep.bytes / 1e6:.2f} MB)")
     total = time.perf_counter() - t_start
     summary = {
         "example": str(src), "project": str(work), "sketches": rows,
@@ -152,12 +160,15 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
         "orbit": {"frames": written["frames"], "size": [size, size], "fps": written["fps"],
                   "weights_along_the_orbit": weights_log},
         "files": {"mp4": written["mp4"], "gif": written["gif"], "match_sheet": sheet["sheet"],
-                  "strip": str(strip_path), "summary": str(out_dir / "summary.json")},
-        "seconds": {"build": t_build, "render": t_render, "sheet": t_sheet, "total": total},
+                  "strip": str(strip_path), "summary": str(out_dir / "summary.json"),
+                  "gltf_baked": str(exports["baked"].files[-1]),
+                  "gltf_rigged": str(exports["rigged"].files[-1])},
+        "seconds": {"build": t_build, "render": t_render, "sheet": t_sheet,
+                    "export": t_export, "total": total},
     }
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     pr.line(f"wrote {out_dir}/: animation.mp4, animation.gif, match_sheet.png, strip.png, "
-            f"summary.json  ({total:.1f} s)")
+            f"mannequin.glb, mannequin-rigged.glb, summary.json  ({total:.1f} s)")
     if out is not None:
         out.data.update(summary)
     elif json_output:
