@@ -4,8 +4,15 @@ the reference runtime) and compared with vdanim's frames and blends."""
 
 from __future__ import annotations
 
+import copy
+import json
+import re
+from pathlib import Path
+
 import numpy as np
 import pytest
+from jsonschema import Draft202012Validator
+from referencing import Registry, Resource
 from web_tools import validate
 
 from vdanim.animation import PoseTrack
@@ -235,3 +242,57 @@ def test_bad_paths_and_forms(example, tmp_path):
     with pytest.raises(InputError, match="max_influences must be 4 or 8"):
         export_project(proj, tmp_path / "shot.glb", "rigged", built=built, max_influences=6)
     assert not list(tmp_path.glob("*.glb*"))[1:]      # nothing but the folder was left
+
+
+# -- the extension's JSON schema (docs/export.md) --------------------------------------------
+def _doc_schemas():
+    """(extension schema, view-sphere data schema) from docs/export.md's ```json blocks."""
+    text = (Path(__file__).parents[2] / "docs" / "export.md").read_text(encoding="utf-8")
+    ext = re.search(r"### Extension schema.*?```json\n(.*?)\n```", text, re.S)
+    vs = re.search(r"## The view-sphere data.*?### Schema.*?```json\n(.*?)\n```", text, re.S)
+    assert ext and vs, "docs/export.md: a ```json schema block is missing"
+    return json.loads(ext.group(1)), json.loads(vs.group(1))
+
+
+def _validator():
+    ext, vs = _doc_schemas()
+    registry = Registry().with_resource(vs["$id"], Resource.from_contents(vs))
+    Draft202012Validator.check_schema(ext)
+    return Draft202012Validator(ext, registry=registry)
+
+
+def _extension(path):
+    return GltfFile(path).container.doc["extensions"][EXTENSION]
+
+
+def test_every_extension_follows_the_documented_schema(example, ik_shot):
+    v = _validator()
+    reps = [*example[4].values(), ik_shot[2], ik_shot[3]]
+    kinds = set()
+    for rep in reps:
+        ext = _extension(next(f for f in rep.files if f.suffix in (".glb", ".gltf")))
+        errors = [f"{list(e.absolute_path)}: {e.message}" for e in v.iter_errors(ext)]
+        assert not errors, (rep.files, errors[:5])
+        kinds |= {(ext["form"], s["kind"]) for s in ext["segments"]}
+    # both forms, with view-dependent and IK segments each, were checked
+    assert kinds == {(f, k) for f in ("baked", "rigged") for k in ("view_dependent", "ik")}
+
+
+def test_the_schema_rejects_broken_extensions(example, ik_shot):
+    v = _validator()
+    rigged, baked = _extension(ik_shot[3].files[0]), _extension(ik_shot[2].files[0])
+    breaks = [
+        (rigged, lambda e: e.pop("origin")),                        # a required field
+        (rigged, lambda e: e.pop("joints")),                        # rigged needs its skeleton
+        (rigged, lambda e: e.update(mode="vertex")),                # form and mode disagree
+        (baked, lambda e: e.update(poses=[])),                      # baked has no poses
+        (rigged, lambda e: e["keys"][0].update(viewpoint=[1, 0])),  # not a 3-vector
+        (rigged, lambda e: e["spheres"][0]["viewSphere"].update(kind="cube")),
+        (rigged, lambda e: e["segments"][0].update(kind="walk")),
+        (baked, lambda e: e["segments"][0].update(track=[])),       # a rigged IK field
+        (rigged, lambda e: e.update(extra=1)),
+    ]
+    for ext, broken in breaks:
+        e = copy.deepcopy(ext)
+        broken(e)
+        assert not v.is_valid(e), e.keys()
