@@ -54,7 +54,7 @@ def project(tmp_path_factory):
     assert code == 0 and data["ok"] and data["joints"] == 54
     img = write_png(base / "blank.png")
     for name in EYES:
-        assert run("add-sketch", root, img, "--name", name)[0] == 0
+        assert run("add-sketch", root, img, "--name", name, "--camera-model", "projective")[0] == 0
         assert run("mark", root, name, write_marks(base, name))[0] == 0
     return root
 

@@ -80,7 +80,7 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None
         os.replace(tmp, target)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
-        if exc.filename in (str(tmp), None):
+        if exc.filename == str(tmp) and exc.errno is not None:   # name what the user asked for
             raise OSError(exc.errno, exc.strerror, str(target)) from None
         raise
     except BaseException:

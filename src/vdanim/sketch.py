@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from vdanim.camera import MODELS, Camera
+from vdanim.camera import MODELS, Camera, view_direction
+from vdanim.camera.views import check_view_tolerance
 from vdanim.errors import InputError, as_flag, as_number, as_points
 from vdanim.pose import Pose
 from vdanim.rig import Rig
@@ -76,9 +77,17 @@ class Sketch:
     joint_marks: {joint name: (x, y)} for posing. point_marks: [(mesh point, (x, y)), …] for
     the mesh deformation, the point as :func:`vdanim.deform.deform_to_sketch` takes it
     (vertex index, surface point name, ``(face, (b0, b1, b2))``).
-    camera_model: one of :data:`vdanim.camera.MODELS`. image: path of the image file (or
-    None). scale: pixels per world unit, known in advance: the orthographic model needs it and
-    the others estimate their own, so giving it with another model is an error.
+    camera_model: one of :data:`vdanim.camera.MODELS` ("auto" chooses among them by GRIC).
+    image: path of the image file (or None). scale: pixels per world unit, known in advance:
+    the orthographic model needs it ("auto" makes orthographic a candidate with it) and the
+    others estimate their own, so giving it with another model is an error.
+    view: the view the animator knows the sketch was drawn from — "front", "back", "left",
+    "right", "top", "bottom" or a viewpoint (x, y, z) — kept within ``view_tolerance_deg``
+    by the camera fit (:func:`vdanim.camera.recover`'s ``view=``), or None.
+    stretch: fit the bones' lengths to the drawing with the pose (squash and stretch,
+    :func:`vdanim.posing.fit_camera_and_pose` ``stretch=True``); None: on for an "auto"
+    sketch with joint marks to pose. noise_px: the marks' noise (pixels), or None to estimate
+    it (the model selection's σ).
     robust: fit the camera robustly (RANSAC; mis-clicked rigid marks are rejected), with
     ``threshold`` pixels as the inlier threshold (None: the fit's default).
     refine_camera: when the camera and the pose are both recovered, refine them together on
@@ -99,6 +108,10 @@ class Sketch:
     refine_camera: bool = False
     chains: tuple[tuple[str, ...], ...] | None = None
     decay: bool | float | None = None
+    view: str | tuple[float, float, float] | None = None
+    view_tolerance_deg: float = 30.0
+    stretch: bool | None = None
+    noise_px: float | None = None
 
     def __post_init__(self) -> None:
         try:
@@ -119,7 +132,7 @@ class Sketch:
             raise InputError(f"unknown camera model {self.camera_model!r}; choose one of "
                              + ", ".join(MODELS))
         if self.scale is not None:
-            if self.camera_model != "orthographic":
+            if self.camera_model not in ("orthographic", "auto"):
                 raise InputError(
                     f"Sketch.scale is only for camera_model='orthographic' (a known "
                     f"pixels-per-unit scale); {self.camera_model!r} estimates its own scale: "
@@ -134,6 +147,17 @@ class Sketch:
                            as_flag("Sketch.refine_camera", self.refine_camera))
         object.__setattr__(self, "chains", check_chains("Sketch.chains", self.chains))
         object.__setattr__(self, "decay", check_decay("Sketch.decay", self.decay))
+        if self.view is not None:
+            label, d = view_direction(self.view)
+            object.__setattr__(self, "view", label if isinstance(self.view, str)
+                               else tuple(float(c) for c in d))
+        object.__setattr__(self, "view_tolerance_deg",
+                           check_view_tolerance(self.view_tolerance_deg))
+        if self.stretch is not None:
+            object.__setattr__(self, "stretch", as_flag("Sketch.stretch", self.stretch))
+        if self.noise_px is not None:
+            object.__setattr__(self, "noise_px", as_number("Sketch.noise_px (pixels)",
+                                                           self.noise_px, positive=True))
         pm = []
         for k, item in enumerate(self.point_marks or ()):
             try:
@@ -144,6 +168,12 @@ class Sketch:
             xy = as_points(f"point_marks[{k}] pixel", xy, (2,))
             pm.append((point, (float(xy[0]), float(xy[1]))))
         object.__setattr__(self, "point_marks", tuple(pm))
+
+    @property
+    def fits_stretch(self) -> bool:
+        """Whether the pose stage fits the bones' lengths: ``stretch``, or when it is None, an
+        "auto" sketch with joint marks to pose."""
+        return bool(self.stretch)
 
     def with_options(self, **changes: Any) -> Sketch:
         """A copy with some fields changed (checked again)."""
@@ -162,6 +192,9 @@ class Sketch:
             "refine_camera": self.refine_camera,
             "chains": None if self.chains is None else [list(c) for c in self.chains],
             "decay": self.decay,
+            "view": list(self.view) if isinstance(self.view, tuple) else self.view,
+            "view_tolerance_deg": self.view_tolerance_deg, "stretch": self.stretch,
+            "noise_px": self.noise_px,
             "rigid_marks": {k: list(v) for k, v in self.rigid_marks.items()},
             "joint_marks": {k: list(v) for k, v in self.joint_marks.items()},
             "point_marks": [[p, list(xy)] for p, xy in self.point_marks],
@@ -179,6 +212,8 @@ class Sketch:
         if unknown:
             raise InputError(f"sketch: unknown field(s) {', '.join(unknown)}")
         kw = {k: v for k, v in data.items() if v is not None or k in ("scale", "image")}
+        if isinstance(kw.get("view"), list):
+            kw["view"] = tuple(kw["view"])
         kw["size"] = tuple(data["size"])
         if "point_marks" in kw:
             kw["point_marks"] = [tuple(pm) for pm in kw["point_marks"]]

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.camera import Camera, recover
+from vdanim.camera import Camera, describe_viewpoint, recover
 from vdanim.character import Character
 from vdanim.deform import deform_to_sketch
 from vdanim.dffd import parse_points, point_positions
@@ -61,8 +61,10 @@ __all__ = [
 #: the stages, in order
 STAGES = ("camera", "pose", "deformation")
 #: keywords of :func:`vdanim.camera.recover` a caller may pass (the sketch sets the rest)
-#: (robust, threshold and scale, given here, override the sketch's own)
-CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations")
+#: (robust, threshold, scale, noise_px and the view hint, given here, override the sketch's)
+CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations",
+                  "focal_px", "principal_point", "upright", "noise_px", "view",
+                  "view_tolerance_deg")
 #: keywords of :func:`vdanim.posing.pose_to_sketch` a caller may pass
 POSE_OPTIONS = ("simultaneous", "max_segments", "goal", "limits", "pixel_tol", "max_rounds",
                 "max_passes", "ik_options")
@@ -152,10 +154,11 @@ def check_mark_names(character: Character, marks: Mapping[str, Any], what: str, 
 
 
 def refines_camera(sketch: Sketch, *, camera: Any = None, pose: Any = None) -> bool:
-    """Whether the pose stage refines camera and pose together: ``sketch.refine_camera``
-    set, joint marks to pose, and neither the camera nor the pose hand-set."""
-    return (sketch.refine_camera and bool(sketch.joint_marks) and camera is None
-            and pose is None)
+    """Whether the pose stage refines camera and pose together: ``sketch.refine_camera`` (or
+    the stretch fit, which fits the three together) set, joint marks to pose, and neither the
+    camera nor the pose hand-set."""
+    return ((sketch.refine_camera or sketch.fits_stretch) and bool(sketch.joint_marks)
+            and camera is None and pose is None)
 
 
 # -- stage 1: the camera -------------------------------------------------------------------
@@ -198,20 +201,44 @@ def camera_stage(character: Character | Rig, sketch: Sketch, *,
             kw.setdefault("robust", True)
         if sketch.threshold is not None:
             kw.setdefault("threshold", sketch.threshold)
+        if sketch.noise_px is not None:
+            kw.setdefault("noise_px", sketch.noise_px)
+        if sketch.view is not None:
+            kw.setdefault("view", sketch.view)
+            kw.setdefault("view_tolerance_deg", sketch.view_tolerance_deg)
+            kw.setdefault("view_origin", character.skeleton.rest_positions[0])
         cam = recover(np.array(x), X, model=sketch.camera_model, image_size=sketch.size, **kw)
         fit = cam.fit
         detail = fit
         residuals = {n: float(r) for n, r in zip(names, fit.residuals, strict=True)}
-        info.update(iterations=int(fit.iterations), converged=bool(fit.converged),
-                    rejected=[names[i] for i in fit.rejected])
+        info.update(model=fit.model or cam.model, iterations=int(fit.iterations),
+                    converged=bool(fit.converged), rejected=[names[i] for i in fit.rejected])
+        if sketch.camera_model != info["model"]:
+            info["requested_model"] = sketch.camera_model
+        if fit.selection is not None:
+            info["selection"] = fit.selection.to_dict()
+        if fit.view is not None:
+            info["view"] = fit.view.to_dict()
         if fit.ambiguous:
             info["ambiguous"] = True
-            warnings.append("the marks fit a mirror view (reversed in depth) exactly as well")
-        warnings += list(getattr(fit, "warnings", ()))
+        root = character.skeleton.rest_positions[0]
+        if fit.alternatives:
+            info["alternatives"] = [_alternative(alt, root) for alt in fit.alternatives]
+        warnings += list(fit.warnings)
     root = character.skeleton.rest_positions[0]
     info["viewpoint"] = [float(v) for v in cam.viewpoint(root)]
+    info["viewpoint_words"] = describe_viewpoint(cam.viewpoint(root))
     info["marks"] = len(residuals)
     return StageResult("camera", cam, residuals, info, tuple(warnings), cam, detail)
+
+
+def _alternative(cam: Camera, root: np.ndarray) -> dict[str, Any]:
+    """A camera the marks also allow (a mirror view), JSON-safe: its viewpoint (also in
+    words), its RMS and the camera itself, for the user to pick."""
+    vp = cam.viewpoint(root)
+    rms = float(cam.fit.rms) if cam.fit is not None else None
+    return {"viewpoint": [float(v) for v in vp], "viewpoint_words": describe_viewpoint(vp),
+            "rms_px": rms, "camera": cam.to_dict()}
 
 
 # -- stage 2: the pose ---------------------------------------------------------------------
@@ -252,11 +279,16 @@ def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
         pose = Pose.rest(sk)
         residuals = {}
         info["note"] = "no joint marks: the rest pose"
-    elif sketch.refine_camera and not hand_camera:
+    elif (sketch.refine_camera or sketch.fits_stretch) and not hand_camera:
         check_mark_names(character, sketch.joint_marks, "joint mark", joints_only=True)
+        extra: dict[str, Any] = {}
+        if sketch.fits_stretch:     # the bones' lengths fitted with the camera and the pose
+            extra["stretch"] = True
+        if sketch.view is not None:
+            extra.update(view=sketch.view, view_tolerance_deg=sketch.view_tolerance_deg)
         fit = fit_camera_and_pose(character, {**sketch.joint_marks, **sketch.rigid_marks},
                                   camera=camera, rigid=list(sketch.rigid_marks),
-                                  chains=chains, pose_options=kw)
+                                  chains=chains, pose_options=kw, **extra)
         detail, pose, out_camera = fit, fit.pose, fit.camera
         residuals = {k: float(v) for k, v in fit.residuals.items()}
         used = [residuals[k] for k in fit.camera_marks if k in residuals]

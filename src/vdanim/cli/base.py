@@ -20,8 +20,8 @@ EXIT_INTERRUPTED = 130
 EXIT_TERMINATED = 143     #: 128 + SIGTERM
 EXIT_BROKEN_PIPE = 141   #: 128 + SIGPIPE, as a shell reports a command killed by a closed pipe
 
-#: default check of the stage commands: RMS residual, pixels
-DEFAULT_MAX_RMS = 5.0
+#: default check of the stage commands: the RMS residual, % of the marked figure's height
+DEFAULT_MAX_RMS = "1%"
 
 __all__ = ["Output", "NotAvailableError", "vec", "DEFAULT_MAX_RMS", "EXIT_OK", "EXIT_FAILED",
            "EXIT_BAD_INPUT", "EXIT_NOT_AVAILABLE", "EXIT_MISSING_DEPENDENCY", "EXIT_INTERNAL",

@@ -24,8 +24,18 @@ from vdanim.cli.base import (
 )
 from vdanim.demo import run_demo
 from vdanim.errors import InputError
+from vdanim.io.jsonfile import read_json
 from vdanim.io.meshfile import write_obj
-from vdanim.project import create_project, edit_project, load_project, read_marks_file
+from vdanim.project import (
+    MarksUpdate,
+    ProjectError,
+    create_project,
+    edit_project,
+    load_project,
+    read_marks_file,
+)
+from vdanim.project.diagnose import RmsLimit, diagnose, figure_height_px
+from vdanim.project.keypoints import MANNEQUIN_MAP, MANNEQUIN_RIGID, KeypointMap, read_mapping
 from vdanim.project.output import render_animation, render_sheet
 
 __all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "sheet",
@@ -49,23 +59,70 @@ def new(args: argparse.Namespace, out: Output) -> int:
     return EXIT_OK
 
 
+def _sketch_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The sketch options given on the command line (those left out: not given)."""
+    out: dict[str, Any] = {}
+    if getattr(args, "view", None) is not None:
+        out["view"] = list(args.view) if isinstance(args.view, tuple) else args.view
+    for arg, key in (("view_tolerance", "view_tolerance_deg"), ("stretch", "stretch"),
+                     ("robust", "robust"), ("threshold", "threshold"),
+                     ("camera_model", "camera_model"), ("refine_camera", "refine_camera")):
+        v = getattr(args, arg, None)
+        if v is not None:
+            out[key] = v
+    return out
+
+
+def _describe(s: Any) -> str:
+    bits = [f"{s.camera_model} camera"]
+    if s.view is not None:
+        bits.append(f"seen from the {s.view}" if isinstance(s.view, str)
+                    else f"seen from {vec(s.view)}")
+    if s.refine_camera:
+        bits.append("camera refined with the pose")
+    if s.stretch:
+        bits.append("bones stretched to the drawing")
+    if s.robust:
+        bits.append("robust")
+    return ", ".join(bits)
+
+
 def add_sketch(args: argparse.Namespace, out: Output) -> int:
+    opts = _sketch_options(args)
+    extra = {k: opts[k] for k in ("view", "stretch") if k in opts}
+    if "view_tolerance_deg" in opts:
+        extra["view_tolerance_deg"] = opts["view_tolerance_deg"]
     with edit_project(args.folder) as proj:   # under the write lock; saved at the end
         s = proj.add_sketch(args.image, args.name, camera_model=args.camera_model,
-                            scale=args.scale, refine_camera=args.refine_camera)
+                            scale=args.scale, refine_camera=args.refine_camera, **extra)
+        if opts.get("robust") or "threshold" in opts:
+            s = proj.set_marks(s.name, MarksUpdate(robust=opts.get("robust"),
+                                                   threshold=opts.get("threshold")),
+                               source="the command line")
     out.data.update(project=str(proj.root), sketch=s.name, image=s.image, size=list(s.size),
-                    camera_model=s.camera_model, refine_camera=s.refine_camera)
-    out.line(f"added sketch {s.name!r}: {s.image}, {s.size[0]}×{s.size[1]} px, "
-             f"{s.camera_model} camera"
-             + ("; camera refined with the pose" if s.refine_camera else ""))
+                    camera_model=s.camera_model, refine_camera=s.refine_camera, view=s.view,
+                    stretch=s.stretch)
+    out.line(f"added sketch {s.name!r}: {s.image}, {s.size[0]}×{s.size[1]} px, {_describe(s)}")
     out.line(f"  next: vdanim mark {args.folder} {s.name} MARKS.json")
     return EXIT_OK
 
 
+def _mapping(proj: Any, path: str | None) -> KeypointMap | None:
+    """The keypoint mapping: the file given, else the mannequin's built-in one, else None."""
+    if path is not None:
+        return read_mapping(read_json(path, error=ProjectError), path)
+    if proj.character_spec.source.strip().lower().startswith("mannequin"):
+        return KeypointMap(MANNEQUIN_MAP, MANNEQUIN_RIGID)
+    return None
+
+
 def mark(args: argparse.Namespace, out: Output) -> int:
-    update = read_marks_file(args.marks)
-    if args.refine_camera is not None:   # the flag wins over the marks file's field
-        update = dataclasses.replace(update, refine_camera=args.refine_camera)
+    proj = load_project(args.folder)
+    update = read_marks_file(args.marks, mapping=_mapping(proj, args.mapping),
+                             person=args.person)
+    opts = _sketch_options(args)       # the flags win over the marks file's fields
+    if opts:
+        update = dataclasses.replace(update, **opts)
     with edit_project(args.folder) as proj:   # checked, then saved, under the write lock
         s = proj.set_marks(args.sketch, update, replace_all=args.replace,
                            source=str(args.marks))
@@ -73,14 +130,19 @@ def mark(args: argparse.Namespace, out: Output) -> int:
     out.data.update(project=str(proj.root), sketch=s.name, read=update.count,
                     rigid_marks=len(s.rigid_marks), joint_marks=len(s.joint_marks),
                     point_marks=len(s.point_marks), rescaled=scaled,
-                    refine_camera=s.refine_camera)
-    out.line(f"sketch {s.name!r}: read {update.count} marks from {args.marks}"
+                    refine_camera=s.refine_camera, camera_model=s.camera_model, view=s.view,
+                    stretch=s.stretch, format=update.format, unmapped=list(update.unmapped))
+    src = "" if update.format == "vdanim" else (
+        f" ({update.format}, person {update.person} of {update.people})")
+    out.line(f"sketch {s.name!r}: read {update.count} marks from {args.marks}{src}"
              + (f" (rescaled from {update.image_size[0]}×{update.image_size[1]} px)"
                 if scaled else "")
              + ("; replaced the old marks" if args.replace else ""))
+    if update.unmapped:
+        shown = ", ".join(update.unmapped[:10]) + (" …" if len(update.unmapped) > 10 else "")
+        out.line(f"  left out (no joint in the mapping): {shown}")
     out.line(f"  now {len(s.rigid_marks)} rigid, {len(s.joint_marks)} joint, "
-             f"{len(s.point_marks)} point marks; {s.camera_model} camera"
-             + (" refined with the pose" if s.refine_camera else ""))
+             f"{len(s.point_marks)} point marks; {_describe(s)}")
     return EXIT_OK
 
 
@@ -118,13 +180,18 @@ def _report_line(r: Any) -> str:
     tag = " [cached]" if r.cached else ""
     if r.stage == "camera":
         extra = f"viewpoint {vec(i['viewpoint'])}"
+        if i.get("viewpoint_words"):
+            extra += f" ({i['viewpoint_words']})"
         if i.get("rejected"):
             extra += f"  rejected {', '.join(i['rejected'])}"
         if i.get("hand_corrected"):
             extra += "  (hand-set camera)"
-        if i.get("ambiguous"):
-            extra += "  AMBIGUOUS (mirror solution fits as well)"
-        head = f"{i['model']} camera from {i['marks']} rigid marks"
+        if i.get("alternatives"):
+            extra += f"  {len(i['alternatives'])} mirror view(s) fit as well"
+        chosen = i["model"]
+        if i.get("requested_model"):
+            chosen += f" (chosen by {i['requested_model']})"
+        head = f"{chosen} camera from {i['marks']} rigid marks"
     elif r.stage == "pose":
         if i.get("note"):
             return f"  {r.sketch:<12} pose: {i['note']}{tag}"
@@ -140,26 +207,43 @@ def _report_line(r: Any) -> str:
             extra += (f"; refined {rc['model']} camera: rms {rc['rms_px']:.2f} px, max "
                       f"{rc['max_px']:.2f} px over {rc['marks']} marks, viewpoint "
                       f"{vec(rc['viewpoint'])}")
+        if i.get("bone_scales"):
+            shown = ", ".join(f"{k} ×{v:.2f}" for k, v in list(i["bone_scales"].items())[:4])
+            more = " …" if len(i["bone_scales"]) > 4 else ""
+            extra += f"; bones stretched: {shown}{more}"
     else:
         if i.get("note"):
             return f"  {r.sketch:<12} deformation: {i['note']}{tag}"
         head = f"deformation from {i['marks']} point marks"
         extra = (f"{i['iterations']} iterations, lattice moved ≤ "
                  f"{1000 * i['max_offset_m']:.1f} mm")
-    return (f"  {r.sketch:<12} {head}: rms {r.rms_px:.2f} px, max {r.max_px:.2f} px   "
+    line = (f"  {r.sketch:<12} {head}: rms {r.rms_px:.2f} px, max {r.max_px:.2f} px   "
             f"{extra}{tag}")
+    return "\n".join([line] + [f"  {'':<12} warning: {w}" for w in r.warnings])
 
 
-def _check(reports: Sequence[Any], max_rms: float, out: Output) -> int:
-    bad = [r for r in reports if r.rms_px > max_rms]
-    out.data["max_rms_px"] = max_rms
-    out.data["failed"] = [f"{r.sketch}:{r.stage}" for r in bad]
-    if bad:
-        for r in bad:
-            out.line(f"  CHECK FAILED: {r.sketch} {r.stage} rms {r.rms_px:.2f} px > "
-                     f"{max_rms:g} px (check those marks, or pass --max-rms)")
-        return EXIT_FAILED
-    return EXIT_OK
+def _check(proj: Any, reports: Sequence[Any], max_rms: str, out: Output) -> int:
+    """Exit 1 when a stage's RMS is above the limit (per sketch, in pixels when the limit is
+    relative to the figure's size), saying what the residual comes from."""
+    limit = RmsLimit.parse(max_rms)
+    bad = []
+    limits = {}
+    for r in reports:
+        px = limit.pixels(figure_height_px(proj.sketch(r.sketch)))
+        limits[f"{r.sketch}:{r.stage}"] = px
+        if r.rms_px > px:
+            bad.append((r, px))
+    out.data["max_rms"] = str(limit)
+    out.data["max_rms_px"] = limits
+    out.data["failed"] = [f"{r.sketch}:{r.stage}" for r, _ in bad]
+    out.data["why"] = {}
+    for r, px in bad:
+        why = diagnose(proj, r)
+        out.data["why"][f"{r.sketch}:{r.stage}"] = why
+        rel = f" ({limit})" if limit.unit == "%" else ""
+        out.line(f"  CHECK FAILED: {r.sketch} {r.stage} rms {r.rms_px:.2f} px > {px:.2f} px"
+                 f"{rel}: {why} (or pass --max-rms)")
+    return EXIT_FAILED if bad else EXIT_OK
 
 
 def stage(args: argparse.Namespace, out: Output) -> int:
@@ -176,7 +260,7 @@ def stage(args: argparse.Namespace, out: Output) -> int:
         out.line(_report_line(rep))
     out.data.update(project=str(proj.root), stage=name, results=[r.to_dict() for r in reports],
                     seconds=time.perf_counter() - t0)
-    return _check(reports, args.max_rms, out)
+    return _check(proj, reports, args.max_rms, out)
 
 
 def build(args: argparse.Namespace, out: Output) -> int:
@@ -219,7 +303,7 @@ def build(args: argparse.Namespace, out: Output) -> int:
     # deformation to absorb (a stretched limb the skeleton cannot reach) is not a failure
     deformed = {n for n, m in built.models.items() if m.deformation is not None}
     checked = [r for r in built.reports if not (r.stage == "pose" and r.sketch in deformed)]
-    return _check(checked, args.max_rms, out)
+    return _check(proj, checked, args.max_rms, out)
 
 
 # ------------------------------------------------------------------------------------------

@@ -27,7 +27,27 @@ from vdanim.cli.base import (
 from vdanim.errors import MissingDependencyError, VdanimError
 from vdanim.render.gl import RenderBackendError
 
-__all__ = ["main", "build_parser", "size_arg", "exit_code"]
+__all__ = ["main", "build_parser", "size_arg", "view_arg", "exit_code"]
+
+#: the camera models a sketch may ask for and the named views — vdanim.camera.MODELS and
+#: VIEWS, written out so that the parser loads no numpy (a test keeps them equal)
+SKETCH_CAMERA_MODELS = ("auto", "perspective", "projective", "affine", "weak_perspective",
+                        "orthographic")
+VIEW_NAMES = ("front", "back", "left", "right", "top", "bottom")
+
+
+def view_arg(text: str) -> str | tuple[float, float, float]:
+    """A view hint: a named view, or a viewpoint ``x,y,z``."""
+    if text in VIEW_NAMES:
+        return text
+    try:
+        v = tuple(float(c) for c in text.split(","))
+    except ValueError:
+        v = ()
+    if len(v) != 3 or not any(v):
+        raise argparse.ArgumentTypeError(f"a view is one of {', '.join(VIEW_NAMES)} or a "
+                                         f"viewpoint x,y,z, got {text!r}")
+    return v  # type: ignore[return-value]
 
 
 def size_arg(text: str) -> tuple[int, int]:
@@ -85,15 +105,33 @@ def build_parser() -> argparse.ArgumentParser:
         p.set_defaults(handler=handler, **defaults)
         return p
 
+    def sketch_opts(p: argparse.ArgumentParser, add: bool) -> None:
+        keep = "" if add else "; default: as it is"
+        p.add_argument("--view", metavar="VIEW", type=view_arg,
+                       help="the view the sketch was drawn from: " + ", ".join(VIEW_NAMES)
+                       + f", or a viewpoint x,y,z (a hint the camera fit keeps){keep}")
+        p.add_argument("--view-tolerance", type=float, metavar="DEG",
+                       help="how far (degrees) the camera may be from --view (default 30)")
+        p.add_argument("--stretch", action=argparse.BooleanOptionalAction, default=None,
+                       help="fit the bones' lengths to the drawing with the pose (squash and "
+                       f"stretch; default: on for an auto camera with joint marks){keep}")
+        p.add_argument("--robust", action=argparse.BooleanOptionalAction, default=None,
+                       help="fit the camera robustly, rejecting mis-clicked rigid marks"
+                       + keep)
+        p.add_argument("--threshold", type=float, metavar="PX",
+                       help="the robust fit's inlier threshold, pixels")
+
     def stage_opts(p: argparse.ArgumentParser) -> None:
         p.add_argument("folder", help="the project folder")
         p.add_argument("sketches", nargs="*", metavar="SKETCH", default=[],
                        help="sketch names (default: every sketch)")
         p.add_argument("--recompute", action="store_true",
                        help="run the stage again even if its result is cached")
-        p.add_argument("--max-rms", type=float, default=DEFAULT_MAX_RMS, metavar="PX",
-                       help="fail (exit 1) when a stage's RMS residual exceeds this "
-                       f"(pixels, default {DEFAULT_MAX_RMS:g})")
+        p.add_argument("--max-rms", default=DEFAULT_MAX_RMS, metavar="LIMIT",
+                       help="fail (exit 1) when a stage's RMS residual exceeds this: a "
+                       "percentage of the marked figure's height (e.g. 1%%) or pixels (e.g. "
+                       "5px; a bare number is pixels); default "
+                       + DEFAULT_MAX_RMS.replace("%", "%%"))
 
     p = add("new", "create a project folder", "new")
     p.add_argument("folder", help="the folder to create (may exist, without project.json)")
@@ -107,13 +145,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("folder", help="the project folder")
     p.add_argument("image", help="the sketch image; copied into sketches/")
     p.add_argument("--name", help="sketch name (default: the image's file name)")
-    p.add_argument("--camera-model", default="projective",
-                   choices=("projective", "affine", "weak_perspective", "orthographic"),
-                   help="camera to recover (default projective; affine-type for distant views)")
+    p.add_argument("--camera-model", default="auto", choices=SKETCH_CAMERA_MODELS,
+                   help="camera to recover (default auto: chosen among them by GRIC; see "
+                   "docs/camera.md)")
     p.add_argument("--scale", type=float, help="pixels per metre (orthographic only)")
     p.add_argument("--refine-camera", action="store_true",
                    help="refine the camera and the pose together on every mark (the pose "
                    "stage; for close projective views fitted to a torso)")
+    sketch_opts(p, add=True)
 
     p = add("mark", "set a sketch's marks from a JSON or CSV file of pixel positions",
             "mark")
@@ -126,6 +165,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--refine-camera", action=argparse.BooleanOptionalAction, default=None,
                    help="refine the camera and the pose together on every mark (saved in "
                    "project.json as refine_camera; default: leave it as it is)")
+    p.add_argument("--camera-model", choices=SKETCH_CAMERA_MODELS,
+                   help="camera to recover (default: as the marks file says, else as it is)")
+    p.add_argument("--mapping", metavar="JSON",
+                   help="keypoint → joint mapping for a COCO or OpenPose file (built in for "
+                   "the mannequin): {\"map\": {keypoint: joint}, \"rigid\": [joints]}")
+    p.add_argument("--person", type=int, metavar="N",
+                   help="which person of a keypoint file (default: the one with the most "
+                   "keypoints)")
+    sketch_opts(p, add=False)
 
     p = add("status", "list the sketches, their marks and what is cached", "status")
     p.add_argument("folder", help="the project folder")

@@ -79,15 +79,22 @@ class StageCache:
         return self.key({"stage": "lattice"})
 
     def camera_key(self, s: SketchSpec) -> str:
-        extra = {} if s.threshold is None else {"threshold": s.threshold}
+        extra: dict[str, Any] = {} if s.threshold is None else {"threshold": s.threshold}
+        if s.view is not None:
+            extra.update(view=s.view, view_tolerance_deg=s.view_tolerance_deg)
+        if s.noise_px is not None:
+            extra["noise_px"] = s.noise_px
         return self.key({"stage": "camera", "size": list(s.size), "model": s.camera_model,
                          "scale": s.scale, "robust": s.robust,
                          "rigid": sorted((k, list(v)) for k, v in s.rigid_marks.items()),
                          "hand": s.camera, **extra})
 
     def pose_key(self, s: SketchSpec) -> str:
-        refined = refines_camera(s.sketch(), camera=s.camera, pose=s.pose)
-        extra = {"refine_camera": True} if refined else {}
+        sketch = s.sketch()
+        refined = refines_camera(sketch, camera=s.camera, pose=s.pose)
+        extra: dict[str, Any] = {"refine_camera": True} if refined else {}
+        if refined and sketch.fits_stretch:
+            extra["stretch"] = True
         return self.key({"stage": "pose", "camera": self.camera_key(s),
                          "joints": sorted((k, list(v)) for k, v in s.joint_marks.items()),
                          "chains": s.chains, "hand": s.pose, **extra})

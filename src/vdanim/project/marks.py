@@ -6,7 +6,6 @@ vdanim's own JSON and CSV — as a :class:`MarksUpdate` that
 from __future__ import annotations
 
 import csv
-import io
 import math
 import os
 import re
@@ -15,6 +14,7 @@ from pathlib import Path
 
 from vdanim.io.files import read_regular
 from vdanim.io.jsonfile import read_json
+from vdanim.project.keypoints import KeypointMap, detect, read_keypoints
 from vdanim.project.schema import (
     CAMERA_MODELS,
     Fields,
@@ -26,6 +26,8 @@ from vdanim.project.schema import (
     marks_from_json,
     points_from_json,
     short,
+    view_from_json,
+    view_tolerance_from_json,
 )
 
 __all__ = ["MarksUpdate", "read_marks_file", "MAX_MARKS_BYTES"]
@@ -50,6 +52,17 @@ class MarksUpdate:
     image_size: tuple[int, int] | None = None
     refine_camera: bool | None = None
     threshold: float | None = None
+    view: str | list[float] | None = None
+    view_tolerance_deg: float | None = None
+    stretch: bool | None = None
+    noise_px: float | None = None
+    #: where the marks came from: "vdanim" (JSON/CSV), "coco", "openpose-body25" …
+    format: str = "vdanim"
+    #: keypoints of a COCO/OpenPose file that the mapping has no joint for (left out)
+    unmapped: tuple[str, ...] = ()
+    #: a keypoint file's person read, and how many it holds
+    person: int = 0
+    people: int = 1
 
     @property
     def count(self) -> int:
@@ -59,12 +72,16 @@ class MarksUpdate:
 
 _MARKS_FIELDS = ("sketch", "image_size", "rigid", "joints", "points", "chains",
                  "camera_model", "scale", "decay", "robust", "threshold", "refine_camera",
-                 "rigid_marks",
-                 "joint_marks", "point_marks")
+                 "view", "view_tolerance_deg", "stretch", "noise_px",
+                 "rigid_marks", "joint_marks", "point_marks")
 
 
-def read_marks_file(path: str | os.PathLike[str]) -> MarksUpdate:
-    """Marks from a JSON or CSV file (chosen by extension).
+def read_marks_file(path: str | os.PathLike[str], *, mapping: KeypointMap | None = None,
+                    person: int | None = None) -> MarksUpdate:
+    """Marks from a JSON or CSV file (chosen by extension): vdanim's own, or a COCO keypoint
+    or OpenPose JSON (:mod:`vdanim.project.keypoints`) read through ``mapping`` (keypoint →
+    joint; the mannequin's is built in: ``keypoints.MANNEQUIN_MAP``), ``person`` choosing among
+    several people (default: the one with the most keypoints).
 
     JSON::
 
@@ -79,22 +96,33 @@ def read_marks_file(path: str | os.PathLike[str]) -> MarksUpdate:
     (``rigid_marks``/``joint_marks``/``point_marks`` are accepted as the field names of
     ``project.json``.) CSV: rows ``kind,name,x,y`` with kind ``rigid``, ``joint`` or
     ``point`` (a point's name is a vertex index or a surface point name); a header row
-    ``kind,name,x,y`` is optional.
+    ``kind,name,x,y`` is optional; blank lines and ``#`` comments (a line starting with ``#``,
+    or the rest of a line after an unquoted ``#``) are skipped.
     """
     p = Path(path)
     if not p.is_file():
         raise ProjectError(f"{p}: no such marks file")
     suffix = p.suffix.lower()
     if suffix == ".json":
-        return _marks_json(p)
+        return _marks_json(p, mapping, person)
     if suffix == ".csv":
         return _marks_csv(p)
     raise ProjectError(f"{p}: a marks file must be .json or .csv")
 
 
-def _marks_json(p: Path) -> MarksUpdate:
+def _marks_json(p: Path, mapping: KeypointMap | None, person: int | None) -> MarksUpdate:
     file = str(p)
     data = read_json(p, max_bytes=MAX_MARKS_BYTES, error=ProjectError)
+    if detect(data) is not None:
+        if mapping is None:
+            raise ProjectError(f"{file}: a {detect(data)} keypoint file needs a keypoint → joint "
+                               "mapping for this character; give one with --mapping FILE "
+                               "(docs/cli.md, \"Marks files\")")
+        kp = read_keypoints(data, file, mapping, person=person)
+        rigid = {n: xy for n, xy in kp.marks.items() if n in kp.rigid}
+        joints = {n: xy for n, xy in kp.marks.items() if n not in kp.rigid}
+        return MarksUpdate(rigid, joints, image_size=kp.image_size, format=kp.format,
+                           unmapped=kp.unmapped, person=kp.person, people=kp.people)
     f = Fields(data, "", file, _MARKS_FIELDS)
     for a, b in (("rigid", "rigid_marks"), ("joints", "joint_marks"), ("points", "point_marks")):
         if f.has(a) and f.has(b):
@@ -111,10 +139,16 @@ def _marks_json(p: Path) -> MarksUpdate:
     refine = f.raw("refine_camera")
     if refine is not None and not isinstance(refine, bool):
         f.fail(f"refine_camera must be true or false, got {kind_of(refine)}")
+    stretch = f.raw("stretch")
+    if stretch is not None and not isinstance(stretch, bool):
+        f.fail(f"stretch must be true or false, got {kind_of(stretch)}")
     up = MarksUpdate(rigid, joints, points, chains_from_json(f, "chains"),
                      f.str_("camera_model", None, choices=CAMERA_MODELS),
                      f.num("scale", positive=True), decay, robust, f.size("image_size"),
-                     refine, f.num("threshold", positive=True))
+                     refine, f.num("threshold", positive=True), view_from_json(f, "view"),
+                     view_tolerance_from_json(f, "view_tolerance_deg")
+                     if f.has("view_tolerance_deg") else None, stretch,
+                     f.num("noise_px", positive=True))
     if up.count == 0 and up.chains is None and up.camera_model is None:
         f.fail("the file holds no marks (rigid, joints or points)")
     return up
@@ -126,18 +160,22 @@ def _marks_csv(p: Path) -> MarksUpdate:
     points: list[tuple[PointSpec, tuple[float, float]]] = []
     raw = read_regular(p, what=str(p), max_bytes=MAX_MARKS_BYTES, error=ProjectError)
     try:
-        rows = list(csv.reader(io.StringIO(raw.decode("utf-8-sig"))))
+        text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
         raise ProjectError(f"{p}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset "
                            f"{exc.start}); save it as UTF-8") from None
-    except csv.Error as exc:
-        raise ProjectError(f"{p}: cannot read it as CSV ({exc})") from None
-    for n, row in enumerate(rows, start=1):
-        row = [c.strip() for c in row]
-        if not row or not any(row) or row[0].startswith("#"):
+    first = True
+    for n, line in enumerate(text.splitlines(), start=1):
+        try:
+            row = [c.strip() for c in next(csv.reader([_uncommented(line)]), [])]
+        except csv.Error as exc:
+            raise ProjectError(f"{p}: line {n}: cannot read it as CSV ({exc})") from None
+        if not row or not any(row):
             continue
-        if n == 1 and [c.lower() for c in row[:4]] == ["kind", "name", "x", "y"]:
+        if first and [c.lower() for c in row[:4]] == ["kind", "name", "x", "y"]:
+            first = False
             continue
+        first = False
         if len(row) != 4:
             raise ProjectError(f"{p}: line {n}: expected 4 columns kind,name,x,y, got "
                                f"{len(row)}")
@@ -164,3 +202,14 @@ def _marks_csv(p: Path) -> MarksUpdate:
     return MarksUpdate(rigid, joints, points)
 
 
+
+
+def _uncommented(line: str) -> str:
+    """``line`` up to its first ``#`` outside double quotes (a CSV comment)."""
+    quoted = False
+    for i, c in enumerate(line):
+        if c == '"':
+            quoted = not quoted
+        elif c == "#" and not quoted:
+            return line[:i]
+    return line

@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.camera import Camera
+from vdanim.camera import CAMERA_MODELS as FIT_CAMERA_MODELS
+from vdanim.camera import MODELS, VIEWS, Camera
 from vdanim.errors import InputError, VdanimError
 from vdanim.pose import Pose
 from vdanim.sketch import Sketch
@@ -35,7 +36,13 @@ CACHE_DIR = "cache"
 SKETCH_DIR = "sketches"
 CHARACTER_DIR = "character"
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
-CAMERA_MODELS = ("projective", "affine", "weak_perspective", "orthographic")
+#: the camera models a sketch may ask for ("auto": chosen by GRIC) and the default
+CAMERA_MODELS = MODELS
+DEFAULT_CAMERA_MODEL = "auto"
+#: the models of a rendering camera (a camera path)
+PATH_CAMERA_MODELS = FIT_CAMERA_MODELS
+#: named view hints of a sketch
+VIEW_NAMES = tuple(VIEWS)
 #: the options of :func:`vdanim.lattice.build_lattice` a project may set (character.lattice)
 LATTICE_OPTIONS = ("resolution", "cell_size", "dilation", "fill", "cell_bones", "smoothing",
                    "max_influences", "weights", "separate", "refine_error", "max_cells",
@@ -242,6 +249,30 @@ def chains_from_json(f: Fields, key: str) -> list[list[str]] | None:
     return [list(c) for c in v]
 
 
+def view_from_json(f: Fields, key: str) -> str | list[float] | None:
+    """A sketch's view hint: a named view or a viewpoint [x, y, z] (not zero)."""
+    v = f.raw(key)
+    if v is None:
+        return None
+    if isinstance(v, str):
+        if v not in VIEW_NAMES:
+            f.fail(f"{f.path(key)} is {v!r}; choose one of {', '.join(VIEW_NAMES)}, or give a "
+                   "viewpoint [x, y, z]")
+        return v
+    if (not isinstance(v, list) or len(v) != 3 or not all(is_num(c) for c in v)
+            or not any(c != 0 for c in v)):
+        f.fail(f"{f.path(key)} must be a named view ({', '.join(VIEW_NAMES)}) or a non-zero "
+               f"viewpoint [x, y, z], got {short(v)}")
+    return [float(c) for c in v]
+
+
+def view_tolerance_from_json(f: Fields, key: str) -> float:
+    v = f.num(key, 30.0)
+    if not 0 < v <= 180:
+        f.fail(f"{f.path(key)} must be in (0, 180] degrees, got {v:g}")
+    return v
+
+
 @dataclass
 class SketchSpec:
     """One sketch and what was clicked on it (see the module docstring for the fields)."""
@@ -249,11 +280,15 @@ class SketchSpec:
     name: str
     size: tuple[int, int]
     image: str | None = None
-    camera_model: str = "projective"
+    camera_model: str = DEFAULT_CAMERA_MODEL
     scale: float | None = None
     robust: bool = False
     threshold: float | None = None
     refine_camera: bool = False
+    view: str | list[float] | None = None
+    view_tolerance_deg: float = 30.0
+    stretch: bool | None = None
+    noise_px: float | None = None
     rigid_marks: dict[str, tuple[float, float]] = field(default_factory=dict)
     joint_marks: dict[str, tuple[float, float]] = field(default_factory=dict)
     point_marks: list[tuple[PointSpec, tuple[float, float]]] = field(default_factory=list)
@@ -263,8 +298,8 @@ class SketchSpec:
     pose: dict[str, Any] | None = None
 
     FIELDS = ("name", "image", "size", "camera_model", "scale", "robust", "threshold",
-              "refine_camera", "rigid_marks", "joint_marks", "point_marks", "chains", "decay",
-              "camera", "pose")
+              "refine_camera", "view", "view_tolerance_deg", "stretch", "noise_px",
+              "rigid_marks", "joint_marks", "point_marks", "chains", "decay", "camera", "pose")
 
     def sketch(self) -> Sketch:
         """The :class:`vdanim.sketch.Sketch` the stages run on, with this sketch's options
@@ -273,7 +308,10 @@ class SketchSpec:
         return Sketch(self.size, dict(self.rigid_marks), dict(self.joint_marks),
                       list(self.point_marks), self.camera_model, self.image, self.scale,
                       robust=self.robust, threshold=self.threshold,
-                      refine_camera=self.refine_camera, chains=self.chains, decay=self.decay)
+                      refine_camera=self.refine_camera, chains=self.chains, decay=self.decay,
+                      view=tuple(self.view) if isinstance(self.view, list) else self.view,
+                      view_tolerance_deg=self.view_tolerance_deg, stretch=self.stretch,
+                      noise_px=self.noise_px)
 
     def hand_camera(self) -> Camera | None:
         """The hand-corrected camera, or None."""
@@ -294,6 +332,13 @@ class SketchSpec:
             d["threshold"] = self.threshold
         if self.refine_camera:
             d["refine_camera"] = True
+        if self.view is not None:
+            d["view"] = self.view
+            d["view_tolerance_deg"] = self.view_tolerance_deg
+        if self.stretch is not None:
+            d["stretch"] = self.stretch
+        if self.noise_px is not None:
+            d["noise_px"] = self.noise_px
         d["rigid_marks"] = {k: list(v) for k, v in self.rigid_marks.items()}
         d["joint_marks"] = {k: list(v) for k, v in self.joint_marks.items()}
         d["point_marks"] = [{"point": point_to_json(p), "xy": list(xy)}
@@ -310,8 +355,16 @@ class SketchSpec:
         if not NAME_PATTERN.match(name):
             f.fail(f"{f.path('name')} {name!r} must be letters, digits, '_', '-' or '.' "
                    "(it names files in cache/)")
-        model = f.str_("camera_model", "projective", choices=CAMERA_MODELS)
+        model = f.str_("camera_model", DEFAULT_CAMERA_MODEL, choices=CAMERA_MODELS)
         scale = f.num("scale", positive=True)
+        if scale is not None and model not in ("orthographic", "auto"):
+            f.fail(f"{f.path('scale')} is only for an orthographic camera (or 'auto', where it "
+                   f"makes orthographic a candidate); {model!r} estimates its own scale")
+        view = view_from_json(f, "view")
+        stretch = f.raw("stretch")
+        if stretch is not None and not isinstance(stretch, bool):
+            f.fail(f"{f.path('stretch')} must be true, false or null (null: on for an 'auto' "
+                   f"sketch with joint marks), got {kind_of(stretch)}")
         if model == "orthographic" and scale is None:
             f.fail(f"{f.path('scale')} is missing: an orthographic camera needs its scale in "
                    "pixels per metre")
@@ -342,7 +395,9 @@ class SketchSpec:
             name=name, size=f.size("size", required=True), image=f.relative_path("image"),
             camera_model=model, scale=scale, robust=f.bool_("robust"),
             threshold=f.num("threshold", positive=True),
-            refine_camera=f.bool_("refine_camera"),
+            refine_camera=f.bool_("refine_camera"), view=view,
+            view_tolerance_deg=view_tolerance_from_json(f, "view_tolerance_deg"),
+            stretch=stretch, noise_px=f.num("noise_px", positive=True),
             rigid_marks=marks_from_json(f, "rigid_marks"),
             joint_marks=marks_from_json(f, "joint_marks"),
             point_marks=points_from_json(f, "point_marks"),
@@ -448,7 +503,7 @@ def check_camera_path(data: Any, file: str) -> dict[str, Any]:
     if "keys" in data:
         f = Fields(data, "camera_path", file, ("keys", "interpolation", "model"))
         f.str_("interpolation", "smooth", choices=("smooth", "slerp"))
-        f.str_("model", None, choices=CAMERA_MODELS)
+        f.str_("model", None, choices=PATH_CAMERA_MODELS)
         keys = f.raw("keys")
         if not isinstance(keys, list) or not keys:
             f.fail("camera_path.keys must be a non-empty list of camera keys")
@@ -475,7 +530,7 @@ def check_camera_path(data: Any, file: str) -> dict[str, Any]:
             continue
         f.num(k, positive=k in ("radius", "duration", "fov_deg", "scale"))
     _check_vec3(f, "target", allow_root=True)
-    f.str_("model", None, choices=CAMERA_MODELS)
+    f.str_("model", None, choices=PATH_CAMERA_MODELS)
     if f.has("fov_deg") and f.has("scale"):
         f.fail("camera_path: give fov_deg (projective) or scale (affine), not both")
     return dict(data)

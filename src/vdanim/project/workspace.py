@@ -44,6 +44,7 @@ from vdanim.project.pipeline import (
 from vdanim.project.schema import (
     CACHE_DIR,
     CAMERA_MODELS,
+    DEFAULT_CAMERA_MODEL,
     FORMAT,
     IMAGE_SUFFIXES,
     LATTICE_OPTIONS,
@@ -224,8 +225,10 @@ class Project:
         return [self.sketch(n) for n in names]
 
     def add_sketch(self, image: str | os.PathLike[str], name: str | None = None, *,
-                   camera_model: str = "projective", scale: float | None = None,
-                   refine_camera: bool = False) -> SketchSpec:
+                   camera_model: str = DEFAULT_CAMERA_MODEL, scale: float | None = None,
+                   refine_camera: bool = False, view: str | list[float] | None = None,
+                   view_tolerance_deg: float = 30.0, stretch: bool | None = None
+                   ) -> SketchSpec:
         """Add a sketch image (PNG/JPEG, decoded whole first): copied into ``sketches/``
         (atomically) unless it is in the project already. Call :meth:`save` afterwards (or
         change the project in :func:`~vdanim.project.edit_project`, which saves it)."""
@@ -264,7 +267,9 @@ class Project:
         if not isinstance(refine_camera, bool):
             raise ProjectError(f"refine_camera must be True or False, got {refine_camera!r}")
         spec = SketchSpec(name=name, size=size, image=rel, camera_model=camera_model,
-                          scale=scale, refine_camera=refine_camera)
+                          scale=scale, refine_camera=refine_camera, view=view,
+                          view_tolerance_deg=view_tolerance_deg, stretch=stretch)
+        spec.sketch()   # checks the options (a view hint, its tolerance) before it is added
         self.sketches.append(spec)
         return spec
 
@@ -295,11 +300,16 @@ class Project:
         points += new_pts
         kw: dict[str, Any] = {"rigid_marks": rigid, "joint_marks": joints,
                               "point_marks": points}
+        if replace_all:   # a replacing file that names no camera model means the default
+            kw["camera_model"] = DEFAULT_CAMERA_MODEL
         for attr in ("chains", "camera_model", "scale", "decay", "robust", "threshold",
-                     "refine_camera"):
+                     "refine_camera", "view", "view_tolerance_deg", "stretch", "noise_px"):
             v = getattr(update, attr)
             if v is not None:
                 kw[attr] = v
+        model = kw.get("camera_model", s.camera_model)
+        if model not in ("orthographic", "auto") and "scale" not in kw:
+            kw["scale"] = None    # a known scale is only the orthographic (or auto) camera's
         new = replace(s, **kw)
         if new.camera_model == "orthographic" and new.scale is None:
             raise ProjectError(f"sketch {name!r}: an orthographic camera needs a scale "
@@ -307,6 +317,10 @@ class Project:
         if new.threshold is not None and not new.robust:
             raise ProjectError(f"sketch {name!r}: a threshold is the robust camera fit's "
                                "inlier threshold (pixels): set robust to true, or drop it")
+        try:
+            new.sketch()      # the options checked together (a view hint, a scale's model)
+        except VdanimError as exc:
+            raise ProjectError(f"{source}: sketch {name!r}: {exc}") from None
         check_marks(self.character(), new, source)
         self.sketches[self.sketches.index(s)] = new
         return new
