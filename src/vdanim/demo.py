@@ -104,10 +104,17 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                      "pose_rms_px": p.rms_px, "pose_marks": len(p.residuals),
                      "deformation_rms_px": d.rms_px if d.residuals else None,
                      "point_marks": len(d.residuals), "viewpoint": m.viewpoint.tolist(),
-                     "unreachable": p.info.get("unreachable", [])})
+                     "unreachable": p.info.get("unreachable", []),
+                     "requested_camera_model": c.info.get("requested_model", c.info["model"]),
+                     "viewpoint_words": c.info.get("viewpoint_words"),
+                     "bone_scales": p.info.get("bone_scales", {}),
+                     "warnings": [f"{r.stage}: {w}" for r in (c, p, d) for w in r.warnings]})
         dtext = f"{d.rms_px:8.2f} px" if d.residuals else f"{'—':>11}"
         pr.line(f"{name:<8} {c.info['model']:<17} {c.rms_px:5.2f} px {p.rms_px:6.2f} px "
-                f"{dtext}  ({', '.join(f'{v:+.2f}' for v in m.viewpoint)})")
+                f"{dtext}  ({', '.join(f'{v:+.2f}' for v in m.viewpoint)})"
+                + (f" {c.info['viewpoint_words']}" if c.info.get("viewpoint_words") else ""))
+        for w in rows[-1]["warnings"]:
+            pr.line(f"{'':<8} warning: {w}")
     sph = built.sphere
     pr.line(f"view sphere: {sph.n_keys} key viewpoints, {sph.kind} triangulation "
             f"({0 if sph.triangulation is None else len(sph.triangulation.simplices)} "

@@ -60,6 +60,8 @@ __all__ = [
 
 #: the stages, in order
 STAGES = ("camera", "pose", "deformation")
+#: a pose mark an unreachable chain misses by more than this (pixels) is warned about
+UNREACHABLE_WARN_PX = 3.0
 #: keywords of :func:`vdanim.camera.recover` a caller may pass (the sketch sets the rest)
 #: (robust, threshold, scale, noise_px and the view hint, given here, override the sketch's)
 CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations",
@@ -311,9 +313,14 @@ def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
         info.update(chains=[list(c) for c in res.chains], fixed=list(res.fixed),
                     converged=bool(res.converged), iterations=int(res.iterations),
                     rounds=int(res.rounds), unreachable=list(res.unreachable))
-    if info.get("unreachable"):
-        warnings.append("the chains of " + ", ".join(info["unreachable"]) + " cannot reach "
-                        "their marks' rays (the limbs drawn are longer than the skeleton's)")
+    # a chain just short of a noisy mark is not news: warn beyond the marks' noise
+    far = {n: residuals[n] for n in info.get("unreachable", ())
+           if residuals.get(n, 0.0) > UNREACHABLE_WARN_PX}
+    if far:
+        warnings.append("the chains of " + ", ".join(f"{n} ({v:.1f} px)" for n, v in
+                                                     far.items())
+                        + " cannot reach their marks (the limbs drawn are longer than the "
+                        "skeleton's; stretch fits the bone lengths)")
     info["marks"] = len(residuals)
     return StageResult("pose", pose, residuals, info, tuple(warnings), out_camera, detail)
 

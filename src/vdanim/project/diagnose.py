@@ -95,9 +95,15 @@ def _camera(project: Project, s: SketchSpec, report: StageReport) -> str:
             res = camera_stage(project.character(), s.sketch().with_options(robust=True))
         except VdanimError:
             res = None
-        if res is not None and res.info.get("rejected") and res.rms_px < 0.5 * report.rms_px:
-            return (f"mis-clicks: a robust fit rejects {', '.join(res.info['rejected'])} and "
-                    f"leaves {res.rms_px:.2f} px; re-click them, or set the sketch robust")
+        rejected = res.info.get("rejected") if res is not None else None
+        if res is not None and rejected:
+            kept = [v for k, v in res.residuals.items() if k not in rejected]
+            rms = float(np.sqrt(np.mean(np.square(kept)))) if kept else 0.0
+            if rms < 0.5 * report.rms_px:
+                return (f"mis-clicks: a robust fit rejects {', '.join(rejected)} (off by "
+                        f"{_worst({k: res.residuals[k] for k in rejected})}) and fits the "
+                        f"other marks to {rms:.2f} px; re-click them, or set the sketch "
+                        "robust (mark --robust)")
     worst = _worst(report.residuals)
     return (f"the rigid marks disagree with any {report.info.get('model', '')} camera "
             f"(worst: {worst}); check that they did not move from the rest pose, or try "

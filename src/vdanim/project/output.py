@@ -192,6 +192,12 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                 continue
             label = f"{rep.info['model']} camera" if stage == "camera" else stage
             lines.append(f"{label}: rms {rep.rms_px:.2f} px ({len(rep.residuals)} marks)")
+            if stage == "camera" and rep.info.get("viewpoint_words"):
+                lines.append(f"seen from the {rep.info['viewpoint_words']}")
+            if rep.info.get("bone_scales"):
+                lines.append("stretched: " + ", ".join(
+                    f"{k} x{v:.2f}" for k, v in list(rep.info["bone_scales"].items())[:3]))
+            lines += [f"warning: {w}" for w in rep.warnings]
         entries.append((sketch_img, img, over, name, lines))
     render.render_match_sheet(entries, path, columns=columns, panel_size=(panel, panel),
                               title=f"{proj.name}: each sketch, its key model through the "

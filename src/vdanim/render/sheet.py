@@ -220,6 +220,11 @@ def render_match_sheet(
         raise InputError(f"{len(captions)} captions for {n_panels} panels")
     font = _font(font_size)
     small = _font(max(8, font_size - 3))
+    width = sheet_layout(len(checked), 0, columns=columns, panel_size=panel_size,
+                         line_height=text_line_height(font_size), title=title is not None,
+                         panels=n_panels).cell_size[0]
+    checked = [(im, name, [w for line in lines for w in _wrap(line, font, width)])
+               for im, name, lines in checked]
     layout = sheet_layout(
         len(checked), max((len(c[2]) for c in checked), default=0), columns=columns,
         panel_size=panel_size, line_height=text_line_height(font_size),
@@ -248,6 +253,21 @@ def render_match_sheet(
     out = np.asarray(canvas)
     if path is not None:
         write_png(Path(path), out)
+    return out
+
+
+def _wrap(line: str, font: Any, width: int) -> list[str]:
+    """``line`` broken at spaces into lines no wider than ``width`` pixels in ``font``
+    (continuation lines indented; a word longer than the width stays whole)."""
+    words, out, cur = line.split(" "), [], ""
+    for w in words:
+        trial = w if not cur else f"{cur} {w}"
+        if cur and font.getlength(trial) > width:
+            out.append(cur)
+            cur = "    " + w
+        else:
+            cur = trial
+    out.append(cur)
     return out
 
 
