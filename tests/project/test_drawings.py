@@ -7,18 +7,24 @@ import json
 
 import numpy as np
 import pytest
+
 from project_helpers import SIZE, mannequin, write_marks, write_png
 from test_cli import run, run_json
-
 from vdanim import camera as camera_mod
 from vdanim.camera import Camera
 from vdanim.cli import parser
 from vdanim.errors import InputError
 from vdanim.project import marks as marks_mod
 from vdanim.project.diagnose import RmsLimit
-from vdanim.project.keypoints import (COCO_17, MANNEQUIN_MAP, MANNEQUIN_RIGID,
-                                      OPENPOSE_BODY_25, OPENPOSE_COCO_18, KeypointMap,
-                                      read_mapping)
+from vdanim.project.keypoints import (
+    COCO_17,
+    MANNEQUIN_MAP,
+    MANNEQUIN_RIGID,
+    OPENPOSE_BODY_25,
+    OPENPOSE_COCO_18,
+    KeypointMap,
+    read_mapping,
+)
 from vdanim.project.schema import ProjectError
 
 MANNEQUIN = KeypointMap(MANNEQUIN_MAP, MANNEQUIN_RIGID)
@@ -185,8 +191,7 @@ def test_marks_from_a_coco_file_recover_the_camera(tmp_path):
     # the recovered viewpoint is the camera's (6 m away, 3.6° right and 1.4° above)
     truth = _front_camera()
     ch = mannequin()
-    c = truth.center(); want = c[:3] / c[3] - ch.skeleton.rest_positions[0]
-    want /= np.linalg.norm(want)
+    want = truth.viewpoint(ch.skeleton.rest_positions[0])
     got = np.asarray(res["viewpoint"])
     angle = np.degrees(np.arccos(np.clip(got @ want, -1, 1)))
     assert angle < 3.0, (angle, res["viewpoint_words"])
