@@ -6,13 +6,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from _common import RIGID_TORSO
 from vdanim.camera import Camera
 from vdanim.pose import Pose
 from vdanim.skeleton import Skeleton
 
 #: the torso marks a camera is recovered from, and the limb marks posing moves
-CLOSE_RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
-               "R_Collar", "Head"]
+CLOSE_RIGID = RIGID_TORSO
 CLOSE_LIMBS = ["L_Wrist", "R_Wrist", "L_Elbow", "R_Elbow", "L_Ankle", "R_Ankle", "L_Knee",
                "R_Knee"]
 

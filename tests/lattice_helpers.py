@@ -15,7 +15,6 @@ import numpy as np
 import pytest
 
 from vdanim.character import Character
-from vdanim.io import load_character
 from vdanim.lattice import build_lattice, skin_lattice
 from vdanim.pose import Pose
 from vdanim.rotations import expmap_to_matrix
@@ -106,10 +105,6 @@ def arm_cells_fixture(arm):
     """The paper's rule: vertex weights = volume fractions of the cells' bones."""
     return build_arm_lattice(arm, weights="cells")
 
-
-@pytest.fixture(scope="module", name="mannequin")
-def mannequin_fixture():
-    return load_character("mannequin")
 
 
 @pytest.fixture(scope="module", name="mannequin_lattice")

@@ -3,17 +3,19 @@ of the project and CLI tests."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 from pathlib import Path
 
 import numpy as np
 
+from _common import RIGID_TORSO, load_mannequin
 from vdanim.camera import Camera
-from vdanim.io import load_character
+from vdanim.cli import main
 from vdanim.pose import Pose
 
-RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
-         "R_Collar", "Head"]
+RIGID = RIGID_TORSO
 SIZE = (400, 300)
 #: sketch name → camera eye offset from the root (metres)
 EYES = {"front": (0.8, 0.4, 3.0), "left": (3.0, 0.5, -0.5), "top": (0.3, 3.0, 0.4),
@@ -21,14 +23,9 @@ EYES = {"front": (0.8, 0.4, 3.0), "left": (3.0, 0.5, -0.5), "top": (0.3, 3.0, 0.
 POINT_VERTEX = 200
 POINT_SHIFT = (3.0, -2.0)   # pixels the point mark is off the posed mesh: a deformation
 
-_CHARACTER = None
-
-
 def mannequin():
-    global _CHARACTER
-    if _CHARACTER is None:
-        _CHARACTER = load_character("mannequin")
-    return _CHARACTER
+    """The bundled mannequin, loaded once per process."""
+    return load_mannequin()
 
 
 def write_png(path: Path, size=SIZE) -> Path:
@@ -119,3 +116,17 @@ def tutorial_scene(ch, name):
                                      strict=True)}
 
     return cam, pose, {"rigid": px(rigid, pose), "joints": px(moved, pose), "chains": chains}
+
+
+def run(*argv):
+    """(exit code, stdout, stderr) of ``vdanim argv``, in this process."""
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = main([str(a) for a in argv])
+    return code, out.getvalue(), err.getvalue()
+
+
+def run_json(*argv):
+    """(exit code, parsed stdout, stderr) of ``vdanim argv --json``."""
+    code, out, err = run(*argv, "--json")
+    return code, json.loads(out), err

@@ -11,11 +11,6 @@ from vdanim.pose import Pose
 from vdanim.skeleton import Skeleton
 
 
-@pytest.fixture(scope="module")
-def mannequin():
-    return load_character("mannequin")
-
-
 def test_mannequin_loads(mannequin):
     ch = mannequin
     sk = ch.skeleton

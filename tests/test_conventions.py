@@ -178,12 +178,6 @@ def test_convention_skeleton_world_transform() -> None:
 # barycentric coordinates — whatever dtype the caller passed in.
 # ---------------------------------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def mannequin():
-    from vdanim.io import load_character
-
-    return load_character("mannequin")
-
 
 def test_convention_arrays_float64_points_int_cells(tmp_path, mannequin) -> None:
     from vdanim.io.tetgen import read_tetgen, write_tetgen

@@ -10,15 +10,9 @@ from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation, deform_to_sketch, deformed_vertices
 from vdanim.dffd import SurfacePoint
 from vdanim.errors import InputError
-from vdanim.io import load_character
 from vdanim.lattice import build_lattice
 from vdanim.pose import Pose
 from vdanim.rig import Rig
-
-
-@pytest.fixture(scope="module")
-def mannequin():
-    return load_character("mannequin")
 
 
 @pytest.fixture(scope="module")

@@ -148,12 +148,6 @@ def test_bad_points_are_rejected(arm, binding):
 
 
 # -- copies of lattice nodes (the default lattice of a skinned character) ---------------------
-@pytest.fixture(scope="module")
-def mannequin():
-    from vdanim.io import load_character
-
-    return load_character("mannequin")
-
 
 def dominant_bones(ch):
     return ch.skin_joints[np.arange(ch.n_vertices), np.argmax(ch.skin_weights, axis=1)]

@@ -14,7 +14,6 @@ from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice, arm_cells, m
     arm_fixture,
     arm_lattice_fixture,
     lattice_vs_skin,
-    mannequin_fixture,
     mannequin_lattice_fixture,
     random_poses,
 )

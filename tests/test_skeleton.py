@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from vdanim.errors import AssetError, InputError
-from vdanim.io import load_character
 from vdanim.io.skeleton_json import (
     load_skeleton,
     save_skeleton,
@@ -39,10 +38,6 @@ def tree() -> Skeleton:
          (0.0, 0.45, 0.0)]
     return Skeleton(names, parents, np.stack([_T(R[i], t[i]) for i in range(5)]))
 
-
-@pytest.fixture(scope="module")
-def mannequin():
-    return load_character("mannequin")
 
 
 def _random_pose(sk: Skeleton, seed=0) -> Pose:

@@ -4,6 +4,7 @@ build_model, hand-set values reported, errors that keep their type."""
 import numpy as np
 import pytest
 
+from _common import RIGID_TORSO
 from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation
 from vdanim.errors import InputError, add_context, check_options
@@ -21,8 +22,7 @@ from vdanim.stages import (
     pose_stage,
 )
 
-RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
-         "R_Collar", "Head"]
+RIGID = RIGID_TORSO
 LIMBS = ["L_Elbow", "L_Wrist", "R_Knee", "R_Ankle"]
 
 

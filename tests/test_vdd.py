@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from _common import RIGID_TORSO
 from _scenes import close_projective_scene
 from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation
@@ -11,8 +12,7 @@ from vdanim.io import load_character
 from vdanim.pose import Pose
 from vdanim.vdd import Sketch, ViewDependentModel, build_model, model_from_pose
 
-RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine2", "Spine3", "Neck", "L_Collar",
-         "R_Collar", "Head"]
+RIGID = RIGID_TORSO
 
 
 @pytest.fixture(scope="module")

@@ -229,6 +229,11 @@ def test_the_committed_vectors_are_pythons_current_output() -> None:
                 b = _dense_rows(ref.pop("idx"), ref.pop("w"), K)
                 assert np.abs(a - b).max() <= 1e-9, f"{name} case {k}: weights differ"
                 case.pop("idx"), case.pop("w")
+                # a degenerate hull (keys on a great circle) comes in qhull's order, which
+                # changes with scipy's version: the same triangles, in any order
+                tri = [case["data"].pop("triangles"), ref["data"].pop("triangles")]
+                assert (sorted(sorted(t) for t in tri[0])
+                        == sorted(sorted(t) for t in tri[1])), f"{name} case {k}: triangles"
         _assert_close(obj, committed, name, 1e-9)
 
 

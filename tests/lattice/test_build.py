@@ -13,7 +13,6 @@ from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice, arm_cells, m
     arm_lattice_fixture,
     face_multiplicity,
     lattice_vs_skin,
-    mannequin_fixture,
     mannequin_lattice_fixture,
     random_poses,
     random_rigid,

@@ -12,7 +12,6 @@ from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice, mannequin fi
     face_multiplicity,
     lattice_vs_skin,
     legs_pose,
-    mannequin_fixture,
     mannequin_lattice_fixture,
     random_poses,
     two_legs,

@@ -10,7 +10,6 @@ import pytest
 from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice, mannequin fixtures)
     arm_fixture,
     arm_lattice_fixture,
-    mannequin_fixture,
     mannequin_lattice_fixture,
     random_rigid,
 )

@@ -11,7 +11,6 @@ from lattice_helpers import (  # noqa: F401  (the arm, arm_lattice, mannequin fi
     arm_lattice_fixture,
     lattice_vs_skin,
     legs_pose,
-    mannequin_fixture,
     random_poses,
     two_legs,
 )

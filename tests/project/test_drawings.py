@@ -8,8 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from project_helpers import SIZE, mannequin, write_marks, write_png
-from test_cli import run, run_json
+from project_helpers import SIZE, mannequin, run, run_json, write_marks, write_png
 from vdanim import camera as camera_mod
 from vdanim.camera import Camera
 from vdanim.cli import parser

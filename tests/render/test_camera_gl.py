@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from _common import look_at as look_at_P
 from vdanim.errors import DegenerateInputError, InputError
 from vdanim.render.camera_gl import (
     camera_axes,
@@ -20,17 +21,6 @@ from vdanim.render.camera_gl import (
 SIZE = (640, 480)
 
 
-def look_at_P(eye, target, f=500.0, size=SIZE, up=(0.0, 1.0, 0.0)):
-    """P = K [R | t] by hand: rows of R are the camera's x (right), y (down), z (forward)."""
-    eye = np.asarray(eye, float)
-    fwd = np.asarray(target, float) - eye
-    fwd /= np.linalg.norm(fwd)
-    right = np.cross(fwd, up)
-    right /= np.linalg.norm(right)
-    down = np.cross(fwd, right)
-    R = np.stack([right, down, fwd])
-    K = np.array([[f, 0.0, size[0] / 2], [0.0, f, size[1] / 2], [0.0, 0.0, 1.0]])
-    return K @ np.column_stack([R, -R @ eye]), R
 
 
 def affine_P(direction, scale=200.0, size=SIZE, up=(0.0, 1.0, 0.0)):

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from project_helpers import EYES, marks_for, truth, write_marks, write_png
+from project_helpers import EYES, marks_for, run, run_json, truth, write_marks, write_png
 from vdanim import cli
 from vdanim.cli import (
     EXIT_BAD_INPUT,
@@ -30,19 +30,6 @@ from vdanim.cli.parser import size_arg
 from vdanim.project import load_project
 from vdanim.project.lock import LOCK_FILE
 from vdanim.project.pipeline import spec_refines_camera
-
-
-def run(*argv):
-    """(exit code, stdout, stderr) of ``vdanim argv``."""
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        code = main([str(a) for a in argv])
-    return code, out.getvalue(), err.getvalue()
-
-
-def run_json(*argv):
-    code, out, err = run(*argv, "--json")
-    return code, json.loads(out), err
 
 
 @pytest.fixture(scope="module")
@@ -78,7 +65,7 @@ def test_help_everywhere():
 def test_the_exit_code_table_is_the_one_the_cli_uses():
     """docs/cli.md's table, the module docstring's and --help's epilog list the same codes
     as the constants main() returns."""
-    doc = (Path(__file__).resolve().parents[1] / "docs" / "cli.md").read_text()
+    doc = (Path(__file__).resolve().parents[2] / "docs" / "cli.md").read_text()
     table = dict(re.findall(r"^\| (\d+) \| (.+?) \|$", doc, flags=re.M))
     codes = {cli.EXIT_OK, cli.EXIT_FAILED, cli.EXIT_BAD_INPUT, cli.EXIT_NOT_AVAILABLE,
              cli.EXIT_MISSING_DEPENDENCY, cli.EXIT_INTERNAL, cli.EXIT_INTERRUPTED,
@@ -506,7 +493,7 @@ def test_sizes_are_checked():
 
 
 # -- the tutorial, command by command ----------------------------------------------------------
-TUTORIAL = Path(__file__).resolve().parents[1] / "docs" / "tutorial.md"
+TUTORIAL = Path(__file__).resolve().parents[2] / "docs" / "tutorial.md"
 
 
 def _blocks(lang):
@@ -517,7 +504,7 @@ def _blocks(lang):
 def _rigged_figure():
     env = os.environ.get("VDANIM_TESTDATA")
     for c in ([Path(env) / "gltf", Path(env)] if env else []) + [
-            Path(__file__).resolve().parents[2] / "shared/testdata/gltf"]:
+            Path(__file__).resolve().parents[3] / "shared/testdata/gltf"]:
         if (c / "RiggedFigure.gltf").is_file():
             return c / "RiggedFigure.gltf"
     pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")

@@ -31,7 +31,7 @@ def test_sphere_normals_point_outward():
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).parent))
-    from test_render import uv_sphere
+    from test_renderer import uv_sphere
 
     V, F = uv_sphere(2.0, (1.0, 0.0, 0.0), 16, 32)
     n = vertex_normals(V, F, vertex_face_matrix(F, len(V)))

@@ -6,7 +6,7 @@ import os
 import subprocess
 from pathlib import Path
 
-SCRIPT = Path(__file__).resolve().parents[1] / "scripts" / "install-system-deps.sh"
+SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "install-system-deps.sh"
 
 
 def run(args, path_prefix=None):

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from _common import look_at_P as _look_at_P
 from vdanim.errors import InputError
 from vdanim.render import PALETTE, RenderBackendError, Renderer
 
@@ -27,17 +28,11 @@ def renderer():
 
 # ---------------------------------------------------------------------------- scene helpers
 
+
+
 def look_at_P(eye, target, f, size=(W, H), up=(0.0, 1.0, 0.0)):
-    """P = K [R | t], K = [[f, 0, w/2], [0, f, h/2], [0, 0, 1]], R rows = right, down, fwd."""
-    eye = np.asarray(eye, float)
-    fwd = np.asarray(target, float) - eye
-    fwd /= np.linalg.norm(fwd)
-    right = np.cross(fwd, up)
-    right /= np.linalg.norm(right)
-    down = np.cross(fwd, right)
-    R = np.stack([right, down, fwd])
-    K = np.array([[f, 0.0, size[0] / 2], [0.0, f, size[1] / 2], [0.0, 0.0, 1.0]])
-    return K @ np.column_stack([R, -R @ eye])
+    """The suite's hand-built pinhole, at this file's frame size."""
+    return _look_at_P(eye, target, f, size, up)
 
 
 def affine_P(direction, scale, target=(0.0, 0.0, 0.0), size=(W, H), up=(0.0, 1.0, 0.0)):
