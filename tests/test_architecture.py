@@ -27,6 +27,7 @@ LAYERS = {
     "vdanim.animation": "model",
     "vdanim.ik": "algorithms", "vdanim.dffd": "algorithms",
     "vdanim.posing": "algorithms", "vdanim.deform": "algorithms", "vdanim.stages": "algorithms",
+    "vdanim.silhouette": "algorithms",
     "vdanim.vdd": "algorithms", "vdanim.blending": "algorithms",
     "vdanim.viewsphere": "algorithms", "vdanim.sharpening": "math", "vdanim.timeline": "algorithms",
     "vdanim.export": "app",

@@ -42,6 +42,7 @@ from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, a
 from vdanim.lattice import BLENDS, COPIES
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation, Rig
+from vdanim.silhouette import SilhouetteFit, fit_silhouette  # noqa: F401 (re-exported)
 
 if TYPE_CHECKING:
     from vdanim.character import Character
