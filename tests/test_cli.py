@@ -28,6 +28,7 @@ from vdanim.cli import (
 )
 from vdanim.cli.parser import size_arg
 from vdanim.project import load_project
+from vdanim.project.lock import LOCK_FILE
 from vdanim.project.pipeline import spec_refines_camera
 
 
@@ -81,14 +82,15 @@ def test_the_exit_code_table_is_the_one_the_cli_uses():
     table = dict(re.findall(r"^\| (\d+) \| (.+?) \|$", doc, flags=re.M))
     codes = {cli.EXIT_OK, cli.EXIT_FAILED, cli.EXIT_BAD_INPUT, cli.EXIT_NOT_AVAILABLE,
              cli.EXIT_MISSING_DEPENDENCY, cli.EXIT_INTERNAL, cli.EXIT_INTERRUPTED,
-             cli.EXIT_BROKEN_PIPE}
-    assert {int(c) for c in table} == codes == {0, 1, 2, 3, 4, 5, 130, 141}
+             cli.EXIT_TERMINATED, cli.EXIT_BROKEN_PIPE}
+    assert {int(c) for c in table} == codes == {0, 1, 2, 3, 4, 5, 130, 141, 143}
     assert "check" in table["1"] and "bad input" in table["2"] and "not available" in table["3"]
     assert "missing" in table["4"] and "internal" in table["5"] and "Ctrl-C" in table["130"]
     assert {int(c) for c in re.findall(r"^(\d+) ", cli.__doc__, flags=re.M)} == codes
     _, out, _ = run("--help")
     assert {int(c) for c in re.findall(r"\b(\d+) (?:ok|a stage|bad|not|missing|internal|"
-                                       r"interrupted|output)", " ".join(out.split()))} == codes
+                                       r"interrupted|terminated|output)",
+                                       " ".join(out.split()))} == codes
 
 
 def test_a_missing_opengl_exits_4_naming_the_packages(copy, monkeypatch):
@@ -251,7 +253,8 @@ def test_an_interrupted_save_leaves_the_old_project(copy, monkeypatch):
     assert code == EXIT_BAD_INPUT and "No space left on device" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert (copy / "project.json").read_bytes() == before
-    assert not [p for p in copy.iterdir() if p.name.startswith(".")]   # no temp file left
+    assert not [p for p in copy.iterdir() if p.name.startswith(".")
+                and p.name != LOCK_FILE]   # no temp file left (the lock file stays)
     assert load_project(copy).sketch("top").rigid_marks == {
         k: tuple(v) for k, v in marks_for("top")["rigid"].items()}
 
@@ -297,7 +300,8 @@ def test_ctrl_c_exits_130_in_one_line_and_leaves_the_old_files(copy, monkeypatch
     monkeypatch.undo()
     for p, data in before.items():
         assert p.read_bytes() == data, p
-    leftovers = [p for d in (copy, out) for p in d.iterdir() if p.name.startswith(".")]
+    leftovers = [p for d in (copy, out) for p in d.iterdir()
+                 if p.name.startswith(".") and p.name != LOCK_FILE]
     assert not leftovers
 
 

@@ -9,10 +9,17 @@ Camera models (paper §4.2; Hartley & Zisserman ch. 6):
 model                   form of P                              marks  dof  3D points
 ======================  =====================================  =====  ===  ==============
 ``projective``          K [R | t], general 3×4, finite centre  ≥ 6    11   not coplanar
+``perspective``         K [R | t], K = [[f, 0, cx], [0, f, cy]  ≥ 4    7    not collinear
 ``affine``              [M₂ₓ₃ | t; 0 0 0 1]                    ≥ 4    8    not coplanar
 ``weak_perspective``    [s·R₂ | t; 0 0 0 1], R₂ orthonormal    ≥ 3    6    not collinear
 ``orthographic``        [s·R₂ | t; 0 0 0 1], s given           ≥ 3    5    not collinear
 ======================  =====================================  =====  ===  ==============
+
+(perspective: (cx, cy) known; with f given 3 marks and 6 dof, upright one dof fewer.)
+
+A perspective camera *is* a projective matrix with priors (square pixels, zero skew, a known
+principal point): its :attr:`Camera.model` is ``"projective"`` and its ``fit.model`` says
+``"perspective"``. ``"auto"`` is not a model a camera has but a choice ``recover`` makes.
 """
 
 from __future__ import annotations
@@ -23,29 +30,62 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.camera import decompose as _decompose
-from vdanim.camera import geometry as _geometry
+from vdanim.camera.decompose import decompose_affine, decompose_projective
 from vdanim.camera.fit import CameraFit
+from vdanim.camera.geometry import center as _center
+from vdanim.camera.geometry import closest_on_ray as _closest_on_ray
+from vdanim.camera.geometry import forward as _forward
+from vdanim.camera.geometry import project as _project
+from vdanim.camera.geometry import rays as _rays
+from vdanim.camera.geometry import viewpoint as _viewpoint
+from vdanim.camera.views import describe_viewpoint
 from vdanim.errors import DegenerateInputError, InputError, as_number, as_points
 from vdanim.tolerances import tol
 
-__all__ = ["Camera", "MODELS", "AFFINE_MODELS", "MIN_POINTS", "DOF", "check_model"]
+__all__ = [
+    "Camera", "MODELS", "CAMERA_MODELS", "FIT_MODELS", "AFFINE_MODELS", "MIN_POINTS", "DOF",
+    "check_model", "check_recover_model", "check_image_size",
+]
 
-MODELS: tuple[str, ...] = ("projective", "affine", "weak_perspective", "orthographic")
+#: the structure of a camera's P: what :attr:`Camera.model` can be
+CAMERA_MODELS: tuple[str, ...] = ("projective", "affine", "weak_perspective", "orthographic")
+#: what a fit can be (:attr:`CameraFit.model`): the camera models and the pinhole with priors
+FIT_MODELS: tuple[str, ...] = (*CAMERA_MODELS, "perspective")
+#: what ``recover(model=...)`` accepts: every fit model, and ``"auto"`` (choose among them)
+MODELS: tuple[str, ...] = (*FIT_MODELS, "auto")
 AFFINE_MODELS: frozenset[str] = frozenset({"affine", "weak_perspective", "orthographic"})
-#: the fewest marks each model can be recovered from
+#: the fewest marks each model can be recovered from (perspective with a given focal length
+#: needs 3; ``auto`` as many as its simplest candidate)
 MIN_POINTS: Mapping[str, int] = {
-    "projective": 6, "affine": 4, "weak_perspective": 3, "orthographic": 3,
+    "projective": 6, "affine": 4, "weak_perspective": 3, "orthographic": 3, "perspective": 4,
+    "auto": 3,
 }
-#: degrees of freedom d of each model (the d of Hartley & Zisserman's Result 5.2)
-DOF: Mapping[str, int] = {"projective": 11, "affine": 8, "weak_perspective": 6, "orthographic": 5}
+#: degrees of freedom d of each model (the d of Hartley & Zisserman's Result 5.2); a
+#: perspective fit with a given focal length has 6, and upright one fewer (``fit.dof``)
+DOF: Mapping[str, int] = {
+    "projective": 11, "affine": 8, "weak_perspective": 6, "orthographic": 5, "perspective": 7,
+}
 
 _FORMAT = "vdanim.camera"
 _VERSION = 1
 
 
 def check_model(model: object) -> str:
-    """Return ``model`` if it is one of :data:`MODELS`, else raise :class:`InputError`."""
+    """Return ``model`` if it is one of :data:`CAMERA_MODELS` (the structure of a camera's
+    P), else raise :class:`InputError`."""
+    if not isinstance(model, str) or model not in CAMERA_MODELS:
+        hint = ("; a perspective camera is a 'projective' camera (its fit.model says "
+                "'perspective')" if model in ("perspective", "auto") else "")
+        raise InputError(
+            f"unknown camera model {model!r}; choose one of "
+            + ", ".join(map(repr, CAMERA_MODELS)) + hint
+        )
+    return model
+
+
+def check_recover_model(model: object) -> str:
+    """Return ``model`` if it is one of :data:`MODELS` (what ``recover`` fits), else raise
+    :class:`InputError`."""
     if not isinstance(model, str) or model not in MODELS:
         raise InputError(
             f"unknown camera model {model!r}; choose one of " + ", ".join(map(repr, MODELS))
@@ -53,7 +93,8 @@ def check_model(model: object) -> str:
     return model
 
 
-def _check_image_size(image_size: object) -> tuple[int, int] | None:
+def check_image_size(image_size: object) -> tuple[int, int] | None:
+    """``image_size`` as (width, height) whole positive pixels, or None; else InputError."""
     if image_size is None:
         return None
     try:
@@ -115,7 +156,7 @@ class Camera:
     ----------
     P : (3, 4) float, read-only. Affine models have last row (0, 0, 0, 1); a projective P is
         only defined up to scale (sign included) and every method is invariant to it.
-    model : one of :data:`MODELS`.
+    model : one of :data:`CAMERA_MODELS` (a perspective fit is a ``"projective"`` camera).
     image_size : (width, height) in pixels, or None when unknown.
     fit : how well the camera fits the marks it was recovered from (None if built by hand).
     """
@@ -129,7 +170,7 @@ class Camera:
         model = check_model(self.model)
         P = _check_P(as_points("P", self.P, (3, 4)), model)
         object.__setattr__(self, "P", P)
-        object.__setattr__(self, "image_size", _check_image_size(self.image_size))
+        object.__setattr__(self, "image_size", check_image_size(self.image_size))
 
     # -- properties -------------------------------------------------------------------------
     @property
@@ -142,21 +183,26 @@ class Camera:
         """Pixels (N, 2) of world points ``points3d`` (N, 3) (or (2,) for one (3,) point)."""
         X = np.asarray(points3d, dtype=np.float64)
         if X.ndim == 1:
-            return _geometry.project(self.P, as_points("points3d", X, (3,))[None])[0]
-        return _geometry.project(self.P, as_points("points3d", X, (None, 3)))
+            return _project(self.P, as_points("points3d", X, (3,))[None])[0]
+        return _project(self.P, as_points("points3d", X, (None, 3)))
 
     def center(self) -> np.ndarray:
         """Homogeneous camera centre (4,): (C, 1) for a projective camera; for affine cameras
         the point at infinity (v, 0) with v the unit direction toward the camera."""
-        return _geometry.center(self.P, self.is_affine)
+        return _center(self.P, self.is_affine)
 
     def viewpoint(self, target: object = (0.0, 0.0, 0.0)) -> np.ndarray:
         """Unit vector (3,) from ``target`` (3,) (e.g. the skeleton root) toward the camera."""
-        return _geometry.viewpoint(self.P, as_points("target", target, (3,)), self.is_affine)
+        return _viewpoint(self.P, as_points("target", target, (3,)), self.is_affine)
+
+    def describe(self, target: object = (0.0, 0.0, 0.0)) -> str:
+        """The viewpoint from ``target`` (3,) in words, e.g. "front, 12° from below, 5° to
+        the character's left" (:func:`vdanim.camera.views.describe_viewpoint`)."""
+        return describe_viewpoint(self.viewpoint(target))
 
     def forward(self) -> np.ndarray:
         """Unit viewing direction (3,): the camera's +z axis in world coordinates."""
-        return _geometry.forward(self.P, self.is_affine)
+        return _forward(self.P, self.is_affine)
 
     def ray(self, points2d: object) -> tuple[np.ndarray, np.ndarray]:
         """Back-projected rays (paper Eq. 3) of pixels ``points2d`` (N, 2).
@@ -166,7 +212,7 @@ class Camera:
         camera's rays are parallel and their origins are the points of the rays nearest the
         world origin.
         """
-        return _geometry.rays(self.P, as_points("points2d", points2d, (None, 2)), self.is_affine)
+        return _rays(self.P, as_points("points2d", points2d, (None, 2)), self.is_affine)
 
     def closest_on_ray(self, pixel: object, point: object) -> np.ndarray:
         """Paper Eq. 4: the point that ``P`` projects onto ``pixel`` nearest to ``point``.
@@ -183,15 +229,15 @@ class Camera:
             raise InputError(
                 f"pixel and point must have the same number of rows, got {len(x)} and {len(E)}"
             )
-        out = _geometry.closest_on_ray(self.P, x, E)
+        out = _closest_on_ray(self.P, x, E)
         return out[0] if single else out
 
     def decompose(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``K, R, t`` — see :func:`vdanim.camera.decompose.decompose_projective` and, for the
         affine models, :func:`vdanim.camera.decompose.decompose_affine`."""
         if self.is_affine:
-            return _decompose.decompose_affine(self.P)
-        return _decompose.decompose_projective(self.P)
+            return decompose_affine(self.P)
+        return decompose_projective(self.P)
 
     # -- constructors -----------------------------------------------------------------------
     @classmethod
@@ -228,7 +274,7 @@ class Camera:
         """
         eye = as_points("eye", eye, (3,))
         R = _look_rotation(as_points("target", target, (3,)) - eye, as_points("up", up, (3,)))
-        size = _check_image_size(image_size)
+        size = check_image_size(image_size)
         focal_px = as_number("focal_px", focal_px, positive=True)
         K = np.array([[focal_px, 0, size[0] / 2], [0, focal_px, size[1] / 2], [0, 0, 1.0]])
         return cls.from_KRt(K, R, -R @ eye, size)
@@ -255,7 +301,7 @@ class Camera:
             raise InputError(f"affine_look_at makes affine cameras, not {model!r}")
         target = as_points("target", target, (3,))
         R = _look_rotation(-as_points("direction", direction, (3,)), as_points("up", up, (3,)))
-        size = _check_image_size(image_size)
+        size = check_image_size(image_size)
         scale = as_number("scale", scale, positive=True)  # pixels per world unit
         P = np.zeros((3, 4))
         P[:2, :3] = scale * R[:2]
@@ -294,7 +340,7 @@ class Camera:
             as_points("camera.P", data["P"], (3, 4)),
             data["model"],
             data.get("image_size"),
-            None if fit is None else CameraFit.from_dict(fit),
+            None if fit is None else CameraFit.from_dict(fit, cls.from_dict),
         )
 
 
