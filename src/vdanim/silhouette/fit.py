@@ -41,7 +41,8 @@ from scipy.spatial import cKDTree
 from vdanim.camera import Camera
 from vdanim.dffd import SurfacePoint, parse_points, point_rows
 from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, as_points
-from vdanim.lattice import BLENDS, COPIES
+from vdanim.lattice import BLENDS, COPIES, Lattice
+from vdanim.lattice.binding import Binding
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation, Rig
 from vdanim.silhouette.contour import (
@@ -60,6 +61,7 @@ from vdanim.silhouette.stretch import (
     check_bone_scales,
     stretched_joint_positions,
 )
+from vdanim.skeleton import Skeleton
 
 if TYPE_CHECKING:
     from vdanim.character import Character
@@ -315,9 +317,17 @@ def fit_silhouette(
                                    "inside the sketch; check the camera and the pose")
     iou0 = iou(sil.mask, figure.mask)
     dist0 = _contour_distance(sil, boundary)
-    best = (iou0, np.zeros((system.n_unknowns, 3)), sil, 0)
+    zero = np.zeros((system.n_unknowns, 3))
+
+    def solve(A: sp.csr_matrix, r: np.ndarray, mu: float) -> np.ndarray:
+        return system.solve(A, r, smoothness=mu, damping=opts["damping"],
+                            C=marks.rows if marks.count else None, c=c_marks,
+                            stiffness=opts["mark_stiffness"])
+
+    # with marks, the posed mesh itself is no candidate: they are held in every result
+    best = None if marks.count else (iou0, zero, sil, 0)
     history = [iou0]
-    d = np.zeros((system.n_unknowns, 3))
+    d = zero
     mu = opts["smoothness"]
     stall = 0
     it = 0
@@ -337,9 +347,7 @@ def fit_silhouette(
         p = sil.points[samples]
         y = np.asarray(camera.closest_on_ray(m.target, p))                    # Eq. 4
         r = y - p + np.asarray(A @ d)                     # the whole move from the posed mesh
-        d = system.solve(A, r, smoothness=mu, damping=opts["damping"],
-                         C=marks.rows if marks.count else None, c=c_marks,
-                         stiffness=opts["mark_stiffness"])
+        d = solve(A, r, mu)
         V = V0 + np.asarray(B @ system.expand(d))
         sil = silhouette(V)
         # the next search reaches twice as far as most of these matches moved
@@ -347,16 +355,20 @@ def fit_silhouette(
                     max(MIN_REACH, 2.0 * float(np.percentile(np.abs(m.distance), 95)) + 4.0))
         score = iou(sil.mask, figure.mask)
         history.append(score)
-        if score > best[0] + opts["min_gain"]:
+        ref = iou0 if best is None else best[0]
+        if best is None or score > best[0]:
             best = (score, d.copy(), sil, it)
+        if score > ref + opts["min_gain"]:
             stall = 0
         else:
-            if score > best[0]:
-                best = (score, d.copy(), sil, it)
             stall += 1
             if stall >= opts["patience"]:
                 break
         mu = max(mu * opts["smoothness_decay"], opts["min_smoothness"])
+    if best is None:                                   # no iteration: the marks alone
+        d = solve(sp.csr_matrix((0, system.n_unknowns)), np.zeros((0, 3)), mu)
+        sil = silhouette(V0 + np.asarray(B @ system.expand(d)))
+        best = (iou(sil.mask, figure.mask), d, sil, 0)
 
     score, d, sil, best_it = best
     dL = system.expand(d)
@@ -422,9 +434,7 @@ def _parse_marks(rig: Rig, system: LatticeSystem, joint_marks: Any,
             pix.append(xy)
         if names:
             px = as_points("joint mark pixels", pix, (len(names), 2))
-            # the joints' rest positions in the lattice (their material points)
-            b = lat.bind(sk.rest_positions[np.asarray(names)], clamp=True)
-            rows.append(b.matrix)
+            rows.append(_joint_binding(lat, sk, np.asarray(names)).matrix)
             pixels.append(px)
             kind += ["joint"] * len(names)
     if point_marks is not None and len(point_marks):
@@ -454,6 +464,42 @@ def _parse_marks(rig: Rig, system: LatticeSystem, joint_marks: Any,
         return _Marks(sp.csr_matrix((0, system.n_unknowns)), empty, np.zeros((0, 2)), ())
     R = sp.csr_matrix(sp.vstack(rows))
     return _Marks(system.lattice_rows(R), R, np.concatenate(pixels), tuple(kind))
+
+
+def _joint_binding(lat: Lattice, sk: Skeleton, joints: np.ndarray) -> Binding:
+    """The material points of ``joints`` (K,) in the lattice: their rest positions bound in
+    the copy of their cell whose bone is nearest the joint in the skeleton (the joint's own,
+    else the nearest ancestor, else a descendant): where cells are copied (a mannequin's
+    pelvis and thigh shells overlap), the joint's own part is what holds it."""
+    b = lat.bind(sk.rest_positions[joints], clamp=True)
+    # copies of a cell have the same nodes
+    key = np.sort(lat.nodes[lat.tets], axis=1)
+    _, group = np.unique(key, axis=0, return_inverse=True)
+    group = group.reshape(-1)
+    cells = b.cells.copy()
+    for k, (j, c) in enumerate(zip(joints, b.cells, strict=True)):
+        copies = np.flatnonzero(group == group[c])
+        if copies.size > 1:
+            cost = [_tree_distance(sk.parents, int(j), int(lat.cell_bones[q])) for q in copies]
+            cells[k] = copies[int(np.argmin(cost))]
+    return Binding(cells, b.bary, lat.tets[cells], lat.n_vertices, b.clamped)
+
+
+def _tree_distance(parents: np.ndarray, j: int, bone: int) -> float:
+    """Steps from joint ``j`` up to ``bone`` (an ancestor, or j itself), or down to it plus ½
+    (a descendant: the part beyond the joint), or a large number for an unrelated bone."""
+    def chain(x: int) -> list[int]:
+        out = [x]
+        while parents[out[-1]] >= 0:
+            out.append(int(parents[out[-1]]))
+        return out
+    up = chain(j)
+    if bone in up:
+        return float(up.index(bone))
+    down = chain(bone)
+    if j in down:
+        return down.index(j) + 0.5
+    return 1e6
 
 
 def _check_in_front(camera: Camera, points: np.ndarray) -> None:

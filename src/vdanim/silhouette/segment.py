@@ -173,12 +173,12 @@ def find_figure(
             f"outline must be a (H, W) bool mask, a (H, W) or (H, W, 3) uint8 sketch image or "
             f"a closed (N, 2) polyline of pixels; got {arr.dtype} {arr.shape}")
     if not mask.any():
-        what = {"mask": "the outline mask is empty (no True pixel)",
-                "polyline": "the polyline encloses no pixel centre",
-                "image": (f"no closed figure was found in the sketch (ink below grey "
-                          f"{thr:.0f}, gaps closed up to {2 * (radius or 0)} px); raise "
-                          "close_radius, set threshold, or give a mask")}[source]
-        raise InputError(what)
+        if source == "image":
+            raise InputError(f"no closed figure was found in the sketch (ink below grey "
+                             f"{thr:.0f}, gaps closed up to {2 * (radius or 0)} px); raise "
+                             "close_radius, set threshold, or give a mask")
+        raise InputError("the outline mask is empty (no True pixel)" if source == "mask"
+                         else "the polyline encloses no pixel centre")
     tol_px = (max(3.0, 0.02 * max(mask.shape)) if seed_tolerance is None
               else as_number("seed_tolerance", seed_tolerance, nonnegative=True))
     mask = _keep_seeded(mask, S, tol_px, source, radius)
