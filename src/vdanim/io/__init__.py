@@ -11,6 +11,8 @@ imports ``io``; ``io`` imports the model).
   checked before unpacking).
 - :mod:`vdanim.io.image` — sketch images (PNG, JPEG): header checks, a pixel limit, decoding
   as a viewer shows them.
+- :mod:`vdanim.io.outline` — a sketch's outline for the silhouette fit, a mask file beside it
+  (``<stem>.mask.png``) overriding the automatic segmentation (:func:`load_outline`).
 - :mod:`vdanim.io.gltf_container` — the glTF JSON/GLB container, its fields checked, the files
   an asset may reference (:func:`~vdanim.io.gltf_container.gltf_dependencies`).
 - :mod:`vdanim.io.gltf` — glTF 2.0 / GLB skinned characters (accessor decoding with numpy).
