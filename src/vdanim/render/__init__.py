@@ -8,6 +8,8 @@
   bar on long renders.
 - :func:`render_match_sheet` — each sketch, its key model through the recovered camera and the
   model over the sketch, with residuals (paper Fig. 6).
+- :func:`draw_figure_edge`, :func:`silhouette_line` — the outline a silhouette fit followed
+  (the drawn figure's edge, blue) over a sheet panel, and its IoU line.
 - :mod:`vdanim.render.camera_gl` — the P → OpenGL clip-matrix conversion (derivation there
   and in ``docs/rendering.md``).
 
@@ -20,6 +22,7 @@ Typical use::
 """
 
 from vdanim.render.gl import RenderBackendError
+from vdanim.render.outline import FIGURE_EDGE, draw_figure_edge, silhouette_line
 from vdanim.render.progress import ProgressBar
 from vdanim.render.renderer import PALETTE, STYLES, Renderer
 from vdanim.render.sheet import render_match_sheet, sheet_layout
@@ -37,4 +40,7 @@ __all__ = [
     "render_match_sheet",
     "sheet_layout",
     "ProgressBar",
+    "draw_figure_edge",
+    "silhouette_line",
+    "FIGURE_EDGE",
 ]
