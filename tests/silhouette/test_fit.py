@@ -7,12 +7,14 @@ import json
 
 import numpy as np
 import pytest
+from scipy.spatial import cKDTree
 
 import vdanim.deform
 from vdanim.camera import Camera
 from vdanim.errors import DegenerateInputError, InputError
 from vdanim.posing import pose_to_sketch
 from vdanim.silhouette import fit_silhouette, iou, model_silhouette
+from vdanim.silhouette.segment import mask_boundary_points
 from vdanim.silhouette.stretch import bone_scale_offsets, stretched_joint_positions
 
 from .helpers import arms_down_pose, front_camera, load_drawing, smooth_offsets
@@ -103,8 +105,10 @@ def test_bone_scales_are_applied_first(mannequin_rig):
     assert res.mark_residuals.max() < 0.5
 
 
-def test_a_loose_drawing_is_followed(mannequin_rig):
-    img, truth, cam, marks = load_drawing("crossed_arm")
+@pytest.mark.parametrize("name", ["crossed_arm", "perspective"])
+def test_a_loose_drawing_is_followed(mannequin_rig, name):
+    # wider bodies, thicker limbs, a rounder head; gaps in the lines, interior lines
+    img, truth, cam, marks = load_drawing(name)
     pose = pose_to_sketch(mannequin_rig, cam, marks).pose
     res = fit_silhouette(mannequin_rig, pose, cam, img, joint_marks=marks)
     before = model_silhouette(mannequin_rig.posed_vertices(pose), mannequin_rig.faces, cam,
@@ -113,6 +117,9 @@ def test_a_loose_drawing_is_followed(mannequin_rig):
     assert iou(res.mask, truth) >= 0.85             # the goal on loose drawings
     assert res.figure.source == "image" and iou(res.figure.mask, truth) > 0.93
     assert res.mark_residuals.max() < 0.5
+    # the true outline's mean distance to the fitted model's (and the figure followed)
+    d, _ = cKDTree(mask_boundary_points(res.mask)).query(mask_boundary_points(truth))
+    assert d.mean() <= 2.0 and res.contour_distance <= 2.0
 
 
 def test_the_deform_module_re_exports_it():
