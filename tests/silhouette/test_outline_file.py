@@ -10,9 +10,10 @@ from PIL import Image
 
 from vdanim.errors import InputError
 from vdanim.io.outline import load_outline, mask_path, read_mask, save_mask
-from vdanim.silhouette import find_figure, iou
+from vdanim.posing import pose_to_sketch
+from vdanim.silhouette import find_figure, fit_silhouette, iou
 
-from .helpers import line_drawing
+from .helpers import line_drawing, load_drawing
 
 
 def _sketch(tmp_path, gap=0.0):
@@ -85,3 +86,22 @@ def test_bad_masks_say_what_to_fix(tmp_path):
         save_mask(path, truth.astype(np.uint8))
     with pytest.raises(InputError, match="no figure"):
         save_mask(path, np.zeros_like(truth))
+
+
+def test_the_fit_follows_a_corrected_mask(tmp_path, mannequin_rig):
+    # a loose drawing with its right side erased over 60 px: the fill leaks out of the gap …
+    img, truth, cam, marks = load_drawing("stocky")
+    broken = img.copy()
+    cols = np.flatnonzero(truth.any(axis=0))
+    broken[300:360, (cols[0] + cols[-1]) // 2:] = 255
+    path = tmp_path / "stocky.png"
+    Image.fromarray(broken).save(path)
+    pose = pose_to_sketch(mannequin_rig, cam, marks).pose
+    with pytest.raises(InputError, match="close_radius"):
+        fit_silhouette(mannequin_rig, pose, cam, load_outline(path).outline, joint_marks=marks)
+    # … the animator paints the figure beside the sketch, and the fit follows it
+    save_mask(path, truth)
+    res = fit_silhouette(mannequin_rig, pose, cam, load_outline(path).outline,
+                         joint_marks=marks)
+    assert res.figure.source == "mask" and iou(res.figure.mask, truth) == 1.0
+    assert res.iou >= 0.9 > res.iou_before
