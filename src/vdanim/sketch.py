@@ -88,6 +88,10 @@ class Sketch:
     :func:`vdanim.posing.fit_camera_and_pose` ``stretch=True``); None: on for an "auto"
     sketch with joint marks to pose. noise_px: the marks' noise (pixels), or None to estimate
     it (the model selection's σ).
+    silhouette: fit the key deformation to the drawn figure's outline too
+    (:func:`vdanim.silhouette.fit_silhouette`: the model's contour moved onto the figure's
+    edge, point and joint marks held), from ``outline`` — the figure as a boolean mask
+    (H, W), the sketch image (uint8, segmented) or a closed polyline (N, 2) in pixels.
     robust: fit the camera robustly (RANSAC; mis-clicked rigid marks are rejected), with
     ``threshold`` pixels as the inlier threshold (None: the fit's default).
     refine_camera: when the camera and the pose are both recovered, refine them together on
@@ -112,6 +116,8 @@ class Sketch:
     view_tolerance_deg: float = 30.0
     stretch: bool | None = None
     noise_px: float | None = None
+    silhouette: bool = False
+    outline: Any = field(default=None, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         try:
@@ -158,6 +164,7 @@ class Sketch:
         if self.noise_px is not None:
             object.__setattr__(self, "noise_px", as_number("Sketch.noise_px (pixels)",
                                                            self.noise_px, positive=True))
+        object.__setattr__(self, "silhouette", as_flag("Sketch.silhouette", self.silhouette))
         pm = []
         for k, item in enumerate(self.point_marks or ()):
             try:
@@ -194,7 +201,7 @@ class Sketch:
             "decay": self.decay,
             "view": list(self.view) if isinstance(self.view, tuple) else self.view,
             "view_tolerance_deg": self.view_tolerance_deg, "stretch": self.stretch,
-            "noise_px": self.noise_px,
+            "noise_px": self.noise_px, "silhouette": self.silhouette,
             "rigid_marks": {k: list(v) for k, v in self.rigid_marks.items()},
             "joint_marks": {k: list(v) for k, v in self.joint_marks.items()},
             "point_marks": [[p, list(xy)] for p, xy in self.point_marks],

@@ -62,6 +62,8 @@ __all__ = [
 STAGES = ("camera", "pose", "deformation")
 #: a pose mark an unreachable chain misses by more than this (pixels) is warned about
 UNREACHABLE_WARN_PX = 3.0
+#: a silhouette fit that leaves the drawn figure less covered than this is warned about
+SILHOUETTE_WARN_IOU = 0.8
 #: keywords of :func:`vdanim.camera.recover` a caller may pass (the sketch sets the rest)
 #: (robust, threshold, scale, noise_px and the view hint, given here, override the sketch's)
 CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations",
@@ -345,6 +347,8 @@ def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera
                        "vdanim.deform.deform_to_sketch")
     info: dict[str, Any] = {}
     labels = [_point_label(p) for p, _ in sketch.point_marks]
+    if deformation is None and sketch.silhouette:
+        return _silhouette_stage(rig, sketch, camera, pose, labels)
     if deformation is False or (deformation is None and not sketch.point_marks):
         info["note"] = ("deformation skipped" if deformation is False
                         else "no point marks: the posed mesh is the key deformation")
@@ -369,6 +373,44 @@ def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera
                 max_offset_m=float(np.linalg.norm(res.offsets, axis=1).max()),
                 marks=len(residuals))
     return StageResult("deformation", res.key, residuals, info, (), camera, res)
+
+
+def _silhouette_stage(rig: Rig, sketch: Sketch, camera: Camera, pose: Pose,
+                      labels: list[str]) -> StageResult:
+    """The deformation stage of a ``silhouette`` sketch: the model's contour fitted to the
+    drawn figure (:func:`vdanim.silhouette.fit_silhouette`), its point and joint marks held."""
+    if sketch.outline is None:
+        raise InputError("a silhouette sketch needs the drawn figure: give Sketch.outline (a "
+                         "mask, the sketch image or a closed polyline), or set silhouette "
+                         "to false")
+    # scikit-image and the contour code load ~0.5 s: only silhouette sketches pay for them
+    from vdanim.silhouette import fit_silhouette
+
+    fit = fit_silhouette(rig, pose, camera, sketch.outline,
+                         joint_marks=dict(sketch.joint_marks) or None,
+                         point_marks=list(sketch.point_marks) or None)
+    mesh = fit.vertices
+    residuals: dict[str, float] = {}
+    if sketch.point_marks:
+        pts = parse_points([p for p, _ in sketch.point_marks], rig.n_vertices,
+                           len(rig.character.faces))
+        X = point_positions(pts, mesh, rig.character.faces)
+        r = _reprojection(camera, X, [xy for _, xy in sketch.point_marks])
+        residuals = dict(zip(labels, (float(v) for v in r), strict=True))
+    summary = fit.summary()
+    figure = summary.pop("figure")
+    summary["figure"] = {k: figure[k] for k in ("source", "image_size", "area")}
+    info = {"silhouette": summary, "iou": float(fit.iou),
+            "iou_before": float(fit.iou_before),
+            "contour_px": float(fit.contour_distance),
+            "contour_px_before": float(fit.contour_distance_before),
+            "iterations": int(fit.iterations), "marks": len(residuals),
+            "max_offset_m": float(np.linalg.norm(fit.offsets, axis=1).max())}
+    warnings = []
+    if fit.iou < SILHOUETTE_WARN_IOU:
+        warnings.append(f"the model covers the drawn figure only to IoU {fit.iou:.2f}: check "
+                        "the segmentation (draw a mask file beside the sketch) or the pose")
+    return StageResult("deformation", fit.key, residuals, info, tuple(warnings), camera, fit)
 
 
 def _point_label(p: Any) -> str:

@@ -65,6 +65,7 @@ def _sketch_options(args: argparse.Namespace) -> dict[str, Any]:
     if getattr(args, "view", None) is not None:
         out["view"] = list(args.view) if isinstance(args.view, tuple) else args.view
     for arg, key in (("view_tolerance", "view_tolerance_deg"), ("stretch", "stretch"),
+                     ("silhouette", "silhouette"),
                      ("robust", "robust"), ("threshold", "threshold"),
                      ("camera_model", "camera_model"), ("refine_camera", "refine_camera")):
         v = getattr(args, arg, None)
@@ -82,6 +83,8 @@ def _describe(s: Any) -> str:
         bits.append("camera refined with the pose")
     if s.stretch:
         bits.append("bones stretched to the drawing")
+    if s.silhouette:
+        bits.append("outline fitted to the drawn figure")
     if s.robust:
         bits.append("robust")
     return ", ".join(bits)
@@ -89,7 +92,7 @@ def _describe(s: Any) -> str:
 
 def add_sketch(args: argparse.Namespace, out: Output) -> int:
     opts = _sketch_options(args)
-    extra = {k: opts[k] for k in ("view", "stretch") if k in opts}
+    extra = {k: opts[k] for k in ("view", "stretch", "silhouette") if k in opts}
     if "view_tolerance_deg" in opts:
         extra["view_tolerance_deg"] = opts["view_tolerance_deg"]
     with edit_project(args.folder) as proj:   # under the write lock; saved at the end
@@ -101,7 +104,7 @@ def add_sketch(args: argparse.Namespace, out: Output) -> int:
                                source="the command line")
     out.data.update(project=str(proj.root), sketch=s.name, image=s.image, size=list(s.size),
                     camera_model=s.camera_model, refine_camera=s.refine_camera, view=s.view,
-                    stretch=s.stretch)
+                    stretch=s.stretch, silhouette=s.silhouette)
     out.line(f"added sketch {s.name!r}: {s.image}, {s.size[0]}×{s.size[1]} px, {_describe(s)}")
     out.line(f"  next: vdanim mark {args.folder} {s.name} MARKS.json")
     return EXIT_OK
@@ -131,7 +134,8 @@ def mark(args: argparse.Namespace, out: Output) -> int:
                     rigid_marks=len(s.rigid_marks), joint_marks=len(s.joint_marks),
                     point_marks=len(s.point_marks), rescaled=scaled,
                     refine_camera=s.refine_camera, camera_model=s.camera_model, view=s.view,
-                    stretch=s.stretch, format=update.format, unmapped=list(update.unmapped))
+                    stretch=s.stretch, silhouette=s.silhouette, format=update.format,
+                    unmapped=list(update.unmapped))
     src = "" if update.format == "vdanim" else (
         f" ({update.format}, person {update.person} of {update.people})")
     out.line(f"sketch {s.name!r}: read {update.count} marks from {args.marks}{src}"
@@ -217,6 +221,11 @@ def _report_line(r: Any) -> str:
         head = f"deformation from {i['marks']} point marks"
         extra = (f"{i['iterations']} iterations, lattice moved ≤ "
                  f"{1000 * i['max_offset_m']:.1f} mm")
+        if "iou" in i:
+            head += " and the drawn outline"
+            extra = (f"silhouette IoU {i['iou']:.2f} (was {i['iou_before']:.2f}), outline "
+                     f"{i['contour_px']:.1f} px off (was {i['contour_px_before']:.1f}); "
+                     + extra)
     line = (f"  {r.sketch:<12} {head}: rms {r.rms_px:.2f} px, max {r.max_px:.2f} px   "
             f"{extra}{tag}")
     return "\n".join([line] + [f"  {'':<12} warning: {w}" for w in r.warnings])

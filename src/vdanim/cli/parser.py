@@ -115,6 +115,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--stretch", action=argparse.BooleanOptionalAction, default=None,
                        help="fit the bones' lengths to the drawing with the pose (squash and "
                        f"stretch; default: on for an auto camera with joint marks){keep}")
+        p.add_argument("--silhouette", action=argparse.BooleanOptionalAction, default=None,
+                       help="fit the key model's outline to the drawn figure (a mask file "
+                       f"<sketch>.mask.png beside the image overrides the automatic one){keep}")
         p.add_argument("--robust", action=argparse.BooleanOptionalAction, default=None,
                        help="fit the camera robustly, rejecting mis-clicked rigid marks"
                        + keep)

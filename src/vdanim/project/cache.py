@@ -99,10 +99,13 @@ class StageCache:
                          "joints": sorted((k, list(v)) for k, v in s.joint_marks.items()),
                          "chains": s.chains, "hand": s.pose, **extra})
 
-    def deformation_key(self, s: SketchSpec) -> str:
+    def deformation_key(self, s: SketchSpec, outline: str | None = None) -> str:
+        """outline: a silhouette sketch's figure digest (its image and mask file,
+        :func:`vdanim.project.pipeline.outline_digest`)."""
+        extra: dict[str, Any] = {"silhouette": outline} if s.silhouette else {}
         return self.key({"stage": "deformation", "pose": self.pose_key(s),
                          "points": [[point_to_json(p), list(xy)] for p, xy in s.point_marks],
-                         "decay": s.decay})
+                         "decay": s.decay, **extra})
 
     # -- files -----------------------------------------------------------------------------
     def file(self, sketch: str, stage: str, key: str, ext: str) -> Path:

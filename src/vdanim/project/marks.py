@@ -56,6 +56,7 @@ class MarksUpdate:
     view_tolerance_deg: float | None = None
     stretch: bool | None = None
     noise_px: float | None = None
+    silhouette: bool | None = None
     #: where the marks came from: "vdanim" (JSON/CSV), "coco", "openpose-body25" …
     format: str = "vdanim"
     #: keypoints of a COCO/OpenPose file that the mapping has no joint for (left out)
@@ -72,7 +73,7 @@ class MarksUpdate:
 
 _MARKS_FIELDS = ("sketch", "image_size", "rigid", "joints", "points", "chains",
                  "camera_model", "scale", "decay", "robust", "threshold", "refine_camera",
-                 "view", "view_tolerance_deg", "stretch", "noise_px",
+                 "view", "view_tolerance_deg", "stretch", "noise_px", "silhouette",
                  "rigid_marks", "joint_marks", "point_marks")
 
 
@@ -142,14 +143,18 @@ def _marks_json(p: Path, mapping: KeypointMap | None, person: int | None) -> Mar
     stretch = f.raw("stretch")
     if stretch is not None and not isinstance(stretch, bool):
         f.fail(f"stretch must be true or false, got {kind_of(stretch)}")
+    silhouette = f.raw("silhouette")
+    if silhouette is not None and not isinstance(silhouette, bool):
+        f.fail(f"silhouette must be true or false, got {kind_of(silhouette)}")
     up = MarksUpdate(rigid, joints, points, chains_from_json(f, "chains"),
                      f.str_("camera_model", None, choices=CAMERA_MODELS),
                      f.num("scale", positive=True), decay, robust, f.size("image_size"),
                      refine, f.num("threshold", positive=True), view_from_json(f, "view"),
                      view_tolerance_from_json(f, "view_tolerance_deg")
                      if f.has("view_tolerance_deg") else None, stretch,
-                     f.num("noise_px", positive=True))
-    if up.count == 0 and up.chains is None and up.camera_model is None:
+                     f.num("noise_px", positive=True), silhouette)
+    if (up.count == 0 and up.chains is None and up.camera_model is None
+            and up.silhouette is None):
         f.fail("the file holds no marks (rigid, joints or points)")
     return up
 

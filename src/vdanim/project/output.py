@@ -18,7 +18,7 @@ from PIL import Image, ImageDraw
 from vdanim.atomic import remove_stale, staged
 from vdanim.errors import InputError, MissingDependencyError, VdanimError
 from vdanim.io.image import read_image
-from vdanim.project.pipeline import BuildResult
+from vdanim.project.pipeline import BuildResult, sketch_outline
 from vdanim.project.schema import ProjectError
 
 if TYPE_CHECKING:
@@ -186,9 +186,18 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                             skeleton=_overlay_skeleton(ch.skeleton, m.pose))
         over = _draw_marks(over, _mark_pairs(ch, s, m, mesh), rw / w)
         lines = []
+        dinfo = by_stage[name, "deformation"].info if (name, "deformation") in by_stage else {}
+        if s.silhouette and "iou" in dinfo:   # the outline the fit followed, in its colour
+            over = render.draw_figure_edge(over, _figure_mask(proj, s))
+            lines.append(render.silhouette_line(
+                dinfo["iou"], dinfo["iou_before"],
+                dinfo.get("silhouette", {}).get("residual_mean_px")))
         for stage in ("camera", "pose", "deformation"):
             rep = by_stage.get((name, stage))
-            if rep is None or not rep.residuals:
+            if rep is None:
+                continue
+            if not rep.residuals:
+                lines += [f"warning: {w}" for w in rep.warnings]
                 continue
             label = f"{rep.info['model']} camera" if stage == "camera" else stage
             lines.append(f"{label}: rms {rep.rms_px:.2f} px ({len(rep.residuals)} marks)")
@@ -204,6 +213,19 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                               "recovered camera, and the model over the sketch",
                               captions=("sketch", "key model", "over the sketch"))
     return {"sheet": str(path), "panels": len(entries)}
+
+
+def _figure_mask(proj: Any, s: Any) -> np.ndarray:
+    """The figure a silhouette sketch's fit followed: its mask file, or the sketch segmented
+    as the fit segments it (seeded by the joint marks)."""
+    # scikit-image loads ~0.5 s: only a sheet with a silhouette sketch pays for it
+    from vdanim.silhouette import find_figure
+
+    outline = sketch_outline(proj, s)
+    if outline.mask is not None:
+        return outline.mask
+    seeds = np.array(list(s.joint_marks.values()), float) if s.joint_marks else None
+    return find_figure(outline.image, image_size=tuple(s.size), seeds=seeds).mask
 
 
 def _mark_pairs(ch: Any, s: Any, m: Any, mesh: np.ndarray) -> np.ndarray:

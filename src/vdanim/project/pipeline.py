@@ -8,6 +8,7 @@ stage function when it misses, stores what it returns, and reports it as a
 
 from __future__ import annotations
 
+import hashlib
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
@@ -17,6 +18,9 @@ import numpy as np
 from vdanim.camera import Camera
 from vdanim.deform import KeyDeformation
 from vdanim.errors import VdanimError, add_context
+from vdanim.io.files import read_regular
+from vdanim.io.image import MAX_IMAGE_BYTES
+from vdanim.io.outline import SketchOutline, load_outline, mask_path
 from vdanim.pose import Pose
 from vdanim.project.schema import ProjectError, SketchSpec, pose_from_dict
 from vdanim.sketch import ViewDependentModel
@@ -183,7 +187,7 @@ def run_deformation(project: Project, name: str, recompute: bool = False
     residuals of the point marks."""
     s = project.sketch(name)
     cache = project.cache
-    key = cache.deformation_key(s)
+    key = cache.deformation_key(s, outline_digest(project, s) if s.silhouette else None)
     if not recompute and (hit := cache.read_npz(s.name, "deformation", key)) is not None:
         meta, arrays = hit
         try:
@@ -195,8 +199,11 @@ def run_deformation(project: Project, name: str, recompute: bool = False
         except (VdanimError, KeyError, TypeError):
             pass   # unreadable: run the stage again
     pose, _, cam = run_pose(project, name)
+    sketch = s.sketch()
+    if s.silhouette:
+        sketch = sketch.with_options(outline=sketch_outline(project, s).outline)
     try:
-        res = deformation_stage(project.rig(), s.sketch(), cam, pose)
+        res = deformation_stage(project.rig(), sketch, cam, pose)
     except VdanimError as exc:
         raise _stage_error(s, "deformation", exc) from None
     rep = StageReport.of(s.name, res)
@@ -204,6 +211,34 @@ def run_deformation(project: Project, name: str, recompute: bool = False
     meta = {"report": rep.to_dict(), "blend": "linear" if kd is None else kd.blend}
     cache.store_npz(s.name, "deformation", key, meta, {} if kd is None else kd.to_arrays())
     return kd, rep
+
+
+def sketch_outline(project: Project, s: SketchSpec) -> SketchOutline:
+    """A silhouette sketch's figure: its mask file (``<sketch>.mask.png`` beside the image)
+    when there is one, else the sketch image, segmented by the fit."""
+    if s.image is None:
+        raise ProjectError(f"sketch {s.name!r} fits its silhouette but has no image: add the "
+                           "drawing (vdanim add-sketch) or set silhouette to false")
+    try:
+        out = load_outline(project.path(s.image))
+    except VdanimError as exc:
+        raise ProjectError(f"sketch {s.name!r}: {exc}") from None
+    if tuple(out.size) != tuple(s.size):
+        raise ProjectError(f"sketch {s.name!r}: the image is {out.size[0]}×{out.size[1]} px but "
+                           f"the sketch is {s.size[0]}×{s.size[1]}: re-add the right image")
+    return out
+
+
+def outline_digest(project: Project, s: SketchSpec) -> str:
+    """What a silhouette sketch's figure depends on: the hashes of its image and of its mask
+    file (or that there is none), so editing either reruns the fit."""
+    h = hashlib.sha256()
+    for p in (None if s.image is None else project.path(s.image),
+              None if s.image is None else mask_path(project.path(s.image))):
+        h.update(b"-" if p is None or not p.is_file() else hashlib.sha256(
+            read_regular(p, what=str(p), max_bytes=MAX_IMAGE_BYTES,
+                         error=ProjectError)).digest())
+    return h.hexdigest()[:20]
 
 
 def run_model(project: Project, name: str, recompute: bool = False

@@ -289,6 +289,7 @@ class SketchSpec:
     view_tolerance_deg: float = 30.0
     stretch: bool | None = None
     noise_px: float | None = None
+    silhouette: bool = False
     rigid_marks: dict[str, tuple[float, float]] = field(default_factory=dict)
     joint_marks: dict[str, tuple[float, float]] = field(default_factory=dict)
     point_marks: list[tuple[PointSpec, tuple[float, float]]] = field(default_factory=list)
@@ -299,7 +300,8 @@ class SketchSpec:
 
     FIELDS = ("name", "image", "size", "camera_model", "scale", "robust", "threshold",
               "refine_camera", "view", "view_tolerance_deg", "stretch", "noise_px",
-              "rigid_marks", "joint_marks", "point_marks", "chains", "decay", "camera", "pose")
+              "silhouette", "rigid_marks", "joint_marks", "point_marks", "chains", "decay",
+              "camera", "pose")
 
     def sketch(self) -> Sketch:
         """The :class:`vdanim.sketch.Sketch` the stages run on, with this sketch's options
@@ -311,7 +313,7 @@ class SketchSpec:
                       refine_camera=self.refine_camera, chains=self.chains, decay=self.decay,
                       view=tuple(self.view) if isinstance(self.view, list) else self.view,
                       view_tolerance_deg=self.view_tolerance_deg, stretch=self.stretch,
-                      noise_px=self.noise_px)
+                      noise_px=self.noise_px, silhouette=self.silhouette)
 
     def hand_camera(self) -> Camera | None:
         """The hand-corrected camera, or None."""
@@ -339,6 +341,8 @@ class SketchSpec:
             d["stretch"] = self.stretch
         if self.noise_px is not None:
             d["noise_px"] = self.noise_px
+        if self.silhouette:
+            d["silhouette"] = True
         d["rigid_marks"] = {k: list(v) for k, v in self.rigid_marks.items()}
         d["joint_marks"] = {k: list(v) for k, v in self.joint_marks.items()}
         d["point_marks"] = [{"point": point_to_json(p), "xy": list(xy)}
@@ -398,7 +402,7 @@ class SketchSpec:
             refine_camera=f.bool_("refine_camera"), view=view,
             view_tolerance_deg=view_tolerance_from_json(f, "view_tolerance_deg"),
             stretch=stretch, noise_px=f.num("noise_px", positive=True),
-            rigid_marks=marks_from_json(f, "rigid_marks"),
+            silhouette=f.bool_("silhouette"), rigid_marks=marks_from_json(f, "rigid_marks"),
             joint_marks=marks_from_json(f, "joint_marks"),
             point_marks=points_from_json(f, "point_marks"),
             chains=chains_from_json(f, "chains"), decay=decay, camera=cam, pose=pose,

@@ -227,8 +227,8 @@ class Project:
     def add_sketch(self, image: str | os.PathLike[str], name: str | None = None, *,
                    camera_model: str = DEFAULT_CAMERA_MODEL, scale: float | None = None,
                    refine_camera: bool = False, view: str | list[float] | None = None,
-                   view_tolerance_deg: float = 30.0, stretch: bool | None = None
-                   ) -> SketchSpec:
+                   view_tolerance_deg: float = 30.0, stretch: bool | None = None,
+                   silhouette: bool = False) -> SketchSpec:
         """Add a sketch image (PNG/JPEG, decoded whole first): copied into ``sketches/``
         (atomically) unless it is in the project already. Call :meth:`save` afterwards (or
         change the project in :func:`~vdanim.project.edit_project`, which saves it)."""
@@ -268,7 +268,8 @@ class Project:
             raise ProjectError(f"refine_camera must be True or False, got {refine_camera!r}")
         spec = SketchSpec(name=name, size=size, image=rel, camera_model=camera_model,
                           scale=scale, refine_camera=refine_camera, view=view,
-                          view_tolerance_deg=view_tolerance_deg, stretch=stretch)
+                          view_tolerance_deg=view_tolerance_deg, stretch=stretch,
+                          silhouette=bool(silhouette))
         spec.sketch()   # checks the options (a view hint, its tolerance) before it is added
         self.sketches.append(spec)
         return spec
@@ -303,7 +304,8 @@ class Project:
         if replace_all:   # a replacing file that names no camera model means the default
             kw["camera_model"] = DEFAULT_CAMERA_MODEL
         for attr in ("chains", "camera_model", "scale", "decay", "robust", "threshold",
-                     "refine_camera", "view", "view_tolerance_deg", "stretch", "noise_px"):
+                     "refine_camera", "view", "view_tolerance_deg", "stretch", "noise_px",
+                     "silhouette"):
             v = getattr(update, attr)
             if v is not None:
                 kw[attr] = v
