@@ -101,7 +101,8 @@ class Scene:
     their chains. rigid: candidate rigid marks (joints and surface points; those that moved
     are dropped, :data:`RIGID_TOL_M`). stretch: (joint, factor) — the bone below the joint
     stretched by a lattice deformation. points: silhouette points of the stretched limb to
-    mark (Algorithm 2).
+    mark (Algorithm 2). silhouette: the key deformation also follows the drawn outline
+    (issue 14).
     """
 
     name: str
@@ -114,6 +115,7 @@ class Scene:
     up: tuple[float, float, float] = (0.0, 1.0, 0.0)
     stretch: tuple[str, float] | None = None
     points: int = 0
+    silhouette: bool = False
     notes: str = ""
     extra: dict = field(default_factory=dict)
 
@@ -131,7 +133,7 @@ def scenes() -> list[Scene]:
                "R_Shoulder": _rot("z", 75), "R_Elbow": _rot("y", 25)},
               ["L_arm", "R_arm"],
               TORSO + HEAD + legs + ["nose", "chest", "belly", "groin", "L_toe", "R_toe"],
-              notes="waving with the left hand"),
+              silhouette=True, notes="waving with the left hand; its outline followed"),
         Scene("back", (-0.22, 0.14, -0.96), "affine",
               {"L_Shoulder": _rot("z", -55), "L_Elbow": _rot("y", 95),
                "R_Shoulder": _rot("z", 55), "R_Elbow": _rot("y", -95)},
@@ -370,7 +372,8 @@ def make(out: Path) -> dict:
             cam = frame_camera(scene, root, mesh)
             png = out / "sketches" / f"{scene.name}.png"
             Image.fromarray(draw(ch, mesh, cam, rng_draw, renderer)).save(png, optimize=True)
-            proj.add_sketch(png, scene.name, camera_model=scene.model)
+            proj.add_sketch(png, scene.name, camera_model=scene.model,
+                            silhouette=scene.silhouette)
             # marks: rigid joints and surface points (the camera's), the chains' joints
             # (posing), silhouette points of the stretched limb (Algorithm 2)
             rest_mesh = deformed_vertices(ch, Pose.rest(sk), None)

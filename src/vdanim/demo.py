@@ -108,8 +108,11 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                      "requested_camera_model": c.info.get("requested_model", c.info["model"]),
                      "viewpoint_words": c.info.get("viewpoint_words"),
                      "bone_scales": p.info.get("bone_scales", {}),
+                     "silhouette_iou": d.info.get("iou"),
+                     "silhouette_iou_before": d.info.get("iou_before"),
                      "warnings": [f"{r.stage}: {w}" for r in (c, p, d) for w in r.warnings]})
-        dtext = f"{d.rms_px:8.2f} px" if d.residuals else f"{'—':>11}"
+        dtext = (f"{d.rms_px:8.2f} px" if d.residuals else
+                 f"IoU {d.info['iou']:.2f}".rjust(11) if "iou" in d.info else f"{'—':>11}")
         pr.line(f"{name:<8} {c.info['model']:<17} {c.rms_px:5.2f} px {p.rms_px:6.2f} px "
                 f"{dtext}  ({', '.join(f'{v:+.2f}' for v in m.viewpoint)})"
                 + (f" {c.info['viewpoint_words']}" if c.info.get("viewpoint_words") else ""))

@@ -222,7 +222,13 @@ def _report_line(r: Any) -> str:
         extra = (f"{i['iterations']} iterations, lattice moved ≤ "
                  f"{1000 * i['max_offset_m']:.1f} mm")
         if "iou" in i:
-            head += " and the drawn outline"
+            head = ("deformation from the drawn outline" if not i["marks"] else
+                    f"deformation from the drawn outline and {i['marks']} point marks")
+            if not i["marks"]:
+                line = (f"  {r.sketch:<12} {head}: silhouette IoU {i['iou']:.2f} (was "
+                        f"{i['iou_before']:.2f}), outline {i['contour_px']:.1f} px off (was "
+                        f"{i['contour_px_before']:.1f}); {i['iterations']} iterations{tag}")
+                return "\n".join([line] + [f"  {'':<12} warning: {w}" for w in r.warnings])
             extra = (f"silhouette IoU {i['iou']:.2f} (was {i['iou_before']:.2f}), outline "
                      f"{i['contour_px']:.1f} px off (was {i['contour_px_before']:.1f}); "
                      + extra)

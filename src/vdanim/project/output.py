@@ -178,6 +178,9 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
         # big sketch sampled straight into a small frame would lose its thin pencil lines)
         small = np.asarray(Image.fromarray(sketch_img).resize((rw, rh),
                                                               Image.Resampling.LANCZOS))
+        dinfo = by_stage[name, "deformation"].info if (name, "deformation") in by_stage else {}
+        if s.silhouette and "iou" in dinfo:   # the outline the fit followed, under the model's
+            small = render.draw_figure_edge(small, _figure_mask(proj, s))
         with render.Renderer(rw, rh) as r:
             img = r.render(mesh, ch.faces, m.camera, style=style, image_size=(w, h))
             over = r.render(mesh, ch.faces, m.camera, style=style, background=small,
@@ -186,12 +189,6 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                             skeleton=_overlay_skeleton(ch.skeleton, m.pose))
         over = _draw_marks(over, _mark_pairs(ch, s, m, mesh), rw / w)
         lines = []
-        dinfo = by_stage[name, "deformation"].info if (name, "deformation") in by_stage else {}
-        if s.silhouette and "iou" in dinfo:   # the outline the fit followed, in its colour
-            over = render.draw_figure_edge(over, _figure_mask(proj, s))
-            lines.append(render.silhouette_line(
-                dinfo["iou"], dinfo["iou_before"],
-                dinfo.get("silhouette", {}).get("residual_mean_px")))
         for stage in ("camera", "pose", "deformation"):
             rep = by_stage.get((name, stage))
             if rep is None:
@@ -207,6 +204,10 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                 lines.append("stretched: " + ", ".join(
                     f"{k} x{v:.2f}" for k, v in list(rep.info["bone_scales"].items())[:3]))
             lines += [f"warning: {w}" for w in rep.warnings]
+        if s.silhouette and "iou" in dinfo:
+            lines.append(render.silhouette_line(
+                dinfo["iou"], dinfo["iou_before"],
+                dinfo.get("silhouette", {}).get("residual_mean_px")))
         entries.append((sketch_img, img, over, name, lines))
     render.render_match_sheet(entries, path, columns=columns, panel_size=(panel, panel),
                               title=f"{proj.name}: each sketch, its key model through the "
