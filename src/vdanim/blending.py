@@ -32,9 +32,9 @@ from scipy.linalg import blas
 
 from vdanim.character import Character
 from vdanim.errors import InputError, as_points
-from vdanim.lattice import BLENDS, lattice_rotations, skin_lattice
+from vdanim.lattice import BLENDS, lattice_rotations
 from vdanim.pose import Pose
-from vdanim.rig import KeyDeformation, Rig
+from vdanim.rig import KeyDeformation, Rig, posed_lattice
 from vdanim.rotations import quat_blend, quat_to_expmap
 
 __all__ = ["blend_vertices", "KeyMeshes", "MeshBlender", "KeyLayers", "BLOCK", "AXPY_CHUNK"]
@@ -239,10 +239,11 @@ class MeshBlender:
 
     def lattice_positions(self, pose: Pose, keys: Sequence[tuple[float, Any]] = ()
                           ) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
-        """(L, 3) skinned lattice with the decay-free offsets added; the (L, 3, 3) blended
-        bone rotations (None without keys); the bone transforms (J, 4, 4)."""
-        M = self.skeleton.bone_transforms(pose)
-        Lp = skin_lattice(self.lattice, M, self.blend)
+        """(L, 3) skinned lattice (stretched by the pose's bone scales) with the decay-free
+        offsets added; the (L, 3, 3) blended bone rotations (None without keys); the rigid
+        bone transforms (J, 4, 4)."""
+        M = self.skeleton.bone_transforms(pose, stretch=False)
+        Lp = posed_lattice(self.lattice, self.skeleton, pose, self.blend)
         R = None
         if keys:
             R = lattice_rotations(self.lattice, M)
@@ -293,11 +294,17 @@ class KeyLayers:
         self.quats = np.stack([p.quaternions() for p in self.poses])
         self.roots = np.stack([p.root for p in self.poses])
         self._base_q = base.quaternions()
+        # log bone scales (K, J) and the base's (J,), or None when no pose has scales
+        stretched = any(p.scales is not None for p in [*self.poses, base])
+        self._logs = (np.stack([np.log(p.scale_factors) for p in self.poses])
+                      if stretched else None)
+        self._base_log = np.log(base.scale_factors) if stretched else None
 
     def state(self, idx: Sequence[int], w: Sequence[float], rest: float = 0.0
               ) -> tuple[Pose, list[tuple[float, Any]]]:
         """The blended pose and the weighted key deformations for keys idx with weights w
-        (w ≥ 0, rest ≥ 0, Σw + rest = 1), the base pose getting ``rest``."""
+        (w ≥ 0, rest ≥ 0, Σw + rest = 1), the base pose getting ``rest``. Bone scales are
+        blended in log space with the same weights (a pose without scales: ones)."""
         idx, w, rest = _check_key_weights(idx, w, rest, len(self.poses))
         keys = [(wi, self.deformations[i]) for i, wi in zip(idx, w, strict=True)
                 if self.deformations[i] is not None and wi != 0]
@@ -316,7 +323,11 @@ class KeyLayers:
         qs = np.stack(q)  # (m, J, 4); weights given per joint, (m, J, 1), for quat_blend
         qb = quat_blend(qs, np.broadcast_to(wa[:, None, None], qs.shape[:2] + (1,)))
         root = np.einsum("k,ki->i", wa, np.stack(roots))
-        return Pose(root, quat_to_expmap(qb)), keys
+        scales = None
+        if self._logs is not None:  # bone scales blended in log space, with the same weights
+            logs = [self._logs[i] for i, _ in nz] + ([self._base_log] if rest > 0 else [])
+            scales = np.exp(np.einsum("k,kj->j", wa, np.stack(logs)))
+        return Pose(root, quat_to_expmap(qb), scales), keys
 
     def mesh(self, idx: Sequence[int], w: Sequence[float], rest: float = 0.0,
              out: np.ndarray | None = None) -> np.ndarray:

@@ -1,7 +1,8 @@
-"""``Pose``: the state of a skeleton — root position (3,) and joint rotations (J, 3) as
-exponential maps relative to the rest frames (Grassia 1998) — with its conversions to
-quaternions (J, 4) and matrices (J, 3, 3), and keyframe interpolation: quaternion slerp per joint
-(Shoemake 1985) and linear interpolation of the root, or a weighted blend of 2–3 poses.
+"""``Pose``: the state of a skeleton — root position (3,), joint rotations (J, 3) as
+exponential maps relative to the rest frames (Grassia 1998) and optional bone length scales
+(J,) (squash and stretch) — with its conversions to quaternions (J, 4) and matrices
+(J, 3, 3), and keyframe interpolation: quaternion slerp per joint (Shoemake 1985), linear
+interpolation of the root and of the log-scales, or a weighted blend of 2–3 poses.
 """
 
 from __future__ import annotations
@@ -27,46 +28,71 @@ from vdanim.tolerances import tol as _tol
 if TYPE_CHECKING:
     from vdanim.skeleton import Skeleton
 
-__all__ = ["Pose", "check_pose", "interpolate_poses", "blend_poses"]
+__all__ = ["Pose", "check_pose", "check_scales", "interpolate_poses", "blend_poses"]
 
 
 @dataclass
 class Pose:
     """root: (3,) world position of the root joint, metres.
     rotations: (J, 3) exponential-map vectors, radians, local to each joint's rest frame.
+    scales: (J,) float64 > 0 or None (= every scale 1, the default) — bone length scales:
+        ``scales[j]`` multiplies joint j's rest offset from its parent
+        (``rest_local[j][:3, 3]``), so a scale of 1.2 makes the bone ending at j 20 % longer
+        (squash and stretch). ``scales[0]`` moves nothing (the root is at ``root``).
     """
 
     root: np.ndarray
     rotations: np.ndarray = field(repr=False)
+    scales: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         self.root = as_points("Pose.root", self.root, (3,)).copy()
         self.rotations = as_points("Pose.rotations", self.rotations, (None, 3)).copy()
+        if self.scales is not None:
+            self.scales = check_scales("Pose.scales", self.scales, self.rotations.shape[0])
 
     @classmethod
-    def _trusted(cls, root: np.ndarray, rotations: np.ndarray) -> Pose:
-        """A pose from arrays already checked (float64, finite, right shapes), not copied:
-        the solvers' fast path, skipping the boundary checks."""
+    def _trusted(cls, root: np.ndarray, rotations: np.ndarray,
+                 scales: np.ndarray | None = None) -> Pose:
+        """A pose from arrays already checked (float64, finite, right shapes, scales > 0),
+        not copied: the solvers' fast path, skipping the boundary checks."""
         pose = cls.__new__(cls)
         pose.root = root
         pose.rotations = rotations
+        pose.scales = scales
         return pose
 
     @classmethod
     def rest(cls, skeleton: Skeleton) -> Pose:
-        """The rest pose of ``skeleton``: root at its rest position, no rotation."""
+        """The rest pose of ``skeleton``: root at its rest position, no rotation, no scale."""
         return cls(skeleton.rest_positions[0].copy(), np.zeros((skeleton.n_joints, 3)))
 
     @property
     def n_joints(self) -> int:
         return int(self.rotations.shape[0])
 
+    @property
+    def scale_factors(self) -> np.ndarray:
+        """(J,) the bone scales, ones when ``scales`` is None (a new array)."""
+        return np.ones(self.n_joints) if self.scales is None else self.scales.copy()
+
+    @property
+    def is_stretched(self) -> bool:
+        """Whether any bone scale differs from 1."""
+        return self.scales is not None and bool(np.any(self.scales != 1.0))
+
     def copy(self) -> Pose:
-        return Pose(self.root.copy(), self.rotations.copy())
+        return Pose(self.root.copy(), self.rotations.copy(),
+                    None if self.scales is None else self.scales.copy())
 
     def normalized(self) -> Pose:
-        """The same pose with every rotation vector reparametrised to |v| ≤ π."""
-        return Pose(self.root.copy(), reparametrize(self.rotations))
+        """The same pose with every rotation vector reparametrised to |v| ≤ π (scales kept)."""
+        return Pose(self.root.copy(), reparametrize(self.rotations),
+                    None if self.scales is None else self.scales.copy())
+
+    def with_scales(self, scales: np.ndarray | None) -> Pose:
+        """A copy of this pose with bone ``scales`` (J,) > 0 (or None: every scale 1)."""
+        return Pose(self.root.copy(), self.rotations.copy(), scales)
 
     # -- conversions ---------------------------------------------------------------------
     def quaternions(self) -> np.ndarray:
@@ -106,28 +132,53 @@ class Pose:
         return interpolate_poses(self, other, t)
 
     def check_matches(self, skeleton: Skeleton) -> None:
-        """Raise :class:`InputError` unless this pose has one rotation per joint of
-        ``skeleton``."""
+        """Raise :class:`InputError` unless this pose has one rotation (and one scale, if it
+        has scales) per joint of ``skeleton``."""
         if self.n_joints != skeleton.n_joints:
             raise InputError(
                 f"pose has {self.n_joints} joint rotations but the skeleton has "
                 f"{skeleton.n_joints} joints; make the pose with Pose.rest(skeleton)"
             )
+        if self.scales is not None and self.scales.shape != (skeleton.n_joints,):
+            raise InputError(
+                f"pose has {self.scales.shape[0]} bone scales but the skeleton has "
+                f"{skeleton.n_joints} joints; give one scale per joint (or none)"
+            )
 
     def to_dict(self) -> dict[str, Any]:
-        return {"root": self.root.tolist(), "rotations": self.rotations.tolist()}
+        """``{"root": (3,), "rotations": (J, 3)}`` and, when the pose has scales,
+        ``"scales": (J,)`` (omitted otherwise, so unscaled poses read as before)."""
+        out: dict[str, Any] = {"root": self.root.tolist(), "rotations": self.rotations.tolist()}
+        if self.scales is not None:
+            out["scales"] = self.scales.tolist()
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Pose:
-        """The pose of :meth:`to_dict`: ``{"root": (3,), "rotations": (J, 3)}``."""
+        """The pose of :meth:`to_dict`: ``{"root": (3,), "rotations": (J, 3)}`` and an
+        optional ``"scales": (J,)``."""
         if not isinstance(data, Mapping):
             raise InputError(f"a pose must be a JSON object with root and rotations, got "
                              f"{type(data).__name__}")
         for key in ("root", "rotations"):
             if key not in data:
                 raise InputError(f"pose is missing the field {key!r}")
-        return cls(as_points("pose.root", data["root"], (3,)),
-                   as_points("pose.rotations", data["rotations"], (None, 3)))
+        rotations = as_points("pose.rotations", data["rotations"], (None, 3))
+        scales = data.get("scales")
+        return cls(as_points("pose.root", data["root"], (3,)), rotations,
+                   None if scales is None else check_scales("pose.scales", scales,
+                                                            rotations.shape[0]))
+
+
+def check_scales(name: str, scales: object, n_joints: int) -> np.ndarray:
+    """``scales`` as a fresh (n_joints,) float64 array of finite numbers > 0, or an
+    :class:`InputError` naming ``name`` and the bad joints."""
+    s = as_points(name, scales, (n_joints,)).copy()
+    bad = np.flatnonzero(~(s > 0))
+    if bad.size:
+        raise InputError(f"{name} must be > 0 (a factor on each bone's length); joints "
+                         f"{bad[:8].tolist()} have {s[bad[:8]].tolist()}")
+    return s
 
 
 def check_pose(pose: object, skeleton: Skeleton) -> Pose:
@@ -154,13 +205,26 @@ def _check_same_size(poses: list[Pose]) -> None:
 
 def interpolate_poses(p0: Pose, p1: Pose, t: float) -> Pose:
     """Keyframe interpolation: each joint by quaternion slerp the short way round
-    (Shoemake 1985), the root position linearly. t = 0 gives ``p0``, t = 1 gives ``p1`` (up to
-    the reparametrisation |v| ≤ π); t outside [0, 1] extrapolates along the same arcs.
+    (Shoemake 1985), the root position linearly, the bone scales linearly in log space
+    (geometrically: a pose without scales counts as ones; None when neither has scales).
+    t = 0 gives ``p0``, t = 1 gives ``p1`` (up to the reparametrisation |v| ≤ π); t outside
+    [0, 1] extrapolates along the same arcs.
     """
     _check_same_size([p0, p1])
     t = as_number("t", t)
     q = quat_slerp(p0.quaternions(), p1.quaternions(), t)
-    return Pose((1.0 - t) * p0.root + t * p1.root, quat_to_expmap(q))
+    scales = _blend_scales([p0, p1], np.array([1.0 - t, t]))
+    return Pose((1.0 - t) * p0.root + t * p1.root, quat_to_expmap(q), scales)
+
+
+def _blend_scales(poses: list[Pose], w: np.ndarray) -> np.ndarray | None:
+    """exp(Σ wₖ log sₖ) (J,) over ``poses`` (a pose without scales: ones), or None when no
+    pose has scales. ``w`` (K,) the weights (summing to 1)."""
+    if all(p.scales is None for p in poses):
+        return None
+    logs = np.stack([np.zeros(p.n_joints) if p.scales is None else np.log(p.scales)
+                     for p in poses])
+    return np.exp(np.einsum("k,kj->j", w, logs))
 
 
 def blend_poses(poses: list[Pose], weights: np.ndarray, *, method: str = "hemisphere") -> Pose:
@@ -168,7 +232,9 @@ def blend_poses(poses: list[Pose], weights: np.ndarray, *, method: str = "hemisp
 
     weights: (K,) non-negative, not all zero; normalised to sum 1. Each joint's rotation is the
     quaternion blend of :func:`vdanim.rotations.quat_blend` (``method`` "hemisphere" or
-    "eigen"), the root the weighted mean. Exact at the vertices (a weight of 1 gives that pose).
+    "eigen"), the root the weighted mean, the bone scales the weighted geometric mean
+    (exp Σ wₖ log sₖ; a pose without scales counts as ones; None when none has scales).
+    Exact at the vertices (a weight of 1 gives that pose).
     """
     poses = list(poses)
     if not poses:
@@ -180,4 +246,4 @@ def blend_poses(poses: list[Pose], weights: np.ndarray, *, method: str = "hemisp
     w = w / w.sum()
     q = quat_blend(np.stack([p.quaternions() for p in poses]), w, method=method)
     root = np.einsum("k,ki->i", w, np.stack([p.root for p in poses]))
-    return Pose(root, quat_to_expmap(q))
+    return Pose(root, quat_to_expmap(q), _blend_scales(poses, w))

@@ -12,6 +12,12 @@ with ``o (L, 3)`` a key deformation's offsets in their bones' frames
 (:class:`KeyDeformation`), ``R (L, 3, 3)`` the blended rotations of the lattice vertices'
 bones and ``w (V,)`` its radial-decay weights.
 
+Squash and stretch: a pose's bone scales (:attr:`vdanim.pose.Pose.scales`) stretch each
+bone's cells about its joint before the bones move them
+(:meth:`vdanim.skeleton.Skeleton.bone_stretches`): ``skin(L, pose)`` is then
+``Σ_k w_k M_k S_k L``, while the offsets ``o`` rotate with their bones and are not scaled
+(``R`` comes from the rigid part of the bone motions).
+
 :meth:`Rig.of` gives a character's default rig (lattice built with default options, once per
 character); a project builds its own with its lattice settings (:meth:`Rig.build`, or
 :meth:`Rig.from_lattice` for a lattice loaded from its cache).
@@ -33,7 +39,7 @@ from vdanim.skeleton import Skeleton
 if TYPE_CHECKING:   # the character module builds default rigs, so rig must not import it
     from vdanim.character import Character
 
-__all__ = ["Rig", "KeyDeformation"]
+__all__ = ["Rig", "KeyDeformation", "posed_lattice"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,19 +81,20 @@ class KeyDeformation:
                    blend: str = "linear") -> KeyDeformation:
         """The key deformation of world lattice offsets (L, 3) made at ``pose``."""
         d = as_points("world_offsets", world_offsets, (lattice.n_vertices, 3))
-        R = lattice_rotations(lattice, _bone_transforms(lattice, skeleton, pose))
+        R = lattice_rotations(lattice, _rigid_transforms(lattice, skeleton, pose))
         return cls(np.einsum("lji,lj->li", R, d), vertex_weights, blend)
 
     def to_world(self, lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
         """(L, 3) world lattice offsets at ``pose``: ``R_l(pose) · offsets_l``."""
         self.check(lattice)
-        R = lattice_rotations(lattice, _bone_transforms(lattice, skeleton, pose))
+        R = lattice_rotations(lattice, _rigid_transforms(lattice, skeleton, pose))
         return np.einsum("lij,lj->li", R, self.offsets)
 
     def lattice_positions(self, lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
         """(L, 3) the deformed lattice at ``pose``: skin(lattice, pose) + world offsets."""
-        M = _bone_transforms(lattice, skeleton, pose)
-        return skin_lattice(lattice, M, self.blend) + self.to_world(lattice, skeleton, pose)
+        lattice.check_skeleton(skeleton)
+        return (posed_lattice(lattice, skeleton, pose, self.blend)
+                + self.to_world(lattice, skeleton, pose))
 
     def check(self, lattice: Lattice, n_vertices: int | None = None) -> None:
         """Raise :class:`InputError` unless the offsets are for ``lattice`` (and the decay
@@ -110,9 +117,20 @@ class KeyDeformation:
         return out
 
 
-def _bone_transforms(lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
+def _rigid_transforms(lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
     lattice.check_skeleton(skeleton)
-    return skeleton.bone_transforms(pose)
+    return skeleton.bone_transforms(pose, stretch=False)
+
+
+def posed_lattice(lattice: Lattice, skeleton: Skeleton, pose: Pose,
+                  blend: str = "linear") -> np.ndarray:
+    """(L, 3) the lattice vertices carried by the bones at ``pose``, its bone scales
+    included: each bone's cells stretched about its joint (``Skeleton.bone_stretches``),
+    then moved rigidly (:func:`vdanim.lattice.skin_lattice` with ``stretches``; for the
+    dual-quaternion blend the stretch is blended linearly first)."""
+    M = skeleton.bone_transforms(pose, stretch=False)
+    S = skeleton.bone_stretches(pose.scales) if pose.is_stretched else None
+    return skin_lattice(lattice, M, blend, stretches=S)
 
 
 @dataclass(frozen=True, eq=False)
@@ -185,13 +203,15 @@ class Rig:
         """(F, 3) the character's triangles."""
         return self.character.faces
 
-    def bone_transforms(self, pose: Pose) -> np.ndarray:
-        """(J, 4, 4) rest → posed world motions of the bones."""
-        return self.skeleton.bone_transforms(pose)
+    def bone_transforms(self, pose: Pose, stretch: bool = True) -> np.ndarray:
+        """(J, 4, 4) rest → posed world motions of the bones (stretch=False: the rigid part,
+        see :meth:`vdanim.skeleton.Skeleton.bone_transforms`)."""
+        return self.skeleton.bone_transforms(pose, stretch)
 
     def posed_lattice(self, pose: Pose, blend: str = "linear") -> np.ndarray:
-        """(L, 3) the lattice vertices carried by the bones at ``pose`` (bones blending)."""
-        return skin_lattice(self.lattice, self.bone_transforms(pose), blend)
+        """(L, 3) the lattice vertices carried by the bones at ``pose`` (bones blending; the
+        pose's bone scales stretch each bone's cells about its joint, :func:`posed_lattice`)."""
+        return posed_lattice(self.lattice, self.skeleton, pose, blend)
 
     def posed_vertices(self, pose: Pose, blend: str = "linear") -> np.ndarray:
         """(V, 3) the paper's *posed mesh model*: the mesh carried by the lattice as the

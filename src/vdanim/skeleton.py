@@ -47,7 +47,14 @@ from vdanim.pose import Pose, check_pose
 from vdanim.rotations import matrix_to_expmap
 from vdanim.tolerances import tol
 
-__all__ = ["Skeleton", "topological_order", "rigid_inverse", "orthonormalize", "validate_tree"]
+__all__ = ["Skeleton", "topological_order", "rigid_inverse", "orthonormalize", "validate_tree",
+           "STRETCH_RIDGE"]
+
+#: the ridge λ of a bone's stretch with several children (:meth:`Skeleton.bone_stretches`), as
+#: a fraction of the children's mean squared offset: small enough that the children land
+#: within about 1 % of their scaled offsets (the mannequin's pelvis, chest), large enough
+#: that directions no child spans (a flat torso's depth) keep their size
+STRETCH_RIDGE = 1e-2
 
 
 @dataclass(eq=False)
@@ -148,17 +155,99 @@ class Skeleton:
 
     # -- kinematics --------------------------------------------------------------------
     def world_transforms(self, pose: Pose) -> np.ndarray:
-        """(J, 4, 4) world transforms of the joints in ``pose``."""
+        """(J, 4, 4) world transforms of the joints in ``pose`` (its bone scales included:
+        the frames stay rigid, the joints move)."""
         check_pose(pose, self)
-        return forward_kinematics(self.parents, self.rest_local, pose.root, pose.rotations)
+        return forward_kinematics(self.parents, self.rest_local, pose.root, pose.rotations,
+                                  pose.scales)
 
     def joint_positions(self, pose: Pose) -> np.ndarray:
         """(J, 3) world positions of the joints in ``pose``, metres."""
         return self.world_transforms(pose)[:, :3, 3]
 
-    def bone_transforms(self, pose: Pose) -> np.ndarray:
-        """(J, 4, 4) rest → posed world motions ``W(pose) @ W(rest)⁻¹`` (what skinning uses)."""
-        return self.world_transforms(pose) @ self._rest_inverse
+    def bone_transforms(self, pose: Pose, stretch: bool = True) -> np.ndarray:
+        """(J, 4, 4) rest → posed world motions of the bones (what skinning uses):
+        ``W(pose) @ W(rest)⁻¹ @ S_j``, with ``S_j`` the stretch of bone j by the pose's
+        scales (:meth:`bone_stretches`; the identity for a pose without scales).
+
+        stretch=False gives the rigid part ``W(pose) @ W(rest)⁻¹`` alone — what carries
+        directions and offsets that rotate with their bones but are not scaled (a key
+        deformation's lattice offsets, :func:`vdanim.lattice.lattice_rotations`)."""
+        M = self.world_transforms(pose) @ self._rest_inverse
+        if stretch and pose.is_stretched:
+            M = M @ self.bone_stretches(pose.scales)
+        return M
+
+    def bone_stretches(self, scales: np.ndarray | None) -> np.ndarray:
+        """(J, 4, 4) the affine stretch ``S_j`` of every bone at rest for bone ``scales``
+        (J,) > 0 (None: identities): ``S_j x = p_j + A_j (x − p_j)`` about joint j's rest
+        position p_j, world rest coordinates, so the cells of bone j scale with it.
+
+        A_j (3, 3) takes the rest offsets d_c (world) of j's children c to s_c·d_c:
+
+        - one child: ``I + (s_c − 1) u uᵀ``, u = d_c/‖d_c‖ — the bone stretched along itself,
+          its thickness kept;
+        - several children: the least-squares map with a small ridge toward I,
+          ``A = I + (Σ (s_c − 1) d_c d_cᵀ)(Σ d_c d_cᵀ + λI)⁻¹``, λ = :data:`STRETCH_RIDGE` ×
+          the children's mean ‖d_c‖² (= (Σ s_c d_c d_cᵀ + λI)(Σ d_c d_cᵀ + λI)⁻¹): the pelvis
+          widens with its hips, the chest with its collars, and directions no child spans
+          (the depth of a flat torso) keep their size;
+        - no child (a leaf: a head, a foot, a wrist whose hand joint sits on it): ``s_j·I``,
+          so the end of a limb grows with the bone that ends at it.
+
+        Children that are artificial (marks on the bone) or at zero distance (the mannequin's
+        hand joint on its wrist) do not count. All scales 1 give identities exactly.
+        """
+        J = self.n_joints
+        S = np.broadcast_to(np.eye(4), (J, 4, 4)).copy()
+        if scales is None:
+            return S
+        sc = np.asarray(scales, dtype=np.float64)
+        if sc.shape != (J,):
+            raise InputError(f"scales must have one entry per joint ({J}), got {sc.shape}")
+        child, parent, dd, n_kids, Minv, u = self._stretch_data
+        A = np.broadcast_to(np.eye(3), (J, 3, 3)).copy()
+        leaf = n_kids == 0
+        A[leaf] *= sc[leaf][:, None, None]
+        one = np.flatnonzero(n_kids == 1)
+        if one.size:
+            sel = np.isin(parent, one)
+            cj, pj = child[sel], parent[sel]
+            A[pj] += (sc[cj] - 1.0)[:, None, None] * u[sel][:, :, None] * u[sel][:, None, :]
+        many = n_kids >= 2
+        if many.any():
+            N = np.zeros((J, 3, 3))
+            sel = many[parent]
+            np.add.at(N, parent[sel], (sc[child[sel]] - 1.0)[:, None, None] * dd[sel])
+            A[many] += N[many] @ Minv[many]
+        p = self.rest_positions
+        S[:, :3, :3] = A
+        S[:, :3, 3] = p - np.einsum("jik,jk->ji", A, p)
+        return S
+
+    @cached_property
+    def _stretch_data(self) -> tuple[np.ndarray, ...]:
+        """What :meth:`bone_stretches` needs and the scales do not change: the counted
+        children (C,) and their parents (C,), their offsets' outer products d dᵀ (C, 3, 3),
+        children per joint (J,), (Σ d dᵀ + λI)⁻¹ (J, 3, 3) and unit offsets u (C, 3)."""
+        J = self.n_joints
+        P = self.rest_positions
+        child = np.arange(1, J)
+        parent = self.parents[1:]
+        d = P[child] - P[parent]
+        length = np.linalg.norm(d, axis=1)
+        eps = tol.merge * max(float(np.ptp(P, axis=0).max()), 1.0)
+        keep = ~self.artificial[child] & (length > eps)
+        child, parent, d, length = child[keep], parent[keep], d[keep], length[keep]
+        dd = d[:, :, None] * d[:, None, :]
+        n_kids = np.bincount(parent, minlength=J)
+        M = np.zeros((J, 3, 3))
+        np.add.at(M, parent, dd)
+        lam = STRETCH_RIDGE * np.bincount(parent, weights=length ** 2, minlength=J) / np.maximum(
+            n_kids, 1)
+        Minv = np.linalg.inv(M + np.maximum(lam, tol.zero)[:, None, None] * np.eye(3))
+        u = d / np.maximum(length, tol.zero)[:, None]
+        return child, parent, dd, n_kids, Minv, u
 
     def pose_from_world_transforms(self, world: np.ndarray) -> Pose:
         """The :class:`Pose` whose joint world rotations are those of ``world`` (J, 4, 4).

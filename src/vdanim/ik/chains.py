@@ -195,12 +195,26 @@ class ChainSet:
     def n_goals(self) -> int:
         return int(self.effectors.shape[0])
 
+    def reach_at(self, pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+        """(reach (G,), r_min (G,)) metres, the chains' shells with the bone lengths of
+        ``pose`` (its bone scales; ``reach`` and ``r_min`` themselves without scales)."""
+        if pose.scales is None:
+            return self.reach, self.r_min
+        seg = np.linalg.norm(self.skeleton.rest_local[:, :3, 3], axis=1) * pose.scales
+        reach = np.array([seg[c[1:]].sum() for c in self.chains])
+        r_min = np.array([max(0.0, 2 * seg[c[1:]].max() - seg[c[1:]].sum())
+                          for c in self.chains])
+        return reach, r_min
+
     # -- per-solve set-up ------------------------------------------------------------------
     def _prepare(self, pose: Pose) -> tuple[list, np.ndarray, np.ndarray]:
         """For one solve: the fixed parent transform (4, 4) of each top node (None for the
         others), the nodes' local transforms (N, 4, 4) with the non-dof rotations applied,
         and the dofs' rest rotations (D, 3, 3) that their exp-maps multiply."""
         RL = self.skeleton.rest_local
+        if pose.scales is not None:  # the bones' offsets stretched by the pose's scales
+            RL = RL.copy()
+            RL[:, :3, 3] *= pose.scales[:, None]
         v = pose.rotations
         na = len(self._anc)
         Rf = expmap_to_matrix(v[self._fixed])
@@ -349,9 +363,10 @@ class ChainSet:
         if limits is not None and limits.n_joints != skel.n_joints:
             raise InputError(f"limits are for {limits.n_joints} joints, the skeleton has "
                              f"{skel.n_joints}")
-        scale = float(max(self.reach.max(initial=0.0), _tol.zero))
+        reach, r_min = self.reach_at(pose)
+        scale = float(max(reach.max(initial=0.0), _tol.zero))
         lam_max = damping * scale
-        clamp_len = np.maximum(clamp * self.reach, 10 * tol)
+        clamp_len = np.maximum(clamp * reach, 10 * tol)
         clamp_min = float(clamp_len.min())
 
         evaluate = self._evaluator(pose, t, proj, sw)
@@ -375,7 +390,7 @@ class ChainSet:
                 # direction along itself (J's stretch singular value is 0): bend it, once
                 if not kicked:
                     kicked = True
-                    vd_k = self._kick(vd, P, O, M, t, errs, tol, proj)
+                    vd_k = self._kick(vd, P, O, M, t, errs, tol, proj, reach)
                     if vd_k is not None:
                         if limits is not None:
                             vd_k = limits.project(self.dofs, vd_k)
@@ -432,7 +447,7 @@ class ChainSet:
             # minimum. Nudge its joints by 0.1 rad in a fixed pseudo-random direction and go
             # on (twice at most, keeping the best). Stacked solves are not nudged: there a
             # stationary point is usually the compromise between goals that the user asked for.
-            bad = (errs > tol) & self._reachable(O, t, tol, proj)
+            bad = (errs > tol) & self._reachable(O, t, tol, proj, reach, r_min)
             if not bad.any():
                 break
             nudge = np.zeros(D, dtype=bool)
@@ -446,11 +461,13 @@ class ChainSet:
         cost, vd, P, O, errs = best
         v = pose.rotations.copy()
         v[self.dofs] = vd
-        return self._result(Pose._trusted(pose.root.copy(), v), P, O, t, errs, it, tol, proj)
+        scales = None if pose.scales is None else pose.scales.copy()
+        return self._result(Pose._trusted(pose.root.copy(), v, scales), P, O, t, errs, it, tol,
+                            proj, reach, r_min)
 
     def _kick(self, vd: np.ndarray, P: np.ndarray, O: np.ndarray, M: np.ndarray,
               t: np.ndarray, errs: np.ndarray, tol: float,
-              proj: np.ndarray | None) -> np.ndarray | None:
+              proj: np.ndarray | None, reach: np.ndarray) -> np.ndarray | None:
         """Bend straight chains whose goal lies inside their reach, or None if there is none.
 
         At full extension J has no column that shortens the chain (its stretch singular
@@ -466,13 +483,13 @@ class ChainSet:
             o = O[dpos[int(c[0])]]
             arm = P[g] - o
             length = float(np.linalg.norm(arm))
-            if length < self.reach[g] * (1 - 1e-9) or length <= _tol.zero:
+            if length < reach[g] * (1 - 1e-9) or length <= _tol.zero:
                 continue  # not straight
             a = arm / length
             off = t[g] - o
             if proj is not None:  # nearest point of the goal line to the effector
                 off = P[g] + proj[g] @ (t[g] - P[g]) - o
-            if float(np.linalg.norm(off)) >= self.reach[g] - tol:
+            if float(np.linalg.norm(off)) >= reach[g] - tol:
                 continue  # goal beyond reach: straight is right
             perp = np.cross(a, off - (off @ a) * a)
             if np.linalg.norm(perp) < 1e-6 * max(length, 1.0):
@@ -489,24 +506,25 @@ class ChainSet:
         return out
 
     def _reachable(self, O: np.ndarray, t: np.ndarray, tol: float,
-                   proj: np.ndarray | None) -> np.ndarray:
+                   proj: np.ndarray | None, reach: np.ndarray, r_min: np.ndarray
+                   ) -> np.ndarray:
         """(G,) bool: each goal within its chain's spherical shell of reach from the chain
         root's current origin (a line goal: the line passes within reach)."""
         origins = O[np.searchsorted(self.dofs, self._chain_root)]
         if proj is None:
             dist = np.linalg.norm(t - origins, axis=1)
-            return (dist <= self.reach + tol) & (dist >= self.r_min - tol)
+            return (dist <= reach + tol) & (dist >= r_min - tol)
         dperp = np.linalg.norm(np.einsum("gij,gj->gi", proj, t - origins), axis=1)
-        return dperp <= self.reach + tol
+        return dperp <= reach + tol
 
-    def _result(self, pose, P, O, t, errs, it, tol, proj) -> IKResult:
-        reachable = self._reachable(O, t, tol, proj)
+    def _result(self, pose, P, O, t, errs, it, tol, proj, reach, r_min) -> IKResult:
+        reachable = self._reachable(O, t, tol, proj, reach, r_min)
         for a in (errs, P, t, reachable):
             a.setflags(write=False)
         return IKResult(
             pose=pose, errors=errs, effectors=self.effectors, positions=P,
             targets=t, iterations=int(it), converged=bool(errs.max() <= tol),
-            reachable=reachable, reach=self.reach,
+            reachable=reachable, reach=reach,
         )
 
 

@@ -5,7 +5,7 @@ pose; :func:`position_jacobian` in one call."""
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -34,10 +34,12 @@ def position_jacobian(
     The formula is the chains' (module doc): block (j, i) is [oᵢ − pⱼ]× G J_l(vᵢ) when dof i
     is a proper ancestor of joint j, else 0 (a joint does not move when it turns itself).
     One call: :meth:`PositionJacobian.build` then :meth:`PositionJacobian.evaluate`; build
-    once and evaluate many times in a loop.
+    once and evaluate many times in a loop. The pose's bone scales are used (the formula
+    holds for any fixed offsets: oᵢ and pⱼ are the stretched joints' positions).
     """
     check_pose(pose, skeleton_of(skeleton))
-    return PositionJacobian.build(skeleton, joints, dofs).evaluate(pose.root, pose.rotations)
+    return PositionJacobian.build(skeleton, joints, dofs).evaluate(pose.root, pose.rotations,
+                                                                   pose.scales)
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,35 +52,65 @@ class PositionJacobian:
 
     skeleton: the :class:`~vdanim.skeleton.Skeleton`. joints: (n,) int64 joint indices.
     dofs: (D,) int64 indices of the joints whose exp-maps vary. mask: (n, D) bool, dof i
-    moves joint j (i is a proper ancestor of j).
+    moves joint j (i is a proper ancestor of j). scale_dofs: (S,) int64 indices of the
+    joints whose bone scales vary (none by default); scale_mask: (n, S) bool, the scale of
+    joint k moves joint j (k is j or an ancestor of j).
     """
 
     skeleton: Skeleton
     joints: np.ndarray
     dofs: np.ndarray
     mask: np.ndarray
+    scale_dofs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    scale_mask: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
 
     @classmethod
     def build(cls, skeleton: Skeleton | Any, joints: Sequence[str | int],
-              dofs: Sequence[str | int]) -> PositionJacobian:
+              dofs: Sequence[str | int], scale_dofs: Sequence[str | int] = ()
+              ) -> PositionJacobian:
         """For ``joints`` and ``dofs`` of ``skeleton`` (a Skeleton or a character), each a
-        list (or (n,) int array) of joint names or indices."""
+        list (or (n,) int array) of joint names or indices; ``scale_dofs`` (joints, not the
+        root) whose log bone scales get columns too (:meth:`evaluate_with_scales`)."""
         skel = skeleton_of(skeleton)
-        for name, seq in (("joints", joints), ("dofs", dofs)):
+        for name, seq in (("joints", joints), ("dofs", dofs), ("scale_dofs", scale_dofs)):
             if isinstance(seq, str | bytes):
                 raise InputError(f"{name} must be a list of joint names or indices, got the "
                                  f"string {seq!r}")
         jidx = np.array([skel.index(j) for j in joints], dtype=np.int64)
         didx = np.array([skel.index(d) for d in dofs], dtype=np.int64)
-        mask = descendants_mask(skel.parents)[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
-        return cls(skel, jidx, didx, mask)
+        sidx = np.array([skel.index(d) for d in scale_dofs], dtype=np.int64)
+        if np.any(sidx == 0):
+            raise InputError(f"the root {skel.names[0]!r} has no bone to scale; leave it out "
+                             "of scale_dofs")
+        desc = descendants_mask(skel.parents)
+        mask = desc[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
+        return cls(skel, jidx, didx, mask, sidx, desc[sidx][:, jidx].T)
 
-    def evaluate(self, root: np.ndarray, rotations: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(p (n, 3), J (3n, 3D))`` at the pose with root position ``root`` (3,) metres
-        and exp-maps ``rotations`` (J, 3) radians (float64; not checked: this is the inner
-        loop), as :func:`position_jacobian` returns them."""
+    def evaluate(self, root: np.ndarray, rotations: np.ndarray,
+                 scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``(p (n, 3), J (3n, 3D))`` at the pose with root position ``root`` (3,) metres,
+        exp-maps ``rotations`` (J, 3) radians and bone scales ``scales`` (J,) or None
+        (float64; not checked: this is the inner loop), as :func:`position_jacobian` returns
+        them."""
+        return self._evaluate(root, rotations, scales)[:2]
+
+    def evaluate_with_scales(self, root: np.ndarray, rotations: np.ndarray,
+                             scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray,
+                                                                 np.ndarray]:
+        """``(p (n, 3), J (3n, 3D), Js (3n, S))``: :meth:`evaluate` and the Jacobian with
+        respect to the log bone scales of ``scale_dofs``: scaling joint k's offset turns
+        ``log s_k`` into a shift of k and its subtree by the bone k − parent(k) itself, so
+        ``∂pⱼ/∂log s_k = p_k − p_parent(k)`` when k is j or an ancestor of j, else 0."""
+        p, Jr, W = self._evaluate(root, rotations, scales)
+        skel, sidx = self.skeleton, self.scale_dofs
+        bone = W[sidx, :3, 3] - W[skel.parents[sidx], :3, 3]                # (S, 3)
+        Js = self.scale_mask[:, None, :] * bone.T[None, :, :]               # (n, 3, S)
+        return p, Jr, Js.reshape(3 * len(self.joints), len(sidx))
+
+    def _evaluate(self, root: np.ndarray, rotations: np.ndarray,
+                  scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         skel, jidx, didx = self.skeleton, self.joints, self.dofs
-        W = forward_kinematics(skel.parents, skel.rest_local, root, rotations)
+        W = forward_kinematics(skel.parents, skel.rest_local, root, rotations, scales)
         p = W[jidx, :3, 3]
         _, Jl = expmap_and_left_jacobian_unchecked(rotations[didx])
         par = skel.parents[didx]
@@ -88,4 +120,4 @@ class PositionJacobian:
         Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ SKEW_BASIS).reshape(
             n, D, 3, 3)
         C = (Kr @ M[None]) * self.mask[:, :, None, None]             # (n, D, 3, 3)
-        return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D)
+        return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D), W

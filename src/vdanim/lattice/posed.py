@@ -29,7 +29,7 @@ BLENDS = ("linear", "dual_quaternion")
 
 
 def skin_lattice(lattice: Lattice, bone_transforms: np.ndarray,
-                 blend: str = "linear") -> np.ndarray:
+                 blend: str = "linear", stretches: np.ndarray | None = None) -> np.ndarray:
     """(L, 3) posed lattice vertices: bones blending of their rest positions.
 
     bone_transforms: (J, 4, 4) rest → posed world motions (``Skeleton.bone_transforms``).
@@ -38,13 +38,26 @@ def skin_lattice(lattice: Lattice, bone_transforms: np.ndarray,
     ``"dual_quaternion"`` — Kavan et al. 2008, through
     :func:`vdanim.skinning.dual_quaternion_blend`. Both keep a rigid motion of the whole
     skeleton rigid, exactly.
+    stretches: optional (J, 4, 4) affine stretches of the bones at rest
+    (``Skeleton.bone_stretches``, squash and stretch), applied before ``bone_transforms``
+    (then the rigid part, ``Skeleton.bone_transforms(pose, stretch=False)``): linear —
+    x′ = Σ_k w_k M_{j_k} S_{j_k} x; dual quaternion, which blends rigid motions only — the
+    rest vertices stretched first by the linear blend x_s = Σ_k w_k S_{j_k} x, then
+    x′ = DQB(M)(x_s). A vertex of one bone gets M_j S_j x either way.
     """
     M = _check_transforms(bone_transforms, lattice.n_bones)
     joints, weights = lattice.influences
+    X = lattice.vertices
+    if stretches is not None:
+        S = _check_transforms(stretches, lattice.n_bones)
+        if blend == "linear":
+            M = M @ S
+        else:
+            X = linear_blend(X, joints, weights, S)
     if blend == "linear":
-        return linear_blend(lattice.vertices, joints, weights, M)
+        return linear_blend(X, joints, weights, M)
     if blend == "dual_quaternion":
-        return dual_quaternion_blend(lattice.vertices, joints, weights, M)
+        return dual_quaternion_blend(X, joints, weights, M)
     raise InputError(f"unknown blend {blend!r}; choose one of {', '.join(BLENDS)}")
 
 
@@ -54,7 +67,9 @@ def lattice_rotations(lattice: Lattice, bone_transforms: np.ndarray) -> np.ndarr
     The unit quaternions of the bones' rotations, flipped into the hemisphere of the vertex's
     dominant bone, summed with the vertex's weights and normalised (ALGORITHMS.md, "Blending
     rotations"; this is also the rotation part of the dual-quaternion blend). It is what
-    carries a key deformation's offsets with the skeleton (:mod:`vdanim.deform`).
+    carries a key deformation's offsets with the skeleton (:mod:`vdanim.deform`). Pass the
+    rigid bone transforms (``Skeleton.bone_transforms(pose, stretch=False)``): a stretch is
+    not a rotation.
     """
     M = _check_transforms(bone_transforms, lattice.n_bones)
     joints, weights = lattice.influences

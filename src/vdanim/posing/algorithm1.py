@@ -297,12 +297,13 @@ def unreachable_effectors(skel: Skeleton, camera: Any, pose: Pose,
                           ) -> tuple[str, ...]:
     """The names of the effectors whose back-projected ray passes beyond their chain's reach
     from its root (at ``pose``: the distance from the chain root to the ray against the sum of
-    the chain's bone lengths). chains: chains of joint indices, chain root first; jm: {joint
-    index: (2,) pixel mark}, every effector's among them."""
+    the chain's bone lengths, stretched by the pose's scales). chains: chains of joint
+    indices, chain root first; jm: {joint index: (2,) pixel mark}, every effector's among
+    them."""
     if not chains:
         return ()
     X = skel.joint_positions(pose)
-    seg = np.linalg.norm(skel.rest_local[:, :3, 3], axis=1)
+    seg = np.linalg.norm(skel.rest_local[:, :3, 3], axis=1) * pose.scale_factors
     eff = [c[-1] for c in chains]
     o, d = camera.ray(np.array([jm[e] for e in eff]))
     roots = X[[c[0] for c in chains]]
