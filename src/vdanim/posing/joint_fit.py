@@ -14,12 +14,14 @@ Algorithm 1 and refinement (:func:`_fit_rounds`); the result (:func:`_result`).
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
 
 from vdanim.camera import DOF, MODELS, Camera, CameraFit
+from vdanim.camera.views import DEFAULT_VIEW_TOLERANCE_DEG, check_view_tolerance, view_direction
 from vdanim.errors import InputError, as_flag, as_int, as_points
 from vdanim.ik import JointLimits, skeleton_of
 from vdanim.kinematics import descendants_mask
@@ -28,6 +30,8 @@ from vdanim.posing._inputs import check_camera, check_points, joint_marks
 from vdanim.posing.algorithm1 import pose_to_sketch, unreachable_effectors
 from vdanim.posing.chains import decompose_chains, explicit_plan
 from vdanim.posing.joint_problem import JointProblem
+from vdanim.posing.stretch import MARK_SIGMA, Priors, scale_groups
+from vdanim.rig import Rig
 from vdanim.posing.rigid_camera import (
     RECOVER_OPTIONS,
     RigidCameraResult,
@@ -37,6 +41,11 @@ from vdanim.posing.rigid_camera import (
 )
 
 __all__ = ["CameraPoseResult", "fit_camera_and_pose"]
+
+#: view options are fit_camera_and_pose's own (view=, view_tolerance_deg=), not camera_options
+_VIEW_OPTIONS = frozenset({"view", "view_tolerance_deg", "view_origin"})
+#: the joint refinement's iteration cap with stretch (more parameters, a slower valley)
+STRETCH_ITERATIONS = 100
 
 #: pose_to_sketch options fit_camera_and_pose passes on (the rest are its own)
 _POSE_OPTIONS = frozenset({"simultaneous", "max_segments", "goal", "limits", "pixel_tol",
@@ -71,7 +80,8 @@ class CameraPoseResult:
     rounds: re-posing rounds run (after round 0).
     iterations: Levenberg–Marquardt iterations of the joint refinement, summed over rounds.
     stage: "rigid" — the first camera and Algorithm 1 through it (the refinement found
-        nothing better, or was not run) — or "joint" (the refined camera and pose).
+        nothing better, or was not run) — "joint" (the refined camera and pose) or
+        "stretch" (camera, pose and bone scales refined together, ``stretch=True``).
     rigid_camera: the first camera (a :class:`RigidCameraResult`), or None when a
         starting ``camera=`` was given.
     """
@@ -91,6 +101,26 @@ class CameraPoseResult:
     rejected: tuple[str, ...] = ()
     unused: tuple[str, ...] = ()
     unreachable: tuple[str, ...] = ()
+    character: Any = None
+    objective: float | None = None
+    view: str | None = None
+
+    @property
+    def bone_scales(self) -> np.ndarray:
+        """(J,) the fitted bone scales: ``bone_scales[j]`` multiplies joint j's rest offset
+        from its parent (``rest_local[j][:3, 3]``); 1 = unchanged (the root's, the bones no
+        mark sees, and every bone without ``stretch``). The same as ``pose.scales``."""
+        return self.pose.scale_factors
+
+    @cached_property
+    def vertices(self) -> np.ndarray:
+        """(V, 3) the posed, stretched mesh (the character's default rig at ``pose``, its
+        bone scales included: :meth:`vdanim.rig.Rig.posed_vertices`); computed on first use.
+        Needs a character (not a bare skeleton)."""
+        if self.character is None or not hasattr(self.character, "faces"):
+            raise InputError("result.vertices needs the fit to be given a character (a mesh), "
+                             "not a bare skeleton")
+        return Rig.of(self.character).posed_vertices(self.pose)
 
     @property
     def rms(self) -> float:
@@ -122,6 +152,9 @@ def fit_camera_and_pose(
     max_iterations: int = 50,
     camera_options: Mapping[str, Any] | None = None,
     pose_options: Mapping[str, Any] | None = None,
+    stretch: bool = False,
+    view: str | Sequence[float] | None = None,
+    view_tolerance_deg: float | None = None,
 ) -> CameraPoseResult:
     """Recover the camera and the pose of a sketch together: §4.2 and Algorithm 1, then the
     paper's "refine a recovered view or pose" done automatically.
@@ -172,6 +205,25 @@ def fit_camera_and_pose(
         :func:`pose_to_sketch` (simultaneous, max_segments, goal, limits, pixel_tol,
         max_rounds, max_passes, ik_options); joint limits hold in the refinement too.
 
+    stretch: also fit per-bone length scales (squash and stretch, issue 10): after the
+        rounds above, Levenberg–Marquardt over the camera, the pose and the log scales of
+        the bones the marks see (:func:`vdanim.posing.stretch.scale_groups`) with a prior
+        (:mod:`vdanim.posing.stretch`): scales toward 1, left = right unless the marks
+        insist, least movement from ``pose`` — then Algorithm 1 again through that camera
+        with the stretched bones, and the refinement again (the better of the two by the
+        objective, reprojection error and prior together). The result's ``bone_scales`` and
+        ``pose.scales`` hold them; ``vertices`` is the posed, stretched mesh.
+    view: a view hint — "front", "back", "left", "right", "top", "bottom" or a viewpoint
+        (x, y, z) from the character toward the camera — and view_tolerance_deg (default
+        30): the first camera is the best fit within the tolerance of it
+        (:func:`vdanim.camera.recover`'s ``view=``), and the joint refinements carry a
+        prior holding the viewpoint near it (σ = the tolerance).
+
+    A "perspective" first camera (``model="perspective"``, or "auto" choosing it) is refined
+    as a pinhole with priors (square pixels, no skew, its principal point kept; the focal
+    length kept too when camera_options gives ``focal_px``), not as an 11-dof projective
+    camera.
+
     Returns a :class:`CameraPoseResult`. Raises :class:`InputError` for bad input and
     :class:`DegenerateInputError` when the rigid marks cannot fix a camera.
     """
@@ -181,7 +233,9 @@ def fit_camera_and_pose(
     rounds = as_int("rounds", rounds, minimum=0)
     refine = as_flag("refine", refine)
     max_iterations = as_int("max_iterations", max_iterations, minimum=1)
-    cam_kw = _options_dict("camera_options", camera_options, RECOVER_OPTIONS, "camera")
+    cam_kw = _options_dict("camera_options", camera_options, RECOVER_OPTIONS - _VIEW_OPTIONS,
+                           "camera")
+    stretch = as_flag("stretch", stretch)
     pose_kw = _options_dict("pose_options", pose_options, _POSE_OPTIONS, "posing")
     model = _fit_model(model, camera)
     pts = check_points(points)
@@ -189,14 +243,89 @@ def fit_camera_and_pose(
     if isinstance(limits, Mapping):
         limits = pose_kw["limits"] = JointLimits.from_dict(skel, limits)
     start = Pose.rest(skel) if pose is None else check_pose(pose, skel).copy()
+    view_label, view_dir, view_tol = None, None, DEFAULT_VIEW_TOLERANCE_DEG
+    if view is not None:
+        view_label, view_dir = view_direction(view)
+        if view_tolerance_deg is not None:
+            view_tol = check_view_tolerance(view_tolerance_deg)
+        if camera is None:
+            cam_kw.update(view=view, view_tolerance_deg=view_tol,
+                          view_origin=start.root.copy())
+    elif view_tolerance_deg is not None:
+        raise InputError("view_tolerance_deg needs a view hint: pass view= too")
 
     rigid_camera, camera, used, rejected = _first_camera(character, marks, model, rigid, camera,
                                                          pts, cam_kw)
+    fit_model = _camera_fit_model(camera)
     problem = _build_problem(character, marks, used, rejected, chains, pts,
                              max_segments=pose_kw.get("max_segments", 3), limits=limits)
+    problem = replace(problem, camera_model="perspective" if fit_model == "perspective" else None,
+                      focal_fixed=cam_kw.get("focal_px") is not None)
+    if view_dir is not None:
+        problem = replace(problem, priors=Priors(
+            _mark_sigma(problem), view=view_dir, view_sigma=float(np.radians(view_tol)),
+            origin=start.root.copy()))
     search = _fit_rounds(problem, character, camera, start, pose_kw, rounds=rounds,
                          refine=refine, max_iterations=max_iterations)
-    return _result(problem, search, character, marks, pts, rigid_camera, model)
+    if stretch and refine and problem.chains:
+        problem, search = _stretch(problem, search, character, start, pose_kw,
+                                   max(max_iterations, STRETCH_ITERATIONS))
+    res = _result(problem, search, character, marks, pts, rigid_camera, fit_model)
+    return replace(res, character=character, view=view_label)
+
+
+def _camera_fit_model(camera: Camera) -> str:
+    """What the first camera was fitted as: its fit's model (e.g. "perspective", a
+    "projective" Camera; what "auto" chose), else its own model."""
+    fit = getattr(camera, "fit", None)
+    m = getattr(fit, "model", None)
+    return m if m in DOF else camera.model
+
+
+def _mark_sigma(problem: JointProblem) -> float:
+    """The mark noise σ the prior weighs against, pixels: :data:`MARK_SIGMA` × the marks'
+    mean distance from their centroid."""
+    x = problem.x
+    return MARK_SIGMA * float(np.linalg.norm(x - x.mean(axis=0), axis=1).mean())
+
+
+def _stretch(problem: JointProblem, search: _Search, character: Any, start: Pose,
+             pose_kw: Mapping[str, Any], max_iterations: int
+             ) -> tuple[JointProblem, _Search]:
+    """The stretch refinement from the best step of the rounds (``stretch=True``): the
+    problem with the bone scale groups and the full prior, and the search with its best
+    step (stage "stretch") when it lowers the objective."""
+    skel = problem.skeleton
+    marked = [int(j) for j in problem.joints]
+    _, groups, pairs = scale_groups(skel, marked)
+    old = problem.priors
+    priors = Priors(_mark_sigma(problem), tuple(groups), tuple(pairs),
+                    pose_start=start.rotations[problem.dofs].copy(),
+                    view=None if old is None else old.view,
+                    view_sigma=1.0 if old is None else old.view_sigma,
+                    origin=start.root.copy())
+    sp = replace(problem, priors=priors)
+    best = search.best
+    history = list(search.history)
+    iterations = search.iterations
+    base = sp.objective(best.camera, best.pose)
+    top = _Step(base, best.camera, best.pose, best.stage, best.iterations, best.converged)
+    cam, p = best.camera, best.pose
+    for k in range(3):
+        if k == 1:  # Algorithm 1 again with the stretched bones, through the new camera
+            p = pose_to_sketch(character, top.camera, sp.joint_marks(),
+                               start.with_scales(top.pose.scales), list(sp.chains),
+                               **pose_kw).pose
+            cam = top.camera
+        elif k == 2:  # from the starting pose itself: no bone pointed into depth to begin with
+            p, cam = start.with_scales(top.pose.scales), top.camera
+        cam_s, p_s, it, conv = sp.refine(cam, p, max_iterations)
+        iterations += it
+        history.append(_rms(sp.residuals(cam_s, p_s)))
+        obj = sp.objective(cam_s, p_s)
+        if obj < top.rms:
+            top = _Step(obj, cam_s, p_s, "stretch", it, conv)
+    return sp, _Search(top, tuple(history), search.round0, iterations, search.rounds)
 
 
 def _options_dict(name: str, options: Mapping[str, Any] | None, allowed: frozenset[str],
@@ -320,13 +449,16 @@ def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pos
                         **pose_kw).pose if problem.chains else start)
     r = problem.residuals(camera, p)
     history = [_rms(r)]
-    step = _Step(history[-1], camera, p, "rigid" if first else "joint")
+    # steps compare by the RMS, or with a prior (a view hint) by the objective
+    score = history[-1] if problem.priors is None else problem.objective(camera, p)
+    step = _Step(score, camera, p, "rigid" if first else "joint")
     it = 0
     if refine and problem.chains:
         cam_j, p_j, it, conv = problem.refine(camera, p, max_iterations)
         history.append(_rms(problem.residuals(cam_j, p_j)))
-        if history[-1] < step.rms:
-            step = _Step(history[-1], cam_j, p_j, "joint", it, conv)
+        score = history[-1] if problem.priors is None else problem.objective(cam_j, p_j)
+        if score < step.rms:
+            step = _Step(score, cam_j, p_j, "joint", it, conv)
     return history, step, r, it
 
 
@@ -389,9 +521,10 @@ def _result(problem: JointProblem, search: _Search, character: Any, marks: Mappi
         camera_marks = problem.names
     r = problem.residuals(camera, pose)
     if best.stage != "rigid":
+        dof = DOF[model] - int(model == "perspective" and problem.focal_fixed)
         fit = CameraFit(residuals=r, rms=_rms(r), inliers=np.ones(len(r), dtype=bool),
-                        iterations=best.iterations, converged=best.converged, dof=DOF[model],
-                        initial_rms=_rms(search.round0))
+                        iterations=best.iterations, converged=best.converged, dof=dof,
+                        initial_rms=_rms(search.round0), model=model)
         camera = Camera(camera.P, model, camera.image_size, fit)
     residuals = {n: float(v) for n, v in zip(problem.names, r, strict=True)}
     left_out = (*problem.rejected, *problem.unused)
@@ -413,6 +546,7 @@ def _result(problem: JointProblem, search: _Search, character: Any, marks: Mappi
         stage=best.stage, rigid_camera=rigid_camera, rejected=problem.rejected,
         unused=problem.unused,
         unreachable=unreachable_effectors(skel, camera, pose, idx_chains, jm_all),
+        objective=best.rms if problem.priors is not None else None,
     )
 
 

@@ -17,6 +17,15 @@ scale s·eʰ, t additive: 6); orthographic, the same with s fixed (5). The pose'
 exp-maps, additive steps, reparametrised to |v| ≤ π and kept within the limits. Residual
 Jacobian: ∂x̃/∂camera as in the resection solvers, and ∂x̃/∂v = ∂x̃/∂X̃ · s_U · ∂X/∂v with
 ∂X/∂v from :class:`vdanim.ik.PositionJacobian`.
+
+Perspective (the pinhole with priors, ``camera_model="perspective"``): K [R | t] with square
+pixels, no skew and the principal point kept where the first camera put it; R (rotation step
+exp([ω]×)·R), t additive and f multiplicative — 7 parameters, 6 with ``focal_fixed``. Squash
+and stretch adds the log bone scales of :mod:`vdanim.posing.stretch`'s groups (∂X/∂log s from
+:meth:`vdanim.ik.PositionJacobian.evaluate_with_scales`), and :class:`~.stretch.Priors` adds
+prior rows (pixels × the normalisation's scale, so they weigh as in pixels): bone scales
+toward 1, left = right, least movement, and the viewpoint near a hint (its Jacobian by
+central differences over the camera's steps: at most 12 columns of a 3-vector).
 """
 
 from __future__ import annotations
@@ -29,6 +38,8 @@ import numpy as np
 
 from vdanim.camera import Camera
 from vdanim.camera.lm import levenberg_marquardt
+from vdanim.camera.decompose import decompose_projective
+from vdanim.camera.geometry import viewpoint as _viewpoint
 from vdanim.camera.normalize import denormalize_camera, normalize_points
 
 # the resection solvers' scaling of a projective P (det M > 0, ‖m₃‖ = 1); camera/ keeps it
@@ -37,6 +48,7 @@ from vdanim.camera.projective import _canonical
 from vdanim.errors import InputError
 from vdanim.ik import JointLimits, PositionJacobian
 from vdanim.pose import Pose
+from vdanim.posing.stretch import Priors
 from vdanim.rotations import expmap_to_matrix, reparametrize
 from vdanim.skeleton import Skeleton
 
@@ -68,6 +80,9 @@ class JointProblem:
     posed: the joint marks the chains move.
     rigid: the rigid marks (the root first); rejected: those a robust first camera rejected
         (not in ``names``); unused: joint marks left out of the fits.
+    priors: the prior rows (bone scale groups, least movement, view hint), or None (the
+        plain reprojection error). camera_model: "perspective" to refine a pinhole with
+        priors (``focal_fixed``: keep its focal length), None for the camera's own model.
     """
 
     skeleton: Skeleton
@@ -83,6 +98,9 @@ class JointProblem:
     rigid: tuple[str, ...] = ()
     rejected: tuple[str, ...] = ()
     unused: tuple[str, ...] = ()
+    priors: Priors | None = None
+    camera_model: str | None = None
+    focal_fixed: bool = False
 
     def __post_init__(self) -> None:
         n = len(self.names)
@@ -99,7 +117,39 @@ class JointProblem:
     @cached_property
     def jacobian(self) -> PositionJacobian:
         """The joints' positions and their Jacobian with respect to the dofs' exp-maps."""
-        return PositionJacobian.build(self.skeleton, self.joints, self.dofs)
+        groups = () if self.priors is None else self.priors.groups
+        return PositionJacobian.build(self.skeleton, self.joints, self.dofs,
+                                      scale_dofs=[j for g in groups for j in g])
+
+    @property
+    def n_scales(self) -> int:
+        """G, the log bone scale parameters (0 without stretch)."""
+        return 0 if self.priors is None else self.priors.n_scales
+
+    def log_scales(self, pose: Pose) -> np.ndarray:
+        """(G,) the group log-scales of ``pose`` (each group's head joint's scale)."""
+        if not self.n_scales:
+            return np.zeros(0)
+        s = pose.scale_factors
+        return np.log(np.array([s[g[0]] for g in self.priors.groups]))
+
+    def prior_residuals(self, camera: Camera, pose: Pose) -> np.ndarray:
+        """(k,) the prior rows at ``camera`` and ``pose``, pixels (none without priors)."""
+        pr = self.priors
+        if pr is None:
+            return np.zeros(0)
+        v = None
+        if pr.view is not None:
+            v = camera.viewpoint(pr.origin)
+        vd = pose.rotations[self.dofs]
+        return pr.rows(self.log_scales(pose), vd, v)[0]
+
+    def objective(self, camera: Camera, pose: Pose) -> float:
+        """√((Σ residuals² + Σ prior rows²) / N), pixels: the RMS with the prior counted
+        (the plain RMS without priors)."""
+        r = self.residuals(camera, pose)
+        q = self.prior_residuals(camera, pose)
+        return float(np.sqrt((r @ r + q @ q) / max(len(r), 1)))
 
     def joint_marks(self) -> dict[str, np.ndarray]:
         """{joint name: (2,) pixel} of the joint marks the fits use."""
@@ -133,16 +183,16 @@ class JointProblem:
 
 class JointLeastSquares:
     """The joint problem set up from a camera and a pose, in normalised coordinates (module
-    doc). State: (camera state, (D, 3) exp-maps of the dofs); ``start`` the starting state;
-    ``nc`` the camera's parameter count (12, 8, 6 or 5).
+    doc). State: (camera state, (D, 3) exp-maps of the dofs, (G,) group log-scales);
+    ``start`` the starting state; ``nc`` the camera's parameter count (12, 8, 7, 6 or 5).
 
-    ``fun(state) -> (r (2N,), J (2N, nc + 3D))``, ``step(state, h (nc + 3D,)) -> state``,
-    ``finish(state) -> (Camera, Pose)``.
+    ``fun(state) -> (r (2N + k,), J (2N + k, nc + 3D + G))`` (k prior rows),
+    ``step(state, h (nc + 3D + G,)) -> state``, ``finish(state) -> (Camera, Pose)``.
     """
 
     def __init__(self, problem: JointProblem, camera: Camera, pose: Pose) -> None:
         self.problem = problem
-        self.model = camera.model
+        self.model = problem.camera_model or camera.model
         self.image_size = camera.image_size
         self._root, self._v0 = pose.root, pose.rotations
         self._T, self._xn = normalize_points(problem.x, "marks")
@@ -152,19 +202,38 @@ class JointLeastSquares:
         U_inv = np.eye(4)
         U_inv[:3, :3] /= self._sU
         U_inv[:3, 3] = -self._tU / self._sU
-        c0, self.nc = _camera_start(self.model, self._T @ camera.P @ U_inv)
-        self.start: tuple[CameraState, np.ndarray] = (c0, self._v0[problem.dofs].copy())
+        c0, self.nc = _camera_start(self.model, self._T @ camera.P @ U_inv,
+                                    problem.focal_fixed)
+        self.start: tuple[CameraState, np.ndarray, np.ndarray] = (
+            c0, self._v0[problem.dofs].copy(), problem.log_scales(pose))
         self._rows_j = np.flatnonzero(problem.is_joint)
         self._Xh = np.ones((len(problem.names), 4))
+        G = problem.n_scales
+        self._G = np.zeros((sum(len(g) for g in problem.priors.groups) if G else 0, G))
+        if G:  # the group of each scale column of the position Jacobian
+            k = 0
+            for g, joints in enumerate(problem.priors.groups):
+                self._G[k:k + len(joints), g] = 1.0
+                k += len(joints)
+        pr = problem.priors
+        self._origin = (None if pr is None or pr.view is None
+                        else pr.origin * self._sU + self._tU)
+        self._k = float(self._T[0, 0])      # normalised = k × pixels
 
-    def fun(self, state: tuple[CameraState, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
-        """Residuals (2N,) in normalised pixels and their Jacobian (2N, nc + 3D)."""
-        c, vd = state
+    def fun(self, state: tuple[CameraState, np.ndarray, np.ndarray]
+            ) -> tuple[np.ndarray, np.ndarray]:
+        """Residuals (2N + k,) in normalised pixels and their Jacobian (2N + k, nc + 3D + G)."""
+        c, vd, ls = state
         pb, rows_j, sU = self.problem, self._rows_j, self._sU
-        n, D, nc = len(pb.names), len(pb.dofs), self.nc
+        n, D, nc, G = len(pb.names), len(pb.dofs), self.nc, len(ls)
+        m = nc + 3 * D + G
         v = self._v0.copy()
         v[pb.dofs] = vd
-        p, dp = pb.jacobian.evaluate(self._root, v)
+        if G:
+            p, dp, dps = pb.jacobian.evaluate_with_scales(
+                self._root, v, pb.priors.scales(ls, pb.skeleton.n_joints))
+        else:
+            p, dp = pb.jacobian.evaluate(self._root, v)
         X = np.empty((n, 3))
         X[rows_j] = p * sU + self._tU
         X[~pb.is_joint] = self._Xs
@@ -173,41 +242,84 @@ class JointLeastSquares:
         P = _camera_matrix(self.model, c)
         h = Xh @ P.T
         w = h[:, 2]
-        if np.abs(w).min() <= 1e-12 * np.abs(w).max():
-            return np.full(2 * n, np.inf), np.zeros((2 * n, nc + 3 * D))
+        if np.abs(w).min() <= 1e-12 * np.abs(w).max() or (self.model == "perspective"
+                                                          and w.min() <= 0):
+            k = 0 if pb.priors is None else len(self._priors(state)[0])
+            return np.full(2 * n + k, np.inf), np.zeros((2 * n + k, m))
         u = h[:, :2] / w[:, None]
-        J = np.zeros((n, 2, nc + 3 * D))
-        du_dX = _camera_jacobian(self.model, c, P, X, Xh, u, w, J)[rows_j]
-        J[rows_j, :, nc:] = sU * np.einsum("nik,nkd->nid", du_dX, dp.reshape(-1, 3, 3 * D))
-        return (u - self._xn).ravel(), J.reshape(2 * n, nc + 3 * D)
+        J = np.zeros((n, 2, m))
+        du_dX = _camera_jacobian(self.model, c, P, X, Xh, u, w, J, self.nc)[rows_j]
+        J[rows_j, :, nc:nc + 3 * D] = sU * np.einsum("nik,nkd->nid", du_dX,
+                                                     dp.reshape(-1, 3, 3 * D))
+        if G:
+            dls = (dps @ self._G).reshape(-1, 3, G)
+            J[rows_j, :, nc + 3 * D:] = sU * np.einsum("nik,nkg->nig", du_dX, dls)
+        r, J = (u - self._xn).ravel(), J.reshape(2 * n, m)
+        if pb.priors is None:
+            return r, J
+        q, Jq = self._priors(state)
+        return np.concatenate([r, q]), np.vstack([J, Jq])
 
-    def step(self, state: tuple[CameraState, np.ndarray], h: np.ndarray
-             ) -> tuple[CameraState, np.ndarray]:
-        """The state moved by the local step ``h`` (nc + 3D,)."""
-        c, vd = state
+    def _viewpoint(self, c: CameraState) -> np.ndarray:
+        return _viewpoint(_camera_matrix(self.model, c), self._origin,
+                          self.model not in ("projective", "perspective"))
+
+    def _priors(self, state: tuple[CameraState, np.ndarray, np.ndarray]
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """The prior rows (k,) normalised and their Jacobian (k, nc + 3D + G)."""
+        c, vd, ls = state
+        pr = self.problem.priors
+        v = dv = None
+        if self._origin is not None:
+            v = self._viewpoint(c)
+            eps = 1e-6
+            dv = np.stack([(self._viewpoint(_camera_step(self.model, self.nc, c, e))
+                            - self._viewpoint(_camera_step(self.model, self.nc, c, -e)))
+                           / (2 * eps) for e in eps * np.eye(self.nc)], axis=1)
+        q, q_ls, q_vd, q_v = pr.rows(ls, vd, v)
+        Jq = np.zeros((len(q), self.nc + q_vd.shape[1] + len(ls)))
+        if dv is not None:
+            Jq[:, :self.nc] = q_v @ dv
+        Jq[:, self.nc:self.nc + q_vd.shape[1]] = q_vd
+        Jq[:, self.nc + q_vd.shape[1]:] = q_ls
+        return self._k * q, self._k * Jq
+
+    def step(self, state: tuple[CameraState, np.ndarray, np.ndarray], h: np.ndarray
+             ) -> tuple[CameraState, np.ndarray, np.ndarray]:
+        """The state moved by the local step ``h`` (nc + 3D + G,)."""
+        c, vd, ls = state
         dofs, limits = self.problem.dofs, self.problem.limits
+        nv = self.nc + 3 * len(dofs)
         c = _camera_step(self.model, self.nc, c, h[:self.nc])
-        vd = vd + h[self.nc:].reshape(len(dofs), 3)
-        if float(np.einsum("ij,ij->i", vd, vd).max()) > np.pi ** 2:
+        vd = vd + h[self.nc:nv].reshape(len(dofs), 3)
+        if float(np.einsum("ij,ij->i", vd, vd).max(initial=0.0)) > np.pi ** 2:
             vd = reparametrize(vd)
         if limits is not None:
             vd = limits.project(dofs, vd)
-        return c, vd
+        return c, vd, ls + h[nv:]
 
-    def finish(self, state: tuple[CameraState, np.ndarray]) -> tuple[Camera, Pose]:
+    def finish(self, state: tuple[CameraState, np.ndarray, np.ndarray]) -> tuple[Camera, Pose]:
         """The camera (pixels, world) and the pose of ``state``."""
-        c, vd = state
+        c, vd, ls = state
         v = self._v0.copy()
         v[self.problem.dofs] = vd
         P = denormalize_camera(_camera_matrix(self.model, c), self._T, self._U)
-        P = _canonical(P) if self.model == "projective" else P / P[2, 3]
-        return Camera(P, self.model, self.image_size), Pose(self._root.copy(), v)
+        affine = self.model not in ("projective", "perspective")
+        P = P / P[2, 3] if affine else _canonical(P)
+        pb = self.problem
+        scales = None if pb.priors is None else pb.priors.scales(ls, pb.skeleton.n_joints)
+        return (Camera(P, "projective" if not affine else self.model, self.image_size),
+                Pose(self._root.copy(), v, scales))
 
 
 # -- the camera's parameters, per model ----------------------------------------------------
 
-def _camera_start(model: str, Pn: np.ndarray) -> tuple[CameraState, int]:
+def _camera_start(model: str, Pn: np.ndarray, focal_fixed: bool = False
+                  ) -> tuple[CameraState, int]:
     """The state of the normalised camera ``Pn`` (3, 4) and its parameter count."""
+    if model == "perspective":  # (R, t, f, principal point): K [R | t] with f² = fx·fy
+        K, R, t = decompose_projective(Pn)
+        return (R, t, float(np.sqrt(K[0, 0] * K[1, 1])), K[:2, 2].copy()), 6 if focal_fixed else 7
     if model == "projective":
         return Pn.ravel() / np.linalg.norm(Pn), 12
     if model == "affine":
@@ -223,6 +335,10 @@ def _camera_matrix(model: str, c: CameraState) -> np.ndarray:
     """(3, 4) the normalised camera of state ``c``."""
     if model == "projective":
         return c.reshape(3, 4)
+    if model == "perspective":
+        R, t, f, pp = c
+        K = np.array([[f, 0.0, pp[0]], [0.0, f, pp[1]], [0.0, 0.0, 1.0]])
+        return K @ np.column_stack([R, t])
     P = np.zeros((3, 4))
     P[2, 3] = 1.0
     if model == "affine":
@@ -241,14 +357,18 @@ def _camera_step(model: str, nc: int, c: CameraState, hc: np.ndarray) -> CameraS
         return q / np.sqrt(q @ q)
     if model == "affine":
         return c + hc
+    if model == "perspective":
+        R, t, f, pp = c
+        return (expmap_to_matrix(hc[:3]) @ R, t + hc[3:6],
+                f * float(np.exp(hc[6])) if nc == 7 else f, pp)
     R, s, t = c
     return (expmap_to_matrix(hc[:3]) @ R, s * float(np.exp(hc[5])) if nc == 6 else s,
             t + hc[3:5])
 
 
 def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
-                     Xh: np.ndarray, u: np.ndarray, w: np.ndarray, J: np.ndarray
-                     ) -> np.ndarray:
+                     Xh: np.ndarray, u: np.ndarray, w: np.ndarray, J: np.ndarray,
+                     nc: int = 0) -> np.ndarray:
     """Fill the camera's columns of ``J`` (N, 2, nc + 3D) — ∂ũ/∂camera at the normalised
     points ``X`` (N, 3) (``Xh`` homogeneous), projections ``u`` (N, 2), depths ``w`` (N,) —
     and return ∂ũ/∂X (N, 2, 3)."""
@@ -265,6 +385,23 @@ def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
         J[:, 0, 0:4] = Xh
         J[:, 1, 4:8] = Xh
         return np.broadcast_to(P[:2, :3], (n, 2, 3))
+    if model == "perspective":
+        R, t, f, pp = c
+        Y = X @ R.T
+        du = u - pp                                   # f·Xc_xy / z
+        # ∂u/∂Xc = [[f/z, 0, −du/z], [0, f/z, −dv/z]]; ∂Xc/∂ω = −[Y]× (step exp([ω]×)·R),
+        # ∂Xc/∂t = I, ∂u/∂log f = du
+        dXc = np.zeros((n, 2, 3))
+        dXc[:, 0, 0] = dXc[:, 1, 1] = f / w
+        dXc[:, :, 2] = -du / w[:, None]
+        skew = np.zeros((n, 3, 3))
+        skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = Y[:, 2], -Y[:, 1], Y[:, 0]
+        skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = -Y[:, 2], Y[:, 1], -Y[:, 0]
+        J[:, :, 0:3] = np.einsum("nik,nkj->nij", dXc, skew)      # −[Y]× = [[0, Yz, −Yy], …]
+        J[:, :, 3:6] = dXc
+        if nc == 7:
+            J[:, :, 6] = du
+        return np.einsum("nik,kj->nij", dXc, R)
     R, s, _ = c
     Yr = X @ R.T                  # ∂(R X)/∂ω = −[R X]× for R ← exp([ω]×) R
     J[:, 0, 1] = s * Yr[:, 2]

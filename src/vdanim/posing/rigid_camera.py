@@ -27,7 +27,9 @@ __all__ = [
 
 #: the options of :func:`vdanim.camera.recover` that may be passed through
 RECOVER_OPTIONS = frozenset({"refine", "robust", "scale", "threshold", "seed", "max_trials",
-                             "max_iterations", "image_size"})
+                             "max_iterations", "image_size", "focal_px", "principal_point",
+                             "upright", "noise_px", "view", "view_tolerance_deg",
+                             "view_origin"})
 
 
 @dataclass(frozen=True, eq=False)
