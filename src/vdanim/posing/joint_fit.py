@@ -30,8 +30,6 @@ from vdanim.posing._inputs import check_camera, check_points, joint_marks
 from vdanim.posing.algorithm1 import pose_to_sketch, unreachable_effectors
 from vdanim.posing.chains import decompose_chains, explicit_plan
 from vdanim.posing.joint_problem import JointProblem
-from vdanim.posing.stretch import MARK_SIGMA, Priors, scale_groups
-from vdanim.rig import Rig
 from vdanim.posing.rigid_camera import (
     RECOVER_OPTIONS,
     RigidCameraResult,
@@ -39,6 +37,8 @@ from vdanim.posing.rigid_camera import (
     rest_points,
     rigid_mark_names,
 )
+from vdanim.posing.stretch import MARK_SIGMA, Priors, scale_groups
+from vdanim.rig import Rig
 
 __all__ = ["CameraPoseResult", "fit_camera_and_pose"]
 
@@ -525,7 +525,7 @@ def _result(problem: JointProblem, search: _Search, character: Any, marks: Mappi
         fit = CameraFit(residuals=r, rms=_rms(r), inliers=np.ones(len(r), dtype=bool),
                         iterations=best.iterations, converged=best.converged, dof=dof,
                         initial_rms=_rms(search.round0), model=model)
-        camera = Camera(camera.P, model, camera.image_size, fit)
+        camera = Camera(camera.P, camera.model, camera.image_size, fit)
     residuals = {n: float(v) for n, v in zip(problem.names, r, strict=True)}
     left_out = (*problem.rejected, *problem.unused)
     if left_out:

@@ -37,9 +37,9 @@ from typing import Any
 import numpy as np
 
 from vdanim.camera import Camera
-from vdanim.camera.lm import levenberg_marquardt
 from vdanim.camera.decompose import decompose_projective
 from vdanim.camera.geometry import viewpoint as _viewpoint
+from vdanim.camera.lm import levenberg_marquardt
 from vdanim.camera.normalize import denormalize_camera, normalize_points
 
 # the resection solvers' scaling of a projective P (det M > 0, ‖m₃‖ = 1); camera/ keeps it
