@@ -5,14 +5,18 @@ finite differences, and poses whose effect is known."""
 
 from __future__ import annotations
 
+import io
+
 import numpy as np
 import pytest
 
 from _skeletons import humanoid, skeleton_from_world
+from vdanim.atomic import atomic_write_bytes
 from vdanim.blending import KeyLayers, MeshBlender
 from vdanim.errors import InputError
 from vdanim.ik import ChainSet, PositionJacobian, position_jacobian
 from vdanim.io import load_character
+from vdanim.io.npzfile import read_npz
 from vdanim.pose import Pose, blend_poses, interpolate_poses
 from vdanim.rig import KeyDeformation, Rig
 from vdanim.skeleton import Skeleton
@@ -276,3 +280,52 @@ def test_layered_blend_mixes_the_scales_in_log_space(mannequin):
     assert on_key.scales == pytest.approx(wide.scales)
     mesh = layers.mesh([0, 1], [0.5, 0.5])
     assert mesh == pytest.approx(Rig.of(ch).posed_vertices(_arm_pose(ch, 1.2)), abs=1e-9)
+
+
+# -- the key deformation carries scales -------------------------------------------------------
+
+def test_key_deformation_scales_round_trip_and_stretch_the_mesh(mannequin, tmp_path):
+    ch = mannequin
+    sk = ch.skeleton
+    rig = Rig.of(ch)
+    rng = np.random.default_rng(7)
+    s = np.ones(sk.n_joints)
+    s[sk.index("L_Wrist")] = 1.3
+    key = KeyDeformation(rng.normal(scale=0.005, size=(rig.lattice.n_vertices, 3)),
+                         bone_scales=s)
+    buf = io.BytesIO()
+    np.savez(buf, **key.to_arrays())
+    path = atomic_write_bytes(tmp_path / "key.npz", buf.getvalue())
+    back = KeyDeformation.from_arrays(read_npz(path), key.blend)
+    assert back.bone_scales == pytest.approx(s) and back.offsets == pytest.approx(key.offsets)
+    assert KeyDeformation.from_arrays({"offsets": key.offsets}).bone_scales is None
+    # the key's mesh: its scales multiply the pose's
+    pose = Pose.rest(sk)
+    plain = KeyDeformation(key.offsets)
+    assert rig.deformed_vertices(pose, back) == pytest.approx(
+        rig.deformed_vertices(_arm_pose(ch, 1.3), plain), abs=1e-12)
+    assert rig.deformed_vertices(_arm_pose(ch, 1.1), back) == pytest.approx(
+        rig.deformed_vertices(_arm_pose(ch, 1.43), plain), abs=1e-12)
+    with pytest.raises(InputError, match="bone_scales"):
+        KeyDeformation(key.offsets, bone_scales=-s)
+    with pytest.raises(InputError, match="bone scales"):
+        KeyDeformation(key.offsets, bone_scales=s[:-1]).stretched(pose)
+
+
+def test_blending_key_scales_at_weights_0_half_and_1(mannequin):
+    ch = mannequin
+    sk = ch.skeleton
+    blender = MeshBlender(ch)
+    L = blender.lattice.n_vertices
+    s = np.ones(sk.n_joints)
+    s[sk.index("L_Wrist")] = 1.44
+    a = KeyDeformation(np.zeros((L, 3)), bone_scales=s)
+    b = KeyDeformation(np.zeros((L, 3)))                     # no scales: ones
+    pose = Pose.rest(sk)
+    rig = Rig.of(ch)
+    for w, want in ((0.0, 1.0), (0.5, 1.2), (1.0, 1.44)):     # exp(w log 1.44)
+        mesh = blender.mesh(pose, [(w, a), (1.0 - w, b)])
+        assert mesh == pytest.approx(rig.posed_vertices(_arm_pose(ch, want)), abs=1e-9), w
+    # the weight left over (the base's) counts as no stretch, like the offsets
+    assert blender.mesh(pose, [(0.5, a)]) == pytest.approx(
+        rig.posed_vertices(_arm_pose(ch, 1.2)), abs=1e-9)

@@ -233,6 +233,9 @@ class MeshBlender:
         if key.offsets.shape != (self.lattice.n_vertices, 3):
             raise InputError(f"{name} has offsets for {key.offsets.shape[0]} lattice vertices "
                              f"but the lattice has {self.lattice.n_vertices}")
+        if key.bone_scales is not None and key.bone_scales.shape != (self.skeleton.n_joints,):
+            raise InputError(f"{name} has {key.bone_scales.shape[0]} bone scales but the "
+                             f"skeleton has {self.skeleton.n_joints} joints")
         if key.vertex_weights is not None and key.vertex_weights.shape[0] != self.n_vertices:
             raise InputError(f"{name} has decay weights for {key.vertex_weights.shape[0]} mesh "
                              f"vertices but the mesh has {self.n_vertices}")
@@ -243,7 +246,7 @@ class MeshBlender:
         offsets added; the (L, 3, 3) blended bone rotations (None without keys); the rigid
         bone transforms (J, 4, 4)."""
         M = self.skeleton.bone_transforms(pose, stretch=False)
-        Lp = posed_lattice(self.lattice, self.skeleton, pose, self.blend)
+        Lp = posed_lattice(self.lattice, self.skeleton, _key_stretched(pose, keys), self.blend)
         R = None
         if keys:
             R = lattice_rotations(self.lattice, M)
@@ -269,6 +272,20 @@ class MeshBlender:
                 d *= (w * k.vertex_weights).astype(self.dtype)[:, None]
                 out += d
         return out
+
+
+def _key_stretched(pose: Pose, keys: Sequence[tuple[float, Any]]) -> Pose:
+    """``pose`` with the keys' bone scales blended in: its scales times exp(Σ wᵢ log sᵢ) over
+    the keys with ``bone_scales`` (the weight left over, and keys without scales, count as
+    no stretch — as the offsets blend toward none); ``pose`` itself when no key has any."""
+    logs = None
+    for w, k in keys:
+        if k.bone_scales is not None and w != 0:
+            lg = w * np.log(k.bone_scales)
+            logs = lg if logs is None else logs + lg
+    if logs is None:
+        return pose
+    return pose.with_scales(pose.scale_factors * np.exp(logs))
 
 
 class KeyLayers:

@@ -25,6 +25,7 @@ character); a project builds its own with its lattice settings (:meth:`Rig.build
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -33,7 +34,7 @@ import numpy as np
 from vdanim.errors import InputError, as_points
 from vdanim.lattice import BLENDS, Lattice, build_lattice, lattice_rotations, skin_lattice
 from vdanim.lattice.binding import Binding
-from vdanim.pose import Pose
+from vdanim.pose import Pose, check_scales
 from vdanim.skeleton import Skeleton
 
 if TYPE_CHECKING:   # the character module builds default rigs, so rig must not import it
@@ -51,11 +52,19 @@ class KeyDeformation:
     decay weights of the mesh vertices, or None (every vertex follows the lattice fully).
     blend: the lattice blend the offsets were made with (their rotations are the same for
     both blends; kept so the mesh is evaluated the way it was made).
+    bone_scales: (J,) > 0 the key's proportions (squash and stretch), or None (every 1): the
+        key's mesh is made at the pose with its scales multiplied by these
+        (:meth:`stretched`), so the bones are scaled about their parent joints and the cells
+        of a bone scale with it. Blends weigh them in log space like the offsets
+        (:class:`vdanim.blending.MeshBlender`: exp Σ wᵢ log sᵢ, the weight left over is
+        no stretch). A fit's scales are also on its pose (``Pose.scales``); put them in
+        one place, not both.
     """
 
     offsets: np.ndarray
     vertex_weights: np.ndarray | None = None
     blend: str = "linear"
+    bone_scales: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         o = np.array(as_points("offsets", self.offsets, (None, 3)))
@@ -69,6 +78,30 @@ class KeyDeformation:
             object.__setattr__(self, "vertex_weights", w)
         if self.blend not in BLENDS:
             raise InputError(f"unknown blend {self.blend!r}; choose one of {', '.join(BLENDS)}")
+        if self.bone_scales is not None:
+            b = check_scales("bone_scales", self.bone_scales, np.size(self.bone_scales))
+            b.setflags(write=False)
+            object.__setattr__(self, "bone_scales", b)
+
+    def stretched(self, pose: Pose) -> Pose:
+        """``pose`` with this key's bone scales multiplied into its own (``pose`` itself
+        without bone scales)."""
+        if self.bone_scales is None:
+            return pose
+        if self.bone_scales.shape != (pose.n_joints,):
+            raise InputError(f"the key deformation has {self.bone_scales.shape[0]} bone scales "
+                             f"but the pose has {pose.n_joints} joints")
+        return pose.with_scales(pose.scale_factors * self.bone_scales)
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping[str, np.ndarray], blend: str = "linear"
+                    ) -> KeyDeformation:
+        """The key deformation of :meth:`to_arrays` (``offsets``; ``vertex_weights`` and
+        ``bone_scales`` when saved)."""
+        if "offsets" not in arrays:
+            raise InputError("the saved key deformation has no 'offsets' array")
+        return cls(arrays["offsets"], arrays.get("vertex_weights"), blend,
+                   arrays.get("bone_scales"))
 
     @classmethod
     def zero(cls, lattice: Lattice, blend: str = "linear") -> KeyDeformation:
@@ -93,7 +126,7 @@ class KeyDeformation:
     def lattice_positions(self, lattice: Lattice, skeleton: Skeleton, pose: Pose) -> np.ndarray:
         """(L, 3) the deformed lattice at ``pose``: skin(lattice, pose) + world offsets."""
         lattice.check_skeleton(skeleton)
-        return (posed_lattice(lattice, skeleton, pose, self.blend)
+        return (posed_lattice(lattice, skeleton, self.stretched(pose), self.blend)
                 + self.to_world(lattice, skeleton, pose))
 
     def check(self, lattice: Lattice, n_vertices: int | None = None) -> None:
@@ -110,10 +143,13 @@ class KeyDeformation:
                              f"{n_vertices}")
 
     def to_arrays(self) -> dict[str, np.ndarray]:
-        """Arrays to save (``offsets``, and ``vertex_weights`` when there are any)."""
+        """Arrays to save (``offsets``, and ``vertex_weights`` and ``bone_scales`` when there
+        are any); :meth:`from_arrays` reads them back."""
         out = {"offsets": np.asarray(self.offsets)}
         if self.vertex_weights is not None:
             out["vertex_weights"] = np.asarray(self.vertex_weights)
+        if self.bone_scales is not None:
+            out["bone_scales"] = np.asarray(self.bone_scales)
         return out
 
 
@@ -226,7 +262,7 @@ class Rig:
         if not isinstance(key, KeyDeformation):
             raise InputError(f"key must be a KeyDeformation or None, got {type(key).__name__}")
         key.check(self.lattice, self.n_vertices)
-        mesh = self.posed_vertices(pose, key.blend)
+        mesh = self.posed_vertices(key.stretched(pose), key.blend)
         d = self.binding.apply(key.to_world(self.lattice, self.skeleton, pose))
         if key.vertex_weights is not None:
             d = d * key.vertex_weights[:, None]
