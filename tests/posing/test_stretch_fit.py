@@ -163,16 +163,15 @@ def test_stretch_recovers_exaggerated_proportions(mannequin, model):
 
 
 def test_stretch_keeps_exact_proportions(mannequin):
-    """Sketches in the character's own proportions: the stretch fit finds scales near 1 and
-    the view as well as the plain fit (limb directions: within the depth the marks cannot
-    show — a bone a few degrees out of the picture plane may come back a little shorter)."""
-    sk = mannequin.skeleton
+    """Sketches in the character's own proportions: the scales do not pay for themselves
+    (Akaike's rule against the plain fit), so the stretch fit is the plain one — scales 1,
+    the same view and limbs."""
     rows = _fits(mannequin, {}, "weak_perspective")
-    v0, l0, v1, l1 = (np.median([r[k] for r in rows]) for k in range(4))
-    assert v0 < 2.0 and v1 < 3.0 and l1 < 10.0
-    for *_, st, _ in rows:
-        seen = sk.indices(MARKS[1:])
-        assert np.abs(np.log(st.bone_scales[seen])).max() < 0.12
+    for v0, l0, v1, l1, st, _ in rows:
+        assert st.stage != "stretch" and st.pose.scales is None
+        assert st.bone_scales == pytest.approx(np.ones(len(st.bone_scales)))
+        assert v1 == pytest.approx(v0, abs=0.5) and l1 == pytest.approx(l0, abs=1.0)
+    assert np.median([r[2] for r in rows]) < 2.0 and np.median([r[3] for r in rows]) < 3.0
 
 
 def test_stretch_result_mesh_and_defaults(mannequin):

@@ -46,6 +46,10 @@ __all__ = ["CameraPoseResult", "fit_camera_and_pose"]
 _VIEW_OPTIONS = frozenset({"view", "view_tolerance_deg", "view_origin"})
 #: the joint refinement's iteration cap with stretch (more parameters, a slower valley)
 STRETCH_ITERATIONS = 100
+#: the stretch refinement's stop: the objective's change below this, relative (its valleys —
+#: a bone's length against its depth — are long and flat; 1e-6 of the objective is far below
+#: the mark noise)
+STRETCH_FTOL = 1e-6
 
 #: pose_to_sketch options fit_camera_and_pose passes on (the rest are its own)
 _POSE_OPTIONS = frozenset({"simultaneous", "max_segments", "goal", "limits", "pixel_tol",
@@ -265,8 +269,12 @@ def fit_camera_and_pose(
         problem = replace(problem, priors=Priors(
             _mark_sigma(problem), view=view_dir, view_sigma=float(np.radians(view_tol)),
             origin=start.root.copy()))
-    search = _fit_rounds(problem, character, camera, start, pose_kw, rounds=rounds,
-                         refine=refine, max_iterations=max_iterations)
+    # with stretch, round 0 alone (the first camera, Algorithm 1 through it, the joint
+    # refinement): the plain candidate; the stretch refinement fits the camera itself, and
+    # re-posing rounds first would only cost time
+    search = _fit_rounds(problem, character, camera, start, pose_kw,
+                         rounds=0 if stretch else rounds, refine=refine,
+                         max_iterations=max_iterations)
     if stretch and refine and problem.chains:
         problem, search = _stretch(problem, search, character, start, pose_kw,
                                    max(max_iterations, STRETCH_ITERATIONS))
@@ -294,7 +302,8 @@ def _stretch(problem: JointProblem, search: _Search, character: Any, start: Pose
              ) -> tuple[JointProblem, _Search]:
     """The stretch refinement from the best step of the rounds (``stretch=True``): the
     problem with the bone scale groups and the full prior, and the search with its best
-    step (stage "stretch") when it lowers the objective."""
+    step (stage "stretch") — unless the scales do not pay for themselves
+    (:func:`_stretch_pays`), when the plain problem and search are returned as they were."""
     skel = problem.skeleton
     marked = [int(j) for j in problem.joints]
     _, groups, pairs = scale_groups(skel, marked)
@@ -319,13 +328,31 @@ def _stretch(problem: JointProblem, search: _Search, character: Any, start: Pose
             cam = top.camera
         elif k == 2:  # from the starting pose itself: no bone pointed into depth to begin with
             p, cam = start.with_scales(top.pose.scales), top.camera
-        cam_s, p_s, it, conv = sp.refine(cam, p, max_iterations)
+        cam_s, p_s, it, conv = sp.refine(cam, p, max_iterations, ftol=STRETCH_FTOL)
         iterations += it
         history.append(_rms(sp.residuals(cam_s, p_s)))
         obj = sp.objective(cam_s, p_s)
         if obj < top.rms:
             top = _Step(obj, cam_s, p_s, "stretch", it, conv)
+    if top.stage != "stretch" or not _stretch_pays(
+            problem, sp, best, top, len(groups) - len(pairs)):
+        return problem, replace(search, iterations=iterations)
     return sp, _Search(top, tuple(history), search.round0, iterations, search.rounds)
+
+
+def _stretch_pays(problem: JointProblem, sp: JointProblem, plain: _Step, st: _Step,
+                  n_free: int) -> bool:
+    """Whether the stretch fit ``st`` is worth its scales against the plain fit ``plain``:
+    Akaike's rule with the mark noise σ of the prior (:data:`MARK_SIGMA` of the marks'
+    spread) — the squared reprojection error must fall by more than 2σ² per free scale
+    (mirror pairs count once), and the stretch fit's objective must be the lower. Sketches
+    in the character's proportions thus keep every scale at 1 (the plain fit), and a drawing
+    whose proportions differ — residuals of several σ no pose removes — gets them."""
+    r0 = problem.residuals(plain.camera, plain.pose)
+    r1 = sp.residuals(st.camera, st.pose)
+    sigma = _mark_sigma(problem)
+    return (float(r0 @ r0 - r1 @ r1) > 2.0 * max(n_free, 1) * sigma ** 2
+            and st.rms < sp.objective(plain.camera, plain.pose))
 
 
 def _options_dict(name: str, options: Mapping[str, Any] | None, allowed: frozenset[str],

@@ -170,13 +170,13 @@ class JointProblem:
         """The Levenberg–Marquardt problem from ``camera`` and ``pose``."""
         return JointLeastSquares(self, camera, pose)
 
-    def refine(self, camera: Camera, pose: Pose, max_iterations: int
-               ) -> tuple[Camera, Pose, int, bool]:
+    def refine(self, camera: Camera, pose: Pose, max_iterations: int,
+               ftol: float = JOINT_FTOL) -> tuple[Camera, Pose, int, bool]:
         """Levenberg–Marquardt from ``camera`` and ``pose``: the camera, the pose, the
-        iterations and whether it met its tolerance (:data:`JOINT_FTOL`)."""
+        iterations and whether it met its tolerance ``ftol`` (relative cost change)."""
         lsq = self.least_squares(camera, pose)
         res = levenberg_marquardt(lsq.fun, lsq.start, lsq.step, max_iterations=max_iterations,
-                                  ftol=JOINT_FTOL)
+                                  ftol=ftol)
         cam, p = lsq.finish(res.state)
         return cam, p, res.iterations, res.converged
 
@@ -264,6 +264,36 @@ class JointLeastSquares:
         return _viewpoint(_camera_matrix(self.model, c), self._origin,
                           self.model not in ("projective", "perspective"))
 
+    def _viewpoint_and_jacobian(self, c: CameraState) -> tuple[np.ndarray, np.ndarray]:
+        """The viewpoint v (3,) of camera state ``c`` and ∂v/∂(camera step) (3, nc).
+
+        Weak perspective and orthographic: v = −r₃ (the third row of R), and the step
+        R ← exp([ω]×)·R moves r₃ by −ω_y r₁ + ω_x r₂. Perspective: v = (C − o)/‖C − o‖ with
+        C = −Rᵀt; the rotation step moves C by −Rᵀ[t]×ω, the translation step by −Rᵀ δt.
+        Projective and affine: central differences of the steps."""
+        nc = self.nc
+        if self.model in ("weak_perspective", "orthographic"):
+            R = c[0]
+            dv = np.zeros((3, nc))
+            dv[:, 0], dv[:, 1] = -R[1], R[0]
+            return -R[2], dv
+        if self.model == "perspective":
+            R, t = c[0], c[1]
+            d = -R.T @ t - self._origin
+            dist = float(np.linalg.norm(d))
+            v = d / dist
+            tx = np.array([[0.0, -t[2], t[1]], [t[2], 0.0, -t[0]], [-t[1], t[0], 0.0]])
+            dv = np.zeros((3, nc))
+            proj = (np.eye(3) - np.outer(v, v)) / dist
+            dv[:, 0:3] = proj @ (-R.T @ tx)
+            dv[:, 3:6] = proj @ (-R.T)
+            return v, dv
+        eps = 1e-6
+        dv = np.stack([(self._viewpoint(_camera_step(self.model, nc, c, e))
+                        - self._viewpoint(_camera_step(self.model, nc, c, -e))) / (2 * eps)
+                       for e in eps * np.eye(nc)], axis=1)
+        return self._viewpoint(c), dv
+
     def _priors(self, state: tuple[CameraState, np.ndarray, np.ndarray]
                 ) -> tuple[np.ndarray, np.ndarray]:
         """The prior rows (k,) normalised and their Jacobian (k, nc + 3D + G)."""
@@ -271,11 +301,7 @@ class JointLeastSquares:
         pr = self.problem.priors
         v = dv = None
         if self._origin is not None:
-            v = self._viewpoint(c)
-            eps = 1e-6
-            dv = np.stack([(self._viewpoint(_camera_step(self.model, self.nc, c, e))
-                            - self._viewpoint(_camera_step(self.model, self.nc, c, -e)))
-                           / (2 * eps) for e in eps * np.eye(self.nc)], axis=1)
+            v, dv = self._viewpoint_and_jacobian(c)
         q, q_ls, q_vd, q_v = pr.rows(ls, vd, v)
         Jq = np.zeros((len(q), self.nc + q_vd.shape[1] + len(ls)))
         if dv is not None:
