@@ -1,0 +1,142 @@
+"""Squash and stretch (issue 10 item 4): ``fit_camera_and_pose(stretch=True)`` against the
+plain fit, on sketches with known truth.
+
+The generator: the mannequin's skeleton with other proportions — "exaggerated": wide
+shoulders and hips (collar and shoulder bones ×1.3–1.35, hip bones ×1.3), short legs (thigh
+and shin ×0.8); "random": symmetric bone scales e^N(0, 0.15) on the torso and limb bones;
+"exact": the mannequin's own — its limbs turned mostly in the picture plane (a front drawing's
+gestures: about the view axis σ 0.5 rad, out of it σ 0.12 rad; the torso at rest), seen from
+azimuth U(−20°, 20°) and elevation U(−10°, 10°) through a weak-perspective or a perspective
+camera (f = 1600 px at 4 m), 21 joint marks with 0.3 px noise. Both routes get the plain
+mannequin, the torso marks as rigid, and (unless said) ``view="front"``.
+
+Rows per case: viewpoint error median and p90 (°), the share over 30°, limb direction error
+(median over the sketches of each sketch's median over the 8 limb bones, °), 2D residual RMS
+(px), bone scale error (the worst |log| ratio over the marked bones, up to the common factor
+of the body's size: relative to the neck), and time per sketch (ms, median) — each stretch
+value beside the plain fit's as its baseline.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from _common import row
+from vdanim.camera import Camera
+from vdanim.io import load_character
+from vdanim.pose import Pose
+from vdanim.posing import fit_camera_and_pose
+
+MARKS = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Collar",
+         "R_Collar", "L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist",
+         "L_Knee", "R_Knee", "L_Ankle", "R_Ankle", "L_Foot", "R_Foot"]
+RIGID = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Collar", "R_Collar",
+         "L_Shoulder", "R_Shoulder"]
+POSED = ["L_Hip", "R_Hip", "L_Knee", "R_Knee", "L_Ankle", "R_Ankle", "L_Shoulder", "R_Shoulder",
+         "L_Elbow", "R_Elbow"]
+LIMBS = [("L_Hip", "L_Knee"), ("R_Hip", "R_Knee"), ("L_Knee", "L_Ankle"), ("R_Knee", "R_Ankle"),
+         ("L_Shoulder", "L_Elbow"), ("R_Shoulder", "R_Elbow"), ("L_Elbow", "L_Wrist"),
+         ("R_Elbow", "R_Wrist")]
+EXAGGERATED = {"L_Shoulder": 1.35, "R_Shoulder": 1.35, "L_Collar": 1.3, "R_Collar": 1.3,
+               "L_Hip": 1.3, "R_Hip": 1.3, "L_Knee": 0.8, "R_Knee": 0.8, "L_Ankle": 0.8,
+               "R_Ankle": 0.8}
+RANDOM_BONES = ["Spine1", "Neck", "Head", "Collar", "Shoulder", "Elbow", "Wrist", "Hip", "Knee",
+                "Ankle"]
+N_SKETCHES = 16
+
+
+def _scales(sk, style: str, rng: np.random.Generator) -> np.ndarray:
+    s = np.ones(sk.n_joints)
+    if style == "exaggerated":
+        for n, v in EXAGGERATED.items():
+            s[sk.index(n)] = v
+    elif style == "random":
+        for b in RANDOM_BONES:
+            v = float(np.exp(rng.normal(scale=0.15)))
+            for n in ((b,) if b in sk.names else ("L_" + b, "R_" + b)):
+                s[sk.index(n)] = v
+    return s
+
+
+def sketch(sk, seed: int, style: str, model: str):
+    """(truth pose, viewpoint (3,), marks) of one generated sketch."""
+    rng = np.random.default_rng(seed)
+    truth = Pose.rest(sk)
+    truth.rotations[sk.indices(POSED)] = rng.normal(scale=[0.12, 0.12, 0.5],
+                                                    size=(len(POSED), 3))
+    truth = truth.with_scales(_scales(sk, style, rng))
+    az, el = np.radians(rng.uniform(-20, 20)), np.radians(rng.uniform(-10, 10))
+    d = np.array([np.cos(el) * np.sin(az), np.sin(el), np.cos(el) * np.cos(az)])
+    target = sk.rest_positions[0]
+    if model == "perspective":
+        cam = Camera.look_at(eye=target + 4.0 * d, target=target, focal_px=1600,
+                             image_size=(1000, 1000))
+    else:
+        cam = Camera.affine_look_at(d, target, scale=400, model=model)
+    x = np.asarray(cam.project(sk.joint_positions(truth)[sk.indices(MARKS)]))
+    x = x + rng.normal(scale=0.3, size=x.shape)
+    return truth, d, dict(zip(MARKS, x, strict=True))
+
+
+def _measure(ch, res, truth, d) -> tuple[float, float, float, float]:
+    """(viewpoint error °, median limb error °, residual RMS px, scale error)."""
+    sk = ch.skeleton
+    v = res.camera.viewpoint(sk.rest_positions[0])
+    view = float(np.degrees(np.arccos(np.clip(v @ d, -1.0, 1.0))))
+    Xt, Xf = sk.joint_positions(truth), sk.joint_positions(res.pose)
+    limb = []
+    for a, b in LIMBS:
+        u = Xt[sk.index(b)] - Xt[sk.index(a)]
+        w = Xf[sk.index(b)] - Xf[sk.index(a)]
+        limb.append(np.degrees(np.arccos(np.clip(
+            u @ w / np.linalg.norm(u) / np.linalg.norm(w), -1.0, 1.0))))
+    seen = sk.indices(MARKS[1:])
+    ref = sk.index("Neck")
+    got = np.log(res.bone_scales[seen] / res.bone_scales[ref])
+    want = np.log(truth.scale_factors[seen] / truth.scale_factors[ref])
+    return view, float(np.median(limb)), res.rms, float(np.abs(got - want).max())
+
+
+def _case(ch, style: str, model: str, view) -> list[dict]:
+    sk = ch.skeleton
+    out = {False: [], True: []}
+    times = {False: [], True: []}
+    for seed in range(N_SKETCHES):
+        truth, d, marks = sketch(sk, 1000 + seed, style, model)
+        for st in (False, True):
+            t0 = time.perf_counter()
+            res = fit_camera_and_pose(ch, marks, model, RIGID, stretch=st, view=view)
+            times[st].append(time.perf_counter() - t0)
+            out[st].append(_measure(ch, res, truth, d))
+    a0, a1 = np.array(out[False]), np.array(out[True])
+    label = f"stretch: {style}, {model}, view={view or 'none'}"
+    note = f"{N_SKETCHES} sketches; baseline: the plain fit (stretch=False)"
+    return [
+        row(f"{label}, viewpoint median", np.median(a1[:, 0]), "deg", np.median(a0[:, 0]), note),
+        row(f"{label}, viewpoint p90", np.percentile(a1[:, 0], 90), "deg",
+            np.percentile(a0[:, 0], 90), note),
+        row(f"{label}, share over 30°", np.mean(a1[:, 0] > 30) * 100, "%",
+            np.mean(a0[:, 0] > 30) * 100, note),
+        row(f"{label}, limb direction median", np.median(a1[:, 1]), "deg", np.median(a0[:, 1]),
+            note),
+        row(f"{label}, residual RMS median", np.median(a1[:, 2]), "px", np.median(a0[:, 2]),
+            note),
+        row(f"{label}, scale error median", np.median(a1[:, 3]), "log", np.median(a0[:, 3]),
+            note + "; |log| of the fitted/true bone scale ratios to the neck's, worst bone"),
+        row(f"{label}, time per sketch", np.median(times[True]) * 1e3, "ms",
+            np.median(times[False]) * 1e3, note + "; median wall time (goal ≤ 50 ms)"),
+    ]
+
+
+def run() -> list[dict]:
+    ch = load_character("mannequin")
+    rows = []
+    for style, model, view in (("exaggerated", "weak_perspective", "front"),
+                               ("exaggerated", "perspective", "front"),
+                               ("random", "weak_perspective", "front"),
+                               ("exact", "weak_perspective", "front"),
+                               ("exaggerated", "weak_perspective", None)):
+        rows += _case(ch, style, model, view)
+    return rows
