@@ -209,14 +209,18 @@ def fit_camera_and_pose(
         :func:`pose_to_sketch` (simultaneous, max_segments, goal, limits, pixel_tol,
         max_rounds, max_passes, ik_options); joint limits hold in the refinement too.
 
-    stretch: also fit per-bone length scales (squash and stretch, issue 10): after the
-        rounds above, Levenberg–Marquardt over the camera, the pose and the log scales of
-        the bones the marks see (:func:`vdanim.posing.stretch.scale_groups`) with a prior
-        (:mod:`vdanim.posing.stretch`): scales toward 1, left = right unless the marks
-        insist, least movement from ``pose`` — then Algorithm 1 again through that camera
-        with the stretched bones, and the refinement again (the better of the two by the
-        objective, reprojection error and prior together). The result's ``bone_scales`` and
-        ``pose.scales`` hold them; ``vertices`` is the posed, stretched mesh.
+    stretch: also fit per-bone length scales (squash and stretch, issue 10). Round 0 and
+        its joint refinement give the plain fit (no re-posing rounds); then
+        Levenberg–Marquardt over the camera, the pose and the log scales of the bones the
+        marks see (:func:`vdanim.posing.stretch.scale_groups`) with a prior
+        (:mod:`vdanim.posing.stretch`: scales toward 1, left = right unless the marks
+        insist, least movement from ``pose``), from the plain fit and again from ``pose``
+        with the scales found; the lower objective (reprojection error and prior together)
+        wins. The scales are kept only when they pay for themselves — the squared
+        reprojection error falls by more than 2σ² per free scale (Akaike; σ the prior's
+        mark noise) — else the plain fit is returned (scales 1, stage "rigid"/"joint"). The
+        result's ``bone_scales`` and ``pose.scales`` hold them; ``vertices`` is the posed,
+        stretched mesh.
     view: a view hint — "front", "back", "left", "right", "top", "bottom" or a viewpoint
         (x, y, z) from the character toward the camera — and view_tolerance_deg (default
         30): the first camera is the best fit within the tolerance of it
@@ -276,7 +280,7 @@ def fit_camera_and_pose(
                          rounds=0 if stretch else rounds, refine=refine,
                          max_iterations=max_iterations)
     if stretch and refine and problem.chains:
-        problem, search = _stretch(problem, search, character, start, pose_kw,
+        problem, search = _stretch(problem, search, start,
                                    max(max_iterations, STRETCH_ITERATIONS))
     res = _result(problem, search, character, marks, pts, rigid_camera, fit_model)
     return replace(res, character=character, view=view_label)
@@ -297,8 +301,7 @@ def _mark_sigma(problem: JointProblem) -> float:
     return MARK_SIGMA * float(np.linalg.norm(x - x.mean(axis=0), axis=1).mean())
 
 
-def _stretch(problem: JointProblem, search: _Search, character: Any, start: Pose,
-             pose_kw: Mapping[str, Any], max_iterations: int
+def _stretch(problem: JointProblem, search: _Search, start: Pose, max_iterations: int
              ) -> tuple[JointProblem, _Search]:
     """The stretch refinement from the best step of the rounds (``stretch=True``): the
     problem with the bone scale groups and the full prior, and the search with its best
@@ -319,15 +322,14 @@ def _stretch(problem: JointProblem, search: _Search, character: Any, start: Pose
     iterations = search.iterations
     base = sp.objective(best.camera, best.pose)
     top = _Step(base, best.camera, best.pose, best.stage, best.iterations, best.converged)
-    cam, p = best.camera, best.pose
-    for k in range(3):
-        if k == 1:  # Algorithm 1 again with the stretched bones, through the new camera
-            p = pose_to_sketch(character, top.camera, sp.joint_marks(),
-                               start.with_scales(top.pose.scales), list(sp.chains),
-                               **pose_kw).pose
-            cam = top.camera
-        elif k == 2:  # from the starting pose itself: no bone pointed into depth to begin with
-            p, cam = start.with_scales(top.pose.scales), top.camera
+    # two starts: the plain fit (its camera and pose), then the starting pose with the scales
+    # and camera found from there (no bone pointed into depth to begin with: Algorithm 1
+    # reached for each ray with the character's own bone lengths). A third — Algorithm 1
+    # again with the stretched bones — found lower objectives but no better truth on the
+    # bench, at 25 ms more.
+    for k in range(2):
+        cam, p = ((best.camera, best.pose) if k == 0
+                  else (top.camera, start.with_scales(top.pose.scales)))
         cam_s, p_s, it, conv = sp.refine(cam, p, max_iterations, ftol=STRETCH_FTOL)
         iterations += it
         history.append(_rms(sp.residuals(cam_s, p_s)))
