@@ -21,8 +21,10 @@ from __future__ import annotations
 import numpy as np
 
 from vdanim.rotations import expmap_to_matrix
+from vdanim.tolerances import tol
 
-__all__ = ["forward_kinematics", "local_transforms", "ancestors", "depths", "descendants_mask"]
+__all__ = ["forward_kinematics", "local_transforms", "ancestors", "depths", "descendants_mask",
+           "StretchData", "stretch_data", "stretch_matrices"]
 
 
 def local_transforms(rest_local: np.ndarray, root: np.ndarray, rotations: np.ndarray,
@@ -109,3 +111,60 @@ def descendants_mask(parents: np.ndarray) -> np.ndarray:
     for i in range(J - 1, 0, -1):
         mask[parents[i]] |= mask[i]
     return mask
+
+
+#: what :func:`stretch_matrices` needs and bone scales do not change: the counted children
+#: (C,) and their parents (C,), their rest offsets' outer products d dᵀ (C, 3, 3), counted
+#: children per joint (J,), (Σ d dᵀ + λI)⁻¹ per joint (J, 3, 3), unit offsets u (C, 3)
+StretchData = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
+
+
+def stretch_data(parents: np.ndarray, rest_positions: np.ndarray, skip: np.ndarray,
+                 eps: float, ridge: float) -> StretchData:
+    """The :data:`StretchData` of a tree ``parents`` (J,) with world rest positions (J, 3):
+    children flagged in ``skip`` (J,) bool (artificial joints) or nearer their parent than
+    ``eps`` do not count; ``ridge`` × the children's mean ‖d‖² is each joint's λ."""
+    J = len(parents)
+    P = rest_positions
+    child = np.arange(1, J)
+    parent = np.asarray(parents)[1:]
+    d = P[child] - P[parent]
+    length = np.linalg.norm(d, axis=1)
+    keep = ~np.asarray(skip)[child] & (length > eps)
+    child, parent, d, length = child[keep], parent[keep], d[keep], length[keep]
+    dd = d[:, :, None] * d[:, None, :]
+    n_kids = np.bincount(parent, minlength=J)
+    M = np.zeros((J, 3, 3))
+    np.add.at(M, parent, dd)
+    lam = ridge * np.bincount(parent, weights=length ** 2, minlength=J) / np.maximum(n_kids, 1)
+    Minv = np.linalg.inv(M + np.maximum(lam, tol.zero)[:, None, None] * np.eye(3))
+    u = d / np.maximum(length, tol.zero)[:, None]
+    return child, parent, dd, n_kids, Minv, u
+
+
+def stretch_matrices(data: StretchData, rest_positions: np.ndarray, scales: np.ndarray
+                     ) -> np.ndarray:
+    """(J, 4, 4) the bones' affine stretches at rest for bone ``scales`` (J,) (the formulas
+    are :meth:`vdanim.skeleton.Skeleton.bone_stretches`'s): x ↦ p_j + A_j (x − p_j)."""
+    child, parent, dd, n_kids, Minv, u = data
+    sc = scales
+    J = len(n_kids)
+    S = np.broadcast_to(np.eye(4), (J, 4, 4)).copy()
+    A = np.broadcast_to(np.eye(3), (J, 3, 3)).copy()
+    leaf = n_kids == 0
+    A[leaf] *= sc[leaf][:, None, None]
+    one = np.flatnonzero(n_kids == 1)
+    if one.size:
+        sel = np.isin(parent, one)
+        cj, pj = child[sel], parent[sel]
+        A[pj] += (sc[cj] - 1.0)[:, None, None] * u[sel][:, :, None] * u[sel][:, None, :]
+    many = n_kids >= 2
+    if many.any():
+        N = np.zeros((J, 3, 3))
+        sel = many[parent]
+        np.add.at(N, parent[sel], (sc[child[sel]] - 1.0)[:, None, None] * dd[sel])
+        A[many] += N[many] @ Minv[many]
+    p = rest_positions
+    S[:, :3, :3] = A
+    S[:, :3, 3] = p - np.einsum("jik,jk->ji", A, p)
+    return S

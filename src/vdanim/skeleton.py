@@ -42,7 +42,7 @@ from functools import cached_property
 import numpy as np
 
 from vdanim.errors import AssetError, InputError, as_number, as_points
-from vdanim.kinematics import forward_kinematics
+from vdanim.kinematics import StretchData, forward_kinematics, stretch_data, stretch_matrices
 from vdanim.pose import Pose, check_pose
 from vdanim.rotations import matrix_to_expmap
 from vdanim.tolerances import tol
@@ -199,55 +199,20 @@ class Skeleton:
         hand joint on its wrist) do not count. All scales 1 give identities exactly.
         """
         J = self.n_joints
-        S = np.broadcast_to(np.eye(4), (J, 4, 4)).copy()
         if scales is None:
-            return S
+            return np.broadcast_to(np.eye(4), (J, 4, 4)).copy()
         sc = np.asarray(scales, dtype=np.float64)
         if sc.shape != (J,):
             raise InputError(f"scales must have one entry per joint ({J}), got {sc.shape}")
-        child, parent, dd, n_kids, Minv, u = self._stretch_data
-        A = np.broadcast_to(np.eye(3), (J, 3, 3)).copy()
-        leaf = n_kids == 0
-        A[leaf] *= sc[leaf][:, None, None]
-        one = np.flatnonzero(n_kids == 1)
-        if one.size:
-            sel = np.isin(parent, one)
-            cj, pj = child[sel], parent[sel]
-            A[pj] += (sc[cj] - 1.0)[:, None, None] * u[sel][:, :, None] * u[sel][:, None, :]
-        many = n_kids >= 2
-        if many.any():
-            N = np.zeros((J, 3, 3))
-            sel = many[parent]
-            np.add.at(N, parent[sel], (sc[child[sel]] - 1.0)[:, None, None] * dd[sel])
-            A[many] += N[many] @ Minv[many]
-        p = self.rest_positions
-        S[:, :3, :3] = A
-        S[:, :3, 3] = p - np.einsum("jik,jk->ji", A, p)
-        return S
+        return stretch_matrices(self._stretch_data, self.rest_positions, sc)
 
     @cached_property
-    def _stretch_data(self) -> tuple[np.ndarray, ...]:
-        """What :meth:`bone_stretches` needs and the scales do not change: the counted
-        children (C,) and their parents (C,), their offsets' outer products d dᵀ (C, 3, 3),
-        children per joint (J,), (Σ d dᵀ + λI)⁻¹ (J, 3, 3) and unit offsets u (C, 3)."""
-        J = self.n_joints
+    def _stretch_data(self) -> StretchData:
+        """What :meth:`bone_stretches` needs and the scales do not change
+        (:func:`vdanim.kinematics.stretch_data`)."""
         P = self.rest_positions
-        child = np.arange(1, J)
-        parent = self.parents[1:]
-        d = P[child] - P[parent]
-        length = np.linalg.norm(d, axis=1)
         eps = tol.merge * max(float(np.ptp(P, axis=0).max()), 1.0)
-        keep = ~self.artificial[child] & (length > eps)
-        child, parent, d, length = child[keep], parent[keep], d[keep], length[keep]
-        dd = d[:, :, None] * d[:, None, :]
-        n_kids = np.bincount(parent, minlength=J)
-        M = np.zeros((J, 3, 3))
-        np.add.at(M, parent, dd)
-        lam = STRETCH_RIDGE * np.bincount(parent, weights=length ** 2, minlength=J) / np.maximum(
-            n_kids, 1)
-        Minv = np.linalg.inv(M + np.maximum(lam, tol.zero)[:, None, None] * np.eye(3))
-        u = d / np.maximum(length, tol.zero)[:, None]
-        return child, parent, dd, n_kids, Minv, u
+        return stretch_data(self.parents, P, self.artificial, eps, STRETCH_RIDGE)
 
     def pose_from_world_transforms(self, world: np.ndarray) -> Pose:
         """The :class:`Pose` whose joint world rotations are those of ``world`` (J, 4, 4).
