@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from vdanim.camera import Camera
+from vdanim.camera.decompose import decompose_projective
 from vdanim.errors import InputError
 from vdanim.pose import Pose
 from vdanim.posing import JointProblem, fit_camera_and_pose
@@ -197,3 +198,24 @@ def test_stretch_result_mesh_and_defaults(mannequin):
         fit_camera_and_pose(mannequin, marks, "weak_perspective", RIGID, view="frontal")
     with pytest.raises(InputError, match="stretch"):
         fit_camera_and_pose(mannequin, marks, "weak_perspective", RIGID, stretch="yes")
+
+
+def test_joint_refinement_keeps_a_perspective_camera(mannequin):
+    """model="perspective": the joint refinement keeps the pinhole's priors (square pixels,
+    no skew, the principal point; the focal length too when given) instead of freeing an
+    11-dof projective camera, and finds the true view of an exact-proportion sketch."""
+    sk = mannequin.skeleton
+    truth, d, marks = sketch(sk, 3, {}, "perspective")
+    opts = {"image_size": (1000, 1000)}
+    res = fit_camera_and_pose(mannequin, marks, "perspective", RIGID, camera_options=opts)
+    assert res.camera.model == "projective" and res.stage == "joint"
+    assert res.camera.fit.model == "perspective" and res.camera.fit.dof == 7
+    K, _, _ = decompose_projective(res.camera.P)
+    assert K[0, 1] == pytest.approx(0.0, abs=1e-6 * K[0, 0])
+    assert K[0, 0] == pytest.approx(K[1, 1], rel=1e-9)
+    assert K[:2, 2] == pytest.approx([500.0, 500.0], abs=1e-6)
+    assert errors(sk, res, truth, d)[0] < 1.0 and res.rms < 0.5
+    fixed = fit_camera_and_pose(mannequin, marks, "perspective", RIGID,
+                                camera_options={**opts, "focal_px": 1600.0})
+    Kf, _, _ = decompose_projective(fixed.camera.P)
+    assert fixed.camera.fit.dof == 6 and Kf[0, 0] == pytest.approx(1600.0, rel=1e-9)
