@@ -18,7 +18,7 @@ from PIL import Image, ImageDraw
 from vdanim.atomic import remove_stale, staged
 from vdanim.errors import InputError, MissingDependencyError, VdanimError
 from vdanim.io.image import read_image
-from vdanim.project.pipeline import BuildResult
+from vdanim.project.pipeline import BuildResult, sketch_outline
 from vdanim.project.schema import ProjectError
 
 if TYPE_CHECKING:
@@ -178,6 +178,9 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
         # big sketch sampled straight into a small frame would lose its thin pencil lines)
         small = np.asarray(Image.fromarray(sketch_img).resize((rw, rh),
                                                               Image.Resampling.LANCZOS))
+        dinfo = by_stage[name, "deformation"].info if (name, "deformation") in by_stage else {}
+        if s.silhouette and "iou" in dinfo:   # the outline the fit followed, under the model's
+            small = render.draw_figure_edge(small, _figure_mask(proj, s))
         with render.Renderer(rw, rh) as r:
             img = r.render(mesh, ch.faces, m.camera, style=style, image_size=(w, h))
             over = r.render(mesh, ch.faces, m.camera, style=style, background=small,
@@ -188,16 +191,42 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
         lines = []
         for stage in ("camera", "pose", "deformation"):
             rep = by_stage.get((name, stage))
-            if rep is None or not rep.residuals:
+            if rep is None:
+                continue
+            if not rep.residuals:
+                lines += [f"warning: {w}" for w in rep.warnings]
                 continue
             label = f"{rep.info['model']} camera" if stage == "camera" else stage
             lines.append(f"{label}: rms {rep.rms_px:.2f} px ({len(rep.residuals)} marks)")
+            if stage == "camera" and rep.info.get("viewpoint_words"):
+                lines.append(f"seen from the {rep.info['viewpoint_words']}")
+            if rep.info.get("bone_scales"):
+                lines.append("stretched: " + ", ".join(
+                    f"{k} x{v:.2f}" for k, v in list(rep.info["bone_scales"].items())[:3]))
+            lines += [f"warning: {w}" for w in rep.warnings]
+        if s.silhouette and "iou" in dinfo:
+            lines.append(render.silhouette_line(
+                dinfo["iou"], dinfo["iou_before"],
+                dinfo.get("silhouette", {}).get("residual_mean_px")))
         entries.append((sketch_img, img, over, name, lines))
     render.render_match_sheet(entries, path, columns=columns, panel_size=(panel, panel),
                               title=f"{proj.name}: each sketch, its key model through the "
                               "recovered camera, and the model over the sketch",
                               captions=("sketch", "key model", "over the sketch"))
     return {"sheet": str(path), "panels": len(entries)}
+
+
+def _figure_mask(proj: Any, s: Any) -> np.ndarray:
+    """The figure a silhouette sketch's fit followed: its mask file, or the sketch segmented
+    as the fit segments it (seeded by the joint marks)."""
+    # scikit-image loads ~0.5 s: only a sheet with a silhouette sketch pays for it
+    from vdanim.silhouette import find_figure
+
+    outline = sketch_outline(proj, s)
+    if outline.mask is not None:
+        return outline.mask
+    seeds = np.array(list(s.joint_marks.values()), float) if s.joint_marks else None
+    return find_figure(outline.image, image_size=tuple(s.size), seeds=seeds).mask
 
 
 def _mark_pairs(ch: Any, s: Any, m: Any, mesh: np.ndarray) -> np.ndarray:
