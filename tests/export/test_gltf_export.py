@@ -296,3 +296,27 @@ def test_the_schema_rejects_broken_extensions(example, ik_shot):
         e = copy.deepcopy(ext)
         broken(e)
         assert not v.is_valid(e), e.keys()
+
+
+def test_stretched_keys_export_baked_and_are_refused_rigged(tmp_path):
+    """A key that stretches bones (KeyDeformation.bone_scales): the baked form holds the
+    stretched mesh (its frames are vdanim's); the rigged form, which carries no bone scales,
+    refuses it with a message naming the key and the way out."""
+    ch = load_character("mannequin")
+    rig, sk = ch.default_rig, ch.skeleton
+    scales = np.ones(sk.n_joints)
+    scales[sk.index("L_Elbow")] = 1.4
+    stretch = KeyDeformation(np.zeros((rig.lattice.n_vertices, 3)), bone_scales=scales)
+    dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 0, 1]]
+    models = {f"k{i}": ViewDependentModel(d, Pose.rest(sk), stretch if i == 1 else None)
+              for i, d in enumerate(dirs)}
+    sphere = ViewSphere(list(models.values()), character=rig)
+    cam = orbit(sk.rest_positions[0], 4.0, elevation_deg=10, turns=0.5)
+    baked = export_baked(rig, models, sphere, cam, None, tmp_path / "s.glb", fps=6)
+    assert baked.details["max_error_mm"] < 1e-2
+    key = ExportedCharacter(baked.files[0]).mesh(np.asarray(dirs[1], float))
+    np.testing.assert_allclose(key, sphere.deform(np.asarray(dirs[1], float)), atol=1e-5)
+    assert np.abs(key - rig.vertices).max() > 0.01            # the elbow did stretch
+    with pytest.raises(InputError, match=r"key 'k1' stretches bones.*--form baked"):
+        export_rigged(rig, models, sphere, cam, None, tmp_path / "r.glb", fps=6)
+    assert not (tmp_path / "r.glb").exists()

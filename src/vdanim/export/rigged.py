@@ -161,6 +161,7 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
         raise InputError("the key deformations use the dual-quaternion lattice blend; glTF skins "
                          "blend linearly: build them with the linear blend to export a rig")
     shot = collect_shot(rig, models, sphere, tl)
+    _refuse_bone_scales(shot)
     sk = rig.skeleton
     rest_q = rest_quaternions(rig)
     poses = _Poses()
@@ -239,6 +240,19 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
                                "camera_path": cam_info}
     return ExportReport("rigged", files, rig.n_vertices, len(targets), len(times),
                         time.perf_counter() - t0, details, [])
+
+
+def _refuse_bone_scales(shot: Shot) -> None:
+    """The rigged form carries rotations and the root only: a key whose pose or deformation
+    stretches bones (squash and stretch, ``Pose.scales`` / ``KeyDeformation.bone_scales``)
+    would play unstretched, so it is refused (the baked form holds its meshes as they are)."""
+    for name, m in shot.keys:
+        d = m.deformation
+        scales = [m.pose.scales, getattr(d, "bone_scales", None)]
+        if any(s is not None and not np.allclose(s, 1.0) for s in scales):
+            raise InputError(f"key {name!r} stretches bones (squash and stretch); the rigged "
+                             "form does not carry bone scales yet — export the baked form "
+                             "(--form baked), which holds the stretched meshes")
 
 
 def _camel(d: dict[str, Any]) -> dict[str, Any]:
