@@ -1,15 +1,26 @@
 """Shared fixtures of the export tests: the bundled example built once and exported in
-both forms (session scope: the build takes a while)."""
+both forms (session scope: the build takes a while), and a shot whose timeline has IK
+segments around a view-dependent one."""
 
 from __future__ import annotations
 
 import shutil
 
+import numpy as np
 import pytest
 
+from vdanim.animation import PoseTrack
+from vdanim.camerapath import orbit
 from vdanim.demo import bundled_example
+from vdanim.export import export_baked, export_rigged
 from vdanim.export.project_export import export_project
+from vdanim.io import load_character
+from vdanim.pose import Pose
 from vdanim.project import load_project
+from vdanim.rig import KeyDeformation
+from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
+from vdanim.vdd import ViewDependentModel
+from vdanim.viewsphere import ViewSphere
 
 
 @pytest.fixture(scope="session")
@@ -29,3 +40,33 @@ def example(tmp_path_factory):
     return proj, built, path, proj.timeline(built, path), files
 
 
+@pytest.fixture(scope="session")
+def ik_shot(tmp_path_factory):
+    ch = load_character("mannequin")
+    rig = ch.default_rig
+    sk = ch.skeleton
+
+    def pose(shoulder=0.0, elbow=0.0):
+        p = Pose.rest(sk)
+        p.rotations[sk.index("L_Shoulder")] = [0.0, 0.0, shoulder]
+        p.rotations[sk.index("R_Elbow")] = [elbow, 0.0, 0.0]
+        return p
+
+    lat = rig.lattice
+    r = np.linalg.norm(lat.vertices - lat.vertices[100], axis=1)
+    bump = KeyDeformation(0.04 * np.exp(-((r / 0.2) ** 2))[:, None] * np.array([1.0, 0.5, 0]))
+    dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]
+    models = {f"k{i}": ViewDependentModel(d, pose(0.5 * i - 1.0), bump if i == 2 else None)
+              for i, d in enumerate(dirs)}
+    later = [ViewDependentModel(d, pose(0.5 * i - 0.7)) for i, d in enumerate(dirs)]
+    segs = [IKSegment(0.0, 1.0, PoseTrack.from_poses([0.0, 1.0], [pose(), pose(0.7, 0.4)])),
+            ViewDependentSegment(1.0, 3.0, [(1.0, list(models.values())), (3.0, later)]),
+            IKSegment(3.0, 4.0, PoseTrack.from_poses([3.5, 4.0], [pose(elbow=-0.5),
+                                                                  pose(-0.3)]))]
+    cam = orbit(sk.rest_positions[0], 4.0, elevation_deg=20, start_azimuth_deg=10, turns=0.8)
+    root = tmp_path_factory.mktemp("ik")
+    sphere = ViewSphere(list(models.values()), character=rig)
+    tl = Timeline(rig, segs, cam, mode="vertex")
+    baked = export_baked(rig, models, sphere, cam, tl, root / "ik_baked.glb", fps=12)
+    rigged = export_rigged(rig, models, sphere, cam, tl, root / "ik_rigged.glb", fps=12)
+    return rig, tl, baked, rigged

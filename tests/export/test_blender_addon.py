@@ -136,3 +136,47 @@ def test_blender_shows_vdanims_blend(example, tmp_path, name):
     # elsewhere the layered blend, to the skin's error: measured 8.9 mm at worst over the 20
     # random views and 4.4 mm along the path (the key views: 12.05 mm, the skin's own worst)
     assert max(to_vdanim) <= skin_mm + 0.5, (max(to_vdanim), skin_mm)
+
+
+def test_the_addon_runtime_plays_ik_segments_as_the_reference(ik_shot):
+    """IK segments (track slerp, the fading key offsets) and the view-dependent segment
+    between them, at 41 times along the shot's camera."""
+    rig, tl, _, rigged = ik_shot
+    ref = ExportedCharacter(_main_file(rigged))
+    run = _addon_runtime().Runtime(ref.ext, ref.n_morphs)
+    fades = 0
+    for t in np.linspace(tl.start, tl.end, 41):
+        d = tl.camera.state(float(t)).eye - ref.origin
+        want = ref.state(d, float(t))
+        morphs, root, quats = run.state(d, float(t))
+        np.testing.assert_allclose(morphs, want.morphs, atol=1e-12)
+        np.testing.assert_allclose(root, want.root, atol=1e-12)
+        np.testing.assert_allclose(quats, want.quats, atol=1e-12)
+        fades += bool(morphs.any())
+    assert fades > 0                                 # the key offsets did show somewhere
+
+
+@needs_bpy
+def test_blender_plays_an_ik_timeline(ik_shot, tmp_path):
+    """The rigged IK shot in Blender, the path camera and the timeline followed, at every
+    sixth frame (on the camera animation's samples): the reference runtime's mesh to
+    float32, vdanim's layered timeline to the skin's error."""
+    rig, tl, _, rigged = ik_shot
+    ref = ExportedCharacter(_main_file(rigged))
+    fps = 24.0
+    frames = np.arange(0, round(tl.end * fps) + 1, 6)
+    cases = [{"direction": None, "time": float(f / fps)} for f in frames]
+    got = _blender(tmp_path, _main_file(rigged), cases)
+    layered = tl.with_mode("layered")
+    to_runtime, to_vdanim = [], []
+    for i, case in enumerate(cases):
+        t = case["time"]
+        np.testing.assert_allclose(got[f"eye{i}"], tl.camera.state(t).eye, atol=1e-4)
+        d = got[f"eye{i}"] - ref.origin
+        np.testing.assert_allclose(got[f"morphs{i}"], ref.state(d, t).morphs, atol=1e-6)
+        mesh = got[f"mesh{i}"]
+        to_runtime.append(np.abs(mesh - ref.mesh(d, t)).max())
+        to_vdanim.append(np.linalg.norm(mesh - layered.frame(t).vertices, axis=1).max() * 1e3)
+    # measured: 4.7e-7 m from the reference; 4.7e-4 mm from vdanim (its skin: 1.2e-4 mm)
+    assert max(to_runtime) < 5e-6, max(to_runtime)
+    assert max(to_vdanim) <= rigged.details["skin"]["max_mm"] + 0.01, max(to_vdanim)

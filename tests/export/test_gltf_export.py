@@ -15,7 +15,6 @@ from jsonschema import Draft202012Validator
 from referencing import Registry, Resource
 from web_tools import validate
 
-from vdanim.animation import PoseTrack
 from vdanim.camerapath import orbit
 from vdanim.errors import InputError
 from vdanim.export import EXTENSION, export_baked, export_rigged
@@ -26,7 +25,6 @@ from vdanim.io.gltf import GltfFile, load_gltf
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation
 from vdanim.rotations import quat_to_matrix
-from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
 from vdanim.vdd import ViewDependentModel
 from vdanim.viewsphere import ViewSphere
 
@@ -156,39 +154,7 @@ def test_rigged_key_pose_animations_are_the_key_poses(example):
         np.testing.assert_allclose(world, sk.world_transforms(m.pose), atol=1e-5)
 
 
-# -- a timeline with IK segments -----------------------------------------------------------
-@pytest.fixture(scope="module")
-def ik_shot(tmp_path_factory):
-    ch = load_character("mannequin")
-    rig = ch.default_rig
-    sk = ch.skeleton
-
-    def pose(shoulder=0.0, elbow=0.0):
-        p = Pose.rest(sk)
-        p.rotations[sk.index("L_Shoulder")] = [0.0, 0.0, shoulder]
-        p.rotations[sk.index("R_Elbow")] = [elbow, 0.0, 0.0]
-        return p
-
-    lat = rig.lattice
-    r = np.linalg.norm(lat.vertices - lat.vertices[100], axis=1)
-    bump = KeyDeformation(0.04 * np.exp(-((r / 0.2) ** 2))[:, None] * np.array([1.0, 0.5, 0]))
-    dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]
-    models = {f"k{i}": ViewDependentModel(d, pose(0.5 * i - 1.0), bump if i == 2 else None)
-              for i, d in enumerate(dirs)}
-    later = [ViewDependentModel(d, pose(0.5 * i - 0.7)) for i, d in enumerate(dirs)]
-    segs = [IKSegment(0.0, 1.0, PoseTrack.from_poses([0.0, 1.0], [pose(), pose(0.7, 0.4)])),
-            ViewDependentSegment(1.0, 3.0, [(1.0, list(models.values())), (3.0, later)]),
-            IKSegment(3.0, 4.0, PoseTrack.from_poses([3.5, 4.0], [pose(elbow=-0.5),
-                                                                  pose(-0.3)]))]
-    cam = orbit(sk.rest_positions[0], 4.0, elevation_deg=20, start_azimuth_deg=10, turns=0.8)
-    root = tmp_path_factory.mktemp("ik")
-    sphere = ViewSphere(list(models.values()), character=rig)
-    tl = Timeline(rig, segs, cam, mode="vertex")
-    baked = export_baked(rig, models, sphere, cam, tl, root / "ik_baked.glb", fps=12)
-    rigged = export_rigged(rig, models, sphere, cam, tl, root / "ik_rigged.glb", fps=12)
-    return rig, tl, baked, rigged
-
-
+# -- a timeline with IK segments (the ik_shot fixture: conftest.py) ----------------------
 def test_ik_timeline_exports_are_valid(ik_shot):
     _, _, baked, rigged = ik_shot
     report = validate([baked.files[0], rigged.files[0]])
