@@ -1,6 +1,7 @@
 """Run by tests/export/test_blender_addon.py in a child process with Blender's ``bpy``
 module (Blender as a Python module, from PyPI): install the add-on from its zip, import a
-rigged export with it, and write the evaluated (depsgraph) mesh for each case to an .npz.
+rigged export with it (File › Import › vdanim), and write the evaluated (depsgraph) mesh for
+each case to an .npz.
 
 usage: python blender_eval.py ADDON_ZIP EXPORT CASES_JSON OUT_NPZ
 
@@ -15,8 +16,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
-import zipfile
 
 import bpy
 import numpy as np
@@ -38,14 +37,15 @@ def evaluated(obj) -> np.ndarray:
 
 def main(addon_zip: str, export: str, cases_json: str, out: str) -> None:
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    folder = tempfile.mkdtemp()
-    with zipfile.ZipFile(addon_zip) as z:
-        z.extractall(folder)
-    sys.path.insert(0, folder)
-    import vdanim_import  # from the zip just extracted (sys.path set above)
-    vdanim_import.register()
+    # installed and enabled as a user does (Preferences › Add-ons › Install from Disk), into
+    # the BLENDER_USER_SCRIPTS folder the test points at a temporary one
+    assert bpy.ops.preferences.addon_install(filepath=addon_zip) == {"FINISHED"}
+    assert bpy.ops.preferences.addon_enable(module="vdanim_import") == {"FINISHED"}
+    import vdanim_import  # the module Blender just installed and enabled
+    assert vdanim_import.__file__.startswith(os.environ["BLENDER_USER_SCRIPTS"])
     scene = bpy.context.scene
-    arm = vdanim_import.import_export(export)
+    assert bpy.ops.import_scene.vdanim(filepath=export) == {"FINISHED"}   # File › Import
+    arm = next(o for o in bpy.data.objects if vdanim_import.PROP in o)
     data = json.loads(arm[vdanim_import.PROP])
     mesh = bpy.data.objects[data["mesh"]]
     path_cam = scene.camera

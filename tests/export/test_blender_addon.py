@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -84,9 +85,11 @@ def _blender(tmp_path, export, cases):
     addon = write_blender_addon(tmp_path / "vdanim_import.zip")
     (tmp_path / "cases.json").write_text(json.dumps(cases))
     out = tmp_path / "blender.npz"
+    env = {**os.environ, "BLENDER_USER_SCRIPTS": str(tmp_path / "scripts"),
+           "BLENDER_USER_CONFIG": str(tmp_path / "config")}   # not the user's own Blender
     proc = subprocess.run([sys.executable, str(HERE / "blender_eval.py"), str(addon),
                            str(export), str(tmp_path / "cases.json"), str(out)],
-                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
     assert proc.returncode == 0 and out.is_file(), proc.stderr[-3000:]
     return np.load(out)
 
