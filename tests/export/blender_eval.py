@@ -6,8 +6,9 @@ each case to an .npz.
 usage: python blender_eval.py ADDON_ZIP EXPORT CASES_JSON OUT_NPZ
 
 A case is ``{"direction": [x, y, z], "time": null}`` (a camera of the test's own placed at
-``origin + direction`` in the glTF frame, the static model) or ``{"time": t}`` (the export's
-path camera, the scene at frame t · fps, the timeline followed). The meshes are written in
+``origin + direction`` in the glTF frame, the static model), ``{"time": t}`` (the export's
+path camera, the scene at frame t · fps, the timeline followed) or ``{"reload": true}`` (save
+the .blend and open it again; its entry in the results is skipped). The meshes are written in
 the glTF frame (Blender's Z-up world mapped back), with the shape-key values the add-on set.
 """
 
@@ -49,6 +50,7 @@ def main(addon_zip: str, export: str, cases_json: str, out: str) -> None:
     data = json.loads(arm[vdanim_import.PROP])
     mesh = bpy.data.objects[data["mesh"]]
     path_cam = scene.camera
+    path_cam_name = path_cam.name
     origin = np.asarray(data["ext"]["origin"])
     cam_data = bpy.data.cameras.new("test camera")
     test_cam = bpy.data.objects.new("test camera", cam_data)
@@ -62,6 +64,17 @@ def main(addon_zip: str, export: str, cases_json: str, out: str) -> None:
     scene.camera = None
     results = {"rest": evaluated(mesh)}
     for i, case in enumerate(json.loads(open(cases_json).read())):
+        if case.get("reload"):
+            # save the scene and open it again: the data lives in the .blend, the handlers
+            # (persistent) stay, the add-on's cache is rebuilt
+            blend = os.path.splitext(out)[0] + ".blend"
+            bpy.ops.wm.save_as_mainfile(filepath=blend)
+            bpy.ops.wm.open_mainfile(filepath=blend)
+            scene = bpy.context.scene
+            arm = next(o for o in bpy.data.objects if vdanim_import.PROP in o)
+            mesh, test_cam = bpy.data.objects[data["mesh"]], bpy.data.objects["test camera"]
+            path_cam = bpy.data.objects[path_cam_name]
+            continue
         if case["time"] is None:
             arm.vdanim_timeline = False
             scene.camera = test_cam

@@ -100,22 +100,26 @@ def test_blender_shows_vdanims_blend(example, tmp_path, name):
     """Blender's glTF importer plus the add-on, evaluated by Blender's depsgraph: the rest
     mesh is the file's; at the key viewpoints the mesh is vdanim's key model (the layered
     blend there) and at 20 random views and along the path vdanim's layered blend — up to the
-    glTF skin's measured error — and the reference runtime's mesh to float32. With 8
-    influences Blender skins with all eight (JOINTS_0 and JOINTS_1), as the reference does."""
+    glTF skin's measured error — and the reference runtime's mesh to float32; six views again
+    after the scene is saved as a .blend and opened. With 8 influences Blender skins with all
+    eight (JOINTS_0 and JOINTS_1), as the reference does."""
     _, built, path, tl, files = example
     rep = files[name]
     ref = ExportedCharacter(_main_file(rep))
     keys, rand = _directions(built)
     fps = 24.0                                  # the factory scene's, which the import keeps
     frames = np.linspace(0, round(tl.end * fps), 7).round()
-    cases = ([{"direction": list(map(float, d)), "time": None} for d in keys + rand]
-             + [{"direction": None, "time": float(f / fps)} for f in frames])
+    static = [{"direction": list(map(float, d)), "time": None} for d in keys + rand]
+    cases = (static + [{"direction": None, "time": float(f / fps)} for f in frames]
+             + [{"reload": True}] + static[:3] + static[-3:])   # and after saving the .blend
     got = _blender(tmp_path, _main_file(rep), cases)
     np.testing.assert_allclose(got["rest"], ref.base, atol=1e-6)
     skin_mm = rep.details["skin"]["max_mm"]
     layered = tl.with_mode("layered")
     to_runtime, to_vdanim = [], []
     for i, case in enumerate(cases):
+        if case.get("reload"):
+            continue
         mesh = got[f"mesh{i}"]
         if case["time"] is None:
             d = np.asarray(case["direction"])
