@@ -180,7 +180,9 @@ class Sketch:
     def fits_stretch(self) -> bool:
         """Whether the pose stage fits the bones' lengths: ``stretch``, or when it is None, an
         "auto" sketch with joint marks to pose."""
-        return bool(self.stretch)
+        if self.stretch is not None:
+            return self.stretch
+        return self.camera_model == "auto" and bool(self.joint_marks)
 
     def with_options(self, **changes: Any) -> Sketch:
         """A copy with some fields changed (checked again)."""

@@ -306,6 +306,9 @@ def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
                         "initial_rms_px": float(fit.history[0]) if fit.history else None,
                         "viewpoint": [float(v) for v in out_camera.viewpoint(root)],
                         "camera": out_camera.to_dict()})
+        if sketch.fits_stretch:   # the bones the drawing lengthened or shortened, by name
+            info["bone_scales"] = {sk.names[j]: float(v) for j, v in
+                                   enumerate(fit.bone_scales) if abs(np.log(v)) > 0.01}
     else:
         check_mark_names(character, sketch.joint_marks, "joint mark", joints_only=True)
         res = pose_to_sketch(character, camera, dict(sketch.joint_marks), chains=chains,

@@ -353,7 +353,7 @@ def test_refine_camera_fits_camera_and_pose_together(tmp_path):
     marks = {n: (float(a), float(b)) for n, (a, b) in zip(names, x, strict=True)}
     img = write_png(tmp_path / "close.png", (800, 800))
     for name, refine in (("plain", False), ("joint", True)):
-        proj.add_sketch(img, name, refine_camera=refine)
+        proj.add_sketch(img, name, refine_camera=refine, camera_model="projective")
         proj.set_marks(name, MarksUpdate({n: marks[n] for n in rigid},
                                          {n: marks[n] for n in limbs}))
     proj.save()

@@ -193,8 +193,7 @@ def run_deformation(project: Project, name: str, recompute: bool = False
         try:
             kd = None
             if "offsets" in arrays:
-                kd = KeyDeformation(arrays["offsets"], arrays.get("vertex_weights"),
-                                    meta["blend"])
+                kd = KeyDeformation.from_arrays(arrays, meta["blend"])
             return kd, StageReport.from_dict(meta["report"], True)
         except (VdanimError, KeyError, TypeError):
             pass   # unreadable: run the stage again
