@@ -71,6 +71,10 @@ CHAINS = {
 #: a rigid mark must stay this close to its rest position in the drawing (metres); marks that
 #: the pose or the lattice drags further are left out of the camera's marks
 RIGID_TOL_M = 0.002
+#: the proportions of the sketch drawn unlike the mannequin: broad shoulders (collar bones
+#: ×1.3) and hips (×1.25), short legs (thigh and shin ×0.85)
+WIDE_SHORT = {"L_Shoulder": 1.3, "R_Shoulder": 1.3, "L_Hip": 1.25, "R_Hip": 1.25,
+              "L_Knee": 0.85, "R_Knee": 0.85, "L_Ankle": 0.85, "R_Ankle": 0.85}
 
 
 def _rot(axis: str, deg: float) -> list[float]:
@@ -102,7 +106,9 @@ class Scene:
     are dropped, :data:`RIGID_TOL_M`). stretch: (joint, factor) — the bone below the joint
     stretched by a lattice deformation. points: silhouette points of the stretched limb to
     mark (Algorithm 2). silhouette: the key deformation also follows the drawn outline
-    (issue 14).
+    (issue 14). scales: {joint: factor} — the figure drawn in other proportions than the
+    mannequin's (its bones' lengths, ``Pose.scales``), recovered by the project with
+    ``recover_model`` and the ``view`` hint (the stretch fit, issue 10).
     """
 
     name: str
@@ -116,6 +122,9 @@ class Scene:
     stretch: tuple[str, float] | None = None
     points: int = 0
     silhouette: bool = False
+    scales: dict[str, float] | None = None
+    recover_model: str | None = None
+    view: str | None = None
     notes: str = ""
     extra: dict = field(default_factory=dict)
 
@@ -140,7 +149,9 @@ def scenes() -> list[Scene]:
               ["L_arm", "R_arm"],
               TORSO + HEAD + legs + ["occiput", "upper_back", "lower_back", "buttocks",
                                      "L_heel", "R_heel"],
-              notes="hands on the hips"),
+              scales=WIDE_SHORT, recover_model="auto", view="back",
+              notes="hands on the hips, drawn broad-shouldered and short-legged: not the "
+                    "mannequin's proportions (the stretch fit finds them)"),
         Scene("left", (0.97, 0.12, 0.20), "affine",
               {"L_Hip": _rot("x", -35), "L_Knee": _rot("x", 30), "R_Hip": _rot("x", 25),
                "R_Knee": _rot("x", 20), "L_Shoulder": _swing((1, 0, 0), (0.3, -0.85, -0.45)),
@@ -194,12 +205,23 @@ def with_surface_points(ch):
     return ch
 
 
+def scene_scales(ch, scene: Scene) -> np.ndarray | None:
+    """(J,) the scene's bone scales (None: the mannequin's proportions)."""
+    if not scene.scales:
+        return None
+    s = np.ones(ch.skeleton.n_joints)
+    for j, v in scene.scales.items():
+        s[ch.skeleton.index(j)] = v
+    return s
+
+
 def scene_pose(ch, scene: Scene) -> Pose:
     sk = ch.skeleton
     p = Pose.rest(sk)
     for j, v in scene.pose.items():
         p.rotations[sk.index(j)] = v
-    return p
+    scales = scene_scales(ch, scene)
+    return p if scales is None else p.with_scales(scales)
 
 
 def stretch_deformation(ch, joint: str, factor: float) -> KeyDeformation:
@@ -372,14 +394,18 @@ def make(out: Path) -> dict:
             cam = frame_camera(scene, root, mesh)
             png = out / "sketches" / f"{scene.name}.png"
             Image.fromarray(draw(ch, mesh, cam, rng_draw, renderer)).save(png, optimize=True)
-            proj.add_sketch(png, scene.name, camera_model=scene.model,
-                            silhouette=scene.silhouette)
+            proj.add_sketch(png, scene.name, camera_model=scene.recover_model or scene.model,
+                            silhouette=scene.silhouette, view=scene.view)
             # marks: rigid joints and surface points (the camera's), the chains' joints
             # (posing), silhouette points of the stretched limb (Algorithm 2)
-            rest_mesh = deformed_vertices(ch, Pose.rest(sk), None)
+            # (rigid: unmoved on the figure as drawn, in its own proportions)
+            rest = Pose.rest(sk)
+            if scene_scales(ch, scene) is not None:
+                rest = rest.with_scales(scene_scales(ch, scene))
+            rest_mesh = deformed_vertices(ch, rest, None)
             moved = np.linalg.norm(
                 ch.marker_positions(scene.rigid, pose, vertices=mesh)
-                - ch.marker_positions(scene.rigid, None, vertices=rest_mesh), axis=1)
+                - ch.marker_positions(scene.rigid, rest, vertices=rest_mesh), axis=1)
             rigid = [n for n, d in zip(scene.rigid, moved, strict=True) if d < RIGID_TOL_M]
             rigid_x = cam.project(ch.marker_positions(rigid, pose, vertices=mesh))
             joint_names = list(dict.fromkeys(j for c in scene.chains for j in c))
@@ -402,6 +428,7 @@ def make(out: Path) -> dict:
                 "notes": scene.notes, "dropped_rigid": [n for n in scene.rigid
                                                         if n not in rigid],
                 "camera": cam.to_dict(), "model": scene.model,
+                "scales": scene.scales,
                 "viewpoint": cam.viewpoint(root).tolist(),
                 "pose": pose.to_dict(),
                 "deformation": None if scene.stretch is None else {

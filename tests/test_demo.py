@@ -119,7 +119,15 @@ def test_demo_recovers_the_cameras_poses_and_stretch(demo):
         r = rows[v]
         # within a few degrees of the view the sketch was drawn from (1.5 px click jitter)
         assert _angle(r["viewpoint"], TRUTH["sketches"][v]["viewpoint"]) < 4.0, v
-        assert r["camera_rms_px"] < 3.5, v   # σ = 1.5 px per coordinate: ≈ 2 px expected
+        if not TRUTH["sketches"][v].get("scales"):   # drawn in the mannequin's proportions
+            assert r["camera_rms_px"] < 3.5, v   # σ = 1.5 px per coordinate: ≈ 2 px expected
+    # the back is drawn broad-shouldered and short-legged: no camera fits the mannequin's
+    # torso to it, the stretch fit finds the proportions (up to the figure's overall size)
+    back = rows["back"]
+    assert back["camera_rms_px"] > 5.0 and back["requested_camera_model"] == "auto"
+    sc = back["bone_scales"]
+    assert sc["L_Shoulder"] > 1.2 and sc["L_Hip"] > 1.15, sc
+    assert sc.get("L_Knee", 1.0) / sc["L_Shoulder"] < 0.8, sc
     for v in ("front", "back", "left", "top", "bottom"):
         assert rows[v]["pose_rms_px"] < 3.5, v
     # the stretched leg: the skeleton cannot reach the drawn ankle and foot …

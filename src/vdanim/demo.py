@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from vdanim.atomic import atomic_write_text
-from vdanim.camera import MODELS, Camera, recover
+from vdanim.camera import MODELS, Camera, describe_viewpoint, recover
 from vdanim.camera.synthetic import mannequin_joints
 from vdanim.errors import InputError
 from vdanim.project import PROJECT_FILE, SKETCH_DIR, load_project
@@ -106,7 +106,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                      "point_marks": len(d.residuals), "viewpoint": m.viewpoint.tolist(),
                      "unreachable": p.info.get("unreachable", []),
                      "requested_camera_model": c.info.get("requested_model", c.info["model"]),
-                     "viewpoint_words": c.info.get("viewpoint_words"),
+                     "viewpoint_words": describe_viewpoint(m.viewpoint),
                      "bone_scales": p.info.get("bone_scales", {}),
                      "silhouette_iou": d.info.get("iou"),
                      "silhouette_iou_before": d.info.get("iou_before"),
@@ -115,7 +115,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                  f"IoU {d.info['iou']:.2f}".rjust(11) if "iou" in d.info else f"{'—':>11}")
         pr.line(f"{name:<8} {c.info['model']:<17} {c.rms_px:5.2f} px {p.rms_px:6.2f} px "
                 f"{dtext}  ({', '.join(f'{v:+.2f}' for v in m.viewpoint)})"
-                + (f" {c.info['viewpoint_words']}" if c.info.get("viewpoint_words") else ""))
+                + f" {describe_viewpoint(m.viewpoint)}")
         for w in rows[-1]["warnings"]:
             pr.line(f"{'':<8} warning: {w}")
     sph = built.sphere

@@ -62,13 +62,16 @@ __all__ = [
 STAGES = ("camera", "pose", "deformation")
 #: a pose mark an unreachable chain misses by more than this (pixels) is warned about
 UNREACHABLE_WARN_PX = 3.0
+#: the camera models "auto" chooses among for a sketch whose proportions the stretch fit finds
+#: (a general affine or projective camera could stretch the figure and take it for a view)
+STRETCH_CAMERA_MODELS = ("perspective", "weak_perspective", "orthographic")
 #: a silhouette fit that leaves the drawn figure less covered than this is warned about
 SILHOUETTE_WARN_IOU = 0.8
 #: keywords of :func:`vdanim.camera.recover` a caller may pass (the sketch sets the rest)
 #: (robust, threshold, scale, noise_px and the view hint, given here, override the sketch's)
 CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations",
                   "focal_px", "principal_point", "upright", "noise_px", "view",
-                  "view_tolerance_deg")
+                  "view_tolerance_deg", "candidates")
 #: keywords of :func:`vdanim.posing.pose_to_sketch` a caller may pass
 POSE_OPTIONS = ("simultaneous", "max_segments", "goal", "limits", "pixel_tol", "max_rounds",
                 "max_passes", "ik_options")
@@ -211,6 +214,10 @@ def camera_stage(character: Character | Rig, sketch: Sketch, *,
             kw.setdefault("view", sketch.view)
             kw.setdefault("view_tolerance_deg", sketch.view_tolerance_deg)
             kw.setdefault("view_origin", character.skeleton.rest_positions[0])
+        if sketch.camera_model == "auto" and sketch.fits_stretch:
+            # the stretch fit explains the drawing's proportions: only the rotation models,
+            # which cannot stretch the figure, may explain the view
+            kw.setdefault("candidates", STRETCH_CAMERA_MODELS)
         cam = recover(np.array(x), X, model=sketch.camera_model, image_size=sketch.size, **kw)
         fit = cam.fit
         detail = fit
@@ -305,6 +312,7 @@ def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
                         "max_px": max(used, default=0.0),
                         "initial_rms_px": float(fit.history[0]) if fit.history else None,
                         "viewpoint": [float(v) for v in out_camera.viewpoint(root)],
+                        "viewpoint_words": describe_viewpoint(out_camera.viewpoint(root)),
                         "camera": out_camera.to_dict()})
         if sketch.fits_stretch:   # the bones the drawing lengthened or shortened, by name
             info["bone_scales"] = {sk.names[j]: float(v) for j, v in

@@ -97,6 +97,7 @@ class _Options:
     tolerance: float
     origin: np.ndarray | None
     guessed_pp: bool = False  #: no image size or principal point: the marks' box centre
+    candidates: tuple[str, ...] | None = None   #: auto's models (None: AUTO_CANDIDATES)
 
 
 def recover(
@@ -119,6 +120,7 @@ def recover(
     view: str | Sequence[float] | None = None,
     view_tolerance_deg: float | None = None,
     view_origin: Sequence[float] | None = None,
+    candidates: Sequence[str] | None = None,
 ) -> Camera:
     """Recover the camera that projects ``points3d`` onto ``points2d``.
 
@@ -162,6 +164,11 @@ def recover(
     view_tolerance_deg : degrees in (0, 180], default 30; only with ``view``.
     view_origin : (3,) metres — the point viewpoints are measured from (the skeleton root);
         default the centroid of ``points3d``.
+    candidates : auto only — the models it chooses among (default :data:`AUTO_CANDIDATES`;
+        orthographic joins them when ``scale`` is given). E.g. ``("perspective",
+        "weak_perspective")`` when the figure's proportions are fitted elsewhere (the stretch
+        fit): a general affine or projective camera can stretch the figure along any axis,
+        so it would take a wide drawing for a camera.
 
     Returns
     -------
@@ -184,6 +191,17 @@ def recover(
     o = _options(model, refine, robust, scale, threshold, seed, max_trials, max_iterations,
                  image_size, focal_px, principal_point, upright, noise_px, view,
                  view_tolerance_deg, view_origin)
+    if candidates is not None:
+        if model != "auto":
+            raise InputError(f"candidates= are the models model='auto' chooses among; model "
+                             f"{model!r} does not take them")
+        cands = tuple(candidates) if not isinstance(candidates, str) else (candidates,)
+        bad = [c for c in cands if c not in AUTO_CANDIDATES + ("orthographic",)]
+        if not cands or bad:
+            raise InputError(f"candidates must be a non-empty list of "
+                             f"{', '.join(AUTO_CANDIDATES + ('orthographic',))}; got "
+                             f"{list(cands) if not bad else bad}")
+        o = replace(o, candidates=cands)
     x = as_points("points2d", points2d, (None, 2))
     X = as_points("points3d", points3d, (None, 3))
     if len(x) != len(X):
@@ -436,7 +454,12 @@ def _fit_warnings(x: np.ndarray, X: np.ndarray, inliers: np.ndarray, model: str,
 def _auto(x: np.ndarray, X: np.ndarray, o: _Options) -> Camera:
     """``model='auto'``: fit the candidates, score them by GRIC, return the winner."""
     n = len(x)
-    candidates = list(AUTO_CANDIDATES) + (["orthographic"] if o.scale is not None else [])
+    base = AUTO_CANDIDATES if o.candidates is None else tuple(
+        c for c in o.candidates if c != "orthographic")
+    candidates = list(base) + (["orthographic"] if o.scale is not None and (
+        o.candidates is None or "orthographic" in o.candidates) else [])
+    if not candidates:
+        raise InputError("candidates=('orthographic',) needs scale= (pixels per metre)")
     fitted: dict[str, Camera] = {}
     skipped: list[tuple[str, str]] = []
     unchecked: dict[str, Camera] = {}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -210,9 +211,11 @@ def _report_line(r: Any) -> str:
             head = f"camera and pose from {i['marks']} marks"
             extra += (f"; refined {rc['model']} camera: rms {rc['rms_px']:.2f} px, max "
                       f"{rc['max_px']:.2f} px over {rc['marks']} marks, viewpoint "
-                      f"{vec(rc['viewpoint'])}")
+                      f"{vec(rc['viewpoint'])}"
+                      + (f" ({rc['viewpoint_words']})" if rc.get("viewpoint_words") else ""))
         if i.get("bone_scales"):
-            shown = ", ".join(f"{k} ×{v:.2f}" for k, v in list(i["bone_scales"].items())[:4])
+            most = sorted(i["bone_scales"].items(), key=lambda kv: -abs(math.log(kv[1])))
+            shown = ", ".join(f"{k} ×{v:.2f}" for k, v in most[:4])
             more = " …" if len(i["bone_scales"]) > 4 else ""
             extra += f"; bones stretched: {shown}{more}"
     else:

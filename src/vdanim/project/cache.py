@@ -84,6 +84,8 @@ class StageCache:
             extra.update(view=s.view, view_tolerance_deg=s.view_tolerance_deg)
         if s.noise_px is not None:
             extra["noise_px"] = s.noise_px
+        if s.camera_model == "auto" and s.sketch().fits_stretch:
+            extra["candidates"] = "stretch"   # auto among the rotation models only
         return self.key({"stage": "camera", "size": list(s.size), "model": s.camera_model,
                          "scale": s.scale, "robust": s.robust,
                          "rigid": sorted((k, list(v)) for k, v in s.rigid_marks.items()),

@@ -198,11 +198,17 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                 continue
             label = f"{rep.info['model']} camera" if stage == "camera" else stage
             lines.append(f"{label}: rms {rep.rms_px:.2f} px ({len(rep.residuals)} marks)")
-            if stage == "camera" and rep.info.get("viewpoint_words"):
+            refined = (by_stage[name, "pose"].info.get("refined_camera")
+                       if (name, "pose") in by_stage else None)
+            if stage == "camera" and rep.info.get("viewpoint_words") and not refined:
                 lines.append(f"seen from the {rep.info['viewpoint_words']}")
-            if rep.info.get("bone_scales"):
-                lines.append("stretched: " + ", ".join(
-                    f"{k} x{v:.2f}" for k, v in list(rep.info["bone_scales"].items())[:3]))
+            if stage == "pose" and refined and refined.get("viewpoint_words"):
+                lines.append(f"seen from the {refined['viewpoint_words']} (camera refined "
+                             "with the pose)")
+            if rep.info.get("bone_scales"):   # the most changed bones first
+                most = sorted(rep.info["bone_scales"].items(), key=lambda kv: -abs(
+                    np.log(kv[1])))[:4]
+                lines.append("bones stretched: " + ", ".join(f"{k} x{v:.2f}" for k, v in most))
             lines += [f"warning: {w}" for w in rep.warnings]
         if s.silhouette and "iou" in dinfo:
             lines.append(render.silhouette_line(
