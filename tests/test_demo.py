@@ -126,8 +126,10 @@ def test_demo_recovers_the_cameras_poses_and_stretch(demo):
     back = rows["back"]
     assert back["camera_rms_px"] > 5.0 and back["requested_camera_model"] == "auto"
     sc = back["bone_scales"]
-    assert sc["L_Shoulder"] > 1.2 and sc["L_Hip"] > 1.15, sc
-    assert sc.get("L_Knee", 1.0) / sc["L_Shoulder"] < 0.8, sc
+    size = sc.get("Neck", 1.0)                   # the figure's overall size, a free factor
+    assert sc["L_Shoulder"] / size > 1.15 and sc["L_Hip"] / size > 1.15, sc   # truth 1.3, 1.25
+    assert sc.get("L_Knee", 1.0) / size < 0.95, sc                           # truth 0.85
+    assert back["pose_rms_px"] < 3.5
     for v in ("front", "back", "left", "top", "bottom"):
         assert rows[v]["pose_rms_px"] < 3.5, v
     # the stretched leg: the skeleton cannot reach the drawn ankle and foot …

@@ -297,9 +297,20 @@ def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
             extra["stretch"] = True
         if sketch.view is not None:
             extra.update(view=sketch.view, view_tolerance_deg=sketch.view_tolerance_deg)
-        fit = fit_camera_and_pose(character, {**sketch.joint_marks, **sketch.rigid_marks},
-                                  camera=camera, rigid=list(sketch.rigid_marks),
+        rigid = dict(sketch.rigid_marks)
+        left_out: list[str] = []
+        if sketch.fits_stretch:
+            # a surface point is fixed on the rest mesh in the joint fit, so it would not
+            # follow the bones' lengths: the stretch fit uses the joint marks only
+            left_out = [n for n in rigid if n not in set(sk.names)]
+            rigid = {n: xy for n, xy in rigid.items() if n not in left_out}
+            if not rigid:
+                rigid, left_out = dict(sketch.rigid_marks), []
+        fit = fit_camera_and_pose(character, {**sketch.joint_marks, **rigid},
+                                  camera=camera, rigid=list(rigid),
                                   chains=chains, pose_options=kw, **extra)
+        if left_out:
+            info["left_out_of_stretch"] = left_out
         detail, pose, out_camera = fit, fit.pose, fit.camera
         residuals = {k: float(v) for k, v in fit.residuals.items()}
         used = [residuals[k] for k in fit.camera_marks if k in residuals]
