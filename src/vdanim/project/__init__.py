@@ -18,12 +18,14 @@ is optional and has the default shown)::
         "source": "mannequin",                 # or a path relative to the folder (.glb, .obj …)
         "skeleton": null,                      # skeleton JSON for an OBJ/PLY mesh
         "surface_points": {"nose": {"face": 812, "barycentric": [0.2, 0.3, 0.5]}},
-        "lattice": {"resolution": 16}          # options of vdanim.lattice.build_lattice:
+        "lattice": {"resolution": 16},         # options of vdanim.lattice.build_lattice:
                                                #   resolution, cell_size, dilation, fill,
                                                #   cell_bones, smoothing, max_influences,
                                                #   weights, separate, refine_error,
                                                #   max_cells, refine_boundaries,
                                                #   split_unrelated
+        "lattice_file": null                   # a lattice saved in the project (.npz, the
+                                               #   editor's hand edits) used instead
       },
       "sketches": [{
         "name": "front", "image": "sketches/front.png", "size": [512, 512],

@@ -134,13 +134,19 @@ def load_project(folder: str | os.PathLike[str]) -> Project:
 
 
 @contextmanager
-def edit_project(folder: str | os.PathLike[str], timeout: float = DEFAULT_TIMEOUT_S
-                 ) -> Iterator[Project]:
+def edit_project(folder: str | os.PathLike[str], timeout: float = DEFAULT_TIMEOUT_S, *,
+                 like: Project | None = None) -> Iterator[Project]:
     """Change a project safely: under its write lock, ``project.json`` is read afresh, the
     ``with`` block changes the :class:`Project` it yields, and it is saved (checked, then
     written atomically) when the block ends without an error — nothing is saved otherwise.
-    Two commands editing one project wait for each other instead of losing an edit."""
+    Two commands editing one project wait for each other instead of losing an edit.
+
+    like: a :class:`Project` of the same folder already open (the editor's): its loaded
+    character and rig are reused when the fresh ``project.json`` has the same character
+    (:meth:`Project.share_character`)."""
     with project_lock(folder, timeout):
         proj = load_project(folder)
+        if like is not None:
+            proj.share_character(like)
         yield proj
         proj.save()

@@ -363,15 +363,18 @@ class CharacterSpec:
     """source: "mannequin" or a path relative to the project folder. skeleton: the skeleton
     JSON of a bare mesh. surface_points: {name: (face, (b0, b1, b2))} added to the character
     (marks on the mesh itself, paper §4.2). lattice: options of
-    :func:`vdanim.lattice.build_lattice`."""
+    :func:`vdanim.lattice.build_lattice`. lattice_file: a lattice saved in the project
+    (:func:`vdanim.io.lattice_npz.save_lattice`; the editor's hand edits: moved vertices,
+    reassigned cell bones), used instead of building one; None builds it."""
 
     source: str
     skeleton: str | None = None
     surface_points: dict[str, tuple[int, tuple[float, float, float]]] = field(
         default_factory=dict)
     lattice: dict[str, Any] = field(default_factory=dict)
+    lattice_file: str | None = None
 
-    FIELDS = ("source", "skeleton", "surface_points", "lattice")
+    FIELDS = ("source", "skeleton", "surface_points", "lattice", "lattice_file")
 
     def to_dict(self) -> dict[str, Any]:
         d: dict[str, Any] = {"source": self.source}
@@ -381,6 +384,8 @@ class CharacterSpec:
             d["surface_points"] = {k: point_to_json(v) for k, v in self.surface_points.items()}
         if self.lattice:
             d["lattice"] = dict(self.lattice)
+        if self.lattice_file is not None:
+            d["lattice_file"] = self.lattice_file
         return d
 
     @classmethod
@@ -416,7 +421,8 @@ class CharacterSpec:
         source = f.str_("source", required=True)
         if not source.strip().lower().startswith("mannequin"):
             f.relative_path("source")
-        return cls(source, f.relative_path("skeleton"), points, dict(lat))
+        return cls(source, f.relative_path("skeleton"), points, dict(lat),
+                   f.relative_path("lattice_file"))
 
 
 # ------------------------------------------------------------------------------------------

@@ -6,6 +6,7 @@ Creating, loading and locked editing are :mod:`vdanim.project.folder`'s.
 
 from __future__ import annotations
 
+import hashlib
 import inspect
 import json
 import os
@@ -67,7 +68,10 @@ from vdanim.rig import Rig
 from vdanim.sketch import ViewDependentModel
 from vdanim.timeline import Timeline
 
-__all__ = ["Project"]
+__all__ = ["Project", "MAX_LATTICE_BYTES"]
+
+#: the largest lattice file (``character.lattice_file``) read
+MAX_LATTICE_BYTES = 1 << 30
 
 
 class Project:
@@ -341,6 +345,9 @@ class Project:
         was built for, else built with the project's lattice settings (and cached)."""
         if self._rig is None:
             ch = self.character()
+            if self.character_spec.lattice_file is not None:
+                self._rig = self._lattice_file_rig(ch)
+                return self._rig
             lat = self._cached_lattice(ch)
             if lat is None:
                 try:
@@ -352,6 +359,29 @@ class Project:
                 rig = Rig.from_lattice(ch, lat)
             self._rig = rig
         return self._rig
+
+    def _lattice_file_rig(self, ch: Character) -> Rig:
+        """The rig carried by the project's own lattice file (``character.lattice_file``)."""
+        rel = self.character_spec.lattice_file
+        path = self.path(rel, "character.lattice_file")
+        try:
+            return Rig.from_lattice(ch, load_lattice(path))
+        except (VdanimError, OSError) as exc:
+            raise ProjectError(f"{self.file}: character.lattice_file {rel!r}: {exc}") from None
+
+    def share_character(self, other: Project) -> bool:
+        """Take ``other``'s loaded character, rig and cache when both projects have the same
+        character (the same ``character`` field, lattice file included) in the same folder:
+        a project read afresh (:func:`~vdanim.project.edit_project`) then needs no second
+        load of the character and its lattice. Returns whether they were shared."""
+        if not isinstance(other, Project) or other._character is None:
+            return False
+        if other.character_spec.to_dict() != self.character_spec.to_dict():
+            return False
+        if self.root.resolve() != other.root.resolve():
+            return False
+        self._character, self._rig, self._cache = other._character, other._rig, other._cache
+        return True
 
     def _cached_lattice(self, ch: Character) -> Lattice | None:
         path = self.cache.lattice_file()
@@ -383,7 +413,14 @@ class Project:
         params = inspect.signature(build_lattice).parameters
         options = {k: params[k].default for k in LATTICE_OPTIONS if k in params}
         options.update(self.character_spec.lattice)
-        return {"version": lattice_npz.LATTICE_VERSION, "options": options}
+        out: dict[str, Any] = {"version": lattice_npz.LATTICE_VERSION, "options": options}
+        rel = self.character_spec.lattice_file
+        if rel is not None:   # a hand-edited lattice: its bytes are what the results depend on
+            data = read_regular(self.path(rel, "character.lattice_file"),
+                                what=f"character.lattice_file {rel!r}",
+                                max_bytes=MAX_LATTICE_BYTES, error=ProjectError)
+            out["file"] = {"path": rel, "sha256": hashlib.sha256(data).hexdigest()}
+        return out
 
     @property
     def cache(self) -> StageCache:
