@@ -372,7 +372,7 @@ def test_json_output_on_usage_errors_and_unavailable_commands(copy):
     assert code == EXIT_BAD_INPUT and not data["ok"] and data["exit_code"] == 2
     assert "the following arguments are required: folder" in data["error"]
     assert data["command"] == "camera" and len(err.strip().splitlines()) == 1
-    for sub in ("export", "edit"):
+    for sub in ("export",):   # `edit` is available now: tests/editor/test_cli_edit.py
         code, data, _ = run_json(sub, copy, "out.glb")
         assert code == EXIT_NOT_AVAILABLE and data["exit_code"] == 3 and not data["ok"]
         assert "not available yet" in data["error"]
@@ -469,8 +469,8 @@ def test_sheet_names_a_missing_or_wrong_sized_sketch_image(copy):
     assert code == EXIT_BAD_INPUT and "sketches[1].image" in err and "Traceback" not in err
 
 
-def test_export_and_edit_are_not_available_yet(copy):
-    for sub in ("export", "edit"):
+def test_export_is_not_available_yet(copy):
+    for sub in ("export",):
         code, _, err = run(sub, copy)
         assert code == EXIT_NOT_AVAILABLE and "not available yet" in err
         assert len(err.strip().splitlines()) == 1

@@ -23,13 +23,14 @@ from vdanim.cli.base import (
     vec,
 )
 from vdanim.demo import run_demo
+from vdanim.editor import serve
 from vdanim.errors import InputError
 from vdanim.io.meshfile import write_obj
 from vdanim.project import create_project, edit_project, load_project, read_marks_file
 from vdanim.project.output import render_animation, render_sheet
 
 __all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "sheet",
-           "not_yet", "demo"]
+           "not_yet", "demo", "edit"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -273,7 +274,7 @@ def sheet(args: argparse.Namespace, out: Output) -> int:
 
 
 # ------------------------------------------------------------------------------------------
-# not yet: export, edit; the demo
+# not yet: export; the demo; the editor
 # ------------------------------------------------------------------------------------------
 def not_yet(args: argparse.Namespace, out: Output) -> int:
     """A planned command: exit 3 saying what to use meanwhile (``args.what``,
@@ -284,3 +285,13 @@ def not_yet(args: argparse.Namespace, out: Output) -> int:
 def demo(args: argparse.Namespace, out: Output) -> int:
     return run_demo(json_output=out.json, out_dir=args.out, camera_only=args.camera_only,
                     frames=args.frames, size=args.size, example=args.example, out=out)
+
+
+def edit(args: argparse.Namespace, out: Output) -> int:
+    """``vdanim edit``: serve the editor until Ctrl-C (:func:`vdanim.editor.serve`)."""
+    if args.port is not None and not 1 <= args.port <= 65535:
+        raise InputError(f"--port must be 1–65535, got {args.port}")
+    load_project(args.folder)   # a missing or broken project fails before anything starts
+    serve(args.folder, args.port, open_browser=not args.no_browser,
+          say=(lambda line: None) if out.json else print)
+    return EXIT_OK

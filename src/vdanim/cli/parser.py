@@ -170,11 +170,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("folder", nargs="?", help="the project folder")
     p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
 
-    p = add("edit", "open the web editor (not available yet)",
-            "not_yet", what="the web editor", instead="write the marks as a JSON file of "
-            "pixel positions and load them with `vdanim mark`")
-    p.add_argument("folder", nargs="?", help="the project folder")
-    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    p = add("edit", "open the project in the editor (a local web server; docs/editor.md)",
+            "edit", "Serve the interactive editor for a project on 127.0.0.1 and open it in "
+            "a browser: drag marks onto the sketches, recover and correct cameras, pose, "
+            "deform, edit the skeleton and lattice, orbit the view sphere, play and render "
+            "the timeline. Every edit is saved in the project folder. Ctrl-C stops it.")
+    p.add_argument("folder", help="the project folder")
+    p.add_argument("--port", type=int, metavar="N",
+                   help="port on 127.0.0.1 (default 8765, or a free one when it is taken)")
+    p.add_argument("--no-browser", action="store_true",
+                   help="only print the URL (with its token); do not open a browser")
 
     p = add("demo", "run the whole paper on the bundled mannequin example", "demo",
             "Run the whole pipeline on examples/mannequin (six sketches): cameras, poses, "
@@ -232,7 +237,7 @@ def _main(argv: Sequence[str] | None) -> int:
     if not getattr(args, "handler", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
-    if args.command in ("export", "edit"):   # their arguments are taken whole, --json too
+    if args.command == "export":   # its arguments are taken whole, --json too
         args.json = getattr(args, "json", False) or "--json" in args.rest
         args.debug = getattr(args, "debug", False) or "--debug" in args.rest
     out = Output(args.command, bool(getattr(args, "json", False)))

@@ -369,6 +369,15 @@ class Project:
         except (VdanimError, OSError) as exc:
             raise ProjectError(f"{self.file}: character.lattice_file {rel!r}: {exc}") from None
 
+    def set_character_spec(self, spec: CharacterSpec) -> None:
+        """Change the ``character`` field (the editor's skeleton and lattice tools, undo):
+        the loaded character, rig and cache are dropped, to be loaded again for it."""
+        if not isinstance(spec, CharacterSpec):
+            raise ProjectError(f"a character spec must be a CharacterSpec, got "
+                               f"{type(spec).__name__}")
+        self.character_spec = spec
+        self._character = self._rig = self._cache = None
+
     def share_character(self, other: Project) -> bool:
         """Take ``other``'s loaded character, rig and cache when both projects have the same
         character (the same ``character`` field, lattice file included) in the same folder:

@@ -1,0 +1,158 @@
+"""The editor's view sphere, timeline and render job: the project's build
+(:meth:`vdanim.project.Project.build`), its view sphere as data for the browser's live orbit
+(:func:`vdanim.export.viewsphere_data.view_sphere_data`, read by ``vdanim-three``), its
+timeline's frames for play and scrub, and the animation rendered to video in a background
+thread with its progress (:func:`vdanim.project.output.render_animation`).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from vdanim.camerapath import CameraPath
+from vdanim.editor.session import Session
+from vdanim.errors import InputError, VdanimError
+from vdanim.export.viewsphere_data import view_sphere_data
+from vdanim.project.output import render_animation
+from vdanim.project.pipeline import BuildResult
+from vdanim.timeline import Timeline
+
+__all__ = ["Shot", "shot", "sphere_json", "sphere_arrays", "RenderJob", "RENDER_FILES"]
+
+#: the files of the render folder the page may fetch
+RENDER_FILES = {"animation.mp4": "video/mp4", "animation.gif": "image/gif"}
+
+
+@dataclass
+class Shot:
+    """The project's build, camera path and timeline at one generation of project.json."""
+
+    generation: int
+    built: BuildResult
+    path: CameraPath
+    timeline: Timeline
+
+
+def shot(session: Session) -> Shot:
+    """The project's shot (built once per change of project.json). Errors of the build (a
+    sketch without marks …) are the project's own messages."""
+    with session.lock:
+        hit = session.cache.get("shot")
+        if isinstance(hit, Shot) and hit.generation == session.generation:
+            return hit
+        proj = session.project
+        built = proj.build()
+        path = proj.camera_path()
+        out = Shot(session.generation, built, path, proj.timeline(built, path))
+        session.cache["shot"] = out
+        return out
+
+
+def sphere_json(session: Session) -> dict[str, Any]:
+    """JSON: the view sphere's data (keys, hull triangles, sharpness, sharpening), the sketch
+    of each key, the blend mode, and the root (the orbit's centre)."""
+    s = shot(session)
+    sphere = s.built.sphere
+    proj = session.project
+    return {"data": view_sphere_data(sphere), "sketches": list(s.built.models),
+            "mode": proj.view_sphere["mode"],
+            "root": proj.character().skeleton.rest_positions[0].tolist()}
+
+
+def sphere_arrays(session: Session) -> dict[str, np.ndarray]:
+    """The vertex mode's key meshes (K, V, 3) and base mesh (V, 3) (paper Eq. 5), for the
+    browser's live blend (``vdanim-three``'s ``blendVertices``)."""
+    km = shot(session).built.sphere.vertex_blender()
+    out = {"keys": km.meshes}
+    if km.base is not None:
+        out["base"] = km.base
+    return out
+
+
+def timeline_json(session: Session) -> dict[str, Any]:
+    """JSON: the camera path and timeline specs as the project holds them, and the start,
+    end and frame rate of the timeline they make (or the error that stops it)."""
+    proj = session.project
+    out: dict[str, Any] = {"camera_path": proj.camera_path_spec,
+                           "timeline": proj.timeline_spec, "render": dict(proj.render),
+                           "sketches": [s.name for s in proj.sketches]}
+    try:
+        s = shot(session)
+    except VdanimError as exc:
+        out["error"] = str(exc)
+        return out
+    out.update(start=s.timeline.start, end=s.timeline.end,
+               segments=[{"kind": type(seg).__name__, "start": float(seg.start),
+                          "end": float(seg.end)} for seg in s.timeline.segments])
+    return out
+
+
+def frame_arrays(session: Session, t: float) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    """One frame of the timeline at ``t`` s: the mesh (V, 3) and its camera (P, for the
+    page's own projection), and JSON about it."""
+    s = shot(session)
+    f = s.timeline.frame(float(t))
+    cam = f.camera
+    return ({"vertices": f.vertices, "P": cam.P},
+            {"time": f.time, "segment": f.segment, "kind": f.kind,
+             "viewpoint": f.viewpoint.tolist(), "model": cam.model,
+             "image_size": list(cam.image_size or s.path.image_size)})
+
+
+class RenderJob:
+    """One render of the animation to ``render/`` in a background thread, with its
+    progress (frames done of frames)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.thread: threading.Thread | None = None
+        self.state: dict[str, Any] = {"state": "idle"}
+
+    def status(self) -> dict[str, Any]:
+        with self.lock:
+            return dict(self.state)
+
+    def start(self, session: Session, formats: tuple[str, ...], fps: float | None,
+              size: tuple[int, int] | None) -> dict[str, Any]:
+        """Start rendering (refused while a render runs)."""
+        with self.lock:
+            if self.thread is not None and self.thread.is_alive():
+                raise InputError("a render is running already; wait for it to finish")
+            self.state = {"state": "starting", "done": 0, "frames": None,
+                          "started": time.time()}
+            self.thread = threading.Thread(target=self._run, name="vdanim-editor-render",
+                                           args=(session, formats, fps, size), daemon=True)
+            self.thread.start()
+            return dict(self.state)
+
+    def _run(self, session: Session, formats: tuple[str, ...], fps: float | None,
+             size: tuple[int, int] | None) -> None:
+        try:
+            s = shot(session)
+            proj = session.project
+            rate = float(fps or proj.render["fps"])
+            n = int(round((s.timeline.end - s.timeline.start) * rate)) + 1
+            with self.lock:
+                self.state.update(state="rendering", frames=n)
+
+            def progress(i: int, frame: Any, image: Any) -> None:
+                with self.lock:
+                    self.state["done"] = i + 1
+
+            written = render_animation(proj, s.built, proj.root / "render", size=size, fps=fps,
+                                       formats=formats, progress=False,
+                                       frame_callback=progress)
+            with self.lock:
+                self.state.update(state="done", done=written["frames"],
+                                  frames=written["frames"],
+                                  files=[k for k in ("mp4", "gif") if k in written],
+                                  seconds=written["render_seconds"])
+        except Exception as exc:   # reported to the page; the server keeps running
+            with self.lock:
+                self.state.update(state="failed", error=" ".join(str(exc).split())
+                                  or type(exc).__name__)
