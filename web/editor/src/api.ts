@@ -1,0 +1,51 @@
+/**
+ * The editor's API client: JSON and binary requests to the server that serves the page
+ * (same origin; the token cookie goes with every request, `credentials: "same-origin"`).
+ * A refused request throws an {@link ApiError} carrying the server's message.
+ */
+import { unpack, type Unpacked } from "./binary";
+
+export class ApiError extends Error {
+  constructor(readonly status: number, message: string) {
+    super(message);
+    this.name = "ApiError";
+  }
+}
+
+async function check(r: Response): Promise<Response> {
+  if (r.ok) return r;
+  let msg = `${r.status} ${r.statusText}`;
+  try {
+    const j = await r.json();
+    if (j && typeof j.error === "string") msg = j.error;
+  } catch { /* not JSON */ }
+  throw new ApiError(r.status, msg);
+}
+
+export async function getJSON<T = any>(path: string): Promise<T> {
+  const r = await check(await fetch(path, { credentials: "same-origin" }));
+  return (await r.json()) as T;
+}
+
+export async function postJSON<T = any>(path: string, body: unknown = {}): Promise<T> {
+  const r = await check(await fetch(path, {
+    method: "POST", credentials: "same-origin",
+    headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
+  }));
+  return (await r.json()) as T;
+}
+
+export async function getBinary(path: string): Promise<Unpacked> {
+  const r = await check(await fetch(path, { credentials: "same-origin" }));
+  return unpack(await r.arrayBuffer());
+}
+
+export async function postBinary(path: string, body: unknown): Promise<Unpacked> {
+  const r = await check(await fetch(path, {
+    method: "POST", credentials: "same-origin",
+    headers: { "Content-Type": "application/json" }, body: JSON.stringify(body),
+  }));
+  return unpack(await r.arrayBuffer());
+}
+
+export const sketchPath = (name: string, rest = "") => `/api/sketch/${encodeURIComponent(name)}${rest}`;

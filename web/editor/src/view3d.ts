@@ -1,0 +1,295 @@
+/**
+ * The 3D view: the model at the open sketch's pose (and deformation) with its skeleton,
+ * orbited by dragging the background (wheel: dolly). Three modes:
+ *
+ * - pose: drag a joint to pose it by IK (`/pose/joint`, vdanim.posing.tweak_joint); the
+ *   target moves in the plane through the joint facing the view; saved on release as the
+ *   sketch's hand-set pose;
+ * - pick: click the model to pick a surface point, which becomes a point mark at its place
+ *   on the sketch (drag it there onto the drawing);
+ * - lattice: the lattice's vertices are shown; click one to select it for the lattice tool,
+ *   click the model to find the cell there and its bone.
+ */
+import * as THREE from "three";
+import { ApiError, postBinary, postJSON, sketchPath } from "./api";
+import { makeRenderer, meshGeometry, updatePositions } from "./gl";
+import { barycentricHit } from "./sketch";
+import { store } from "./state";
+
+export type Mode3D = "pose" | "pick" | "lattice";
+
+export class View3D {
+  readonly root: HTMLElement;
+  private canvas: HTMLCanvasElement;
+  private renderer: THREE.WebGLRenderer;
+  private scene = new THREE.Scene();
+  private camera = new THREE.PerspectiveCamera(35, 1, 0.05, 50);
+  private mesh: THREE.Mesh | null = null;
+  private geometry: THREE.BufferGeometry | null = null;
+  private joints = new THREE.Group();
+  private bones: THREE.LineSegments | null = null;
+  private latticePoints: THREE.Points | null = null;
+  private target = new THREE.Vector3(0, 1, 0);
+  private az = 0.4; private el = 0.2; private dist = 4;
+  private mode: Mode3D = "pose";
+  private orbit: { x: number; y: number } | null = null;
+  private drag: { joint: string; plane: THREE.Plane; pending: THREE.Vector3 | null; inFlight: boolean;
+                  last: THREE.Vector3 | null } | null = null;
+  selectedLatticeVertex = -1;
+  selectedCell = -1;
+
+  constructor(root: HTMLElement) {
+    this.root = root;
+    root.innerHTML = `
+      <div class="panel-head"><h2>3D view</h2><span class="toolbar">
+        <label><input type="radio" name="mode3d" value="pose" checked> drag joints (IK)</label>
+        <label><input type="radio" name="mode3d" value="pick"> pick a mesh point</label>
+        <label><input type="radio" name="mode3d" value="lattice"> lattice</label>
+      </span></div>
+      <div class="stage"><canvas class="view3d"></canvas></div><div class="hint"></div>`;
+    this.canvas = root.querySelector("canvas") as HTMLCanvasElement;
+    this.renderer = makeRenderer(this.canvas);
+    this.renderer.setClearColor(0xf4f3ef);
+    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x667788, 1.6));
+    const sun = new THREE.DirectionalLight(0xffffff, 1.4);
+    sun.position.set(2, 4, 3);
+    this.scene.add(sun);
+    this.scene.add(this.joints);
+    const grid = new THREE.GridHelper(4, 8, 0xbbbbbb, 0xdddddd);
+    this.scene.add(grid);
+    root.querySelectorAll<HTMLInputElement>("input[name=mode3d]").forEach((r) =>
+      r.addEventListener("change", () => this.setMode(r.value as Mode3D)));
+    new ResizeObserver(() => this.resize()).observe(root.querySelector(".stage")!);
+    this.events();
+    store.on("character", () => this.onCharacter());
+    store.on("mesh", () => this.onMesh());
+    store.on("select", () => this.colourJoints());
+    this.setMode("pose");
+  }
+
+  private setMode(m: Mode3D): void {
+    this.mode = m;
+    if (this.latticePoints) this.latticePoints.visible = m === "lattice";
+    (this.root.querySelector(".hint") as HTMLElement).textContent = {
+      pose: "Drag a joint (a dot) to pose it by IK; drag the background to orbit, wheel to dolly.",
+      pick: "Click the model: the point becomes a point mark on the sketch, to drag onto the drawing.",
+      lattice: "Click a lattice vertex to select it, or the model to find its cell and bone (Tools panel).",
+    }[m];
+    this.render();
+  }
+
+  private onCharacter(): void {
+    const ch = store.character;
+    if (this.mesh) this.scene.remove(this.mesh);
+    this.geometry = meshGeometry(new Float32Array(ch.vertices), ch.faces);
+    this.geometry.computeVertexNormals();
+    this.mesh = new THREE.Mesh(this.geometry, new THREE.MeshLambertMaterial({ color: 0xd9b98c, side: THREE.DoubleSide }));
+    this.scene.add(this.mesh);
+    // frame the character
+    this.geometry.computeBoundingBox();
+    const bb = this.geometry.boundingBox!;
+    bb.getCenter(this.target);
+    this.dist = 2.2 * bb.getSize(new THREE.Vector3()).length();
+    this.joints.clear();
+    const sphere = new THREE.SphereGeometry(0.018, 10, 8);
+    ch.names.forEach((n) => {
+      const m = new THREE.Mesh(sphere, new THREE.MeshBasicMaterial({ color: 0x3050c0, depthTest: false }));
+      m.renderOrder = 2;
+      m.userData.joint = n;
+      this.joints.add(m);
+    });
+    const bg = new THREE.BufferGeometry();
+    bg.setAttribute("position", new THREE.BufferAttribute(new Float32Array(6 * ch.names.length), 3));
+    this.bones = new THREE.LineSegments(bg, new THREE.LineBasicMaterial({ color: 0x3050c0, depthTest: false }));
+    this.bones.renderOrder = 1;
+    this.scene.add(this.bones);
+    if (this.latticePoints) this.scene.remove(this.latticePoints);
+    const lg = new THREE.BufferGeometry();
+    lg.setAttribute("position", new THREE.BufferAttribute(new Float32Array(ch.lattice), 3));
+    this.latticePoints = new THREE.Points(lg, new THREE.PointsMaterial({ color: 0x207050, size: 4, sizeAttenuation: false }));
+    this.latticePoints.visible = this.mode === "lattice";
+    this.scene.add(this.latticePoints);
+    this.resize();
+  }
+
+  private onMesh(): void {
+    if (!this.geometry || !store.mesh || !store.joints) return;
+    updatePositions(this.geometry, store.mesh, true);
+    const J = store.joints;
+    this.joints.children.forEach((m, j) => m.position.set(J[3 * j], J[3 * j + 1], J[3 * j + 2]));
+    if (this.bones) {
+      const a = (this.bones.geometry.getAttribute("position") as THREE.BufferAttribute);
+      const arr = a.array as Float32Array;
+      store.character.parents.forEach((p, j) => {
+        const q = p < 0 ? j : p;
+        arr.set([J[3 * q], J[3 * q + 1], J[3 * q + 2], J[3 * j], J[3 * j + 1], J[3 * j + 2]], 6 * j);
+      });
+      a.needsUpdate = true;
+    }
+    this.colourJoints();
+  }
+
+  private colourJoints(): void {
+    const sk = store.sketch;
+    this.joints.children.forEach((m) => {
+      const n = m.userData.joint as string;
+      const mat = (m as THREE.Mesh).material as THREE.MeshBasicMaterial;
+      mat.color.set(n === store.selected ? 0xe04010 : sk?.spec.rigid_marks[n] ? 0x208040
+        : sk?.spec.joint_marks[n] ? 0x3050c0 : 0x9090a0);
+    });
+    this.render();
+  }
+
+  private resize(): void {
+    const r = this.canvas.parentElement!.getBoundingClientRect();
+    const w = Math.max(1, Math.floor(r.width)), h = Math.max(1, Math.floor(r.height));
+    this.renderer.setSize(w, h, false);
+    this.camera.aspect = w / h;
+    this.camera.updateProjectionMatrix();
+    this.render();
+  }
+
+  private place(): void {
+    const c = Math.cos(this.el);
+    this.camera.position.set(this.target.x + this.dist * c * Math.sin(this.az),
+                             this.target.y + this.dist * Math.sin(this.el),
+                             this.target.z + this.dist * c * Math.cos(this.az));
+    this.camera.lookAt(this.target);
+    this.camera.updateMatrixWorld();
+  }
+
+  render(): void {
+    this.place();
+    this.renderer.render(this.scene, this.camera);
+  }
+
+  /** the orbit camera's eye and target (for a camera-path key) */
+  view(): { eye: number[]; target: number[]; fov: number } {
+    this.place();
+    return { eye: this.camera.position.toArray(), target: this.target.toArray(), fov: this.camera.fov };
+  }
+
+  private ndc(e: MouseEvent): THREE.Vector2 {
+    const r = this.canvas.getBoundingClientRect();
+    return new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, 1 - ((e.clientY - r.top) / r.height) * 2);
+  }
+
+  private events(): void {
+    const c = this.canvas;
+    c.addEventListener("contextmenu", (e) => e.preventDefault());
+    c.addEventListener("wheel", (e) => {
+      e.preventDefault();
+      this.dist *= Math.exp(e.deltaY * 0.001);
+      this.render();
+    }, { passive: false });
+    c.addEventListener("mousedown", (e) => {
+      const rc = new THREE.Raycaster();
+      rc.setFromCamera(this.ndc(e), this.camera);
+      if (e.button === 0 && this.mode === "pose") {
+        const hit = rc.intersectObjects(this.joints.children, false)[0];
+        if (hit) {
+          const joint = hit.object.userData.joint as string;
+          store.selected = joint; store.emit("select");
+          const n = this.camera.getWorldDirection(new THREE.Vector3());
+          this.drag = { joint, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(n, hit.object.position.clone()),
+                        pending: null, inFlight: false, last: null };
+          return;
+        }
+      }
+      if (e.button === 0 && this.mode === "pick" && this.mesh) {
+        const hit = rc.intersectObject(this.mesh, false)[0];
+        if (hit) { void this.addPointMark(barycentricHit(this.geometry!, hit)); return; }
+      }
+      if (e.button === 0 && this.mode === "lattice") {
+        rc.params.Points = { threshold: 0.02 };
+        const lp = this.latticePoints ? rc.intersectObject(this.latticePoints, false)[0] : undefined;
+        const mh = this.mesh ? rc.intersectObject(this.mesh, false)[0] : undefined;
+        if (lp && (!mh || lp.distance <= mh.distance + 0.02) && lp.index !== undefined) {
+          this.selectedLatticeVertex = lp.index;
+          store.emit("lattice-vertex", lp.index);
+          return;
+        }
+        if (mh) { void this.locateCell(mh); return; }
+      }
+      this.orbit = { x: e.clientX, y: e.clientY };
+    });
+    window.addEventListener("mousemove", (e) => {
+      if (this.orbit) {
+        this.az -= (e.clientX - this.orbit.x) * 0.01;
+        this.el = Math.max(-1.5, Math.min(1.5, this.el + (e.clientY - this.orbit.y) * 0.01));
+        this.orbit = { x: e.clientX, y: e.clientY };
+        this.render();
+      } else if (this.drag) {
+        const rc = new THREE.Raycaster();
+        rc.setFromCamera(this.ndc(e), this.camera);
+        const p = rc.ray.intersectPlane(this.drag.plane, new THREE.Vector3());
+        if (p) { this.drag.pending = p; void this.pumpJoint(); }
+      }
+    });
+    window.addEventListener("mouseup", () => {
+      this.orbit = null;
+      if (this.drag) void this.endJoint();
+    });
+  }
+
+  private async pumpJoint(): Promise<void> {
+    const d = this.drag;
+    if (!d || d.inFlight || !d.pending) return;
+    const p = d.pending;
+    d.pending = null; d.inFlight = true; d.last = p;
+    try {
+      const r = await postBinary(sketchPath(store.sketchName, "/pose/joint"), { joint: d.joint, target: p.toArray() });
+      store.setMesh(r.arrays);
+    } catch (err) { store.say((err as Error).message, true); } finally { d.inFlight = false; }
+    if (this.drag === d && d.pending) void this.pumpJoint();
+  }
+
+  /** drag joint `joint` to world point `target` by IK and keep it (also the tests' way in) */
+  async dragJoint(joint: string, target: number[]): Promise<void> {
+    await store.takeState(await postJSON(sketchPath(store.sketchName, "/pose/joint"), { joint, target, commit: true }));
+  }
+
+  private async endJoint(): Promise<void> {
+    const d = this.drag!;
+    this.drag = null;
+    while (d.inFlight) await new Promise((r) => setTimeout(r, 5));
+    if (!d.last) return;
+    try {
+      await this.dragJoint(d.joint, d.last.toArray());
+      store.say(`posed ${d.joint} by IK (a hand-set pose: undo, or "pose from the marks", to drop it)`);
+    } catch (err) {
+      store.say((err as ApiError).message, true);
+      await store.refreshSketch();
+    }
+  }
+
+  private async addPointMark(p: { face: number; barycentric: number[] }): Promise<void> {
+    const sk = store.sketch;
+    // where the model puts the point now, through the sketch's camera: the mark starts there
+    const ch = store.character;
+    const m = store.mesh!;
+    const X = [0, 1, 2].map((k) => p.barycentric.reduce((acc, b, i) => acc + b * m[3 * ch.faces[3 * p.face + i] + k], 0));
+    const P = sk.camera.P as number[][];
+    const s = P[2][0] * X[0] + P[2][1] * X[1] + P[2][2] * X[2] + P[2][3];
+    const xy = [0, 1].map((r) => (P[r][0] * X[0] + P[r][1] * X[1] + P[r][2] * X[2] + P[r][3]) / s);
+    const size = sk.size as number[];
+    xy[0] = Math.min(Math.max(xy[0], 0), size[0]); xy[1] = Math.min(Math.max(xy[1], 0), size[1]);
+    try {
+      await store.takeState(await postJSON(sketchPath(store.sketchName, "/marks"),
+        { put: [{ kind: "point", point: p, xy }], label: "add a mesh point mark" }));
+      store.say(`added a point mark on face ${p.face}: drag it onto the drawing`);
+    } catch (err) { store.say((err as Error).message, true); }
+  }
+
+  private async locateCell(hit: THREE.Intersection): Promise<void> {
+    // the cell of the *rest* lattice holding the rest position of the picked mesh point
+    const b = barycentricHit(this.geometry!, hit);
+    const ch = store.character;
+    const X = [0, 1, 2].map((k) => b.barycentric.reduce((acc, w, i) => acc + w * ch.vertices[3 * ch.faces[3 * b.face + i] + k], 0));
+    try {
+      const r = await postJSON("/api/lattice/locate", { point: X });
+      this.selectedCell = r.cell;
+      store.emit("lattice-cell", r);
+    } catch (err) { store.say((err as Error).message, true); }
+  }
+}
