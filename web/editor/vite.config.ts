@@ -1,7 +1,7 @@
 // The editor's page: built into the Python package (src/vdanim/editor/static), which the
 // editor's server serves at / and /assets/ (vdanim.editor.app). Not committed: the set-up
 // (`make web-build`, run by `make test` and `make demo`) builds it from the committed lock.
-import { defineConfig } from "vite";
+import { defineConfig } from "vitest/config";
 
 export default defineConfig({
   base: "/",

@@ -11,6 +11,7 @@
 import * as THREE from "three";
 import { ApiError, postBinary, postJSON, sketchPath } from "./api";
 import { ClipCamera, OverlayPass, makeRenderer, meshGeometry, updatePositions } from "./gl";
+import { fitView, toPanel, toSketch, zoomAbout } from "./geometry";
 import { residualColour, viewClip } from "./mesh";
 import { store, type Json } from "./state";
 
@@ -40,7 +41,7 @@ export class SketchPanel {
   private geometry: THREE.BufferGeometry | null = null;
   private clip: number[][] | null = null;
   private jointsPx: number[][] = [];
-  private s = 1; private ox = 0; private oy = 0;
+  s = 1; ox = 0; oy = 0;   // the zoom and pan (a ZoomPan)
   private W = 1; private H = 1;
   private dragging: { mark: Mark; moved: boolean; pending: [number, number] | null;
                       inFlight: boolean } | null = null;
@@ -81,6 +82,10 @@ export class SketchPanel {
     store.on("newkind", () => { kind.value = store.newMarkKind; });
     root.querySelectorAll<HTMLInputElement>("input[name=sketch-mode]").forEach((r) =>
       r.addEventListener("change", () => { store.mode = r.value as "marks" | "deform"; this.hintText(); }));
+    store.on("mode", () => {
+      root.querySelectorAll<HTMLInputElement>("input[name=sketch-mode]").forEach((r) => { r.checked = r.value === store.mode; });
+      this.hintText();
+    });
     (root.querySelector(".show-model") as HTMLInputElement).addEventListener("change", (e) => {
       if (this.mesh) this.mesh.visible = (e.target as HTMLInputElement).checked;
       this.drawGL();
@@ -92,12 +97,17 @@ export class SketchPanel {
     store.on("sketch", () => this.onSketch());
     store.on("mesh", () => { this.updateMesh(); this.draw(); });
     store.on("select", () => this.drawMarks());
+    store.on("camera-preview", (d) => {
+      const p = d as { clip: number[][]; joints_px: number[][] };
+      this.clip = p.clip; this.jointsPx = p.joints_px;
+      this.draw();
+    });
     this.hintText();
   }
 
   private hintText(): void {
     (this.root.querySelector(".hint") as HTMLElement).textContent = store.mode === "marks"
-      ? "Drag a hollow joint onto the drawing to mark it; drag a mark to move it (the pose follows); right-click or Delete removes it; wheel zooms, right-drag pans."
+      ? "Drag a hollow joint onto the drawing to mark it (or select a joint in the tree and click the drawing); drag a mark to move it (the pose follows); right-click or Delete removes it; wheel zooms, right-drag or space-drag pans, F fits."
       : "Drag from the model to pull the mesh there (Algorithm 2); the brush radius and decay are in Pose and deform.";
   }
 
@@ -157,15 +167,20 @@ export class SketchPanel {
   fit(): void {
     const sk = store.sketch;
     if (!sk) return;
-    const [w, h] = sk.size;
-    this.s = 0.96 * Math.min(this.W / w, this.H / h);
-    this.ox = (this.W - this.s * w) / 2;
-    this.oy = (this.H - this.s * h) / 2;
+    const v = fitView(sk.size[0], sk.size[1], this.W, this.H);
+    this.s = v.s; this.ox = v.ox; this.oy = v.oy;
+  }
+
+  /** zoom by `factor` about panel pixel (px, py) */
+  zoom(px: number, py: number, factor: number): void {
+    const v = zoomAbout(this, px, py, factor);
+    this.s = v.s; this.ox = v.ox; this.oy = v.oy;
+    this.draw();
   }
 
   /** sketch pixel → panel pixel, and back */
-  toPanel(x: number, y: number): [number, number] { return [this.s * x + this.ox, this.s * y + this.oy]; }
-  toSketch(px: number, py: number): [number, number] { return [(px - this.ox) / this.s, (py - this.oy) / this.s]; }
+  toPanel(x: number, y: number): [number, number] { return toPanel(this, x, y); }
+  toSketch(px: number, py: number): [number, number] { return toSketch(this, px, py); }
 
   private updateMesh(): void {
     if (this.geometry && store.mesh) updatePositions(this.geometry, store.mesh);
@@ -305,11 +320,7 @@ export class SketchPanel {
     c.addEventListener("wheel", (e) => {
       e.preventDefault();
       const [px, py] = pos(e);
-      const [x, y] = this.toSketch(px, py);
-      this.s *= Math.exp(-e.deltaY * 0.0015);
-      this.s = Math.min(Math.max(this.s, 0.05), 40);
-      this.ox = px - this.s * x; this.oy = py - this.s * y;
-      this.draw();
+      this.zoom(px, py, Math.exp(-e.deltaY * 0.0015));
     }, { passive: false });
     c.addEventListener("mousedown", (e) => {
       c.focus();
@@ -330,6 +341,9 @@ export class SketchPanel {
       if (m) {
         if (m.kind !== "point") { store.selected = m.name; store.emit("select"); }
         this.dragging = { mark: { ...m }, moved: false, pending: null, inFlight: false };
+      } else if (store.selected && !e.altKey) {
+        // a click on the drawing with a joint selected (joint tree, 3D view): its mark goes here
+        void this.placeMark(store.selected, this.toSketch(px, py));
       }
       this.drawMarks();
     });
@@ -362,6 +376,10 @@ export class SketchPanel {
       if (this.dragging) void this.endDrag();
     });
     c.addEventListener("keydown", (e) => {
+      if (e.key === "f" && !e.ctrlKey && !e.metaKey) { this.fit(); this.draw(); return; }
+      if (e.key === "+" || e.key === "=") { this.zoom(this.W / 2, this.H / 2, 1.25); return; }
+      if (e.key === "-") { this.zoom(this.W / 2, this.H / 2, 0.8); return; }
+      if (e.key === "Escape") { this.selectedMark = null; store.selected = null; store.emit("select"); return; }
       if ((e.key === "Delete" || e.key === "Backspace") && this.selectedMark && this.selectedMark.kind !== "ghost") {
         void this.deleteMark(this.selectedMark);
       }
@@ -433,6 +451,19 @@ export class SketchPanel {
     } catch (err) {
       store.say((err as ApiError).message, true);
       await store.refreshSketch();
+    }
+  }
+
+  /** Put joint `name`'s mark at sketch pixel `xy`: its existing kind, else the new-mark kind. */
+  async placeMark(name: string, xy: [number, number]): Promise<void> {
+    const sk = store.sketch;
+    const kind = sk.spec.rigid_marks[name] ? "rigid" : sk.spec.joint_marks[name] ? "joint" : store.newMarkKind;
+    try {
+      await store.takeState(await postJSON(sketchPath(store.sketchName, "/marks"),
+        { put: [{ kind, name, xy }], label: `mark ${name}` }));
+      store.say(`marked ${name} (${kind === "rigid" ? "for the camera" : "for the pose"})`);
+    } catch (err) {
+      store.say((err as ApiError).message, true);
     }
   }
 

@@ -12,7 +12,7 @@ export interface Character {
   vertices: Float32Array; faces: Uint32Array; binding: Binding;
   lattice: Float32Array; tets: Uint32Array; cellBones: Uint32Array; nodes: Uint32Array;
   restJoints: Float32Array;
-  names: string[]; parents: number[]; surfacePoints: string[];
+  names: string[]; parents: number[]; artificial: boolean[]; surfacePoints: string[];
 }
 
 type Listener = (detail?: unknown) => void;
@@ -26,6 +26,7 @@ export class Store {
   mesh: Float32Array | null = null;        // current posed/deformed mesh (V × 3)
   joints: Float32Array | null = null;      // current joint positions (J × 3)
   selected: string | null = null;          // selected joint
+  chain: string[] | null = null;           // a chain formed by shift-click (root first)
   mode: "marks" | "deform" = "marks";      // what a drag on the sketch does
   newMarkKind: "rigid" | "joint" = "rigid";
   brushRadius = 0.05;
@@ -67,7 +68,7 @@ export class Store {
       lattice: arrays.lattice as Float32Array, tets: arrays.tets as Uint32Array,
       cellBones: arrays.cell_bones as Uint32Array, nodes: arrays.nodes as Uint32Array,
       restJoints: arrays.joints as Float32Array,
-      names: p.joints, parents: p.parents, surfacePoints: p.surface_points,
+      names: p.joints, parents: p.parents, artificial: p.artificial, surfacePoints: p.surface_points,
     };
     this.emit("character");
   }

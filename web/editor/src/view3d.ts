@@ -12,6 +12,7 @@
  */
 import * as THREE from "three";
 import { ApiError, postBinary, postJSON, sketchPath } from "./api";
+import { pickJointByRay } from "./geometry";
 import { makeRenderer, meshGeometry, updatePositions } from "./gl";
 import { barycentricHit } from "./sketch";
 import { store } from "./state";
@@ -186,12 +187,14 @@ export class View3D {
       const rc = new THREE.Raycaster();
       rc.setFromCamera(this.ndc(e), this.camera);
       if (e.button === 0 && this.mode === "pose") {
-        const hit = rc.intersectObjects(this.joints.children, false)[0];
-        if (hit) {
-          const joint = hit.object.userData.joint as string;
+        const j = store.joints ? pickJointByRay(rc.ray.origin.toArray(), rc.ray.direction.toArray(), store.joints,
+                                                 0.012 * this.dist) : -1;
+        if (j >= 0) {
+          const joint = store.character.names[j];
           store.selected = joint; store.emit("select");
           const n = this.camera.getWorldDirection(new THREE.Vector3());
-          this.drag = { joint, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(n, hit.object.position.clone()),
+          const at = this.joints.children[j].position.clone();
+          this.drag = { joint, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(n, at),
                         pending: null, inFlight: false, last: null };
           return;
         }

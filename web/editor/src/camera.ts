@@ -1,0 +1,133 @@
+/**
+ * Feature 3, the camera: the camera model (auto by default) and the view hint buttons
+ * (front/back/left/right/top/bottom); "recover" runs the camera stage on the rigid marks;
+ * the RMS, the warnings and the viewpoint in words; and a hand correction of the view —
+ * orbit (yaw, pitch), dolly and zoom — previewed live over the sketch and kept with "keep"
+ * (a hand-set camera, saved in the project) or dropped with "reset".
+ */
+import { postJSON, sketchPath } from "./api";
+import { viewpointWords } from "./gl";
+import { store } from "./state";
+
+const SLIDERS: [string, string, number, number, number, number][] = [
+  // name, label, min, max, step, neutral
+  ["yaw", "orbit ↔ (°)", -180, 180, 1, 0],
+  ["pitch", "orbit ↕ (°)", -89, 89, 1, 0],
+  ["dolly", "dolly (×)", 0.25, 4, 0.01, 1],
+  ["zoom", "zoom / field of view (×)", 0.25, 4, 0.01, 1],
+];
+
+export class CameraPanel {
+  readonly root: HTMLElement;
+  private pending = false;
+  private inFlight = false;
+
+  constructor(root: HTMLElement) {
+    this.root = root;
+    root.innerHTML = `<div class="panel-head"><h2>Camera</h2></div>
+      <div class="row"><label>model <select class="model"></select></label>
+        <button class="recover" title="R">recover</button></div>
+      <div class="row views"></div>
+      <div class="report"></div>
+      <details class="adjust"><summary>correct the view by hand</summary>
+        ${SLIDERS.map(([n, l, lo, hi, st, v]) => `<label class="slider">${l}
+          <input type="range" name="${n}" min="${lo}" max="${hi}" step="${st}" value="${v}">
+          <output>${v}</output></label>`).join("")}
+        <div class="row"><button class="keep">keep</button><button class="cancel">cancel</button>
+          <button class="reset" title="drop a hand-set camera: recover from the marks again">reset</button></div>
+      </details>`;
+    (root.querySelector(".recover") as HTMLButtonElement).onclick = () => void this.recover();
+    (root.querySelector(".model") as HTMLSelectElement).onchange = (e) =>
+      void this.post("/options", { camera_model: (e.target as HTMLSelectElement).value }, "camera model");
+    (root.querySelector(".keep") as HTMLButtonElement).onclick = () => void this.adjust(true);
+    (root.querySelector(".cancel") as HTMLButtonElement).onclick = () => { this.resetSliders(); void store.refreshSketch(); };
+    (root.querySelector(".reset") as HTMLButtonElement).onclick = () => { this.resetSliders(); void this.post("/camera/reset", {}, "camera reset"); };
+    root.querySelectorAll<HTMLInputElement>("input[type=range]").forEach((r) => r.addEventListener("input", () => {
+      (r.nextElementSibling as HTMLOutputElement).textContent = r.value;
+      this.pending = true;
+      void this.pump();
+    }));
+    store.on("project", () => this.onProject());
+    store.on("sketch", () => this.onSketch());
+  }
+
+  private onProject(): void {
+    const p = store.project;
+    const sel = this.root.querySelector(".model") as HTMLSelectElement;
+    sel.replaceChildren(...(p.camera_models as string[]).map((m) => new Option(m, m)));
+    const views = this.root.querySelector(".views") as HTMLElement;
+    views.replaceChildren(...(p.views as string[]).map((v) => {
+      const b = document.createElement("button");
+      b.textContent = v; b.dataset.view = v; b.className = "view";
+      b.onclick = () => void this.post("/view", { view: v }, `view hint ${v}`);
+      return b;
+    }));
+  }
+
+  private onSketch(): void {
+    const sk = store.sketch;
+    if (!sk) return;
+    (this.root.querySelector(".model") as HTMLSelectElement).value = sk.spec.camera_model ?? "auto";
+    this.root.querySelectorAll<HTMLButtonElement>("button.view").forEach((b) =>
+      b.classList.toggle("on", b.dataset.view === sk.view));
+    const c = sk.camera;
+    const rep = c.report;
+    const el = this.root.querySelector(".report") as HTMLElement;
+    el.replaceChildren();
+    const line = (text: string, cls = "") => {
+      const d = document.createElement("div"); d.textContent = text; d.className = cls; el.append(d);
+    };
+    if (c.error) line(c.error, "error");
+    if (rep) {
+      line(`RMS ${rep.rms_px.toFixed(2)} px (max ${rep.max_px.toFixed(2)} px) over ${rep.marks} marks, ${rep.model}`, "rms");
+      if (rep.viewpoint) line(`seen from the ${viewpointWords(rep.viewpoint)}`, "viewpoint");
+      for (const w of rep.warnings ?? []) line(`⚠ ${w}`, "warning");
+    } else if (!c.error) {
+      line(c.guess ? `no camera yet: the marks start from the ${sk.view} view; drag at least 4 rigid marks, then recover` : "");
+    }
+    if (c.hand_set) line("the camera is set by hand (reset to recover it from the marks)", "note");
+  }
+
+  private resetSliders(): void {
+    this.root.querySelectorAll<HTMLInputElement>("input[type=range]").forEach((r) => {
+      r.value = String(SLIDERS.find((s) => s[0] === r.name)![5]);
+      (r.nextElementSibling as HTMLOutputElement).textContent = r.value;
+    });
+  }
+
+  private values(): Record<string, number> {
+    const out: Record<string, number> = {};
+    this.root.querySelectorAll<HTMLInputElement>("input[type=range]").forEach((r) => { out[r.name] = Number(r.value); });
+    return out;
+  }
+
+  /** one live preview in flight at a time; the newest slider values win */
+  private async pump(): Promise<void> {
+    if (this.inFlight || !this.pending) return;
+    this.pending = false; this.inFlight = true;
+    try {
+      const r = await postJSON(sketchPath(store.sketchName, "/camera/adjust"), this.values());
+      store.emit("camera-preview", { clip: r.camera.clip, joints_px: r.joints_px });
+      const el = this.root.querySelector(".report .viewpoint");
+      if (el) el.textContent = `seen from the ${viewpointWords(r.viewpoint)} (preview)`;
+    } catch (err) { store.say((err as Error).message, true); } finally { this.inFlight = false; }
+    if (this.pending) void this.pump();
+  }
+
+  async adjust(commit: boolean): Promise<void> {
+    await this.post("/camera/adjust", { ...this.values(), commit }, "camera corrected by hand");
+    this.resetSliders();
+  }
+
+  async recover(): Promise<void> {
+    await this.post("/camera/recover", {}, "camera recovered");
+  }
+
+  private async post(rest: string, body: unknown, said: string): Promise<void> {
+    try {
+      await store.takeState(await postJSON(sketchPath(store.sketchName, rest), body));
+      const rep = store.sketch.camera.report;
+      store.say(rep ? `${said}: RMS ${rep.rms_px.toFixed(2)} px` : said);
+    } catch (err) { store.say((err as Error).message, true); }
+  }
+}
