@@ -1,6 +1,7 @@
 # vdanim — every set-up step lives here, so a fresh machine needs only python3 and make.
 #   make demo    run the main job on the bundled example
 #   make test    lint + the whole test suite + the web tests (web/: npm ci, build, Vitest)
+#   make edit    build the editor's page and open the bundled example in `vdanim edit`
 #   make bench   every benchmark in bench/, printed as one table
 VENV   ?= .venv
 PY     := $(VENV)/bin/python
@@ -8,7 +9,7 @@ STAMP  := $(VENV)/.installed
 BSTAMP := $(VENV)/.installed-bench
 WSTAMP := web/node_modules/.installed
 
-.PHONY: demo test lint bench clean sysdeps node web-test
+.PHONY: demo test lint bench clean sysdeps node web-build web-test edit
 
 $(VENV)/bin/python:
 	@python3 -m venv $(VENV) 2>/dev/null || { \
@@ -31,7 +32,7 @@ $(BSTAMP): $(STAMP)
 	$(PY) -m pip install -q -e '.[dev,bench]'
 	@touch $@
 
-demo: $(STAMP)
+demo: $(STAMP) web-build
 	$(VENV)/bin/vdanim demo
 
 # Node.js >= 18 and npm for web/; installs Debian's when missing and run as root
@@ -39,12 +40,21 @@ node:
 	@bash scripts/install-node.sh
 
 # npm ci from the committed lock file, again whenever the lock (or a package.json) is newer
-$(WSTAMP): web/package-lock.json web/package.json web/vdanim-three/package.json | node
+$(WSTAMP): web/package-lock.json web/package.json web/vdanim-three/package.json \
+          web/editor/package.json | node
 	cd web && npm ci --prefer-offline --no-audit --no-fund
 	@touch $@
 
-web-test: $(WSTAMP)
-	cd web && npm run build && npm test
+# builds vdanim-three (dist/) and the editor's page into src/vdanim/editor/static (not committed),
+# which `vdanim edit` serves
+web-build: $(WSTAMP)
+	cd web && npm run build
+
+web-test: web-build
+	cd web && npm test
+
+edit: $(STAMP) web-build
+	$(VENV)/bin/vdanim edit examples/mannequin
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench examples scripts
@@ -56,4 +66,4 @@ bench: $(BSTAMP)
 	$(PY) bench/run.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info web/node_modules web/*/dist
+	rm -rf $(VENV) build *.egg-info src/*.egg-info web/node_modules web/*/dist src/vdanim/editor/static
