@@ -54,10 +54,10 @@ export class PosePanel {
     if (sk.spec.decay !== undefined && sk.spec.decay !== null) q<HTMLInputElement>(".decay").checked = sk.spec.decay !== false;
     const p = sk.pose, d = sk.deformation;
     q<HTMLElement>(".pose-report").textContent = p.error ? p.error
-      : p.report ? `pose: RMS ${p.report.rms_px.toFixed(2)} px over ${Object.keys(p.report.residuals).length} marks${p.hand_set ? " (hand-set)" : ""}`
+      : p.report ? `pose: RMS ${p.report.rms_px.toFixed(2)} px over ${Object.keys(p.report.residuals_px ?? {}).length} marks${p.hand_set ? " (hand-set)" : ""}`
         : p.hand_set ? "pose: set by hand" : "pose: none yet";
     q<HTMLElement>(".deform-report").textContent = d.error ? d.error
-      : d.report ? `deformation: RMS ${d.report.rms_px.toFixed(2)} px over ${Object.keys(d.report.residuals).length} points`
+      : d.report ? `deformation: RMS ${d.report.rms_px.toFixed(2)} px over ${Object.keys(d.report.residuals_px ?? {}).length} points`
         : d.present ? "deformation: present" : "deformation: none (add point marks, or drag the mesh)";
   }
 
