@@ -62,6 +62,7 @@ export class CameraPanel {
       b.onclick = () => void this.post("/view", { view: v }, `view hint ${v}`);
       return b;
     }));
+    this.onSketch();   // the new options lose the selection
   }
 
   private onSketch(): void {
