@@ -33,8 +33,11 @@ export function zoomAbout(v: ZoomPan, px: number, py: number, factor: number): Z
 
 /**
  * The joint a ray picks: among the joints (J × 3, flat) within `radius` of the ray
- * (origin + t·dir, t ≥ 0, `dir` need not be unit), the nearest to the origin along the ray;
- * -1 when none is. `only` (optional) limits the candidates to those indices.
+ * (origin + t·dir, t ≥ 0, `dir` need not be unit), the one nearest the ray; of those about as
+ * near (within a quarter of `radius` of the nearest: joints on one line of sight), the
+ * nearest to the origin. -1 when none is within `radius`. `only` (optional) limits the
+ * candidates to those indices. (Nearest-to-the-ray first, so a wrist is picked over the
+ * finger joints around it when the cursor is on the wrist.)
  */
 export function pickJointByRay(origin: ArrayLike<number>, dir: ArrayLike<number>,
                                joints: ArrayLike<number>, radius: number,
@@ -42,15 +45,19 @@ export function pickJointByRay(origin: ArrayLike<number>, dir: ArrayLike<number>
   const n = Math.hypot(dir[0], dir[1], dir[2]);
   if (!(n > 0)) throw new Error("pickJointByRay: the ray's direction is zero");
   const d = [dir[0] / n, dir[1] / n, dir[2] / n];
-  let best = -1, bestT = Infinity;
+  const hits: { j: number; t: number; dist: number }[] = [];
   for (let j = 0; j < joints.length / 3; j++) {
     if (only && !only.has(j)) continue;
     const w = [joints[3 * j] - origin[0], joints[3 * j + 1] - origin[1], joints[3 * j + 2] - origin[2]];
     const t = w[0] * d[0] + w[1] * d[1] + w[2] * d[2];
     if (t < 0) continue;
     const dist = Math.hypot(w[0] - t * d[0], w[1] - t * d[1], w[2] - t * d[2]);
-    if (dist <= radius && t < bestT) { bestT = t; best = j; }
+    if (dist <= radius) hits.push({ j, t, dist });
   }
+  if (!hits.length) return -1;
+  const nearest = Math.min(...hits.map((h) => h.dist));
+  let best = -1, bestT = Infinity;
+  for (const h of hits) if (h.dist <= nearest + 0.25 * radius && h.t < bestT) { bestT = h.t; best = h.j; }
   return best;
 }
 

@@ -44,7 +44,7 @@ export class SketchPanel {
   s = 1; ox = 0; oy = 0;   // the zoom and pan (a ZoomPan)
   private W = 1; private H = 1;
   private dragging: { mark: Mark; moved: boolean; pending: [number, number] | null;
-                      inFlight: boolean } | null = null;
+                      inFlight: boolean; grab: [number, number] } | null = null;
   private panning: { x: number; y: number } | null = null;
   private brush: { anchor: { face: number; barycentric: number[] }; pending: [number, number] | null;
                    inFlight: boolean; last: [number, number] } | null = null;
@@ -340,7 +340,10 @@ export class SketchPanel {
       this.selectedMark = m;
       if (m) {
         if (m.kind !== "point") { store.selected = m.name; store.emit("select"); }
-        this.dragging = { mark: { ...m }, moved: false, pending: null, inFlight: false };
+        // the mark keeps its offset from the cursor: grabbing it off-centre does not move it
+        const at = this.toSketch(px, py);
+        this.dragging = { mark: { ...m }, moved: false, pending: null, inFlight: false,
+                          grab: [m.xy[0] - at[0], m.xy[1] - at[1]] };
       } else if (store.selected && !e.altKey) {
         // a click on the drawing with a joint selected (joint tree, 3D view): its mark goes here
         void this.placeMark(store.selected, this.toSketch(px, py));
@@ -359,7 +362,8 @@ export class SketchPanel {
       if (this.dragging) {
         const d = this.dragging;
         d.moved = true;
-        d.mark.xy = this.toSketch(px, py);
+        const at = this.toSketch(px, py);
+        d.mark.xy = [at[0] + d.grab[0], at[1] + d.grab[1]];
         d.pending = d.mark.xy;
         this.previewMark(d.mark);
         void this.pumpDrag();

@@ -170,6 +170,15 @@ export class View3D {
     return { eye: this.camera.position.toArray(), target: this.target.toArray(), fov: this.camera.fov };
   }
 
+  /** the page pixel where joint `name` is drawn now (for the end-to-end test) */
+  screenOf(name: string): [number, number] {
+    this.place();
+    const j = store.character.names.indexOf(name);
+    const p = this.joints.children[j].position.clone().project(this.camera);
+    const r = this.canvas.getBoundingClientRect();
+    return [r.left + ((p.x + 1) / 2) * r.width, r.top + ((1 - p.y) / 2) * r.height];
+  }
+
   private ndc(e: MouseEvent): THREE.Vector2 {
     const r = this.canvas.getBoundingClientRect();
     return new THREE.Vector2(((e.clientX - r.left) / r.width) * 2 - 1, 1 - ((e.clientY - r.top) / r.height) * 2);

@@ -65,6 +65,14 @@ describe("picking a joint by a ray", () => {
     expect(pickJointByRay(eye, dir, joints, 0.02)).toBe(2);
   });
 
+  it("prefers the joint nearest the ray to a nearer one at the rim (a wrist among fingers)", () => {
+    // joint 0 on the ray 5 m away; a "finger" 0.04 m off the ray, 1 m nearer the eye
+    const js = new Float32Array([0, 1, 0, 0.04, 1, 1]);
+    expect(pickJointByRay([0, 1, 5], [0, 0, -1], js, 0.05)).toBe(0);
+    // only the finger within reach: it is picked
+    expect(pickJointByRay([0.03, 1, 5], [0, 0, -1], js, 0.02)).toBe(1);
+  });
+
   it("misses beyond the radius, behind the origin, and outside `only`", () => {
     expect(pickJointByRay([0.2, 1.25, 5], [0, 0, -1], joints, 0.05)).toBe(-1);
     expect(pickJointByRay([0, 1, 5], [0, 0, 1], joints, 0.05)).toBe(-1);   // looking away

@@ -1,0 +1,163 @@
+"""End to end: a real `vdanim edit` server on a copy of the bundled example, driven in
+Debian's headless Chromium by Playwright (no browser download): drag a mark on the sketch,
+recover the camera and read its RMS on the page, pick the front view hint, drag a joint in
+the 3D view (IK), undo it, reload and find the edits kept; no console errors; a screenshot of
+each panel, not blank, kept in out/editor-e2e/."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from vdanim.editor import static_ready
+from vdanim.project import load_project
+
+CHROMIUM = Path("/usr/bin/chromium")
+ROOT = Path(__file__).resolve().parents[2]
+ARTEFACTS = ROOT / "out" / "editor-e2e"
+
+pytestmark = [
+    pytest.mark.skipif(not CHROMIUM.is_file(), reason="no /usr/bin/chromium: the end-to-end "
+                       "test drives Debian's chromium (apt-get install chromium)"),
+    pytest.mark.skipif(not static_ready(), reason="the editor's page is not built: run "
+                       "`make web-build` (cd web && npm ci && npm run build)"),
+]
+
+
+@pytest.fixture
+def server(project_dir: Path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src"), "PYTHONUNBUFFERED": "1"}
+    with socket.socket() as sock:   # a free port (vdanim edit takes 1–65535)
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    proc = subprocess.Popen([sys.executable, "-m", "vdanim", "edit", str(project_dir),
+                             "--port", str(port), "--no-browser"], stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=env)
+    url, lines = None, []
+    deadline = time.monotonic() + 120
+    while url is None and time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        m = re.search(r"http://127\.0\.0\.1:\d+/\?token=\S+", line)
+        url = m.group(0) if m else None
+    if url is None:
+        proc.kill()
+        pytest.fail("vdanim edit printed no URL:\n" + "".join(lines))
+    yield url, project_dir
+    proc.send_signal(signal.SIGINT)
+    try:
+        proc.wait(10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def _not_blank(path: Path) -> None:
+    from PIL import Image  # local: only this test reads images
+    a = np.asarray(Image.open(path).convert("L"), dtype=float)
+    assert a.std() > 8, f"{path.name} looks blank (std {a.std():.1f})"
+    hist = np.histogram(a, bins=16, range=(0, 256))[0]
+    assert (hist > 0.005 * a.size).sum() >= 3, f"{path.name} has almost a single colour"
+
+
+def _sketch_of(folder: Path, name: str) -> dict:
+    data = json.loads((folder / "project.json").read_text())
+    return next(s for s in data["sketches"] if s["name"] == name)
+
+
+def test_editor_end_to_end(server):
+    from playwright.sync_api import sync_playwright  # local: an optional, heavy import
+    url, folder = server
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    problems: list[str] = []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
+            "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
+        # bypass_csp: page.evaluate needs eval, which the editor's policy (rightly) forbids
+        page = browser.new_context(viewport={"width": 1600, "height": 900},
+                                   bypass_csp=True).new_page()
+        page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        page.goto(url)
+        page.locator("body[data-ready='1']").wait_for(state="attached", timeout=120_000)
+        assert page.url.endswith("/") and "token" not in page.url   # traded for a cookie
+        assert page.inner_text(".status").startswith("opened")
+
+        # 1. drag a rigid mark on the sketch by (+30, +20) panel pixels
+        ed = "window.vdanimEditor"
+        name = page.evaluate(f"() => {ed}.store.sketchName")
+        spec0 = _sketch_of(folder, name)
+        mark = next(iter(spec0["rigid_marks"]))
+        x0, y0 = spec0["rigid_marks"][mark]
+        scale = page.evaluate(f"() => {ed}.sketch.s")
+        px, py = page.evaluate(f"([x, y]) => {ed}.sketch.pagePoint(x, y)", [x0, y0])
+        page.mouse.move(px, py)
+        page.mouse.down()
+        for k in range(1, 6):
+            page.mouse.move(px + 6 * k, py + 4 * k)
+            page.wait_for_timeout(60)
+        page.mouse.up()
+        page.wait_for_function(f"() => {ed}.store.status === 'saved {mark}'", timeout=30_000)
+        moved = _sketch_of(folder, name)["rigid_marks"][mark]
+        assert moved == pytest.approx([x0 + 30 / scale, y0 + 20 / scale], abs=0.05)
+
+        # 2. recover the camera; the RMS on the page is the stage engine's
+        page.click("#camera button.recover")
+        page.wait_for_function(f"() => {ed}.store.status.startsWith('camera recovered')")
+        shown = float(re.search(r"RMS ([\d.]+) px", page.inner_text("#camera .rms")).group(1))
+        _, report = load_project(folder).camera(name)
+        assert shown == pytest.approx(report.rms_px, abs=0.006)
+        assert report.residuals[mark] > 1.0   # the moved mark no longer fits exactly
+
+        # 3. the front view hint
+        page.click("#camera button.view[data-view=front]")
+        page.wait_for_selector("#camera button.view.on[data-view=front]")
+
+        # 4. drag a joint in the 3D view (IK), then undo it (Ctrl+Z)
+        before_pose = (folder / "project.json").read_bytes()
+        joint = page.evaluate(f"() => {ed}.store.sketch.chains.at(-1).at(-1)")
+        jx, jy = page.evaluate(f"(n) => {ed}.view.screenOf(n)", joint)
+        page.mouse.move(jx, jy)
+        page.mouse.down()
+        for k in range(1, 6):
+            page.mouse.move(jx + 8 * k, jy - 6 * k)
+            page.wait_for_timeout(60)
+        page.mouse.up()
+        try:
+            page.wait_for_function(f"() => {ed}.store.status.startsWith('posed {joint} by IK')",
+                                   timeout=30_000)
+        except Exception:
+            page.screenshot(path=str(ARTEFACTS / "failed.png"))
+            raise AssertionError(f"joint drag: the page says {page.inner_text('.status')!r}; "
+                                 f"{joint} at {(jx, jy)}") from None
+        assert _sketch_of(folder, name).get("pose") is not None
+        page.screenshot(path=str(ARTEFACTS / "page.png"))
+        for panel in ("joints", "sketch", "view3d", "side"):
+            shot = ARTEFACTS / f"{panel}.png"
+            page.locator(f"#{panel}").screenshot(path=str(shot))
+            _not_blank(shot)
+        page.locator("#sketch canvas.marks").focus()
+        page.keyboard.press("Control+z")
+        page.wait_for_function(f"() => {ed}.store.status.startsWith('undid')")
+        assert (folder / "project.json").read_bytes() == before_pose
+
+        # 5. reload: the mark drag is kept, the pose undone
+        page.reload()
+        page.locator("body[data-ready='1']").wait_for(state="attached", timeout=120_000)
+        kept = page.evaluate(f"(m) => {ed}.store.sketch.spec.rigid_marks[m]", mark)
+        assert kept == pytest.approx(moved, abs=1e-6)
+        assert page.evaluate(f"() => {ed}.store.sketch.pose.hand_set") is False
+        assert page.evaluate(f"() => {ed}.store.sketch.view") == "front"
+        browser.close()
+    assert not problems, f"console errors: {problems}"
