@@ -184,3 +184,62 @@ def test_bad_requests_are_4xx_with_a_message_and_save_nothing(client, path, body
     assert words in r.json()["error"]
     assert _project_bytes(client) == before
     assert client.get("/api/project").json()["history"]["undo"] == 0
+
+
+def test_hand_correction_orbits_the_view_and_is_kept_until_reset(client):
+    sk = client.get("/api/sketch/front").json()["sketch"]
+    v0 = np.array(sk["camera"]["report"]["viewpoint"])
+    r = client.post("/api/sketch/front/camera/adjust", json={"yaw": 30})   # a preview
+    assert r.status_code == 200
+    v1 = np.array(r.json()["viewpoint"])
+    assert np.degrees(np.arccos(np.clip(v0 @ v1 / np.linalg.norm(v0) / np.linalg.norm(v1),
+                                        -1, 1))) == pytest.approx(30, abs=0.5)
+    assert _sketch_of_disk(client, "front").get("camera") is None   # not saved
+    r = client.post("/api/sketch/front/camera/adjust", json={"yaw": 30, "commit": True})
+    assert r.status_code == 200
+    kept = r.json()["sketch"]
+    assert kept["camera"]["hand_set"] is True
+    saved = _sketch_of_disk(client, "front")["camera"]
+    assert np.allclose(np.array(saved["P"]) / saved["P"][2][3],
+                       np.array(kept["camera"]["P"]) / kept["camera"]["P"][2][3], atol=1e-9)
+    # the root keeps its pixel while the view turns about it
+    root = client.get("/api/project").json()["character"]["parents"].index(-1)
+    assert np.allclose(kept["joints_px"][root], sk["joints_px"][root], atol=0.5)
+    assert client.post("/api/sketch/front/camera/reset", json={}).status_code == 200
+    assert _sketch_of_disk(client, "front").get("camera") is None
+
+
+def test_dragging_a_mesh_point_deforms_the_mesh_toward_it(client):
+    sk = client.get("/api/sketch/front").json()["sketch"]
+    P = np.array(sk["camera"]["P"])
+    _, char = unpack(client.get("/api/character").content)
+    _, mesh = unpack(client.get("/api/sketch/front/mesh").content)
+    faces = char["faces"]
+    face = 47   # on the chest (the example's 'chest' surface point)
+    bary = [1 / 3, 1 / 3, 1 / 3]
+
+    def point_px(arrays) -> np.ndarray:
+        corners, w = char["corners"].astype(int), char["bary"].astype(float)
+        lat = arrays["lattice"].astype(float)
+        V = np.einsum("vk,vkd->vd", w, lat[corners])
+        if "offsets" in arrays:
+            s = arrays.get("weights", np.ones(len(V)))
+            V = V + s[:, None] * np.einsum("vk,vkd->vd", w, arrays["offsets"][corners])
+        return _px(P, np.asarray(bary) @ V[faces[face]])
+
+    start = point_px(mesh)
+    goal = start + [12.0, -8.0]
+    body = {"anchor": {"face": face, "barycentric": bary}, "radius": 0.0, "xy": goal.tolist()}
+    r = client.post("/api/sketch/front/deform", json=body)   # live preview
+    assert r.status_code == 200, r.text
+    _, preview = unpack(r.content)
+    assert np.linalg.norm(point_px(preview) - goal) < 0.25 * np.linalg.norm(start - goal)
+    r = client.post("/api/sketch/front/deform", json={**body, "commit": True})
+    assert r.status_code == 200
+    assert r.json()["sketch"]["deformation"]["present"]
+    marks = _sketch_of_disk(client, "front")["point_marks"]
+    assert any(m["xy"] == pytest.approx(goal.tolist()) for m in marks)
+
+
+def _sketch_of_disk(c, name: str) -> dict:
+    return next(s for s in json.loads(_project_bytes(c))["sketches"] if s["name"] == name)
