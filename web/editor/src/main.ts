@@ -51,6 +51,12 @@ function wireHeader(): void {
   });
   $<HTMLSelectElement>(".sketch-select").onchange = (e) =>
     void store.openSketch((e.target as HTMLSelectElement).value).catch((err) => store.say(err.message, true));
+  // the 3D view's lattice mode (the lattice tools have no panel yet: the API has them)
+  store.on("lattice-vertex", (i) => store.say(`lattice vertex ${i as number}`));
+  store.on("lattice-cell", (d) => {
+    const c = d as { cell: number; bone: string; corners: number[] };
+    store.say(`lattice cell ${c.cell} (bone ${c.bone}; corners ${c.corners.join(", ")})`);
+  });
   $<HTMLButtonElement>("button.undo").onclick = () => void step("undo");
   $<HTMLButtonElement>("button.redo").onclick = () => void step("redo");
   $<HTMLInputElement>(".import-file").onchange = async (e) => {
