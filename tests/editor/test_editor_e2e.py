@@ -1,8 +1,9 @@
 """End to end: a real `vdanim edit` server on a copy of the bundled example, driven in
 Debian's headless Chromium by Playwright (no browser download): drag a mark on the sketch,
 recover the camera and read its RMS on the page, pick the front view hint, drag a joint in
-the 3D view (IK), undo it, reload and find the edits kept; no console errors; a screenshot of
-each panel, not blank, kept in out/editor-e2e/."""
+the 3D view (IK), undo it, reload and find the edits kept; form a chain in the joint tree and
+pose it; rename a joint and undo it; no console errors; a screenshot of each panel, not
+blank, kept in out/editor-e2e/."""
 
 from __future__ import annotations
 
@@ -143,7 +144,7 @@ def test_editor_end_to_end(server):
                                  f"{joint} at {(jx, jy)}") from None
         assert _sketch_of(folder, name).get("pose") is not None
         page.screenshot(path=str(ARTEFACTS / "page.png"))
-        for panel in ("joints", "sketch", "view3d", "side"):
+        for panel in ("joints", "sketch", "view3d", "camera", "pose"):
             shot = ARTEFACTS / f"{panel}.png"
             page.locator(f"#{panel}").screenshot(path=str(shot))
             _not_blank(shot)
@@ -159,5 +160,23 @@ def test_editor_end_to_end(server):
         assert kept == pytest.approx(moved, abs=1e-6)
         assert page.evaluate(f"() => {ed}.store.sketch.pose.hand_set") is False
         assert page.evaluate(f"() => {ed}.store.sketch.view") == "front"
+
+        # 6. the joint tree: click a chain's root, shift-click its end, pose that chain alone
+        chain = page.evaluate(f"() => {ed}.store.sketch.chains.at(-1)")
+        page.click(f"#joints .row[data-joint='{chain[0]}']")
+        page.click(f"#joints .row[data-joint='{chain[-1]}']", modifiers=["Shift"])
+        assert page.evaluate(f"() => {ed}.store.chain") == chain
+        page.click("#pose button.solve-chain")
+        page.wait_for_function(f"() => {ed}.store.status.startsWith('posed {chain[0]}')")
+        assert _sketch_of(folder, name).get("pose") is not None
+
+        # 7. rename the selected joint with the tools panel, then undo it
+        page.fill("#tools input.new-name", "wrist_renamed")
+        page.click("#tools button.rename")
+        page.wait_for_selector("#joints .row[data-joint='wrist_renamed']")
+        page.locator("#sketch canvas.marks").focus()
+        page.keyboard.press("Control+z")
+        page.wait_for_selector(f"#joints .row[data-joint='{chain[-1]}']")
+        assert "wrist_renamed" not in page.evaluate(f"() => {ed}.store.character.names")
         browser.close()
     assert not problems, f"console errors: {problems}"

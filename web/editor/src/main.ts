@@ -11,6 +11,7 @@ import { JointTree } from "./joints";
 import { PosePanel } from "./pose";
 import { SketchPanel } from "./sketch";
 import { store } from "./state";
+import { ToolsPanel } from "./tools";
 import { View3D } from "./view3d";
 
 const $ = <T extends HTMLElement>(s: string) => document.querySelector(s) as T;
@@ -18,7 +19,10 @@ const $ = <T extends HTMLElement>(s: string) => document.querySelector(s) as T;
 async function step(which: "undo" | "redo"): Promise<void> {
   try {
     const r = await postJSON(`/api/${which}`);
+    const shape = (p: any) => JSON.stringify([p.character, p.lattice]);
+    const characterChanged = shape(r.project) !== shape(store.project);
     store.project = r.project;
+    if (characterChanged) await store.loadCharacter();   // a skeleton or lattice edit undone
     store.history = r.project.history;
     store.emit("project");
     store.emit("history");
@@ -100,10 +104,11 @@ async function start(): Promise<void> {
   const view = new View3D($("#view3d"));
   const camera = new CameraPanel($("#camera"));
   const pose = new PosePanel($("#pose"));
+  const tools = new ToolsPanel($("#tools"));
   wireHeader();
   wireKeys(camera, pose);
   // for the end-to-end test and the bench: the panels, reachable from the page
-  (window as unknown as { vdanimEditor: unknown }).vdanimEditor = { store, tree, sketch, view, camera, pose };
+  (window as unknown as { vdanimEditor: unknown }).vdanimEditor = { store, tree, sketch, view, camera, pose, tools };
   try {
     await store.loadProject();
     await store.loadCharacter();

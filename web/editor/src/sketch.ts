@@ -114,6 +114,7 @@ export class SketchPanel {
   private onCharacter(): void {
     const ch = store.character;
     const V = ch.vertices.length / 3;
+    if (this.mesh) { this.scene.remove(this.mesh); this.geometry?.dispose(); }
     this.geometry = meshGeometry(new Float32Array(ch.vertices), ch.faces);
     const mat = new THREE.MeshBasicMaterial({ color: 0xffffff, side: THREE.DoubleSide });
     this.mesh = new THREE.Mesh(this.geometry, mat);

@@ -99,6 +99,7 @@ export class View3D {
       m.userData.joint = n;
       this.joints.add(m);
     });
+    if (this.bones) this.scene.remove(this.bones);
     const bg = new THREE.BufferGeometry();
     bg.setAttribute("position", new THREE.BufferAttribute(new Float32Array(6 * ch.names.length), 3));
     this.bones = new THREE.LineSegments(bg, new THREE.LineBasicMaterial({ color: 0x3050c0, depthTest: false }));

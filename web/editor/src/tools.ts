@@ -1,0 +1,84 @@
+/**
+ * Feature 5 (in part), skeleton and lattice tools, and the view sphere's sharpness: rename,
+ * re-parent or remove the selected joint; rebuild the lattice at another resolution; give the
+ * lattice cell picked in the 3D view's lattice mode to the selected joint's bone. Each is one
+ * saved, undoable edit; the character's arrays are fetched again after it.
+ */
+import { postJSON } from "./api";
+import { store } from "./state";
+
+export class ToolsPanel {
+  readonly root: HTMLElement;
+  private cell: number | null = null;
+
+  constructor(root: HTMLElement) {
+    this.root = root;
+    root.innerHTML = `<div class="panel-head"><h2>Skeleton, lattice, view sphere</h2></div>
+      <div class="row"><span class="sel">no joint selected</span></div>
+      <div class="row"><input class="new-name" placeholder="new name" size="12">
+        <button class="rename">rename</button></div>
+      <div class="row"><input class="new-parent" placeholder="new parent" size="12">
+        <button class="reparent">re-parent</button><button class="remove">remove</button></div>
+      <div class="row"><label>lattice resolution <input class="resolution" type="number" min="2" max="64" size="4"></label>
+        <button class="rebuild">rebuild</button></div>
+      <div class="row"><span class="cell">no cell picked (3D view, lattice mode)</span>
+        <button class="cell-bone" disabled>to the selected bone</button></div>
+      <div class="row"><label class="slider">view-sphere sharpness
+        <input type="range" class="sharpness" min="0.25" max="16" step="0.25"><output></output></label></div>`;
+    const q = <T extends HTMLElement>(s: string) => root.querySelector(s) as T;
+    q<HTMLButtonElement>(".rename").onclick = () => void this.skeleton({ op: "rename", joint: store.selected, new_name: q<HTMLInputElement>(".new-name").value.trim() });
+    q<HTMLButtonElement>(".reparent").onclick = () => void this.skeleton({ op: "reparent", joint: store.selected, new_parent: q<HTMLInputElement>(".new-parent").value.trim() });
+    q<HTMLButtonElement>(".remove").onclick = () => void this.skeleton({ op: "remove", joint: store.selected });
+    q<HTMLButtonElement>(".rebuild").onclick = () =>
+      void this.post("/api/lattice/rebuild", { resolution: Number(q<HTMLInputElement>(".resolution").value) }, "lattice rebuilt", true);
+    q<HTMLButtonElement>(".cell-bone").onclick = () =>
+      void this.post("/api/lattice/cell-bone", { cells: [this.cell], bone: store.selected }, `cell ${this.cell} → ${store.selected}`, true);
+    const sharp = q<HTMLInputElement>(".sharpness");
+    sharp.oninput = () => { (sharp.nextElementSibling as HTMLOutputElement).textContent = sharp.value; };
+    sharp.onchange = () => void this.post("/api/viewsphere", { sharpness: Number(sharp.value) }, `sharpness ${sharp.value}`, false);
+    store.on("select", () => {
+      q<HTMLElement>(".sel").textContent = store.selected ? `joint ${store.selected}` : "no joint selected";
+      q<HTMLButtonElement>(".cell-bone").disabled = this.cell === null || !store.selected;
+    });
+    store.on("lattice-cell", (d) => {
+      const c = d as { cell: number; bone: string };
+      this.cell = c.cell;
+      q<HTMLElement>(".cell").textContent = `cell ${c.cell} (bone ${c.bone})`;
+      q<HTMLButtonElement>(".cell-bone").disabled = !store.selected;
+    });
+    store.on("project", () => {
+      const p = store.project;
+      const res = p.lattice?.options?.resolution;
+      if (res !== undefined) q<HTMLInputElement>(".resolution").value = String(res);
+      const s = p.view_sphere?.sharpness;
+      if (typeof s === "number") { sharp.value = String(s); (sharp.nextElementSibling as HTMLOutputElement).textContent = String(s); }
+    });
+  }
+
+  private async skeleton(body: Record<string, unknown>): Promise<void> {
+    if (!store.selected) { store.say("select a joint first (joint tree or 3D view)", true); return; }
+    const r = await this.post("/api/skeleton", body, "", true);
+    if (r) store.say(r.done);
+  }
+
+  /** POST, take the project it returns; `character`: the character changed (fetch it again) */
+  private async post(path: string, body: unknown, said: string, character: boolean): Promise<any> {
+    try {
+      const r = await postJSON(path, body);
+      store.project = r.project;
+      store.history = r.project.history;
+      if (character) {
+        if (store.selected && !store.project.character.joints.includes(store.selected)) store.selected = null;
+        await store.loadCharacter();
+      }
+      store.emit("project");
+      store.emit("history");
+      await store.refreshSketch();
+      if (said) store.say(said);
+      return r;
+    } catch (err) {
+      store.say((err as Error).message, true);
+      return null;
+    }
+  }
+}
