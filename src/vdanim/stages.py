@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from vdanim.camera import Camera, recover
+from vdanim.camera import Camera, describe_viewpoint, recover
 from vdanim.character import Character
 from vdanim.deform import deform_to_sketch
 from vdanim.dffd import parse_points, point_positions
@@ -60,9 +60,15 @@ __all__ = [
 
 #: the stages, in order
 STAGES = ("camera", "pose", "deformation")
+#: a pose mark an unreachable chain misses by more than this (pixels) is warned about
+UNREACHABLE_WARN_PX = 3.0
+#: a silhouette fit that leaves the drawn figure less covered than this is warned about
+SILHOUETTE_WARN_IOU = 0.8
 #: keywords of :func:`vdanim.camera.recover` a caller may pass (the sketch sets the rest)
-#: (robust, threshold and scale, given here, override the sketch's own)
-CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations")
+#: (robust, threshold, scale, noise_px and the view hint, given here, override the sketch's)
+CAMERA_OPTIONS = ("robust", "threshold", "scale", "refine", "seed", "max_trials", "max_iterations",
+                  "focal_px", "principal_point", "upright", "noise_px", "view",
+                  "view_tolerance_deg")
 #: keywords of :func:`vdanim.posing.pose_to_sketch` a caller may pass
 POSE_OPTIONS = ("simultaneous", "max_segments", "goal", "limits", "pixel_tol", "max_rounds",
                 "max_passes", "ik_options")
@@ -152,10 +158,11 @@ def check_mark_names(character: Character, marks: Mapping[str, Any], what: str, 
 
 
 def refines_camera(sketch: Sketch, *, camera: Any = None, pose: Any = None) -> bool:
-    """Whether the pose stage refines camera and pose together: ``sketch.refine_camera``
-    set, joint marks to pose, and neither the camera nor the pose hand-set."""
-    return (sketch.refine_camera and bool(sketch.joint_marks) and camera is None
-            and pose is None)
+    """Whether the pose stage refines camera and pose together: ``sketch.refine_camera`` (or
+    the stretch fit, which fits the three together) set, joint marks to pose, and neither the
+    camera nor the pose hand-set."""
+    return ((sketch.refine_camera or sketch.fits_stretch) and bool(sketch.joint_marks)
+            and camera is None and pose is None)
 
 
 # -- stage 1: the camera -------------------------------------------------------------------
@@ -198,20 +205,44 @@ def camera_stage(character: Character | Rig, sketch: Sketch, *,
             kw.setdefault("robust", True)
         if sketch.threshold is not None:
             kw.setdefault("threshold", sketch.threshold)
+        if sketch.noise_px is not None:
+            kw.setdefault("noise_px", sketch.noise_px)
+        if sketch.view is not None:
+            kw.setdefault("view", sketch.view)
+            kw.setdefault("view_tolerance_deg", sketch.view_tolerance_deg)
+            kw.setdefault("view_origin", character.skeleton.rest_positions[0])
         cam = recover(np.array(x), X, model=sketch.camera_model, image_size=sketch.size, **kw)
         fit = cam.fit
         detail = fit
         residuals = {n: float(r) for n, r in zip(names, fit.residuals, strict=True)}
-        info.update(iterations=int(fit.iterations), converged=bool(fit.converged),
-                    rejected=[names[i] for i in fit.rejected])
+        info.update(model=fit.model or cam.model, iterations=int(fit.iterations),
+                    converged=bool(fit.converged), rejected=[names[i] for i in fit.rejected])
+        if sketch.camera_model != info["model"]:
+            info["requested_model"] = sketch.camera_model
+        if fit.selection is not None:
+            info["selection"] = fit.selection.to_dict()
+        if fit.view is not None:
+            info["view"] = fit.view.to_dict()
         if fit.ambiguous:
             info["ambiguous"] = True
-            warnings.append("the marks fit a mirror view (reversed in depth) exactly as well")
-        warnings += list(getattr(fit, "warnings", ()))
+        root = character.skeleton.rest_positions[0]
+        if fit.alternatives:
+            info["alternatives"] = [_alternative(alt, root) for alt in fit.alternatives]
+        warnings += list(fit.warnings)
     root = character.skeleton.rest_positions[0]
     info["viewpoint"] = [float(v) for v in cam.viewpoint(root)]
+    info["viewpoint_words"] = describe_viewpoint(cam.viewpoint(root))
     info["marks"] = len(residuals)
     return StageResult("camera", cam, residuals, info, tuple(warnings), cam, detail)
+
+
+def _alternative(cam: Camera, root: np.ndarray) -> dict[str, Any]:
+    """A camera the marks also allow (a mirror view), JSON-safe: its viewpoint (also in
+    words), its RMS and the camera itself, for the user to pick."""
+    vp = cam.viewpoint(root)
+    rms = float(cam.fit.rms) if cam.fit is not None else None
+    return {"viewpoint": [float(v) for v in vp], "viewpoint_words": describe_viewpoint(vp),
+            "rms_px": rms, "camera": cam.to_dict()}
 
 
 # -- stage 2: the pose ---------------------------------------------------------------------
@@ -252,11 +283,16 @@ def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
         pose = Pose.rest(sk)
         residuals = {}
         info["note"] = "no joint marks: the rest pose"
-    elif sketch.refine_camera and not hand_camera:
+    elif (sketch.refine_camera or sketch.fits_stretch) and not hand_camera:
         check_mark_names(character, sketch.joint_marks, "joint mark", joints_only=True)
+        extra: dict[str, Any] = {}
+        if sketch.fits_stretch:     # the bones' lengths fitted with the camera and the pose
+            extra["stretch"] = True
+        if sketch.view is not None:
+            extra.update(view=sketch.view, view_tolerance_deg=sketch.view_tolerance_deg)
         fit = fit_camera_and_pose(character, {**sketch.joint_marks, **sketch.rigid_marks},
                                   camera=camera, rigid=list(sketch.rigid_marks),
-                                  chains=chains, pose_options=kw)
+                                  chains=chains, pose_options=kw, **extra)
         detail, pose, out_camera = fit, fit.pose, fit.camera
         residuals = {k: float(v) for k, v in fit.residuals.items()}
         used = [residuals[k] for k in fit.camera_marks if k in residuals]
@@ -279,9 +315,14 @@ def pose_stage(character: Character | Rig, sketch: Sketch, camera: Camera, *,
         info.update(chains=[list(c) for c in res.chains], fixed=list(res.fixed),
                     converged=bool(res.converged), iterations=int(res.iterations),
                     rounds=int(res.rounds), unreachable=list(res.unreachable))
-    if info.get("unreachable"):
-        warnings.append("the chains of " + ", ".join(info["unreachable"]) + " cannot reach "
-                        "their marks' rays (the limbs drawn are longer than the skeleton's)")
+    # a chain just short of a noisy mark is not news: warn beyond the marks' noise
+    far = {n: residuals[n] for n in info.get("unreachable", ())
+           if residuals.get(n, 0.0) > UNREACHABLE_WARN_PX}
+    if far:
+        warnings.append("the chains of " + ", ".join(f"{n} ({v:.1f} px)" for n, v in
+                                                     far.items())
+                        + " cannot reach their marks (the limbs drawn are longer than the "
+                        "skeleton's; stretch fits the bone lengths)")
     info["marks"] = len(residuals)
     return StageResult("pose", pose, residuals, info, tuple(warnings), out_camera, detail)
 
@@ -306,6 +347,8 @@ def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera
                        "vdanim.deform.deform_to_sketch")
     info: dict[str, Any] = {}
     labels = [_point_label(p) for p, _ in sketch.point_marks]
+    if deformation is None and sketch.silhouette:
+        return _silhouette_stage(rig, sketch, camera, pose, labels)
     if deformation is False or (deformation is None and not sketch.point_marks):
         info["note"] = ("deformation skipped" if deformation is False
                         else "no point marks: the posed mesh is the key deformation")
@@ -330,6 +373,44 @@ def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera
                 max_offset_m=float(np.linalg.norm(res.offsets, axis=1).max()),
                 marks=len(residuals))
     return StageResult("deformation", res.key, residuals, info, (), camera, res)
+
+
+def _silhouette_stage(rig: Rig, sketch: Sketch, camera: Camera, pose: Pose,
+                      labels: list[str]) -> StageResult:
+    """The deformation stage of a ``silhouette`` sketch: the model's contour fitted to the
+    drawn figure (:func:`vdanim.silhouette.fit_silhouette`), its point and joint marks held."""
+    if sketch.outline is None:
+        raise InputError("a silhouette sketch needs the drawn figure: give Sketch.outline (a "
+                         "mask, the sketch image or a closed polyline), or set silhouette "
+                         "to false")
+    # scikit-image and the contour code load ~0.5 s: only silhouette sketches pay for them
+    from vdanim.silhouette import fit_silhouette
+
+    fit = fit_silhouette(rig, pose, camera, sketch.outline,
+                         joint_marks=dict(sketch.joint_marks) or None,
+                         point_marks=list(sketch.point_marks) or None)
+    mesh = fit.vertices
+    residuals: dict[str, float] = {}
+    if sketch.point_marks:
+        pts = parse_points([p for p, _ in sketch.point_marks], rig.n_vertices,
+                           len(rig.character.faces))
+        X = point_positions(pts, mesh, rig.character.faces)
+        r = _reprojection(camera, X, [xy for _, xy in sketch.point_marks])
+        residuals = dict(zip(labels, (float(v) for v in r), strict=True))
+    summary = fit.summary()
+    figure = summary.pop("figure")
+    summary["figure"] = {k: figure[k] for k in ("source", "image_size", "area")}
+    info = {"silhouette": summary, "iou": float(fit.iou),
+            "iou_before": float(fit.iou_before),
+            "contour_px": float(fit.contour_distance),
+            "contour_px_before": float(fit.contour_distance_before),
+            "iterations": int(fit.iterations), "marks": len(residuals),
+            "max_offset_m": float(np.linalg.norm(fit.offsets, axis=1).max())}
+    warnings = []
+    if fit.iou < SILHOUETTE_WARN_IOU:
+        warnings.append(f"the model covers the drawn figure only to IoU {fit.iou:.2f}: check "
+                        "the segmentation (draw a mask file beside the sketch) or the pose")
+    return StageResult("deformation", fit.key, residuals, info, tuple(warnings), camera, fit)
 
 
 def _point_label(p: Any) -> str:

@@ -25,6 +25,7 @@ from vdanim.errors import InputError
 from vdanim.pose import Pose
 from vdanim.posing import pose_chain, tweak_joint
 from vdanim.project import MarksUpdate, ProjectError, read_marks_file
+from vdanim.project.pipeline import outline_digest, sketch_outline
 from vdanim.project.schema import PointSpec, point_to_json
 from vdanim.stages import camera_stage, deformation_stage
 
@@ -138,6 +139,22 @@ def import_marks(session: Session, name: str, filename: str, content: str,
     return update
 
 
+def _deform_sketch(session: Session, spec: Any, **changes: Any) -> Any:
+    """The stage engine's Sketch for the deformation stage with ``changes``: a silhouette
+    sketch gets its drawn figure (:func:`vdanim.project.pipeline.sketch_outline`, as the
+    project's own deformation stage does), kept per sketch while its image and mask file
+    are unchanged."""
+    sk = sketch_of(spec, **changes)
+    if getattr(spec, "silhouette", False):
+        proj = session.project
+        key = ("outline", spec.name, outline_digest(proj, spec))
+        outline = session.cache.get(key)
+        if outline is None:
+            outline = session.cache[key] = sketch_outline(proj, spec).outline
+        sk = sk.with_options(outline=outline)
+    return sk
+
+
 # -- drags (previews: nothing saved) -------------------------------------------------------
 def drag_preview(session: Session, name: str, kind: str, key: Any,
                  xy: tuple[float, float]) -> dict[str, Any]:
@@ -172,7 +189,8 @@ def drag_preview(session: Session, name: str, kind: str, key: Any,
             raise InputError(f"sketch {name!r} has no camera yet: place its rigid marks first")
         k = _point_key(key)
         pts = [pm for pm in spec.point_marks if _point_key(pm[0]) != k] + [(key, xy)]
-        r = deformation_stage(rig, sketch_of(spec, point_marks=pts), res.camera, res.pose)
+        r = deformation_stage(rig, _deform_sketch(session, spec, point_marks=pts), res.camera,
+                              res.pose)
         out.update(deformation=r.value, residuals=dict(r.residuals))
     return out
 
@@ -299,7 +317,8 @@ def deform_preview(session: Session, name: str,
     rig = session.project.rig()
     keys = {_point_key(p) for p, _ in marks}
     pts = [pm for pm in res.spec.point_marks if _point_key(pm[0]) not in keys] + list(marks)
-    return deformation_stage(rig, sketch_of(res.spec, point_marks=pts), res.camera, res.pose)
+    return deformation_stage(rig, _deform_sketch(session, res.spec, point_marks=pts),
+                             res.camera, res.pose)
 
 
 def deform_commit(session: Session, name: str,
