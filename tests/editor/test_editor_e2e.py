@@ -153,6 +153,23 @@ def test_editor_end_to_end(server):
         page.wait_for_function(f"() => {ed}.store.status.startsWith('undid')")
         assert (folder / "project.json").read_bytes() == before_pose
 
+        # 4b. the view sphere: looking from a key's viewpoint shows that key alone
+        page.click("#view3d input[name=mode3d][value=sphere]")
+        page.wait_for_function(f"() => {ed}.view.sphereWeights !== null", timeout=120_000)
+        keys = page.evaluate("() => fetch('/api/viewsphere').then((r) => r.json())")["data"]["keys"]
+        page.evaluate(f"(d) => {ed}.view.lookFrom(d)", keys[0])
+        w = page.evaluate(f"() => {ed}.view.sphereWeights")
+        weight = dict(zip(w["idx"], w["w"], strict=True))
+        assert weight.get(0) == pytest.approx(1.0, abs=1e-6) and w["rest"] == 0
+        between = [(a + b) for a, b in zip(keys[0], keys[1], strict=True)]
+        page.evaluate(f"(d) => {ed}.view.lookFrom(d)", between)
+        w = page.evaluate(f"() => {ed}.view.sphereWeights")
+        assert max(w["w"]) < 1.0 - 1e-3   # between two keys: a blend
+        shot = ARTEFACTS / "viewsphere.png"
+        page.locator("#view3d").screenshot(path=str(shot))
+        _not_blank(shot)
+        page.click("#view3d input[name=mode3d][value=pose]")
+
         # 5. reload: the mark drag is kept, the pose undone
         page.reload()
         page.locator("body[data-ready='1']").wait_for(state="attached", timeout=120_000)

@@ -15,9 +15,10 @@ import { ApiError, postBinary, postJSON, sketchPath } from "./api";
 import { pickJointByRay } from "./geometry";
 import { makeRenderer, meshGeometry, updatePositions } from "./gl";
 import { barycentricHit } from "./sketch";
+import { blendFor, loadSphere, sphereWidget, weightWords, type SphereState } from "./sphere";
 import { store } from "./state";
 
-export type Mode3D = "pose" | "pick" | "lattice";
+export type Mode3D = "pose" | "pick" | "lattice" | "sphere";
 
 export class View3D {
   readonly root: HTMLElement;
@@ -36,6 +37,11 @@ export class View3D {
   private orbit: { x: number; y: number } | null = null;
   private drag: { joint: string; plane: THREE.Plane; pending: THREE.Vector3 | null; inFlight: boolean;
                   last: THREE.Vector3 | null } | null = null;
+  private sphere: SphereState | null = null;
+  private sphereGroup: THREE.Group | null = null;
+  private blended: Float32Array | null = null;
+  /** the view sphere's weights at the current orbit (view-sphere mode), for the page and tests */
+  sphereWeights: { idx: number[]; w: number[]; rest: number } | null = null;
   selectedLatticeVertex = -1;
   selectedCell = -1;
 
@@ -46,6 +52,7 @@ export class View3D {
         <label><input type="radio" name="mode3d" value="pose" checked> drag joints (IK)</label>
         <label><input type="radio" name="mode3d" value="pick"> pick a mesh point</label>
         <label><input type="radio" name="mode3d" value="lattice"> lattice</label>
+        <label><input type="radio" name="mode3d" value="sphere"> view sphere</label>
       </span></div>
       <div class="stage"><canvas class="view3d"></canvas></div><div class="hint"></div>`;
     this.canvas = root.querySelector("canvas") as HTMLCanvasElement;
@@ -69,12 +76,16 @@ export class View3D {
   }
 
   private setMode(m: Mode3D): void {
+    const was = this.mode;
     this.mode = m;
+    if (was === "sphere" && m !== "sphere") this.leaveSphere();
+    if (m === "sphere") void this.enterSphere();
     if (this.latticePoints) this.latticePoints.visible = m === "lattice";
     (this.root.querySelector(".hint") as HTMLElement).textContent = {
       pose: "Drag a joint (a dot) to pose it by IK; drag the background to orbit, wheel to dolly.",
       pick: "Click the model: the point becomes a point mark on the sketch, to drag onto the drawing.",
       lattice: "Click a lattice vertex to select it, or the model to find its cell and bone (Tools panel).",
+      sphere: "Orbit (drag the background): the character is blended from the key views for the direction you look from.",
     }[m];
     this.render();
   }
@@ -116,6 +127,7 @@ export class View3D {
 
   private onMesh(): void {
     if (!this.geometry || !store.mesh || !store.joints) return;
+    if (this.mode === "sphere") { this.render(); return; }   // the blend, not the sketch's mesh
     updatePositions(this.geometry, store.mesh, true);
     const J = store.joints;
     this.joints.children.forEach((m, j) => m.position.set(J[3 * j], J[3 * j + 1], J[3 * j + 2]));
@@ -162,7 +174,56 @@ export class View3D {
 
   render(): void {
     this.place();
+    if (this.mode === "sphere" && this.sphere && this.geometry && this.blended) {
+      const d = this.camera.position.clone().sub(this.target).toArray();
+      try {
+        const w = blendFor(this.sphere, d, this.blended);
+        this.sphereWeights = w;
+        updatePositions(this.geometry, this.blended, true);
+        (this.root.querySelector(".hint") as HTMLElement).textContent = `blend: ${weightWords(this.sphere, w)}`;
+      } catch (err) { (this.root.querySelector(".hint") as HTMLElement).textContent = (err as Error).message; }
+    }
     this.renderer.render(this.scene, this.camera);
+  }
+
+  private async enterSphere(): Promise<void> {
+    const gen = store.project?.generation ?? 0;
+    try {
+      if (!this.sphere || this.sphere.generation !== gen) {
+        store.say("building the view sphere (every sketch's model) …");
+        this.sphere = await loadSphere(gen);
+        store.say(`view sphere: ${this.sphere.sketches.length} key views`);
+      }
+    } catch (err) {
+      store.say(`view sphere: ${(err as Error).message}`, true);
+      return;
+    }
+    if (this.mode !== "sphere") return;
+    this.blended = new Float32Array(3 * (store.character.vertices.length / 3));
+    if (this.sphereGroup) this.scene.remove(this.sphereGroup);
+    const size = this.geometry!.boundingBox!.getSize(new THREE.Vector3()).length();
+    this.sphereGroup = sphereWidget(this.sphere, this.target, 0.6 * size);
+    this.scene.add(this.sphereGroup);
+    this.joints.visible = false;
+    if (this.bones) this.bones.visible = false;
+    this.render();
+  }
+
+  private leaveSphere(): void {
+    if (this.sphereGroup) this.scene.remove(this.sphereGroup);
+    this.sphereGroup = null;
+    this.sphereWeights = null;
+    this.joints.visible = true;
+    if (this.bones) this.bones.visible = true;
+    this.onMesh();   // the sketch's own mesh again
+  }
+
+  /** orbit to look at the character from unit direction `d` (for tests and the sphere's dots) */
+  lookFrom(d: number[]): void {
+    const n = Math.hypot(d[0], d[1], d[2]);
+    this.el = Math.asin(Math.max(-1, Math.min(1, d[1] / n)));
+    this.az = Math.atan2(d[0], d[2]);
+    this.render();
   }
 
   /** the orbit camera's eye and target (for a camera-path key) */
