@@ -21,7 +21,6 @@ from vdanim.cli import (
     EXIT_FAILED,
     EXIT_INTERNAL,
     EXIT_MISSING_DEPENDENCY,
-    EXIT_NOT_AVAILABLE,
     EXIT_OK,
     commands,
     main,
@@ -355,15 +354,12 @@ def test_marks_outside_the_sketch_are_refused(copy):
     assert run("mark", copy, "front", copy / "far.json")[0] == EXIT_OK
 
 
-def test_json_output_on_usage_errors_and_unavailable_commands(copy):
+def test_json_output_on_usage_errors(copy):
     code, data, err = run_json("camera")
     assert code == EXIT_BAD_INPUT and not data["ok"] and data["exit_code"] == 2
     assert "the following arguments are required: folder" in data["error"]
     assert data["command"] == "camera" and len(err.strip().splitlines()) == 1
-    for sub in ("edit",):
-        code, data, _ = run_json(sub, copy, "out.glb")
-        assert code == EXIT_NOT_AVAILABLE and data["exit_code"] == 3 and not data["ok"]
-        assert "not available yet" in data["error"]
+    # no command is "not available yet" now (export and edit both exist): exit 3 is unused
 
 
 def test_status_lists_sketches_and_cache(copy):
@@ -455,13 +451,6 @@ def test_sheet_names_a_missing_or_wrong_sized_sketch_image(copy):
     (copy / "sketches" / "left.png").write_text("not an image")
     code, out, err = run("sheet", copy)
     assert code == EXIT_BAD_INPUT and "sketches[1].image" in err and "Traceback" not in err
-
-
-def test_edit_is_not_available_yet(copy):
-    for sub in ("edit",):
-        code, _, err = run(sub, copy)
-        assert code == EXIT_NOT_AVAILABLE and "not available yet" in err
-        assert len(err.strip().splitlines()) == 1
 
 
 def test_a_missing_render_dependency_exits_4(copy, monkeypatch):

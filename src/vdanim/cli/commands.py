@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,6 +24,7 @@ from vdanim.cli.base import (
     vec,
 )
 from vdanim.demo import run_demo
+from vdanim.editor import serve
 from vdanim.errors import InputError
 from vdanim.export.bundles import write_blender_addon, write_viewer
 from vdanim.export.project_export import check_export_path, export_project
@@ -41,7 +43,7 @@ from vdanim.project.keypoints import MANNEQUIN_MAP, MANNEQUIN_RIGID, KeypointMap
 from vdanim.project.output import render_animation, render_sheet
 
 __all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "sheet",
-           "export", "not_yet", "demo"]
+           "export", "not_yet", "demo", "edit"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -212,9 +214,11 @@ def _report_line(r: Any) -> str:
             head = f"camera and pose from {i['marks']} marks"
             extra += (f"; refined {rc['model']} camera: rms {rc['rms_px']:.2f} px, max "
                       f"{rc['max_px']:.2f} px over {rc['marks']} marks, viewpoint "
-                      f"{vec(rc['viewpoint'])}")
+                      f"{vec(rc['viewpoint'])}"
+                      + (f" ({rc['viewpoint_words']})" if rc.get("viewpoint_words") else ""))
         if i.get("bone_scales"):
-            shown = ", ".join(f"{k} ×{v:.2f}" for k, v in list(i["bone_scales"].items())[:4])
+            most = sorted(i["bone_scales"].items(), key=lambda kv: -abs(math.log(kv[1])))
+            shown = ", ".join(f"{k} ×{v:.2f}" for k, v in most[:4])
             more = " …" if len(i["bone_scales"]) > 4 else ""
             extra += f"; bones stretched: {shown}{more}"
     else:
@@ -408,7 +412,7 @@ def export(args: argparse.Namespace, out: Output) -> int:
 
 
 # ------------------------------------------------------------------------------------------
-# not yet: edit; the demo
+# not yet (no command now); the demo; the editor
 # ------------------------------------------------------------------------------------------
 def not_yet(args: argparse.Namespace, out: Output) -> int:
     """A planned command: exit 3 saying what to use meanwhile (``args.what``,
@@ -419,3 +423,13 @@ def not_yet(args: argparse.Namespace, out: Output) -> int:
 def demo(args: argparse.Namespace, out: Output) -> int:
     return run_demo(json_output=out.json, out_dir=args.out, camera_only=args.camera_only,
                     frames=args.frames, size=args.size, example=args.example, out=out)
+
+
+def edit(args: argparse.Namespace, out: Output) -> int:
+    """``vdanim edit``: serve the editor until Ctrl-C (:func:`vdanim.editor.serve`)."""
+    if args.port is not None and not 1 <= args.port <= 65535:
+        raise InputError(f"--port must be 1–65535, got {args.port}")
+    load_project(args.folder)   # a missing or broken project fails before anything starts
+    serve(args.folder, args.port, open_browser=not args.no_browser,
+          say=(lambda line: None) if out.json else print)
+    return EXIT_OK
