@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from web_tools import layered_tolerance_mm
 
 from vdanim.export.bundles import addon_folder, write_blender_addon
 from vdanim.export.runtime import ExportedCharacter
@@ -135,14 +136,14 @@ def test_blender_shows_vdanims_blend(example, tmp_path, name):
         np.testing.assert_allclose(got[f"morphs{i}"], st.morphs, atol=1e-6)
         to_runtime.append(np.abs(mesh - ref.mesh(d, case["time"])).max())
         to_vdanim.append(np.linalg.norm(mesh - want, axis=1).max() * 1000.0)
+        assert to_vdanim[-1] <= layered_tolerance_mm(ref, d, case["time"], skin_mm), i
     # measured (mannequin): 5.6e-7 m from the reference (4 influences; 5.4e-7 with 8), from
     # Blender's float32 matrices and the float32 camera position
     assert max(to_runtime) < 5e-6, max(to_runtime)
     # at the key viewpoints the mesh is the key model up to the skin's own error exactly
     assert max(to_vdanim[:len(keys)]) <= skin_mm + 0.01, (to_vdanim[:len(keys)], skin_mm)
-    # elsewhere the layered blend, to the skin's error: measured 8.9 mm at worst over the 20
-    # random views and 4.4 mm along the path (the key views: 12.05 mm, the skin's own worst)
-    assert max(to_vdanim) <= skin_mm + 0.5, (max(to_vdanim), skin_mm)
+    # elsewhere the layered blend, to the skin's error, or where the stretched back key
+    # blends in to web_tools.STRETCH_MM (checked per view above)
 
 
 def test_the_addon_runtime_plays_ik_segments_as_the_reference(ik_shot):

@@ -10,6 +10,7 @@ from web_tools import browser
 
 from vdanim.camera import Camera
 from vdanim.export.bundles import write_viewer
+from vdanim.export.runtime import ExportedCharacter
 from vdanim.render import Renderer, read_png
 
 SIZE = 256
@@ -58,4 +59,14 @@ def test_the_browser_shows_vdanims_render(example, tmp_path, form, mode):
             theirs = _mask(read_png(png))
             ious.append((ours & theirs).sum() / max(1, (ours | theirs).sum()))
             assert ours.sum() > 500                 # the character is in the frame
-    assert min(ious) >= 0.98, [round(x, 4) for x in ious]
+    # where a stretched key (the example's back key) has weight, the rigged file blends its
+    # stretch linearly in bind space, not in log space as vdanim: measured IoU 0.953 at worst
+    # there (docs/export.md, "Squash and stretch"); everywhere else ≥ 0.98
+    ref = ExportedCharacter(files[form].files[0])
+    stretched = [ref.stretch_weight(np.asarray(v["eye"]) - ref.origin, v["time"]) > 0
+                 for v in views]
+    plain = [x for x, st in zip(ious, stretched, strict=True) if not st]
+    assert plain and min(plain) >= 0.98, [round(x, 4) for x in ious]
+    assert min(ious) >= 0.95, [round(x, 4) for x in ious]
+    if form == "baked":
+        assert min(ious) >= 0.98, [round(x, 4) for x in ious]

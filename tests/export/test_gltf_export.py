@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from jsonschema import Draft202012Validator
 from referencing import Registry, Resource
-from web_tools import validate
+from web_tools import layered_tolerance_mm, validate
 
 from vdanim.camerapath import orbit
 from vdanim.errors import InputError
@@ -115,9 +115,13 @@ def test_rigged_runtime_is_the_layered_blend_to_the_skin_error(example):
         errs = np.array([np.linalg.norm(ch.mesh(d) - built.sphere.deform(d, "layered"),
                                         axis=1) for d in dirs]) * 1000.0
         skin = rep.details["skin"]
-        # measured on the mannequin: 12.1 mm at worst (a bent finger), 0.4 mm RMS
-        assert errs.max() < 15.0 and np.sqrt(np.mean(errs ** 2)) < 1.0
-        # at the key viewpoints the file is the key pose: exactly the skin error there
+        worst = errs.max(axis=1)
+        tol = np.array([layered_tolerance_mm(ch, d, None, skin["max_mm"]) for d in dirs])
+        # measured on the mannequin: 12.1 mm at worst (a bent finger) where no stretched key
+        # has weight; 42.3 mm where the back key (stretched) blends in
+        assert np.all(worst <= tol), (worst, tol)
+        # at the key viewpoints the file is the key model: the skin error at most (0 at the
+        # stretched key, whose target is its mesh through the file's own skin)
         assert errs[:6].max() <= skin["max_mm"] + 1e-3
         assert skin["max_mm"] < 15.0 and skin["rms_mm"] < 1.0
 
@@ -151,7 +155,9 @@ def test_rigged_key_pose_animations_are_the_key_poses(example):
             else:
                 local[n][:3, :3] = quat_to_matrix(v[[3, 0, 1, 2]] / np.linalg.norm(v))
         world = doc.world_matrices(local)[ext["joints"]]
-        np.testing.assert_allclose(world, sk.world_transforms(m.pose), atol=1e-5)
+        # a stretched key's pose is written without its bone scales (its mesh carries them)
+        rigid = Pose(m.pose.root.copy(), m.pose.rotations.copy())
+        np.testing.assert_allclose(world, sk.world_transforms(rigid), atol=1e-5)
 
 
 # -- a timeline with IK segments (the ik_shot fixture: conftest.py) ----------------------
@@ -264,10 +270,10 @@ def test_the_schema_rejects_broken_extensions(example, ik_shot):
         assert not v.is_valid(e), e.keys()
 
 
-def test_stretched_keys_export_baked_and_are_refused_rigged(tmp_path):
+def test_stretched_keys_in_both_forms(tmp_path):
     """A key that stretches bones (KeyDeformation.bone_scales): the baked form holds the
-    stretched mesh (its frames are vdanim's); the rigged form, which carries no bone scales,
-    refuses it with a message naming the key and the way out."""
+    stretched mesh; the rigged form carries it as the key's bind-space target, so at the key
+    viewpoint the file skinned as glTF does is vdanim's stretched key model."""
     ch = load_character("mannequin")
     rig, sk = ch.default_rig, ch.skeleton
     scales = np.ones(sk.n_joints)
@@ -280,9 +286,17 @@ def test_stretched_keys_export_baked_and_are_refused_rigged(tmp_path):
     cam = orbit(sk.rest_positions[0], 4.0, elevation_deg=10, turns=0.5)
     baked = export_baked(rig, models, sphere, cam, None, tmp_path / "s.glb", fps=6)
     assert baked.details["max_error_mm"] < 1e-2
-    key = ExportedCharacter(baked.files[0]).mesh(np.asarray(dirs[1], float))
-    np.testing.assert_allclose(key, sphere.deform(np.asarray(dirs[1], float)), atol=1e-5)
-    assert np.abs(key - rig.vertices).max() > 0.01            # the elbow did stretch
-    with pytest.raises(InputError, match=r"key 'k1' stretches bones.*--form baked"):
-        export_rigged(rig, models, sphere, cam, None, tmp_path / "r.glb", fps=6)
-    assert not (tmp_path / "r.glb").exists()
+    d1 = np.asarray(dirs[1], float)
+    want = sphere.deform(d1, "layered")
+    assert np.abs(want - rig.vertices).max() > 0.01            # the elbow did stretch
+    np.testing.assert_allclose(ExportedCharacter(baked.files[0]).mesh(d1), want, atol=1e-5)
+    rigged = export_rigged(rig, models, sphere, cam, None, tmp_path / "r.glb", fps=6)
+    ref = ExportedCharacter(rigged.files[0])
+    assert "key:k1" in GltfFile(rigged.files[0]).container.doc["meshes"][0]["extras"][
+        "targetNames"]
+    np.testing.assert_allclose(ref.mesh(d1), want, atol=2e-5)
+    # between the stretched key and its neighbour: the stretch fades linearly in bind space
+    # where vdanim blends the scales in log space (measured: 0.0 mm here, the rest pose)
+    mid = np.asarray(dirs[0], float) + d1
+    gap = np.linalg.norm(ref.mesh(mid) - sphere.deform(mid, "layered"), axis=1).max() * 1e3
+    assert gap < 5.0, gap

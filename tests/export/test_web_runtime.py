@@ -7,7 +7,7 @@ viewpoint, at 20 random views and along the camera path."""
 from __future__ import annotations
 
 import numpy as np
-from web_tools import evaluate
+from web_tools import evaluate, layered_tolerance_mm
 
 from vdanim.export.runtime import ExportedCharacter
 
@@ -56,6 +56,8 @@ def test_three_runtime_rigged_is_the_layered_blend(example, tmp_path):
             st = ref.state(d, t)
             np.testing.assert_allclose(info["morphs"][cases.index(case)], st.morphs, atol=1e-12)
             assert np.abs(got - ref.mesh(d, t)).max() < 2e-5       # float32 bone matrices
-            vd.append(np.linalg.norm(got - _want(built, tl, case, "layered"), axis=1).max())
-        # measured (mannequin): 12.1 mm at worst, the skin's own error (a bent finger)
-        assert max(vd) * 1000 < rep.details["skin"]["max_mm"] + 0.5
+            gap = np.linalg.norm(got - _want(built, tl, case, "layered"), axis=1).max() * 1e3
+            vd.append(gap)
+            # the skin's own error (12.1 mm at worst, a bent finger), or the stretched key's
+            # linear blend where it has weight (web_tools.STRETCH_MM)
+            assert gap <= layered_tolerance_mm(ref, d, t, rep.details["skin"]["max_mm"]), gap

@@ -36,7 +36,7 @@ from vdanim.export.document import MorphTarget, add_key_cameras, add_mesh, add_p
 from vdanim.export.extension import EXTENSION, common_fields, vec
 from vdanim.export.gltf_buffers import GltfBuilder, quat_xyzw
 from vdanim.export.shot import Shot, collect_shot, default_timeline, sample_times
-from vdanim.export.skin import INFLUENCES, skin_error, vertex_skin
+from vdanim.export.skin import INFLUENCES, VertexSkin, skin_error, vertex_skin
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation, Rig
 from vdanim.rotations import matrix_to_quat, quat_multiply
@@ -162,10 +162,11 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
                          "blend linearly: build them with the linear blend to export a rig")
     shot = collect_shot(rig, models, sphere, tl)
     _refuse_bone_scales(shot)
+    stretched = {name: _rigid(m.pose) for name, m in shot.keys if _is_stretched(m)}
     sk = rig.skeleton
     rest_q = rest_quaternions(rig)
     poses = _Poses()
-    key_pose = [poses.index(m.pose) for _, m in shot.keys]
+    key_pose = [poses.index(stretched.get(name, m.pose)) for name, m in shot.keys]
     base_pose = [poses.index(p) for p in shot.bases]
     for seg in shot.plan:
         if seg.kind == "ik":
@@ -177,6 +178,11 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
 
     b = GltfBuilder()
     targets, morph_of = _deformation_targets(rig, shot)
+    key_target: dict[str, int] = {}
+    for name, m in shot.keys:
+        if name in stretched:
+            key_target[name] = len(targets)
+            targets.append(_stretch_target(rig, tl, skin, name, m, stretched[name]))
     jt = np.uint8 if sk.n_joints <= 255 else np.uint16
     w32 = skin.float32_weights()
     attrs = {}
@@ -194,7 +200,8 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
                                     inverseBindMatrices=ibm))
     b.gltf.nodes[mesh_node].skin = skin_i
     for name, m in shot.keys:
-        _pose_animation(b, f"pose:{name}", joint_nodes, rest_q, np.zeros(1), [m.pose])
+        _pose_animation(b, f"pose:{name}", joint_nodes, rest_q, np.zeros(1),
+                        [stretched.get(name, m.pose)])
     ik_anim: dict[int, int] = {}
     for i, seg in enumerate(shot.plan):
         if seg.kind == "ik":
@@ -208,8 +215,9 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
     key_cams = add_key_cameras(b, shot)
     b.add("scenes", gl.Scene(name="vdanim", nodes=[mesh_node, joint_nodes[0]]
                              + [n for n in key_cams if n is not None] + [cam_node]))
-    key_morph = [None if m.deformation is None else morph_of[id(m.deformation)]
-                 for _, m in shot.keys]
+    key_morph = [key_target[name] if name in key_target
+                 else None if m.deformation is None else morph_of[id(m.deformation)]
+                 for name, m in shot.keys]
     ext = common_fields(shot, "rigged", "layered", mesh_node, key_morph, key_pose, key_cams,
                         [None] * len(shot.bases), base_pose)
     for i, seg in enumerate(shot.plan):
@@ -242,17 +250,54 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
                         time.perf_counter() - t0, details, [])
 
 
+def _is_stretched(m: ViewDependentModel) -> bool:
+    scales = [m.pose.scales, getattr(m.deformation, "bone_scales", None)]
+    return any(x is not None and not np.allclose(x, 1.0) for x in scales)
+
+
+def _rigid(p: Pose) -> Pose:
+    """``p`` without its bone scales (its rotations and root)."""
+    return Pose(p.root.copy(), p.rotations.copy())
+
+
 def _refuse_bone_scales(shot: Shot) -> None:
-    """The rigged form carries rotations and the root only: a key whose pose or deformation
-    stretches bones (squash and stretch, ``Pose.scales`` / ``KeyDeformation.bone_scales``)
-    would play unstretched, so it is refused (the baked form holds its meshes as they are)."""
-    for name, m in shot.keys:
-        d = m.deformation
-        scales = [m.pose.scales, getattr(d, "bone_scales", None)]
-        if any(s is not None and not np.allclose(s, 1.0) for s in scales):
-            raise InputError(f"key {name!r} stretches bones (squash and stretch); the rigged "
-                             "form does not carry bone scales yet — export the baked form "
-                             "(--form baked), which holds the stretched meshes")
+    """Squash and stretch reaches the rigged form through the key meshes (a stretched key's
+    morph target, :func:`_stretch_target`); a base pose, an IK track pose or a faded IK key
+    that stretches bones has no such target, and is refused (the baked form holds its
+    meshes as they are)."""
+    def bad(x):
+        return x is not None and not np.allclose(x, 1.0)
+
+    where = [f"base {i}" for i, p in enumerate(shot.bases) if bad(p.scales)]
+    for i, seg in enumerate(shot.plan):
+        if seg.kind == "ik":
+            assert seg.track is not None
+            where += [f"IK segment {i}" for k in seg.track.keys if bad(k.pose.scales)][:1]
+            where += [f"IK segment {i}'s fade" for _, key in seg.fade_keys
+                      if bad(getattr(key, "bone_scales", None))][:1]
+    if where:
+        raise InputError(f"{where[0]} stretches bones (squash and stretch); the rigged form "
+                         "carries stretch only in key models — export the baked form "
+                         "(--form baked), which holds the stretched meshes")
+
+
+def _stretch_target(rig: Rig, tl: Timeline, skin: VertexSkin, name: str,
+                    m: ViewDependentModel, rigid: Pose) -> MorphTarget:
+    """A stretched key's morph target ``key:<name>``: the bind-space mesh whose glTF skin
+    (the file's weights) at the key's unstretched pose is vdanim's stretched key mesh — per
+    vertex ``x = Mv⁻¹ · y`` with ``Mv = Σ ω_k M_k`` (skinning is affine in the vertex for
+    fixed matrices), so at the key viewpoint the file shows the key model exactly (its
+    offsets included); between keys the target's weight fades it linearly where vdanim blends
+    the bone scales in log space (the difference is measured: docs/export.md)."""
+    keys = [] if m.deformation is None else [(1.0, m.deformation)]
+    y = tl.blender.mesh(m.pose, keys).astype(np.float64)
+    M = rig.bone_transforms(rigid)
+    w = skin.float32_weights().astype(np.float64)
+    Mv = np.zeros((rig.n_vertices, 3, 4))
+    for k in range(skin.max_influences):
+        Mv += w[:, k, None, None] * M[skin.joints[:, k], :3, :]
+    x = np.linalg.solve(Mv[:, :, :3], (y - Mv[:, :, 3])[:, :, None])[:, :, 0]
+    return MorphTarget(f"key:{name}", delta=x - rig.vertices)
 
 
 def _camel(d: dict[str, Any]) -> dict[str, Any]:

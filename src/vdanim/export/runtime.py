@@ -64,6 +64,9 @@ class ExportedCharacter:
         self.base = doc.accessor(prim.attributes.POSITION)
         self.faces = doc.accessor(prim.indices).reshape(-1, 3)
         self.deltas = [doc.accessor(t.POSITION) for t in (prim.targets or [])]
+        extras = doc.container.doc["meshes"][node.mesh].get("extras") or {}
+        #: the morph targets' names (``mesh.extras.targetNames``; "key:<name>", "offsets:…")
+        self.target_names = list(extras.get("targetNames") or [])
         self.spheres = [ViewSphereData.from_dict(s["viewSphere"]) for s in ext["spheres"]]
         self.origin = np.asarray(ext["origin"], dtype=np.float64)
         if self.form == "rigged":
@@ -129,6 +132,15 @@ class ExportedCharacter:
         q = quat_blend(qs, np.broadcast_to(wa[:, None, None], qs.shape[:2] + (1,)))
         root = np.einsum("k,ki->i", wa, np.stack([self.poses[p][0] for p, _ in sel]))
         return root, q
+
+    def stretch_weight(self, direction: np.ndarray, t: float | None = None) -> float:
+        """A rigged file's summed weight, for a view and time, of the stretched keys' targets
+        (``key:<name>``: squash and stretch carried as bind-space key meshes, which blend
+        linearly where vdanim blends bone scales in log space); 0 for a baked file."""
+        if self.form != "rigged":
+            return 0.0
+        idx = [i for i, n in enumerate(self.target_names) if n.startswith("key:")]
+        return float(self.state(direction, t).morphs[idx].sum()) if idx else 0.0
 
     def state(self, direction: np.ndarray, t: float | None = None) -> State:
         """The morph weights (and the pose, rigged) for a view ``direction`` (3,) from the
