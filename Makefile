@@ -32,7 +32,7 @@ $(BSTAMP): $(STAMP)
 	$(PY) -m pip install -q -e '.[dev,bench]'
 	@touch $@
 
-demo: $(STAMP) web-build
+demo: $(STAMP)
 	$(VENV)/bin/vdanim demo
 
 # Node.js >= 18 and npm for web/; installs Debian's when missing and run as root
