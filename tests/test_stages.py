@@ -163,3 +163,26 @@ def test_sketch_options_are_checked_when_made():
     s = Sketch((10, 10), {"Pelvis": (1, 2)}, chains=[["L_Shoulder", "L_Elbow"]], decay=0.1)
     back = Sketch.from_dict(s.to_dict())
     assert back == s
+
+
+def test_an_auto_sketch_with_stretch_chooses_among_rotation_cameras(mannequin):
+    """The stretch fit explains proportions, so 'auto' may not: no affine or projective
+    candidate; without stretch they compete again."""
+    sk = mannequin.skeleton
+    root = sk.rest_positions[0]
+    cam = Camera.look_at(root + np.array([0.4, 0.3, 3.0]), root, focal_px=800,
+                         image_size=(600, 600))
+    names = RIGID + ["L_Elbow", "L_Wrist", "L_Knee"]
+    x = cam.project(sk.joint_positions(Pose.rest(sk))[sk.indices(names)])
+    marks = dict(zip(names, map(tuple, x), strict=True))
+    rigid = {n: marks[n] for n in RIGID}
+    joints = {n: marks[n] for n in ("L_Elbow", "L_Wrist", "L_Knee")}
+    s = Sketch((600, 600), rigid, joints, camera_model="auto")
+    assert s.fits_stretch
+    def considered(result):   # fitted or skipped (e.g. for coplanar marks)
+        sel = result.info["selection"]
+        return {c["model"] for c in sel["candidates"]} | {m for m, _ in sel["skipped"]}
+
+    assert considered(camera_stage(mannequin, s)) <= {"perspective", "weak_perspective"}
+    plain = camera_stage(mannequin, s.with_options(stretch=False))
+    assert {"affine", "projective"} <= considered(plain)

@@ -207,3 +207,27 @@ def test_every_fit_has_a_model_and_warnings(model: str) -> None:
     cam = recover(x, X, model, **kw)
     assert cam.fit.model == model and cam.fit.warnings == () and cam.fit.selection is None
     assert cam.fit.alternatives == () and not cam.fit.ambiguous
+
+
+def test_auto_candidates_restrict_the_choice() -> None:
+    """An affine drawing (a figure stretched along an axis): free, auto takes the affine
+    camera; among the rotation models only, it must take a rotation model — and says so."""
+    rng = np.random.default_rng(5)
+    X, x, _ = _scene(rng, "affine", 12)
+    assert recover(x, X, "auto", image_size=SIZE).fit.model == "affine"
+    cam = recover(x, X, "auto", image_size=SIZE,
+                  candidates=("perspective", "weak_perspective"))
+    assert cam.fit.model in ("perspective", "weak_perspective")
+    tried = {c.model for c in cam.fit.selection.candidates}
+    assert tried <= {"perspective", "weak_perspective"}
+    # orthographic joins only with a scale
+    ortho = recover(x, X, "auto", image_size=SIZE, candidates=("orthographic",), scale=300.0)
+    assert ortho.fit.model == "orthographic"
+    with pytest.raises(InputError, match="needs scale"):
+        recover(x, X, "auto", image_size=SIZE, candidates=("orthographic",))
+    with pytest.raises(InputError, match="candidates"):
+        recover(x, X, "auto", candidates=("fisheye",))
+    with pytest.raises(InputError, match="candidates"):
+        recover(x, X, "auto", candidates=())
+    with pytest.raises(InputError, match="model='auto'"):
+        recover(x, X, "affine", candidates=("affine",))
