@@ -121,6 +121,11 @@ def test_demo_recovers_the_cameras_poses_and_stretch(demo):
         assert _angle(r["viewpoint"], TRUTH["sketches"][v]["viewpoint"]) < 4.0, v
         if not TRUTH["sketches"][v].get("scales"):   # drawn in the mannequin's proportions
             assert r["camera_rms_px"] < 3.5, v   # σ = 1.5 px per coordinate: ≈ 2 px expected
+    # each key viewpoint in words names its view; the warnings reach the summary
+    for v in VIEWS:
+        assert rows[v]["viewpoint_words"].startswith(v), (v, rows[v]["viewpoint_words"])
+        assert isinstance(rows[v]["warnings"], list)
+    assert any("coplanar" in w for w in rows["top"]["warnings"])   # a projective top view
     # the back is drawn broad-shouldered and short-legged: no camera fits the mannequin's
     # torso to it, the stretch fit finds the proportions (up to the figure's overall size)
     back = rows["back"]

@@ -13,156 +13,17 @@ before :meth:`Session.edit`, which saves only when its change succeeds.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
-from pathlib import Path
+from collections.abc import Callable
 from typing import Any
-
-import numpy as np
 
 from vdanim.editor import ops, shot, tools, views
 from vdanim.editor.history import apply_parts
+from vdanim.editor.requests import Binary, Body, File, NotFound, Request, kind_name
 from vdanim.editor.session import VIEW_DIRECTIONS, Session
 from vdanim.errors import InputError
 from vdanim.project.schema import BLEND_MODES, CAMERA_MODELS, SHARPENINGS
 
 __all__ = ["Body", "Binary", "File", "NotFound", "Request", "ROUTES"]
-
-
-class NotFound(InputError):
-    """The request names a sketch, joint or file that is not there (404)."""
-
-
-@dataclass
-class Binary:
-    """A reply of float32/int arrays and JSON meta (:func:`vdanim.editor.binary.pack`)."""
-
-    arrays: Mapping[str, np.ndarray]
-    meta: Mapping[str, Any] = field(default_factory=dict)
-
-
-@dataclass
-class File:
-    """A reply that is a file of the project (already checked to be inside it)."""
-
-    path: Path
-    media_type: str
-
-
-@dataclass
-class Request:
-    """What a handler gets: path parameters, query parameters and the parsed JSON body."""
-
-    params: Mapping[str, str]
-    query: Mapping[str, str]
-    body: Any = None
-
-
-def _kind(v: Any) -> str:
-    return {dict: "an object", list: "a list", str: "a string", bool: "true/false",
-            type(None): "null"}.get(type(v), "a number" if isinstance(v, int | float)
-                                    else type(v).__name__)
-
-
-class Body:
-    """Typed reads of a JSON object (the request body, or a part of it at ``where``): every
-    refusal names the field and says what was expected. Unknown fields are refused too."""
-
-    def __init__(self, data: Any, allowed: tuple[str, ...], where: str = "body") -> None:
-        if not isinstance(data, dict):
-            raise InputError(f"{where} must be a JSON object, got {_kind(data)}")
-        unknown = sorted(set(data) - set(allowed))
-        if unknown:
-            raise InputError(f"{where}: unknown field(s) {', '.join(unknown)}; known: "
-                             f"{', '.join(allowed) or 'none'}")
-        self.data, self.where = data, where
-
-    def _name(self, key: str) -> str:
-        return f"{self.where}.{key}"
-
-    def has(self, key: str) -> bool:
-        return key in self.data
-
-    def raw(self, key: str, required: bool = False) -> Any:
-        if key not in self.data:
-            if required:
-                raise InputError(f"{self._name(key)} is missing")
-            return None
-        return self.data[key]
-
-    def str_(self, key: str, required: bool = False, choices: tuple[str, ...] | None = None,
-             default: str | None = None) -> str | None:
-        v = self.raw(key, required)
-        if v is None:
-            return default
-        if not isinstance(v, str):
-            raise InputError(f"{self._name(key)} must be a string, got {_kind(v)}")
-        if choices is not None and v not in choices:
-            raise InputError(f"{self._name(key)} is {v!r}; choose one of {', '.join(choices)}")
-        return v
-
-    def num(self, key: str, required: bool = False, default: float | None = None,
-            positive: bool = False, lo: float | None = None, hi: float | None = None
-            ) -> float | None:
-        v = self.raw(key, required)
-        if v is None:
-            return default
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            raise InputError(f"{self._name(key)} must be a finite number, got {_kind(v)}")
-        if positive and not v > 0:
-            raise InputError(f"{self._name(key)} must be > 0, got {v}")
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            raise InputError(f"{self._name(key)} must be in [{lo}, {hi}], got {v}")
-        return float(v)
-
-    def int_(self, key: str, required: bool = False, default: int | None = None,
-             lo: int = 0) -> int | None:
-        v = self.raw(key, required)
-        if v is None:
-            return default
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            raise InputError(f"{self._name(key)} must be a whole number ≥ {lo}, got {_kind(v)}"
-                             f"{'' if not isinstance(v, int | float) else ' ' + str(v)}")
-        return int(v)
-
-    def bool_(self, key: str, default: bool = False) -> bool:
-        v = self.raw(key)
-        if v is None:
-            return default
-        if not isinstance(v, bool):
-            raise InputError(f"{self._name(key)} must be true or false, got {_kind(v)}")
-        return v
-
-    def vec(self, key: str, n: int, required: bool = True) -> tuple[float, ...] | None:
-        v = self.raw(key, required)
-        if v is None:
-            return None
-        if (not isinstance(v, list) or len(v) != n or not all(
-                not isinstance(c, bool) and isinstance(c, int | float) and math.isfinite(c)
-                for c in v)):
-            raise InputError(f"{self._name(key)} must be a list of {n} finite numbers, got "
-                             f"{_kind(v)}")
-        return tuple(float(c) for c in v)
-
-    def names(self, key: str, required: bool = False) -> list[str] | None:
-        v = self.raw(key, required)
-        if v is None:
-            return None
-        if not isinstance(v, list) or not all(isinstance(c, str) for c in v):
-            raise InputError(f"{self._name(key)} must be a list of names, got {_kind(v)}")
-        return list(v)
-
-    def obj(self, key: str, allowed: tuple[str, ...], required: bool = False) -> Body | None:
-        v = self.raw(key, required)
-        return None if v is None else Body(v, allowed, self._name(key))
-
-    def items(self, key: str) -> list[Any]:
-        v = self.raw(key)
-        if v is None:
-            return []
-        if not isinstance(v, list):
-            raise InputError(f"{self._name(key)} must be a list, got {_kind(v)}")
-        return v
 
 
 # -- helpers -------------------------------------------------------------------------------
@@ -178,7 +39,7 @@ def _sketch(session: Session, req: Request) -> str:
 def _joint(session: Session, name: Any, what: str = "joint") -> str:
     sk = session.project.character().skeleton
     if not isinstance(name, str):
-        raise InputError(f"{what} must be a joint name (a string), got {_kind(name)}")
+        raise InputError(f"{what} must be a joint name (a string), got {kind_name(name)}")
     if name not in sk.names:
         raise NotFound(f"the character has no joint named {name!r}")
     return name
@@ -582,7 +443,7 @@ def post_timeline(session: Session, req: Request) -> dict[str, Any]:
     from_file = {k: b.raw(k) for k in ("camera_path", "timeline") if b.has(k)}
     for k, v in from_file.items():
         if v is not None and not isinstance(v, dict):
-            raise InputError(f"body.{k} must be an object or null, got {_kind(v)}")
+            raise InputError(f"body.{k} must be an object or null, got {kind_name(v)}")
 
     def change(proj: Any) -> None:
         apply_parts(proj, from_file)

@@ -13,6 +13,7 @@ import numpy as np
 
 from vdanim.errors import InputError, as_int, as_number, as_points
 from vdanim.ik.common import SOLVE_OPTIONS, ChainSpec, check_ik_options, skeleton_of
+from vdanim.ik.dls import dls_step
 from vdanim.ik.limits import JointLimits
 from vdanim.kinematics import ancestors
 from vdanim.pose import Pose, check_pose
@@ -408,7 +409,7 @@ class ChainSet:
                 # the filter's damping fades with the error (cf. Sugihara 2011, λ² ∝ ‖e‖²), so
                 # that the last steps toward a reachable goal are Gauss–Newton (quadratic)
                 lam_f = lam_max * min(1.0, np.sqrt(cost) / lam_max) if lam_max > 0 else 0.0
-                step = _dls_step(A, b, lam_f, mu2, vd, self.dofs, limits)
+                step = dls_step(A, b, lam_f, mu2, vd, self.dofs, limits)
                 big = float(np.einsum("ij,ij->i", step, step).max())
                 if big > max_step * max_step:
                     step *= max_step / np.sqrt(big)
@@ -526,52 +527,6 @@ class ChainSet:
             targets=t, iterations=int(it), converged=bool(errs.max() <= tol),
             reachable=reachable, reach=reach,
         )
-
-
-def _dls_free(A: np.ndarray, b: np.ndarray, lam_max: float, mu2: float) -> np.ndarray:
-    """Δθ = Σ σᵢ/(σᵢ² + λ²) vᵢ uᵢᵀ b through the SVD A = U Σ Vᵀ (Buss 2004, Eq. 11), with
-    λ² = μ² + λ_max² (1 − (σ_min/λ_max)²) when σ_min < λ_max (numerical filtering,
-    Maciejewski & Klein 1988)."""
-    U, S, Vt = np.linalg.svd(A, full_matrices=False)
-    smin = S[-1] if S.size else 0.0
-    lam2 = mu2
-    if lam_max > 0 and smin < lam_max:
-        lam2 += lam_max ** 2 * (1.0 - (smin / lam_max) ** 2)
-    denom = S * S + lam2
-    f = np.where(denom > 1e-300, S / np.where(denom > 1e-300, denom, 1.0), 0.0)
-    return Vt.T @ (f * (U.T @ b))
-
-
-def _dls_step(
-    A: np.ndarray,
-    b: np.ndarray,
-    lam_max: float,
-    mu2: float,
-    vd: np.ndarray,
-    dofs: np.ndarray,
-    limits: JointLimits | None,
-) -> np.ndarray:
-    """Damped least-squares step (D, 3) for A Δθ ≈ b. With box limits, the axes a step would
-    take out of the box are moved to their bound, frozen, and the step recomputed for the
-    others, so that the free joints make up for them (Baerlocher 2001's clamping loop)."""
-    D = len(dofs)
-    step = _dls_free(A, b, lam_max, mu2).reshape(D, 3)
-    if limits is None:
-        return step
-    lo, hi = limits.lower[dofs], limits.upper[dofs]
-    free = np.ones((D, 3), dtype=bool)
-    fixed = np.zeros((D, 3))
-    for _ in range(4):
-        cand = vd + step
-        out = free & ((cand < lo) | (cand > hi))
-        if not out.any():
-            break
-        fixed[out] = np.clip(cand, lo, hi)[out] - vd[out]
-        free &= ~out
-        mask = free.ravel().astype(np.float64)
-        rest = _dls_free(A * mask, b - A @ fixed.ravel(), lam_max, mu2).reshape(D, 3)
-        step = np.where(free, rest, fixed)
-    return step
 
 
 def solve_chain(
