@@ -532,8 +532,10 @@ def test_the_tutorial_commands(tmp_path, monkeypatch):
     shown = json.loads(_blocks("json")[0])
     assert shown == json.loads((tmp_path / "wave.json").read_text())
     monkeypatch.chdir(tmp_path)
+    # (`vdanim edit` serves the editor until stopped: tests/editor drives it)
     commands = [line.strip() for block in _blocks("sh") for line in block.splitlines()
-                if line.strip().startswith("vdanim ")]
+                if line.strip().startswith("vdanim ")
+                and not line.strip().startswith("vdanim edit")]
     assert len(commands) >= 10
     for line in commands:
         code, out, err = run(*shlex.split(line)[1:])
