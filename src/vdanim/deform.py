@@ -32,17 +32,17 @@ from vdanim.camera import Camera
 from vdanim.dffd import (
     DffdSolver,
     SurfacePoint,
+    check_in_front,
     decay_weights,
     parse_points,
     point_positions,
     point_rows,
     resolve_decay,
 )
-from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, as_points
+from vdanim.errors import InputError, as_int, as_number, as_points
 from vdanim.lattice import BLENDS, COPIES
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation, Rig
-from vdanim.silhouette import SilhouetteFit, fit_silhouette  # noqa: F401 (re-exported)
 
 if TYPE_CHECKING:
     from vdanim.character import Character
@@ -158,7 +158,7 @@ def deform_to_sketch(
     solver = DffdSolver(point_rows(binding, pts, faces, w), damping,
                         lat.unknowns(copies, sk))
 
-    _check_in_front(camera, E0, "input point")
+    check_in_front(camera, E0, "input point")
     E = E0
     dL = np.zeros((lat.n_vertices, 3))
     X = E0
@@ -169,7 +169,7 @@ def deform_to_sketch(
     while not converged and it < max_iterations:
         it += 1
         X_new = np.asarray(camera.closest_on_ray(pixels, E), dtype=np.float64)  # Eq. 4
-        _check_in_front(camera, X_new, "target")
+        check_in_front(camera, X_new, "target")
         dL_new = solver.solve(X_new - E0)
         E_new = E0 + solver.apply(dL_new)
         res_new = np.linalg.norm(np.asarray(camera.project(E_new)) - pixels, axis=1)
@@ -210,15 +210,12 @@ def _parse_marks(character: Any, point_marks: Sequence[tuple[Any, Sequence[float
     return specs, pixels
 
 
-def _check_in_front(camera: Any, points: np.ndarray, what: str) -> None:
-    """Raise :class:`DegenerateInputError` for points (N, 3) behind a projective camera: they
-    project onto their marks only through the sign ambiguity of homogeneous coordinates."""
-    if camera.is_affine:
-        return
-    C = camera.center()
-    depth = (points - C[:3] / C[3]) @ camera.forward()
-    behind = np.flatnonzero(depth <= 0)
-    if behind.size:
-        raise DegenerateInputError(
-            f"mark {', '.join(str(int(k)) for k in behind[:6])}: the {what} lies behind the "
-            "camera (depth ≤ 0); check the camera and the marks")
+def __getattr__(name: str) -> Any:
+    """``fit_silhouette`` and ``SilhouetteFit`` (issue 14's contract names them here), loaded
+    on first use."""
+    if name in ("fit_silhouette", "SilhouetteFit"):
+        # scikit-image and the contour code load ~0.5 s: only a silhouette fit pays for them
+        from vdanim import silhouette
+
+        return getattr(silhouette, name)
+    raise AttributeError(f"module 'vdanim.deform' has no attribute {name!r}")

@@ -54,6 +54,7 @@ __all__ = [
     "parse_points",
     "point_coefficients",
     "point_rows",
+    "check_in_front",
     "point_positions",
     "decay_weights",
     "resolve_decay",
@@ -376,3 +377,17 @@ def displacement(binding: Binding, offsets: np.ndarray,
     if vertex_weights is not None:
         d = d * np.asarray(vertex_weights, dtype=np.float64)[:, None]
     return d
+
+
+def check_in_front(camera: Any, points: np.ndarray, what: str = "point") -> None:
+    """Raise :class:`DegenerateInputError` for points (N, 3) behind a projective camera: they
+    project onto their marks only through the sign ambiguity of homogeneous coordinates."""
+    if camera.is_affine:
+        return
+    C = camera.center()
+    depth = (points - C[:3] / C[3]) @ camera.forward()
+    behind = np.flatnonzero(depth <= 0)
+    if behind.size:
+        raise DegenerateInputError(
+            f"mark {', '.join(str(int(k)) for k in behind[:6])}: the {what} lies behind the "
+            "camera (depth ≤ 0); check the camera and the marks")

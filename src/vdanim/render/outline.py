@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import numpy as np
 from PIL import Image, ImageDraw
-from skimage import measure
 
 from vdanim.errors import InputError, as_number
 
@@ -37,6 +36,9 @@ def figure_edges(mask: np.ndarray, scale: float = 1.0) -> list[np.ndarray]:
     m = np.asarray(mask)
     if m.dtype != bool or m.ndim != 2:
         raise InputError(f"mask must be an (H, W) bool array, got {m.dtype} {m.shape}")
+    # scikit-image loads ~0.5 s: a render module imported by every command defers it to here
+    from skimage import measure
+
     padded = np.pad(m, 1).astype(np.float32)     # a figure touching the border still closes
     parts = measure.find_contours(padded, 0.5)
     # (row, col) of the padded array → pixels: x = col - 1 + ½

@@ -39,7 +39,7 @@ import scipy.sparse as sp
 from scipy.spatial import cKDTree
 
 from vdanim.camera import Camera
-from vdanim.dffd import SurfacePoint, parse_points, point_rows
+from vdanim.dffd import SurfacePoint, check_in_front, parse_points, point_rows
 from vdanim.errors import DegenerateInputError, InputError, as_int, as_number, as_points
 from vdanim.lattice import BLENDS, COPIES, Lattice
 from vdanim.lattice.binding import Binding
@@ -295,7 +295,7 @@ def fit_silhouette(
 
     X_marks = np.asarray(marks.lattice_rows @ base) if marks.count else np.zeros((0, 3))
     if marks.count:
-        _check_in_front(camera, X_marks)
+        check_in_front(camera, X_marks, "mark")
         c_marks = np.asarray(camera.closest_on_ray(marks.pixels, X_marks)) - X_marks
     else:
         c_marks = np.zeros((0, 3))
@@ -502,17 +502,6 @@ def _tree_distance(parents: np.ndarray, j: int, bone: int) -> float:
     return 1e6
 
 
-def _check_in_front(camera: Camera, points: np.ndarray) -> None:
-    if camera.is_affine:
-        return
-    C = camera.center()
-    depth = (points - C[:3] / C[3]) @ camera.forward()
-    behind = np.flatnonzero(depth <= 0)
-    if behind.size:
-        raise DegenerateInputError(f"mark {', '.join(str(int(k)) for k in behind[:6])} lies "
-                                   "behind the camera; check the camera and the marks")
-
-
 def _contour_distance(sil: ModelSilhouette, boundary: np.ndarray) -> float:
     """Mean distance (pixels) from the figure's boundary points to the boundary of the
     model's projected mask (both traced at level ½)."""
@@ -521,4 +510,3 @@ def _contour_distance(sil: ModelSilhouette, boundary: np.ndarray) -> float:
         return float("inf")
     d, _ = cKDTree(model).query(boundary)
     return float(d.mean())
-
