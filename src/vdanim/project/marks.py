@@ -134,18 +134,14 @@ def _marks_json(p: Path, mapping: KeypointMap | None, person: int | None) -> Mar
     decay = f.raw("decay")
     if decay is not None and not (isinstance(decay, bool) or (is_num(decay) and decay > 0)):
         f.fail(f"decay must be null, true/false or a radius in metres, got {short(decay)}")
-    robust = f.raw("robust")
-    if robust is not None and not isinstance(robust, bool):
-        f.fail(f"robust must be true or false, got {kind_of(robust)}")
-    refine = f.raw("refine_camera")
-    if refine is not None and not isinstance(refine, bool):
-        f.fail(f"refine_camera must be true or false, got {kind_of(refine)}")
-    stretch = f.raw("stretch")
-    if stretch is not None and not isinstance(stretch, bool):
-        f.fail(f"stretch must be true or false, got {kind_of(stretch)}")
-    silhouette = f.raw("silhouette")
-    if silhouette is not None and not isinstance(silhouette, bool):
-        f.fail(f"silhouette must be true or false, got {kind_of(silhouette)}")
+    def flag(key: str) -> bool | None:   # an optional true/false (null: not given)
+        v = f.raw(key)
+        if v is not None and not isinstance(v, bool):
+            f.fail(f"{key} must be true or false, got {kind_of(v)}")
+        return v
+
+    robust, refine, stretch, silhouette = (flag(k) for k in ("robust", "refine_camera",
+                                                             "stretch", "silhouette"))
     up = MarksUpdate(rigid, joints, points, chains_from_json(f, "chains"),
                      f.str_("camera_model", None, choices=CAMERA_MODELS),
                      f.num("scale", positive=True), decay, robust, f.size("image_size"),
