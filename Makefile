@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 BSTAMP := $(VENV)/.installed-bench
 WSTAMP := web/node_modules/.installed
 
-.PHONY: demo test lint bench clean sysdeps node web-build web-test edit
+.PHONY: demo test lint bench clean sysdeps node web-build web-test edit blender-venv
 
 $(VENV)/bin/python:
 	@python3 -m venv $(VENV) 2>/dev/null || { \
@@ -59,11 +59,23 @@ edit: $(STAMP) web-build
 lint: $(STAMP)
 	$(VENV)/bin/ruff check src tests bench examples scripts blender
 
-test: lint web-test
-	$(PY) -m pytest -q
+# Blender 4.5 as a Python module (bpy, Python 3.11 only) for the add-on's tests, in a venv of
+# its own: bpy pins numpy < 2, which vdanim's own venv does not use. Elsewhere those tests skip.
+BVENV  := .venv-blender
+BLSTAMP := $(BVENV)/.installed
+$(BLSTAMP):
+	@if python3 -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then \
+	  python3 -m venv $(BVENV) && $(BVENV)/bin/python -m pip install -q 'bpy==4.5.*' \
+	  && touch $@; \
+	else echo "Blender's bpy needs Python 3.11 (this is $$(python3 -V)): its tests will skip"; fi
+blender-venv: $(BLSTAMP)
+
+test: lint web-test blender-venv
+	VDANIM_BLENDER_PYTHON=$$( [ -f $(BLSTAMP) ] && echo $(CURDIR)/$(BVENV)/bin/python ) \
+	  $(PY) -m pytest -q
 
 bench: $(BSTAMP)
 	$(PY) bench/run.py
 
 clean:
-	rm -rf $(VENV) build *.egg-info src/*.egg-info web/node_modules web/*/dist src/vdanim/editor/static
+	rm -rf $(VENV) $(BVENV) build *.egg-info src/*.egg-info web/node_modules web/*/dist src/vdanim/editor/static

@@ -27,10 +27,14 @@ from vdanim.export.bundles import addon_folder, write_blender_addon
 from vdanim.export.runtime import ExportedCharacter
 
 HERE = Path(__file__).parent
-HAVE_BPY = importlib.util.find_spec("bpy") is not None
+#: the Python that has Blender's bpy: $VDANIM_BLENDER_PYTHON (the set-up's .venv-blender, `make
+#: blender-venv`: bpy pins numpy < 2, so it lives in a venv of its own), else this one if it has it
+BLENDER_PYTHON = os.environ.get("VDANIM_BLENDER_PYTHON") or (
+    sys.executable if importlib.util.find_spec("bpy") is not None else None)
+HAVE_BPY = BLENDER_PYTHON is not None and Path(BLENDER_PYTHON).is_file()
 needs_bpy = pytest.mark.skipif(
-    not HAVE_BPY, reason="bpy (Blender 4.5 as a Python module, Python 3.11) is not installed: "
-    "pip install 'bpy==4.5.*'")
+    not HAVE_BPY, reason="no Python with bpy (Blender 4.5 as a Python module, Python 3.11): "
+    "make blender-venv, or pip install 'bpy==4.5.*'")
 
 
 def _addon_runtime():
@@ -88,7 +92,7 @@ def _blender(tmp_path, export, cases):
     out = tmp_path / "blender.npz"
     env = {**os.environ, "BLENDER_USER_SCRIPTS": str(tmp_path / "scripts"),
            "BLENDER_USER_CONFIG": str(tmp_path / "config")}   # not the user's own Blender
-    proc = subprocess.run([sys.executable, str(HERE / "blender_eval.py"), str(addon),
+    proc = subprocess.run([BLENDER_PYTHON, str(HERE / "blender_eval.py"), str(addon),
                            str(export), str(tmp_path / "cases.json"), str(out)],
                           capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
     assert proc.returncode == 0 and out.is_file(), proc.stderr[-3000:]
