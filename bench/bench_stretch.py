@@ -20,14 +20,15 @@ value beside the plain fit's as its baseline.
 from __future__ import annotations
 
 import time
+from types import SimpleNamespace
 
 import numpy as np
 
 from _common import row
-from vdanim.camera import Camera
+from vdanim.camera import Camera, recover
 from vdanim.io import load_character
 from vdanim.pose import Pose
-from vdanim.posing import fit_camera_and_pose
+from vdanim.posing import fit_camera_and_pose, pose_to_sketch
 
 MARKS = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Collar",
          "R_Collar", "L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist",
@@ -99,18 +100,34 @@ def _measure(ch, res, truth, d) -> tuple[float, float, float, float]:
     return view, float(np.median(limb)), res.rms, float(np.abs(got - want).max())
 
 
+def _plain(ch, marks: dict, model: str, view):
+    """The plain pipeline (the paper's): the camera from the rigid marks alone
+    (``recover``, with the view hint), then Algorithm 1 through it."""
+    sk = ch.skeleton
+    root = sk.rest_positions[0]
+    kw = {} if view is None else {"view": view, "view_origin": root}
+    cam = recover(np.array([marks[n] for n in RIGID]), sk.rest_positions[sk.indices(RIGID)],
+                  model, **kw)
+    joints = {n: marks[n] for n in MARKS if n not in RIGID}
+    res = pose_to_sketch(ch, cam, joints, rigid=RIGID)
+    r = np.asarray(cam.project(sk.joint_positions(res.pose)[sk.indices(MARKS)]))
+    rms = float(np.sqrt(np.mean(np.sum((r - np.array([marks[n] for n in MARKS])) ** 2, axis=1))))
+    return SimpleNamespace(camera=cam, pose=res.pose, rms=rms, bone_scales=np.ones(sk.n_joints))
+
+
 def _case(ch, style: str, model: str, view) -> list[dict]:
     sk = ch.skeleton
-    out = {False: [], True: []}
-    times = {False: [], True: []}
+    out = {False: [], True: [], "plain": []}
+    times = {False: [], True: [], "plain": []}
     for seed in range(N_SKETCHES):
         truth, d, marks = sketch(sk, 1000 + seed, style, model)
-        for st in (False, True):
+        for st in (False, True, "plain"):
             t0 = time.perf_counter()
-            res = fit_camera_and_pose(ch, marks, model, RIGID, stretch=st, view=view)
+            res = (_plain(ch, marks, model, view) if st == "plain" else
+                   fit_camera_and_pose(ch, marks, model, RIGID, stretch=st, view=view))
             times[st].append(time.perf_counter() - t0)
             out[st].append(_measure(ch, res, truth, d))
-    a0, a1 = np.array(out[False]), np.array(out[True])
+    a0, a1, ap = np.array(out[False]), np.array(out[True]), np.array(out["plain"])
     label = f"stretch: {style}, {model}, view={view or 'none'}"
     note = f"{N_SKETCHES} sketches; baseline: the plain fit (stretch=False)"
     return [
@@ -127,6 +144,16 @@ def _case(ch, style: str, model: str, view) -> list[dict]:
             note + "; |log| of the fitted/true bone scale ratios to the neck's, worst bone"),
         row(f"{label}, time per sketch", np.median(times[True]) * 1e3, "ms",
             np.median(times[False]) * 1e3, note + "; median wall time (goal ≤ 50 ms)"),
+        # the paper's pipeline (camera from the rigid marks, then Algorithm 1) beside the
+        # joint fit, as the route a drawing took before
+        row(f"{label}, plain pipeline: viewpoint median", np.median(ap[:, 0]), "deg",
+            np.median(a0[:, 0]), "baseline: the joint fit (stretch=False)"),
+        row(f"{label}, plain pipeline: share over 30°", np.mean(ap[:, 0] > 30) * 100, "%",
+            np.mean(a0[:, 0] > 30) * 100, "baseline: the joint fit"),
+        row(f"{label}, plain pipeline: limb direction median", np.median(ap[:, 1]), "deg",
+            np.median(a0[:, 1]), "baseline: the joint fit"),
+        row(f"{label}, plain pipeline: residual RMS median", np.median(ap[:, 2]), "px",
+            np.median(a0[:, 2]), "baseline: the joint fit"),
     ]
 
 
