@@ -62,3 +62,26 @@ def assert_close(actual, expected, *, rtol: float | None = None, atol: float | N
     r, a = tolerances(actual, expected)
     np.testing.assert_allclose(actual, expected, rtol=r if rtol is None else rtol,
                                atol=a if atol is None else atol, err_msg=err_msg)
+
+
+def gltf_samples():
+    """The folder of the Khronos glTF samples (CC BY 4.0, not shipped): $VDANIM_TESTDATA (or
+    its gltf/), else shared/testdata/gltf beside the checkout or any folder above it; None when
+    there is none."""
+    import os
+    from pathlib import Path
+
+    env = os.environ.get("VDANIM_TESTDATA")
+    candidates = ([Path(env) / "gltf", Path(env)] if env else []) + [
+        p / "shared/testdata/gltf" for p in Path(__file__).resolve().parents]
+    return next((c for c in candidates if (c / "RiggedFigure.gltf").is_file()), None)
+
+
+def gltf_sample(name: str):
+    """The path of one glTF sample; skips the test (saying how to get them) without them."""
+    import pytest
+
+    d = gltf_samples()
+    if d is None:
+        pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
+    return d / name

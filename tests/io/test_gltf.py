@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +17,7 @@ import pygltflib as gl
 import pytest
 from scipy.spatial.transform import Rotation
 
+from _common import gltf_sample
 from vdanim.errors import AssetError
 from vdanim.io import load_character, save_character
 from vdanim.io.gltf import GltfFile
@@ -309,22 +309,8 @@ def test_character_npz_round_trip(cylinder, tmp_path):
 # ----------------------------------------------------------------------------------------
 # the Khronos sample files
 # ----------------------------------------------------------------------------------------
-def _testdata_dir() -> Path | None:
-    env = os.environ.get("VDANIM_TESTDATA")
-    # the shared testdata folder beside the checkout (or a worktree's folder of checkouts)
-    candidates = ([Path(env) / "gltf", Path(env)] if env else []) + [
-        p / "shared/testdata/gltf" for p in Path(__file__).resolve().parents]
-    for c in candidates:
-        if (c / "RiggedFigure.gltf").is_file():
-            return c
-    return None
-
-
 def sample(name: str) -> Path:
-    d = _testdata_dir()
-    if d is None:
-        pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
-    return d / name
+    return gltf_sample(name)
 
 
 def _decode(doc: dict, buffers: list[bytes], index: int) -> np.ndarray:

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _common import gltf_sample
 from project_helpers import EYES, marks_for, run, run_json, truth, write_marks, write_png
 from vdanim import cli
 from vdanim.cli import (
@@ -491,12 +492,7 @@ def _blocks(lang):
 
 
 def _rigged_figure():
-    env = os.environ.get("VDANIM_TESTDATA")
-    for c in ([Path(env) / "gltf", Path(env)] if env else []) + [
-            Path(__file__).resolve().parents[3] / "shared/testdata/gltf"]:
-        if (c / "RiggedFigure.gltf").is_file():
-            return c / "RiggedFigure.gltf"
-    pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
+    return gltf_sample("RiggedFigure.gltf")
 
 
 def test_the_tutorial_commands(tmp_path, monkeypatch):

@@ -5,11 +5,11 @@ import dataclasses
 import json
 import os
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from _common import gltf_sample
 from _scenes import CLOSE_LIMBS, CLOSE_RIGID, close_projective_scene
 from project_helpers import (
     EYES,
@@ -512,7 +512,7 @@ def test_a_gltf_brings_its_buffer_files_and_nothing_outside(tmp_path):
     themselves: tests/io/test_gltf_references.py)."""
     import base64
 
-    sample = Path(__file__).resolve().parents[3] / "shared" / "testdata" / "gltf"
+    sample = gltf_sample("RiggedSimple.gltf").parent
     doc = json.loads((sample / "RiggedSimple.gltf").read_text())
     data = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
     asset = tmp_path / "asset"

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from _common import gltf_sample
 from project_helpers import write_png
 from vdanim.project import (
     MarksUpdate,
@@ -106,7 +107,7 @@ def test_a_save_that_would_not_load_back_is_refused(proj):
 
 
 def test_a_failed_new_leaves_nothing_and_can_be_retried(tmp_path, monkeypatch):
-    sample = Path(__file__).resolve().parents[3] / "shared" / "testdata" / "gltf"
+    sample = gltf_sample("RiggedSimple.gltf").parent
     calls = []
     real = folder_module.atomic_write_bytes
 
