@@ -80,7 +80,9 @@ def atomic_path(path: str | os.PathLike[str], *, suffix: str | None = None
         os.replace(tmp, target)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
-        if exc.filename == str(tmp) and exc.errno is not None:   # name what the user asked for
+        # name what the user asked for: the temporary file, or no file at all (a write()
+        # that fails with ENOSPC names none)
+        if exc.filename in (str(tmp), None) and exc.errno is not None:
             raise OSError(exc.errno, exc.strerror, str(target)) from None
         raise
     except BaseException:
@@ -180,9 +182,13 @@ def staged() -> Iterator[Staging]:
     stage = Staging()
     try:
         yield stage
-    except BaseException:
+    except BaseException as exc:
         for tmp, _ in stage.pairs:
             _remove(tmp)
+        if isinstance(exc, OSError) and exc.errno is not None:   # name the target
+            for tmp, target in stage.pairs:
+                if exc.filename == str(tmp):
+                    raise OSError(exc.errno, exc.strerror, str(target)) from None
         raise
     commit(stage.pairs)
 

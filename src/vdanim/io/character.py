@@ -86,8 +86,9 @@ def load_character(
     # mesh + skeleton JSON
     if skeleton is None:
         raise InputError(
-            f"{path.name} is a bare mesh: pass its skeleton, "
-            "load_character(mesh_path, skeleton='skeleton.json')"
+            f"{path.name} is a bare mesh (no skeleton): pass its skeleton JSON file "
+            "(`vdanim new DIR --character MESH --skeleton SKELETON.json`; in Python, "
+            "skeleton='skeleton.json')"
         )
     sk = skeleton if isinstance(skeleton, Skeleton) else load_skeleton(skeleton)
     V, F = read_mesh(path)
