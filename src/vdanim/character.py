@@ -54,6 +54,7 @@ from vdanim.skinning import linear_blend
 
 __all__ = [
     "Character",
+    "MAX_COORDINATE_M",
     "SurfacePoints",
     "check_skin",
     "closest_surface_point",
@@ -277,6 +278,11 @@ def check_skin(
 # ----------------------------------------------------------------------------------------
 # the character
 # ----------------------------------------------------------------------------------------
+#: metres: a vertex or joint farther from the origin than this is a units or data error (a
+#: float32 ±3e38 would overflow every product downstream); a character is metres across
+MAX_COORDINATE_M = 1e6
+
+
 @dataclass(frozen=True, eq=False)
 class Character:
     """vertices: (V, 3) float64 rest positions, metres, world (+Y up, facing +Z).
@@ -301,6 +307,21 @@ class Character:
             _set(self, "vertices", as_points("vertices", self.vertices, (None, 3)).copy())
         except InputError as exc:
             raise AssetError(str(exc)) from None
+        far = np.flatnonzero(np.abs(self.vertices).max(axis=1, initial=0.0) > MAX_COORDINATE_M)
+        if far.size:
+            raise AssetError(
+                f"vertex {int(far[0])} is at {self.vertices[far[0]].tolist()} m, beyond "
+                f"±{MAX_COORDINATE_M:.0e} m" + (f" (and {far.size - 1} more)" if far.size > 1
+                                               else "")
+                + "; a character is metres across — check the file's units or its vertex data"
+            )
+        joints = np.abs(self.skeleton.rest_positions).max(axis=1, initial=0.0) \
+            if isinstance(self.skeleton, Skeleton) else np.zeros(0)
+        if joints.size and joints.max() > MAX_COORDINATE_M:
+            j = int(np.argmax(joints))
+            raise AssetError(f"joint {self.skeleton.names[j]!r} is at "
+                             f"{self.skeleton.rest_positions[j].tolist()} m, beyond "
+                             f"±{MAX_COORDINATE_M:.0e} m; check the skeleton's units")
         faces = np.asarray(self.faces)
         if faces.ndim != 2 or faces.shape[1] != 3 or (faces.size and faces.dtype.kind not in "iu"):
             raise AssetError(f"faces must be an (F, 3) int array, got {faces.dtype} {faces.shape}")

@@ -14,7 +14,8 @@ import numpy as np
 from vdanim.errors import DegenerateInputError
 from vdanim.tolerances import tol
 
-__all__ = ["project", "center", "forward", "viewpoint", "rays", "closest_on_ray"]
+__all__ = ["project", "depths", "in_front", "center", "forward", "viewpoint", "rays",
+           "closest_on_ray"]
 
 
 def project(P: np.ndarray, X: np.ndarray) -> np.ndarray:
@@ -23,6 +24,23 @@ def project(P: np.ndarray, X: np.ndarray) -> np.ndarray:
     h = X @ P[:, :3].T + P[:, 3]
     with np.errstate(divide="ignore", invalid="ignore"):
         return h[:, :2] / h[:, 2:3]
+
+
+def depths(P: np.ndarray, X: np.ndarray) -> np.ndarray:
+    """Signed depths (N,) of world points ``X`` (N, 3) in front of a projective camera ``P``:
+    sign(det M)·(P₃·(X, 1))/‖m₃‖ (HZ §6.2.3, eq. 6.15), world units, > 0 in front of it and
+    < 0 behind it (the centre's side away from the principal axis). Invariant to the scale
+    and sign of ``P``. Not meaningful for an affine camera (no centre, no behind)."""
+    m3 = P[2, :3]
+    return np.sign(np.linalg.det(P[:, :3])) * (X @ m3 + P[2, 3]) / np.linalg.norm(m3)
+
+
+def in_front(P: np.ndarray, X: np.ndarray, affine: bool) -> np.ndarray:
+    """(N,) bool: which points ``X`` (N, 3) a camera sees in front of it (cheirality, HZ
+    §21.1): depth > 0 for a projective camera; every point for an affine one."""
+    if affine:
+        return np.ones(len(X), dtype=bool)
+    return depths(P, X) > 0.0
 
 
 def forward(P: np.ndarray, affine: bool) -> np.ndarray:

@@ -35,6 +35,7 @@ from vdanim.camera.fit import CameraFit
 from vdanim.camera.geometry import center as _center
 from vdanim.camera.geometry import closest_on_ray as _closest_on_ray
 from vdanim.camera.geometry import forward as _forward
+from vdanim.camera.geometry import in_front as _in_front
 from vdanim.camera.geometry import project as _project
 from vdanim.camera.geometry import rays as _rays
 from vdanim.camera.geometry import viewpoint as _viewpoint
@@ -180,11 +181,24 @@ class Camera:
 
     # -- geometry (delegates to vdanim.camera.geometry) -------------------------------------
     def project(self, points3d: object) -> np.ndarray:
-        """Pixels (N, 2) of world points ``points3d`` (N, 3) (or (2,) for one (3,) point)."""
+        """Pixels (N, 2) of world points ``points3d`` (N, 3) (or (2,) for one (3,) point).
+
+        A point on or behind a projective camera (depth ≤ 0, see :meth:`in_front`) is not
+        seen: its pixel is (NaN, NaN) — the formula π(P X) would give it the pixel of its
+        mirror image in front, which no drawing of it can show. Affine cameras see every
+        point."""
         X = np.asarray(points3d, dtype=np.float64)
-        if X.ndim == 1:
-            return _project(self.P, as_points("points3d", X, (3,))[None])[0]
-        return _project(self.P, as_points("points3d", X, (None, 3)))
+        one = X.ndim == 1
+        X = as_points("points3d", X, (3,))[None] if one else as_points("points3d", X, (None, 3))
+        x = _project(self.P, X)
+        if not self.is_affine:
+            x[~_in_front(self.P, X, False)] = np.nan
+        return x[0] if one else x
+
+    def in_front(self, points3d: object) -> np.ndarray:
+        """(N,) bool: which world points ``points3d`` (N, 3) are in front of the camera
+        (depth > 0; always True for the affine models, which have no centre)."""
+        return _in_front(self.P, as_points("points3d", points3d, (None, 3)), self.is_affine)
 
     def center(self) -> np.ndarray:
         """Homogeneous camera centre (4,): (C, 1) for a projective camera; for affine cameras

@@ -31,7 +31,7 @@ from vdanim.camera.checks import (
     thinness,
 )
 from vdanim.camera.fit import CameraFit, SolverResult, ViewCheck
-from vdanim.camera.geometry import project
+from vdanim.camera.geometry import in_front, project
 from vdanim.camera.model import DOF, MIN_POINTS, Camera, check_image_size, check_recover_model
 from vdanim.camera.perspective import resect_perspective
 from vdanim.camera.projective import resect_projective
@@ -178,7 +178,8 @@ def recover(
         point that is not 2 numbers, an unknown view, a zero view vector, a tolerance
         outside (0, 180]).
     DegenerateInputError : too few marks, duplicated points, collinear points, coplanar
-        points for 'projective'/'affine', or no consensus for ``robust``.
+        points for 'projective'/'affine', no consensus for ``robust``, or (projective,
+        perspective) no camera that sees every inlier point in front of it (cheirality).
     """
     model = check_recover_model(model)
     o = _options(model, refine, robust, scale, threshold, seed, max_trials, max_iterations,
@@ -289,6 +290,8 @@ def _fit_model(x: np.ndarray, X: np.ndarray, model: str, o: _Options) -> Camera:
             found.append(_Found(P, x, X, inliers, origin, kind))
         except VdanimError:  # a degenerate matrix among the other solutions: not a camera
             continue
+    if kind == "projective":
+        found = _cheiral(found, X, inliers, model)
     chosen, view_check, warnings = _apply_view(found, o, target, origin, sol.constrained)
     alternatives = _alternatives(found, chosen, model, dof, o)
     warnings = _fit_warnings(x, X, inliers, model, dof) + warnings
@@ -323,6 +326,27 @@ def _fit_model(x: np.ndarray, X: np.ndarray, model: str, o: _Options) -> Camera:
         view=view_check,
     )
     return Camera(chosen.P, kind, o.image_size, fit)
+
+
+def _cheiral(found: list[_Found], X: np.ndarray, inliers: np.ndarray,
+             model: str) -> list[_Found]:
+    """The cameras of ``found`` that see every inlier point in front of them (cheirality,
+    HZ §21.1), the solver's first choice first. None does: a
+    :class:`DegenerateInputError` — marks that only a camera with some points behind it
+    fits are not a drawing of those points (a projective P fits such marks exactly: its
+    π maps a point behind to the pixel of its mirror image, so the rms says nothing)."""
+    keep = [f for f in found if in_front(f.P, X[inliers], False).all()]
+    if keep:
+        return keep
+    behind = np.flatnonzero(inliers)[~in_front(found[0].P, X[inliers], False)]
+    shown = ", ".join(map(str, behind[:8])) + (f" and {len(behind) - 8} more"
+                                               if len(behind) > 8 else "")
+    raise DegenerateInputError(
+        f"no {model} camera sees all the marked points in front of it: the best fit "
+        f"(rms {found[0].rms:.2g} px) puts {len(behind)} of {int(inliers.sum())} points "
+        f"behind the camera (marks {shown}); marks of a drawing show points in front of its "
+        "camera — check that each mark is on its point"
+    )
 
 
 class _Found:

@@ -11,7 +11,20 @@ import numpy as np
 from vdanim.errors import InputError, as_points
 from vdanim.skeleton import Skeleton
 
-__all__ = ["check_camera", "check_points", "joint_marks"]
+__all__ = ["check_camera", "check_points", "joint_marks", "mark_pixel", "MAX_MARK_PX"]
+
+#: pixels: a mark farther than this from the image origin is a units or data mistake (the
+#: largest sketch a project takes is 100000 px on a side); refused, not posed toward
+MAX_MARK_PX = 1e6
+
+
+def mark_pixel(where: str, xy: Any) -> np.ndarray:
+    """(2,) float64 pixel of one mark, finite and within ±:data:`MAX_MARK_PX`, or InputError."""
+    x = as_points(where, xy, (2,))
+    if np.abs(x).max() > MAX_MARK_PX:
+        raise InputError(f"{where} is at ({x[0]:.6g}, {x[1]:.6g}) px, beyond ±{MAX_MARK_PX:.0e} "
+                         "px; marks are pixels of the sketch (x right, y down)")
+    return x
 
 
 def check_camera(camera: object) -> None:
@@ -39,7 +52,7 @@ def joint_marks(skel: Skeleton, marks: Mapping[str, Any]) -> dict[int, np.ndarra
         )
     for name, xy in marks.items():
         i = skel.index(name)
-        out[i] = as_points(f"marks[{skel.names[i]!r}]", xy, (2,))
+        out[i] = mark_pixel(f"marks[{skel.names[i]!r}]", xy)
     return out
 
 

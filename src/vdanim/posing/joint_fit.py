@@ -22,11 +22,11 @@ import numpy as np
 
 from vdanim.camera import DOF, MODELS, Camera, CameraFit
 from vdanim.camera.views import DEFAULT_VIEW_TOLERANCE_DEG, check_view_tolerance, view_direction
-from vdanim.errors import InputError, as_flag, as_int, as_points
+from vdanim.errors import InputError, as_flag, as_int
 from vdanim.ik import JointLimits, skeleton_of
 from vdanim.kinematics import descendants_mask
 from vdanim.pose import Pose, check_pose
-from vdanim.posing._inputs import check_camera, check_points, joint_marks
+from vdanim.posing._inputs import check_camera, check_points, joint_marks, mark_pixel
 from vdanim.posing.algorithm1 import pose_to_sketch, unreachable_effectors
 from vdanim.posing.chains import decompose_chains, explicit_plan
 from vdanim.posing.joint_problem import JointProblem
@@ -436,7 +436,7 @@ def _build_problem(character: Any, marks: Mapping[str, Any], used: tuple[str, ..
     names = tuple(good + list(posed) + ([] if unused else still))  # every mark the fits use
     return JointProblem(
         skeleton=skel, names=names,
-        x=np.array([as_points(f"marks[{n!r}]", marks[n], (2,)) for n in names]).reshape(-1, 2),
+        x=np.array([mark_pixel(f"marks[{n!r}]", marks[n]) for n in names]).reshape(-1, 2),
         is_joint=np.array([n in joint_set for n in names], dtype=bool),
         joints=np.array([skel.index(n) for n in names if n in joint_set], dtype=np.int64),
         static=rest_points(character, [n for n in names if n not in joint_set], pts),

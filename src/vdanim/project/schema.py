@@ -56,6 +56,10 @@ SHARPENINGS = ("angular", "power")
 DEFAULT_RENDER = {"size": [640, 640], "fps": 24.0, "style": "toon"}
 DEFAULT_PATH = {"preset": "orbit", "radius": 4.0, "elevation_deg": 15.0, "duration": 4.0,
                 "fov_deg": 40.0}
+#: largest width or height (pixels) of a sketch or a render: far beyond any drawing (a 50 MP
+#: sketch, the image reader's limit, is ~8660 × 5773) yet small enough that pixel arithmetic on
+#: it stays exact and a size of 10³⁰ is refused here, not deep in a stage
+MAX_SIZE_PX = 100_000
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
 
 
@@ -156,6 +160,9 @@ class Fields:
                 or not all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in v)):
             self.fail(f"{self.path(key)} must be [width, height] in pixels (positive integers), "
                       f"got {short(v)}")
+        if max(v) > MAX_SIZE_PX:
+            self.fail(f"{self.path(key)} is {short(v)} pixels, more than {MAX_SIZE_PX} on a side; "
+                      "give the image's real size in pixels")
         return int(v[0]), int(v[1])
 
 
