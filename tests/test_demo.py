@@ -52,6 +52,19 @@ def test_the_example_has_six_sketches_from_the_papers_directions():
     assert "ground_truth" not in (EXAMPLE / "project.json").read_text()
 
 
+def _close(a, b, atol: float) -> bool:
+    """JSON values ``a`` and ``b`` equal, their numbers to within ``atol``."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(
+            _close(a[k], b[k], atol) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(
+            _close(x, y, atol) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, int | float) and not isinstance(b, bool):
+        return abs(a - b) <= atol
+    return a == b
+
+
 def test_the_committed_example_matches_its_generator(tmp_path):
     """Regenerating gives the same project: the committed files are the script's output.
     Names, chains, camera models, poses and viewpoints are compared exactly; pixel positions
@@ -64,7 +77,10 @@ def test_the_committed_example_matches_its_generator(tmp_path):
     assert res.returncode == 0, res.stderr
     new = json.loads((tmp_path / "ex" / "project.json").read_text())
     old = json.loads((EXAMPLE / "project.json").read_text())
-    assert new["character"] == old["character"] and new["camera_path"] == old["camera_path"]
+    # the camera path's eyes are computed (trigonometry, rounded to 1 µm): equal to within
+    # that rounding, not bit for bit, on another machine (issue 11, item 10)
+    assert new["character"] == old["character"]
+    assert _close(new["camera_path"], old["camera_path"], 2e-6)
     for a, b in zip(new["sketches"], old["sketches"], strict=True):
         for key in ("name", "image", "size", "camera_model", "chains"):
             assert a[key] == b[key], (a["name"], key)
