@@ -11,3 +11,8 @@ from _common import load_mannequin
 def mannequin():
     """The bundled mannequin (frozen; loaded once per session)."""
     return load_mannequin()
+
+
+def pytest_configure(config):
+    config.addinivalue_line("markers", "soak: the long random-command soak test "
+                                       "(tests/project/test_soak.py); runs by default")

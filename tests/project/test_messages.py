@@ -8,13 +8,14 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import tempfile
 
 import pytest
 
 from project_helpers import EYES, run, write_marks, write_png
 from vdanim import atomic
-from vdanim.cli import EXIT_BAD_INPUT
+from vdanim.cli import EXIT_BAD_INPUT, parser
 from vdanim.project import load_project
 from vdanim.render import video
 
@@ -159,3 +160,22 @@ def test_a_bare_mesh_without_a_skeleton_points_at_the_option(tmp_path):
 
 def test_the_project_still_loads_after_each_failure(copy):
     assert load_project(copy).sketch("front").rigid_marks
+
+
+@pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted"),
+                                             (signal.SIGTERM, 143, "terminated")])
+def test_a_signal_while_the_command_line_is_parsed_is_one_line(copy, monkeypatch, sig, code,
+                                                               word):
+    """A real signal, sent to this process while argparse builds the parser (the soak test
+    found kills there escaping as a traceback)."""
+    real = parser.build_parser
+
+    def build():
+        os.kill(os.getpid(), sig)
+        return real()
+
+    monkeypatch.setattr(parser, "build_parser", build)
+    before = (copy / "project.json").read_bytes()
+    got, _, err = run("mark", copy, "front", write_marks(copy.parent, "front", noise=1.0))
+    assert got == code and f"{word} before the command started" in _one_line(err)
+    assert (copy / "project.json").read_bytes() == before

@@ -259,6 +259,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupt.reset()
     try:
         return _main(argv)
+    except KeyboardInterrupt as exc:   # while the command line was parsed: nothing written yet
+        code = EXIT_TERMINATED if isinstance(exc, interrupt.Terminated) else EXIT_INTERRUPTED
+        what = "terminated" if code == EXIT_TERMINATED else "interrupted"
+        print(f"vdanim: {what} before the command started; nothing was changed", file=sys.stderr)
+        return code
     except BrokenPipeError:   # the reader went away (`vdanim … | head`): stop quietly
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
