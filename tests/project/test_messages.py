@@ -179,3 +179,20 @@ def test_a_signal_while_the_command_line_is_parsed_is_one_line(copy, monkeypatch
     got, _, err = run("mark", copy, "front", write_marks(copy.parent, "front", noise=1.0))
     assert got == code and f"{word} before the command started" in _one_line(err)
     assert (copy / "project.json").read_bytes() == before
+
+
+def test_a_ctrl_c_that_surfaces_as_another_error_is_an_interruption(copy, monkeypatch):
+    """Ctrl-C landing in an extension module's import surfaces as an ImportError
+    ("initialization failed", found by the soak test): still exit 130 in one line, not 5."""
+    from vdanim.cli import commands
+
+    def status(args, out):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)        # a real signal; the handler raises
+        except KeyboardInterrupt:
+            raise ImportError("initialization failed") from None
+        raise AssertionError("no KeyboardInterrupt")
+
+    monkeypatch.setattr(commands, "status", status)
+    code, _, err = run("status", copy)
+    assert code == 130 and "interrupted" in _one_line(err) and "internal" not in err

@@ -20,10 +20,13 @@ and ``VDANIM_SOAK_SEED`` the seed. Deselect it with ``-m "not soak"``.
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import os
 import signal
+import sys
 import time
+import traceback
 from pathlib import Path
 
 import numpy as np
@@ -47,16 +50,22 @@ SIGNALS = (signal.SIGKILL, signal.SIGTERM, signal.SIGINT)
 KILLED_CODES = {0, 1, 130, 143, -signal.SIGKILL, -signal.SIGTERM, -signal.SIGINT}
 
 
-def _spawn(argv: list[str]) -> int:
-    """Fork a process that runs ``vdanim argv`` and exits with its code; returns its pid."""
+def _spawn(argv: list[str], log: Path) -> int:
+    """Fork a process that runs ``vdanim argv`` and exits with its code; returns its pid. Its
+    output goes to ``log`` (with a traceback if anything escapes ``main``, and faulthandler's
+    for a crash)."""
     pid = os.fork()
     if pid == 0:   # the child: never returns into pytest
-        code = 5
+        code = 99
         try:
-            null = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(null, 1)
-            os.dup2(null, 2)
+            fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            os.dup2(fd, 1)
+            os.dup2(fd, 2)
+            sys.stdout = sys.stderr = open(fd, "w", buffering=1, closefd=False)  # noqa: SIM115
+            faulthandler.enable(sys.stderr)
             code = main([str(a) for a in argv])
+        except BaseException:
+            traceback.print_exc()
         finally:
             os._exit(code)
     return pid
@@ -134,7 +143,8 @@ def test_200_random_commands_some_killed_leave_a_whole_project(project, tmp_path
         kill = rng.random() < 0.35
         sig = SIGNALS[rng.integers(len(SIGNALS))]
         delay = float(rng.uniform(0.0, 0.5 if kind == "render" else 0.25))
-        pids = [_spawn(a) for a in argvs]
+        logs = [tmp_path / f"log-{step}-{k}.txt" for k in range(len(argvs))]
+        pids = [_spawn(a, p) for a, p in zip(argvs, logs, strict=True)]
         if kill:
             time.sleep(delay)
             victim = pids[rng.integers(len(pids))]
@@ -146,12 +156,15 @@ def test_200_random_commands_some_killed_leave_a_whole_project(project, tmp_path
             victim = None
         codes = {pid: _wait(pid) for pid in pids}
         where = f"step {step}: {kind} {argvs}, kill={kill and sig.name} after {delay:.2f}s"
-        for pid, code in codes.items():
+        for (pid, code), log in zip(codes.items(), logs, strict=True):
+            said = log.read_text(errors="replace")[-3000:]
             if pid == victim:
                 kinds["killed"] += 1
-                assert code in KILLED_CODES, (where, code)
+                assert code in KILLED_CODES, (where, code, said)
             else:
-                assert code in (0, 1), (where, code)
+                assert code in (0, 1), (where, code, said)
+            assert "Traceback" not in said, (where, said)
+            log.unlink()
         # the project loads and its caches are readable
         load_project(root)
         code, _, err = run("status", root, "--json")
@@ -177,4 +190,5 @@ def test_200_random_commands_some_killed_leave_a_whole_project(project, tmp_path
     assert main(["render", str(root), "--size", "32", "--frames", "2",
                  "--format", "mp4,gif,png"]) == 0
     assert _check_render(out) == "32px×2"
-    assert [p for p in root.rglob("*") if TEMP_TAG in p.name] == []
+    left = [str(p.relative_to(root)) for p in root.rglob("*") if TEMP_TAG in p.name]
+    assert left == [], left

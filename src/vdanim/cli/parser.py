@@ -300,16 +300,15 @@ def _main(argv: Sequence[str] | None) -> int:
 
         return out.finish(int(getattr(commands, args.handler)(args, out)))
     except KeyboardInterrupt as exc:
-        code = EXIT_TERMINATED if isinstance(exc, interrupt.Terminated) else EXIT_INTERRUPTED
-        what = "terminated" if code == EXIT_TERMINATED else "interrupted"
-        msg = f"{what}; files being written were left as they were before"
-        print(f"vdanim {args.command}: {msg}", file=sys.stderr)
-        if out.json:
-            out.finish_error(code, msg)
-        return code
+        return _stopped(args.command, out, exc)
     except BrokenPipeError:
         raise
     except Exception as exc:  # one line, never a traceback (unless --debug)
+        if interrupt.requested():   # the signal's KeyboardInterrupt turned into another error
+            try:                    # on its way up (an extension module's import fails with
+                interrupt.check()   # ImportError when Ctrl-C lands in it): an interruption
+            except KeyboardInterrupt as stop:
+                return _stopped(args.command, out, stop)
         if getattr(args, "debug", False):
             raise
         code = exit_code(exc)
@@ -324,6 +323,17 @@ def _main(argv: Sequence[str] | None) -> int:
         if out.json:
             out.finish_error(code, msg)
         return code
+
+
+def _stopped(command: str, out: Output, exc: KeyboardInterrupt) -> int:
+    """Ctrl-C (130) or SIGTERM (143) during a command: one line, and the JSON object."""
+    code = EXIT_TERMINATED if isinstance(exc, interrupt.Terminated) else EXIT_INTERRUPTED
+    what = "terminated" if code == EXIT_TERMINATED else "interrupted"
+    msg = f"{what}; files being written were left as they were before"
+    print(f"vdanim {command}: {msg}", file=sys.stderr)
+    if out.json:
+        out.finish_error(code, msg)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from vdanim import __version__
-from vdanim.atomic import atomic_write_bytes
+from vdanim.atomic import atomic_write_bytes, remove_stale
 from vdanim.character import Character
 from vdanim.errors import InputError, VdanimError
 from vdanim.io.jsonfile import parse_json, read_json
@@ -118,6 +118,7 @@ class StageCache:
         """Write a result atomically and remove the sketch's older results of the stage."""
         d = self.folder / sketch
         d.mkdir(parents=True, exist_ok=True)
+        remove_stale(d)   # the temporaries of a killed write
         target = self.file(sketch, stage, key, ext)
         atomic_write_bytes(target, data)
         for old in d.glob(f"{stage}-*.{ext}"):

@@ -13,7 +13,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from vdanim.atomic import atomic_write_bytes
+from vdanim.atomic import atomic_write_bytes, remove_stale
 from vdanim.errors import VdanimError
 from vdanim.io import load_character
 from vdanim.io.files import read_regular
@@ -139,8 +139,10 @@ def edit_project(folder: str | os.PathLike[str], timeout: float = DEFAULT_TIMEOU
     """Change a project safely: under its write lock, ``project.json`` is read afresh, the
     ``with`` block changes the :class:`Project` it yields, and it is saved (checked, then
     written atomically) when the block ends without an error — nothing is saved otherwise.
-    Two commands editing one project wait for each other instead of losing an edit."""
+    Two commands editing one project wait for each other instead of losing an edit; the
+    temporary files of a save that was killed are removed first."""
     with project_lock(folder, timeout):
+        remove_stale(folder)   # a killed save's temporary project.json (kill -9 mid-write)
         proj = load_project(folder)
         yield proj
         proj.save()

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from vdanim import __version__
-from vdanim.atomic import atomic_write_bytes, atomic_write_text
+from vdanim.atomic import atomic_write_bytes, atomic_write_text, remove_stale
 from vdanim.camera import Camera
 from vdanim.camerapath import CameraPath
 from vdanim.character import Character
@@ -384,6 +384,7 @@ class Project:
     def _store_lattice(self, lat: Lattice) -> None:
         try:
             self.cache_dir.mkdir(exist_ok=True)
+            remove_stale(self.cache_dir)   # the temporaries of a killed write
             for old in self.cache_dir.glob("lattice-*.npz"):
                 old.unlink(missing_ok=True)
             save_lattice(lat, self.cache.lattice_file())
