@@ -157,14 +157,14 @@ def test_200_random_commands_some_killed_leave_a_whole_project(project, tmp_path
         codes = {pid: _wait(pid) for pid in pids}
         where = f"step {step}: {kind} {argvs}, kill={kill and sig.name} after {delay:.2f}s"
         for (pid, code), log in zip(codes.items(), logs, strict=True):
-            said = log.read_text(errors="replace")[-3000:]
+            said = log.read_text(errors="replace")[-3000:] if log.exists() else ""
             if pid == victim:
                 kinds["killed"] += 1
                 assert code in KILLED_CODES, (where, code, said)
             else:
                 assert code in (0, 1), (where, code, said)
             assert "Traceback" not in said, (where, said)
-            log.unlink()
+            log.unlink(missing_ok=True)
         # the project loads and its caches are readable
         load_project(root)
         code, _, err = run("status", root, "--json")
