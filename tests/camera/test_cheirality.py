@@ -34,26 +34,45 @@ def test_the_scene_really_has_points_on_both_sides():
     np.testing.assert_array_equal(depths(-3.0 * cam.P, X) > 0, d > 0)   # scale and sign free
 
 
-def test_a_projective_fit_with_points_behind_the_camera_is_refused():
+def test_a_projective_fit_with_points_behind_the_camera_is_never_returned():
+    """The marks are fitted exactly (rms ≈ 1e-11 px) by a projective camera with 4 of the
+    12 points behind it; recover returns instead the best pinhole camera with every point in
+    front — a bad fit, which the warning explains and the stage checks refuse."""
     cam, X, x = _straddling()
     behind = np.flatnonzero(~cam.in_front(X))
-    with pytest.raises(DegenerateInputError, match=rf"puts {len(behind)} of 12 points behind "
+    got = recover(x, X, model="projective", image_size=SIZE)
+    assert got.in_front(X).all() and got.fit.rms > 10.0
+    assert np.isfinite(got.project(X)).all()
+    note = got.fit.warnings[0]
+    assert f"puts {len(behind)} of 12 points behind the camera" in note
+    assert f"(marks {', '.join(map(str, behind))})" in note and "every point in front" in note
+
+
+def test_without_a_pinhole_camera_in_front_it_is_an_error(monkeypatch):
+    """When the pinhole fallback finds nothing either (forced here: its solver refuses),
+    the error names the points the best projective fit put behind the camera."""
+    from vdanim.camera import resection
+
+    def refuse(*a, **kw):
+        raise DegenerateInputError("no pinhole camera")
+
+    monkeypatch.setattr(resection, "resect_perspective", refuse)
+    cam, X, x = _straddling()
+    behind = np.flatnonzero(~cam.in_front(X))
+    with pytest.raises(DegenerateInputError, match=rf"no projective camera sees all the marked "
+                       rf"points in front of it: .* puts {len(behind)} of 12 points behind "
                        rf"the camera \(marks {', '.join(map(str, behind))}\)"):
         recover(x, X, model="projective", image_size=SIZE)
 
 
 @pytest.mark.parametrize("model", ["auto", "perspective"])
 def test_other_models_return_a_camera_that_sees_every_point(model):
-    """'auto' skips the projective candidate (its error is in the selection's reasons) and
-    'perspective' keeps its points in front: the fit is bad (a large rms, which the stage
-    checks refuse) instead of a perfect-looking one with points behind."""
+    """'auto' and 'perspective' keep the points in front: the fit is bad (a large rms,
+    which the stage checks refuse) instead of a perfect-looking one with points behind."""
     _, X, x = _straddling()
     cam = recover(x, X, model=model, image_size=SIZE)
     assert cam.in_front(X).all() and cam.fit.rms > 10.0
     assert np.isfinite(cam.project(X)).all()
-    if model == "auto":
-        reasons = dict(cam.fit.selection.skipped)
-        assert "behind the camera" in reasons["projective"]
 
 
 def test_points_all_in_front_are_recovered_exactly_as_before():

@@ -290,11 +290,14 @@ def _fit_model(x: np.ndarray, X: np.ndarray, model: str, o: _Options) -> Camera:
             found.append(_Found(P, x, X, inliers, origin, kind))
         except VdanimError:  # a degenerate matrix among the other solutions: not a camera
             continue
+    cheirality_note = None
     if kind == "projective":
-        found = _cheiral(found, X, inliers, model)
+        found, cheirality_note = _cheiral(found, x, X, inliers, model, o, origin)
     chosen, view_check, warnings = _apply_view(found, o, target, origin, sol.constrained)
     alternatives = _alternatives(found, chosen, model, dof, o)
     warnings = _fit_warnings(x, X, inliers, model, dof) + warnings
+    if cheirality_note is not None:
+        warnings.insert(0, cheirality_note)
     if model == "perspective" and o.guessed_pp:
         cx, cy = o.principal_point
         warnings.insert(0, f"no image_size or principal_point: the principal point was taken at "
@@ -328,24 +331,44 @@ def _fit_model(x: np.ndarray, X: np.ndarray, model: str, o: _Options) -> Camera:
     return Camera(chosen.P, kind, o.image_size, fit)
 
 
-def _cheiral(found: list[_Found], X: np.ndarray, inliers: np.ndarray,
-             model: str) -> list[_Found]:
+def _cheiral(found: list[_Found], x: np.ndarray, X: np.ndarray, inliers: np.ndarray,
+             model: str, o: _Options, origin: np.ndarray) -> tuple[list[_Found], str | None]:
     """The cameras of ``found`` that see every inlier point in front of them (cheirality,
-    HZ §21.1), the solver's first choice first. None does: a
-    :class:`DegenerateInputError` — marks that only a camera with some points behind it
-    fits are not a drawing of those points (a projective P fits such marks exactly: its
-    π maps a point behind to the pixel of its mirror image, so the rms says nothing)."""
+    HZ §21.1), the solver's first choice first, and a warning or None.
+
+    A projective P can fit marks with some points behind it — π maps a point behind the
+    camera to the pixel of its mirror image — so a small rms proves nothing; such a fit is
+    never returned. When none of ``found`` sees every point, the best pinhole camera with
+    every point in front (the perspective solver, which keeps the depths positive) is
+    returned with a warning; when there is none either, a :class:`DegenerateInputError`
+    names the points the best fit put behind the camera."""
     keep = [f for f in found if in_front(f.P, X[inliers], False).all()]
     if keep:
-        return keep
-    behind = np.flatnonzero(inliers)[~in_front(found[0].P, X[inliers], False)]
+        return keep, None
+    idx = np.flatnonzero(inliers)
+    behind = idx[~in_front(found[0].P, X[inliers], False)]
     shown = ", ".join(map(str, behind[:8])) + (f" and {len(behind) - 8} more"
                                                if len(behind) > 8 else "")
+    what = (f"the best {model} fit (rms {found[0].rms:.2g} px) puts {len(behind)} of "
+            f"{len(idx)} points behind the camera (marks {shown})")
+    if model == "projective" and len(idx) >= MIN_POINTS["perspective"]:
+        if o.image_size is not None:
+            pp = 0.5 * np.asarray(o.image_size, dtype=np.float64)
+        else:
+            pp = 0.5 * (x[idx].min(axis=0) + x[idx].max(axis=0))
+        try:
+            sol = resect_perspective(x[idx], X[idx], pp, None, False, o.refine,
+                                     o.max_iterations, None, origin)
+            pinhole = _Found(sol.P, x, X, inliers, origin, "projective")
+        except VdanimError:
+            pinhole = None
+        if pinhole is not None and in_front(pinhole.P, X[inliers], False).all():
+            return [pinhole], (
+                f"{what}, which no drawing can show; this is the best pinhole camera with "
+                f"every point in front (rms {pinhole.rms:.2f} px) — check the marks")
     raise DegenerateInputError(
-        f"no {model} camera sees all the marked points in front of it: the best fit "
-        f"(rms {found[0].rms:.2g} px) puts {len(behind)} of {int(inliers.sum())} points "
-        f"behind the camera (marks {shown}); marks of a drawing show points in front of its "
-        "camera — check that each mark is on its point"
+        f"no {model} camera sees all the marked points in front of it: {what}; marks of a "
+        "drawing show points in front of its camera — check that each mark is on its point"
     )
 
 
