@@ -62,7 +62,9 @@ def test_noise_free_torso_marks_give_the_true_pinhole(az, el, distance, focal) -
 def test_noisy_torso_marks_give_the_viewpoint_within_a_few_degrees() -> None:
     """1–2 px noise on the six torso marks: the perspective viewpoint is within a few
     degrees (median over seeded views), where the projective model from the same marks is
-    off by tens of degrees or cannot be fitted at all."""
+    off by many more (or cannot be fitted at all). Nearly half of those projective fits would
+    put some torso points behind the camera; recover returns the best pinhole camera in
+    front instead (cheirality), so each camera returned sees the torso."""
     rng = np.random.default_rng(2)
     for sigma in (1.0, 2.0):
         persp, proj = [], []
@@ -74,12 +76,14 @@ def test_noisy_torso_marks_give_the_viewpoint_within_a_few_degrees() -> None:
             cam = recover(x, TORSO, "perspective", image_size=SIZE)
             persp.append(_angle_deg(cam.viewpoint(ROOT), true_v))
             try:
-                proj.append(_angle_deg(recover(x, TORSO).viewpoint(ROOT), true_v))
+                p = recover(x, TORSO)
+                assert p.in_front(TORSO).all()
+                proj.append(_angle_deg(p.viewpoint(ROOT), true_v))
             except VdanimError:
                 proj.append(180.0)
         assert np.median(persp) < 2.5 * sigma, (sigma, np.median(persp))
-        assert np.median(proj) > 20.0, (sigma, np.median(proj))
-        assert np.median(proj) > 5 * np.median(persp)
+        assert np.median(proj) > 5.0 * sigma, (sigma, np.median(proj))
+        assert np.median(proj) > 4 * np.median(persp)
 
 
 def test_projective_from_six_torso_marks_fits_exactly_and_warns() -> None:
