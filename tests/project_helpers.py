@@ -130,3 +130,16 @@ def run_json(*argv):
     """(exit code, parsed stdout, stderr) of ``vdanim argv --json``."""
     code, out, err = run(*argv, "--json")
     return code, json.loads(out), err
+
+
+def testdata_gltf() -> Path | None:
+    """The shared glTF sample folder (``$VDANIM_TESTDATA``, else ``shared/testdata/gltf``
+    beside the checkout — or beside the folder of worktrees it is in), or None."""
+    import os
+
+    env = os.environ.get("VDANIM_TESTDATA")
+    for c in ([Path(env) / "gltf", Path(env)] if env else []) + [
+            p / "shared/testdata/gltf" for p in Path(__file__).resolve().parents]:
+        if (c / "RiggedFigure.gltf").is_file():
+            return c
+    return None

@@ -14,7 +14,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from project_helpers import EYES, marks_for, run, run_json, truth, write_marks, write_png
+from project_helpers import (
+    EYES,
+    marks_for,
+    run,
+    run_json,
+    testdata_gltf,
+    truth,
+    write_marks,
+    write_png,
+)
 from vdanim import cli
 from vdanim.cli import (
     EXIT_BAD_INPUT,
@@ -502,11 +511,9 @@ def _blocks(lang):
 
 
 def _rigged_figure():
-    env = os.environ.get("VDANIM_TESTDATA")
-    for c in ([Path(env) / "gltf", Path(env)] if env else []) + [
-            Path(__file__).resolve().parents[3] / "shared/testdata/gltf"]:
-        if (c / "RiggedFigure.gltf").is_file():
-            return c / "RiggedFigure.gltf"
+    folder = testdata_gltf()
+    if folder is not None:
+        return folder / "RiggedFigure.gltf"
     pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
 
 

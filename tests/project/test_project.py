@@ -5,7 +5,6 @@ import dataclasses
 import json
 import os
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,6 +15,7 @@ from project_helpers import (
     POINT_SHIFT,
     SIZE,
     marks_for,
+    testdata_gltf,
     truth,
     write_marks,
     write_png,
@@ -512,7 +512,9 @@ def test_a_gltf_brings_its_buffer_files_and_nothing_outside(tmp_path):
     themselves: tests/io/test_gltf_references.py)."""
     import base64
 
-    sample = Path(__file__).resolve().parents[3] / "shared" / "testdata" / "gltf"
+    sample = testdata_gltf()
+    if sample is None:
+        pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
     doc = json.loads((sample / "RiggedSimple.gltf").read_text())
     data = base64.b64decode(doc["buffers"][0]["uri"].split(",", 1)[1])
     asset = tmp_path / "asset"

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from project_helpers import write_png
+from project_helpers import testdata_gltf, write_png
 from vdanim.project import (
     MarksUpdate,
     ProjectError,
@@ -106,7 +106,9 @@ def test_a_save_that_would_not_load_back_is_refused(proj):
 
 
 def test_a_failed_new_leaves_nothing_and_can_be_retried(tmp_path, monkeypatch):
-    sample = Path(__file__).resolve().parents[3] / "shared" / "testdata" / "gltf"
+    sample = testdata_gltf()
+    if sample is None:
+        pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
     calls = []
     real = folder_module.atomic_write_bytes
 
