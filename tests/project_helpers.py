@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import io
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -135,8 +136,6 @@ def run_json(*argv):
 def testdata_gltf() -> Path | None:
     """The shared glTF sample folder (``$VDANIM_TESTDATA``, else ``shared/testdata/gltf``
     beside the checkout — or beside the folder of worktrees it is in), or None."""
-    import os
-
     env = os.environ.get("VDANIM_TESTDATA")
     for c in ([Path(env) / "gltf", Path(env)] if env else []) + [
             p / "shared/testdata/gltf" for p in Path(__file__).resolve().parents]:
