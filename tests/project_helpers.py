@@ -133,7 +133,7 @@ def run_json(*argv):
     return code, json.loads(out), err
 
 
-def testdata_gltf() -> Path | None:
+def gltf_samples() -> Path | None:
     """The shared glTF sample folder (``$VDANIM_TESTDATA``, else ``shared/testdata/gltf``
     beside the checkout — or beside the folder of worktrees it is in), or None."""
     env = os.environ.get("VDANIM_TESTDATA")

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from vdanim.demo import bundled_example, run_camera_showcase, run_demo
+from vdanim.export.runtime import ExportedCharacter
 from vdanim.io import load_character
 from vdanim.project import load_project
 
@@ -118,6 +119,10 @@ def test_demo_writes_the_animation_sheet_and_summary(demo):
     dominant = {max(w["weights"], key=w["weights"].get)
                 for w in summary["orbit"]["weights_along_the_orbit"]}
     assert len(dominant) >= 3
+    # the shot exported in both glTF forms (issue 13), read back as vdanim exports
+    for name, form in (("mannequin.glb", "baked"), ("mannequin-rigged.glb", "rigged")):
+        assert summary["files"][f"gltf_{form}"] == str(out / name)
+        assert ExportedCharacter(out / name).form == form
     sheet = read_png(out / "match_sheet.png")
     assert sheet.shape[0] > 3 * 96 and sheet.shape[1] > 6 * 96   # 3 rows of 2 × 3 panels
     # the demo works on a copy: the pipeline never saw the ground truth, and the bundled
@@ -135,7 +140,22 @@ def test_demo_recovers_the_cameras_poses_and_stretch(demo):
         r = rows[v]
         # within a few degrees of the view the sketch was drawn from (1.5 px click jitter)
         assert _angle(r["viewpoint"], TRUTH["sketches"][v]["viewpoint"]) < 4.0, v
-        assert r["camera_rms_px"] < 3.5, v   # σ = 1.5 px per coordinate: ≈ 2 px expected
+        if not TRUTH["sketches"][v].get("scales"):   # drawn in the mannequin's proportions
+            assert r["camera_rms_px"] < 3.5, v   # σ = 1.5 px per coordinate: ≈ 2 px expected
+    # each key viewpoint in words names its view; the warnings reach the summary
+    for v in VIEWS:
+        assert rows[v]["viewpoint_words"].startswith(v), (v, rows[v]["viewpoint_words"])
+        assert isinstance(rows[v]["warnings"], list)
+    assert any("coplanar" in w for w in rows["top"]["warnings"])   # a projective top view
+    # the back is drawn broad-shouldered and short-legged: no camera fits the mannequin's
+    # torso to it, the stretch fit finds the proportions (up to the figure's overall size)
+    back = rows["back"]
+    assert back["camera_rms_px"] > 5.0 and back["requested_camera_model"] == "auto"
+    sc = back["bone_scales"]
+    size = sc.get("Neck", 1.0)                   # the figure's overall size, a free factor
+    assert sc["L_Shoulder"] / size > 1.15 and sc["L_Hip"] / size > 1.15, sc   # truth 1.3, 1.25
+    assert sc.get("L_Knee", 1.0) / size < 0.95, sc                           # truth 0.85
+    assert back["pose_rms_px"] < 3.5
     for v in ("front", "back", "left", "top", "bottom"):
         assert rows[v]["pose_rms_px"] < 3.5, v
     # the stretched leg: the skeleton cannot reach the drawn ankle and foot …

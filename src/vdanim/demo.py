@@ -27,9 +27,10 @@ from typing import Any
 import numpy as np
 
 from vdanim.atomic import atomic_write_text
-from vdanim.camera import MODELS, Camera, recover
+from vdanim.camera import MODELS, Camera, describe_viewpoint, recover
 from vdanim.camera.synthetic import mannequin_joints
 from vdanim.errors import InputError
+from vdanim.export.project_export import export_project
 from vdanim.project import PROJECT_FILE, SKETCH_DIR, load_project
 from vdanim.project.output import render_animation, render_sheet
 from vdanim.render import write_png
@@ -106,7 +107,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                      "point_marks": len(d.residuals), "viewpoint": m.viewpoint.tolist(),
                      "unreachable": p.info.get("unreachable", []),
                      "requested_camera_model": c.info.get("requested_model", c.info["model"]),
-                     "viewpoint_words": c.info.get("viewpoint_words"),
+                     "viewpoint_words": describe_viewpoint(m.viewpoint),
                      "bone_scales": p.info.get("bone_scales", {}),
                      "silhouette_iou": d.info.get("iou"),
                      "silhouette_iou_before": d.info.get("iou_before"),
@@ -115,7 +116,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
                  f"IoU {d.info['iou']:.2f}".rjust(11) if "iou" in d.info else f"{'—':>11}")
         pr.line(f"{name:<8} {c.info['model']:<17} {c.rms_px:5.2f} px {p.rms_px:6.2f} px "
                 f"{dtext}  ({', '.join(f'{v:+.2f}' for v in m.viewpoint)})"
-                + (f" {c.info['viewpoint_words']}" if c.info.get("viewpoint_words") else ""))
+                + f" {describe_viewpoint(m.viewpoint)}")
         for w in rows[-1]["warnings"]:
             pr.line(f"{'':<8} warning: {w}")
     sph = built.sphere
@@ -149,12 +150,19 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     sheet = render_sheet(proj, built, out_dir / "match_sheet.png", panel=min(size, 320),
                          columns=2)
     t_sheet = time.perf_counter() - t0
+    # the shot leaves vdanim: both glTF forms (docs/export.md)
+    t0 = time.perf_counter()
+    exports = {form: export_project(proj, out_dir / name, form, built=built)
+               for form, name in (("baked", "mannequin.glb"), ("rigged", "mannequin-rigged.glb"))}
+    t_export = time.perf_counter() - t0
     pr.line(f"orbit: {written['frames']} frames {size}×{size} along the camera path "
             f"({written['seconds_of_animation']:.1f} s of animation) rendered in "
             f"{t_render:.1f} s; the blend of key models seen along it:")
     for w in weights_log:
         pr.line(f"  t = {w['time']:4.2f} s  "
                 + ", ".join(f"{k} {v:.2f}" for k, v in w["weights"].items()))
+    for form, rep in exports.items():
+        pr.line(f"exported the {form} form: {rep.files[-1]} ({rep.bytes / 1e6:.2f} MB)")
     total = time.perf_counter() - t_start
     summary = {
         "example": str(src), "project": str(work), "sketches": rows,
@@ -162,12 +170,15 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
         "orbit": {"frames": written["frames"], "size": [size, size], "fps": written["fps"],
                   "weights_along_the_orbit": weights_log},
         "files": {"mp4": written["mp4"], "gif": written["gif"], "match_sheet": sheet["sheet"],
-                  "strip": str(strip_path), "summary": str(out_dir / "summary.json")},
-        "seconds": {"build": t_build, "render": t_render, "sheet": t_sheet, "total": total},
+                  "strip": str(strip_path), "summary": str(out_dir / "summary.json"),
+                  "gltf_baked": str(exports["baked"].files[-1]),
+                  "gltf_rigged": str(exports["rigged"].files[-1])},
+        "seconds": {"build": t_build, "render": t_render, "sheet": t_sheet,
+                    "export": t_export, "total": total},
     }
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     pr.line(f"wrote {out_dir}/: animation.mp4, animation.gif, match_sheet.png, strip.png, "
-            f"summary.json  ({total:.1f} s)")
+            f"mannequin.glb, mannequin-rigged.glb, summary.json  ({total:.1f} s)")
     if out is not None:
         out.data.update(summary)
     elif json_output:

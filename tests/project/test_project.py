@@ -15,7 +15,7 @@ from project_helpers import (
     POINT_SHIFT,
     SIZE,
     marks_for,
-    testdata_gltf,
+    gltf_samples,
     truth,
     write_marks,
     write_png,
@@ -512,7 +512,7 @@ def test_a_gltf_brings_its_buffer_files_and_nothing_outside(tmp_path):
     themselves: tests/io/test_gltf_references.py)."""
     import base64
 
-    sample = testdata_gltf()
+    sample = gltf_samples()
     if sample is None:
         pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
     doc = json.loads((sample / "RiggedSimple.gltf").read_text())

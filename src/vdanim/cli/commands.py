@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -23,7 +24,10 @@ from vdanim.cli.base import (
     vec,
 )
 from vdanim.demo import run_demo
+from vdanim.editor import serve
 from vdanim.errors import InputError
+from vdanim.export.bundles import write_blender_addon, write_viewer
+from vdanim.export.project_export import check_export_path, export_project
 from vdanim.io.jsonfile import read_json
 from vdanim.io.meshfile import write_obj
 from vdanim.project import (
@@ -39,7 +43,7 @@ from vdanim.project.keypoints import MANNEQUIN_MAP, MANNEQUIN_RIGID, KeypointMap
 from vdanim.project.output import render_animation, render_sheet
 
 __all__ = ["new", "add_sketch", "mark", "status", "stage", "build", "render", "sheet",
-           "not_yet", "demo"]
+           "export", "not_yet", "demo", "edit"]
 
 
 # ------------------------------------------------------------------------------------------
@@ -210,9 +214,11 @@ def _report_line(r: Any) -> str:
             head = f"camera and pose from {i['marks']} marks"
             extra += (f"; refined {rc['model']} camera: rms {rc['rms_px']:.2f} px, max "
                       f"{rc['max_px']:.2f} px over {rc['marks']} marks, viewpoint "
-                      f"{vec(rc['viewpoint'])}")
+                      f"{vec(rc['viewpoint'])}"
+                      + (f" ({rc['viewpoint_words']})" if rc.get("viewpoint_words") else ""))
         if i.get("bone_scales"):
-            shown = ", ".join(f"{k} ×{v:.2f}" for k, v in list(i["bone_scales"].items())[:4])
+            most = sorted(i["bone_scales"].items(), key=lambda kv: -abs(math.log(kv[1])))
+            shown = ", ".join(f"{k} ×{v:.2f}" for k, v in most[:4])
             more = " …" if len(i["bone_scales"]) > 4 else ""
             extra += f"; bones stretched: {shown}{more}"
     else:
@@ -371,8 +377,42 @@ def sheet(args: argparse.Namespace, out: Output) -> int:
     return EXIT_OK
 
 
+def export(args: argparse.Namespace, out: Output) -> int:
+    if args.fps is not None and not (np.isfinite(args.fps) and args.fps > 0):
+        raise InputError(f"--fps must be a positive number, got {args.fps:g}")
+    path = check_export_path(args.out)      # before the build, so a bad path fails at once
+    proj = load_project(args.folder)
+    rep = export_project(proj, path, args.form, fps=args.fps,
+                         max_influences=args.max_influences)
+    data = rep.to_dict()
+    out.line(f"exported the {rep.form} form: {rep.vertices} vertices, {rep.morph_targets} "
+             f"morph targets, {rep.samples} samples, {rep.bytes / 1e6:.2f} MB in "
+             f"{rep.seconds:.1f} s")
+    for f in rep.files:
+        out.line(f"  wrote {f}")
+    if "skin" in rep.details:
+        sk = rep.details["skin"]
+        out.line(f"  skin: {sk['max_influences']} joints a vertex, {sk['max_mm']:.2f} mm at "
+                 f"worst ({sk['rms_mm']:.2f} mm RMS) from vdanim's lattice over "
+                 f"{sk['poses']} poses")
+    if "max_error_mm" in rep.details:
+        out.line(f"  every sample reproduces vdanim's frame to "
+                 f"{rep.details['max_error_mm']:.2g} mm")
+    for w in rep.warnings:
+        out.line(f"  warning: {w}")
+    if args.viewer:
+        data["viewer"] = str(write_viewer(path))
+        out.line(f"  wrote {data['viewer']} (open it in a browser)")
+    if args.blender_addon:
+        data["blender_addon"] = str(write_blender_addon(path.parent / "vdanim_import.zip"))
+        out.line(f"  wrote {data['blender_addon']} (Blender: Edit > Preferences > Add-ons > "
+                 "Install from Disk)")
+    out.data.update(project=str(proj.root), **data)
+    return EXIT_OK
+
+
 # ------------------------------------------------------------------------------------------
-# not yet: export, edit; the demo
+# not yet (no command now); the demo; the editor
 # ------------------------------------------------------------------------------------------
 def not_yet(args: argparse.Namespace, out: Output) -> int:
     """A planned command: exit 3 saying what to use meanwhile (``args.what``,
@@ -383,3 +423,13 @@ def not_yet(args: argparse.Namespace, out: Output) -> int:
 def demo(args: argparse.Namespace, out: Output) -> int:
     return run_demo(json_output=out.json, out_dir=args.out, camera_only=args.camera_only,
                     frames=args.frames, size=args.size, example=args.example, out=out)
+
+
+def edit(args: argparse.Namespace, out: Output) -> int:
+    """``vdanim edit``: serve the editor until Ctrl-C (:func:`vdanim.editor.serve`)."""
+    if args.port is not None and not 1 <= args.port <= 65535:
+        raise InputError(f"--port must be 1–65535, got {args.port}")
+    load_project(args.folder)   # a missing or broken project fails before anything starts
+    serve(args.folder, args.port, open_browser=not args.no_browser,
+          say=(lambda line: None) if out.json else print)
+    return EXIT_OK
