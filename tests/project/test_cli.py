@@ -16,10 +16,10 @@ import pytest
 
 from project_helpers import (
     EYES,
+    gltf_samples,
     marks_for,
     run,
     run_json,
-    gltf_samples,
     truth,
     write_marks,
     write_png,
