@@ -198,3 +198,13 @@ def test_the_checker_sees_cycles_and_local_imports(tmp_path):
             edges[m].add(t)
     assert _cycles(known, edges) == [["a", "b"]]
     assert [x[2] for x in _imports("b", b, known)] == [True]
+
+
+#: a module longer than this holds more than one room (issue 9): split it
+MAX_MODULE_LINES = 600
+
+
+def test_no_module_over_600_lines():
+    long = {str(p.relative_to(SRC)): n for p in PKG.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES}
+    assert not long, f"modules over {MAX_MODULE_LINES} lines: {long}"

@@ -1,22 +1,16 @@
-"""The ``project.json`` schema: its constants, the field reader that names what is wrong
-by its path (``sketches[2].rigid_marks['Pelvis']``), and the specs the file holds — the
-character (:class:`CharacterSpec`), each sketch (:class:`SketchSpec`), the camera path, the
-timeline, the render settings and the view sphere's options (checked here, turned into
-objects by :mod:`vdanim.project.scene`).
-
-The field reader (:class:`Fields`) is the one validator of every JSON file vdanim reads
-(``project.json`` and marks files): JSON has its own types (a number, a string, an object),
-and its messages name a field's path in the file, which the argument checks of
-:mod:`vdanim.errors` (for Python callers) cannot.
+"""The ``project.json`` schema: its constants and the specs the file holds — the character
+(:class:`CharacterSpec`), each sketch (:class:`SketchSpec`), the camera path, the timeline,
+the render settings and the view sphere's options (checked here with the one JSON field
+reader, :class:`vdanim.project.fields.Fields`, which names what is wrong by its path:
+``sketches[2].rigid_marks['Pelvis']``; turned into objects by :mod:`vdanim.project.scene`).
+``ProjectError`` and the reader's helpers are re-exported here for the modules that read
+project files.
 """
 
 from __future__ import annotations
 
-import difflib
-import json
-import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -26,6 +20,14 @@ from vdanim.camera import CAMERA_MODELS as FIT_CAMERA_MODELS
 from vdanim.camera import MODELS, VIEWS, Camera
 from vdanim.errors import InputError, VdanimError
 from vdanim.pose import Pose
+from vdanim.project.fields import (  # noqa: F401 (MAX_SIZE_PX re-exported)
+    MAX_SIZE_PX,
+    Fields,
+    ProjectError,
+    is_num,
+    kind_of,
+    short,
+)
 from vdanim.sketch import Sketch
 
 FORMAT = "vdanim-project"
@@ -56,136 +58,7 @@ SHARPENINGS = ("angular", "power")
 DEFAULT_RENDER = {"size": [640, 640], "fps": 24.0, "style": "toon"}
 DEFAULT_PATH = {"preset": "orbit", "radius": 4.0, "elevation_deg": 15.0, "duration": 4.0,
                 "fov_deg": 40.0}
-#: largest width or height (pixels) of a sketch or a render: far beyond any drawing (a 50 MP
-#: sketch, the image reader's limit, is ~8660 × 5773) yet small enough that pixel arithmetic on
-#: it stays exact and a size of 10³⁰ is refused here, not deep in a stage
-MAX_SIZE_PX = 100_000
 NAME_PATTERN = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")
-
-
-class ProjectError(InputError):
-    """The project folder or its ``project.json`` is wrong; the message names the file and
-    the field, and says what to do."""
-
-
-
-# ------------------------------------------------------------------------------------------
-# validation helpers: every error names the field as a path, e.g. sketches[2].rigid_marks
-# ------------------------------------------------------------------------------------------
-class Fields:
-    """Typed reads from one JSON object at ``where`` (a field path), naming what is wrong."""
-
-    def __init__(self, data: Any, where: str, file: str, allowed: Sequence[str]) -> None:
-        self.file, self.where = file, where
-        if not isinstance(data, Mapping):
-            self.fail(f"{where or 'the file'} must be a JSON object, got {kind_of(data)}")
-        self.data = data
-        unknown = [k for k in data if k not in allowed]
-        if unknown:
-            k = unknown[0]
-            near = difflib.get_close_matches(str(k), allowed, n=1)
-            hint = f" (did you mean {near[0]!r}?)" if near else \
-                f"; known fields: {', '.join(allowed)}"
-            self.fail(f"{self.path(k)} is not a known field{hint}")
-
-    def path(self, key: str) -> str:
-        return f"{self.where}.{key}" if self.where else str(key)
-
-    def fail(self, msg: str) -> None:
-        raise ProjectError(f"{self.file}: {msg}")
-
-    def has(self, key: str) -> bool:
-        return key in self.data and self.data[key] is not None
-
-    def raw(self, key: str, default: Any = None, *, required: bool = False) -> Any:
-        if key not in self.data or (required and self.data[key] is None):
-            if required:
-                self.fail(f"{self.path(key)} is missing")
-            return default
-        return self.data[key]
-
-    def str_(self, key: str, default: str | None = None, *, required: bool = False,
-             choices: Sequence[str] | None = None) -> str | None:
-        v = self.raw(key, default, required=required)
-        if v is None:
-            return None
-        if not isinstance(v, str):
-            self.fail(f"{self.path(key)} must be a string, got {kind_of(v)}")
-        if choices is not None and v not in choices:
-            self.fail(f"{self.path(key)} is {v!r}; choose one of {', '.join(choices)}")
-        return v
-
-    def num(self, key: str, default: float | None = None, *, required: bool = False,
-            positive: bool = False) -> float | None:
-        v = self.raw(key, default, required=required)
-        if v is None:
-            return None
-        if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
-            self.fail(f"{self.path(key)} must be a finite number, got {kind_of(v)}")
-        if positive and not v > 0:
-            self.fail(f"{self.path(key)} must be positive, got {v}")
-        return float(v)
-
-    def relative_path(self, key: str) -> str | None:
-        """A path of a file in the project: a relative path, ``/``-separated, with no ``..``
-        part (every path in project.json stays inside the project's folder; symbolic links
-        are checked when the file is used)."""
-        v = self.str_(key)
-        if v is None:
-            return None
-        if (not v or "\x00" in v or v.startswith(("/", "\\")) or re.match(r"^[A-Za-z]:", v)
-                or "://" in v or ".." in re.split(r"[/\\]", v)):
-            self.fail(f"{self.path(key)} is {v!r}; a path in project.json must be relative to "
-                      "the project folder and stay inside it (no absolute path, no '..'): "
-                      "copy the file into the project")
-        return v
-
-    def bool_(self, key: str, default: bool = False) -> bool:
-        v = self.raw(key, default)
-        if not isinstance(v, bool):
-            self.fail(f"{self.path(key)} must be true or false, got {kind_of(v)}")
-        return v
-
-    def xy(self, value: Any, where: str) -> tuple[float, float]:
-        if (not isinstance(value, list | tuple) or len(value) != 2
-                or not all(is_num(c) for c in value)):
-            self.fail(f"{where} must be a pixel position [x, y], got {short(value)}")
-        return float(value[0]), float(value[1])
-
-    def size(self, key: str, *, required: bool = False) -> tuple[int, int] | None:
-        v = self.raw(key, None, required=required)
-        if v is None:
-            return None
-        if (not isinstance(v, list | tuple) or len(v) != 2
-                or not all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in v)):
-            self.fail(f"{self.path(key)} must be [width, height] in pixels (positive integers), "
-                      f"got {short(v)}")
-        if max(v) > MAX_SIZE_PX:
-            self.fail(f"{self.path(key)} is {short(v)} pixels, more than {MAX_SIZE_PX} on a side; "
-                      "give the image's real size in pixels")
-        return int(v[0]), int(v[1])
-
-
-def is_num(v: Any) -> bool:
-    return not isinstance(v, bool) and isinstance(v, int | float) and math.isfinite(v)
-
-
-def kind_of(v: Any) -> str:
-    return {dict: "an object", list: "a list", str: "a string", bool: "a boolean",
-            type(None): "null"}.get(type(v), type(v).__name__ if not is_num(v) else "a number")
-
-
-def short(v: Any) -> str:
-    s = json.dumps(v) if _jsonable(v) else repr(v)
-    return s if len(s) <= 40 else s[:37] + "..."
-
-
-def _jsonable(v: Any) -> bool:
-    try:
-        json.dumps(v)
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 # ------------------------------------------------------------------------------------------
