@@ -190,6 +190,82 @@ def scenes() -> list[Scene]:
     ]
 
 
+#: the view sphere's sketches (the orbit's keys); the others are keyframes of the shot only
+VIEWS = ["front", "back", "left", "right", "top", "bottom"]
+
+
+def shot_scenes() -> list[Scene]:
+    """The shot's second keyframe (issue 15): three sketches of another pose — arms up in a
+    V, the left knee lifted — seen from about the directions of the first keyframe's three
+    (front, left, back), so the view sphere itself changes over the shot."""
+    pose = {"L_Shoulder": _rot("z", 55), "R_Shoulder": _rot("z", -55),
+            "L_Elbow": _rot("y", -35), "R_Elbow": _rot("y", 35),
+            "L_Hip": _rot("x", -60), "L_Knee": _rot("x", 70)}
+    limbs = ["L_arm", "R_arm", "L_leg"]
+    still = TORSO + HEAD + LEGS["R"]
+    return [
+        Scene("cheer_front", (0.08, 0.16, 0.98), "weak_perspective", pose, limbs,
+              still + ["nose", "chest", "belly", "R_toe"],
+              notes="the shot's second keyframe: arms up, left knee lifted (front)"),
+        Scene("cheer_left", (0.94, 0.20, 0.28), "affine", pose, limbs,
+              still + ["nose", "occiput", "chest", "upper_back", "belly"],
+              notes="the shot's second keyframe (left)"),
+        Scene("cheer_back", (-0.10, 0.18, -0.98), "affine", pose, limbs,
+              still + ["occiput", "upper_back", "lower_back", "buttocks", "R_heel"],
+              notes="the shot's second keyframe (back)"),
+    ]
+
+
+#: the shot's IK poses (issue 15): standing with the arms down, then turning toward the
+#: camera while the left arm rises (the wave of the front sketch)
+SHOT_POSES = {
+    "arms_down": {"L_Shoulder": _rot("z", -70), "R_Shoulder": _rot("z", 70)},
+    "turn_and_reach": {"Spine2": _rot("y", 20), "Head": _rot("y", 15),
+                       "L_Shoulder": _rot("z", 35), "R_Shoulder": _rot("z", 65),
+                       "L_Elbow": _rot("y", -30)},
+}
+#: the shot's camera (time s, azimuth °, elevation °), or a sketch's name: the camera
+#: passes through that sketch's viewpoint (as drawn) at that time
+SHOT_CAMERA = [(0.0, -55.0, 12.0), (1.5, -25.0, 10.0), (2.4, "front"), (3.3, "left"),
+               (4.5, "back"), (6.0, 235.0, 16.0)]
+#: IK [0, 1.5] → view-dependent [1.5, 4.5] (keyframes at 1.5 and 4.5) → IK [4.5, 6]
+SHOT_TIMES = (0.0, 1.5, 4.5, 6.0)
+
+
+def shot_timeline(ch, root: np.ndarray) -> dict:
+    """The ``timeline`` of project.json: the shot, with its own camera path."""
+    sk = ch.skeleton
+
+    def pose(name: str) -> dict:
+        p = Pose.rest(sk)
+        for j, v in SHOT_POSES[name].items():
+            p.rotations[sk.index(j)] = v
+        return p.to_dict()
+
+    dirs = {sc.name: np.asarray(sc.direction, float) for sc in scenes()}
+    keys = []
+    for t, *where in SHOT_CAMERA:
+        if isinstance(where[0], str):
+            d = dirs[where[0]] / np.linalg.norm(dirs[where[0]])
+            eye = [round(float(c), 6) for c in root + 3.2 * d]
+        else:
+            eye = _eye(root, *where)
+        keys.append({"time": t, "eye": eye, "target": "root", "fov_deg": 40.0})
+    t0, t1, t2, t3 = SHOT_TIMES
+    return {
+        "camera_path": {"keys": keys, "interpolation": "smooth"},
+        "segments": [
+            {"kind": "ik", "start": t0, "end": t1,
+             "keys": [{"time": t0, "pose": pose("arms_down")},
+                      {"time": t1, "pose": pose("turn_and_reach")}]},
+            {"kind": "view_dependent", "start": t1, "end": t2,
+             "keyframes": [{"time": t1, "sketches": ["front", "left", "back"]},
+                           {"time": t2, "sketches": [sc.name for sc in shot_scenes()]}]},
+            {"kind": "ik", "start": t2, "end": t3,
+             "keys": [{"time": t3, "pose": pose("arms_down")}]},
+        ]}
+
+
 # ------------------------------------------------------------------------------------------
 # ground truth: pose, deformation, camera
 # ------------------------------------------------------------------------------------------
@@ -383,7 +459,7 @@ def make(out: Path) -> dict:
     truth: dict = {"format": "vdanim-example-truth", "seed": SEED, "jitter_px": JITTER_PX,
                    "size": [SIZE, SIZE], "sketches": {}}
     with Renderer(SIZE, SIZE, outline_px=2.0) as renderer:
-        for i, scene in enumerate(scenes()):
+        for i, scene in enumerate(scenes() + shot_scenes()):
             # one random stream per use, so that changing one (e.g. a mark dropped as not
             # rigid) leaves the others as they were
             rng_draw, rng_rigid, rng_joint, rng_point = (
@@ -447,6 +523,8 @@ def make(out: Path) -> dict:
                  {"time": 3.0, "eye": _eye(root, 270, -30), "target": "root", "fov_deg": 40.0},
                  {"time": 4.0, "eye": _eye(root, 360, 25), "target": "root", "fov_deg": 40.0}],
         "interpolation": "smooth"}
+    proj.view_sphere = {**proj.view_sphere, "sketches": list(VIEWS)}
+    proj.timeline_spec = shot_timeline(ch, root)
     proj.render = {"size": [512, 512], "fps": 24.0, "style": "toon"}
     proj.save()
     atomic_write_text(out / "ground_truth.json", json.dumps(truth, indent=1) + "\n")

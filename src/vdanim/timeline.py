@@ -48,7 +48,7 @@ from vdanim.sketch import Sketch, ViewDependentModel, model_from_pose
 from vdanim.stages import camera_stage
 from vdanim.viewsphere import MIN_SEPARATION_DEG, ViewSphere, lattice_blend
 
-__all__ = ["IKSegment", "ViewDependentSegment", "Timeline", "Frame", "MODES"]
+__all__ = ["IKSegment", "ViewDependentSegment", "Timeline", "Frame", "Blend", "MODES"]
 
 MODES = ("vertex", "layered")
 #: the camera recovered from an entry sketch must agree with the path this well (radians)
@@ -101,6 +101,28 @@ class Frame:
     kind: str
 
 
+@dataclass(frozen=True)
+class Blend:
+    """What the mesh at ``time`` is made of (:meth:`Timeline.blend`).
+
+    keys: ((keyframe, key, weight), …) — in a view-dependent segment, the weight of key
+    ``key`` of keyframe ``keyframe`` (indices into the segment's keyframes sorted by time and
+    into that keyframe's models as given; key −1 is the transition key, the previous IK
+    segment's last pose); weights > 0 only, largest first. base: the weight of the base pose
+    (directions no key covers). ik: 1 in an IK segment (its track's pose), else 0. fade: in
+    an IK segment after a view-dependent one, how much of the view-dependent leftover is
+    still added (1 at the boundary, 0 once faded). The weights sum to 1 (keys + base + ik).
+    """
+
+    time: float
+    segment: int
+    kind: str
+    keys: tuple[tuple[int, int, float], ...]
+    base: float = 0.0
+    ik: float = 0.0
+    fade: float = 0.0
+
+
 class _IK:
     def __init__(self, seg: IKSegment) -> None:
         self.seg = seg
@@ -122,6 +144,7 @@ class _VD:
         self.seg = seg
         self.spheres = spheres
         self.times = times
+        self.entry = False   # the first sphere's key 0 is the transition key (IK → VD)
 
     def around(self, t: float) -> tuple[int, int, float]:
         n = len(self.times)
@@ -278,7 +301,9 @@ class Timeline:
             else:
                 sph.layered_blender()
             spheres.append(sph)
-        return _VD(seg, spheres, times)
+        part = _VD(seg, spheres, times)
+        part.entry = isinstance(prev, _IK)
+        return part
 
     def _build_ik(self, seg: IKSegment, prev: _IK | _VD | None, fade: float | None) -> _IK:
         part = _IK(seg)
@@ -377,6 +402,33 @@ class Timeline:
         mesh = self._part_mesh(part, t, d, out)
         kind = "view_dependent" if isinstance(part, _VD) else "ik"
         return Frame(t, state.camera(), mesh, d, k, kind)
+
+    def blend(self, t: float) -> Blend:
+        """Which key models the mesh at time t blends, and with what weights (see
+        :class:`Blend`): the weights :meth:`frame` uses, at the camera path's view."""
+        t = _time("t", t)
+        if not self.start - _T_SLACK <= t <= self.end + _T_SLACK:
+            raise InputError(f"t={t} is outside the timeline [{self.start}, {self.end}]")
+        t = min(max(t, self.start), self.end)
+        k = self.segment_at(t)
+        part = self._parts[k]
+        if isinstance(part, _IK):
+            return Blend(t, k, "ik", (), ik=1.0, fade=part.fade(t))
+        d = self.camera.viewpoint(t)
+        i, j, s = part.around(t)
+        acc: dict[tuple[int, int], float] = {}
+        base = 0.0
+        for kf, f in ((i, 1.0 - s), (j, s)) if j != i else ((i, 1.0),):
+            if f == 0.0:
+                continue
+            idx, w = part.spheres[kf].weights(d)
+            for a, b in zip(idx, w, strict=True):
+                if b > 0:
+                    key = int(a) - 1 if part.entry and kf == 0 else int(a)
+                    acc[kf, key] = acc.get((kf, key), 0.0) + f * float(b)
+            base += f * max(0.0, 1.0 - float(w.sum()))
+        keys = tuple(sorted(((a, b, w) for (a, b), w in acc.items()), key=lambda x: -x[2]))
+        return Blend(t, k, "view_dependent", keys, base=base)
 
     def frames(self, fps: float = 24.0) -> Iterator[Frame]:
         """Frames at ``fps`` (finite, > 0) from start to end (inclusive of the start)."""

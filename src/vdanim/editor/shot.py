@@ -47,7 +47,7 @@ def shot(session: Session) -> Shot:
             return hit
         proj = session.project
         built = proj.build()
-        path = proj.camera_path()
+        path = proj.camera_path(shot=True)
         out = Shot(session.generation, built, path, proj.timeline(built, path))
         session.cache["shot"] = out
         return out
@@ -59,7 +59,7 @@ def sphere_json(session: Session) -> dict[str, Any]:
     s = shot(session)
     sphere = s.built.sphere
     proj = session.project
-    return {"data": view_sphere_data(sphere), "sketches": list(s.built.models),
+    return {"data": view_sphere_data(sphere), "sketches": list(s.built.sphere_models),
             "mode": proj.view_sphere["mode"],
             "root": proj.character().skeleton.rest_positions[0].tolist()}
 

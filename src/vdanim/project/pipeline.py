@@ -91,11 +91,19 @@ class StageReport:
 @dataclass(frozen=True)
 class BuildResult:
     """models: {sketch name: ViewDependentModel} in project order; sphere: the
-    :class:`~vdanim.viewsphere.ViewSphere` over them; reports: every stage's report."""
+    :class:`~vdanim.viewsphere.ViewSphere` over the view sphere's sketches (``keys``, in the
+    sphere's key order: every built sketch, or those of ``view_sphere.sketches``, the others
+    being keyframes of the timeline only; when none of those was built, every built one); reports: every stage's report."""
 
     models: dict[str, ViewDependentModel]
     sphere: ViewSphere
     reports: list[StageReport]
+    keys: tuple[str, ...] = ()
+
+    @property
+    def sphere_models(self) -> dict[str, ViewDependentModel]:
+        """{sketch name: model} of the view sphere's keys, in key order."""
+        return {n: self.models[n] for n in (self.keys or tuple(self.models))}
 
 
 def spec_refines_camera(s: SketchSpec) -> bool:
@@ -261,10 +269,14 @@ def run_build(project: Project, names: Iterable[str] | None = None, recompute: b
         models[s.name] = m
         reports += r
     vs = project.view_sphere
+    chosen = vs.get("sketches")
+    # a build of only some sketches (`vdanim build NAME`) none of which is in the view sphere
+    # gets the sphere of what it built
+    keys = tuple(n for n in models if chosen is None or n in chosen) or tuple(models)
     try:
-        sphere = ViewSphere(list(models.values()), vs["sharpness"], sharpening=vs["sharpening"],
-                            character=project.rig())
+        sphere = ViewSphere([models[n] for n in keys], vs["sharpness"],
+                            sharpening=vs["sharpening"], character=project.rig())
     except VdanimError as exc:
-        keys = ", ".join(f"{i} = {n!r}" for i, n in enumerate(models))
-        raise add_context(exc, "view sphere: ", f" (key viewpoints: {keys})") from None
-    return BuildResult(models, sphere, reports)
+        listed = ", ".join(f"{i} = {n!r}" for i, n in enumerate(keys))
+        raise add_context(exc, "view sphere: ", f" (key viewpoints: {listed})") from None
+    return BuildResult(models, sphere, reports, keys)

@@ -27,10 +27,14 @@ __all__ = ["camera_path", "timeline"]
 
 def camera_path(project: Project, preset: str | None = None, *,
                 image_size: Sequence[int] | None = None,
-                duration: float | None = None) -> cp.CameraPath:
+                duration: float | None = None, shot: bool = False) -> cp.CameraPath:
     """The camera path of the project's ``camera_path`` (or of ``preset`` with its
-    defaults), aimed at the root's rest position unless a target is given."""
+    defaults), aimed at the root's rest position unless a target is given. shot: the path
+    the timeline is seen through — its own ``timeline.camera_path`` when it has one."""
     spec = dict(project.camera_path_spec or DEFAULT_PATH)
+    if shot and preset is None and project.timeline_spec is not None \
+            and project.timeline_spec.get("camera_path") is not None:
+        spec = dict(project.timeline_spec["camera_path"])
     if preset is not None:
         if preset not in PRESETS:
             raise ProjectError(f"unknown camera preset {preset!r}; choose one of "
@@ -67,20 +71,23 @@ def camera_path(project: Project, preset: str | None = None, *,
 def timeline(project: Project, built: BuildResult, path: cp.CameraPath, *,
              default: bool = False) -> Timeline:
     """The timeline of the project's ``timeline`` (or, when there is none or ``default``,
-    one view-dependent segment over the whole camera path with every built model)."""
+    one view-dependent segment over the whole camera path with the view sphere's models,
+    :attr:`BuildResult.sphere_models`)."""
     ch = project.rig()
     vs = project.view_sphere
     by_name = built.models
     if project.timeline_spec is None or default:
         segs: list[Any] = [ViewDependentSegment(path.start, path.end,
-                                                [(path.start, list(by_name.values()))],
+                                                [(path.start,
+                                                  list(built.sphere_models.values()))],
                                                 vs["sharpness"], sharpening=vs["sharpening"])]
         return Timeline(ch, segs, path, mode=vs["mode"])
     spec = project.timeline_spec
     segs = []
     for seg in spec["segments"]:
         if seg["kind"] == "view_dependent":
-            kfs = seg.get("keyframes") or [{"time": seg["start"], "sketches": list(by_name)}]
+            kfs = seg.get("keyframes") or [{"time": seg["start"],
+                                            "sketches": list(built.sphere_models)}]
             segs.append(ViewDependentSegment(
                 seg["start"], seg["end"],
                 [(kf["time"], [_model_named(by_name, n) for n in kf["sketches"]])

@@ -547,9 +547,15 @@ def check_camera_path(data: Any, file: str) -> dict[str, Any]:
 
 
 def check_timeline(data: Any, file: str) -> dict[str, Any]:
-    f = Fields(data, "timeline", file, ("segments", "mode", "fade"))
+    f = Fields(data, "timeline", file, ("segments", "mode", "fade", "camera_path"))
     f.str_("mode", None, choices=BLEND_MODES)
     f.num("fade", positive=True)
+    if f.has("camera_path"):   # the shot's own camera (default: the project's camera_path)
+        try:
+            check_camera_path(f.raw("camera_path"), file)
+        except ProjectError as exc:
+            raise ProjectError(str(exc).replace(f"{file}: camera_path",
+                                                f"{file}: timeline.camera_path", 1)) from None
     segs = f.raw("segments", required=True)
     if not isinstance(segs, list) or not segs:
         f.fail("timeline.segments must be a non-empty list")
@@ -608,10 +614,16 @@ def check_render(data: Any, file: str) -> dict[str, Any]:
 
 
 def check_view_sphere(data: Any, file: str) -> dict[str, Any]:
-    f = Fields(data, "view_sphere", file, ("sharpness", "sharpening", "mode"))
+    f = Fields(data, "view_sphere", file, ("sharpness", "sharpening", "mode", "sketches"))
     f.num("sharpness", positive=True)
     f.str_("sharpening", None, choices=SHARPENINGS)
     f.str_("mode", None, choices=BLEND_MODES)
+    names = f.raw("sketches")   # the sphere's keys (default all); the rest: timeline keyframes
+    if names is not None and (not isinstance(names, list) or not names or not all(
+            isinstance(n, str) for n in names) or len(set(names)) != len(names)):
+        f.fail(f"view_sphere.sketches must be a non-empty list of distinct sketch names (the "
+               f"keys of the project's view sphere; leave it out for every sketch), got "
+               f"{short(names)}")
     return {"sharpness": 1.0, "sharpening": "angular", "mode": "vertex",
             **{k: v for k, v in data.items() if v is not None}}
 

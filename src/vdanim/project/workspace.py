@@ -161,9 +161,13 @@ class Project:
         return proj
 
     def _check_timeline_names(self, file: str) -> None:
+        names = {s.name for s in self.sketches}
+        for n in self.view_sphere.get("sketches") or ():
+            if n not in names:
+                raise ProjectError(f"{file}: view_sphere.sketches names the sketch {n!r}, "
+                                   "which the project does not have")
         if self.timeline_spec is None:
             return
-        names = {s.name for s in self.sketches}
         for i, seg in enumerate(self.timeline_spec["segments"]):
             refs = [(f"keyframes[{j}].sketches", n) for j, kf in enumerate(seg.get("keyframes")
                                                                            or [])
@@ -508,11 +512,12 @@ class Project:
     # -- the shot (vdanim.project.scene) ---------------------------------------------------
     def camera_path(self, preset: str | None = None, *,
                     image_size: Sequence[int] | None = None,
-                    duration: float | None = None) -> CameraPath:
+                    duration: float | None = None, shot: bool = False) -> CameraPath:
         """The :class:`~vdanim.camerapath.CameraPath` of ``camera_path_spec`` (or of
         ``preset`` with its defaults), aimed at the root's rest position unless a target is
-        given."""
-        return scene.camera_path(self, preset, image_size=image_size, duration=duration)
+        given; with ``shot``, the timeline's own ``camera_path`` when it has one."""
+        return scene.camera_path(self, preset, image_size=image_size, duration=duration,
+                                 shot=shot)
 
     def timeline(self, built: BuildResult, path: CameraPath, *, default: bool = False
                  ) -> Timeline:
