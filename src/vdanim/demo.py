@@ -127,7 +127,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     weights_log: list[dict[str, Any]] = []
     strip_at = set((np.arange(STRIP_FRAMES) * frames // STRIP_FRAMES).tolist())  # even in time
     strip: list[np.ndarray] = []
-    names = list(built.models)
+    names = list(built.keys)
 
     def on_frame(i: int, frame: Any, img: np.ndarray) -> None:
         if i in strip_at:
@@ -141,7 +141,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     t0 = time.perf_counter()
     written = render_animation(proj, built, out_dir, size=(size, size), frames=frames,
                                formats=("mp4", "gif"), gif_width=min(size, 320),
-                               progress=progress, frame_callback=on_frame)
+                               progress=progress, frame_callback=on_frame, orbit=True)
     t_render = time.perf_counter() - t0
     strip_path = out_dir / "strip.png"
     write_png(strip_path, np.concatenate(strip, axis=1))
@@ -155,24 +155,135 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     for w in weights_log:
         pr.line(f"  t = {w['time']:4.2f} s  "
                 + ", ".join(f"{k} {v:.2f}" for k, v in w["weights"].items()))
+    shot = None
+    if proj.timeline_spec is not None:
+        t0 = time.perf_counter()
+        shot = _render_shot(proj, built, out_dir, size, progress, pr)
+        shot["seconds"] = time.perf_counter() - t0
     total = time.perf_counter() - t_start
+    files = {"mp4": written["mp4"], "gif": written["gif"], "match_sheet": sheet["sheet"],
+             "strip": str(strip_path), "summary": str(out_dir / "summary.json")}
+    seconds = {"build": t_build, "render": t_render, "sheet": t_sheet, "total": total}
+    if shot is not None:
+        files.update(shot.pop("files"))
+        seconds["shot"] = shot.pop("seconds")
     summary = {
         "example": str(src), "project": str(work), "sketches": rows,
-        "view_sphere": {"keys": sph.n_keys, "kind": sph.kind},
+        "view_sphere": {"keys": sph.n_keys, "kind": sph.kind, "sketches": list(built.keys)},
         "orbit": {"frames": written["frames"], "size": [size, size], "fps": written["fps"],
                   "weights_along_the_orbit": weights_log},
-        "files": {"mp4": written["mp4"], "gif": written["gif"], "match_sheet": sheet["sheet"],
-                  "strip": str(strip_path), "summary": str(out_dir / "summary.json")},
-        "seconds": {"build": t_build, "render": t_render, "sheet": t_sheet, "total": total},
+        "shot": shot,
+        "files": files,
+        "seconds": seconds,
     }
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     pr.line(f"wrote {out_dir}/: animation.mp4, animation.gif, match_sheet.png, strip.png, "
-            f"summary.json  ({total:.1f} s)")
+            + ("shot.mp4, shot.gif, shot_strip.png, " if shot is not None else "")
+            + f"summary.json  ({total:.1f} s)")
     if out is not None:
         out.data.update(summary)
     elif json_output:
         print(json.dumps(summary, indent=2))
     return 0
+
+
+# ------------------------------------------------------------------------------------------
+# the shot: the project's timeline (IK → animated view-dependent models → IK)
+# ------------------------------------------------------------------------------------------
+SHOT_SAMPLE_EVERY = 6   #: the blend weights logged every this many frames of the shot
+
+
+def shot_segments(proj: Any) -> list[dict[str, Any]]:
+    """The timeline's segments as the summary lists them: kind, start, end and, for a
+    view-dependent one, its keyframes (time, sketches) in time order; for an IK one the
+    times of its pose keys."""
+    out = []
+    for seg in proj.timeline_spec["segments"]:
+        d: dict[str, Any] = {"kind": seg["kind"], "start": seg["start"], "end": seg["end"]}
+        if seg["kind"] == "view_dependent":
+            kfs = seg.get("keyframes") or [{"time": seg["start"], "sketches": None}]
+            d["keyframes"] = [{"time": k["time"], "sketches": k["sketches"]}
+                              for k in sorted(kfs, key=lambda k: k["time"])]
+        else:
+            d["key_times"] = [k["time"] for k in seg["keys"]]
+        out.append(d)
+    return out
+
+
+def blend_entry(blend: Any, segments: list[dict[str, Any]], default_keys: list[str]
+                ) -> dict[str, Any]:
+    """One sample of the shot for the summary: which key models blend, with what weights
+    (a :class:`~vdanim.timeline.Blend` with its keys named by sketch)."""
+    seg = segments[blend.segment]
+    e: dict[str, Any] = {"time": round(blend.time, 4), "segment": blend.segment,
+                         "kind": blend.kind}
+    if blend.kind == "ik":
+        e["weights"] = {"ik_pose": 1.0}
+        if blend.fade > 0:
+            e["view_dependent_leftover"] = round(blend.fade, 4)
+        return e
+    w: dict[str, float] = {}
+    for kf, key, v in blend.keys:
+        kft = seg["keyframes"][kf]["time"]
+        names = seg["keyframes"][kf]["sketches"] or default_keys
+        label = "last_ik_pose" if key < 0 else names[key]
+        label = f"{label}@{kft:g}s"
+        w[label] = round(w.get(label, 0.0) + v, 4)
+    if blend.base > 5e-5:
+        w["base"] = round(blend.base, 4)
+    e["weights"] = w
+    return e
+
+
+def _render_shot(proj: Any, built: Any, out_dir: Path, size: int, progress: bool | None,
+                 pr: _Print) -> dict[str, Any]:
+    """Render the project's timeline to shot.mp4 / shot.gif and a strip of frames at its
+    start, its end, each segment boundary and each segment's middle (shot_strip.png);
+    return its summary entry (segments, the blend weights per frame sample, files)."""
+    path = proj.camera_path(shot=True, image_size=(size, size))
+    tl = proj.timeline(built, path)
+    fps = float(proj.render["fps"])
+    n = int(round((tl.end - tl.start) * fps)) + 1
+    times = np.linspace(tl.start, tl.end, n)
+    bounds = [float(s.start) for s in tl.segments[1:]]
+    wanted = [tl.start] + [t for s in tl.segments for t in ((s.start + s.end) / 2, s.end)]
+    strip_at = sorted({int(np.argmin(np.abs(times - t))) for t in wanted})
+    boundary_frames = sorted({int(np.argmin(np.abs(times - t))) for t in bounds})
+    segments = shot_segments(proj)
+    default_keys = list(built.keys)
+    log: list[dict[str, Any]] = []
+    strip: list[np.ndarray] = []
+
+    def on_frame(i: int, frame: Any, img: np.ndarray) -> None:
+        if i in strip_at:
+            strip.append(img)
+        if i % SHOT_SAMPLE_EVERY == 0 or i in strip_at or i in boundary_frames:
+            log.append({"frame": i, **blend_entry(tl.blend(frame.time), segments,
+                                                  default_keys)})
+
+    written = render_animation(proj, built, out_dir, size=(size, size), frames=n,
+                               formats=("mp4", "gif"), gif_width=min(size, 320),
+                               progress=progress, frame_callback=on_frame, name="shot",
+                               timeline=tl)
+    strip_path = out_dir / "shot_strip.png"
+    write_png(strip_path, np.concatenate(strip, axis=1))
+    kinds = " → ".join(f"{'IK' if s['kind'] == 'ik' else 'view-dependent'} "
+                       f"[{s['start']:g}, {s['end']:g}] s" for s in segments)
+    pr.line(f"shot: {n} frames {size}×{size}, {tl.end - tl.start:.1f} s: {kinds}; the blend "
+            "along it:")
+    for e in log:
+        if e["frame"] in strip_at:
+            pr.line(f"  t = {e['time']:4.2f} s  {e['kind']:<14} "
+                    + ", ".join(f"{k} {v:.2f}" for k, v in list(e["weights"].items())[:4])
+                    + (f" (+ view-dependent leftover {e['view_dependent_leftover']:.2f})"
+                       if "view_dependent_leftover" in e else ""))
+    return {"frames": n, "size": [size, size], "fps": fps,
+            "seconds_of_animation": float(tl.end - tl.start), "segments": segments,
+            "strip_frames": [{"frame": i, "time": float(times[i])} for i in strip_at],
+            "blend_along_the_shot": log,
+            "files": {"shot_mp4": written["mp4"], "shot_gif": written["gif"],
+                      "shot_strip": str(strip_path)},
+            "seconds": 0.0}
 
 
 # ------------------------------------------------------------------------------------------

@@ -343,12 +343,13 @@ def render(args: argparse.Namespace, out: Output) -> int:
     out_dir = Path(args.out) if args.out else proj.root / "render"
     written = render_animation(proj, built, out_dir, preset=args.preset, size=args.size,
                                fps=args.fps, duration=args.duration, frames=args.frames,
-                               style=args.style, formats=formats)
+                               style=args.style, formats=formats, orbit=args.orbit)
     out.data.update(project=str(proj.root), **written)
     out.line(f"rendered {written['frames']} frames ({written['size'][0]}×"
              f"{written['size'][1]}, {written['fps']:g} fps, {written['style']}) of "
              f"{written['seconds_of_animation']:.2f} s along "
-             f"{'the ' + args.preset + ' preset' if args.preset else 'the camera path'} in "
+             f"{'the ' + args.preset + ' preset' if args.preset else 'the camera path'}"
+             f"{' (the view sphere alone)' if args.orbit or args.preset else ''} in "
              f"{written['render_seconds']:.1f} s")
     for k in ("mp4", "gif", "png"):
         if k in written:

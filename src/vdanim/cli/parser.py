@@ -200,6 +200,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output folder (default: FOLDER/render)")
     p.add_argument("--preset", choices=("orbit", "freeze_frame", "crane"),
                    help="use a preset camera path instead of the project's")
+    p.add_argument("--orbit", action="store_true",
+                   help="the view sphere alone along the project's camera_path, even when "
+                   "the project has a timeline (which is rendered by default, along its own "
+                   "camera path if it has one)")
     p.add_argument("--size", type=size_arg,
                    help="frame size WIDTHxHEIGHT (or N); odd sizes are rounded down to even "
                    "(H.264 needs even sizes)")

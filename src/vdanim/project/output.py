@@ -23,6 +23,7 @@ from vdanim.project.schema import ProjectError
 
 if TYPE_CHECKING:
     from vdanim.project.workspace import Project
+    from vdanim.timeline import Timeline
 
 __all__ = ["render_animation", "render_sheet", "SHEET_OVERLAY_ALPHA", "SHEET_OUTLINE",
            "SHEET_MARK"]
@@ -51,13 +52,18 @@ def render_animation(proj: Project, built: BuildResult, out_dir: Path, *, preset
                      style: str | None = None, formats: Sequence[str] = ("mp4", "gif"),
                      gif_width: int = 320, progress: bool | None = None,
                      frame_callback: Callable[[int, Any, np.ndarray], None] | None = None,
-                     ) -> dict[str, Any]:
-    """Render the project's animation (its camera path and timeline, or a ``preset`` path
-    with one view-dependent segment) to ``out_dir``: ``animation.mp4``, ``animation.gif``
-    (``gif_width`` px wide) and/or ``frames/frame_NNNN.png``. Returns what was written.
+                     orbit: bool = False, name: str = "animation",
+                     timeline: Timeline | None = None) -> dict[str, Any]:
+    """Render the project's animation (its timeline along the timeline's camera path; or,
+    with a ``preset`` path or ``orbit``, the view sphere alone — one view-dependent segment
+    — along that path or the project's ``camera_path``) to ``out_dir``: ``NAME.mp4``,
+    ``NAME.gif`` (``gif_width`` px wide) and/or ``frames/frame_NNNN.png`` (``name`` default
+    "animation"). Returns what was written.
 
     frames: number of frames (default duration × fps). frame_callback(i, frame, image) is
-    called for every rendered frame.
+    called for every rendered frame. timeline: a timeline built by the caller
+    (``proj.timeline(built, proj.camera_path(shot=True, image_size=size))``, to inspect it
+    while it renders, e.g. :meth:`~vdanim.timeline.Timeline.blend`) rendered instead.
     """
     render = _need_render()
     cfg = proj.render
@@ -69,8 +75,15 @@ def render_animation(proj: Project, built: BuildResult, out_dir: Path, *, preset
     if bad or not formats:
         raise InputError(f"unknown output format {bad[0] if bad else '(none)'!r}; "
                           "use mp4, gif and/or png")
-    path = proj.camera_path(preset, image_size=(w, h), duration=duration)
-    tl = proj.timeline(built, path, default=preset is not None)
+    if not name or "/" in name or "\\" in name or name.startswith("."):
+        raise InputError(f"the output name must be a plain file name, got {name!r}")
+    if timeline is not None:
+        tl, path = timeline, timeline.camera
+    else:
+        sphere_only = preset is not None or orbit
+        path = proj.camera_path(preset, image_size=(w, h), duration=duration,
+                                shot=not sphere_only)
+        tl = proj.timeline(built, path, default=sphere_only)
     # a closed path (an orbit) loops: its last frame would repeat the first, so leave it out
     a, b = path.state(tl.start), path.state(tl.end)
     closed = bool(np.allclose(a.eye, b.eye, atol=1e-9) and np.allclose(a.target, b.target)
@@ -112,9 +125,9 @@ def render_animation(proj: Project, built: BuildResult, out_dir: Path, *, preset
                 yield img
 
         if "mp4" in formats:
-            render.write_video(stage.path(out_dir / "animation.mp4"), gen(), fps, total=n,
+            render.write_video(stage.path(out_dir / f"{name}.mp4"), gen(), fps, total=n,
                                progress=progress)
-            written["mp4"] = str(out_dir / "animation.mp4")
+            written["mp4"] = str(out_dir / f"{name}.mp4")
         else:
             bar = render.ProgressBar(n, "rendering", enabled=progress)
             with bar:
@@ -122,9 +135,9 @@ def render_animation(proj: Project, built: BuildResult, out_dir: Path, *, preset
                     bar.update()
         if "gif" in formats:
             step = max(1, round(fps / 12.0))   # GIFs at ≤ ~12 fps stay small
-            render.write_video(stage.path(out_dir / "animation.gif"), gif_frames[::step],
+            render.write_video(stage.path(out_dir / f"{name}.gif"), gif_frames[::step],
                                fps / step, progress=False)
-            written["gif"] = str(out_dir / "animation.gif")
+            written["gif"] = str(out_dir / f"{name}.gif")
     if "png" in formats:
         written["png"] = str(out_dir / "frames")
     written["render_seconds"] = time.perf_counter() - t0
