@@ -17,7 +17,9 @@ from vdanim.project import load_project
 
 EXAMPLE = bundled_example()
 TRUTH = json.loads((EXAMPLE / "ground_truth.json").read_text())
-VIEWS = ["front", "back", "left", "right", "top", "bottom"]
+VIEWS = ["front", "back", "left", "right", "top", "bottom"]   #: the view sphere's sketches
+SHOT = ["cheer_front", "cheer_left", "cheer_back"]   #: the shot's second keyframe's sketches
+ALL = VIEWS + SHOT
 
 
 def _angle(u, v):
@@ -34,7 +36,8 @@ def demo(tmp_path_factory):
 
 def test_the_example_has_six_sketches_from_the_papers_directions():
     proj = load_project(EXAMPLE)
-    assert [s.name for s in proj.sketches] == VIEWS
+    assert [s.name for s in proj.sketches] == VIEWS + SHOT
+    assert proj.view_sphere["sketches"] == VIEWS   # the shot's keyframe only: not the orbit's
     for s in proj.sketches:
         assert (EXAMPLE / s.image).is_file() and s.size == (512, 512)
         assert len(s.rigid_marks) >= 6 and s.joint_marks and s.chains
@@ -76,8 +79,9 @@ def test_the_committed_example_matches_its_generator(tmp_path):
                                - np.array([b[kind][k] for k in both]), axis=1)
             assert d.max() < 8.0, (a["name"], kind, d.max())
         assert len(a["point_marks"]) == len(b["point_marks"])
+    assert new["timeline"] == old["timeline"] and new["view_sphere"] == old["view_sphere"]
     gt = json.loads((tmp_path / "ex" / "ground_truth.json").read_text())
-    for v in VIEWS:
+    for v in VIEWS + SHOT:
         # to the last bits: the poses are built by float arithmetic that numpy's SIMD paths
         # may round differently on another machine
         for key in ("root", "rotations"):
@@ -103,7 +107,7 @@ def test_demo_writes_the_animation_sheet_and_summary(demo):
                 for w in summary["orbit"]["weights_along_the_orbit"]}
     assert len(dominant) >= 3
     sheet = read_png(out / "match_sheet.png")
-    assert sheet.shape[0] > 3 * 96 and sheet.shape[1] > 6 * 96   # 3 rows of 2 × 3 panels
+    assert sheet.shape[0] > 5 * 96 and sheet.shape[1] > 6 * 96   # 5 rows of 2 × 3 panels
     # the demo works on a copy: the pipeline never saw the ground truth, and the bundled
     # example stays as committed (no cache written into the repository)
     assert not (out / "project" / "ground_truth.json").exists()
@@ -111,11 +115,54 @@ def test_demo_writes_the_animation_sheet_and_summary(demo):
     assert not (EXAMPLE / "cache").exists()
 
 
+def test_demo_renders_the_shot_and_lists_its_blend(demo):
+    """The shot (issue 15): IK → animated view-dependent models (two keyframes, each with its
+    own sketches) → IK, along its own camera path; summary.json lists the segments and, per
+    frame sample, which key models blend with what weights."""
+    from vdanim.render import read_png, read_video
+
+    out, summary = demo
+    shot = summary["shot"]
+    for name in ("shot.mp4", "shot.gif", "shot_strip.png"):
+        assert (out / name).is_file(), name
+    assert shot["seconds_of_animation"] == pytest.approx(6.0)
+    mp4 = read_video(out / "shot.mp4")
+    assert mp4.shape == (shot["frames"], 96, 96, 3) and shot["frames"] == 145   # 6 s, 24 fps
+    strip = read_png(out / "shot_strip.png")
+    assert strip.shape == (96, 96 * len(shot["strip_frames"]), 3)
+    segs = shot["segments"]
+    assert [s["kind"] for s in segs] == ["ik", "view_dependent", "ik"]
+    assert all(a["end"] == b["start"] for a, b in zip(segs[:-1], segs[1:], strict=True))
+    kfs = segs[1]["keyframes"]
+    assert len(kfs) == 2 and kfs[1]["sketches"] == SHOT
+    assert set(kfs[0]["sketches"]) <= set(VIEWS) and 3 <= len(kfs[0]["sketches"]) <= 4
+    # the strip shows the start, each boundary and each segment's middle, and the end
+    times = [f["time"] for f in shot["strip_frames"]]
+    for t in [0.0, 6.0] + [s["start"] for s in segs[1:]]:
+        assert min(abs(np.array(times) - t)) < 1 / 24 + 1e-9, t
+    log = shot["blend_along_the_shot"]
+    assert len(log) >= 20 and [e["frame"] for e in log] == sorted(e["frame"] for e in log)
+    used = set()
+    for e in log:
+        seg = segs[e["segment"]]
+        assert seg["start"] - 1e-9 <= e["time"] <= seg["end"] + 1e-9 and seg["kind"] == e["kind"]
+        assert sum(e["weights"].values()) == pytest.approx(1.0, abs=1e-3)
+        if e["kind"] == "view_dependent":
+            used |= {k for k, w in e["weights"].items() if w > 0.1}
+    # both keyframes' sketches carry weight somewhere in the segment: the sphere is animated
+    assert {"front@1.5s", "left@1.5s", "cheer_front@4.5s", "cheer_left@4.5s"} <= used, used
+    first = next(e for e in log if e["kind"] == "view_dependent")
+    assert first["time"] == pytest.approx(1.5) and first["weights"] == {"last_ik_pose@1.5s": 1.0}
+    after = next(e for e in log if e["time"] >= 4.5 - 1e-9)
+    assert after["kind"] == "ik" and after["view_dependent_leftover"] == pytest.approx(1.0)
+
+
 def test_demo_recovers_the_cameras_poses_and_stretch(demo):
     out, summary = demo
     rows = {r["sketch"]: r for r in summary["sketches"]}
-    assert list(rows) == VIEWS
-    for v in VIEWS:
+    assert list(rows) == VIEWS + SHOT
+    assert summary["view_sphere"]["sketches"] == VIEWS and summary["view_sphere"]["keys"] == 6
+    for v in VIEWS + SHOT:
         r = rows[v]
         # within a few degrees of the view the sketch was drawn from (1.5 px click jitter)
         assert _angle(r["viewpoint"], TRUTH["sketches"][v]["viewpoint"]) < 4.0, v
@@ -130,7 +177,7 @@ def test_demo_recovers_the_cameras_poses_and_stretch(demo):
     assert sc["L_Shoulder"] / size > 1.15 and sc["L_Hip"] / size > 1.15, sc   # truth 1.3, 1.25
     assert sc.get("L_Knee", 1.0) / size < 0.95, sc                           # truth 0.85
     assert back["pose_rms_px"] < 3.5
-    for v in ("front", "back", "left", "top", "bottom"):
+    for v in ["front", "back", "left", "top", "bottom"] + SHOT:
         assert rows[v]["pose_rms_px"] < 3.5, v
     # the stretched leg: the skeleton cannot reach the drawn ankle and foot …
     assert {"R_Ankle", "R_Foot"} <= set(rows["right"]["unreachable"])
@@ -175,7 +222,7 @@ def test_the_match_sheet_overlays_each_key_model_on_its_sketch(demo, tmp_path):
     render_sheet(proj, proj.build(), tmp_path / "sheet.png", panel=panel, columns=2)
     sheet = read_png(tmp_path / "sheet.png").astype(int)
     def layout(lines):
-        return sheet_layout(6, lines, columns=2, panel_size=(panel, panel), title=True,
+        return sheet_layout(len(ALL), lines, columns=2, panel_size=(panel, panel), title=True,
                             panels=3, line_height=text_line_height(14))
 
     # each cell has room for the longest caption: camera, viewpoint, pose (+ warnings)
@@ -198,7 +245,7 @@ def test_the_match_sheet_overlays_each_key_model_on_its_sketch(demo, tmp_path):
                 (dark & ndimage.binary_dilation(red, iterations=2)).sum() / dark.sum())
 
     reds, darks = [], []
-    for i, v in enumerate(VIEWS):
+    for i, v in enumerate(ALL):
         sketch, key, over = crop(i, 0), crop(i, 1), crop(i, 2)
         red = red_of(over)
         dark = sketch.mean(axis=2) < 170
@@ -209,9 +256,10 @@ def test_the_match_sheet_overlays_each_key_model_on_its_sketch(demo, tmp_path):
         assert on_lines > 0.85 and lines_covered > 0.75, (v, on_lines, lines_covered)
         # the middle panel is the key model alone, on paper: no red outline, no pencil
         assert red_of(key).sum() < 20 and (key.mean(axis=2) < 60).sum() > 300, v
-    for i in range(len(VIEWS)):   # a wrong sketch under the model does not match
-        wrong = fit(reds[i], darks[(i + 2) % len(VIEWS)])[0]
-        assert wrong < 0.6, (VIEWS[i], wrong)
+    for i in range(len(ALL)):   # a wrong sketch under the model does not match (another
+        # view, or the same view of another pose: cheer_left's outline over left's sketch)
+        wrong = fit(reds[i], darks[(i + 4) % len(ALL)])[0]
+        assert wrong < 0.6, (ALL[i], ALL[(i + 4) % len(ALL)], wrong)
 
 
 def test_the_key_models_are_the_sketches_at_their_viewpoints(demo):
@@ -251,3 +299,4 @@ def test_full_demo_runs_well_under_two_minutes(tmp_path):
     assert time.perf_counter() - t < 60.0
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["orbit"]["frames"] == 96 and summary["orbit"]["size"] == [512, 512]
+    assert summary["shot"]["frames"] == 145 and summary["shot"]["size"] == [512, 512]

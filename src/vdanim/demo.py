@@ -7,9 +7,13 @@ clicked on them. The demo copies the example project into the output folder and 
 each sketch, camera recovery (§4.2), view-dependent posing (Algorithm 1) and, where there
 are point marks, the view-dependent mesh deformation (Algorithm 2); it builds the view sphere
 of the six view-dependent models (§5), renders an orbit along the project's camera path in
-which the character changes with the view (MP4 and GIF), the match sheet (sketches beside
-their key models, paper Fig. 6) and a summary. The pipeline sees only the images and marks;
-the ground truth the sketches were drawn from (``ground_truth.json``) is for the tests.
+which the character changes with the view (MP4 and GIF), then the project's shot — its
+timeline: IK keyframes, animated view-dependent models (two keyframes, the second with three
+sketches of its own), IK again, along the timeline's camera path (shot.mp4, shot.gif,
+shot_strip.png) — the match sheet (sketches beside their key models, paper Fig. 6) and a
+summary (with, per frame sample of the shot, which key models blend with what weights).
+The pipeline sees only the images and marks; the ground truth the sketches were drawn from
+(``ground_truth.json``) is for the tests.
 
 ``vdanim demo --camera-only`` runs the older synthetic showcase of the camera engine alone:
 the joints of a small mannequin seen by a known camera, marked with pixel noise and one

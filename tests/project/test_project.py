@@ -20,6 +20,7 @@ from project_helpers import (
     write_marks,
     write_png,
 )
+from vdanim.errors import InputError
 from vdanim.io import load_character, save_character
 from vdanim.pose import Pose
 from vdanim.project import (
@@ -107,6 +108,20 @@ def _broken(tmp_path, edit):
     (lambda d: d.update(timeline={"segments": [{"kind": "ik", "start": 0, "end": 1,
                                                 "keys": [{"time": 0, "sketch": "nope"}]}]}),
      ["timeline.segments[0].keys[0].sketch", "'nope'"]),
+    (lambda d: d.update(view_sphere={"sketches": ["front", "nope"]}),
+     ["view_sphere.sketches", "'nope'"]),
+    (lambda d: d.update(view_sphere={"sketches": []}),
+     ["view_sphere.sketches must be a non-empty list of distinct sketch names"]),
+    (lambda d: d.update(view_sphere={"sketches": ["front", "front"]}),
+     ["view_sphere.sketches", "distinct"]),
+    (lambda d: d.update(timeline={"segments": [{"kind": "view_dependent", "start": 0,
+                                                "end": 1}],
+                                  "camera_path": {"preset": "spiral"}}),
+     ["timeline.camera_path.preset", "orbit"]),
+    (lambda d: d.update(timeline={"segments": [{"kind": "view_dependent", "start": 0,
+                                                "end": 1}],
+                                  "camera_path": {"keys": [{"time": 0, "eye": [0, 1, 3]}]}}),
+     ["timeline.camera_path.keys[0] needs exactly one of fov_deg"]),
     (lambda d: d["character"].update(lattice={"resolution": "high"}),
      ["character.lattice.resolution"]),
     (lambda d: d["character"].update(lattice={"weights": "bones"}),
@@ -459,6 +474,57 @@ def test_timeline_and_camera_path_from_the_project(built, tmp_path):
                               {"time": 2, "eye": [4, 1, 0], "fov_deg": 30}]}
     kp = p.camera_path()
     np.testing.assert_allclose(kp.state(0).eye, [0, 1, 4])
+
+
+def test_a_shot_with_its_own_camera_and_keyframes_beside_the_view_sphere(built, tmp_path):
+    """view_sphere.sketches: the view sphere's keys (the orbit's); a timeline keyframe may use
+    the others; timeline.camera_path is the shot's camera while camera_path stays the
+    orbit's (issue 15)."""
+    from vdanim.project.output import render_animation
+    from vdanim.timeline import ViewDependentSegment
+
+    proj, _ = built
+    shutil.copytree(proj.root, tmp_path / "p")
+    p = load_project(tmp_path / "p")
+    p.view_sphere = {**p.view_sphere, "sketches": ["front", "left", "top"]}
+    p.camera_path_spec = {"preset": "orbit", "radius": 3.0, "duration": 2.0}
+    shot_keys = [{"time": 0.0, "eye": [0.0, 1.0, 4.0], "fov_deg": 30.0},
+                 {"time": 3.0, "eye": [4.0, 1.0, 0.0], "fov_deg": 30.0}]
+    p.timeline_spec = {"camera_path": {"keys": shot_keys}, "segments": [
+        {"kind": "ik", "start": 0.0, "end": 1.0, "keys": [{"time": 0.0, "rest": True}]},
+        {"kind": "view_dependent", "start": 1.0, "end": 3.0, "keyframes": [
+            {"time": 1.0, "sketches": ["front", "left"]},
+            {"time": 3.0, "sketches": ["back", "top"]}]}]}
+    p.save()
+    p = load_project(tmp_path / "p")
+    b = p.build()
+    assert b.keys == ("front", "left", "top") and b.sphere.n_keys == 3
+    assert list(b.sphere_models) == ["front", "left", "top"] and "back" in b.models
+    # the orbit: the top-level camera_path, one segment of the view sphere's keys
+    orbit = p.timeline(b, p.camera_path(image_size=(64, 64)), default=True)
+    assert orbit.end == 2.0 and len(orbit.segments) == 1
+    assert [m for _, ms in orbit.segments[0].keyframes for m in ms] == list(
+        b.sphere_models.values())
+    # the shot: its own camera path, each keyframe its own sketches
+    path = p.camera_path(shot=True, image_size=(64, 64))
+    np.testing.assert_allclose(path.state(0.0).eye, [0.0, 1.0, 4.0])
+    np.testing.assert_allclose(path.state(3.0).eye, [4.0, 1.0, 0.0], atol=1e-12)
+    tl = p.timeline(b, path)
+    vd = tl.segments[1]
+    assert isinstance(vd, ViewDependentSegment)
+    assert [ms for _, ms in vd.keyframes] == [[b.models["front"], b.models["left"]],
+                                              [b.models["back"], b.models["top"]]]
+    late = tl.blend(2.99)
+    assert late.kind == "view_dependent" and {kf for kf, _, w in late.keys if w > 0.5} == {1}
+    # render: the timeline by default, the view sphere alone with orbit=True
+    shot = render_animation(p, b, tmp_path / "r", size=(48, 48), frames=3, formats=("gif",),
+                            name="shot")
+    assert shot["seconds_of_animation"] == 3.0 and (tmp_path / "r" / "shot.gif").is_file()
+    orb = render_animation(p, b, tmp_path / "r", size=(48, 48), frames=3, formats=("gif",),
+                           orbit=True)
+    assert orb["seconds_of_animation"] == 2.0 and (tmp_path / "r" / "animation.gif").is_file()
+    with pytest.raises(InputError, match="plain file name"):
+        render_animation(p, b, tmp_path / "r", frames=1, name="../x")
 
 
 def test_create_copies_a_character_asset(tmp_path):

@@ -45,11 +45,17 @@ is optional and has the default shown)::
         "camera": null,                        # a hand-corrected camera (Camera.to_dict)
         "pose": null                           # a hand-corrected pose (Pose.to_dict)
       }],
-      "view_sphere": {"sharpness": 1.0, "sharpening": "angular", "mode": "vertex"},
-                                               # vdanim.viewsphere.ViewSphere's options
+      "view_sphere": {"sharpness": 1.0, "sharpening": "angular", "mode": "vertex",
+                      "sketches": null},       # vdanim.viewsphere.ViewSphere's options;
+                                               #   sketches: its keys (null: every sketch;
+                                               #   the others are timeline keyframes only)
       "camera_path": {"preset": "orbit", "radius": 4.0, "elevation_deg": 15.0,
                       "duration": 4.0, "fov_deg": 40.0},   # or {"keys": [...]} (see below)
-      "timeline": null,                        # null: one view-dependent segment, all sketches
+      "timeline": null,                        # null: one view-dependent segment over the
+                                               #   camera path with the view sphere's keys;
+                                               #   or {"segments": [...], "mode", "fade",
+                                               #   "camera_path": the shot's own camera
+                                               #   (default: camera_path)} — see below
       "render": {"size": [640, 640], "fps": 24, "style": "toon"}
     }
 
@@ -60,6 +66,15 @@ then on (deformation, model, key viewpoint, sheet). A close projective camera fi
 torso alone trades focal length against distance; the limbs' marks settle it. A
 hand-corrected ``camera`` or ``pose`` turns the joint fit off for that sketch, as does a
 sketch without joint marks.
+
+``timeline``: ``segments`` in time order, each ``{"kind": "ik", "start", "end", "keys":
+[{"time", "pose" | "sketch" | "rest": true}, …]}`` or ``{"kind": "view_dependent", "start",
+"end", "keyframes": [{"time", "sketches": [name, …]}, …], "sharpness"}`` (animated
+view-dependent models: one view sphere per keyframe, each of its own sketches; no keyframes:
+the view sphere's sketches); ``camera_path`` (same form as the top-level one) is the camera
+the shot is seen through, so the top-level ``camera_path`` can stay the view sphere's orbit
+(``vdanim render`` renders the timeline, ``--orbit`` the view sphere alone). The bundled
+example's shot is made by ``examples/make_mannequin_example.py``.
 
 Pixels are those of the sketch image (x right, y down, origin top-left), with its ``size``.
 Loading validates every field and names the one at fault (``sketches[2].size``); a project

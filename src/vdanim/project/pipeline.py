@@ -93,7 +93,8 @@ class BuildResult:
     """models: {sketch name: ViewDependentModel} in project order; sphere: the
     :class:`~vdanim.viewsphere.ViewSphere` over the view sphere's sketches (``keys``, in the
     sphere's key order: every built sketch, or those of ``view_sphere.sketches``, the others
-    being keyframes of the timeline only; when none of those was built, every built one); reports: every stage's report."""
+    being keyframes of the timeline only; when none of those was built, every built one);
+    reports: every stage's report."""
 
     models: dict[str, ViewDependentModel]
     sphere: ViewSphere
