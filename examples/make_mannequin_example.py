@@ -253,6 +253,9 @@ def shot_timeline(ch, root: np.ndarray) -> dict:
         keys.append({"time": t, "eye": eye, "target": "root", "fov_deg": 40.0})
     t0, t1, t2, t3 = SHOT_TIMES
     return {
+        # layered: the key poses blended as rotations, so the limbs keep their length while
+        # arms-down and arms-up keys mix (Eq. 5's vertex blend shortens them; animation.md)
+        "mode": "layered",
         "camera_path": {"keys": keys, "interpolation": "smooth"},
         "segments": [
             {"kind": "ik", "start": t0, "end": t1,
