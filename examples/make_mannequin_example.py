@@ -2,7 +2,12 @@
 of the posed mannequin from the paper's six directions (Fig. 6a: front, back, left, right, top
 and bottom, the top and bottom ones close up with strong perspective), each in its own pose,
 the right-hand one with its right leg stretched by a lattice (DFFD) deformation that no pose
-can give — and the marks a user would click on them, jittered like hand clicks.
+can give — and the marks a user would click on them, jittered like hand clicks; then the
+shot (issue 15): three more sketches of a second pose (arms up: ``cheer_front``,
+``cheer_left``, ``cheer_back``) and the project's ``timeline`` — IK keys, a view-dependent
+segment with two keyframes (front/left/back, then the three cheer sketches), IK again —
+with its own keyframed camera through the key viewpoints (``timeline.camera_path``); the
+view sphere (``view_sphere.sketches``) stays the six.
 
     .venv/bin/python examples/make_mannequin_example.py            # writes examples/mannequin
     .venv/bin/python examples/make_mannequin_example.py --out DIR
@@ -11,7 +16,8 @@ What it writes:
 
 - ``project.json`` — the project as a user would set it up: the mannequin, the surface points
   used as rigid marks, one entry per sketch (image, camera model, rigid / joint / point
-  marks), the camera path of the demo;
+  marks), the camera path of the demo's orbit, the view sphere's six keys, the shot's
+  timeline;
 - ``sketches/<view>.png`` — 512 × 512 line drawings: the posed (and deformed) mannequin
   rendered with the toon renderer in white, then turned into wobbly pencil strokes with
   light hatching on paper (numpy + scipy + Pillow);

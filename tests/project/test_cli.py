@@ -407,6 +407,25 @@ def test_render_takes_the_frame_rate_and_duration(copy):
     assert not (out / "animation.gif").exists()
 
 
+def test_render_renders_the_timeline_and_orbit_the_view_sphere_alone(copy):
+    """With a timeline, `render` renders it along its own camera path; `--orbit` renders the
+    view sphere alone along the project's camera_path (issue 15)."""
+    proj = load_project(copy)
+    proj.camera_path_spec = {"preset": "orbit", "radius": 3.0, "duration": 2.0}
+    proj.timeline_spec = {"camera_path": {"keys": [
+        {"time": 0.0, "eye": [0.0, 1.0, 4.0], "fov_deg": 30.0},
+        {"time": 3.0, "eye": [4.0, 1.0, 0.0], "fov_deg": 30.0}]}, "segments": [
+        {"kind": "ik", "start": 0.0, "end": 1.0, "keys": [{"time": 0.0, "rest": True}]},
+        {"kind": "view_dependent", "start": 1.0, "end": 3.0}]}
+    proj.save()
+    code, data, _ = run_json("render", copy, "--out", copy / "r", "--size", "32",
+                             "--frames", "2", "--format", "gif")
+    assert code == 0 and data["seconds_of_animation"] == 3.0 and not data["loop"]
+    code, data, out = run_json("render", copy, "--out", copy / "r", "--size", "32",
+                               "--frames", "2", "--format", "gif", "--orbit")
+    assert code == 0 and data["seconds_of_animation"] == 2.0 and data["loop"]
+
+
 def test_two_sketches_from_one_viewpoint_are_named(copy):
     from project_helpers import write_png as blank
 
