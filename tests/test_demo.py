@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from vdanim.demo import bundled_example, run_camera_showcase, run_demo
+from vdanim.export.runtime import ExportedCharacter
 from vdanim.io import load_character
 from vdanim.project import load_project
 
@@ -55,6 +56,19 @@ def test_the_example_has_six_sketches_from_the_papers_directions():
     assert "ground_truth" not in (EXAMPLE / "project.json").read_text()
 
 
+def _close(a, b, atol: float) -> bool:
+    """JSON values ``a`` and ``b`` equal, their numbers to within ``atol``."""
+    if isinstance(a, dict):
+        return isinstance(b, dict) and a.keys() == b.keys() and all(
+            _close(a[k], b[k], atol) for k in a)
+    if isinstance(a, list):
+        return isinstance(b, list) and len(a) == len(b) and all(
+            _close(x, y, atol) for x, y in zip(a, b, strict=True))
+    if isinstance(a, float) and isinstance(b, int | float) and not isinstance(b, bool):
+        return abs(a - b) <= atol
+    return a == b
+
+
 def test_the_committed_example_matches_its_generator(tmp_path):
     """Regenerating gives the same project: the committed files are the script's output.
     Names, chains, camera models, poses and viewpoints are compared exactly; pixel positions
@@ -67,7 +81,10 @@ def test_the_committed_example_matches_its_generator(tmp_path):
     assert res.returncode == 0, res.stderr
     new = json.loads((tmp_path / "ex" / "project.json").read_text())
     old = json.loads((EXAMPLE / "project.json").read_text())
-    assert new["character"] == old["character"] and new["camera_path"] == old["camera_path"]
+    # the camera path's eyes are computed (trigonometry, rounded to 1 µm): equal to within
+    # that rounding, not bit for bit, on another machine (issue 11, item 10)
+    assert new["character"] == old["character"]
+    assert _close(new["camera_path"], old["camera_path"], 2e-6)
     for a, b in zip(new["sketches"], old["sketches"], strict=True):
         for key in ("name", "image", "size", "camera_model", "chains"):
             assert a[key] == b[key], (a["name"], key)
@@ -106,6 +123,10 @@ def test_demo_writes_the_animation_sheet_and_summary(demo):
     dominant = {max(w["weights"], key=w["weights"].get)
                 for w in summary["orbit"]["weights_along_the_orbit"]}
     assert len(dominant) >= 3
+    # the shot exported in both glTF forms (issue 13), read back as vdanim exports
+    for name, form in (("mannequin.glb", "baked"), ("mannequin-rigged.glb", "rigged")):
+        assert summary["files"][f"gltf_{form}"] == str(out / name)
+        assert ExportedCharacter(out / name).form == form
     sheet = read_png(out / "match_sheet.png")
     assert sheet.shape[0] > 5 * 96 and sheet.shape[1] > 6 * 96   # 5 rows of 2 × 3 panels
     # the demo works on a copy: the pipeline never saw the ground truth, and the bundled
@@ -168,6 +189,11 @@ def test_demo_recovers_the_cameras_poses_and_stretch(demo):
         assert _angle(r["viewpoint"], TRUTH["sketches"][v]["viewpoint"]) < 4.0, v
         if not TRUTH["sketches"][v].get("scales"):   # drawn in the mannequin's proportions
             assert r["camera_rms_px"] < 3.5, v   # σ = 1.5 px per coordinate: ≈ 2 px expected
+    # each key viewpoint in words names its view; the warnings reach the summary
+    for v in VIEWS:
+        assert rows[v]["viewpoint_words"].startswith(v), (v, rows[v]["viewpoint_words"])
+        assert isinstance(rows[v]["warnings"], list)
+    assert any("coplanar" in w for w in rows["top"]["warnings"])   # a projective top view
     # the back is drawn broad-shouldered and short-legged: no camera fits the mannequin's
     # torso to it, the stretch fit finds the proportions (up to the figure's overall size)
     back = rows["back"]

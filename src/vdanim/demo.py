@@ -34,6 +34,7 @@ from vdanim.atomic import atomic_write_text
 from vdanim.camera import MODELS, Camera, describe_viewpoint, recover
 from vdanim.camera.synthetic import mannequin_joints
 from vdanim.errors import InputError
+from vdanim.export.project_export import export_project
 from vdanim.project import PROJECT_FILE, SKETCH_DIR, load_project
 from vdanim.project.output import render_animation, render_sheet
 from vdanim.render import write_png
@@ -153,6 +154,11 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     sheet = render_sheet(proj, built, out_dir / "match_sheet.png", panel=min(size, 320),
                          columns=2)
     t_sheet = time.perf_counter() - t0
+    # the shot leaves vdanim: both glTF forms (docs/export.md)
+    t0 = time.perf_counter()
+    exports = {form: export_project(proj, out_dir / name, form, built=built)
+               for form, name in (("baked", "mannequin.glb"), ("rigged", "mannequin-rigged.glb"))}
+    t_export = time.perf_counter() - t0
     pr.line(f"orbit: {written['frames']} frames {size}×{size} along the camera path "
             f"({written['seconds_of_animation']:.1f} s of animation) rendered in "
             f"{t_render:.1f} s; the blend of key models seen along it:")
@@ -164,10 +170,15 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
         t0 = time.perf_counter()
         shot = _render_shot(proj, built, out_dir, size, progress, pr)
         shot["seconds"] = time.perf_counter() - t0
+    for form, rep in exports.items():
+        pr.line(f"exported the {form} form: {rep.files[-1]} ({rep.bytes / 1e6:.2f} MB)")
     total = time.perf_counter() - t_start
     files = {"mp4": written["mp4"], "gif": written["gif"], "match_sheet": sheet["sheet"],
-             "strip": str(strip_path), "summary": str(out_dir / "summary.json")}
-    seconds = {"build": t_build, "render": t_render, "sheet": t_sheet, "total": total}
+             "strip": str(strip_path), "summary": str(out_dir / "summary.json"),
+             "gltf_baked": str(exports["baked"].files[-1]),
+             "gltf_rigged": str(exports["rigged"].files[-1])}
+    seconds = {"build": t_build, "render": t_render, "sheet": t_sheet, "export": t_export,
+               "total": total}
     if shot is not None:
         files.update(shot.pop("files"))
         seconds["shot"] = shot.pop("seconds")
@@ -183,7 +194,7 @@ def run_demo(json_output: bool = False, *, out_dir: str | Path = "out/demo",
     atomic_write_text(out_dir / "summary.json", json.dumps(summary, indent=2) + "\n")
     pr.line(f"wrote {out_dir}/: animation.mp4, animation.gif, match_sheet.png, strip.png, "
             + ("shot.mp4, shot.gif, shot_strip.png, " if shot is not None else "")
-            + f"summary.json  ({total:.1f} s)")
+            + f"mannequin.glb, mannequin-rigged.glb, summary.json  ({total:.1f} s)")
     if out is not None:
         out.data.update(summary)
     elif json_output:
