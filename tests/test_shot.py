@@ -128,3 +128,19 @@ def test_the_blend_weights_of_the_shot(shot):
     assert left.kind == "view_dependent" and {kf for kf, _, w in left.keys if w > 0.5} == {1}
     b = tl.blend(4.5)
     assert b.kind == "ik" and b.fade == 1.0 and tl.blend(6.0).fade == 0.0
+
+
+def test_the_shot_exports_as_it_plays(shot, tmp_path):
+    """`vdanim export` (and the demo's glTF) carries the shot: its three segments, along its
+    own camera path, the baked form's frames those of the timeline (vertex mode)."""
+    from vdanim.export.project_export import export_project
+    from vdanim.export.runtime import ExportedCharacter
+
+    proj, built, tl = shot
+    rep = export_project(proj, tmp_path / "shot.glb", "baked", built=built, fps=4.0)
+    ch = ExportedCharacter(rep.files[0])
+    assert [s["kind"] for s in ch.ext["segments"]] == ["ik", "view_dependent", "ik"]
+    vertex = tl.with_mode("vertex")
+    for t in (0.0, 1.5, 3.0, 4.5, 6.0):   # on the samples (4 fps)
+        d = tl.camera.viewpoint(t)
+        assert np.abs(ch.mesh(d, t) - vertex.frame(t).vertices).max() < 1e-5, t

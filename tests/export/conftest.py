@@ -29,6 +29,13 @@ def example(tmp_path_factory):
     shutil.copytree(bundled_example(), root / "mannequin",
                     ignore=shutil.ignore_patterns("cache"))
     proj = load_project(root / "mannequin")
+    # the view sphere's orbit, without the example's shot (its timeline: tests/test_shot.py
+    # exports that); only the view sphere's six sketches are built
+    proj.timeline_spec = None
+    proj.sketches = [s for s in proj.sketches if s.name in proj.view_sphere["sketches"]]
+    proj.view_sphere = {k: v for k, v in proj.view_sphere.items() if k != "sketches"}
+    proj.save()
+    proj = load_project(root / "mannequin")
     built = proj.build()
     files = {
         "baked": export_project(proj, root / "baked.glb", "baked", built=built),
