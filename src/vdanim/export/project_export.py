@@ -51,7 +51,7 @@ def export_project(project: Project, path: str | os.PathLike[str], form: str = "
     out = check_export_path(path)
     built = project.build() if built is None else built
     rig = project.rig()
-    camera_path = project.camera_path()
+    camera_path = project.camera_path(shot=True)   # the timeline's own camera, if it has one
     timeline = project.timeline(built, camera_path)
     rate = float(fps if fps is not None else project.render["fps"])
     if form == "baked":
