@@ -177,7 +177,7 @@ def post_drag(session: Session, req: Request) -> Binary:
 def post_options(session: Session, req: Request) -> dict[str, Any]:
     name = _sketch(session, req)
     b = Body(req.body, ("camera_model", "robust", "threshold", "refine_camera", "decay",
-                        "chains", "scale", "view"))
+                        "chains", "scale", "view", "stretch"))
     opts: dict[str, Any] = {}
     if b.has("camera_model"):
         opts["camera_model"] = b.str_("camera_model", choices=CAMERA_MODELS)
@@ -204,8 +204,19 @@ def post_options(session: Session, req: Request) -> dict[str, Any]:
             for j in c:
                 _joint(session, j, "body.chains joint")
         opts["chains"] = None if not v else v
-    if b.has("view"):
-        opts["view"] = b.str_("view", choices=tuple(VIEW_DIRECTIONS))
+    if b.has("view"):   # a named view, a viewpoint [x, y, z], or null (no hint)
+        v = b.raw("view")
+        if isinstance(v, list):
+            vp = b.vec("view", 3)
+            assert vp is not None
+            if math.hypot(*vp) < 1e-9:
+                raise InputError("body.view: a viewpoint [x, y, z] must not be all 0")
+            opts["view"] = list(vp)
+        else:
+            opts["view"] = b.str_("view", choices=tuple(VIEW_DIRECTIONS))
+    if b.has("stretch"):   # true, false, or null (on for an 'auto' sketch with joint marks)
+        v = b.raw("stretch")
+        opts["stretch"] = None if v is None else b.bool_("stretch")
     if not opts:
         raise InputError("body: give at least one option to change")
     ops.set_options(session, name, opts)
@@ -274,6 +285,16 @@ def post_camera_adjust(session: Session, req: Request) -> dict[str, Any]:
     return {"camera": views.camera_json(cam, res.spec.size, rig.posed_lattice(res.pose)),
             "joints_px": cam.project(sk.joint_positions(res.pose)).tolist(),
             "viewpoint": cam.viewpoint(res.pose.root).tolist()}
+
+
+def post_camera_alternative(session: Session, req: Request) -> dict[str, Any]:
+    """Pick one of the camera's mirror views (its index in the report's alternatives)."""
+    name = _sketch(session, req)
+    b = Body(req.body, ("index",))
+    index = b.int_("index", required=True)
+    assert index is not None
+    ops.pick_alternative(session, name, index)
+    return _state(session, name)
 
 
 def post_camera_reset(session: Session, req: Request) -> dict[str, Any]:
@@ -512,6 +533,7 @@ ROUTES: tuple[tuple[str, str, Handler], ...] = (
     ("POST", "/api/sketch/{name}/camera/recover", post_recover),
     ("POST", "/api/sketch/{name}/camera/adjust", post_camera_adjust),
     ("POST", "/api/sketch/{name}/camera/reset", post_camera_reset),
+    ("POST", "/api/sketch/{name}/camera/alternative", post_camera_alternative),
     ("POST", "/api/sketch/{name}/pose/solve", post_pose_solve),
     ("POST", "/api/sketch/{name}/pose/joint", post_pose_joint),
     ("POST", "/api/sketch/{name}/pose/reset", post_pose_reset),

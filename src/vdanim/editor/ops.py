@@ -32,7 +32,7 @@ from vdanim.stages import camera_stage, deformation_stage
 __all__ = ["MARK_KINDS", "set_marks", "set_options", "drag_preview", "recover", "set_view",
            "camera_preview", "camera_commit", "camera_reset", "solve_pose", "joint_preview",
            "joint_commit", "pose_reset", "brush_marks", "deform_preview", "deform_commit",
-           "import_marks", "MAX_BRUSH_POINTS"]
+           "import_marks", "pick_alternative", "MAX_BRUSH_POINTS"]
 
 MARK_KINDS = ("rigid", "joint", "point")
 #: the most mesh points one brush drag turns into point marks
@@ -217,6 +217,32 @@ def camera_preview(session: Session, name: str, yaw: float, pitch: float, dolly:
         session.project.character().skeleton.rest_positions[0]
     base = res.spec.hand_camera() or res.camera
     return adjust_camera(base, root, yaw=yaw, pitch=pitch, dolly=dolly, zoom=zoom)
+
+
+def pick_alternative(session: Session, name: str, index: int) -> list[float]:
+    """Choose the camera stage's mirror view ``index`` (its report's ``alternatives``, best
+    first): its viewpoint becomes the sketch's view hint, so the recovery itself takes that
+    view from now on — and keeps following the marks (:func:`vdanim.camera.recover`'s
+    ``view=``, "pass view= to choose"). Returns the viewpoint."""
+    if session.hint_field is None:
+        raise InputError("this vdanim's sketches have no view hint field: a mirror view "
+                         "cannot be chosen")
+    res = session.results(name)
+    rep = res.camera_report
+    alts = [] if rep is None else list(rep.info.get("alternatives") or [])
+    if not alts:
+        raise InputError(f"sketch {name!r}'s camera has no mirror views to choose from "
+                         "(recover it first; only marks that leave the view ambiguous have "
+                         "them)")
+    if not 0 <= index < len(alts):
+        raise InputError(f"sketch {name!r}'s camera has {len(alts)} mirror view(s): choose an "
+                         f"index 0–{len(alts) - 1}, got {index}")
+    v = np.asarray(alts[index]["viewpoint"], dtype=float)
+    view = (v / np.linalg.norm(v)).tolist()
+    session.edit(f"mirror view {alts[index]['viewpoint_words']}",
+                 lambda proj: replace_sketch(proj, name, camera=None, view=view))
+    session.forget(name)
+    return view
 
 
 def camera_commit(session: Session, name: str, camera: Camera) -> None:

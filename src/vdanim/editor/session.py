@@ -14,7 +14,7 @@ from __future__ import annotations
 import json
 import os
 import threading
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
@@ -60,19 +60,28 @@ def view_hint_field() -> str | None:
     return None
 
 
-def guess_camera(character: Any, size: tuple[int, int], view: str = "front") -> Camera:
-    """A weak-perspective camera that shows the whole rest character from ``view``
-    (:data:`VIEW_DIRECTIONS`), centred, 80 % of the sketch's smaller side tall: where the
-    joints' marks start before any camera is recovered."""
-    if view not in VIEW_DIRECTIONS:
-        raise InputError(f"unknown view {view!r}; choose one of {', '.join(VIEW_DIRECTIONS)}")
-    d = np.array(VIEW_DIRECTIONS[view])
+def guess_camera(character: Any, size: tuple[int, int],
+                 view: str | Sequence[float] = "front") -> Camera:
+    """A weak-perspective camera that shows the whole rest character from ``view`` (a name of
+    :data:`VIEW_DIRECTIONS` or a viewpoint [x, y, z]), centred, 80 % of the sketch's smaller
+    side tall: where the joints' marks start before any camera is recovered."""
+    if isinstance(view, str):
+        if view not in VIEW_DIRECTIONS:
+            raise InputError(f"unknown view {view!r}; choose one of "
+                             f"{', '.join(VIEW_DIRECTIONS)}")
+        d = np.array(VIEW_DIRECTIONS[view])
+    else:
+        d = np.asarray(view, dtype=float)
+        if d.shape != (3,) or not np.all(np.isfinite(d)) or np.linalg.norm(d) < 1e-9:
+            raise InputError(f"a viewpoint must be 3 finite numbers, not all 0, got {view!r}")
+        d = d / np.linalg.norm(d)
     R = character.skeleton.rest_positions
     V = character.vertices
     lo, hi = np.minimum(V.min(0), R.min(0)), np.maximum(V.max(0), R.max(0))
     centre = (lo + hi) / 2
-    up = (0.0, 0.0, -1.0) if view == "top" else (0.0, 0.0, 1.0) if view == "bottom" \
-        else (0.0, 1.0, 0.0)
+    up = (0.0, 1.0, 0.0)
+    if abs(d[1]) > 0.99:    # looking down (top) or up (bottom): the character's front is up
+        up = (0.0, 0.0, -1.0) if d[1] > 0 else (0.0, 0.0, 1.0)
     extent = float(np.max(hi - lo))
     scale = 0.8 * min(size) / max(extent, 1e-6)
     return Camera.affine_look_at(d, centre, up, scale, size, model="weak_perspective")
@@ -181,13 +190,16 @@ class Session:
         """The sketch named ``name`` (:class:`ProjectError` naming the known ones)."""
         return self.project.sketch(name)
 
-    def view_of(self, spec: SketchSpec) -> str:
-        """The sketch's guess view: its view hint when the schema has one, else the one the
-        editor was told (front by default)."""
+    def view_of(self, spec: SketchSpec) -> str | list[float]:
+        """The sketch's guess view: its view hint when the schema has one (a named view, or a
+        viewpoint [x, y, z] — a mirror view picked among the camera's alternatives), else the
+        one the editor was told (front by default)."""
         if self.hint_field is not None:
             v = getattr(spec, self.hint_field, None)
             if isinstance(v, str) and v in VIEW_DIRECTIONS:
                 return v
+            if isinstance(v, list | tuple) and len(v) == 3:
+                return [float(c) for c in v]
         return self.views.get(spec.name, "front")
 
     def results(self, name: str) -> SketchResults:

@@ -16,6 +16,7 @@ import numpy as np
 
 from vdanim.camerapath import CameraPath
 from vdanim.editor.session import Session
+from vdanim.editor.views import camera_json
 from vdanim.errors import InputError, VdanimError
 from vdanim.export.viewsphere_data import view_sphere_data
 from vdanim.project.output import render_animation
@@ -94,14 +95,17 @@ def timeline_json(session: Session) -> dict[str, Any]:
 
 def frame_arrays(session: Session, t: float) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
     """One frame of the timeline at ``t`` s: the mesh (V, 3) and its camera (P, for the
-    page's own projection), and JSON about it."""
+    page's own projection), and JSON about it (with the camera's clip matrix,
+    :func:`vdanim.editor.views.camera_json`, for the page to draw the frame through)."""
     s = shot(session)
     f = s.timeline.frame(float(t))
     cam = f.camera
+    size = tuple(cam.image_size or s.path.image_size)
     return ({"vertices": f.vertices, "P": cam.P},
             {"time": f.time, "segment": f.segment, "kind": f.kind,
              "viewpoint": f.viewpoint.tolist(), "model": cam.model,
-             "image_size": list(cam.image_size or s.path.image_size)})
+             "image_size": list(size),
+             "clip": camera_json(cam, (int(size[0]), int(size[1])), f.vertices)["clip"]})
 
 
 class RenderJob:

@@ -29,7 +29,7 @@ from vdanim.render.camera_gl import gl_camera
 from vdanim.rig import KeyDeformation, Rig
 
 __all__ = ["project_state", "sketch_state", "character_arrays", "mesh_arrays", "camera_json",
-           "mark_ticks", "camera_models"]
+           "mark_ticks", "camera_models", "alternatives_json", "stretch_json"]
 
 
 def camera_models() -> list[str]:
@@ -137,6 +137,28 @@ def _report(rep: Any) -> dict[str, Any] | None:
     return None if rep is None else rep.to_dict()
 
 
+def alternatives_json(rep: Any, joints: np.ndarray) -> list[dict[str, Any]]:
+    """The camera stage's mirror views (its report's ``alternatives``, best first), each with
+    its viewpoint (and in words), its RMS and ``joints`` (J, 3) projected through it — for
+    the page to draw them side by side."""
+    out = []
+    for i, alt in enumerate([] if rep is None else rep.info.get("alternatives") or []):
+        cam = Camera.from_dict(alt["camera"])
+        out.append({"index": i, "viewpoint": alt["viewpoint"],
+                    "viewpoint_words": alt["viewpoint_words"], "rms_px": alt["rms_px"],
+                    "joints_px": cam.project(joints).tolist()})
+    return out
+
+
+def stretch_json(spec: SketchSpec, pose_report: Any) -> dict[str, Any]:
+    """The stretch fit of a sketch: its setting (true, false or null: on for an 'auto'
+    sketch with joint marks), whether the pose stage fits it, and the bone scales it found
+    ({joint: scale}, the bones changed by more than 1 %)."""
+    return {"setting": spec.stretch, "on": bool(spec.sketch().fits_stretch),
+            "bone_scales": dict((pose_report.info.get("bone_scales") or {})
+                                if pose_report is not None else {})}
+
+
 def sketch_state(session: Session, name: str) -> dict[str, Any]:
     """JSON of one sketch: its spec (marks and options), each stage's report or error, the
     camera to draw through (the guess view's until one is recovered), every joint projected
@@ -156,10 +178,13 @@ def sketch_state(session: Session, name: str) -> dict[str, Any]:
         "generation": session.generation,
         "camera": {"report": _report(res.camera_report), "error": res.camera_error,
                    "guess": res.camera is None, "hand_set": spec.camera is not None,
+                   "alternatives": alternatives_json(res.camera_report,
+                                                     ch.skeleton.rest_positions),
                    **camera_json(cam, spec.size, lattice)},
         "pose": {"report": _report(res.pose_report), "error": res.pose_error,
                  "hand_set": spec.pose is not None,
                  "root": pose.root.tolist(), "rotations": pose.rotations.tolist()},
+        "stretch": stretch_json(spec, res.pose_report),
         "deformation": {"report": _report(res.deformation_report),
                         "error": res.deformation_error, "present": res.deformation is not None},
         "chains": [list(c) for c in res.plan.values()],
