@@ -7,7 +7,7 @@
  */
 import { postJSON, sketchPath } from "./api";
 import { viewpointWords } from "./gl";
-import { store } from "./state";
+import { store, type Json } from "./state";
 
 const SLIDERS: [string, string, number, number, number, number][] = [
   // name, label, min, max, step, neutral
@@ -29,6 +29,7 @@ export class CameraPanel {
         <button class="recover" title="R">recover</button></div>
       <div class="row views"></div>
       <div class="report"></div>
+      <div class="alternatives"></div>
       <details class="adjust"><summary>correct the view by hand</summary>
         ${SLIDERS.map(([n, l, lo, hi, st, v]) => `<label class="slider">${l}
           <input type="range" name="${n}" min="${lo}" max="${hi}" step="${st}" value="${v}">
@@ -87,6 +88,89 @@ export class CameraPanel {
       line(c.guess ? `no camera yet: the marks start from the ${sk.view} view; drag at least 4 rigid marks, then recover` : "");
     }
     if (c.hand_set) line("the camera is set by hand (reset to recover it from the marks)", "note");
+    this.drawAlternatives();
+  }
+
+  /**
+   * The mirror views the marks leave (the camera stage's alternatives), side by side with the
+   * chosen one: each a thumbnail of the sketch with the skeleton through that camera, its
+   * viewpoint in words and RMS, and a button that makes it the sketch's view hint.
+   */
+  private drawAlternatives(): void {
+    const sk = store.sketch;
+    const box = this.root.querySelector(".alternatives") as HTMLElement;
+    box.replaceChildren();
+    const alts = (sk.camera.alternatives ?? []) as Json[];
+    if (!alts.length || !sk.camera.report) return;
+    const head = document.createElement("div");
+    head.className = "note";
+    head.textContent = `the marks fit ${alts.length + 1} mirror views about as well: pick the one drawn`;
+    box.append(head);
+    const row = document.createElement("div");
+    row.className = "alt-row";
+    const rep = sk.camera.report;
+    const views = [{ index: -1, joints_px: sk.rest_joints_px, viewpoint: rep.viewpoint, rms_px: rep.rms_px }, ...alts];
+    for (const a of views) {
+      const card = document.createElement("div");
+      card.className = a.index < 0 ? "alt chosen" : "alt";
+      const cv = document.createElement("canvas");
+      cv.width = 120; cv.height = 120;
+      this.thumbnail(cv, a.joints_px as number[][]);
+      const words = document.createElement("div");
+      words.className = "alt-words";
+      words.textContent = `${viewpointWords(a.viewpoint)} — ${Number(a.rms_px).toFixed(2)} px`;
+      card.append(cv, words);
+      if (a.index >= 0) {
+        const b = document.createElement("button");
+        b.className = "pick-alt"; b.dataset.index = String(a.index);
+        b.textContent = "use this view";
+        b.onclick = () => void this.pickAlternative(a.index);
+        card.append(b);
+      } else {
+        const d = document.createElement("div"); d.className = "alt-words"; d.textContent = "(in use)"; card.append(d);
+      }
+      row.append(card);
+    }
+    box.append(row);
+  }
+
+  private thumbnail(cv: HTMLCanvasElement, px: number[][]): void {
+    const g = cv.getContext("2d")!;
+    const [w, h] = store.sketch.size as [number, number];
+    const s = Math.min(cv.width / w, cv.height / h);
+    const ox = (cv.width - s * w) / 2, oy = (cv.height - s * h) / 2;
+    g.fillStyle = "#fff"; g.fillRect(0, 0, cv.width, cv.height);
+    const img = this.image();
+    if (img?.complete && img.naturalWidth) { g.globalAlpha = 0.5; g.drawImage(img, ox, oy, s * w, s * h); g.globalAlpha = 1; }
+    else if (img) img.onload = () => this.onSketch();
+    g.strokeStyle = "#2050c0"; g.lineWidth = 1.5;
+    const parents = store.character?.parents ?? [];
+    g.beginPath();
+    parents.forEach((p, j) => {
+      if (p < 0 || !px[j] || !px[p]) return;
+      g.moveTo(ox + s * px[p][0], oy + s * px[p][1]);
+      g.lineTo(ox + s * px[j][0], oy + s * px[j][1]);
+    });
+    g.stroke();
+    g.strokeStyle = "#999"; g.strokeRect(0.5, 0.5, cv.width - 1, cv.height - 1);
+  }
+
+  private imageCache: { key: string; img: HTMLImageElement } | null = null;
+
+  private image(): HTMLImageElement | null {
+    const sk = store.sketch;
+    if (!sk.image) return null;
+    const key = `${sk.name}:${sk.spec.image}`;
+    if (this.imageCache?.key !== key) {
+      const img = new Image();
+      img.src = sketchPath(sk.name, `/image?g=${encodeURIComponent(sk.spec.image)}`);
+      this.imageCache = { key, img };
+    }
+    return this.imageCache.img;
+  }
+
+  async pickAlternative(index: number): Promise<void> {
+    await this.post("/camera/alternative", { index }, "mirror view chosen");
   }
 
   private resetSliders(): void {

@@ -11,6 +11,7 @@ import { JointTree } from "./joints";
 import { PosePanel } from "./pose";
 import { SketchPanel } from "./sketch";
 import { store } from "./state";
+import { TimelinePanel } from "./timeline";
 import { ToolsPanel } from "./tools";
 import { View3D } from "./view3d";
 
@@ -55,7 +56,7 @@ function wireHeader(): void {
   });
   $<HTMLSelectElement>(".sketch-select").onchange = (e) =>
     void store.openSketch((e.target as HTMLSelectElement).value).catch((err) => store.say(err.message, true));
-  // the 3D view's lattice mode (the lattice tools have no panel yet: the API has them)
+  // the 3D view's lattice mode (the tools panel moves the vertex, reassigns the cell)
   store.on("lattice-vertex", (i) => store.say(`lattice vertex ${i as number}`));
   store.on("lattice-cell", (d) => {
     const c = d as { cell: number; bone: string; corners: number[] };
@@ -105,10 +106,11 @@ async function start(): Promise<void> {
   const camera = new CameraPanel($("#camera"));
   const pose = new PosePanel($("#pose"));
   const tools = new ToolsPanel($("#tools"));
+  const timeline = new TimelinePanel($("#timeline"));
   wireHeader();
   wireKeys(camera, pose);
   // for the end-to-end test and the bench: the panels, reachable from the page
-  (window as unknown as { vdanimEditor: unknown }).vdanimEditor = { store, tree, sketch, view, camera, pose, tools };
+  (window as unknown as { vdanimEditor: unknown }).vdanimEditor = { store, tree, sketch, view, camera, pose, tools, timeline };
   try {
     await store.loadProject();
     await store.loadCharacter();

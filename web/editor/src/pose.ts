@@ -19,6 +19,11 @@ export class PosePanel {
         <button class="reset-pose">rest pose</button></div>
       <div class="row"><label><input type="checkbox" class="refine"> refine the camera with the pose</label>
         <label><input type="checkbox" class="robust"> robust fit</label></div>
+      <div class="row"><label>stretch fit <select class="stretch">
+          <option value="auto">auto (on for an auto camera with joint marks)</option>
+          <option value="on">on</option><option value="off">off</option></select></label>
+        <span class="stretch-state"></span></div>
+      <div class="bone-scales"></div>
       <div class="pose-report"></div>
       <div class="row"><label class="slider">brush radius (m)
           <input type="range" class="radius" min="0" max="0.3" step="0.005" value="0.05"><output>0.05</output></label>
@@ -34,6 +39,10 @@ export class PosePanel {
       void this.post("/options", { robust: (e.target as HTMLInputElement).checked }, "robust fit");
     q<HTMLInputElement>(".decay").onchange = (e) =>
       void this.post("/options", { decay: (e.target as HTMLInputElement).checked }, "radial decay");
+    q<HTMLSelectElement>(".stretch").onchange = (e) => {
+      const v = (e.target as HTMLSelectElement).value;
+      void this.post("/options", { stretch: v === "auto" ? null : v === "on" }, `stretch fit ${v}`);
+    };
     const radius = q<HTMLInputElement>(".radius");
     radius.oninput = () => { store.brushRadius = Number(radius.value); (radius.nextElementSibling as HTMLOutputElement).textContent = radius.value; };
     store.on("brush", () => { radius.value = String(store.brushRadius); (radius.nextElementSibling as HTMLOutputElement).textContent = radius.value; });
@@ -52,6 +61,20 @@ export class PosePanel {
     q<HTMLInputElement>(".refine").checked = !!sk.spec.refine_camera;
     q<HTMLInputElement>(".robust").checked = !!sk.spec.robust;
     if (sk.spec.decay !== undefined && sk.spec.decay !== null) q<HTMLInputElement>(".decay").checked = sk.spec.decay !== false;
+    const st = sk.stretch;
+    q<HTMLSelectElement>(".stretch").value = st.setting === null || st.setting === undefined ? "auto" : st.setting ? "on" : "off";
+    q<HTMLElement>(".stretch-state").textContent = st.on ? "(fitting the bones' lengths)" : "(lengths kept)";
+    const scales = Object.entries(st.bone_scales as Record<string, number>)
+      .sort((a, b) => Math.abs(Math.log(b[1])) - Math.abs(Math.log(a[1])));
+    const box = q<HTMLElement>(".bone-scales");
+    box.replaceChildren(...scales.map(([j, v]) => {
+      const d = document.createElement("span");
+      d.className = "scale"; d.dataset.joint = j;
+      d.textContent = `${j} ×${v.toFixed(2)}`;
+      d.title = `the bone to ${j} is ${Math.abs(100 * (v - 1)).toFixed(0)} % ${v > 1 ? "longer" : "shorter"} in this drawing`;
+      return d;
+    }));
+    if (st.on && !scales.length && sk.pose.report) box.textContent = "bone scales: every bone within 1 % of the model's";
     const p = sk.pose, d = sk.deformation;
     q<HTMLElement>(".pose-report").textContent = p.error ? p.error
       : p.report ? `pose: RMS ${p.report.rms_px.toFixed(2)} px over ${Object.keys(p.report.residuals_px ?? {}).length} marks${p.hand_set ? " (hand-set)" : ""}`
