@@ -197,3 +197,122 @@ def test_editor_end_to_end(server):
         assert "wrist_renamed" not in page.evaluate(f"() => {ed}.store.character.names")
         browser.close()
     assert not problems, f"console errors: {problems}"
+
+
+def _flat_marks(folder: Path) -> dict:
+    """The body of a /marks request that replaces the front sketch's marks by rigid marks of
+    nearly coplanar joints drawn flat from 20° left, 15° above (test_editor_panels'): marks
+    that fit this view and its mirror about as well."""
+    from vdanim.camera import Camera  # local: only this helper builds a camera
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_editor_panels import FLAT  # local: the shared list of flat joints
+    proj = load_project(folder)
+    sk = proj.character().skeleton
+    R = sk.rest_positions[[sk.names.index(n) for n in FLAT]]
+    az, el = np.radians(20.0), np.radians(15.0)
+    v = np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
+    flat = R.copy()
+    flat[:, 2] = R[:, 2].mean()
+    cam = Camera.affine_look_at(v, R.mean(0), (0, 1, 0), 250.0, (512, 512),
+                                model="weak_perspective")
+    x = cam.project(flat) + np.random.default_rng(1).normal(0.0, 0.3, (len(FLAT), 2))
+    spec = _sketch_of(folder, "front")
+    return {"put": [{"kind": "rigid", "name": n, "xy": xy.tolist()}
+                    for n, xy in zip(FLAT, x, strict=True)],
+            "delete": [{"kind": "rigid", "name": n} for n in spec["rigid_marks"]]
+            + [{"kind": "joint", "name": n} for n in spec["joint_marks"]]}
+
+
+def test_editor_panels_end_to_end(server):
+    """The stretch switch, a mirror view picked, a joint added, the timeline scrubbed and
+    played: each through the page's controls, each checked in project.json or against the
+    server's frame."""
+    from playwright.sync_api import sync_playwright  # local: an optional, heavy import
+    url, folder = server
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    problems: list[str] = []
+    ed = "window.vdanimEditor"
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
+            "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
+        page = browser.new_context(viewport={"width": 1600, "height": 1000},
+                                   bypass_csp=True).new_page()
+        page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+        page.on("pageerror", lambda e: problems.append(str(e)))
+        page.goto(url)
+        page.locator("body[data-ready='1']").wait_for(state="attached", timeout=120_000)
+
+        # 0. the timeline: open it, scrub to a time, play a little
+        page.click("#timeline summary")
+        page.wait_for_function(f"() => {ed}.timeline.frameTime !== null || "
+                               f"({ed}.timeline.data && {ed}.timeline.data.error)", timeout=300_000)
+        data = page.evaluate(f"() => {ed}.timeline.data")
+        assert not data.get("error"), data["error"]
+        assert page.locator("#timeline .tl-key.camera").count() == len(data["camera_path"]["keys"])
+        assert page.locator("#timeline .tl-seg").count() == len(data["segments"])
+        t = round(data["start"] + 0.37 * (data["end"] - data["start"]), 2)
+        page.evaluate("(t) => { const s = document.querySelector('#timeline input.scrub'); "
+                      "s.value = String(t); s.dispatchEvent(new Event('input')); }", t)
+        step = 1 / data["render"]["fps"]
+        page.wait_for_function(f"(t) => Math.abs({ed}.timeline.frameTime - t) <= {step}", arg=t)
+        shown = page.inner_text("#timeline .tl-time")
+        assert float(shown.split()[0]) == pytest.approx(t, abs=step)
+        shot = ARTEFACTS / "timeline.png"
+        page.locator("#timeline").screenshot(path=str(shot))
+        _not_blank(shot)
+        page.click("#timeline button.play")
+        page.wait_for_function(f"(t) => {ed}.timeline.frameTime > t + 0.2", arg=t,
+                               timeout=60_000)
+        page.click("#timeline button.play")   # pause
+        assert page.inner_text("#timeline button.play") == "play"
+        page.click("#timeline summary")   # closed: later edits do not rebuild the shot
+
+        # 1. the stretch switch on the back sketch (drawn in other proportions)
+        page.select_option("header .sketch-select", "back")
+        page.wait_for_function(f"() => {ed}.store.sketch && {ed}.store.sketch.name === 'back'")
+        assert page.input_value("#pose select.stretch") == "auto"
+        page.wait_for_selector("#pose .bone-scales .scale")
+        shown = page.locator("#pose .bone-scales .scale").count()
+        assert shown == len(page.evaluate(f"() => {ed}.store.sketch.stretch.bone_scales"))
+        page.select_option("#pose select.stretch", "off")
+        page.wait_for_function(f"() => {ed}.store.status === 'stretch fit off'", timeout=60_000)
+        assert _sketch_of(folder, "back")["stretch"] is False
+        assert page.locator("#pose .bone-scales .scale").count() == 0
+        assert "lengths kept" in page.inner_text("#pose .stretch-state")
+
+        # 2. a mirror view picked among the camera's alternatives
+        page.select_option("header .sketch-select", "front")
+        page.wait_for_function(f"() => {ed}.store.sketch.name === 'front'")
+        body = _flat_marks(folder)
+        status = page.evaluate("(b) => fetch('/api/sketch/front/marks', {method: 'POST', "
+                               "headers: {'Content-Type': 'application/json'}, "
+                               "body: JSON.stringify(b)}).then((r) => r.status)", body)
+        assert status == 200
+        page.evaluate(f"() => {ed}.store.refreshSketch()")
+        page.click("#camera button.recover")
+        page.wait_for_selector("#camera .alternatives button.pick-alt", timeout=60_000)
+        alt = page.evaluate(f"() => {ed}.store.sketch.camera.alternatives[0].viewpoint")
+        shot = ARTEFACTS / "alternatives.png"
+        page.locator("#camera").screenshot(path=str(shot))
+        _not_blank(shot)
+        page.click("#camera .alternatives button.pick-alt[data-index='0']")
+        page.wait_for_function(f"() => {ed}.store.status.startsWith('mirror view chosen')",
+                               timeout=60_000)
+        saved = np.array(_sketch_of(folder, "front")["view"])
+        assert saved == pytest.approx(np.array(alt) / np.linalg.norm(alt), abs=1e-9)
+        now = np.array(page.evaluate(f"() => {ed}.store.sketch.camera.report.viewpoint"))
+        assert np.degrees(np.arccos(np.clip(now @ saved / np.linalg.norm(now), -1, 1))) < 2.0
+
+        # 3. add a joint under the selected one, at the position typed
+        page.click("#joints .row[data-joint='L_Elbow']")
+        assert float(page.input_value("#tools input.jy")) == pytest.approx(1.41, abs=0.01)
+        page.fill("#tools input.jy", "1.5")
+        page.fill("#tools input.add-name", "L_Pad")
+        page.click("#tools button.add-joint")
+        page.wait_for_selector("#joints .row[data-joint='L_Pad']", timeout=60_000)
+        ch = load_project(folder).character().skeleton
+        assert ch.rest_positions[ch.names.index("L_Pad")][1] == pytest.approx(1.5)
+
+        page.screenshot(path=str(ARTEFACTS / "page-panels.png"))
+        browser.close()
+    assert not problems, f"console errors: {problems}"

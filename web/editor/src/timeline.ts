@@ -75,9 +75,10 @@ export class TimelinePanel {
     q<HTMLButtonElement>(".delete-key").onclick = () => void this.deleteKey();
     q<HTMLButtonElement>(".tl-save").onclick = () => void this.saveJson();
     q<HTMLButtonElement>(".render").onclick = () => void this.render();
-    store.on("project", () => {
+    store.on("project", () => {   // rebuilt when next used: a build holds the server a while
+      if (!this.data || this.data.generation === store.project.generation) return;
       this.stale = true;
-      if (q<HTMLDetailsElement>(".timeline-box").open && !this.playing) void this.load();
+      q<HTMLElement>(".tl-summary").textContent = "the project changed: scrub or play to rebuild the shot";
     });
     store.on("character", () => { this.geometry = null; });
   }
@@ -97,7 +98,7 @@ export class TimelinePanel {
     this.stale = false;
     try {
       store.say("building the shot (every sketch's model) …");
-      this.data = await getJSON("/api/timeline");
+      this.data = { ...(await getJSON("/api/timeline")), generation: store.project?.generation };
     } catch (err) { store.say((err as Error).message, true); return; }
     const d = this.data;
     const sum = this.root.querySelector(".tl-summary") as HTMLElement;
@@ -227,10 +228,11 @@ export class TimelinePanel {
 
   private async saveShot(body: Json, said: string): Promise<void> {
     try {
-      this.data = { ...this.data, ...(await postJSON("/api/timeline", body)) };
+      await postJSON("/api/timeline", body);
       const p = await getJSON("/api/project");
       store.project = p; store.history = p.history;
       store.emit("project"); store.emit("history");
+      await this.load();
       store.say(said);
     } catch (err) { store.say((err as Error).message, true); }
   }
