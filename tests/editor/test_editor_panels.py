@@ -7,6 +7,7 @@ undoable, and bad input is a 4xx with a message that saves nothing."""
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
@@ -209,3 +210,28 @@ def test_the_timeline_lists_its_keys_and_gives_frames(client):
     assert [s["start"] for s in r.json()["segments"]] == pytest.approx([tl["start"], mid])
     bad = client.post("/api/timeline", json={"timeline": {"segments": [{"kind": "walk"}]}})
     assert bad.status_code == 400 and "view_dependent" in bad.json()["error"]
+
+
+def test_a_render_runs_in_the_background_with_its_progress(client):
+    assert client.get("/api/render").json() == {"state": "idle"}
+    r = client.post("/api/render", json={"formats": ["gif"], "fps": 2, "size": [64, 64]})
+    assert r.status_code == 200, r.text
+    seen, deadline = [], time.monotonic() + 600
+    while time.monotonic() < deadline:
+        st = client.get("/api/render").json()
+        seen.append((st["state"], st.get("done"), st.get("frames")))
+        if st["state"] in ("done", "failed"):
+            break
+        time.sleep(0.2)
+    assert st["state"] == "done", st
+    tl = client.get("/api/timeline").json()
+    # the example's path is an orbit (closed): its last frame would repeat the first
+    assert st["frames"] == round((tl["end"] - tl["start"]) * 2) and st["done"] == st["frames"]
+    rendering = [(d, n) for s, d, n in seen if s == "rendering"]
+    assert all(n == st["frames"] for _, n in rendering)   # the bar's length known up front
+    done = [d for d, _ in rendering]
+    assert done == sorted(done)   # the progress only grows
+    f = client.get("/api/render/file/animation.gif")
+    assert f.status_code == 200 and f.content[:6] in (b"GIF87a", b"GIF89a")
+    assert client.post("/api/render", json={"formats": ["avi"]}).status_code == 400
+    assert client.get("/api/render/file/secrets.txt").status_code == 404

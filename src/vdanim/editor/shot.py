@@ -108,6 +108,17 @@ def frame_arrays(session: Session, t: float) -> tuple[dict[str, np.ndarray], dic
              "clip": camera_json(cam, (int(size[0]), int(size[1])), f.vertices)["clip"]})
 
 
+def _frame_count(s: Shot, fps: float) -> int:
+    """How many frames :func:`~vdanim.project.output.render_animation` writes at ``fps``
+    (its rule: duration × fps, plus the last frame unless the path is closed — a loop's last
+    frame would repeat its first), for the progress bar before the first frame is done."""
+    tl = s.timeline
+    a, b = s.path.state(tl.start), s.path.state(tl.end)
+    closed = bool(np.allclose(a.eye, b.eye, atol=1e-9) and np.allclose(a.target, b.target)
+                  and np.allclose(tl.frame(tl.start).vertices, tl.frame(tl.end).vertices))
+    return int(round((tl.end - tl.start) * fps)) + (0 if closed else 1)
+
+
 class RenderJob:
     """One render of the animation to ``render/`` in a background thread, with its
     progress (frames done of frames)."""
@@ -140,7 +151,7 @@ class RenderJob:
             s = shot(session)
             proj = session.project
             rate = float(fps or proj.render["fps"])
-            n = int(round((s.timeline.end - s.timeline.start) * rate)) + 1
+            n = _frame_count(s, rate)
             with self.lock:
                 self.state.update(state="rendering", frames=n)
 

@@ -1,7 +1,8 @@
 /**
  * Feature 3, the camera: the camera model (auto by default) and the view hint buttons
  * (front/back/left/right/top/bottom); "recover" runs the camera stage on the rigid marks;
- * the RMS, the warnings and the viewpoint in words; and a hand correction of the view —
+ * the RMS, the warnings and the viewpoint in words; the mirror views the marks leave, side by
+ * side, one picked as the view hint; and a hand correction of the view —
  * orbit (yaw, pitch), dolly and zoom — previewed live over the sketch and kept with "keep"
  * (a hand-set camera, saved in the project) or dropped with "reset".
  */

@@ -1,7 +1,8 @@
 /**
  * Feature 4, pose and deform: Algorithm 1 for all the sketch's chains ("pose from the marks",
  * which drops a hand-set pose) or for the chain formed in the joint tree; the pose's and the
- * deformation's residuals; the refine-camera and robust options; the deformation brush's
+ * deformation's residuals; the refine-camera and robust options; the stretch fit (auto, on,
+ * off) and the bone scales it found; the deformation brush's
  * radius and radial decay (a drag on the model in the sketch panel's deform mode, or on a
  * point mark, runs Algorithm 2); undo and redo (also Ctrl+Z / Ctrl+Shift+Z).
  */

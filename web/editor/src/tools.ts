@@ -1,8 +1,10 @@
 /**
- * Feature 5 (in part), skeleton and lattice tools, and the view sphere's sharpness: rename,
- * re-parent or remove the selected joint; rebuild the lattice at another resolution; give the
- * lattice cell picked in the 3D view's lattice mode to the selected joint's bone. Each is one
- * saved, undoable edit; the character's arrays are fetched again after it.
+ * Feature 5, skeleton and lattice tools, and the view sphere's sharpness: rename, re-parent,
+ * remove, move (to the rest position typed; children stay or follow) the selected joint, or
+ * add a child under it; rebuild the lattice at another resolution; move the lattice vertex
+ * picked in the 3D view's lattice mode (to the position typed); give the lattice cell picked
+ * there to the selected joint's bone. Each is one saved, undoable edit; the character's
+ * arrays are fetched again after it.
  */
 import { postJSON } from "./api";
 import { store } from "./state";
