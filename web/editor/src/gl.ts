@@ -5,8 +5,10 @@
  */
 import * as THREE from "three";
 
-export function makeRenderer(canvas: HTMLCanvasElement, alpha = false): THREE.WebGLRenderer {
-  const r = new THREE.WebGLRenderer({ canvas, antialias: false, alpha, preserveDrawingBuffer: true });
+/** A renderer on `canvas`; `preserve`: keep the drawing buffer between frames (a panel that
+ * draws only on change and is read back), at the cost of a copy per frame. */
+export function makeRenderer(canvas: HTMLCanvasElement, alpha = false, preserve = true): THREE.WebGLRenderer {
+  const r = new THREE.WebGLRenderer({ canvas, antialias: false, alpha, preserveDrawingBuffer: preserve });
   r.setPixelRatio(1);
   return r;
 }

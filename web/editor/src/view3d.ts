@@ -56,7 +56,7 @@ export class View3D {
       </span></div>
       <div class="stage"><canvas class="view3d"></canvas></div><div class="hint"></div>`;
     this.canvas = root.querySelector("canvas") as HTMLCanvasElement;
-    this.renderer = makeRenderer(this.canvas);
+    this.renderer = makeRenderer(this.canvas, false, false);   // redrawn every orbit frame
     this.renderer.setClearColor(0xf4f3ef);
     this.scene.add(new THREE.HemisphereLight(0xffffff, 0x667788, 1.6));
     const sun = new THREE.DirectionalLight(0xffffff, 1.4);
