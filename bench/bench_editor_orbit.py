@@ -6,9 +6,10 @@ view-sphere mode; for four seconds every animation frame turns the orbit by 1.5�
 blends the key meshes for the new direction (``vdanim-three``'s weights and vertex blend),
 recomputes the normals and draws.
 
-Baseline: the same orbit of the sketch's own mesh (the pose mode: drawing only, no blend),
-so the ratio is what the blend costs. Skipped (no rows, a note on stderr) without chromium,
-Playwright or the built page.
+Baseline: the same orbit of the sketch's own mesh (the pose mode: drawing only, no blend), so
+the ratio is what the blend costs. Beside it, the floor: an empty frame cleared and
+presented. Skipped (no rows, a note on stderr)
+without chromium, Playwright or the built page.
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ EXAMPLE = ROOT / "examples" / "mannequin"
 CHROMIUM = Path("/usr/bin/chromium")
 W, H = 1280, 720
 SECONDS = 4.0
+TRIANGLES = 48396   #: the mannequin's (examples/mannequin)
 
 #: the 3D view's stage (its canvas) at W × H, over the whole viewport
 STAGE_CSS = (f"#view3d .stage {{ position: fixed; left: 0; top: 0; width: {W}px; "
@@ -50,6 +52,26 @@ ORBIT_JS = """async (seconds) => {
     };
     requestAnimationFrame(tick);
   });
+  return frames / ((performance.now() - t0) / 1000);
+}"""
+
+
+#: every animation frame for `seconds`: draw nothing (the 3D view's scene hidden) → fps:
+#: what clearing and presenting a W × H WebGL frame costs here, the floor of any orbit
+FLOOR_JS = """async (seconds) => {
+  const view = window.vdanimEditor.view;
+  view.scene.visible = false;
+  let frames = 0;
+  const t0 = performance.now();
+  await new Promise((done) => {
+    const tick = () => {
+      view.renderer.render(view.scene, view.camera);
+      frames += 1;
+      if (performance.now() - t0 < 1000 * seconds) requestAnimationFrame(tick); else done();
+    };
+    requestAnimationFrame(tick);
+  });
+  view.scene.visible = true;
   return frames / ((performance.now() - t0) / 1000);
 }"""
 
@@ -118,7 +140,8 @@ def run() -> list[dict]:
                 page.wait_for_function("() => window.vdanimEditor.view.sphereWeights !== null",
                                        timeout=180_000)
                 keys = len(page.evaluate("() => window.vdanimEditor.view.sphereWeights.w"))
-                blended = page.evaluate(ORBIT_JS, SECONDS)
+                full = page.evaluate(ORBIT_JS, SECONDS)
+                floor = page.evaluate(FLOOR_JS, SECONDS)
                 browser.close()
         finally:
             proc.send_signal(signal.SIGINT)
@@ -126,9 +149,12 @@ def run() -> list[dict]:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
-    verts = 24256
     load = os.getloadavg()[0]
-    return [row(f"editor: orbit of the blended view sphere, browser, {W}x{H}", blended, "fps",
-                plain, note=f"baseline: the same orbit of one mesh, no blend; {verts} vertices, "
-                f"{keys} keys weighted; renderer {renderer}; load average {load:.1f} on "
-                f"{os.cpu_count()} cores; issue 12 asks >= 30 fps")]
+    where = (f"renderer {renderer}; load average {load:.1f} on {os.cpu_count()} cores; "
+             "issue 12 asks >= 30 fps")
+    return [row(f"editor: orbit of the blended view sphere, browser, {W}x{H}", full, "fps",
+                plain, note=f"baseline: the same orbit of one mesh, no blend; {TRIANGLES} "
+                f"triangles, {keys} keys weighted; {where}"),
+            row(f"editor: an empty WebGL frame, browser, {W}x{H}", floor, "fps",
+                note=f"the floor of any orbit here: the 3D view's scene hidden, each frame "
+                f"cleared and presented; {where}")]
