@@ -86,7 +86,8 @@ export class CameraPanel {
       if (rep.viewpoint) line(`seen from the ${viewpointWords(rep.viewpoint)}`, "viewpoint");
       for (const w of rep.warnings ?? []) line(`⚠ ${w}`, "warning");
     } else if (!c.error) {
-      line(c.guess ? `no camera yet: the marks start from the ${sk.view} view; drag at least 4 rigid marks, then recover` : "");
+      const from = Array.isArray(sk.view) ? "picked viewpoint's" : `${sk.view}`;
+      line(c.guess ? `no camera yet: the marks start from the ${from} view; drag at least 4 rigid marks, then recover` : "");
     }
     if (c.hand_set) line("the camera is set by hand (reset to recover it from the marks)", "note");
     this.drawAlternatives();
