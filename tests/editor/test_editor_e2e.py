@@ -303,6 +303,33 @@ def test_editor_panels_end_to_end(server):
         now = np.array(page.evaluate(f"() => {ed}.store.sketch.camera.report.viewpoint"))
         assert np.degrees(np.arccos(np.clip(now @ saved / np.linalg.norm(now), -1, 1))) < 2.0
 
+        # 2b. drag a lattice vertex in the 3D view's lattice mode: saved on release
+        page.click("#view3d input[name=mode3d][value=lattice]")
+        k = page.evaluate(f"() => {{ const L = {ed}.store.character.lattice; let k = 0; "
+                          "for (let i = 0; i < L.length / 3; i++) if (L[3 * i + 1] > L[3 * k + 1]) "
+                          "k = i; return k; }")   # the top vertex: nothing in front of it
+        before = page.evaluate(f"() => Array.from({ed}.store.character.lattice)")
+        vx, vy = page.evaluate(f"(k) => {ed}.view.screenOfLatticeVertex(k)", k)
+        page.mouse.move(vx, vy)
+        page.mouse.down()
+        for s in range(1, 5):
+            page.mouse.move(vx, vy - 5 * s)
+            page.wait_for_timeout(40)
+        page.mouse.up()
+        try:   # the vertex nearest the ray is picked (the top one or a neighbour in front)
+            page.wait_for_function(f"() => /^lattice vertex \\d+ moved$/.test({ed}.store.status)",
+                                   timeout=120_000)
+        except Exception:
+            page.screenshot(path=str(ARTEFACTS / "failed.png"))
+            raise AssertionError(f"lattice drag: the page says {page.inner_text('.status')!r}; "
+                                 f"vertex {k} at {(vx, vy)}") from None
+        picked = int(page.inner_text(".status").split()[2])
+        after = page.evaluate(f"() => Array.from({ed}.store.character.lattice)")
+        assert before[3 * picked + 1] == pytest.approx(before[3 * k + 1])   # a top vertex
+        assert after[3 * picked + 1] > before[3 * picked + 1] + 0.005   # dragged up: up
+        assert json.loads((folder / "project.json").read_text())["character"]["lattice_file"]
+        page.click("#view3d input[name=mode3d][value=pose]")
+
         # 3. add a joint under the selected one, at the position typed
         page.click("#joints .row[data-joint='L_Elbow']")
         assert float(page.input_value("#tools input.jy")) == pytest.approx(1.41, abs=0.01)

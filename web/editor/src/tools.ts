@@ -63,6 +63,13 @@ export class ToolsPanel {
       void this.post("/api/lattice/move", { indices: [v], positions: [xyz(".lx", ".ly", ".lz")] },
                      `lattice vertex ${v} moved`, true);
     };
+    store.on("lattice-vertex-drop", (d) => {   // a vertex dragged in the 3D view
+      const { index, position } = d as { index: number; position: number[] };
+      this.vertex = index;
+      ["lx", "ly", "lz"].forEach((k, i) => { q<HTMLInputElement>(`.${k}`).value = position[i].toFixed(4); });
+      void this.post("/api/lattice/move", { indices: [index], positions: [position] },
+                     `lattice vertex ${index} moved`, true);
+    });
     store.on("lattice-vertex", (i) => {
       this.vertex = i as number;
       q<HTMLElement>(".lvertex").textContent = `lattice vertex ${this.vertex}`;

@@ -7,8 +7,9 @@
  *   sketch's hand-set pose;
  * - pick: click the model to pick a surface point, which becomes a point mark at its place
  *   on the sketch (drag it there onto the drawing);
- * - lattice: the lattice's vertices are shown; click one to select it for the lattice tool,
- *   click the model to find the cell there and its bone.
+ * - lattice: the lattice's vertices are shown; click one to select it for the lattice tool
+ *   (drag it to move it, in the plane through it facing the view: saved on release), click
+ *   the model to find the cell there and its bone.
  */
 import * as THREE from "three";
 import { ApiError, postBinary, postJSON, sketchPath } from "./api";
@@ -37,6 +38,7 @@ export class View3D {
   private orbit: { x: number; y: number } | null = null;
   private drag: { joint: string; plane: THREE.Plane; pending: THREE.Vector3 | null; inFlight: boolean;
                   last: THREE.Vector3 | null } | null = null;
+  private vdrag: { index: number; plane: THREE.Plane; last: THREE.Vector3 | null } | null = null;
   private sphere: SphereState | null = null;
   private sphereGroup: THREE.Group | null = null;
   private blended: Float32Array | null = null;
@@ -232,6 +234,15 @@ export class View3D {
     return { eye: this.camera.position.toArray(), target: this.target.toArray(), fov: this.camera.fov };
   }
 
+  /** the page pixel where lattice vertex `i` is drawn now (for the end-to-end test) */
+  screenOfLatticeVertex(i: number): [number, number] {
+    this.place();
+    const p = new THREE.Vector3().fromBufferAttribute(
+      this.latticePoints!.geometry.getAttribute("position") as THREE.BufferAttribute, i).project(this.camera);
+    const r = this.canvas.getBoundingClientRect();
+    return [r.left + ((p.x + 1) / 2) * r.width, r.top + ((1 - p.y) / 2) * r.height];
+  }
+
   /** the page pixel where joint `name` is drawn now (for the end-to-end test) */
   screenOf(name: string): [number, number] {
     this.place();
@@ -281,6 +292,11 @@ export class View3D {
         if (lp && (!mh || lp.distance <= mh.distance + 0.02) && lp.index !== undefined) {
           this.selectedLatticeVertex = lp.index;
           store.emit("lattice-vertex", lp.index);
+          // a drag moves it in the plane through it facing the view (saved on release)
+          const at = new THREE.Vector3().fromBufferAttribute(
+            this.latticePoints!.geometry.getAttribute("position") as THREE.BufferAttribute, lp.index);
+          const n = this.camera.getWorldDirection(new THREE.Vector3());
+          this.vdrag = { index: lp.index, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(n, at), last: null };
           return;
         }
         if (mh) { void this.locateCell(mh); return; }
@@ -298,10 +314,26 @@ export class View3D {
         rc.setFromCamera(this.ndc(e), this.camera);
         const p = rc.ray.intersectPlane(this.drag.plane, new THREE.Vector3());
         if (p) { this.drag.pending = p; void this.pumpJoint(); }
+      } else if (this.vdrag && this.latticePoints) {
+        const rc = new THREE.Raycaster();
+        rc.setFromCamera(this.ndc(e), this.camera);
+        const p = rc.ray.intersectPlane(this.vdrag.plane, new THREE.Vector3());
+        if (p) {
+          const attr = this.latticePoints.geometry.getAttribute("position") as THREE.BufferAttribute;
+          attr.setXYZ(this.vdrag.index, p.x, p.y, p.z);
+          attr.needsUpdate = true;
+          this.vdrag.last = p;
+          this.render();
+        }
       }
     });
     window.addEventListener("mouseup", () => {
       this.orbit = null;
+      if (this.vdrag) {   // the tools panel saves the move (/api/lattice/move)
+        const v = this.vdrag;
+        this.vdrag = null;
+        if (v.last) store.emit("lattice-vertex-drop", { index: v.index, position: v.last.toArray() });
+      }
       if (this.drag) void this.endJoint();
     });
   }
