@@ -330,6 +330,23 @@ def test_editor_panels_end_to_end(server):
         assert json.loads((folder / "project.json").read_text())["character"]["lattice_file"]
         page.click("#view3d input[name=mode3d][value=pose]")
 
+        # 2c. move a joint's rest position by dragging it in the skeleton mode
+        page.click("#view3d input[name=mode3d][value=skeleton]")
+        head0 = load_project(folder).character().skeleton
+        y0 = head0.rest_positions[head0.names.index("Head")][1]
+        hx, hy = page.evaluate(f"() => {ed}.view.screenOf('Head')")
+        page.mouse.move(hx, hy)
+        page.mouse.down()
+        for s in range(1, 5):
+            page.mouse.move(hx, hy - 4 * s)
+            page.wait_for_timeout(40)
+        page.mouse.up()
+        page.wait_for_function(f"() => {ed}.store.status === \"moved joint 'Head'\"",
+                               timeout=120_000)
+        head1 = load_project(folder).character().skeleton
+        assert head1.rest_positions[head1.names.index("Head")][1] > y0 + 0.005
+        page.click("#view3d input[name=mode3d][value=pose]")
+
         # 3. add a joint under the selected one, at the position typed
         page.click("#joints .row[data-joint='L_Elbow']")
         assert float(page.input_value("#tools input.jy")) == pytest.approx(1.41, abs=0.01)

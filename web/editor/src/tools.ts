@@ -63,6 +63,11 @@ export class ToolsPanel {
       void this.post("/api/lattice/move", { indices: [v], positions: [xyz(".lx", ".ly", ".lz")] },
                      `lattice vertex ${v} moved`, true);
     };
+    store.on("joint-drop", (d) => {   // a joint dragged in the 3D view's skeleton mode
+      const { joint, position } = d as { joint: string; position: number[] };
+      ["jx", "jy", "jz"].forEach((k, i) => { q<HTMLInputElement>(`.${k}`).value = position[i].toFixed(4); });
+      void this.skeleton({ op: "move", joint, position, children: q<HTMLSelectElement>(".children").value });
+    });
     store.on("lattice-vertex-drop", (d) => {   // a vertex dragged in the 3D view
       const { index, position } = d as { index: number; position: number[] };
       this.vertex = index;

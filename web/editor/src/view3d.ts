@@ -5,6 +5,7 @@
  * - pose: drag a joint to pose it by IK (`/pose/joint`, vdanim.posing.tweak_joint); the
  *   target moves in the plane through the joint facing the view; saved on release as the
  *   sketch's hand-set pose;
+ * - skeleton: the rest pose; drag a joint to move its rest position (saved on release);
  * - pick: click the model to pick a surface point, which becomes a point mark at its place
  *   on the sketch (drag it there onto the drawing);
  * - lattice: the lattice's vertices are shown; click one to select it for the lattice tool
@@ -19,7 +20,7 @@ import { barycentricHit } from "./sketch";
 import { blendFor, loadSphere, sphereWidget, weightWords, type SphereState } from "./sphere";
 import { store } from "./state";
 
-export type Mode3D = "pose" | "pick" | "lattice" | "sphere";
+export type Mode3D = "pose" | "skeleton" | "pick" | "lattice" | "sphere";
 
 export class View3D {
   readonly root: HTMLElement;
@@ -38,6 +39,7 @@ export class View3D {
   private orbit: { x: number; y: number } | null = null;
   private drag: { joint: string; plane: THREE.Plane; pending: THREE.Vector3 | null; inFlight: boolean;
                   last: THREE.Vector3 | null } | null = null;
+  private jdrag: { joint: number; plane: THREE.Plane; last: THREE.Vector3 | null } | null = null;
   private vdrag: { index: number; plane: THREE.Plane; last: THREE.Vector3 | null } | null = null;
   private sphere: SphereState | null = null;
   private sphereGroup: THREE.Group | null = null;
@@ -52,6 +54,7 @@ export class View3D {
     root.innerHTML = `
       <div class="panel-head"><h2>3D view</h2><span class="toolbar">
         <label><input type="radio" name="mode3d" value="pose" checked> drag joints (IK)</label>
+        <label><input type="radio" name="mode3d" value="skeleton"> move joints (rest)</label>
         <label><input type="radio" name="mode3d" value="pick"> pick a mesh point</label>
         <label><input type="radio" name="mode3d" value="lattice"> lattice</label>
         <label><input type="radio" name="mode3d" value="sphere"> view sphere</label>
@@ -83,8 +86,10 @@ export class View3D {
     if (was === "sphere" && m !== "sphere") this.leaveSphere();
     if (m === "sphere") void this.enterSphere();
     if (this.latticePoints) this.latticePoints.visible = m === "lattice";
+    if (was === "skeleton" || m === "skeleton") this.onMesh();   // rest pose in, sketch's pose out
     (this.root.querySelector(".hint") as HTMLElement).textContent = {
       pose: "Drag a joint (a dot) to pose it by IK; drag the background to orbit, wheel to dolly.",
+      skeleton: "The rest pose: drag a joint to move its rest position (Tools panel: children stay or follow); saved on release.",
       pick: "Click the model: the point becomes a point mark on the sketch, to drag onto the drawing.",
       lattice: "Click a lattice vertex to select it, or the model to find its cell and bone (Tools panel).",
       sphere: "Orbit (drag the background): the character is blended from the key views for the direction you look from.",
@@ -130,8 +135,14 @@ export class View3D {
   private onMesh(): void {
     if (!this.geometry || !store.mesh || !store.joints) return;
     if (this.mode === "sphere") { this.render(); return; }   // the blend, not the sketch's mesh
-    updatePositions(this.geometry, store.mesh, true);
-    const J = store.joints;
+    const rest = this.mode === "skeleton";   // the skeleton tool edits the rest pose
+    updatePositions(this.geometry, rest ? store.character.vertices : store.mesh, true);
+    this.placeJoints(rest ? store.character.restJoints : store.joints);
+    this.colourJoints();
+  }
+
+  /** the joint dots and bones at positions `J` (J × 3) */
+  private placeJoints(J: ArrayLike<number>): void {
     this.joints.children.forEach((m, j) => m.position.set(J[3 * j], J[3 * j + 1], J[3 * j + 2]));
     if (this.bones) {
       const a = (this.bones.geometry.getAttribute("position") as THREE.BufferAttribute);
@@ -142,7 +153,6 @@ export class View3D {
       });
       a.needsUpdate = true;
     }
-    this.colourJoints();
   }
 
   private colourJoints(): void {
@@ -243,7 +253,8 @@ export class View3D {
     return [r.left + ((p.x + 1) / 2) * r.width, r.top + ((1 - p.y) / 2) * r.height];
   }
 
-  /** the page pixel where joint `name` is drawn now (for the end-to-end test) */
+  /** the page pixel where joint `name` is drawn now (its dot: posed, or at rest in the
+   * skeleton mode; for the end-to-end test) */
   screenOf(name: string): [number, number] {
     this.place();
     const j = store.character.names.indexOf(name);
@@ -281,6 +292,17 @@ export class View3D {
           return;
         }
       }
+      if (e.button === 0 && this.mode === "skeleton") {
+        const R = store.character.restJoints;
+        const j = pickJointByRay(rc.ray.origin.toArray(), rc.ray.direction.toArray(), R, 0.012 * this.dist);
+        if (j >= 0) {
+          store.selected = store.character.names[j]; store.emit("select");
+          const at = new THREE.Vector3(R[3 * j], R[3 * j + 1], R[3 * j + 2]);
+          const n = this.camera.getWorldDirection(new THREE.Vector3());
+          this.jdrag = { joint: j, plane: new THREE.Plane().setFromNormalAndCoplanarPoint(n, at), last: null };
+          return;
+        }
+      }
       if (e.button === 0 && this.mode === "pick" && this.mesh) {
         const hit = rc.intersectObject(this.mesh, false)[0];
         if (hit) { void this.addPointMark(barycentricHit(this.geometry!, hit)); return; }
@@ -314,6 +336,17 @@ export class View3D {
         rc.setFromCamera(this.ndc(e), this.camera);
         const p = rc.ray.intersectPlane(this.drag.plane, new THREE.Vector3());
         if (p) { this.drag.pending = p; void this.pumpJoint(); }
+      } else if (this.jdrag) {
+        const rc = new THREE.Raycaster();
+        rc.setFromCamera(this.ndc(e), this.camera);
+        const p = rc.ray.intersectPlane(this.jdrag.plane, new THREE.Vector3());
+        if (p) {   // a preview of the dot and its bones; the mesh follows once saved
+          const J = Float32Array.from(store.character.restJoints);
+          J.set(p.toArray(), 3 * this.jdrag.joint);
+          this.placeJoints(J);
+          this.jdrag.last = p;
+          this.render();
+        }
       } else if (this.vdrag && this.latticePoints) {
         const rc = new THREE.Raycaster();
         rc.setFromCamera(this.ndc(e), this.camera);
@@ -329,6 +362,11 @@ export class View3D {
     });
     window.addEventListener("mouseup", () => {
       this.orbit = null;
+      if (this.jdrag) {   // the tools panel saves the move (/api/skeleton, op move)
+        const d = this.jdrag;
+        this.jdrag = null;
+        if (d.last) store.emit("joint-drop", { joint: store.character.names[d.joint], position: d.last.toArray() });
+      }
       if (this.vdrag) {   // the tools panel saves the move (/api/lattice/move)
         const v = this.vdrag;
         this.vdrag = null;
