@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from _common import gltf_sample
 from project_helpers import EYES, marks_for, run, run_json, truth, write_marks, write_png
 from vdanim import cli
 from vdanim.cli import (
@@ -21,7 +22,6 @@ from vdanim.cli import (
     EXIT_FAILED,
     EXIT_INTERNAL,
     EXIT_MISSING_DEPENDENCY,
-    EXIT_NOT_AVAILABLE,
     EXIT_OK,
     commands,
     main,
@@ -355,15 +355,12 @@ def test_marks_outside_the_sketch_are_refused(copy):
     assert run("mark", copy, "front", copy / "far.json")[0] == EXIT_OK
 
 
-def test_json_output_on_usage_errors_and_unavailable_commands(copy):
+def test_json_output_on_usage_errors(copy):
     code, data, err = run_json("camera")
     assert code == EXIT_BAD_INPUT and not data["ok"] and data["exit_code"] == 2
     assert "the following arguments are required: folder" in data["error"]
     assert data["command"] == "camera" and len(err.strip().splitlines()) == 1
-    for sub in ("export",):   # `edit` is available now: tests/editor/test_cli_edit.py
-        code, data, _ = run_json(sub, copy, "out.glb")
-        assert code == EXIT_NOT_AVAILABLE and data["exit_code"] == 3 and not data["ok"]
-        assert "not available yet" in data["error"]
+    # no command is "not available yet" now (export and edit both exist): exit 3 is unused
 
 
 def test_status_lists_sketches_and_cache(copy):
@@ -457,13 +454,6 @@ def test_sheet_names_a_missing_or_wrong_sized_sketch_image(copy):
     assert code == EXIT_BAD_INPUT and "sketches[1].image" in err and "Traceback" not in err
 
 
-def test_export_is_not_available_yet(copy):
-    for sub in ("export",):
-        code, _, err = run(sub, copy)
-        assert code == EXIT_NOT_AVAILABLE and "not available yet" in err
-        assert len(err.strip().splitlines()) == 1
-
-
 def test_a_missing_render_dependency_exits_4(copy, monkeypatch):
     monkeypatch.setitem(sys.modules, "vdanim.render", None)   # import now fails
     code, _, err = run("sheet", copy)
@@ -502,12 +492,7 @@ def _blocks(lang):
 
 
 def _rigged_figure():
-    env = os.environ.get("VDANIM_TESTDATA")
-    for c in ([Path(env) / "gltf", Path(env)] if env else []) + [
-            Path(__file__).resolve().parents[3] / "shared/testdata/gltf"]:
-        if (c / "RiggedFigure.gltf").is_file():
-            return c / "RiggedFigure.gltf"
-    pytest.skip("glTF sample files not found (set VDANIM_TESTDATA to the testdata folder)")
+    return gltf_sample("RiggedFigure.gltf")
 
 
 def test_the_tutorial_commands(tmp_path, monkeypatch):
@@ -532,8 +517,10 @@ def test_the_tutorial_commands(tmp_path, monkeypatch):
     shown = json.loads(_blocks("json")[0])
     assert shown == json.loads((tmp_path / "wave.json").read_text())
     monkeypatch.chdir(tmp_path)
+    # (`vdanim edit` serves the editor until stopped: tests/editor drives it)
     commands = [line.strip() for block in _blocks("sh") for line in block.splitlines()
-                if line.strip().startswith("vdanim ")]
+                if line.strip().startswith("vdanim ")
+                and not line.strip().startswith("vdanim edit")]
     assert len(commands) >= 10
     for line in commands:
         code, out, err = run(*shlex.split(line)[1:])

@@ -31,7 +31,7 @@ from vdanim.camera.checks import (
     thinness,
 )
 from vdanim.camera.fit import CameraFit, SolverResult, ViewCheck
-from vdanim.camera.geometry import project
+from vdanim.camera.geometry import in_front, project
 from vdanim.camera.model import DOF, MIN_POINTS, Camera, check_image_size, check_recover_model
 from vdanim.camera.perspective import resect_perspective
 from vdanim.camera.projective import resect_projective
@@ -185,7 +185,8 @@ def recover(
         point that is not 2 numbers, an unknown view, a zero view vector, a tolerance
         outside (0, 180]).
     DegenerateInputError : too few marks, duplicated points, collinear points, coplanar
-        points for 'projective'/'affine', or no consensus for ``robust``.
+        points for 'projective'/'affine', no consensus for ``robust``, or (projective,
+        perspective) no camera that sees every inlier point in front of it (cheirality).
     """
     model = check_recover_model(model)
     o = _options(model, refine, robust, scale, threshold, seed, max_trials, max_iterations,
@@ -307,9 +308,14 @@ def _fit_model(x: np.ndarray, X: np.ndarray, model: str, o: _Options) -> Camera:
             found.append(_Found(P, x, X, inliers, origin, kind))
         except VdanimError:  # a degenerate matrix among the other solutions: not a camera
             continue
+    cheirality_note = None
+    if kind == "projective":
+        found, cheirality_note = _cheiral(found, x, X, inliers, model, o, origin)
     chosen, view_check, warnings = _apply_view(found, o, target, origin, sol.constrained)
     alternatives = _alternatives(found, chosen, model, dof, o)
     warnings = _fit_warnings(x, X, inliers, model, dof) + warnings
+    if cheirality_note is not None:
+        warnings.insert(0, cheirality_note)
     if model == "perspective" and o.guessed_pp:
         cx, cy = o.principal_point
         warnings.insert(0, f"no image_size or principal_point: the principal point was taken at "
@@ -341,6 +347,47 @@ def _fit_model(x: np.ndarray, X: np.ndarray, model: str, o: _Options) -> Camera:
         view=view_check,
     )
     return Camera(chosen.P, kind, o.image_size, fit)
+
+
+def _cheiral(found: list[_Found], x: np.ndarray, X: np.ndarray, inliers: np.ndarray,
+             model: str, o: _Options, origin: np.ndarray) -> tuple[list[_Found], str | None]:
+    """The cameras of ``found`` that see every inlier point in front of them (cheirality,
+    HZ §21.1), the solver's first choice first, and a warning or None.
+
+    A projective P can fit marks with some points behind it — π maps a point behind the
+    camera to the pixel of its mirror image — so a small rms proves nothing; such a fit is
+    never returned. When none of ``found`` sees every point, the best pinhole camera with
+    every point in front (the perspective solver, which keeps the depths positive) is
+    returned with a warning; when there is none either, a :class:`DegenerateInputError`
+    names the points the best fit put behind the camera."""
+    keep = [f for f in found if in_front(f.P, X[inliers], False).all()]
+    if keep:
+        return keep, None
+    idx = np.flatnonzero(inliers)
+    behind = idx[~in_front(found[0].P, X[inliers], False)]
+    shown = ", ".join(map(str, behind[:8])) + (f" and {len(behind) - 8} more"
+                                               if len(behind) > 8 else "")
+    what = (f"the best {model} fit (rms {found[0].rms:.2g} px) puts {len(behind)} of "
+            f"{len(idx)} points behind the camera (marks {shown})")
+    if model == "projective" and len(idx) >= MIN_POINTS["perspective"]:
+        if o.image_size is not None:
+            pp = 0.5 * np.asarray(o.image_size, dtype=np.float64)
+        else:
+            pp = 0.5 * (x[idx].min(axis=0) + x[idx].max(axis=0))
+        try:
+            sol = resect_perspective(x[idx], X[idx], pp, None, False, o.refine,
+                                     o.max_iterations, None, origin)
+            pinhole = _Found(sol.P, x, X, inliers, origin, "projective")
+        except VdanimError:
+            pinhole = None
+        if pinhole is not None and in_front(pinhole.P, X[inliers], False).all():
+            return [pinhole], (
+                f"{what}, which no drawing can show; this is the best pinhole camera with "
+                f"every point in front (rms {pinhole.rms:.2f} px) — check the marks")
+    raise DegenerateInputError(
+        f"no {model} camera sees all the marked points in front of it: {what}; marks of a "
+        "drawing show points in front of its camera — check that each mark is on its point"
+    )
 
 
 class _Found:

@@ -216,11 +216,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="PNG path (default: FOLDER/render/match_sheet.png)")
     p.add_argument("--panel", type=int, default=320, help="panel size, pixels (default 320)")
 
-    p = add("export", "export glTF 2.0 with the view-dependent data (not available yet)",
-            "not_yet", what="export (glTF 2.0 with morph targets and the view-dependent runtime)",
-            instead="render frames and video with `vdanim render` meanwhile")
-    p.add_argument("folder", nargs="?", help="the project folder")
-    p.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
+    p = add("export", "export the shot as glTF 2.0 with the view-dependent data", "export",
+            "Write the project's shot as glTF 2.0: --form baked (the key models as morph "
+            "targets, the camera path and the weights along it animated: plays in any glTF "
+            "viewer) or --form rigged (skin, key poses and offsets, IK animations, key "
+            "cameras, for live cameras through the VDANIM_view_dependent extension).")
+    p.add_argument("folder", help="the project folder")
+    p.add_argument("-o", "--out", required=True, metavar="FILE",
+                   help="the file to write: .glb (one file) or .gltf (+ .bin beside it)")
+    p.add_argument("--form", default="baked", choices=("baked", "rigged"),
+                   help="baked (default) or rigged")
+    p.add_argument("--max-influences", type=int, default=4, choices=(4, 8),
+                   help="joint weights per vertex of the rigged form (default 4)")
+    p.add_argument("--fps", type=float,
+                   help="animation samples per second (default: the project's render fps)")
+    p.add_argument("--viewer", action="store_true",
+                   help="also write viewer.html beside the file (three.js, orbit the export)")
+    p.add_argument("--blender-addon", action="store_true",
+                   help="also write the Blender add-on that imports rigged exports "
+                   "(vdanim_import.zip beside the file)")
 
     p = add("edit", "open the project in the editor (a local web server; docs/editor.md)",
             "edit", "Serve the interactive editor for a project on 127.0.0.1 and open it in "
@@ -264,6 +278,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     interrupt.reset()
     try:
         return _main(argv)
+    except KeyboardInterrupt as exc:   # while the command line was parsed: nothing written yet
+        code = EXIT_TERMINATED if isinstance(exc, interrupt.Terminated) else EXIT_INTERRUPTED
+        what = "terminated" if code == EXIT_TERMINATED else "interrupted"
+        print(f"vdanim: {what} before the command started; nothing was changed", file=sys.stderr)
+        return code
     except BrokenPipeError:   # the reader went away (`vdanim … | head`): stop quietly
         try:
             devnull = os.open(os.devnull, os.O_WRONLY)
@@ -289,7 +308,7 @@ def _main(argv: Sequence[str] | None) -> int:
     if not getattr(args, "handler", None):
         parser.print_help(sys.stderr)
         return EXIT_BAD_INPUT
-    if args.command == "export":   # its arguments are taken whole, --json too
+    if hasattr(args, "rest"):   # a not-yet command takes its arguments whole, --json too
         args.json = getattr(args, "json", False) or "--json" in args.rest
         args.debug = getattr(args, "debug", False) or "--debug" in args.rest
     out = Output(args.command, bool(getattr(args, "json", False)))
@@ -300,16 +319,15 @@ def _main(argv: Sequence[str] | None) -> int:
 
         return out.finish(int(getattr(commands, args.handler)(args, out)))
     except KeyboardInterrupt as exc:
-        code = EXIT_TERMINATED if isinstance(exc, interrupt.Terminated) else EXIT_INTERRUPTED
-        what = "terminated" if code == EXIT_TERMINATED else "interrupted"
-        msg = f"{what}; files being written were left as they were before"
-        print(f"vdanim {args.command}: {msg}", file=sys.stderr)
-        if out.json:
-            out.finish_error(code, msg)
-        return code
+        return _stopped(args.command, out, exc)
     except BrokenPipeError:
         raise
     except Exception as exc:  # one line, never a traceback (unless --debug)
+        if interrupt.requested():   # the signal's KeyboardInterrupt turned into another error
+            try:                    # on its way up (an extension module's import fails with
+                interrupt.check()   # ImportError when Ctrl-C lands in it): an interruption
+            except KeyboardInterrupt as stop:
+                return _stopped(args.command, out, stop)
         if getattr(args, "debug", False):
             raise
         code = exit_code(exc)
@@ -324,6 +342,17 @@ def _main(argv: Sequence[str] | None) -> int:
         if out.json:
             out.finish_error(code, msg)
         return code
+
+
+def _stopped(command: str, out: Output, exc: KeyboardInterrupt) -> int:
+    """Ctrl-C (130) or SIGTERM (143) during a command: one line, and the JSON object."""
+    code = EXIT_TERMINATED if isinstance(exc, interrupt.Terminated) else EXIT_INTERRUPTED
+    what = "terminated" if code == EXIT_TERMINATED else "interrupted"
+    msg = f"{what}; files being written were left as they were before"
+    print(f"vdanim {command}: {msg}", file=sys.stderr)
+    if out.json:
+        out.finish_error(code, msg)
+    return code
 
 
 if __name__ == "__main__":  # pragma: no cover
