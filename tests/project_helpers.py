@@ -130,3 +130,19 @@ def run_json(*argv):
     """(exit code, parsed stdout, stderr) of ``vdanim argv --json``."""
     code, out, err = run(*argv, "--json")
     return code, json.loads(out), err
+
+
+def one_line(err: str) -> str:
+    """The one line a failing command printed on stderr (no traceback)."""
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def one_sketch_project(base: Path) -> Path:
+    """``base/proj``: a project made with the CLI, one sketch ("front") with exact marks."""
+    root = base / "proj"
+    assert run("new", root)[0] == 0
+    assert run("add-sketch", root, write_png(base / "blank.png"), "--name", "front")[0] == 0
+    assert run("mark", root, "front", write_marks(base, "front"))[0] == 0
+    return root

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import base64
 import json
-import shutil
 import struct
 import zlib
 from pathlib import Path
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from project_helpers import run, write_marks, write_png
+from project_helpers import one_sketch_project, run, write_marks
 from vdanim.atomic import TEMP_TAG
 from vdanim.cli import EXIT_BAD_INPUT
 
@@ -41,19 +40,8 @@ def _one_line(err: str) -> str:
 
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
-    base = tmp_path_factory.mktemp("badcli")
-    root = base / "proj"
-    assert run("new", root)[0] == 0
-    assert run("add-sketch", root, write_png(base / "blank.png"), "--name", "front")[0] == 0
-    assert run("mark", root, "front", write_marks(base, "front"))[0] == 0
-    return root
+    return one_sketch_project(tmp_path_factory.mktemp("badcli"))
 
-
-@pytest.fixture
-def copy(project, tmp_path):
-    dst = tmp_path / "proj"
-    shutil.copytree(project, dst)
-    return dst
 
 
 def _tri_gltf(**buffer_view) -> dict:

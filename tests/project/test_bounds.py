@@ -5,12 +5,11 @@ px in project.json or a marks file, a joint mark at 10¹² px."""
 from __future__ import annotations
 
 import json
-import shutil
 
 import numpy as np
 import pytest
 
-from project_helpers import run, write_marks, write_png
+from project_helpers import one_line, one_sketch_project, run
 from vdanim.character import MAX_COORDINATE_M, Character
 from vdanim.cli import EXIT_BAD_INPUT
 from vdanim.errors import AssetError
@@ -24,25 +23,9 @@ SKELETON = ('{"joints": [{"name": "base", "parent": null, "head": [0, 0, 0]},'
 
 @pytest.fixture(scope="module")
 def project(tmp_path_factory):
-    base = tmp_path_factory.mktemp("bounds")
-    root = base / "proj"
-    assert run("new", root)[0] == 0
-    assert run("add-sketch", root, write_png(base / "blank.png"), "--name", "front")[0] == 0
-    assert run("mark", root, "front", write_marks(base, "front"))[0] == 0
-    return root
+    return one_sketch_project(tmp_path_factory.mktemp("bounds"))
 
 
-@pytest.fixture
-def copy(project, tmp_path):
-    dst = tmp_path / "proj"
-    shutil.copytree(project, dst)
-    return dst
-
-
-def _one_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
 
 
 @pytest.mark.parametrize("y", ["3e38", "-3.4e38", "2e6"])
@@ -51,7 +34,7 @@ def test_a_mesh_vertex_beyond_a_million_metres_is_refused_by_new(tmp_path, y):
     (tmp_path / "s.json").write_text(SKELETON)
     code, _, err = run("new", tmp_path / "p", "--character", tmp_path / "m.obj",
                        "--skeleton", tmp_path / "s.json")
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and "m.obj" in line and "vertex 2 is at" in line
     assert "beyond ±1e+06 m" in line and "units" in line
     assert not (tmp_path / "p").exists()
@@ -82,7 +65,7 @@ def test_a_size_beyond_the_limit_in_project_json_is_refused(copy, field, size):
         data["render"] = {"size": size}
     (copy / "project.json").write_text(json.dumps(data))
     code, _, err = run("status", copy)
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and f"more than {MAX_SIZE_PX} on a side" in line
     assert ("sketches[0].size" if field == "sketch" else "render.size") in line
 
@@ -103,7 +86,7 @@ def test_marks_far_outside_any_sketch_are_refused_by_mark(copy, marks):
     before = (copy / "project.json").read_bytes()
     (copy.parent / "m.json").write_text(json.dumps(marks))
     code, _, err = run("mark", copy, "front", copy.parent / "m.json")
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and "m.json" in line
     assert "more than 100000 on a side" in line or "outside the 400×300 px sketch" in line
     assert (copy / "project.json").read_bytes() == before

@@ -46,12 +46,6 @@ def project(tmp_path_factory):
     return root
 
 
-@pytest.fixture
-def copy(project, tmp_path):
-    dst = tmp_path / "proj"
-    shutil.copytree(project, dst)
-    return dst
-
 
 def test_help_everywhere():
     code, out, _ = run("--help")

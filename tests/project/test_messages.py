@@ -7,13 +7,12 @@ from __future__ import annotations
 
 import json
 import os
-import shutil
 import signal
 import tempfile
 
 import pytest
 
-from project_helpers import EYES, run, write_marks, write_png
+from project_helpers import EYES, one_line, run, write_marks, write_png
 from vdanim import atomic
 from vdanim.cli import EXIT_BAD_INPUT, parser
 from vdanim.project import load_project
@@ -32,17 +31,6 @@ def project(tmp_path_factory):
     return root
 
 
-@pytest.fixture
-def copy(project, tmp_path):
-    dst = tmp_path / "proj"
-    shutil.copytree(project, dst)
-    return dst
-
-
-def _one_line(err: str) -> str:
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
 
 
 def _no_temporaries(folder):
@@ -58,7 +46,7 @@ def test_a_full_disk_under_ffmpeg_names_the_video_not_ffmpeg_lines(copy, monkeyp
     out = copy / "render"
     code, _, err = run("render", copy, "--out", out, "--size", "32", "--frames", "2",
                        "--format", "mp4")
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and "No space left on device" in line
     assert line.endswith(str(out / "animation.mp4")), line
     words = line.replace(str(out / "animation.mp4"), "")
@@ -79,7 +67,7 @@ def test_a_full_disk_while_saving_names_project_json(copy, monkeypatch):
     monkeypatch.setattr(atomic, "open", full_open, raising=False)
     code, _, err = run("mark", copy, "front", write_marks(copy.parent, "front", noise=1.0))
     monkeypatch.undo()
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and line.endswith(
         f"No space left on device: {copy / 'project.json'}"), line
     assert (copy / "project.json").read_bytes() == before and _no_temporaries(copy)
@@ -94,7 +82,7 @@ def test_a_read_only_folder_names_the_target_not_the_temporary_file(copy, monkey
     monkeypatch.setattr(tempfile, "mkstemp", refuse)
     code, _, err = run("mark", copy, "front", write_marks(copy.parent, "front", noise=1.0))
     monkeypatch.undo()
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and line.endswith(
         f"Permission denied: {copy / 'project.json'}"), line
     assert atomic.TEMP_TAG not in line
@@ -107,7 +95,7 @@ def test_a_refused_rename_names_the_target(copy, monkeypatch):
     monkeypatch.setattr(os, "replace", refuse)
     code, _, err = run("mark", copy, "front", write_marks(copy.parent, "front", noise=1.0))
     monkeypatch.undo()
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and line.endswith(f"Permission denied: {copy / 'project.json'}")
     assert _no_temporaries(copy)
 
@@ -117,7 +105,7 @@ def test_100000_unknown_mark_names_give_the_first_and_a_count(copy):
     many = copy.parent / "many.json"
     many.write_text(json.dumps({"joints": {f"joint{i}": [1.0, 1.0] for i in range(100_000)}}))
     code, _, err = run("mark", copy, "front", many)
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and len(line) < 400, len(line)
     assert "'joint0'" in line and "99999 more" in line
     assert (copy / "project.json").read_bytes() == before
@@ -127,12 +115,12 @@ def test_a_non_utf8_project_json_is_named_as_such(copy):
     raw = (copy / "project.json").read_bytes()
     (copy / "project.json").write_bytes(raw.replace(b'"name": "proj"', b'"name": "pr\xe9j"'))
     code, _, err = run("status", copy)
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and "not UTF-8" in line and "project.json" in line
     assert "Expecting value" not in line
     (copy / "project.json").write_bytes(b"\xff\xfe" + raw.decode().encode("utf-16-le"))
     code, _, err = run("status", copy)
-    assert code == EXIT_BAD_INPUT and "not UTF-8" in _one_line(err)
+    assert code == EXIT_BAD_INPUT and "not UTF-8" in one_line(err)
 
 
 @pytest.mark.parametrize("doc", [
@@ -145,7 +133,7 @@ def test_a_gltf_error_gives_its_path_once(tmp_path, doc):
     path = tmp_path / "bad.gltf"
     path.write_text(json.dumps(doc))
     code, _, err = run("new", tmp_path / "p", "--character", path)
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and line.count("bad.gltf") == 1, line
     assert not (tmp_path / "p").exists()
 
@@ -153,7 +141,7 @@ def test_a_gltf_error_gives_its_path_once(tmp_path, doc):
 def test_a_bare_mesh_without_a_skeleton_points_at_the_option(tmp_path):
     (tmp_path / "m.obj").write_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n")
     code, _, err = run("new", tmp_path / "p", "--character", tmp_path / "m.obj")
-    line = _one_line(err)
+    line = one_line(err)
     assert code == EXIT_BAD_INPUT and "--skeleton" in line and "load_character" not in line
     assert not (tmp_path / "p").exists()
 
@@ -164,7 +152,7 @@ def test_the_project_still_loads_after_each_failure(copy):
 
 @pytest.mark.parametrize("sig, code, word", [(signal.SIGINT, 130, "interrupted"),
                                              (signal.SIGTERM, 143, "terminated")])
-def test_a_signal_while_the_command_line_is_parsed_is_one_line(copy, monkeypatch, sig, code,
+def test_a_signal_while_the_command_line_is_parsed_isone_line(copy, monkeypatch, sig, code,
                                                                word):
     """A real signal, sent to this process while argparse builds the parser (the soak test
     found kills there escaping as a traceback)."""
@@ -177,7 +165,7 @@ def test_a_signal_while_the_command_line_is_parsed_is_one_line(copy, monkeypatch
     monkeypatch.setattr(parser, "build_parser", build)
     before = (copy / "project.json").read_bytes()
     got, _, err = run("mark", copy, "front", write_marks(copy.parent, "front", noise=1.0))
-    assert got == code and f"{word} before the command started" in _one_line(err)
+    assert got == code and f"{word} before the command started" in one_line(err)
     assert (copy / "project.json").read_bytes() == before
 
 
@@ -195,4 +183,4 @@ def test_a_ctrl_c_that_surfaces_as_another_error_is_an_interruption(copy, monkey
 
     monkeypatch.setattr(commands, "status", status)
     code, _, err = run("status", copy)
-    assert code == 130 and "interrupted" in _one_line(err) and "internal" not in err
+    assert code == 130 and "interrupted" in one_line(err) and "internal" not in err

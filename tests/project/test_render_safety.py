@@ -6,7 +6,6 @@ child dies with vdanim."""
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
@@ -35,12 +34,6 @@ def project(tmp_path_factory):
         assert main(["mark", str(root), name, str(write_marks(base, name))]) == 0
     return root
 
-
-@pytest.fixture
-def copy(project, tmp_path):
-    dst = tmp_path / "proj"
-    shutil.copytree(project, dst)
-    return dst
 
 
 def _render(root: Path, out: Path, frames: int, *extra: str) -> int:
