@@ -14,13 +14,14 @@ pixels):
 =====================  ==========================================================  ==========
 term                   row                                                         σ
 =====================  ==========================================================  ==========
-bone scale             log s_g                                                     0.3
+bone scale             log s_g                                                     1.0
 left = right           log s_a − log s_b (mirror groups a, b)                      0.02
 least movement         v_i − v_i(start) (each dof's exp-map, radians)              1.0 rad
 view hint              v − v_hint (the viewpoint, unit vectors)                    tolerance
 =====================  ==========================================================  ==========
 
-A bone 35 % longer (log 1.3) thus costs as much as a mark 1 σ off; the left and right bones
+A bone e ≈ 2.7 times longer (log s = 1) thus costs as much as a mark 1 σ off (35 % longer:
+0.3 σ); the left and right bones
 of a pair may differ only when the marks insist (2 % costs the same); a joint turned by 1 rad
 from where it started costs a mark 1 σ off, so a bone pointed into depth to look short is
 chosen over a shorter bone only when the drawing needs it; and a camera the tolerance away
