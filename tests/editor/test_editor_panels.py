@@ -177,7 +177,8 @@ def test_a_lattice_vertex_is_moved(client):
 
 def test_the_timeline_lists_its_keys_and_gives_frames(client):
     tl = client.get("/api/timeline").json()
-    keys = tl["camera_path"]["keys"]
+    # the shot's own camera path (timeline.camera_path), else the project's
+    keys = (tl["timeline"] or {}).get("camera_path", tl["camera_path"])["keys"]
     assert tl["start"] == pytest.approx(keys[0]["time"]) and tl["end"] == pytest.approx(
         keys[-1]["time"])
     assert tl["segments"][0]["start"] == pytest.approx(tl["start"])   # the default: one
@@ -225,8 +226,9 @@ def test_a_render_runs_in_the_background_with_its_progress(client):
         time.sleep(0.2)
     assert st["state"] == "done", st
     tl = client.get("/api/timeline").json()
-    # the example's path is an orbit (closed): its last frame would repeat the first
-    assert st["frames"] == round((tl["end"] - tl["start"]) * 2) and st["done"] == st["frames"]
+    # the example's shot ends elsewhere than it starts (not a loop): its last frame is drawn
+    assert st["frames"] == round((tl["end"] - tl["start"]) * 2) + 1
+    assert st["done"] == st["frames"]
     rendering = [(d, n) for s, d, n in seen if s == "rendering"]
     assert all(n == st["frames"] for _, n in rendering)   # the bar's length known up front
     done = [d for d, _ in rendering]

@@ -5,6 +5,8 @@ A missing GL backend FAILS these tests (CI must install the system libraries), i
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -367,7 +369,7 @@ def test_missing_gl_gives_an_install_hint(monkeypatch):
     def broken(**kwargs):
         raise Exception("libEGL.so: cannot open shared object file")
 
-    monkeypatch.setattr(gl, "_context", None)
+    monkeypatch.setattr(gl, "_local", threading.local())   # no context made yet
     monkeypatch.setattr(moderngl, "create_standalone_context", broken)
     with pytest.raises(RenderBackendError, match="apt-get install libegl1 libegl-mesa0"):
         gl.gl_context()
@@ -564,3 +566,25 @@ def _box(V):
     from vdanim.render.frame_helpers import box_corners as _box_corners
 
     return _box_corners(np.asarray(V, float))
+
+
+def test_a_render_in_another_thread_leaves_this_threads_renderer_working():
+    """The editor renders in a background thread: each thread has its own EGL context, so a
+    frame rendered there is the frame rendered here, and rendering here still works after."""
+    V, F = uv_sphere()
+    P = look_at_P([0.8, 0.5, 4.0], [0.0, 0.0, 0.0], 110.0)
+    with Renderer(W, H) as r:
+        here = r.render(V, F, P)
+    out = {}
+
+    def work():
+        with Renderer(W, H) as r:
+            out["there"] = r.render(V, F, P)
+
+    t = threading.Thread(target=work)
+    t.start()
+    t.join()
+    with Renderer(W, H) as r:
+        again = r.render(V, F, P)
+    np.testing.assert_array_equal(out["there"], here)
+    np.testing.assert_array_equal(again, here)

@@ -11,6 +11,7 @@ driver.
 
 from __future__ import annotations
 
+import threading
 from typing import Any
 
 from vdanim.errors import VdanimError
@@ -34,18 +35,18 @@ class RenderBackendError(VdanimError, RuntimeError):
     """
 
 
-_context: Any = None
-_programs: dict[str, Any] = {}
+#: one context (and its programs) per thread: an EGL context is current in the thread that
+#: made it, so a render in another thread (the editor's background render) needs its own
+_local = threading.local()
 
 
 def gl_context() -> Any:
-    """Return the process's shared ``moderngl.Context`` (EGL, OpenGL ≥ 3.3 core), creating it.
+    """Return this thread's shared ``moderngl.Context`` (EGL, OpenGL ≥ 3.3 core), creating it.
 
-    Not thread-safe: render from one thread.
+    Objects made in one thread's context (renderers, buffers) are used in that thread.
     """
-    global _context
-    if _context is not None:
-        return _context
+    if getattr(_local, "context", None) is not None:
+        return _local.context
     try:
         import moderngl
     except ImportError as exc:
@@ -60,20 +61,22 @@ def gl_context() -> Any:
             f"could not create an offscreen OpenGL 3.3 context through EGL ({exc}); "
             + _INSTALL_HINT
         ) from None
-    _context = ctx
+    _local.context = ctx
+    _local.programs = {}
     return ctx
 
 
 def programs() -> dict[str, Any]:
-    """The compiled shader programs, by name, compiled once per process.
+    """The compiled shader programs, by name, compiled once per thread (its context).
 
     ``mesh:TC`` for T (toon) and C (per-vertex colour) in {0, 1}, ``composite:OI`` for O
     (outline) and I (background image) in {0, 1}, ``outline`` (the lines alone, blended over
     the frame), ``background``, ``lines`` and ``dots``.
     """
+    ctx = gl_context()
+    _programs: dict[str, Any] = _local.programs
     if _programs:
         return _programs
-    ctx = gl_context()
     for toon in (False, True):
         for vcol in (False, True):
             header = "#version 330\n" + ("#define TOON\n" if toon else "")
