@@ -9,7 +9,7 @@ STAMP  := $(VENV)/.installed
 BSTAMP := $(VENV)/.installed-bench
 WSTAMP := web/node_modules/.installed
 
-.PHONY: demo test lint bench clean sysdeps node web-build web-test edit blender-venv
+.PHONY: demo test lint bench clean sysdeps node web-build web-test edit blender-venv chromium
 
 $(VENV)/bin/python:
 	@python3 -m venv $(VENV) 2>/dev/null || { \
@@ -70,7 +70,11 @@ $(BLSTAMP):
 	else echo "Blender's bpy needs Python 3.11 (this is $$(python3 -V)): its tests will skip"; fi
 blender-venv: $(BLSTAMP)
 
-test: lint web-test blender-venv
+# Debian's chromium for the browser tests (Playwright drives it; no browser download)
+chromium:
+	@bash scripts/install-chromium.sh
+
+test: lint web-test blender-venv chromium
 	VDANIM_BLENDER_PYTHON=$$( [ -f $(BLSTAMP) ] && echo $(CURDIR)/$(BVENV)/bin/python ) \
 	  $(PY) -m pytest -q
 
