@@ -1,7 +1,8 @@
 """Issue 11, done-when: a soak test. 200 random commands — ``mark`` (an edit), ``build``,
 ``render`` (tiny: 32 or 48 px, 2 or 3 frames, MP4 + GIF + PNG frames), ``status``, and pairs
 of ``mark`` on two sketches at once — on one project, each in a forked process running
-``vdanim`` (``cli.main``); about a third are killed at a random moment with a real signal
+``vdanim`` (``cli.main``; forked from a fresh server process, not from pytest); about a
+third are killed at a random moment with a real signal
 (SIGKILL, SIGTERM or SIGINT). After each command:
 
 - ``load_project`` succeeds and ``status`` exits 0 (the caches it reads are whole);
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import faulthandler
 import json
+import multiprocessing
 import os
 import signal
 import sys
@@ -50,30 +52,41 @@ SIGNALS = (signal.SIGKILL, signal.SIGTERM, signal.SIGINT)
 KILLED_CODES = {0, 1, 130, 143, -signal.SIGKILL, -signal.SIGTERM, -signal.SIGINT}
 
 
-def _spawn(argv: list[str], log: Path) -> int:
-    """Fork a process that runs ``vdanim argv`` and exits with its code; returns its pid. Its
-    output goes to ``log`` (with a traceback if anything escapes ``main``, and faulthandler's
-    for a crash)."""
-    pid = os.fork()
-    if pid == 0:   # the child: never returns into pytest
-        code = 99
-        try:
-            fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
-            os.dup2(fd, 1)
-            os.dup2(fd, 2)
-            sys.stdout = sys.stderr = open(fd, "w", buffering=1, closefd=False)  # noqa: SIM115
-            faulthandler.enable(sys.stderr)
-            code = main([str(a) for a in argv])
-        except BaseException:
-            traceback.print_exc()
-        finally:
-            os._exit(code)
-    return pid
+#: the commands' processes fork from a server process started fresh (not from pytest): a
+#: fork of pytest would inherit what earlier tests left running in it — Mesa's llvmpipe
+#: threads and their OpenGL context, which a forked child's render then waits on forever
+_FORKS = multiprocessing.get_context("forkserver")
+_FORKS.set_forkserver_preload(["vdanim.cli", "vdanim.cli.commands", "vdanim.project"])
 
 
-def _wait(pid: int) -> int:
-    _, status = os.waitpid(pid, 0)
-    return os.waitstatus_to_exitcode(status)
+def _child(argv: list[str], log: str) -> None:
+    """Run ``vdanim argv`` with its output in ``log`` (a traceback if anything escapes
+    ``main``, faulthandler's for a crash) and exit with its code."""
+    code = 99
+    try:
+        fd = os.open(log, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+        os.dup2(fd, 1)
+        os.dup2(fd, 2)
+        sys.stdout = sys.stderr = open(fd, "w", buffering=1, closefd=False)  # noqa: SIM115
+        faulthandler.enable(sys.stderr)
+        code = main([str(a) for a in argv])
+    except BaseException:
+        traceback.print_exc()
+    finally:
+        os._exit(code)
+
+
+def _spawn(argv: list[str], log: Path) -> multiprocessing.process.BaseProcess:
+    """A process running ``vdanim argv`` (output to ``log``), started."""
+    proc = _FORKS.Process(target=_child, args=([str(a) for a in argv], str(log)))
+    proc.start()
+    return proc
+
+
+def _wait(proc: multiprocessing.process.BaseProcess) -> int:
+    """Its exit code (−N for a signal N)."""
+    proc.join()
+    return int(proc.exitcode)
 
 
 def _marks(root: Path) -> dict[str, dict]:
@@ -149,7 +162,7 @@ def test_200_random_commands_some_killed_leave_a_whole_project(project, tmp_path
             time.sleep(delay)
             victim = pids[rng.integers(len(pids))]
             try:
-                os.kill(victim, sig)
+                os.kill(victim.pid, sig)
             except ProcessLookupError:
                 pass
         else:
