@@ -11,7 +11,10 @@ driver.
 
 from __future__ import annotations
 
+import signal
 import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from vdanim.errors import VdanimError
@@ -40,6 +43,24 @@ class RenderBackendError(VdanimError, RuntimeError):
 _local = threading.local()
 
 
+#: the signals vdanim handles in Python (Ctrl-C, kill); held while Mesa works
+HELD_SIGNALS = {signal.SIGINT, signal.SIGTERM}
+
+
+@contextmanager
+def signals_held() -> Iterator[None]:
+    """Hold SIGINT and SIGTERM in this thread while OpenGL works; a signal that comes
+    meanwhile is delivered when the block ends (and then raises as usual). Python's handlers
+    interrupt system calls, and Mesa's shader compiler and llvmpipe's threads do not survive
+    one interrupted mid-way: a Ctrl-C that landed there crashed the process (SIGSEGV, found by
+    the soak test)."""
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, HELD_SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def gl_context() -> Any:
     """Return this thread's shared ``moderngl.Context`` (EGL, OpenGL ≥ 3.3 core), creating it.
 
@@ -55,7 +76,8 @@ def gl_context() -> Any:
             "install it with `pip install moderngl`"
         ) from None
     try:
-        ctx = moderngl.create_standalone_context(backend="egl", require=330)
+        with signals_held():
+            ctx = moderngl.create_standalone_context(backend="egl", require=330)
     except Exception as exc:  # glcontext raises bare Exceptions for missing libraries
         raise RenderBackendError(
             f"could not create an offscreen OpenGL 3.3 context through EGL ({exc}); "
@@ -74,9 +96,14 @@ def programs() -> dict[str, Any]:
     the frame), ``background``, ``lines`` and ``dots``.
     """
     ctx = gl_context()
-    _programs: dict[str, Any] = _local.programs
-    if _programs:
-        return _programs
+    if not _local.programs:
+        with signals_held():
+            _local.programs = _compile(ctx)
+    return _local.programs
+
+
+def _compile(ctx: Any) -> dict[str, Any]:
+    _programs: dict[str, Any] = {}
     for toon in (False, True):
         for vcol in (False, True):
             header = "#version 330\n" + ("#define TOON\n" if toon else "")

@@ -40,7 +40,7 @@ from vdanim.render.frame_helpers import (
     skeleton_arrays,
     write,
 )
-from vdanim.render.gl import gl_context, programs, renderer_name
+from vdanim.render.gl import gl_context, programs, renderer_name, signals_held
 from vdanim.render.normals import vertex_face_matrix, vertex_normals
 
 __all__ = ["Renderer", "STYLES", "PALETTE"]
@@ -243,19 +243,20 @@ class Renderer:
         self.last_camera = cam
 
         direct = bool(outline) and float(overlay_alpha) >= 1.0 and self.outline_px > 0.0
-        if direct:   # opaque with outlines (the toon look): no composite of the fill needed
-            self._background(self._direct_fbo, bg_img, bg_col)
-            X = self._draw_mesh(V, F, col, cam, style, self._direct_fbo)
-            self._outline(cam, box, line_col, self._screen_rects(cam, box, X))
-        else:
-            self._geom_fbo.use()
-            self._geom_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
-            X = self._draw_mesh(V, F, col, cam, style, self._geom_fbo)
-            self._composite(cam, box, bg_img, bg_col, float(overlay_alpha), bool(outline),
-                            line_col, self._screen_rects(cam, box, X))
-        self._draw_overlays(cam, skel, latt)
         buf = bytearray(self.width * self.height * 3)
-        self._out_fbo.read_into(buf, components=3)
+        with signals_held():   # a Ctrl-C comes after the frame, not inside Mesa
+            if direct:   # opaque with outlines (the toon look): no composite of the fill
+                self._background(self._direct_fbo, bg_img, bg_col)
+                X = self._draw_mesh(V, F, col, cam, style, self._direct_fbo)
+                self._outline(cam, box, line_col, self._screen_rects(cam, box, X))
+            else:
+                self._geom_fbo.use()
+                self._geom_fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
+                X = self._draw_mesh(V, F, col, cam, style, self._geom_fbo)
+                self._composite(cam, box, bg_img, bg_col, float(overlay_alpha),
+                                bool(outline), line_col, self._screen_rects(cam, box, X))
+            self._draw_overlays(cam, skel, latt)
+            self._out_fbo.read_into(buf, components=3)
         return np.frombuffer(buf, dtype=np.uint8).reshape(self.height, self.width, 3)
 
     def close(self) -> None:
