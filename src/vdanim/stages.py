@@ -370,7 +370,7 @@ def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera
     info: dict[str, Any] = {}
     labels = [_point_label(p) for p, _ in sketch.point_marks]
     if deformation is None and sketch.silhouette:
-        return _silhouette_stage(rig, sketch, camera, pose, labels)
+        return _silhouette_stage(rig, sketch, camera, pose)
     if deformation is False or (deformation is None and not sketch.point_marks):
         info["note"] = ("deformation skipped" if deformation is False
                         else "no point marks: the posed mesh is the key deformation")
@@ -379,14 +379,10 @@ def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera
         if not isinstance(deformation, KeyDeformation):
             raise InputError(f"deformation must be a KeyDeformation, None (run the stage) or "
                              f"False (skip it), got {type(deformation).__name__}")
-        mesh = rig.deformed_vertices(pose, deformation)
-        pts = parse_points([p for p, _ in sketch.point_marks], rig.n_vertices,
-                           len(rig.character.faces))
-        X = point_positions(pts, mesh, rig.character.faces)
-        r = _reprojection(camera, X, [xy for _, xy in sketch.point_marks])
-        info.update(hand_corrected=True, marks=len(r))
-        return StageResult("deformation", deformation, dict(zip(labels, r, strict=True)),
-                           info, (), camera)
+        residuals = _point_residuals(rig, sketch, camera,
+                                     rig.deformed_vertices(pose, deformation))
+        info.update(hand_corrected=True, marks=len(residuals))
+        return StageResult("deformation", deformation, residuals, info, (), camera)
     decay = None if sketch.decay is False else sketch.decay
     res = deform_to_sketch(rig, pose, camera, list(sketch.point_marks), decay, **kw)
     residuals = dict(zip(labels, (float(v) for v in res.residuals), strict=True))
@@ -397,8 +393,7 @@ def deformation_stage(character: Character | Rig, sketch: Sketch, camera: Camera
     return StageResult("deformation", res.key, residuals, info, (), camera, res)
 
 
-def _silhouette_stage(rig: Rig, sketch: Sketch, camera: Camera, pose: Pose,
-                      labels: list[str]) -> StageResult:
+def _silhouette_stage(rig: Rig, sketch: Sketch, camera: Camera, pose: Pose) -> StageResult:
     """The deformation stage of a ``silhouette`` sketch: the model's contour fitted to the
     drawn figure (:func:`vdanim.silhouette.fit_silhouette`), its point and joint marks held."""
     if sketch.outline is None:
@@ -411,14 +406,7 @@ def _silhouette_stage(rig: Rig, sketch: Sketch, camera: Camera, pose: Pose,
     fit = fit_silhouette(rig, pose, camera, sketch.outline,
                          joint_marks=dict(sketch.joint_marks) or None,
                          point_marks=list(sketch.point_marks) or None)
-    mesh = fit.vertices
-    residuals: dict[str, float] = {}
-    if sketch.point_marks:
-        pts = parse_points([p for p, _ in sketch.point_marks], rig.n_vertices,
-                           len(rig.character.faces))
-        X = point_positions(pts, mesh, rig.character.faces)
-        r = _reprojection(camera, X, [xy for _, xy in sketch.point_marks])
-        residuals = dict(zip(labels, (float(v) for v in r), strict=True))
+    residuals = _point_residuals(rig, sketch, camera, fit.vertices)
     summary = fit.summary()
     figure = summary.pop("figure")
     summary["figure"] = {k: figure[k] for k in ("source", "image_size", "area")}
@@ -433,6 +421,19 @@ def _silhouette_stage(rig: Rig, sketch: Sketch, camera: Camera, pose: Pose,
         warnings.append(f"the model covers the drawn figure only to IoU {fit.iou:.2f}: check "
                         "the segmentation (draw a mask file beside the sketch) or the pose")
     return StageResult("deformation", fit.key, residuals, info, tuple(warnings), camera, fit)
+
+
+def _point_residuals(rig: Rig, sketch: Sketch, camera: Camera, mesh: np.ndarray
+                     ) -> dict[str, float]:
+    """{point mark label: pixels}: how far each of the sketch's point marks is from its
+    point on ``mesh`` (V, 3) through ``camera``."""
+    if not sketch.point_marks:
+        return {}
+    pts = parse_points([p for p, _ in sketch.point_marks], rig.n_vertices,
+                       len(rig.character.faces))
+    X = point_positions(pts, mesh, rig.character.faces)
+    r = _reprojection(camera, X, [xy for _, xy in sketch.point_marks])
+    return {_point_label(p): float(v) for (p, _), v in zip(sketch.point_marks, r, strict=True)}
 
 
 def _point_label(p: Any) -> str:

@@ -202,6 +202,8 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                             skeleton=_overlay_skeleton(ch.skeleton, m.pose))
         over = _draw_marks(over, _mark_pairs(ch, s, m, mesh), rw / w)
         lines = []
+        pose_rep = by_stage.get((name, "pose"))
+        refined = None if pose_rep is None else pose_rep.info.get("refined_camera")
         for stage in ("camera", "pose", "deformation"):
             rep = by_stage.get((name, stage))
             if rep is None:
@@ -211,8 +213,6 @@ def render_sheet(proj: Project, built: BuildResult, path: Path, *, panel: int = 
                 continue
             label = f"{rep.info['model']} camera" if stage == "camera" else stage
             lines.append(f"{label}: rms {rep.rms_px:.2f} px ({len(rep.residuals)} marks)")
-            refined = (by_stage[name, "pose"].info.get("refined_camera")
-                       if (name, "pose") in by_stage else None)
             if stage == "camera" and rep.info.get("viewpoint_words") and not refined:
                 lines.append(f"seen from the {rep.info['viewpoint_words']}")
             if stage == "pose" and refined and refined.get("viewpoint_words"):
