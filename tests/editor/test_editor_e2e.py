@@ -156,7 +156,8 @@ def test_editor_end_to_end(server):
         # 4b. the view sphere: looking from a key's viewpoint shows that key alone
         page.click("#view3d input[name=mode3d][value=sphere]")
         page.wait_for_function(f"() => {ed}.view.sphereWeights !== null", timeout=120_000)
-        keys = page.evaluate("() => fetch('/api/viewsphere').then((r) => r.json())")["data"]["keys"]
+        keys = page.evaluate("() => fetch('/api/viewsphere?wait=1').then((r) => r.json())")[
+            "data"]["keys"]
         page.evaluate(f"(d) => {ed}.view.lookFrom(d)", keys[0])
         w = page.evaluate(f"() => {ed}.view.sphereWeights")
         weight = dict(zip(w["idx"], w["w"], strict=True))

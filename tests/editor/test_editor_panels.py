@@ -176,7 +176,7 @@ def test_a_lattice_vertex_is_moved(client):
 
 
 def test_the_timeline_lists_its_keys_and_gives_frames(client):
-    tl = client.get("/api/timeline").json()
+    tl = client.get("/api/timeline?wait=1").json()
     # the shot's own camera path (timeline.camera_path), else the project's
     keys = (tl["timeline"] or {}).get("camera_path", tl["camera_path"])["keys"]
     assert tl["start"] == pytest.approx(keys[0]["time"]) and tl["end"] == pytest.approx(
@@ -206,7 +206,7 @@ def test_the_timeline_lists_its_keys_and_gives_frames(client):
         {"kind": "view_dependent", "start": tl["start"], "end": mid},
         {"kind": "ik", "start": mid, "end": tl["end"],
          "keys": [{"time": mid, "sketch": "front"}, {"time": tl["end"], "rest": True}]}]}}
-    r = client.post("/api/timeline", json=body)
+    r = client.post("/api/timeline?wait=1", json=body)
     assert r.status_code == 200, r.text
     assert [s["start"] for s in r.json()["segments"]] == pytest.approx([tl["start"], mid])
     bad = client.post("/api/timeline", json={"timeline": {"segments": [{"kind": "walk"}]}})
@@ -225,7 +225,7 @@ def test_a_render_runs_in_the_background_with_its_progress(client):
             break
         time.sleep(0.2)
     assert st["state"] == "done", st
-    tl = client.get("/api/timeline").json()
+    tl = client.get("/api/timeline?wait=1").json()
     # the example's shot ends elsewhere than it starts (not a loop): its last frame is drawn
     assert st["frames"] == round((tl["end"] - tl["start"]) * 2) + 1
     assert st["done"] == st["frames"]

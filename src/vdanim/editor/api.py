@@ -426,8 +426,17 @@ def post_lattice_locate(session: Session, req: Request) -> dict[str, Any]:
 
 
 # -- view sphere, timeline, render -------------------------------------------------------
+def _wait(req: Request) -> bool:
+    """``?wait=1``: answer when the shot is built (scripts); else at once, with the build's
+    progress while it runs (the page polls)."""
+    w = req.query.get("wait", "0")
+    if w not in ("0", "1", "true", "false"):
+        raise InputError(f"query wait must be 1 or 0, got {w!r}")
+    return w in ("1", "true")
+
+
 def get_viewsphere(session: Session, req: Request) -> dict[str, Any]:
-    return shot.sphere_json(session)
+    return shot.sphere_json(session, _wait(req))
 
 
 def get_viewsphere_meshes(session: Session, req: Request) -> Binary:
@@ -453,7 +462,7 @@ def post_viewsphere(session: Session, req: Request) -> dict[str, Any]:
 
 
 def get_timeline(session: Session, req: Request) -> dict[str, Any]:
-    return shot.timeline_json(session)
+    return shot.timeline_json(session, _wait(req))
 
 
 def post_timeline(session: Session, req: Request) -> dict[str, Any]:
@@ -469,7 +478,7 @@ def post_timeline(session: Session, req: Request) -> dict[str, Any]:
     def change(proj: Any) -> None:
         apply_parts(proj, from_file)
     session.edit("timeline", change)
-    return shot.timeline_json(session)
+    return shot.timeline_json(session, _wait(req))
 
 
 def get_timeline_frame(session: Session, req: Request) -> Binary:

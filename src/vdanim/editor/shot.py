@@ -1,5 +1,6 @@
 """The editor's view sphere, timeline and render job: the project's build
-(:meth:`vdanim.project.Project.build`), its view sphere as data for the browser's live orbit
+(:meth:`vdanim.project.Project.build`, in the background: :mod:`vdanim.editor.shotbuild`),
+its view sphere as data for the browser's live orbit
 (:func:`vdanim.export.viewsphere_data.view_sphere_data`, read by ``vdanim-three``), its
 timeline's frames for play and scrub, and the animation rendered to video in a background
 thread with its progress (:func:`vdanim.project.output.render_animation`).
@@ -9,60 +10,56 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from vdanim.camerapath import CameraPath
 from vdanim.editor.session import Session
+from vdanim.editor.shotbuild import Shot, builder_of
 from vdanim.editor.views import camera_json
 from vdanim.errors import InputError, VdanimError
 from vdanim.export.viewsphere_data import view_sphere_data
 from vdanim.project.output import render_animation
-from vdanim.project.pipeline import BuildResult
-from vdanim.timeline import Timeline
 
-__all__ = ["Shot", "shot", "sphere_json", "sphere_arrays", "RenderJob", "RENDER_FILES"]
+__all__ = ["Shot", "shot", "ready_shot", "build_status", "sphere_json", "sphere_arrays",
+           "RenderJob", "RENDER_FILES"]
 
 #: the files of the render folder the page may fetch
 RENDER_FILES = {"animation.mp4": "video/mp4", "animation.gif": "image/gif"}
 
 
-@dataclass
-class Shot:
-    """The project's build, camera path and timeline at one generation of project.json."""
-
-    generation: int
-    built: BuildResult
-    path: CameraPath
-    timeline: Timeline
-
-
 def shot(session: Session) -> Shot:
-    """The project's shot (built once per change of project.json). Errors of the build (a
-    sketch without marks …) are the project's own messages."""
-    with session.lock:
-        hit = session.cache.get("shot")
-        if isinstance(hit, Shot) and hit.generation == session.generation:
-            return hit
-        proj = session.project
-        built = proj.build()
-        path = proj.camera_path(shot=True)
-        out = Shot(session.generation, built, path, proj.timeline(built, path))
-        session.cache["shot"] = out
-        return out
+    """The project's shot (built once per change of project.json, in the background:
+    :class:`~vdanim.editor.shotbuild.ShotBuilder`), waiting for its build without holding
+    the session's lock. Errors of the build (a sketch without marks …) are the project's own
+    messages."""
+    return builder_of(session).wait()
 
 
-def sphere_json(session: Session) -> dict[str, Any]:
+def ready_shot(session: Session, wait: bool) -> Shot | None:
+    """The shot when it is built (or, with ``wait``, once it is), else None: its build is
+    running, started if it was not (see :func:`build_status`)."""
+    return shot(session) if wait else builder_of(session).get()
+
+
+def build_status(session: Session) -> dict[str, Any]:
+    """JSON: the shot's build (:meth:`~vdanim.editor.shotbuild.ShotBuilder.progress`)."""
+    return builder_of(session).progress()
+
+
+def sphere_json(session: Session, wait: bool = True) -> dict[str, Any]:
     """JSON: the view sphere's data (keys, hull triangles, sharpness, sharpening), the sketch
-    of each key, the blend mode, and the root (the orbit's centre)."""
-    s = shot(session)
+    of each key, the blend mode, and the root (the orbit's centre); and the build's state
+    (``build``). Without ``wait``, while the shot is being built: only the build's state."""
+    s = ready_shot(session, wait)
+    if s is None:
+        return {"build": build_status(session)}
     sphere = s.built.sphere
     proj = session.project
     return {"data": view_sphere_data(sphere), "sketches": list(s.built.sphere_models),
             "mode": proj.view_sphere["mode"],
-            "root": proj.character().skeleton.rest_positions[0].tolist()}
+            "root": proj.character().skeleton.rest_positions[0].tolist(),
+            "build": build_status(session)}
 
 
 def sphere_arrays(session: Session) -> dict[str, np.ndarray]:
@@ -75,17 +72,23 @@ def sphere_arrays(session: Session) -> dict[str, np.ndarray]:
     return out
 
 
-def timeline_json(session: Session) -> dict[str, Any]:
-    """JSON: the camera path and timeline specs as the project holds them, and the start,
-    end and frame rate of the timeline they make (or the error that stops it)."""
+def timeline_json(session: Session, wait: bool = True) -> dict[str, Any]:
+    """JSON: the camera path and timeline specs as the project holds them, the build's state
+    (``build``), and the start, end and segments of the timeline they make (or the error
+    that stops it). Without ``wait``, while the shot is being built: no start, end or
+    segments yet (``build.state`` is ``building``, with its progress)."""
     proj = session.project
     out: dict[str, Any] = {"camera_path": proj.camera_path_spec,
                            "timeline": proj.timeline_spec, "render": dict(proj.render),
                            "sketches": [s.name for s in proj.sketches]}
     try:
-        s = shot(session)
+        s = ready_shot(session, wait)
     except VdanimError as exc:
         out["error"] = str(exc)
+        out["build"] = build_status(session)
+        return out
+    out["build"] = build_status(session)
+    if s is None:
         return out
     out.update(start=s.timeline.start, end=s.timeline.end,
                segments=[{"kind": type(seg).__name__, "start": float(seg.start),

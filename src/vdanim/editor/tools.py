@@ -5,7 +5,8 @@ project folder:
   Character`'s edits) — write the edited character to ``character/edited-<hash>.npz``
   (:func:`vdanim.io.save_character`, without the project's own surface points, which
   ``project.json`` keeps) and point ``character.source`` at it; the sketches' marks and chains
-  follow a rename, and hand-set poses (indexed by joint) are dropped when the joints change;
+  follow a rename, and hand-set poses (indexed by joint) are dropped when the joints change,
+  while the timeline's IK pose keys are remapped to the new joints (a new joint unrotated);
 - lattice edits — moved vertices, reassigned cell bones — write the lattice to
   ``character/lattice-<hash>.npz`` (:func:`vdanim.io.lattice_npz.save_lattice`) and set
   ``character.lattice_file``; rebuilding at another resolution sets
@@ -34,8 +35,8 @@ from vdanim.lattice import Lattice
 from vdanim.project import Project
 from vdanim.project.schema import CHARACTER_DIR
 
-__all__ = ["SKELETON_OPS", "skeleton_edit", "lattice_rebuild", "lattice_move",
-           "lattice_cell_bone", "locate_cell"]
+__all__ = ["SKELETON_OPS", "skeleton_edit", "remap_pose_json", "timeline_with_joints",
+           "lattice_rebuild", "lattice_move", "lattice_cell_bone", "locate_cell"]
 
 SKELETON_OPS = ("add", "move", "reparent", "rename", "remove")
 
@@ -77,6 +78,8 @@ def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> str:
         renamed: dict[str, str] = {}
         removed: set[str] = set()
         same_joints = True
+        n_old = ch.skeleton.n_joints
+        old_to_new = np.arange(n_old)
         if op == "add":
             name = args["name"]
             if name in spec_points:
@@ -89,7 +92,7 @@ def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> str:
                                children=args.get("children", "keep"))
             out["done"] = f"moved joint {args['joint']!r}"
         elif op == "reparent":
-            ch, _ = ch.reparent(args["joint"], args["new_parent"])
+            ch, old_to_new = ch.reparent(args["joint"], args["new_parent"])
             same_joints = False
             out["done"] = f"re-parented {args['joint']!r} under {args['new_parent']!r}"
         elif op == "rename":
@@ -101,13 +104,16 @@ def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> str:
             out["done"] = f"renamed {old!r} to {new!r}"
         else:
             joint = args["joint"]
-            ch, _ = ch.remove_joint(joint)
+            ch, old_to_new = ch.remove_joint(joint)
             removed.add(joint)
             same_joints = False
             out["done"] = f"removed joint {joint!r}"
         rel = _store(proj, "edited", lambda p: save_character(ch, p))
         proj.set_character_spec(replace(proj.character_spec, source=rel, skeleton=None,
                                         lattice_file=None))
+        if not same_joints and proj.timeline_spec is not None:
+            proj.timeline_spec = timeline_with_joints(proj.timeline_spec, old_to_new,
+                                                      ch.skeleton.n_joints)
         for i, s in enumerate(proj.sketches):
             def rn(d: dict[str, Any]) -> dict[str, Any]:
                 return {renamed.get(k, k): v for k, v in d.items() if k not in removed}
@@ -120,6 +126,42 @@ def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> str:
     session.edit(f"skeleton: {op}", change)
     session.forget()
     return out["done"]
+
+
+def remap_pose_json(pose: dict[str, Any], old_to_new: np.ndarray, n_joints: int
+                    ) -> dict[str, Any]:
+    """A pose as JSON (``root``, ``rotations`` (J, 3), optional ``scales`` (J,)) for the
+    skeleton after a joint edit: row ``i`` moves to ``old_to_new[i]`` (−1: the joint is
+    gone); a new joint gets no rotation (and scale 1)."""
+    rot = np.asarray(pose["rotations"], dtype=float)
+    idx = np.asarray(old_to_new, dtype=np.int64)
+    if rot.shape != (idx.size, 3):
+        raise InputError(f"a pose of the timeline has {rot.shape[0]} joint rotations but the "
+                         f"skeleton had {idx.size} joints: fix it in the timeline's JSON first")
+    keep = idx >= 0
+    new_rot = np.zeros((n_joints, 3))
+    new_rot[idx[keep]] = rot[keep]
+    out = {**pose, "rotations": new_rot.tolist()}
+    if pose.get("scales") is not None:
+        new_sc = np.ones(n_joints)
+        new_sc[idx[keep]] = np.asarray(pose["scales"], dtype=float)[keep]
+        out["scales"] = new_sc.tolist()
+    return out
+
+
+def timeline_with_joints(spec: dict[str, Any], old_to_new: np.ndarray, n_joints: int
+                         ) -> dict[str, Any]:
+    """The timeline spec with its IK keys' poses (indexed by joint) remapped after a joint
+    was added, removed or re-parented (:func:`remap_pose_json`) — else the shot's IK
+    segments would no longer load and the timeline could not be built."""
+    segs = []
+    for seg in spec["segments"]:
+        if seg.get("keys"):
+            seg = {**seg, "keys": [{**k, "pose": remap_pose_json(k["pose"], old_to_new,
+                                                                  n_joints)}
+                                   if k.get("pose") is not None else k for k in seg["keys"]]}
+        segs.append(seg)
+    return {**spec, "segments": segs}
 
 
 def _lattice_edit(session: Session, label: str, edit: Any) -> None:

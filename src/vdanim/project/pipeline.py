@@ -9,7 +9,7 @@ stage function when it misses, stores what it returns, and reports it as a
 from __future__ import annotations
 
 import hashlib
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -260,15 +260,22 @@ def run_model(project: Project, name: str, recompute: bool = False
     return key_model(s.sketch(), cam, pose, kd), [r1, r2, r3]
 
 
-def run_build(project: Project, names: Iterable[str] | None = None, recompute: bool = False
-              ) -> BuildResult:
-    """Every (or the named) sketch's model and the view sphere over them."""
+def run_build(project: Project, names: Iterable[str] | None = None, recompute: bool = False,
+              progress: Callable[[int, int, str], None] | None = None) -> BuildResult:
+    """Every (or the named) sketch's model and the view sphere over them. progress: called
+    as ``progress(done, total, sketch)`` before each sketch (done = sketches finished so far)
+    and once more at the end with done = total (the editor's progress bar)."""
     models: dict[str, ViewDependentModel] = {}
     reports: list[StageReport] = []
-    for s in project.select(names):
+    specs = project.select(names)
+    for i, s in enumerate(specs):
+        if progress is not None:
+            progress(i, len(specs), s.name)
         m, r = run_model(project, s.name, recompute)
         models[s.name] = m
         reports += r
+    if progress is not None:
+        progress(len(specs), len(specs), "")
     vs = project.view_sphere
     chosen = vs.get("sketches")
     # a build of only some sketches (`vdanim build NAME`) none of which is in the view sphere

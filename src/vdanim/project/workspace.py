@@ -11,7 +11,7 @@ import inspect
 import json
 import os
 import shutil
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -504,11 +504,12 @@ class Project:
         """The sketch's :class:`~vdanim.sketch.ViewDependentModel` and the three reports."""
         return run_model(self, name, recompute)
 
-    def build(self, names: Iterable[str] | None = None, *, recompute: bool = False
-              ) -> BuildResult:
+    def build(self, names: Iterable[str] | None = None, *, recompute: bool = False,
+              progress: Callable[[int, int, str], None] | None = None) -> BuildResult:
         """Every (or the named) sketch's model and the :class:`~vdanim.viewsphere.ViewSphere`
-        over them."""
-        return run_build(self, names, recompute)
+        over them; ``progress(done, total, sketch)`` is told of each sketch
+        (:func:`~vdanim.project.pipeline.run_build`)."""
+        return run_build(self, names, recompute, progress)
 
     # -- the shot (vdanim.project.scene) ---------------------------------------------------
     def camera_path(self, preset: str | None = None, *,
