@@ -19,7 +19,7 @@ LAYERS = {
     "vdanim": "base", "vdanim.errors": "base", "vdanim.tolerances": "base",
     "vdanim.interrupt": "base", "vdanim.atomic": "base",
     "vdanim.rotations": "math", "vdanim.kinematics": "math", "vdanim.skinning": "math",
-    "vdanim.camera": "math",
+    "vdanim.camera": "math", "vdanim.raycast": "math",
     "vdanim.render": "render",
     "vdanim.skeleton": "model", "vdanim.pose": "model", "vdanim.character": "model",
     "vdanim.lattice": "model", "vdanim.binding": "model", "vdanim.lattice_skin": "model",

@@ -365,14 +365,23 @@ def post_deform(session: Session, req: Request) -> Any:
 
 # -- skeleton and lattice tools ---------------------------------------------------------
 def post_skeleton(session: Session, req: Request) -> dict[str, Any]:
-    b = Body(req.body, ("op", "name", "parent", "position", "joint", "new_name", "new_parent",
-                        "children"))
+    b = Body(req.body, ("op", "name", "parent", "position", "ray", "joint", "new_name",
+                        "new_parent", "children"))
     op = b.str_("op", required=True, choices=tools.SKELETON_OPS)
     args: dict[str, Any] = {}
-    if op == "add":
+    if op == "add":   # at a typed position, or where a click in the 3D view puts it
         args = {"name": b.str_("name", required=True),
-                "parent": _joint(session, b.raw("parent", required=True), "body.parent"),
-                "position": b.vec("position", 3)}
+                "parent": _joint(session, b.raw("parent", required=True), "body.parent")}
+        if b.has("ray") == b.has("position"):
+            raise InputError("body: give the new joint's position [x, y, z] or the ray of a "
+                             "click {origin, direction}, one of the two")
+        if b.has("ray"):
+            r = b.obj("ray", ("origin", "direction", "facing"), required=True)
+            assert r is not None
+            args["ray"] = {"origin": r.vec("origin", 3), "direction": r.vec("direction", 3),
+                           "facing": r.vec("facing", 3, required=False)}
+        else:
+            args["position"] = b.vec("position", 3)
     elif op == "move":
         args = {"joint": _joint(session, b.raw("joint", required=True), "body.joint"),
                 "position": b.vec("position", 3),
@@ -386,8 +395,12 @@ def post_skeleton(session: Session, req: Request) -> dict[str, Any]:
                 "new_name": b.str_("new_name", required=True)}
     else:
         args = {"joint": _joint(session, b.raw("joint", required=True), "body.joint")}
-    done = tools.skeleton_edit(session, op or "", args)
-    return {"done": done, "project": views.project_state(session)}
+    out = tools.skeleton_edit(session, op or "", args)
+    reply: dict[str, Any] = {"done": out["done"], "project": views.project_state(session)}
+    if "placed" in out:
+        reply["placed"] = {"position": out["placed"].position.tolist(), "on": out["placed"].on,
+                           "depth": out["placed"].depth}
+    return reply
 
 
 def post_lattice_rebuild(session: Session, req: Request) -> dict[str, Any]:

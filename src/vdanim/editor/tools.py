@@ -1,12 +1,14 @@
 """The editor's skeleton and lattice tools (paper §4.1: the embedding tool), saved in the
 project folder:
 
-- skeleton edits — add, move, re-parent, rename, remove joints (:class:`vdanim.character.
-  Character`'s edits) — write the edited character to ``character/edited-<hash>.npz``
-  (:func:`vdanim.io.save_character`, without the project's own surface points, which
-  ``project.json`` keeps) and point ``character.source`` at it; the sketches' marks and chains
-  follow a rename, and hand-set poses (indexed by joint) are dropped when the joints change,
-  while the timeline's IK pose keys are remapped to the new joints (a new joint unrotated);
+- skeleton edits — add (at a position, or where a click's ray puts it: inside the mesh or
+  on the plane through the parent facing the view), move, re-parent, rename, remove joints
+  (:class:`vdanim.character.Character`'s edits) — write the edited character to
+  ``character/edited-<hash>.npz`` (:func:`vdanim.io.save_character`, without the project's
+  own surface points, which ``project.json`` keeps) and point ``character.source`` at it;
+  the sketches' marks and chains follow a rename, hand-set poses (indexed by joint) are
+  dropped when the joints change, and the timeline's IK pose keys are remapped to the new
+  joints (a new joint unrotated);
 - lattice edits — moved vertices, reassigned cell bones — write the lattice to
   ``character/lattice-<hash>.npz`` (:func:`vdanim.io.lattice_npz.save_lattice`) and set
   ``character.lattice_file``; rebuilding at another resolution sets
@@ -34,9 +36,11 @@ from vdanim.io.lattice_npz import save_lattice
 from vdanim.lattice import Lattice
 from vdanim.project import Project
 from vdanim.project.schema import CHARACTER_DIR
+from vdanim.raycast import Placement, place_on_ray
 
-__all__ = ["SKELETON_OPS", "skeleton_edit", "remap_pose_json", "timeline_with_joints",
-           "lattice_rebuild", "lattice_move", "lattice_cell_bone", "locate_cell"]
+__all__ = ["SKELETON_OPS", "skeleton_edit", "place_joint", "remap_pose_json",
+           "timeline_with_joints", "lattice_rebuild", "lattice_move", "lattice_cell_bone",
+           "locate_cell"]
 
 SKELETON_OPS = ("add", "move", "reparent", "rename", "remove")
 
@@ -64,13 +68,25 @@ def _asset_character(proj: Project) -> Character:
     return ch
 
 
-def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> str:
+def place_joint(ch: Character, parent: str, ray: dict[str, Any]) -> Placement:
+    """Where a click in the 3D view (its ray through the rest mesh: ``origin``,
+    ``direction``, optional ``facing`` — the view's direction) puts a new joint under
+    ``parent``: inside the mesh where the ray first crosses it, else on the plane through the
+    parent's rest position facing the view (:func:`vdanim.raycast.place_on_ray`)."""
+    p = ch.skeleton.rest_positions[ch.skeleton.index(parent)]
+    return place_on_ray(ch.vertices, ch.faces, ray["origin"], ray["direction"], p,
+                        ray.get("facing"))
+
+
+def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> dict[str, Any]:
     """Apply one skeleton edit (``op`` in :data:`SKELETON_OPS`; ``args``: ``name``,
-    ``parent``, ``position`` (3,) m, ``joint``, ``new_name``, ``new_parent``, ``children``)
-    and save the edited character in the project; returns a one-line description."""
+    ``parent``, ``position`` (3,) m or ``ray`` (a click: :func:`place_joint`), ``joint``,
+    ``new_name``, ``new_parent``, ``children``) and save the edited character in the project;
+    returns ``done`` (a one-line description) and, for a joint placed by a click, ``placed``
+    (:class:`~vdanim.raycast.Placement`)."""
     if op not in SKELETON_OPS:
         raise InputError(f"unknown skeleton edit {op!r}; choose one of {', '.join(SKELETON_OPS)}")
-    out: dict[str, str] = {}
+    out: dict[str, Any] = {}
 
     def change(proj: Project) -> None:
         ch = _asset_character(proj)
@@ -84,9 +100,18 @@ def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> str:
             name = args["name"]
             if name in spec_points:
                 raise InputError(f"the name {name!r} is already a surface point")
-            ch = ch.add_joint(name, args["parent"], args["position"])
+            where = ""
+            position = args.get("position")
+            if args.get("ray") is not None:
+                placed = place_joint(ch, args["parent"], args["ray"])
+                position = placed.position
+                out["placed"] = placed
+                where = (f" inside the mesh ({100 * placed.depth:.1f} cm deep along the click)"
+                         if placed.on == "mesh" else
+                         " on the plane through it facing you (the click missed the model)")
+            ch = ch.add_joint(name, args["parent"], position)
             same_joints = False
-            out["done"] = f"added joint {name!r} under {args['parent']!r}"
+            out["done"] = f"added joint {name!r} under {args['parent']!r}{where}"
         elif op == "move":
             ch = ch.move_joint(args["joint"], args["position"],
                                children=args.get("children", "keep"))
@@ -125,7 +150,7 @@ def skeleton_edit(session: Session, op: str, args: dict[str, Any]) -> str:
                                        pose=s.pose if same_joints else None)
     session.edit(f"skeleton: {op}", change)
     session.forget()
-    return out["done"]
+    return out
 
 
 def remap_pose_json(pose: dict[str, Any], old_to_new: np.ndarray, n_joints: int

@@ -7,7 +7,7 @@
  */
 import * as THREE from "three";
 import { ViewSphere, blendVertices, type Weights } from "vdanim-three";
-import { getBinary, getJSON } from "./api";
+import { getBinary, untilBuilt, type BuildState } from "./api";
 
 export interface SphereState {
   sphere: ViewSphere;
@@ -17,9 +17,14 @@ export interface SphereState {
   generation: number;
 }
 
-/** Fetch the project's view sphere and its key meshes (throws the server's message). */
-export async function loadSphere(generation: number): Promise<SphereState> {
-  const j = await getJSON("/api/viewsphere");
+/**
+ * Fetch the project's view sphere and its key meshes (throws the server's message); the
+ * server builds them in the background, `progress` hears how far it is.
+ */
+export async function loadSphere(generation: number,
+                                 progress: (b: BuildState) => void = () => {}): Promise<SphereState> {
+  const j = await untilBuilt("/api/viewsphere", progress);
+  if (!j.data) throw new Error(j.build?.error ?? "the view sphere could not be built");
   const { arrays, shapes } = await getBinary("/api/viewsphere/meshes");
   const [K, V] = shapes.keys;
   const all = arrays.keys as Float32Array;

@@ -6,10 +6,11 @@
  * animation rendered to video from the page with a progress bar (`/api/render`).
  *
  * The timeline needs every sketch's model built, so it loads when its panel is opened, and
- * after an edit elsewhere only when it is next used.
+ * after an edit elsewhere only when it is next used. The server builds the shot in the
+ * background (the rest of the page keeps working); the panel shows the build's progress.
  */
 import * as THREE from "three";
-import { getBinary, getJSON, postJSON } from "./api";
+import { buildWords, getBinary, getJSON, postJSON, untilBuilt } from "./api";
 import { ClipCamera, makeRenderer, meshGeometry, updatePositions } from "./gl";
 import { cameraCentre, keysOf, type Key } from "./shotkeys";
 import { store, type Json } from "./state";
@@ -75,7 +76,7 @@ export class TimelinePanel {
     q<HTMLButtonElement>(".delete-key").onclick = () => void this.deleteKey();
     q<HTMLButtonElement>(".tl-save").onclick = () => void this.saveJson();
     q<HTMLButtonElement>(".render").onclick = () => void this.render();
-    store.on("project", () => {   // rebuilt when next used: a build holds the server a while
+    store.on("project", () => {   // rebuilt when next used, not behind every drag
       if (!this.data || this.data.generation === store.project.generation) return;
       this.stale = true;
       q<HTMLElement>(".tl-summary").textContent = "the project changed: scrub or play to rebuild the shot";
@@ -96,12 +97,16 @@ export class TimelinePanel {
 
   async load(): Promise<void> {
     this.stale = false;
+    const sum = this.root.querySelector(".tl-summary") as HTMLElement;
     try {
-      store.say("building the shot (every sketch's model) …");
-      this.data = { ...(await getJSON("/api/timeline")), generation: store.project?.generation };
+      // the server builds the shot in the background and answers at once: poll its progress
+      const d = await untilBuilt("/api/timeline", (b) => {
+        const text = buildWords(b);
+        sum.textContent = text; store.say(text);
+      });
+      this.data = { ...d, generation: store.project?.generation };
     } catch (err) { store.say((err as Error).message, true); return; }
     const d = this.data;
-    const sum = this.root.querySelector(".tl-summary") as HTMLElement;
     (this.root.querySelector(".tl-text") as HTMLTextAreaElement).value =
       JSON.stringify({ camera_path: d.camera_path, timeline: d.timeline }, null, 2);
     if (d.error) { sum.textContent = d.error; store.say(d.error, true); return; }
