@@ -10,9 +10,10 @@ import pytest
 
 from vdanim.project import load_project
 
-#: measured: rays through 9 joints from the front and from an oblique view (where the
-#: joint's own body part is the first the ray meets) land 0.0–3.5 cm from the joint (the
-#: midpoint of the part's chord along the ray, not the joint itself); 4 cm is the bound
+#: measured: these rays through 8 joints, from the front, the side, above or obliquely
+#: (each where the joint's own body part is the first the ray meets), land 0.0–0.6 cm from
+#: the joint, and 3.5 cm for the neck seen obliquely (the midpoint of the part's chord
+#: along the ray, which the joint need not be at); 4 cm is the bound
 NEAR_M = 0.04
 
 RAYS = [("L_Elbow", [0, 0, -1]), ("R_Knee", [0, 0, -1]), ("L_Wrist", [0, -1, 0]),
