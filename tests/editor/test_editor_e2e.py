@@ -123,6 +123,9 @@ def test_editor_end_to_end(server):
 
         # 3. the front view hint
         page.click("#camera button.view[data-view=front]")
+        # (front is lit before the click too: the default guess view) wait for the save
+        page.wait_for_function(f"() => {ed}.store.status.startsWith('view hint front')",
+                               timeout=60_000)
         page.wait_for_selector("#camera button.view.on[data-view=front]")
 
         # 4. drag a joint in the 3D view (IK), then undo it (Ctrl+Z)
@@ -225,9 +228,9 @@ def _flat_marks(folder: Path) -> dict:
 
 
 def test_editor_panels_end_to_end(server):
-    """The stretch switch, a mirror view picked, a joint added, the timeline scrubbed and
-    played: each through the page's controls, each checked in project.json or against the
-    server's frame."""
+    """The stretch switch, a mirror view picked, a joint added (typed, and by a click in the
+    3D view), the timeline scrubbed and played: each through the page's controls, each
+    checked in project.json or against the server's frame."""
     from playwright.sync_api import sync_playwright  # local: an optional, heavy import
     url, folder = server
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
@@ -357,6 +360,23 @@ def test_editor_panels_end_to_end(server):
         page.wait_for_selector("#joints .row[data-joint='L_Pad']", timeout=60_000)
         ch = load_project(folder).character().skeleton
         assert ch.rest_positions[ch.names.index("L_Pad")][1] == pytest.approx(1.5)
+
+        # 3b. add a joint by clicking the model in the 3D view's add mode: it goes inside
+        # the mesh where the click's ray first crosses it (here: at the left wrist)
+        page.click("#joints .row[data-joint='L_Wrist']")
+        page.fill("#tools input.add-name", "L_Clicked")
+        page.click("#tools button.place-joint")
+        assert page.is_checked("#view3d input[name=mode3d][value=add]")
+        wx, wy = page.evaluate(f"() => {ed}.view.screenOf('L_Wrist')")
+        page.mouse.click(wx, wy)
+        page.wait_for_selector("#joints .row[data-joint='L_Clicked']", timeout=120_000)
+        assert "inside the mesh" in page.evaluate(f"() => {ed}.store.status")
+        ch = load_project(folder).character().skeleton
+        new = ch.names.index("L_Clicked")
+        assert ch.parents[new] == ch.names.index("L_Wrist")
+        gap = ch.rest_positions[new] - ch.rest_positions[ch.names.index("L_Wrist")]
+        assert np.linalg.norm(gap) < 0.05   # the wrist's part, halfway through it
+        page.click("#view3d input[name=mode3d][value=pose]")
 
         page.screenshot(path=str(ARTEFACTS / "page-panels.png"))
         browser.close()

@@ -1,7 +1,8 @@
 /**
  * Feature 5, skeleton and lattice tools, and the view sphere's sharpness: rename, re-parent,
  * remove, move (to the rest position typed; children stay or follow) the selected joint, or
- * add a child under it; rebuild the lattice at another resolution; move the lattice vertex
+ * add a child under it — where a click in the 3D view's "add joints" mode puts it (inside the
+ * mesh, or on the plane through the parent facing the view), or at the position typed; rebuild the lattice at another resolution; move the lattice vertex
  * picked in the 3D view's lattice mode (to the position typed); give the lattice cell picked
  * there to the selected joint's bone. Each is one saved, undoable edit; the character's
  * arrays are fetched again after it.
@@ -29,7 +30,8 @@ export class ToolsPanel {
         <label>children <select class="children"><option value="keep">stay</option>
           <option value="follow">follow</option></select></label></div>
       <div class="row"><input class="add-name" placeholder="new joint's name" size="12">
-        <button class="add-joint" title="a child of the selected joint, at the position above">add child here</button></div>
+        <button class="add-joint" title="a child of the selected joint, at the position above">add child here</button>
+        <button class="place-joint" title="the 3D view's add mode: click where the new joint goes">add by clicking…</button></div>
       <div class="row"><label>lattice resolution <input class="resolution" type="number" min="2" max="64" size="4"></label>
         <button class="rebuild">rebuild</button></div>
       <div class="row"><span class="cell">no cell picked (3D view, lattice mode)</span>
@@ -57,6 +59,16 @@ export class ToolsPanel {
       if (!name) { store.say("type the new joint's name first", true); return; }
       void this.skeleton({ op: "add", name, parent: store.selected, position: xyz(".jx", ".jy", ".jz") });
     };
+    q<HTMLButtonElement>(".place-joint").onclick = () => {
+      const add = document.querySelector<HTMLInputElement>("input[name=mode3d][value=add]");
+      if (add && !add.checked) { add.checked = true; add.dispatchEvent(new Event("change")); }
+      store.say("click the model in the 3D view where the new joint goes (beside it: on the parent's plane)");
+    };
+    store.on("joint-place", (ray) => {   // a click in the 3D view's add mode
+      const name = q<HTMLInputElement>(".add-name").value.trim();
+      if (!name) { store.say("type the new joint's name first (Tools panel)", true); return; }
+      void this.skeleton({ op: "add", name, parent: store.selected, ray });
+    });
     q<HTMLButtonElement>(".move-vertex").onclick = () => {
       const v = this.vertex;
       if (v === null) return;

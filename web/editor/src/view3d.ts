@@ -1,11 +1,15 @@
 /**
  * The 3D view: the model at the open sketch's pose (and deformation) with its skeleton,
- * orbited by dragging the background (wheel: dolly). Three modes:
+ * orbited by dragging the background (wheel: dolly). Its modes:
  *
  * - pose: drag a joint to pose it by IK (`/pose/joint`, vdanim.posing.tweak_joint); the
  *   target moves in the plane through the joint facing the view; saved on release as the
  *   sketch's hand-set pose;
  * - skeleton: the rest pose; drag a joint to move its rest position (saved on release);
+ * - add: the rest pose; a click (a press and release that does not orbit) adds a joint under
+ *   the selected one where the click's ray puts it — inside the mesh where the ray first
+ *   crosses it, or on the plane through the parent facing the view when it misses (the
+ *   server's `/api/skeleton` add with the ray; the tools panel names the joint);
  * - pick: click the model to pick a surface point, which becomes a point mark at its place
  *   on the sketch (drag it there onto the drawing);
  * - lattice: the lattice's vertices are shown; click one to select it for the lattice tool
@@ -13,14 +17,14 @@
  *   the model to find the cell there and its bone.
  */
 import * as THREE from "three";
-import { ApiError, postBinary, postJSON, sketchPath } from "./api";
+import { ApiError, buildWords, postBinary, postJSON, sketchPath } from "./api";
 import { pickJointByRay } from "./geometry";
 import { makeRenderer, meshGeometry, updatePositions } from "./gl";
 import { barycentricHit } from "./sketch";
 import { blendFor, loadSphere, sphereWidget, weightWords, type SphereState } from "./sphere";
 import { store } from "./state";
 
-export type Mode3D = "pose" | "skeleton" | "pick" | "lattice" | "sphere";
+export type Mode3D = "pose" | "skeleton" | "add" | "pick" | "lattice" | "sphere";
 
 export class View3D {
   readonly root: HTMLElement;
@@ -41,6 +45,8 @@ export class View3D {
                   last: THREE.Vector3 | null } | null = null;
   private jdrag: { joint: number; plane: THREE.Plane; last: THREE.Vector3 | null } | null = null;
   private vdrag: { index: number; plane: THREE.Plane; last: THREE.Vector3 | null } | null = null;
+  /** a press in the add mode: a click there (no orbit) places a new joint along its ray */
+  private press: { x: number; y: number; ray: { origin: number[]; direction: number[]; facing: number[] } } | null = null;
   private sphere: SphereState | null = null;
   private sphereGroup: THREE.Group | null = null;
   private blended: Float32Array | null = null;
@@ -55,6 +61,7 @@ export class View3D {
       <div class="panel-head"><h2>3D view</h2><span class="toolbar">
         <label><input type="radio" name="mode3d" value="pose" checked> drag joints (IK)</label>
         <label><input type="radio" name="mode3d" value="skeleton"> move joints (rest)</label>
+        <label><input type="radio" name="mode3d" value="add"> add joints</label>
         <label><input type="radio" name="mode3d" value="pick"> pick a mesh point</label>
         <label><input type="radio" name="mode3d" value="lattice"> lattice</label>
         <label><input type="radio" name="mode3d" value="sphere"> view sphere</label>
@@ -86,10 +93,12 @@ export class View3D {
     if (was === "sphere" && m !== "sphere") this.leaveSphere();
     if (m === "sphere") void this.enterSphere();
     if (this.latticePoints) this.latticePoints.visible = m === "lattice";
-    if (was === "skeleton" || m === "skeleton") this.onMesh();   // rest pose in, sketch's pose out
+    const rest = (x: Mode3D) => x === "skeleton" || x === "add";
+    if (rest(was) || rest(m)) this.onMesh();   // rest pose in, sketch's pose out
     (this.root.querySelector(".hint") as HTMLElement).textContent = {
       pose: "Drag a joint (a dot) to pose it by IK; drag the background to orbit, wheel to dolly.",
       skeleton: "The rest pose: drag a joint to move its rest position (Tools panel: children stay or follow); saved on release.",
+      add: "Click the model: a new joint (named in the Tools panel) under the selected one, inside the mesh there; beside the model: on the plane through the parent facing you. Drag to orbit.",
       pick: "Click the model: the point becomes a point mark on the sketch, to drag onto the drawing.",
       lattice: "Click a lattice vertex to select it, or the model to find its cell and bone (Tools panel).",
       sphere: "Orbit (drag the background): the character is blended from the key views for the direction you look from.",
@@ -135,7 +144,7 @@ export class View3D {
   private onMesh(): void {
     if (!this.geometry || !store.mesh || !store.joints) return;
     if (this.mode === "sphere") { this.render(); return; }   // the blend, not the sketch's mesh
-    const rest = this.mode === "skeleton";   // the skeleton tool edits the rest pose
+    const rest = this.mode === "skeleton" || this.mode === "add";   // the skeleton tools edit the rest pose
     updatePositions(this.geometry, rest ? store.character.vertices : store.mesh, true);
     this.placeJoints(rest ? store.character.restJoints : store.joints);
     this.colourJoints();
@@ -203,7 +212,7 @@ export class View3D {
     try {
       if (!this.sphere || this.sphere.generation !== gen) {
         store.say("building the view sphere (every sketch's model) …");
-        this.sphere = await loadSphere(gen);
+        this.sphere = await loadSphere(gen, (b) => store.say(buildWords(b)));
         store.say(`view sphere: ${this.sphere.sketches.length} key views`);
       }
     } catch (err) {
@@ -303,6 +312,10 @@ export class View3D {
           return;
         }
       }
+      if (e.button === 0 && this.mode === "add") {   // a click places; a drag still orbits
+        this.press = { x: e.clientX, y: e.clientY, ray: { origin: rc.ray.origin.toArray(),
+          direction: rc.ray.direction.toArray(), facing: this.camera.getWorldDirection(new THREE.Vector3()).toArray() } };
+      }
       if (e.button === 0 && this.mode === "pick" && this.mesh) {
         const hit = rc.intersectObject(this.mesh, false)[0];
         if (hit) { void this.addPointMark(barycentricHit(this.geometry!, hit)); return; }
@@ -360,8 +373,13 @@ export class View3D {
         }
       }
     });
-    window.addEventListener("mouseup", () => {
+    window.addEventListener("mouseup", (e) => {
       this.orbit = null;
+      if (this.press) {   // the tools panel adds the joint (/api/skeleton, op add with the ray)
+        const p = this.press;
+        this.press = null;
+        if (Math.hypot(e.clientX - p.x, e.clientY - p.y) < 4) store.emit("joint-place", p.ray);
+      }
       if (this.jdrag) {   // the tools panel saves the move (/api/skeleton, op move)
         const d = this.jdrag;
         this.jdrag = null;
