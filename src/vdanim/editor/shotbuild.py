@@ -166,27 +166,32 @@ class ShotBuilder:
             return gen, snap
 
     def _run(self) -> None:
-        gen, project = self._snapshot()
         with self.cond:
             assert self.job is not None
             job = self.job
-            job.generation = gen
         t0 = time.monotonic()
 
         def progress(done: int, total: int, sketch: str) -> None:
             with self.cond:
                 job.done, job.total, job.sketch = done, total, sketch
 
+        gen = job.generation
         shot: Shot | None = None
         error: BaseException | None = None
         try:
+            gen, project = self._snapshot()
+            with self.cond:
+                job.generation = gen
             shot = build_shot(project, gen, progress)
         except Exception as exc:   # kept and raised to whoever asks for this shot
             error = exc
         seconds = round(time.monotonic() - t0, 3)
         again = False
         with self.session.lock:    # the result written under the lock, if still current
-            self.session.project   # noqa: B018 - notices an edit made on disk meanwhile
+            try:
+                self.session.project   # noqa: B018 - notices an edit made on disk meanwhile
+            except Exception:          # unreadable now: the requests will say so themselves
+                pass
             current = self.session.generation
             with self.cond:
                 if current == gen:
