@@ -365,14 +365,23 @@ def post_deform(session: Session, req: Request) -> Any:
 
 # -- skeleton and lattice tools ---------------------------------------------------------
 def post_skeleton(session: Session, req: Request) -> dict[str, Any]:
-    b = Body(req.body, ("op", "name", "parent", "position", "joint", "new_name", "new_parent",
-                        "children"))
+    b = Body(req.body, ("op", "name", "parent", "position", "ray", "joint", "new_name",
+                        "new_parent", "children"))
     op = b.str_("op", required=True, choices=tools.SKELETON_OPS)
     args: dict[str, Any] = {}
-    if op == "add":
+    if op == "add":   # at a typed position, or where a click in the 3D view puts it
         args = {"name": b.str_("name", required=True),
-                "parent": _joint(session, b.raw("parent", required=True), "body.parent"),
-                "position": b.vec("position", 3)}
+                "parent": _joint(session, b.raw("parent", required=True), "body.parent")}
+        if b.has("ray") == b.has("position"):
+            raise InputError("body: give the new joint's position [x, y, z] or the ray of a "
+                             "click {origin, direction}, one of the two")
+        if b.has("ray"):
+            r = b.obj("ray", ("origin", "direction", "facing"), required=True)
+            assert r is not None
+            args["ray"] = {"origin": r.vec("origin", 3), "direction": r.vec("direction", 3),
+                           "facing": r.vec("facing", 3, required=False)}
+        else:
+            args["position"] = b.vec("position", 3)
     elif op == "move":
         args = {"joint": _joint(session, b.raw("joint", required=True), "body.joint"),
                 "position": b.vec("position", 3),
@@ -386,8 +395,12 @@ def post_skeleton(session: Session, req: Request) -> dict[str, Any]:
                 "new_name": b.str_("new_name", required=True)}
     else:
         args = {"joint": _joint(session, b.raw("joint", required=True), "body.joint")}
-    done = tools.skeleton_edit(session, op or "", args)
-    return {"done": done, "project": views.project_state(session)}
+    out = tools.skeleton_edit(session, op or "", args)
+    reply: dict[str, Any] = {"done": out["done"], "project": views.project_state(session)}
+    if "placed" in out:
+        reply["placed"] = {"position": out["placed"].position.tolist(), "on": out["placed"].on,
+                           "depth": out["placed"].depth}
+    return reply
 
 
 def post_lattice_rebuild(session: Session, req: Request) -> dict[str, Any]:
@@ -426,8 +439,17 @@ def post_lattice_locate(session: Session, req: Request) -> dict[str, Any]:
 
 
 # -- view sphere, timeline, render -------------------------------------------------------
+def _wait(req: Request) -> bool:
+    """``?wait=1``: answer when the shot is built (scripts); else at once, with the build's
+    progress while it runs (the page polls)."""
+    w = req.query.get("wait", "0")
+    if w not in ("0", "1", "true", "false"):
+        raise InputError(f"query wait must be 1 or 0, got {w!r}")
+    return w in ("1", "true")
+
+
 def get_viewsphere(session: Session, req: Request) -> dict[str, Any]:
-    return shot.sphere_json(session)
+    return shot.sphere_json(session, _wait(req))
 
 
 def get_viewsphere_meshes(session: Session, req: Request) -> Binary:
@@ -453,7 +475,7 @@ def post_viewsphere(session: Session, req: Request) -> dict[str, Any]:
 
 
 def get_timeline(session: Session, req: Request) -> dict[str, Any]:
-    return shot.timeline_json(session)
+    return shot.timeline_json(session, _wait(req))
 
 
 def post_timeline(session: Session, req: Request) -> dict[str, Any]:
@@ -469,7 +491,7 @@ def post_timeline(session: Session, req: Request) -> dict[str, Any]:
     def change(proj: Any) -> None:
         apply_parts(proj, from_file)
     session.edit("timeline", change)
-    return shot.timeline_json(session)
+    return shot.timeline_json(session, _wait(req))
 
 
 def get_timeline_frame(session: Session, req: Request) -> Binary:
