@@ -13,18 +13,22 @@ import numpy as np
 import pytest
 from jsonschema import Draft202012Validator
 from referencing import Registry, Resource
-from web_tools import layered_tolerance_mm, validate
+from web_tools import validate
 
+from vdanim.animation import PoseTrack
+from vdanim.blending import MeshBlender
 from vdanim.camerapath import orbit
 from vdanim.errors import InputError
 from vdanim.export import EXTENSION, export_baked, export_rigged
 from vdanim.export.project_export import export_project
 from vdanim.export.runtime import ExportedCharacter
+from vdanim.export.shot import collect_shot
 from vdanim.io import load_character
 from vdanim.io.gltf import GltfFile, load_gltf
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation
-from vdanim.rotations import quat_to_matrix
+from vdanim.rotations import quat_to_expmap, quat_to_matrix
+from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
 from vdanim.vdd import ViewDependentModel
 from vdanim.viewsphere import ViewSphere
 
@@ -105,8 +109,14 @@ def test_baked_live_runtime_is_the_vertex_blend(example):
 
 def test_rigged_runtime_is_the_layered_blend_to_the_skin_error(example):
     """At each key viewpoint and 20 random views, the rigged file skinned as glTF does equals
-    vdanim's layered blend up to what the skin costs (measured, mm)."""
+    vdanim's layered blend up to what the skin costs (measured, mm) — where the stretched
+    back key has weight too: its bone scales are blended as vdanim blends them and drive the
+    stretch nodes (measured on 200 random views: 10.1 mm at worst where the back key has
+    weight, 9.9 mm where it has none; before, when the stretch was a linearly fading morph
+    target, 42.3 mm)."""
     _, built, _, _, files = example
+    back = list(built.models).index("back")
+    stretched = 0
     for name in ("rigged", "rigged8"):
         rep = files[name]
         ch = ExportedCharacter(rep.files[-1])
@@ -116,14 +126,51 @@ def test_rigged_runtime_is_the_layered_blend_to_the_skin_error(example):
                                         axis=1) for d in dirs]) * 1000.0
         skin = rep.details["skin"]
         worst = errs.max(axis=1)
-        tol = np.array([layered_tolerance_mm(ch, d, None, skin["max_mm"]) for d in dirs])
-        # measured on the mannequin: 12.1 mm at worst (a bent finger) where no stretched key
-        # has weight; 42.3 mm where the back key (stretched) blends in
-        assert np.all(worst <= tol), (worst, tol)
-        # at the key viewpoints the file is the key model: the skin error at most (0 at the
-        # stretched key, whose target is its mesh through the file's own skin)
+        # measured on the mannequin: 12.1 mm at worst (a bent finger), stretched or not
+        assert np.all(worst <= skin["max_mm"] + 0.5), worst
+        stretched += sum(dict(zip(*built.sphere.weights(d), strict=True)).get(back, 0.0) > 0
+                         for d in dirs[6:])
+        # at the key viewpoints the file is the key model to the skin error at that pose
         assert errs[:6].max() <= skin["max_mm"] + 1e-3
         assert skin["max_mm"] < 15.0 and skin["rms_mm"] < 1.0
+    assert stretched >= 6                  # views where the back key blends in were tested
+
+
+def _vdanim_bones(blender, idx, w, rest):
+    """vdanim's bone transforms (J, 4, 4) of the layered blend for view-sphere weights: the
+    blended pose, its bone scales times the keys' deformation scales (exp Σ w log s), as
+    MeshBlender.mesh stretches the lattice; and the rigid part."""
+    pose, keys = blender.state(idx, w, rest)
+    logs = np.zeros(pose.n_joints)
+    for wk, k in keys:
+        if k.bone_scales is not None:
+            logs += wk * np.log(k.bone_scales)
+    p = pose.with_scales(pose.scale_factors * np.exp(logs))
+    sk = blender.rig.skeleton
+    return sk.bone_transforms(p), sk.bone_transforms(p, stretch=False)
+
+
+def test_rigged_stretch_is_vdanims_between_keys(example):
+    """The scale part is exact: for any view the file's skin matrices (the runtime's blended
+    scales through the stretch nodes) are vdanim's stretched bone transforms, to float32
+    rounding — so what is left between keys is the skin's own pruning error."""
+    _, built, _, _, files = example
+    ch = ExportedCharacter(files["rigged"].files[0])
+    J = len(ch.joint_nodes)
+    assert ch.stretch_nodes is not None and len(ch.skin_nodes) == 2 * J
+    blender = built.sphere.layered_blender()
+    dirs = np.vstack([np.array([m.viewpoint for m in built.models.values()]),
+                      _directions(40, 5)])
+    worst, scaled = 0.0, 0
+    for d in dirs:
+        st = ch.state(d)
+        M = ch.bone_transforms(st.root, st.quats, st.scales)
+        idx, w = built.sphere.weights(d)
+        full, rigid = _vdanim_bones(blender, idx, w, max(0.0, 1.0 - float(w.sum())))
+        worst = max(worst, np.abs(M[J:] - full).max(), np.abs(M[:J] - rigid).max())
+        scaled += bool(np.abs(np.log(st.scales)).max() > 0.05)
+    assert worst < 2e-6, worst                     # float32 inverse bind matrices
+    assert scaled >= 10                            # and the stretch was there to see
 
 
 def test_rigged_reloads_as_the_same_character(example):
@@ -136,28 +183,44 @@ def test_rigged_reloads_as_the_same_character(example):
     np.testing.assert_array_equal(ch.faces, ours.faces)
 
 
+def _animated_world(doc, anim):
+    """World matrices of every node after applying ``anim``'s first keyframe (TRS channels)."""
+    trs = {}
+    for n, nd in enumerate(doc.gltf.nodes):
+        trs[n] = [np.asarray(nd.translation or [0, 0, 0], float),
+                  np.asarray(nd.rotation or [0, 0, 0, 1], float),
+                  np.asarray(nd.scale or [1, 1, 1], float)]
+    slot = {"translation": 0, "rotation": 1, "scale": 2}
+    for c in anim.channels:
+        trs[c.target.node][slot[c.target.path]] = doc.accessor(
+            anim.samplers[c.sampler].output)[0].astype(float)
+    local = doc.local.copy()
+    for n, (t, r, sc) in trs.items():
+        local[n] = np.eye(4)
+        local[n][:3, :3] = quat_to_matrix(r[[3, 0, 1, 2]] / np.linalg.norm(r)) * sc
+        local[n][:3, 3] = t
+    return doc.world_matrices(local)
+
+
 def test_rigged_key_pose_animations_are_the_key_poses(example):
-    """Each ``pose:<name>`` animation sets every joint node to q_rest ⊗ q_pose; through the
-    node hierarchy that is vdanim's forward kinematics."""
+    """Each ``pose:<name>`` animation, as any glTF viewer plays it, skins the mesh as vdanim
+    poses it: the joint nodes' worlds are vdanim's forward kinematics (stretched offsets
+    included) and the ``:skin`` nodes' worlds times the inverse bind matrices are vdanim's
+    stretched bone transforms — the back key's squash and stretch in a plain viewer."""
     proj, built, _, _, files = example
     doc = GltfFile(files["rigged"].files[0])
     g = doc.gltf
     ext = doc.container.doc["extensions"][EXTENSION]
     sk = proj.character().skeleton
+    ibm = np.swapaxes(doc.accessor(g.skins[0].inverseBindMatrices).reshape(-1, 4, 4), 1, 2)
     for name, m in built.models.items():
         anim = next(a for a in g.animations if a.name == f"pose:{name}")
-        local = doc.local.copy()
-        for c in anim.channels:
-            v = doc.accessor(anim.samplers[c.sampler].output)[0]
-            n = c.target.node
-            if c.target.path == "translation":
-                local[n][:3, 3] = v
-            else:
-                local[n][:3, :3] = quat_to_matrix(v[[3, 0, 1, 2]] / np.linalg.norm(v))
-        world = doc.world_matrices(local)[ext["joints"]]
-        # a stretched key's pose is written without its bone scales (its mesh carries them)
-        rigid = Pose(m.pose.root.copy(), m.pose.rotations.copy())
-        np.testing.assert_allclose(world, sk.world_transforms(rigid), atol=1e-5)
+        world = _animated_world(doc, anim)
+        pose = m.deformation.stretched(m.pose) if m.deformation is not None else m.pose
+        np.testing.assert_allclose(world[ext["joints"]], sk.world_transforms(pose), atol=1e-5)
+        M = world[g.skins[0].joints] @ ibm
+        np.testing.assert_allclose(M[sk.n_joints:], sk.bone_transforms(pose), atol=1e-5)
+    assert built.models["back"].pose.is_stretched
 
 
 # -- a timeline with IK segments (the ik_shot fixture: conftest.py) ----------------------
@@ -263,6 +326,11 @@ def test_the_schema_rejects_broken_extensions(example, ik_shot):
         (rigged, lambda e: e["segments"][0].update(kind="walk")),
         (baked, lambda e: e["segments"][0].update(track=[])),       # a rigged IK field
         (rigged, lambda e: e.update(extra=1)),
+        (rigged, lambda e: e["poses"][0].update(scales=[1.0, -0.5])),   # a scale ≤ 0
+        (rigged, lambda e: e.update(stretch={"nodes": [[1, 2, 3]], "terms": []})),
+        (rigged, lambda e: e.update(stretch={"nodes": [[1, 2]], "terms": [
+            {"joint": 0, "scale": 0, "matrix": [1, 0, 0]}]})),          # not a 3 × 3
+        (baked, lambda e: e.update(stretch={"nodes": [[1, 2]], "terms": []})),
     ]
     for ext, broken in breaks:
         e = copy.deepcopy(ext)
@@ -272,8 +340,9 @@ def test_the_schema_rejects_broken_extensions(example, ik_shot):
 
 def test_stretched_keys_in_both_forms(tmp_path):
     """A key that stretches bones (KeyDeformation.bone_scales): the baked form holds the
-    stretched mesh; the rigged form carries it as the key's bind-space target, so at the key
-    viewpoint the file skinned as glTF does is vdanim's stretched key model."""
+    stretched mesh; the rigged form carries the scales in the key's pose and the stretch
+    nodes, so at the key viewpoint and between keys the file skinned as glTF does is vdanim's
+    layered blend to the skin's error at those poses."""
     ch = load_character("mannequin")
     rig, sk = ch.default_rig, ch.skeleton
     scales = np.ones(sk.n_joints)
@@ -292,11 +361,122 @@ def test_stretched_keys_in_both_forms(tmp_path):
     np.testing.assert_allclose(ExportedCharacter(baked.files[0]).mesh(d1), want, atol=1e-5)
     rigged = export_rigged(rig, models, sphere, cam, None, tmp_path / "r.glb", fps=6)
     ref = ExportedCharacter(rigged.files[0])
-    assert "key:k1" in GltfFile(rigged.files[0]).container.doc["meshes"][0]["extras"][
-        "targetNames"]
-    np.testing.assert_allclose(ref.mesh(d1), want, atol=2e-5)
-    # between the stretched key and its neighbour: the stretch fades linearly in bind space
-    # where vdanim blends the scales in log space (measured: 0.0 mm here, the rest pose)
-    mid = np.asarray(dirs[0], float) + d1
-    gap = np.linalg.norm(ref.mesh(mid) - sphere.deform(mid, "layered"), axis=1).max() * 1e3
-    assert gap < 5.0, gap
+    ext = ref.ext
+    assert ext["poses"][ext["keys"][1]["pose"]]["scales"][sk.index("L_Elbow")] == 1.4
+    assert "stretch" in ext and rigged.details["stretch"]
+    skin_mm = rigged.details["skin"]["max_mm"]          # over the rest and the stretched pose
+    # at the key, between it and its neighbours, and around
+    views = [d1, np.asarray(dirs[0], float) + d1, np.asarray(dirs[2], float) + 2 * d1,
+             *_directions(8, 3)]
+    gaps = [np.linalg.norm(ref.mesh(d) - sphere.deform(d, "layered"), axis=1).max() * 1e3
+            for d in views]
+    # measured: 1.6e-4 mm at worst (float32; the skin's error at these poses is 1e-4 mm);
+    # before, the stretch was a morph target fading linearly where vdanim blends the scales
+    # in log space
+    assert max(gaps) <= skin_mm + 1e-3, (gaps, skin_mm)
+    report = validate([rigged.files[0]])[str(rigged.files[0])]
+    assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
+
+
+@pytest.fixture(scope="module")
+def stretched_ik_shot(tmp_path_factory):
+    """A timeline with IK segments around a view-dependent one, squash and stretch
+    everywhere: every key deformation stretches bones (bone_scales) and moves the lattice
+    (offsets), one key pose has its own scales, the first IK track's poses stretch, and the
+    second IK segment fades stretched keys out."""
+    ch = load_character("mannequin")
+    rig, sk = ch.default_rig, ch.skeleton
+    J = sk.n_joints
+    rng = np.random.default_rng(4)
+
+    def scales(**named):
+        s = np.ones(J)
+        for n, v in named.items():
+            s[sk.index(n)] = v
+        return s
+
+    def pose(shoulder=0.0, elbow=0.0, s=None):
+        p = Pose.rest(sk)
+        p.rotations[sk.index("L_Shoulder")] = [0.0, 0.0, shoulder]
+        p.rotations[sk.index("R_Elbow")] = [elbow, 0.0, 0.0]
+        return p.with_scales(s)
+
+    lat = rig.lattice
+    r = np.linalg.norm(lat.vertices - lat.vertices[100], axis=1)
+    bump = 0.04 * np.exp(-((r / 0.2) ** 2))[:, None] * np.array([1.0, 0.5, 0])
+    limbs = [sk.index(n) for n in ("L_Hip", "R_Knee", "Spine2", "L_Elbow", "R_Shoulder")]
+
+    def bone_scales():
+        s = np.ones(J)
+        s[limbs] = np.exp(rng.normal(scale=0.2, size=len(limbs)))
+        return s
+
+    keys = [KeyDeformation(bump * rng.uniform(0.5, 1.5), bone_scales=bone_scales())
+            for _ in range(5)]
+    dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]
+    models = {f"k{i}": ViewDependentModel(
+        d, pose(0.5 * i - 1.0, s=scales(L_Knee=0.8, Spine1=1.2) if i == 1 else None), keys[i])
+        for i, d in enumerate(dirs)}
+    later = [ViewDependentModel(d, pose(0.5 * i - 0.7), keys[(i + 1) % 5])
+             for i, d in enumerate(dirs)]
+    segs = [IKSegment(0.0, 1.0, PoseTrack.from_poses(
+                [0.0, 1.0], [pose(s=scales(R_Elbow=1.3)), pose(0.7, 0.4, scales(L_Hip=0.8))])),
+            ViewDependentSegment(1.0, 3.0, [(1.0, list(models.values())), (3.0, later)]),
+            IKSegment(3.0, 4.0, PoseTrack.from_poses([3.5, 4.0], [pose(elbow=-0.5),
+                                                                  pose(-0.3)]))]
+    cam = orbit(sk.rest_positions[0], 4.0, elevation_deg=20, start_azimuth_deg=10, turns=0.8)
+    sphere = ViewSphere(list(models.values()), character=rig)
+    tl = Timeline(rig, segs, cam, mode="layered")
+    rigged = export_rigged(rig, models, sphere, cam, tl,
+                           tmp_path_factory.mktemp("sik") / "stretched_ik.glb", fps=12)
+    return rig, models, sphere, tl, rigged
+
+
+def test_stretched_ik_timeline_follows_the_layered_timeline(stretched_ik_shot):
+    """Squash and stretch in every part of a timeline — key poses, key deformations, IK
+    tracks, the stretched keys fading out after the transition — plays in the rigged file as
+    vdanim's layered timeline, to the skin's error (which the file measures at every pose it
+    holds) plus what the offsets' stretch costs (below)."""
+    rig, models, sphere, tl, rigged = stretched_ik_shot
+    ch = ExportedCharacter(rigged.files[0])
+    ext = ch.ext
+    fade = ext["segments"][2]["fade"]
+    assert "scales" in fade and fade["morphs"]                  # the stretch fades out
+    assert any("scales" in ext["poses"][k["pose"]] for k in ext["segments"][0]["track"])
+    report = validate([rigged.files[0]])[str(rigged.files[0])]
+    assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
+    # the morph targets' key deformations, their bone scales taken out (the state's scales
+    # hold them)
+    of_morph = _morph_deformations(rig, models, sphere, tl, ch)
+    blender = MeshBlender(rig)
+    state_gap, worst = 0.0, 0.0
+    for t in np.linspace(0.0, 4.0, 41):
+        d = tl.camera.viewpoint(t)
+        want = tl.frame(t).vertices
+        st = ch.state(d, t)
+        pose = Pose(st.root, quat_to_expmap(st.quats), st.scales)
+        keys = [(float(st.morphs[m]), of_morph[m]) for m in np.flatnonzero(st.morphs)]
+        state_gap = max(state_gap, np.abs(blender.mesh(pose, keys) - want).max())
+        worst = max(worst, np.linalg.norm(ch.mesh(d, t) - want, axis=1).max())
+    # the file's state (pose, log-blended scales, morph weights) is vdanim's: measured 7e-16 m
+    assert state_gap < 1e-9, state_gap
+    # and its mesh is vdanim's to the skin's error: measured 0.59 mm at worst (the skin's
+    # error over the file's 16 poses: 1.38 mm)
+    assert worst * 1000 < rigged.details["skin"]["max_mm"] + 0.1, (worst * 1000,
+                                                                  rigged.details["skin"])
+
+
+def _morph_deformations(rig, models, sphere, tl, ch):
+    """{morph target: its KeyDeformation without bone scales} of a rigged export of ``tl``
+    (one target per distinct deformation, in the order of the shot's keys)."""
+    shot = collect_shot(rig, models, sphere, tl.with_mode("layered"))
+    out, seen = {}, set()
+    for name, m in shot.keys:
+        d = m.deformation
+        if d is None or id(d) in seen:
+            continue
+        seen.add(id(d))
+        k = len(out)
+        assert ch.target_names[k] == f"offsets:{name}"
+        out[k] = KeyDeformation(d.offsets, d.vertex_weights)
+    return out

@@ -87,15 +87,7 @@ def browser(page: Path, views: list[dict], size: tuple[int, int], work: Path,
     return [Path(p) for p in info["images"]], info
 
 
-#: how far a rigged file may land from vdanim's layered blend where a stretched key has
-#: weight (squash and stretch carried as the key's bind-space mesh, blended linearly where
-#: vdanim blends bone scales in log space): measured 42.3 mm at worst on the bundled example
-#: (its back key), 17 mm median over random views
-STRETCH_MM = 50.0
-
-
-def layered_tolerance_mm(ref, direction, t, skin_mm: float) -> float:
-    """The distance (mm) a rigged export's mesh may be from vdanim's layered blend for a
-    view: the skin's measured error (+0.5 mm), or :data:`STRETCH_MM` where a stretched key
-    has weight."""
-    return STRETCH_MM if ref.stretch_weight(direction, t) > 0 else skin_mm + 0.5
+#: how far (mm) beyond the skin's own measured error a rigged file may land from vdanim's
+#: layered blend, at any view (squash and stretch included: the runtimes blend the bone scales
+#: as vdanim does and drive the stretch nodes with them)
+LAYERED_SLACK_MM = 0.5

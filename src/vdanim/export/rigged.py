@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +37,8 @@ from vdanim.export.document import MorphTarget, add_key_cameras, add_mesh, add_p
 from vdanim.export.extension import EXTENSION, common_fields, vec
 from vdanim.export.gltf_buffers import GltfBuilder, quat_xyzw
 from vdanim.export.shot import Shot, collect_shot, default_timeline, sample_times
-from vdanim.export.skin import INFLUENCES, VertexSkin, skin_error, vertex_skin
+from vdanim.export.skin import INFLUENCES, skin_error, vertex_skin
+from vdanim.export.stretch import StretchTerms, stretch_terms, stretch_trs
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation, Rig
 from vdanim.rotations import matrix_to_quat, quat_multiply
@@ -61,46 +63,115 @@ def node_rotations(rest_q: np.ndarray, pose: Pose) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
+def _same_pose(a: Pose, b: Pose) -> bool:
+    return (np.array_equal(a.root, b.root) and np.array_equal(a.rotations, b.rotations)
+            and np.array_equal(a.scale_factors, b.scale_factors))
+
+
 class _Poses:
-    """Distinct poses by identity (then by value), each written once."""
+    """Distinct poses by identity (then by value, bone scales included), each written once."""
 
     def __init__(self) -> None:
         self.poses: list[Pose] = []
 
     def index(self, p: Pose) -> int:
         for i, q in enumerate(self.poses):
-            if q is p or (np.array_equal(q.root, p.root)
-                          and np.array_equal(q.rotations, p.rotations)):
+            if q is p or _same_pose(q, p):
                 return i
         self.poses.append(p)
         return len(self.poses) - 1
 
 
-def _pose_animation(b: GltfBuilder, name: str, joint_nodes: list[int], rest_q: np.ndarray,
-                    times: np.ndarray, poses: list[Pose]) -> int:
-    """An animation of every joint's rotation and the root's translation through ``poses``
-    at ``times`` (LINEAR: slerp, the short way, as vdanim's PoseTrack)."""
-    q = np.stack([quat_xyzw(node_rotations(rest_q, p)) for p in poses])    # (N, J, 4)
-    for i in range(1, len(q)):                                             # short way round
+def _key_pose(m: ViewDependentModel) -> Pose:
+    """A key's pose as the file holds it: its bone scales times its deformation's
+    (``KeyDeformation.bone_scales``) — vdanim blends the two with the same weights, in log
+    space, so their product blends as they do."""
+    d = m.deformation
+    return d.stretched(m.pose) if isinstance(d, KeyDeformation) else m.pose
+
+
+@dataclass
+class _Nodes:
+    """The skeleton's nodes: ``joints`` (J), and for a file with squash and stretch each
+    joint's ``stretch`` and ``skin`` nodes (:mod:`vdanim.export.stretch`), else None."""
+
+    joints: list[int]
+    rest_t: np.ndarray
+    stretch: list[int] | None = None
+    skin: list[int] | None = None
+
+    @property
+    def skin_joints(self) -> list[int]:
+        return self.joints + (self.skin or [])
+
+
+class _Accessors:
+    """Animation accessors, each distinct array written once (identity stretches repeat)."""
+
+    def __init__(self, b: GltfBuilder) -> None:
+        self.b = b
+        self.seen: dict[tuple[tuple[int, ...], bytes], int] = {}
+
+    def __call__(self, a: np.ndarray) -> int:
+        a = f32(a)
+        key = (a.shape, a.tobytes())
+        if key not in self.seen:
+            self.seen[key] = self.b.accessor(a)
+        return self.seen[key]
+
+
+def _short_way(q: np.ndarray) -> np.ndarray:
+    """(N, J, 4) quaternion keyframes flipped so that each is within 90° of the one before
+    (LINEAR animation = slerp the short way, as vdanim's PoseTrack), float32, unit."""
+    q = q.copy()
+    for i in range(1, len(q)):
         flip = np.einsum("ji,ji->j", q[i], q[i - 1]) < 0
         q[i][flip] = -q[i][flip]
-    inp = b.accessor(f32(times))
-    samplers = [gl.AnimationSampler(input=inp, output=b.accessor(
-        f32(np.stack([p.root for p in poses]))), interpolation=gl.ANIM_LINEAR)]
-    channels = [gl.AnimationChannel(sampler=0, target=gl.AnimationChannelTarget(
-        node=joint_nodes[0], path="translation"))]
-    for j, node in enumerate(joint_nodes):
-        qj = f32(q[:, j])
-        qj /= np.linalg.norm(qj, axis=1, keepdims=True)
-        samplers.append(gl.AnimationSampler(input=inp, output=b.accessor(qj),
+    q = f32(q)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def _pose_animation(acc: _Accessors, name: str, nodes: _Nodes, rest_q: np.ndarray,
+                    terms: StretchTerms, times: np.ndarray, poses: list[Pose]) -> int:
+    """An animation of the skeleton through ``poses`` at ``times`` (LINEAR): every joint's
+    rotation and the root's translation; with stretch nodes also every joint's translation
+    (its rest offset times its bone scale) and the stretch and skin nodes' rotations and
+    scales, so a plain viewer shows each key pose as vdanim does (between keyframes glTF
+    interpolates these linearly, vdanim in log space: only the runtimes blend exactly)."""
+    inp = acc(times)
+    samplers: list[gl.AnimationSampler] = []
+    channels: list[gl.AnimationChannel] = []
+
+    def channel(node: int, path: str, values: np.ndarray) -> None:
+        samplers.append(gl.AnimationSampler(input=inp, output=acc(values),
                                             interpolation=gl.ANIM_LINEAR))
         channels.append(gl.AnimationChannel(sampler=len(samplers) - 1,
-                                             target=gl.AnimationChannelTarget(node=node,
-                                                                              path="rotation")))
-    return b.add("animations", gl.Animation(name=name, channels=channels, samplers=samplers))
+                                            target=gl.AnimationChannelTarget(node=node,
+                                                                             path=path)))
+
+    J = len(nodes.joints)
+    channel(nodes.joints[0], "translation", np.stack([p.root for p in poses]))
+    if nodes.stretch is not None:
+        t = np.stack([p.scale_factors[:, None] * nodes.rest_t for p in poses])   # (N, J, 3)
+        for j in range(1, J):
+            channel(nodes.joints[j], "translation", t[:, j])
+    q = _short_way(np.stack([quat_xyzw(node_rotations(rest_q, p)) for p in poses]))
+    for j, node in enumerate(nodes.joints):
+        channel(node, "rotation", q[:, j])
+    if nodes.stretch is not None and nodes.skin is not None:
+        trs = [stretch_trs(terms.linear(p.scales)) for p in poses]
+        qu = _short_way(np.stack([quat_xyzw(x[0]) for x in trs]))
+        sig = np.stack([x[1] for x in trs])
+        qv = _short_way(np.stack([quat_xyzw(x[2]) for x in trs]))
+        for j in range(J):
+            channel(nodes.stretch[j], "rotation", qu[:, j])
+            channel(nodes.stretch[j], "scale", sig[:, j])
+            channel(nodes.skin[j], "rotation", qv[:, j])
+    return acc.b.add("animations", gl.Animation(name=name, channels=channels,
+                                                samplers=samplers))
 
 
-def _skeleton_nodes(b: GltfBuilder, rig: Rig, rest_q: np.ndarray) -> list[int]:
+def _skeleton_nodes(b: GltfBuilder, rig: Rig, rest_q: np.ndarray, stretched: bool) -> _Nodes:
     sk = rig.skeleton
     first = len(b.gltf.nodes)
     nodes = []
@@ -112,7 +183,14 @@ def _skeleton_nodes(b: GltfBuilder, rig: Rig, rest_q: np.ndarray) -> list[int]:
     for j in range(1, sk.n_joints):
         parent = b.gltf.nodes[first + int(sk.parents[j])]
         parent.children = [*parent.children, first + j]
-    return nodes
+    out = _Nodes(nodes, sk.rest_local[:, :3, 3].copy())
+    if stretched:     # identities at rest: <joint>:stretch under each joint, <joint>:skin below
+        out.skin = [b.add("nodes", gl.Node(name=f"{n}:skin")) for n in sk.names]
+        out.stretch = [b.add("nodes", gl.Node(name=f"{n}:stretch", children=[s]))
+                       for n, s in zip(sk.names, out.skin, strict=True)]
+        for j, s in zip(nodes, out.stretch, strict=True):
+            b.gltf.nodes[j].children = [*b.gltf.nodes[j].children, s]
+    return out
 
 
 def _deformation_targets(rig: Rig, shot: Shot) -> tuple[list[MorphTarget], dict[int, int]]:
@@ -161,63 +239,68 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
         raise InputError("the key deformations use the dual-quaternion lattice blend; glTF skins "
                          "blend linearly: build them with the linear blend to export a rig")
     shot = collect_shot(rig, models, sphere, tl)
-    _refuse_bone_scales(shot)
-    stretched = {name: _rigid(m.pose) for name, m in shot.keys if _is_stretched(m)}
     sk = rig.skeleton
+    J = sk.n_joints
     rest_q = rest_quaternions(rig)
     poses = _Poses()
-    key_pose = [poses.index(stretched.get(name, m.pose)) for name, m in shot.keys]
+    key_pose = [poses.index(_key_pose(m)) for _, m in shot.keys]
     base_pose = [poses.index(p) for p in shot.bases]
-    for seg in shot.plan:
+    fade_scales: dict[int, np.ndarray] = {}
+    for i, seg in enumerate(shot.plan):
         if seg.kind == "ik":
             assert seg.track is not None
             for k in seg.track.keys:
                 poses.index(k.pose)
+            logs = sum((w * np.log(key.bone_scales) for w, key in seg.fade_keys
+                        if getattr(key, "bone_scales", None) is not None), np.zeros(J))
+            if np.any(logs != 0):
+                fade_scales[i] = np.exp(logs)
+    stretched = bool(fade_scales) or any(p.is_stretched for p in poses.poses)
+    terms = stretch_terms(sk)
     skin = vertex_skin(rig, max_influences)
     err = skin_error(rig, skin, poses.poses)
 
     b = GltfBuilder()
     targets, morph_of = _deformation_targets(rig, shot)
-    key_target: dict[str, int] = {}
-    for name, m in shot.keys:
-        if name in stretched:
-            key_target[name] = len(targets)
-            targets.append(_stretch_target(rig, tl, skin, name, m, stretched[name]))
-    jt = np.uint8 if sk.n_joints <= 255 else np.uint16
+    n_skin = 2 * J if stretched else J
+    jt = np.uint8 if n_skin <= 255 else np.uint16
+    # with stretch nodes the vertices follow the <joint>:skin nodes, listed after the joints
+    vj = skin.joints + np.where(skin.weights > 0, J, 0) if stretched else skin.joints
     w32 = skin.float32_weights()
     attrs = {}
     for s in range(max_influences // 4):
         cols = slice(4 * s, 4 * s + 4)
-        attrs[f"JOINTS_{s}"] = b.accessor(np.ascontiguousarray(skin.joints[:, cols], dtype=jt),
+        attrs[f"JOINTS_{s}"] = b.accessor(np.ascontiguousarray(vj[:, cols], dtype=jt),
                                           target=gl.ARRAY_BUFFER)
         attrs[f"WEIGHTS_{s}"] = b.accessor(np.ascontiguousarray(w32[:, cols]),
                                            target=gl.ARRAY_BUFFER)
     mesh = add_mesh(b, rig.vertices, rig.faces, targets, skin_attributes=attrs)
-    ibm = b.accessor(f32(np.linalg.inv(sk.rest_world)))
+    inv_rest = np.linalg.inv(sk.rest_world)
+    ibm = b.accessor(f32(np.concatenate([inv_rest] * (n_skin // J))))
     mesh_node = b.add("nodes", gl.Node(name="character", mesh=mesh))
-    joint_nodes = _skeleton_nodes(b, rig, rest_q)
-    skin_i = b.add("skins", gl.Skin(name="vdanim", joints=joint_nodes, skeleton=joint_nodes[0],
-                                    inverseBindMatrices=ibm))
+    nodes = _skeleton_nodes(b, rig, rest_q, stretched)
+    skin_i = b.add("skins", gl.Skin(name="vdanim", joints=nodes.skin_joints,
+                                    skeleton=nodes.joints[0], inverseBindMatrices=ibm))
     b.gltf.nodes[mesh_node].skin = skin_i
-    for name, m in shot.keys:
-        _pose_animation(b, f"pose:{name}", joint_nodes, rest_q, np.zeros(1),
-                        [stretched.get(name, m.pose)])
+    acc = _Accessors(b)
+    for k, (name, _) in enumerate(shot.keys):
+        _pose_animation(acc, f"pose:{name}", nodes, rest_q, terms, np.zeros(1),
+                        [poses.poses[key_pose[k]]])
     ik_anim: dict[int, int] = {}
     for i, seg in enumerate(shot.plan):
         if seg.kind == "ik":
             assert seg.track is not None
-            ik_anim[i] = _pose_animation(b, f"ik{i}", joint_nodes, rest_q, seg.track.times,
+            ik_anim[i] = _pose_animation(acc, f"ik{i}", nodes, rest_q, terms, seg.track.times,
                                          [k.pose for k in seg.track.keys])
     times = sample_times(tl.start, tl.end, fps)
     cam_node, channels, samplers, cam_info = add_path_camera(b, tl.camera, times, shot.origin)
     cam_anim = b.add("animations", gl.Animation(name="camera_path", channels=channels,
                                                 samplers=samplers))
     key_cams = add_key_cameras(b, shot)
-    b.add("scenes", gl.Scene(name="vdanim", nodes=[mesh_node, joint_nodes[0]]
+    b.add("scenes", gl.Scene(name="vdanim", nodes=[mesh_node, nodes.joints[0]]
                              + [n for n in key_cams if n is not None] + [cam_node]))
-    key_morph = [key_target[name] if name in key_target
-                 else None if m.deformation is None else morph_of[id(m.deformation)]
-                 for name, m in shot.keys]
+    key_morph = [None if m.deformation is None else morph_of[id(m.deformation)]
+                 for _, m in shot.keys]
     ext = common_fields(shot, "rigged", "layered", mesh_node, key_morph, key_pose, key_cams,
                         [None] * len(shot.bases), base_pose)
     for i, seg in enumerate(shot.plan):
@@ -229,14 +312,24 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
             if id(key) not in morph_of:
                 raise InputError(f"IK segment {i} fades a key deformation that no key has")
             fade.append({"morph": morph_of[id(key)], "weight": float(w)})
+        fades: dict[str, Any] = {"end": float(seg.fade_end), "morphs": fade}
+        if i in fade_scales:
+            fades["scales"] = vec(fade_scales[i])
         ext["segments"][i] = {
             "kind": "ik", "start": seg.start, "end": seg.end, "animation": ik_anim[i],
             "track": [{"time": float(k.time), "pose": poses.index(k.pose)}
                       for k in seg.track.keys],
-            "fade": {"end": float(seg.fade_end), "morphs": fade}}
-    ext["joints"] = joint_nodes
+            "fade": fades}
+    ext["joints"] = nodes.joints
     ext["restRotations"] = vec(rest_q)
-    ext["poses"] = [{"root": vec(p.root), "quats": vec(p.quaternions())} for p in poses.poses]
+    ext["poses"] = [{"root": vec(p.root), "quats": vec(p.quaternions()),
+                     **({"scales": vec(p.scales)} if p.is_stretched else {})}
+                    for p in poses.poses]
+    if stretched:
+        assert nodes.stretch is not None and nodes.skin is not None
+        ext["stretch"] = {"nodes": [[a, c] for a, c in zip(nodes.stretch, nodes.skin,
+                                                             strict=True)],
+                          "terms": terms.to_list()}
     ext["cameraPath"] = {"node": cam_node, "animation": cam_anim,
                          "fovRangeDeg": cam_info["fov_range_deg"]}
     ext["skin"] = {"maxInfluences": max_influences, **_camel(err.to_dict())}
@@ -245,59 +338,9 @@ def export_rigged(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vi
     files = b.write(path)
     details: dict[str, Any] = {"skin": err.to_dict(), "poses": len(poses.poses),
                                "max_dropped_weight": float(skin.dropped.max(initial=0.0)),
-                               "camera_path": cam_info}
+                               "camera_path": cam_info, "stretch": stretched}
     return ExportReport("rigged", files, rig.n_vertices, len(targets), len(times),
                         time.perf_counter() - t0, details, [])
-
-
-def _is_stretched(m: ViewDependentModel) -> bool:
-    scales = [m.pose.scales, getattr(m.deformation, "bone_scales", None)]
-    return any(x is not None and not np.allclose(x, 1.0) for x in scales)
-
-
-def _rigid(p: Pose) -> Pose:
-    """``p`` without its bone scales (its rotations and root)."""
-    return Pose(p.root.copy(), p.rotations.copy())
-
-
-def _refuse_bone_scales(shot: Shot) -> None:
-    """Squash and stretch reaches the rigged form through the key meshes (a stretched key's
-    morph target, :func:`_stretch_target`); a base pose, an IK track pose or a faded IK key
-    that stretches bones has no such target, and is refused (the baked form holds its
-    meshes as they are)."""
-    def bad(x):
-        return x is not None and not np.allclose(x, 1.0)
-
-    where = [f"base {i}" for i, p in enumerate(shot.bases) if bad(p.scales)]
-    for i, seg in enumerate(shot.plan):
-        if seg.kind == "ik":
-            assert seg.track is not None
-            where += [f"IK segment {i}" for k in seg.track.keys if bad(k.pose.scales)][:1]
-            where += [f"IK segment {i}'s fade" for _, key in seg.fade_keys
-                      if bad(getattr(key, "bone_scales", None))][:1]
-    if where:
-        raise InputError(f"{where[0]} stretches bones (squash and stretch); the rigged form "
-                         "carries stretch only in key models — export the baked form "
-                         "(--form baked), which holds the stretched meshes")
-
-
-def _stretch_target(rig: Rig, tl: Timeline, skin: VertexSkin, name: str,
-                    m: ViewDependentModel, rigid: Pose) -> MorphTarget:
-    """A stretched key's morph target ``key:<name>``: the bind-space mesh whose glTF skin
-    (the file's weights) at the key's unstretched pose is vdanim's stretched key mesh — per
-    vertex ``x = Mv⁻¹ · y`` with ``Mv = Σ ω_k M_k`` (skinning is affine in the vertex for
-    fixed matrices), so at the key viewpoint the file shows the key model exactly (its
-    offsets included); between keys the target's weight fades it linearly where vdanim blends
-    the bone scales in log space (the difference is measured: docs/export.md)."""
-    keys = [] if m.deformation is None else [(1.0, m.deformation)]
-    y = tl.blender.mesh(m.pose, keys).astype(np.float64)
-    M = rig.bone_transforms(rigid)
-    w = skin.float32_weights().astype(np.float64)
-    Mv = np.zeros((rig.n_vertices, 3, 4))
-    for k in range(skin.max_influences):
-        Mv += w[:, k, None, None] * M[skin.joints[:, k], :3, :]
-    x = np.linalg.solve(Mv[:, :, :3], (y - Mv[:, :, 3])[:, :, None])[:, :, 0]
-    return MorphTarget(f"key:{name}", delta=x - rig.vertices)
 
 
 def _camel(d: dict[str, Any]) -> dict[str, Any]:

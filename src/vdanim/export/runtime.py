@@ -13,11 +13,17 @@ Per frame (docs/export.md, "The runtime"):
    weight goes to its morph, the base's (``rest``) to the base's morph;
    rigged (layered): each sphere's pose is the hemisphere quaternion blend of the key poses
    with non-zero weight, then the base pose when rest > 0 (weights renormalised; exactly on a
-   key its own pose), the root their weighted mean; two keyframes' poses slerped in time;
-4. IK (rigged): the track's poses slerped per joint, the root linearly; the fade morphs
-   weighted ``max(0, 1 − (t − start) / (end − start))``. IK (baked): the two baked frames
-   around t, linearly;
-5. joint node rotation ``q_rest ⊗ q_pose``, root translation the pose's root.
+   key its own pose), the root their weighted mean, the bone scales their weighted geometric
+   mean exp(Σ w log s) (a pose without ``scales``: ones); two keyframes' poses slerped in
+   time, their scales blended in log space;
+4. IK (rigged): the track's poses slerped per joint, the root linearly, the scales in log
+   space; the fade morphs weighted ``c = max(0, 1 − (t − start) / (end − start))``, and the
+   fade's ``scales`` raised to c into the pose's. IK (baked): the two baked frames around t,
+   linearly;
+5. joint node rotation ``q_rest ⊗ q_pose``, root translation the pose's root; with
+   ``stretch``: every other joint's translation its rest one times its bone scale, and below
+   joint j the linear map ``A'_j = I + Σ (s_c − 1) K`` over its terms (the ``:stretch`` and
+   ``:skin`` nodes, :mod:`vdanim.export.stretch`).
 """
 
 from __future__ import annotations
@@ -41,11 +47,13 @@ __all__ = ["ExportedCharacter", "State"]
 @dataclass(frozen=True)
 class State:
     """What a runtime sets for one frame: ``morphs`` (T,) the morph target weights, and for
-    a rigged export the pose: ``root`` (3,) and ``quats`` (J, 4) (w, x, y, z), else None."""
+    a rigged export the pose: ``root`` (3,), ``quats`` (J, 4) (w, x, y, z) and the bone
+    ``scales`` (J,) (ones without squash and stretch), else None."""
 
     morphs: np.ndarray
     root: np.ndarray | None = None
     quats: np.ndarray | None = None
+    scales: np.ndarray | None = None
 
 
 class ExportedCharacter:
@@ -79,14 +87,26 @@ class ExportedCharacter:
             skin = doc.gltf.skins[node.skin]
             self.ibm = np.swapaxes(doc.accessor(skin.inverseBindMatrices).reshape(-1, 4, 4), 1, 2)
             self.joint_nodes = list(ext["joints"])
+            self.skin_nodes = [int(n) for n in skin.joints]
             self.rest_t = np.array([doc.gltf.nodes[n].translation for n in self.joint_nodes],
                                    dtype=np.float64)
             self.parents = np.array([self.joint_nodes.index(p) if p in self.joint_nodes else -1
                                      for p in doc.parents[self.joint_nodes]])
             self.rest_q = np.asarray(ext["restRotations"], dtype=np.float64).reshape(-1, 4)
+            J = len(self.joint_nodes)
+            #: per pose: root (3,), quats (J, 4), log bone scales (J,)
             self.poses = [(np.asarray(p["root"], dtype=np.float64),
-                           np.asarray(p["quats"], dtype=np.float64).reshape(-1, 4))
+                           np.asarray(p["quats"], dtype=np.float64).reshape(-1, 4),
+                           np.log(np.asarray(p.get("scales", np.ones(J)), dtype=np.float64)))
                           for p in ext["poses"]]
+            st = ext.get("stretch")
+            #: the stretch nodes ([stretch, skin] per joint) and terms, or None
+            self.stretch_nodes = None if st is None else [list(n) for n in st["nodes"]]
+            self.terms = None if st is None else (
+                np.array([t["joint"] for t in st["terms"]], dtype=np.int64),
+                np.array([t["scale"] for t in st["terms"]], dtype=np.int64),
+                np.array([t["matrix"] for t in st["terms"]],
+                         dtype=np.float64).reshape(-1, 3, 3))
 
     @property
     def n_morphs(self) -> int:
@@ -104,8 +124,9 @@ class ExportedCharacter:
         return segs[k]
 
     def _sphere(self, s: int, d: np.ndarray, f: float, morphs: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray] | None:
-        """Add sphere s's morph weights (times f) into ``morphs``; its blended pose (rigged)."""
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Add sphere s's morph weights (times f) into ``morphs``; its blended pose (rigged):
+        root, quats and log bone scales."""
         entry = self.ext["spheres"][s]
         idx, w, rest = self.spheres[s].weights(d)
         keys = self.ext["keys"]
@@ -122,8 +143,8 @@ class ExportedCharacter:
                                                                                 strict=True)
                if b != 0]
         if rest == 0 and len(sel) == 1:
-            r, q = self.poses[sel[0][0]]
-            return r.copy(), q.copy()
+            r, q, ls = self.poses[sel[0][0]]
+            return r.copy(), q.copy(), ls.copy()
         if rest > 0:
             sel.append((base["pose"], float(rest)))
         wa = np.array([x for _, x in sel])
@@ -131,16 +152,8 @@ class ExportedCharacter:
         qs = np.stack([self.poses[p][1] for p, _ in sel])
         q = quat_blend(qs, np.broadcast_to(wa[:, None, None], qs.shape[:2] + (1,)))
         root = np.einsum("k,ki->i", wa, np.stack([self.poses[p][0] for p, _ in sel]))
-        return root, q
-
-    def stretch_weight(self, direction: np.ndarray, t: float | None = None) -> float:
-        """A rigged file's summed weight, for a view and time, of the stretched keys' targets
-        (``key:<name>``: squash and stretch carried as bind-space key meshes, which blend
-        linearly where vdanim blends bone scales in log space); 0 for a baked file."""
-        if self.form != "rigged":
-            return 0.0
-        idx = [i for i, n in enumerate(self.target_names) if n.startswith("key:")]
-        return float(self.state(direction, t).morphs[idx].sum()) if idx else 0.0
+        logs = np.einsum("k,kj->j", wa, np.stack([self.poses[p][2] for p, _ in sel]))
+        return root, q, logs
 
     def state(self, direction: np.ndarray, t: float | None = None) -> State:
         """The morph weights (and the pose, rigged) for a view ``direction`` (3,) from the
@@ -167,12 +180,13 @@ class ExportedCharacter:
             if self.form != "rigged":
                 return State(morphs)
             if len(poses) == 1:
-                root, q = poses[0]
+                root, q, logs = poses[0]
             else:
                 s = parts[1][1]
                 root = (1 - s) * poses[0][0] + s * poses[1][0]
                 q = quat_slerp(poses[0][1], poses[1][1], s)
-            return State(morphs, root, q)
+                logs = (1 - s) * poses[0][2] + s * poses[1][2]
+            return State(morphs, root, q, np.exp(logs))
         if self.form != "rigged":                    # a baked IK segment: its frames
             fr = seg["frames"]
             times, ms = np.asarray(fr["times"]), fr["morphs"]
@@ -187,32 +201,52 @@ class ExportedCharacter:
         track = seg["track"]
         times = [k["time"] for k in track]
         i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1))
-        r0, q0 = self.poses[track[i]["pose"]]
+        r0, q0, l0 = self.poses[track[i]["pose"]]
         if i + 1 < len(times) and t > times[i]:
-            r1, q1 = self.poses[track[i + 1]["pose"]]
+            r1, q1, l1 = self.poses[track[i + 1]["pose"]]
             s = (t - times[i]) / (times[i + 1] - times[i])
-            root, q = (1 - s) * r0 + s * r1, quat_slerp(q0, q1, s)
+            root, q, logs = (1 - s) * r0 + s * r1, quat_slerp(q0, q1, s), (1 - s) * l0 + s * l1
         else:
-            root, q = r0.copy(), q0.copy()
+            root, q, logs = r0.copy(), q0.copy(), l0.copy()
         fade = seg["fade"]
         if fade["end"] > seg["start"]:
             c = float(np.clip(1.0 - (t - seg["start"]) / (fade["end"] - seg["start"]), 0, 1))
             for f in fade["morphs"]:
                 morphs[f["morph"]] += c * f["weight"]
-        return State(morphs, root, q)
+            if "scales" in fade:
+                logs = logs + c * np.log(np.asarray(fade["scales"], dtype=np.float64))
+        return State(morphs, root, q, np.exp(logs))
 
     # -- the mesh ----------------------------------------------------------------------------
-    def bone_transforms(self, root: np.ndarray, quats: np.ndarray) -> np.ndarray:
-        """(J, 4, 4) ``jointWorld · inverseBind`` for a pose (root (3,), quats (J, 4))."""
+    def stretch_matrices(self, scales: np.ndarray) -> np.ndarray:
+        """(J, 3, 3) each joint's ``A'_j = I + Σ (s_c − 1) K`` for bone scales (J,)."""
+        A = np.tile(np.eye(3), (len(self.joint_nodes), 1, 1))
+        if self.terms is not None:
+            joint, scale, K = self.terms
+            np.add.at(A, joint, (scales[scale] - 1.0)[:, None, None] * K)
+        return A
+
+    def bone_transforms(self, root: np.ndarray, quats: np.ndarray,
+                        scales: np.ndarray | None = None) -> np.ndarray:
+        """(S, 4, 4) ``jointWorld · inverseBind`` of the skin's S joints for a pose (root
+        (3,), quats (J, 4), bone scales (J,) or None: ones)."""
         q = quat_multiply(self.rest_q, quats)
-        local = np.tile(np.eye(4), (len(q), 1, 1))
+        J = len(q)
+        s = np.ones(J) if scales is None else np.asarray(scales, dtype=np.float64)
+        local = np.tile(np.eye(4), (J, 1, 1))
         local[:, :3, :3] = quat_to_matrix(q / np.linalg.norm(q, axis=1, keepdims=True))
-        local[:, :3, 3] = self.rest_t
+        local[:, :3, 3] = self.rest_t * s[:, None]
         local[0, :3, 3] = root
         world = local.copy()
-        for j in range(1, len(q)):
+        for j in range(1, J):
             world[j] = world[self.parents[j]] @ local[j]
-        return world @ self.ibm
+        of_node = {n: world[j] for j, n in enumerate(self.joint_nodes)}
+        if self.stretch_nodes is not None:
+            stretched = world.copy()
+            stretched[:, :3, :3] = world[:, :3, :3] @ self.stretch_matrices(s)
+            of_node.update({skin: stretched[j] for j, (_, skin) in
+                            enumerate(self.stretch_nodes)})
+        return np.stack([of_node[n] for n in self.skin_nodes]) @ self.ibm
 
     def mesh(self, direction: np.ndarray, t: float | None = None) -> np.ndarray:
         """(V, 3) the mesh a viewer shows: base + Σ morph weights · deltas, skinned (rigged)."""
@@ -223,4 +257,5 @@ class ExportedCharacter:
         if self.form != "rigged":
             return x
         assert st.root is not None and st.quats is not None
-        return linear_blend(x, self.joints, self.weights, self.bone_transforms(st.root, st.quats))
+        return linear_blend(x, self.joints, self.weights,
+                            self.bone_transforms(st.root, st.quats, st.scales))

@@ -140,7 +140,8 @@ def collect_shot(rig: Rig, models: Mapping[str, ViewDependentModel], sphere: Vie
 
     def base_of(p: Pose) -> int:
         for i, b in enumerate(bases):
-            if np.array_equal(b.root, p.root) and np.array_equal(b.rotations, p.rotations):
+            if (np.array_equal(b.root, p.root) and np.array_equal(b.rotations, p.rotations)
+                    and np.array_equal(b.scale_factors, p.scale_factors)):
                 return i
         bases.append(p)
         return len(bases) - 1

@@ -13,6 +13,10 @@ What the loader makes of a skin
   indices of every vertex remapped. A joint's parent is its nearest *joint* ancestor; the
   transforms of non-joint nodes in between (and above the root joint: an "Armature" node, a
   Z-up → Y-up matrix, a 0.01 scale, …) are folded into the rest transforms.
+- vdanim's own rigged exports with squash and stretch list one more skin joint per joint
+  (``<joint>:skin``, at its joint's frame at rest, carrying the bone's stretch; the extension
+  ``VDANIM_view_dependent`` names them): they are folded into their joints, so such a file
+  loads as the character it was exported from.
 - **Rest frames** are the joints' world transforms in the file's node rest pose (the nodes'
   own ``matrix``/TRS, not an animation), with **scale baked out**: each world matrix
   ``G_j = [s·R_j | t_j]`` becomes the rigid ``W_j = [R_j | t_j]`` (R_j from the polar
@@ -64,6 +68,8 @@ from vdanim.skinning import linear_blend
 
 __all__ = ["load_gltf", "GltfFile", "node_local_matrix", "gltf_dependencies"]
 
+#: vdanim's own extension (its rigged exports' squash and stretch nodes: :func:`_stretch_folds`)
+_VDANIM_EXTENSION = "VDANIM_view_dependent"
 #: extensions that do not change geometry or are handled by the accessor decoder
 _HARMLESS = ("KHR_mesh_quantization", "KHR_materials_", "KHR_texture_", "KHR_lights_punctual",
              "EXT_texture_", "KHR_xmp", "KHR_animation_pointer")
@@ -326,6 +332,27 @@ def _triangles(mode: int, idx: np.ndarray) -> np.ndarray:
     return np.stack([np.full(n, idx[0]), idx[i + 1], idx[i + 2]], axis=1)  # fan
 
 
+def _stretch_folds(doc: GltfFile, joint_nodes: list[int]) -> dict[int, int]:
+    """vdanim's own rigged exports with squash and stretch (``VDANIM_view_dependent.stretch``,
+    docs/export.md): each joint's ``<joint>:skin`` node is a skin joint that sits, at rest, on
+    its joint's frame and carries the bone's stretch; the vertices weighted to it belong to
+    the joint. Returns {skin slot of such a node: skin slot of its joint} ({} for any other
+    file)."""
+    ext = (doc.container.doc.get("extensions") or {}).get(_VDANIM_EXTENSION)
+    st = ext.get("stretch") if isinstance(ext, dict) else None
+    if not isinstance(st, dict):
+        return {}
+    joints, pairs = ext.get("joints"), st.get("nodes")
+    if (not isinstance(joints, list) or not isinstance(pairs, list)
+            or len(joints) != len(pairs)
+            or not all(isinstance(p, list) and len(p) == 2 for p in pairs)):
+        raise doc.error(f"{_VDANIM_EXTENSION}: stretch.nodes must hold one [stretch, skin] "
+                        "node pair per joint")
+    slot = {n: k for k, n in enumerate(joint_nodes)}
+    return {slot[p[1]]: slot[j] for j, p in zip(joints, pairs, strict=True)
+            if p[1] in slot and j in slot}
+
+
 def load_gltf(
     path: str | os.PathLike[str], *, skin: int | str | None = None, name: str | None = None
 ) -> Character:
@@ -350,6 +377,12 @@ def load_gltf(
     if len(set(joint_nodes)) != len(joint_nodes):
         dup = next(j for j in joint_nodes if joint_nodes.count(j) > 1)
         raise doc.error(f"{skin_label} lists {_node_name(g, dup)} twice")
+    J_all = len(joint_nodes)
+    folds = _stretch_folds(doc, joint_nodes)
+    kept = [k for k in range(J_all) if k not in folds]
+    new_slot = {k: i for i, k in enumerate(kept)}
+    remap = np.array([new_slot[folds.get(k, k)] for k in range(J_all)], dtype=np.int64)
+    joint_nodes = [joint_nodes[k] for k in kept]
     J = len(joint_nodes)
     slot = {n: k for k, n in enumerate(joint_nodes)}
 
@@ -413,10 +446,10 @@ def load_gltf(
     # inverse bind matrices
     if sk_def.inverseBindMatrices is not None:
         ibm = doc.accessor(sk_def.inverseBindMatrices, what=f"{skin_label} inverseBindMatrices")
-        if ibm.shape[1] != 16 or ibm.shape[0] < J:
-            raise doc.error(f"{skin_label}: inverseBindMatrices must hold {J} MAT4, got "
+        if ibm.shape[1] != 16 or ibm.shape[0] < J_all:
+            raise doc.error(f"{skin_label}: inverseBindMatrices must hold {J_all} MAT4, got "
                             f"{ibm.shape}")
-        IBM = ibm[:J].reshape(J, 4, 4).transpose(0, 2, 1)
+        IBM = ibm[:J_all].reshape(J_all, 4, 4).transpose(0, 2, 1)[kept]
         bad = np.flatnonzero(np.abs(IBM[:, 3] - (0, 0, 0, 1)).max(axis=1) > 1e-6)
         if bad.size:
             raise doc.error(f"{skin_label}: the inverse bind matrix of joint "
@@ -495,12 +528,12 @@ def load_gltf(
     F = np.concatenate(Fs)
 
     # weight checks (vertex indices are into the concatenated vertex list)
-    bad = (Jk >= J) & (Wk != 0)
+    bad = (Jk >= J_all) & (Wk != 0)
     if np.any(bad):
         v = int(np.argwhere(bad)[0, 0])
         raise doc.error(f"vertex {v} is weighted to joint {int(Jk[bad][0])} of {skin_label}, "
-                        f"which has only joints 0..{J - 1}")
-    Jk = np.where(Jk < J, Jk, 0)
+                        f"which has only joints 0..{J_all - 1}")
+    Jk = remap[np.where(Jk < J_all, Jk, 0)]
     if np.any(Wk < -1e-6):
         v = int(np.argwhere(Wk < -1e-6)[0, 0])
         raise doc.error(f"vertex {v} has a negative skin weight")
