@@ -19,7 +19,9 @@ Files (``viewsphere_<name>.json``, ``pose_blend.json``, ``vertex_blend.json``):
 - viewsphere: ``viewpoints`` (K, 3) as given to ViewSphere, ``directions`` (N, 3) (random
   lengths), and per rule ``cases[]``: ``data`` (:func:`view_sphere_data`), ``idx`` (N, 3)
   (−1: a virtual or unused corner), ``w`` (N, 3), ``rest`` (N,).
-- pose_blend: ``keys`` / ``base`` poses ``{"root": (3,), "quats": (J, 4) (w, x, y, z)}``;
+- pose_blend: ``keys`` / ``base`` poses ``{"root": (3,), "quats": (J, 4) (w, x, y, z)}``
+  (and ``"scales": (J,)`` for a pose with bone scales; ``stretched`` holds ``keys``,
+  ``base`` and ``blends`` of poses with bone scales, blended in log space);
   ``blends[]`` ``{"idx", "w", "rest", "root", "quats"}``; ``interpolate`` ``{"poses",
   "cases": [{"a", "b", "t", "root", "quats"}]}``.
 - vertex_blend: ``keys`` (K, V, 3), ``base`` (V, 3), ``blends[]`` ``{"idx", "w", "rest",
@@ -115,7 +117,11 @@ def _chain_skeleton(n: int) -> Skeleton:
 
 
 def _pose_dict(p: Pose) -> dict[str, Any]:
-    return {"root": p.root.tolist(), "quats": p.quaternions().tolist()}
+    """A pose as the vectors store it; ``scales`` only for a pose that has bone scales."""
+    out = {"root": p.root.tolist(), "quats": p.quaternions().tolist()}
+    if p.scales is not None:
+        out["scales"] = _round(p.scales)
+    return out
 
 
 def _weight_cases(rng: np.random.Generator, n_keys: int) -> list[tuple[list[int], list[float],
@@ -161,16 +167,30 @@ def pose_vectors() -> dict[str, Any]:
     for idx, w, rest in _weight_cases(rng, len(keys)):
         pose, _ = layers.state(idx, w, rest)
         blends.append({"idx": idx, "w": w, "rest": rest, **_pose_dict(pose)})
+    # squash and stretch: the same poses, three of the keys and the base with bone scales
+    # (key 2 without: it counts as ones), blended in log space (drawn from their own
+    # generator, so the vectors above stay as they were)
+    srng = np.random.default_rng(8)
+    stretched = [k.with_scales(None if i == 2 else np.exp(srng.normal(scale=0.3, size=J)))
+                 for i, k in enumerate(keys)]
+    sbase = base.with_scales(np.exp(srng.normal(scale=0.3, size=J)))
+    slayers = KeyLayers(SimpleNamespace(skeleton=sk), stretched, [None] * len(keys), sbase)
+    sblends = []
+    for idx, w, rest in _weight_cases(srng, len(keys)):
+        pose, _ = slayers.state(idx, w, rest)
+        sblends.append({"idx": idx, "w": w, "rest": rest, **_pose_dict(pose)})
     # slerp: wide pairs, a nearly equal pair (the lerp branch), t outside [0, 1]
     near = Pose(keys[0].root + 1e-3, keys[0].rotations + 1e-8)
-    poses = [*keys, near]
+    poses = [*keys, near, *stretched]          # 5, 6, 8: with scales; 7: without
     interp = []
-    for a, b in [(0, 1), (1, 2), (2, 3), (3, 0), (0, 4)]:
+    for a, b in [(0, 1), (1, 2), (2, 3), (3, 0), (0, 4), (5, 6), (6, 7), (0, 8)]:
         for t in (0.0, 0.2, 0.5, 0.9, 1.0, -0.3, 1.25):
             p = interpolate_poses(poses[a], poses[b], t)
             interp.append({"a": a, "b": b, "t": t, **_pose_dict(p)})
     return {"n_joints": J, "keys": [_pose_dict(p) for p in keys], "base": _pose_dict(base),
             "blends": blends,
+            "stretched": {"keys": [_pose_dict(p) for p in stretched], "base": _pose_dict(sbase),
+                          "blends": sblends},
             "interpolate": {"poses": [_pose_dict(p) for p in poses], "cases": interp}}
 
 

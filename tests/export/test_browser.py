@@ -10,7 +10,6 @@ from web_tools import browser
 
 from vdanim.camera import Camera
 from vdanim.export.bundles import write_viewer
-from vdanim.export.runtime import ExportedCharacter
 from vdanim.render import Renderer, read_png
 
 SIZE = 256
@@ -59,14 +58,21 @@ def test_the_browser_shows_vdanims_render(example, tmp_path, form, mode):
             theirs = _mask(read_png(png))
             ious.append((ours & theirs).sum() / max(1, (ours | theirs).sum()))
             assert ours.sum() > 500                 # the character is in the frame
-    # where a stretched key (the example's back key) has weight, the rigged file blends its
-    # stretch linearly in bind space, not in log space as vdanim: measured IoU 0.953 at worst
-    # there (docs/export.md, "Squash and stretch"); everywhere else ≥ 0.98
-    ref = ExportedCharacter(files[form].files[0])
-    stretched = [ref.stretch_weight(np.asarray(v["eye"]) - ref.origin, v["time"]) > 0
-                 for v in views]
-    plain = [x for x, st in zip(ious, stretched, strict=True) if not st]
-    assert plain and min(plain) >= 0.98, [round(x, 4) for x in ious]
-    assert min(ious) >= 0.95, [round(x, 4) for x in ious]
-    if form == "baked":
-        assert min(ious) >= 0.98, [round(x, 4) for x in ious]
+    # every view ≥ 0.98, the rigged form's too where the stretched back key has weight (its
+    # bone scales blended as vdanim blends them, the stretch nodes set; before, a linearly
+    # fading morph target: 0.953 there). Measured: rigged 0.992 at worst, 0.995 at worst
+    # where the back key has weight (5 of the 14 views); baked 0.992
+    stretched = [_back_weight(built, tl, origin, v) > 0 for v in views]
+    assert sum(stretched) >= 2                  # views where the back key blends in
+    assert min(ious) >= 0.98, [round(x, 4) for x in ious]
+
+
+def _back_weight(built, tl, origin, v):
+    """The example's stretched back key's weight in a view (the static model's, or the
+    timeline's at the view's time)."""
+    back = list(built.models).index("back")
+    if v["time"] is None:
+        idx, w = built.sphere.weights(np.asarray(v["eye"]) - origin)
+        return float(sum(b for a, b in zip(idx, w, strict=True) if a == back))
+    b = tl.blend(v["time"])
+    return float(sum(w for _, k, w in b.keys if k == back))

@@ -7,7 +7,7 @@ viewpoint, at 20 random views and along the camera path."""
 from __future__ import annotations
 
 import numpy as np
-from web_tools import evaluate, layered_tolerance_mm
+from web_tools import LAYERED_SLACK_MM, evaluate
 
 from vdanim.export.runtime import ExportedCharacter
 
@@ -58,6 +58,6 @@ def test_three_runtime_rigged_is_the_layered_blend(example, tmp_path):
             assert np.abs(got - ref.mesh(d, t)).max() < 2e-5       # float32 bone matrices
             gap = np.linalg.norm(got - _want(built, tl, case, "layered"), axis=1).max() * 1e3
             vd.append(gap)
-            # the skin's own error (12.1 mm at worst, a bent finger), or the stretched key's
-            # linear blend where it has weight (web_tools.STRETCH_MM)
-            assert gap <= layered_tolerance_mm(ref, d, t, rep.details["skin"]["max_mm"]), gap
+            # the skin's own error (12.1 mm at worst, a bent finger), where the stretched back
+            # key has weight too (its bone scales blended as vdanim's, the stretch nodes set)
+            assert gap <= rep.details["skin"]["max_mm"] + LAYERED_SLACK_MM, gap

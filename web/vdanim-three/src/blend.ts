@@ -6,18 +6,22 @@
  *   quaternion flipped into the first one's hemisphere, the weighted sum normalised (not an
  *   iterated slerp and not the eigenvector average). The quaternions are the keys with a
  *   non-zero weight, in the order of `idx`, then the base pose's when `rest > 0`; the weights
- *   are renormalised to sum 1; the root is their weighted mean. Exactly on a key (one
- *   non-zero weight, `rest = 0`) the key's own pose is returned, bit for bit.
+ *   are renormalised to sum 1; the root is their weighted mean; the bone scales (squash
+ *   and stretch) their weighted geometric mean `exp(Σ wₖ log sₖ)`, a pose without scales
+ *   counting as ones. Exactly on a key (one non-zero weight, `rest = 0`) the key's own pose
+ *   is returned, bit for bit.
  * - **Pose interpolation in time** ({@link interpolatePoses}): Python's
  *   `vdanim.pose.interpolate_poses`, per-joint slerp the short way round
- *   (`vdanim.rotations.quat_slerp`, Shoemake 1985), the root linearly.
+ *   (`vdanim.rotations.quat_slerp`, Shoemake 1985), the root linearly, the bone scales
+ *   linearly in log space.
  * - **Vertex mode** ({@link blendVertices}): paper Eq. 5 as `vdanim.blending.KeyMeshes.blend`,
  *   `Σ wᵢ keyᵢ + rest · base`. With glTF morph targets `keyᵢ − base` this is what the
  *   influences `wᵢ` give (`ViewSphere.influences`).
  *
  * Quaternions are **(w, x, y, z)**, vdanim's order (three.js's `Quaternion` is (x, y, z, w):
- * the three.js glue converts). A pose is a root position (3) and J quaternions stored flat
- * (J × 4); arrays of numbers are float64.
+ * the three.js glue converts). A pose is a root position (3), J quaternions stored flat
+ * (J × 4) and optionally J bone scales (> 0; none: every scale 1); arrays of numbers are
+ * float64.
  */
 
 import { InputError, isFiniteNumber } from "./errors.js";
@@ -30,16 +34,21 @@ export const ZERO_LENGTH = 1e-12;
 /** How far `Σ w + rest` may be from 1 (Python's `_check_key_weights`). */
 export const WEIGHT_SUM_TOL = 1e-9;
 
-/** A pose: `root` (3) the root joint's position, `quats` (J × 4) (w, x, y, z), flat. */
+/** A pose: `root` (3) the root joint's position, `quats` (J × 4) (w, x, y, z), flat, and
+ * `scales` (J) the bone scales (`Pose.scales`: joint j's offset from its parent times
+ * `scales[j]`), absent or null for none. */
 export interface Pose {
   root: ArrayLike<number>;
   quats: ArrayLike<number>;
+  scales?: ArrayLike<number> | null;
 }
 
-/** A pose the blend functions write: `root` (3) and `quats` (J × 4) (w, x, y, z). */
+/** A pose the blend functions write: `root` (3), `quats` (J × 4) (w, x, y, z) and `scales`
+ * (J) (ones for poses without scales). */
 export interface PoseBuffer {
   root: Float64Array;
   quats: Float64Array;
+  scales: Float64Array;
 }
 
 /**
@@ -86,6 +95,18 @@ function checkRoot(name: string, r: ArrayLike<number>): Float64Array {
   return Float64Array.from(r);
 }
 
+/** The log bone scales (J) of a pose's `scales` (zeros for none), checked: J finite numbers > 0. */
+function logScales(name: string, s: ArrayLike<number> | null | undefined, nJoints: number): Float64Array {
+  const out = new Float64Array(nJoints);
+  if (s === undefined || s === null) return out;
+  if (s.length !== nJoints) throw new InputError(`${name}: ${s.length} bone scales, expected one per joint (${nJoints})`);
+  for (let j = 0; j < nJoints; j++) {
+    if (!isFiniteNumber(s[j]) || !(s[j] > 0)) throw new InputError(`${name}: joint ${j}'s bone scale must be a finite number > 0, got ${s[j]}`);
+    out[j] = Math.log(s[j]);
+  }
+  return out;
+}
+
 function unitCopy(q: Float64Array): Float64Array {
   const out = new Float64Array(q.length);
   for (let o = 0; o < q.length; o += 4) {
@@ -96,9 +117,11 @@ function unitCopy(q: Float64Array): Float64Array {
 }
 
 function poseBuffer(nJoints: number, out?: PoseBuffer): PoseBuffer {
-  if (out === undefined) return { root: new Float64Array(3), quats: new Float64Array(4 * nJoints) };
-  if (out.root.length !== 3 || out.quats.length !== 4 * nJoints) {
-    throw new InputError(`out must have a root of 3 and quats of 4 × ${nJoints} numbers`);
+  if (out === undefined) {
+    return { root: new Float64Array(3), quats: new Float64Array(4 * nJoints), scales: new Float64Array(nJoints) };
+  }
+  if (out.root.length !== 3 || out.quats.length !== 4 * nJoints || out.scales?.length !== nJoints) {
+    throw new InputError(`out must have a root of 3, quats of 4 × ${nJoints} and scales of ${nJoints} numbers`);
   }
   return out;
 }
@@ -184,8 +207,8 @@ function slerpAt(a: ArrayLike<number>, b: ArrayLike<number>, o: number, t: numbe
 
 /**
  * Pose interpolation in time, as `vdanim.pose.interpolate_poses`: each joint by
- * {@link quatSlerp}, the root linearly, `(1 − t) r0 + t r1`. Returns `out` (allocated when
- * not given).
+ * {@link quatSlerp}, the root linearly, `(1 − t) r0 + t r1`, the bone scales
+ * `exp((1 − t) log s0 + t log s1)`. Returns `out` (allocated when not given).
  */
 export function interpolatePoses(p0: Pose, p1: Pose, t: number, out?: PoseBuffer): PoseBuffer {
   if (!isFiniteNumber(t)) throw new InputError(`interpolatePoses: t must be finite, got ${t}`);
@@ -198,9 +221,12 @@ export function interpolatePoses(p0: Pose, p1: Pose, t: number, out?: PoseBuffer
   const b = unitCopy(checkQuats("interpolatePoses p1", p1.quats, J));
   const r0 = checkRoot("interpolatePoses p0", p0.root);
   const r1 = checkRoot("interpolatePoses p1", p1.root);
+  const l0 = logScales("interpolatePoses p0", p0.scales, J);
+  const l1 = logScales("interpolatePoses p1", p1.scales, J);
   const res = poseBuffer(J, out);
   for (let j = 0; j < J; j++) slerpAt(a, b, 4 * j, t, res.quats, 4 * j);
   for (let i = 0; i < 3; i++) res.root[i] = (1 - t) * r0[i] + t * r1[i];
+  for (let j = 0; j < J; j++) res.scales[j] = Math.exp((1 - t) * l0[j] + t * l1[j]);
   return res;
 }
 
@@ -215,6 +241,8 @@ export class KeyPoses {
   private readonly quats: Float64Array[]; // as given (the exact on-key path returns them)
   private readonly units: Float64Array[]; // normalised, for blending; the base last
   private readonly roots: Float64Array[]; // the base last
+  private readonly scales: Float64Array[]; // as given, ones for none (the on-key path)
+  private readonly logs: Float64Array[];   // log bone scales, the base last
 
   constructor(keys: readonly Pose[], base: Pose) {
     if (keys.length === 0) throw new InputError("KeyPoses needs at least one key pose");
@@ -227,6 +255,9 @@ export class KeyPoses {
                                               p.quats, J));
     this.roots = all.map((p, k) => checkRoot(k < keys.length ? `key pose ${k}` : "base pose",
                                              p.root));
+    this.logs = all.map((p, k) => logScales(k < keys.length ? `key pose ${k}` : "base pose",
+                                            p.scales, J));
+    this.scales = all.map((p, k) => (p.scales ? Float64Array.from(p.scales) : this.logs[k].map(() => 1)));
     this.units = this.quats.map(unitCopy);
     this.nKeys = keys.length;
     this.nJoints = J;
@@ -248,6 +279,7 @@ export class KeyPoses {
     if (rest === 0 && sel.length === 1) { // exactly on a key: its own pose, bit for bit
       res.quats.set(this.quats[sel[0]]);
       res.root.set(this.roots[sel[0]]);
+      res.scales.set(this.scales[sel[0]]);
       return res;
     }
     if (rest > 0) { sel.push(this.nKeys); ws.push(rest); }
@@ -265,6 +297,11 @@ export class KeyPoses {
       let r = 0;
       for (let k = 0; k < sel.length; k++) r += wa[k] * this.roots[sel[k]][i];
       res.root[i] = r;
+    }
+    for (let j = 0; j < this.nJoints; j++) {
+      let l = 0;
+      for (let k = 0; k < sel.length; k++) l += wa[k] * this.logs[sel[k]][j];
+      res.scales[j] = Math.exp(l);
     }
     return res;
   }

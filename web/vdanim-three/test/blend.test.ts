@@ -8,7 +8,17 @@ import { type PoseJson, type PoseVectors, type VertexVectors, maxDiff, readVecto
 const TOL = 1e-6;
 
 function pose(p: PoseJson): Pose {
-  return { root: p.root, quats: p.quats.flat() };
+  return { root: p.root, quats: p.quats.flat(), scales: p.scales ?? null };
+}
+
+/** The largest relative difference of bone scales from Python's (absent: every scale 1). */
+function scaleDiff(got: ArrayLike<number>, want: number[] | undefined): number {
+  let worst = 0;
+  for (let j = 0; j < got.length; j++) {
+    const w = want === undefined ? 1 : want[j];
+    worst = Math.max(worst, Math.abs(got[j] - w) / w);
+  }
+  return worst;
 }
 
 /** The largest per-joint distance between two flat quaternion arrays, up to sign. */
@@ -70,7 +80,8 @@ describe("layered pose blend (KeyLayers.state)", () => {
 
   it("writes into a given buffer", () => {
     const b = vec.blends[vec.blends.length - 1];
-    const out = { root: new Float64Array(3), quats: new Float64Array(4 * vec.n_joints) };
+    const out = { root: new Float64Array(3), quats: new Float64Array(4 * vec.n_joints),
+                  scales: new Float64Array(vec.n_joints) };
     expect(layers.blend(b.idx, b.w, b.rest, out)).toBe(out);
     expect(quatDiff(out.quats, b.quats.flat())).toBeLessThanOrEqual(TOL);
   });
@@ -97,6 +108,42 @@ describe("layered pose blend (KeyLayers.state)", () => {
   });
 });
 
+describe("layered pose blend with bone scales (squash and stretch)", () => {
+  const vec = readVectors<PoseVectors>("pose_blend.json").stretched;
+  const layers = new KeyPoses(vec.keys.map(pose), pose(vec.base));
+
+  it("the vectors stretch: three keys and the base have scales, one key has none", () => {
+    expect(vec.keys.filter((k) => k.scales !== undefined).length).toBe(3);
+    expect(vec.base.scales).toBeDefined();
+  });
+
+  it.each(vec.blends.map((b, i) => [JSON.stringify([b.idx, b.w.map((x) => +x.toFixed(3)), +b.rest.toFixed(3)]), i]))(
+    "equals Python's, scales in log space, for %s", (_label, i) => {
+      const b = vec.blends[i as number];
+      const out = layers.blend(b.idx, b.w, b.rest);
+      expect(scaleDiff(out.scales, b.scales)).toBeLessThanOrEqual(TOL);
+      expect(quatDiff(out.quats, b.quats.flat())).toBeLessThanOrEqual(TOL);
+      expect(maxDiff(out.root, b.root)).toBeLessThanOrEqual(TOL);
+    });
+
+  it("on a key gives the key's own scales, bit for bit (ones for a key without)", () => {
+    vec.keys.forEach((k, i) => {
+      const out = layers.blend([i], [1], 0);
+      expect(Array.from(out.scales)).toEqual(k.scales ?? new Array<number>(vec.keys[0].quats.length).fill(1));
+    });
+  });
+
+  it("rejects bone scales that are not one positive number per joint", () => {
+    const k = pose(vec.keys[0]);
+    expect(() => new KeyPoses([{ ...k, scales: [1, 2] }], k)).toThrow(/2 bone scales, expected one per joint/);
+    const bad = Array.from(k.scales as ArrayLike<number>);
+    bad[3] = 0;
+    expect(() => new KeyPoses([{ ...k, scales: bad }], k)).toThrow(/joint 3's bone scale must be a finite number > 0/);
+    bad[3] = NaN;
+    expect(() => interpolatePoses(k, { ...k, scales: bad }, 0.5)).toThrow(/joint 3's bone scale/);
+  });
+});
+
 describe("pose interpolation (interpolate_poses)", () => {
   const vec = readVectors<PoseVectors>("pose_blend.json").interpolate;
   const poses = vec.poses.map(pose);
@@ -106,6 +153,7 @@ describe("pose interpolation (interpolate_poses)", () => {
     const out = interpolatePoses(poses[c.a], poses[c.b], c.t);
     expect(quatDiff(out.quats, c.quats.flat())).toBeLessThanOrEqual(TOL);
     expect(maxDiff(out.root, c.root)).toBeLessThanOrEqual(TOL);
+    expect(scaleDiff(out.scales, c.scales)).toBeLessThanOrEqual(TOL);
   });
 
   it("quatSlerp is the per-joint step, and t = 0, 1 give the ends", () => {

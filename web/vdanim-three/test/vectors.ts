@@ -24,6 +24,7 @@ export interface SphereVectors {
 export interface PoseJson {
   root: number[];
   quats: number[][];
+  scales?: number[];
 }
 
 export interface BlendCase {
@@ -37,6 +38,7 @@ export interface PoseVectors {
   keys: PoseJson[];
   base: PoseJson;
   blends: (BlendCase & PoseJson)[];
+  stretched: { keys: PoseJson[]; base: PoseJson; blends: (BlendCase & PoseJson)[] };
   interpolate: {
     poses: PoseJson[];
     cases: ({ a: number; b: number; t: number } & PoseJson)[];

@@ -13,7 +13,11 @@
  * view-sphere weights of the segment holding the time (no time: sphere 0, the static
  * view-dependent model); a key's weight to its morph target, the base's to the base's; for a
  * rigged export the key poses blended as quaternions (hemisphere blend, {@link KeyPoses}) and
- * set on the joint nodes as `q_rest ⊗ q_pose`, the root at the pose's root.
+ * set on the joint nodes as `q_rest ⊗ q_pose`, the root at the pose's root; their bone scales
+ * (squash and stretch) blended in log space, each joint's offset from its parent scaled by
+ * its bone scale, and each joint's `:stretch` node set to the linear map
+ * `A'_j = I + Σ (s_c − 1) K` of the file's `stretch.terms` (its local matrix; the `:skin`
+ * node under it, the skin's joint, stays the identity).
  */
 
 import type { Camera, Object3D } from "three";
@@ -42,7 +46,8 @@ export interface ExtensionData {
   segments: Segment[];
   joints?: number[];
   restRotations?: number[];
-  poses?: { root: number[]; quats: number[] }[];
+  poses?: { root: number[]; quats: number[]; scales?: number[] }[];
+  stretch?: { nodes: [number, number][]; terms: { joint: number; scale: number; matrix: number[] }[] };
   cameraPath?: { node: number; animation: number; fovRangeDeg: number[] | null };
 }
 
@@ -50,7 +55,7 @@ export type Segment =
   | { kind: "view_dependent"; start: number; end: number; keyframes: { time: number; sphere: number }[] }
   | { kind: "ik"; start: number; end: number; frames?: { times: number[]; morphs: number[] };
       animation?: number; track?: { time: number; pose: number }[];
-      fade?: { end: number; morphs: { morph: number; weight: number }[] } };
+      fade?: { end: number; morphs: { morph: number; weight: number }[]; scales?: number[] } };
 
 /** What {@link VdanimCharacter.update} set: the morph weights and (rigged) the pose. */
 export interface FrameState {
@@ -73,6 +78,18 @@ function check(data: unknown): ExtensionData {
   if (d.form === "rigged" && (!Array.isArray(d.joints) || !Array.isArray(d.poses) || !Array.isArray(d.restRotations))) {
     throw new InputError(`${EXTENSION}: a rigged export needs joints, poses and restRotations`);
   }
+  if (d.stretch !== undefined) {
+    const J = (d.joints ?? []).length;
+    const st = d.stretch;
+    if (!Array.isArray(st.nodes) || st.nodes.length !== J || !Array.isArray(st.terms)) {
+      throw new InputError(`${EXTENSION}: stretch needs one [stretch, skin] node pair per joint and its terms`);
+    }
+    for (const t of st.terms) {
+      if (!(t.joint >= 0 && t.joint < J && t.scale >= 0 && t.scale < J) || t.matrix?.length !== 9) {
+        throw new InputError(`${EXTENSION}: a stretch term needs a joint and a scale in [0, ${J}) and a 3 × 3 matrix`);
+      }
+    }
+  }
   return d;
 }
 
@@ -92,9 +109,13 @@ export class VdanimCharacter {
   readonly root: Object3D;
   readonly mesh: MorphMesh;
   readonly joints: Object3D[];
+  /** The joints' `:stretch` nodes (squash and stretch), empty when the file has none. */
+  readonly stretchNodes: Object3D[];
   readonly spheres: ViewSphere[];
   private readonly layers: KeyPoses[] = [];        // per sphere (rigged)
-  private readonly poses: { root: Float64Array; quats: Float64Array }[] = [];
+  private readonly poses: { root: Float64Array; quats: Float64Array; scales: Float64Array | null }[] = [];
+  private readonly restT: Float64Array;            // the joints' rest translations (J × 3)
+  private readonly stretchA: Float64Array;         // per joint A' (J × 9, row-major), scratch
   private readonly morphs: Float64Array;
   private readonly tmp = new Vector3();
   private readonly tmpQ = new Quaternion();
@@ -108,36 +129,48 @@ export class VdanimCharacter {
     const json = gltf.parser.json as { extensions?: Record<string, unknown> };
     const data = check(json.extensions?.[EXTENSION]);
     const node = (await gltf.parser.getDependency("node", data.mesh)) as Object3D;
-    const joints = data.form === "rigged"
-      ? await Promise.all((data.joints as number[]).map((j) => gltf.parser.getDependency("node", j) as Promise<Object3D>))
-      : [];
-    return new VdanimCharacter(data, gltf.scene, node, joints);
+    const get = (n: number) => gltf.parser.getDependency("node", n) as Promise<Object3D>;
+    const joints = data.form === "rigged" ? await Promise.all((data.joints as number[]).map(get)) : [];
+    const stretch = data.stretch ? await Promise.all(data.stretch.nodes.map(([n]) => get(n))) : [];
+    return new VdanimCharacter(data, gltf.scene, node, joints, stretch);
   }
 
-  constructor(data: unknown, root: Object3D, meshNode: Object3D, joints: Object3D[]) {
+  /** `joints`: the joint nodes at rest (their positions are taken as the rest translations);
+   * `stretchNodes`: the `:stretch` node of each joint when the file has `stretch`. */
+  constructor(data: unknown, root: Object3D, meshNode: Object3D, joints: Object3D[], stretchNodes: Object3D[] = []) {
     this.data = check(data);
     this.root = root;
+    this.stretchNodes = stretchNodes;
     let mesh: MorphMesh | null = null;
     meshNode.traverse((o) => { if (mesh === null && (o as MorphMesh).morphTargetInfluences !== undefined) mesh = o as MorphMesh; });
     this.mesh = mesh ?? meshNode;
     this.joints = joints;
+    this.restT = new Float64Array(3 * joints.length);
+    joints.forEach((o, j) => { this.restT[3 * j] = o.position.x; this.restT[3 * j + 1] = o.position.y; this.restT[3 * j + 2] = o.position.z; });
+    this.stretchA = new Float64Array(9 * joints.length);
+    if (this.data.stretch !== undefined && stretchNodes.length !== joints.length) {
+      throw new InputError("one :stretch node per joint, please");
+    }
+    for (const o of stretchNodes) o.matrixAutoUpdate = false;
     this.spheres = this.data.spheres.map((s) => new ViewSphere(s.viewSphere));
     const nMorphs = this.mesh.morphTargetInfluences?.length ?? 0;
     this.morphs = new Float64Array(nMorphs);
     if (this.data.form === "rigged") {
       const d = this.data;
       if (joints.length !== (d.joints as number[]).length) throw new InputError("one joint node per joint, please");
-      for (const p of d.poses as { root: number[]; quats: number[] }[]) {
-        this.poses.push({ root: Float64Array.from(p.root), quats: Float64Array.from(p.quats) });
+      for (const p of d.poses as { root: number[]; quats: number[]; scales?: number[] }[]) {
+        this.poses.push({ root: Float64Array.from(p.root), quats: Float64Array.from(p.quats),
+                          scales: p.scales ? Float64Array.from(p.scales) : null });
       }
       for (const s of d.spheres) {
         const keys = s.keys.map((k) => this.poses[d.keys[k].pose as number]);
         this.layers.push(new KeyPoses(keys, this.poses[d.bases[s.base].pose as number]));
       }
       const J = joints.length;
-      this.bufA = { root: new Float64Array(3), quats: new Float64Array(4 * J) };
-      this.bufB = { root: new Float64Array(3), quats: new Float64Array(4 * J) };
-      this.bufC = { root: new Float64Array(3), quats: new Float64Array(4 * J) };
+      const buf = () => ({ root: new Float64Array(3), quats: new Float64Array(4 * J), scales: new Float64Array(J) });
+      this.bufA = buf();
+      this.bufB = buf();
+      this.bufC = buf();
     }
   }
 
@@ -233,11 +266,13 @@ export class VdanimCharacter {
       pose = this.bufA as PoseBuffer;
       pose.root.set(p0.root);
       pose.quats.set(p0.quats);
+      if (p0.scales) pose.scales.set(p0.scales); else pose.scales.fill(1);
     }
     const fade = seg.fade;
     if (fade && fade.end > seg.start) {
       const c = Math.min(1, Math.max(0, 1 - (time - seg.start) / (fade.end - seg.start)));
       for (const f of fade.morphs) this.morphs[f.morph] += c * f.weight;
+      if (fade.scales) for (let j = 0; j < pose.scales.length; j++) pose.scales[j] *= Math.pow(fade.scales[j], c);
     }
     return { direction: dir, morphs: this.morphs, pose, segment: k };
   }
@@ -250,12 +285,34 @@ export class VdanimCharacter {
     if (pose === null) return;
     const rest = this.data.restRotations as number[];
     const q = this.q;
+    const sc = pose.scales;
+    const t = this.restT;
     for (let j = 0; j < this.joints.length; j++) {
       mul(rest, 4 * j, pose.quats, 4 * j, q);
       const n = Math.hypot(q[0], q[1], q[2], q[3]);
       this.joints[j].quaternion.set(q[1] / n, q[2] / n, q[3] / n, q[0] / n);
+      if (j > 0) this.joints[j].position.set(sc[j] * t[3 * j], sc[j] * t[3 * j + 1], sc[j] * t[3 * j + 2]);
     }
     this.joints[0].position.set(pose.root[0], pose.root[1], pose.root[2]);
+    const st = this.data.stretch;
+    if (st === undefined) return;
+    const A = this.stretchA;
+    for (let j = 0; j < this.joints.length; j++) {
+      A.fill(0, 9 * j, 9 * j + 9);
+      A[9 * j] = A[9 * j + 4] = A[9 * j + 8] = 1;
+    }
+    for (const term of st.terms) {                   // A'_j += (s_c − 1) K
+      const f = sc[term.scale] - 1;
+      if (f === 0) continue;
+      const o = 9 * term.joint;
+      for (let i = 0; i < 9; i++) A[o + i] += f * term.matrix[i];
+    }
+    this.stretchNodes.forEach((node, j) => {
+      const o = 9 * j;
+      node.matrix.set(A[o], A[o + 1], A[o + 2], 0, A[o + 3], A[o + 4], A[o + 5], 0,
+                      A[o + 6], A[o + 7], A[o + 8], 0, 0, 0, 0, 1);
+      node.matrixWorldNeedsUpdate = true;
+    });
   }
 
   /** One frame: the weights and pose for `camera` at `time` (seconds; undefined: the static
