@@ -8,8 +8,12 @@ deformation, the key and path cameras); the add-on then reads the file's
 weights of the active camera's direction to the character, blends the key poses (hemisphere
 quaternion blend, as vdanim's layered blend) and sets the pose bones and the shape-key
 values — so the character changes as the Blender camera moves and renders with Blender's own
-renderers. The maths is numpy only (``runtime.py``), step for step as
-``vdanim.export.runtime``; docs/export.md ("The Blender add-on") describes it.
+renderers. Squash and stretch (the export's ``stretch``): the bone scales are blended in log
+space too, and each joint's ``:stretch`` and ``:skin`` bones get the rotation and scale of
+the singular value decomposition of the bone's stretch, so Blender's armature (which
+multiplies the full matrices of bones that inherit scale) skins exactly as vdanim stretches.
+The maths is numpy only (``runtime.py``), step for step as ``vdanim.export.runtime``;
+docs/export.md ("The Blender add-on") describes it.
 
 Python use (e.g. ``blender --background --python``)::
 
@@ -101,7 +105,12 @@ def import_export(filepath, context=None):
     if mod is None or mod.object is None:
         raise ValueError(f"{filepath}: the importer made no skinned character mesh")
     arm = mod.object
-    bones = [nodes[n]["name"] for n in ext["joints"]]
+    # the joints, and with squash and stretch each joint's :stretch and :skin nodes (bones
+    # too: Blender's importer makes every node between the armature and a skin joint a bone)
+    posed = list(ext["joints"])
+    if "stretch" in ext:
+        posed += [a for a, _ in ext["stretch"]["nodes"]] + [b for _, b in ext["stretch"]["nodes"]]
+    bones = [nodes[n]["name"] for n in posed]
     missing = [b for b in bones if b not in arm.data.bones]
     if missing:
         raise ValueError(f"{filepath}: the armature lacks the bones {missing[:3]}")
@@ -165,7 +174,7 @@ class _Character:
         self.n_morphs = len(keys.key_blocks) - 1 if keys is not None else 0
         self.runtime = runtime.Runtime(ext, self.n_morphs)
         self.skeleton = runtime.Skeleton(data["parents"], ext["restRotations"],
-                                         data["restTranslations"])
+                                         data["restTranslations"], ext.get("stretch"))
         self.bones = data["bones"]
         self.origin = np.asarray(ext["origin"], dtype=np.float64)
         self.fps = float(data["fps"])
@@ -203,8 +212,8 @@ class _Character:
         if state_key == self.last:
             return False
         self.last = state_key
-        morphs, root, quats = self.runtime.state(d, t)
-        basis = self.left @ self.skeleton.relative(root, quats) @ self.right
+        morphs, root, quats, scales = self.runtime.state(d, t)
+        basis = self.left @ self.skeleton.relative(root, quats, scales) @ self.right
         mesh = bpy.data.objects.get(self.mesh_name)
         keys = mesh.data.shape_keys if mesh is not None else None
         if keys is not None:

@@ -2,7 +2,8 @@
 (numpy only, no bpy, so it is tested outside Blender too): the view-sphere weights of a
 direction (the rule of docs/export.md, "The view-sphere data", step for step as vdanim's
 ``ViewSphereData.weights``), the layered pose blend (hemisphere quaternion blend, as vdanim's
-``KeyLayers.state``) and the timeline's segments (as ``vdanim.export.runtime``).
+``KeyLayers.state``; the bone scales of squash and stretch in log space) and the timeline's
+segments (as ``vdanim.export.runtime``).
 
 Quaternions are (w, x, y, z); directions go from the character toward the camera, in the
 export's (glTF) frame.
@@ -118,7 +119,8 @@ def quat_slerp(q0, q1, t):
 
 class Runtime:
     """A rigged export's data (``ext``, the ``VDANIM_view_dependent`` dict), evaluated by
-    :meth:`state`: ``(morphs (T,), root (3,), quats (J, 4))`` for a direction and time."""
+    :meth:`state`: ``(morphs (T,), root (3,), quats (J, 4), scales (J,))`` for a direction
+    and time (scales: the bone scales, ones without squash and stretch)."""
 
     def __init__(self, ext, n_morphs):
         if ext.get("form") != "rigged":
@@ -127,8 +129,11 @@ class Runtime:
         self.ext = ext
         self.n_morphs = n_morphs
         self.spheres = [SphereWeights(s["viewSphere"]) for s in ext["spheres"]]
+        J = len(ext["joints"])
+        # per pose: root (3,), quats (J, 4), log bone scales (J,)
         self.poses = [(np.asarray(p["root"], dtype=np.float64),
-                       np.asarray(p["quats"], dtype=np.float64).reshape(-1, 4))
+                       np.asarray(p["quats"], dtype=np.float64).reshape(-1, 4),
+                       np.log(np.asarray(p.get("scales", np.ones(J)), dtype=np.float64)))
                       for p in ext["poses"]]
         self.origin = np.asarray(ext["origin"], dtype=np.float64)
 
@@ -145,22 +150,26 @@ class Runtime:
         sel = [(keys[entry["keys"][int(a)]]["pose"], float(b))
                for a, b in zip(idx, w, strict=True) if b != 0]
         if rest == 0 and len(sel) == 1:
-            r, q = self.poses[sel[0][0]]
-            return r.copy(), q.copy()
+            r, q, ls = self.poses[sel[0][0]]
+            return r.copy(), q.copy(), ls.copy()
         if rest > 0:
             sel.append((base["pose"], float(rest)))
         wa = np.array([x for _, x in sel])
         wa = wa / wa.sum()
         qs = np.stack([self.poses[p][1] for p, _ in sel])
         root = np.einsum("k,ki->i", wa, np.stack([self.poses[p][0] for p, _ in sel]))
-        return root, quat_blend(qs, wa)
+        logs = np.einsum("k,kj->j", wa, np.stack([self.poses[p][2] for p, _ in sel]))
+        return root, quat_blend(qs, wa), logs
 
     def state(self, direction, t=None):
+        morphs, root, q, logs = self._state(direction, t)
+        return morphs, root, q, np.exp(logs)
+
+    def _state(self, direction, t):
         morphs = np.zeros(self.n_morphs)
         d = np.asarray(direction, dtype=np.float64)
         if t is None:
-            root, q = self._sphere(0, d, 1.0, morphs)
-            return morphs, root, q
+            return (morphs, *self._sphere(0, d, 1.0, morphs))
         segs = self.ext["segments"]
         seg = segs[max(i for i, s in enumerate(segs) if t >= s["start"] or i == 0)]
         if seg["kind"] == "view_dependent":
@@ -172,25 +181,28 @@ class Runtime:
                 return (morphs, *self._sphere(kf[-1]["sphere"], d, 1.0, morphs))
             i = int(np.searchsorted(times, t, side="right") - 1)
             s = (t - times[i]) / (times[i + 1] - times[i])
-            r0, q0 = self._sphere(kf[i]["sphere"], d, 1.0 - s, morphs)
-            r1, q1 = self._sphere(kf[i + 1]["sphere"], d, s, morphs)
-            return morphs, (1 - s) * r0 + s * r1, quat_slerp(q0, q1, s)
+            r0, q0, l0 = self._sphere(kf[i]["sphere"], d, 1.0 - s, morphs)
+            r1, q1, l1 = self._sphere(kf[i + 1]["sphere"], d, s, morphs)
+            return (morphs, (1 - s) * r0 + s * r1, quat_slerp(q0, q1, s),
+                    (1 - s) * l0 + s * l1)
         track = seg["track"]
         times = [k["time"] for k in track]
         i = int(np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 1))
-        r0, q0 = self.poses[track[i]["pose"]]
+        r0, q0, l0 = self.poses[track[i]["pose"]]
         if i + 1 < len(times) and t > times[i]:
-            r1, q1 = self.poses[track[i + 1]["pose"]]
+            r1, q1, l1 = self.poses[track[i + 1]["pose"]]
             s = (t - times[i]) / (times[i + 1] - times[i])
-            root, q = (1 - s) * r0 + s * r1, quat_slerp(q0, q1, s)
+            root, q, logs = (1 - s) * r0 + s * r1, quat_slerp(q0, q1, s), (1 - s) * l0 + s * l1
         else:
-            root, q = r0.copy(), q0.copy()
+            root, q, logs = r0.copy(), q0.copy(), l0.copy()
         fade = seg["fade"]
         if fade["end"] > seg["start"]:
             c = min(1.0, max(0.0, 1.0 - (t - seg["start"]) / (fade["end"] - seg["start"])))
             for f in fade["morphs"]:
                 morphs[f["morph"]] += c * f["weight"]
-        return morphs, root, q
+            if "scales" in fade:
+                logs = logs + c * np.log(np.asarray(fade["scales"], dtype=np.float64))
+        return morphs, root, q, logs
 
 
 def quat_matrix(q):
@@ -216,28 +228,44 @@ def quat_mul(a, b):
 
 class Skeleton:
     """The joints of a rigged export (glTF frame): parents (J,) (−1: the root), the rest
-    local rotations (J, 4) and translations (J, 3). :meth:`relative` gives, for a pose, each
-    joint's skin matrix relative to its parent's, ``K_j = M_p⁻¹ · M_j`` with
-    ``M_j = jointWorld_j · inverseBind_j`` (glTF §3.7.3) and ``M_p = I`` for the root — what
-    a Blender pose bone's ``matrix_basis`` is made of (docs/export.md, "The Blender add-on")."""
+    local rotations (J, 4) and translations (J, 3), and the export's ``stretch`` data (or
+    None). The nodes it poses are the J joints and, with ``stretch``, each joint's
+    ``:stretch`` node and the ``:skin`` node under it (J each, in that order: 3J).
+    :meth:`relative` gives, for a pose, each node's skin matrix relative to its parent's,
+    ``K_b = M_p⁻¹ · M_b`` with ``M_b = world_b · world_b(rest)⁻¹`` (glTF §3.7.3; the root's
+    parent: I) — what a Blender pose bone's ``matrix_basis`` is made of (docs/export.md, "The
+    Blender add-on")."""
 
-    def __init__(self, parents, rest_q, rest_t):
+    def __init__(self, parents, rest_q, rest_t, stretch=None):
         self.parents = np.asarray(parents, dtype=np.int64)
         self.rest_q = np.asarray(rest_q, dtype=np.float64).reshape(-1, 4)
         self.rest_t = np.asarray(rest_t, dtype=np.float64).reshape(-1, 3)
         if any(p >= j for j, p in enumerate(self.parents)):
             raise ValueError("the export's joints are not listed parents first")
-        self.rest_local = self.local(self.rest_t[0], np.tile([1.0, 0, 0, 0], (len(self.parents),
-                                                                               1)))
+        J = len(self.parents)
+        self.terms = None
+        if stretch is not None:
+            t = stretch["terms"]
+            self.terms = (np.array([x["joint"] for x in t], dtype=np.int64),
+                          np.array([x["scale"] for x in t], dtype=np.int64),
+                          np.array([x["matrix"] for x in t], dtype=np.float64).reshape(-1, 3, 3))
+        self.rest_local = self.local(self.rest_t[0], np.tile([1.0, 0, 0, 0], (J, 1)))
         self.rest_world = self.world(self.rest_local)
         self.rest_world_inv = np.linalg.inv(self.rest_world)
 
-    def local(self, root, quats):
+    @property
+    def n_nodes(self):
+        """3J with stretch nodes, else J."""
+        return len(self.parents) * (1 if self.terms is None else 3)
+
+    def local(self, root, quats, scales=None):
         """(J, 4, 4) the joint nodes' local transforms at a pose: rotation q_rest ⊗ q_pose,
-        translation the rest one (the root's: the pose's root)."""
-        out = np.tile(np.eye(4), (len(self.parents), 1, 1))
+        translation the rest one times the bone scale (the root's: the pose's root)."""
+        J = len(self.parents)
+        s = np.ones(J) if scales is None else np.asarray(scales, dtype=np.float64)
+        out = np.tile(np.eye(4), (J, 1, 1))
         out[:, :3, :3] = quat_matrix(quat_mul(self.rest_q, np.asarray(quats, dtype=np.float64)))
-        out[:, :3, 3] = self.rest_t
+        out[:, :3, 3] = self.rest_t * s[:, None]
         out[0, :3, 3] = root
         return out
 
@@ -248,14 +276,63 @@ class Skeleton:
                 out[j] = out[p] @ local[j]
         return out
 
-    def relative(self, root, quats):
-        """(J, 4, 4) ``K_j = Rest_p · L_j · Rest_j⁻¹`` (Rest_p = I for the root), which is
-        ``M_p⁻¹ · M_j``: the pose's joint local transforms L between the rest world frames."""
-        L = self.local(root, quats)
-        rest_p = np.stack([self.rest_world[p] if p >= 0 else np.eye(4) for p in self.parents])
-        return rest_p @ L @ self.rest_world_inv
+    def stretch_matrices(self, scales):
+        """(J, 3, 3) each joint's ``A'_j = I + Σ (s_c − 1) K`` (identities without stretch)."""
+        A = np.tile(np.eye(3), (len(self.parents), 1, 1))
+        if self.terms is not None and scales is not None:
+            joint, scale, K = self.terms
+            np.add.at(A, joint, (np.asarray(scales, dtype=np.float64)[scale] - 1.0)[:, None,
+                                                                                    None] * K)
+        return A
 
-    def skin_matrices(self, root, quats):
-        """(J, 4, 4) ``M_j = jointWorld_j · Rest_j⁻¹`` (the file's inverse bind matrices are
-        the rest world transforms inverted)."""
-        return self.world(self.local(root, quats)) @ self.rest_world_inv
+    def stretch_nodes(self, scales):
+        """(J, 3, 3) twice: the ``:stretch`` nodes' linear maps ``U·diag(σ)`` and the
+        ``:skin`` nodes' ``Vᵀ``, from the SVD ``A' = U·diag(σ)·Vᵀ`` (U, V proper rotations:
+        each a rotation and a scale, which a Blender pose bone holds without shear)."""
+        A = self.stretch_matrices(scales)
+        us, vt = np.tile(np.eye(3), (len(A), 1, 1)), np.tile(np.eye(3), (len(A), 1, 1))
+        moved = np.flatnonzero(np.abs(A - np.eye(3)).max(axis=(1, 2)) > 0)
+        if moved.size:
+            U, S, V = np.linalg.svd(A[moved])
+            flip = np.linalg.det(U) < 0              # det A' > 0: U and V flip together
+            U[flip, :, 2] *= -1.0
+            V[flip, 2, :] *= -1.0
+            us[moved] = U * S[:, None, :]
+            vt[moved] = V
+        return us, vt
+
+    def _nodes(self, root, quats, scales):
+        """(n_nodes, 4, 4) local transforms and parents (n_nodes,) of every posed node."""
+        L = self.local(root, quats, scales)
+        if self.terms is None:
+            return L, self.parents
+        J = len(self.parents)
+        us, vt = self.stretch_nodes(scales)
+        a, b = np.tile(np.eye(4), (J, 1, 1)), np.tile(np.eye(4), (J, 1, 1))
+        a[:, :3, :3], b[:, :3, :3] = us, vt
+        parents = np.concatenate([self.parents, np.arange(J), np.arange(J, 2 * J)])
+        return np.concatenate([L, a, b]), parents
+
+    def relative(self, root, quats, scales=None):
+        """(n_nodes, 4, 4) ``K_b = Rest_p · L_b · Rest_b⁻¹`` (Rest_p = I for the root): the
+        pose's node local transforms L between the rest world frames, which is
+        ``M_p⁻¹ · M_b``. A ``:stretch`` or ``:skin`` node is the identity at rest, on its
+        joint's rest frame."""
+        L, parents = self._nodes(root, quats, scales)
+        rest = np.concatenate([self.rest_world] * (len(L) // len(self.parents)))
+        rest_inv = np.concatenate([self.rest_world_inv] * (len(L) // len(self.parents)))
+        rest_p = np.stack([rest[p] if p >= 0 else np.eye(4) for p in parents])
+        return rest_p @ L @ rest_inv
+
+    def skin_matrices(self, root, quats, scales=None):
+        """(S, 4, 4) ``M = jointWorld · Rest⁻¹`` of the skin's joints: the J joints, then
+        (with stretch) the J ``:skin`` nodes (the file's inverse bind matrices are the rest
+        world transforms inverted)."""
+        L, parents = self._nodes(root, quats, scales)
+        W = L.copy()
+        for b, p in enumerate(parents):
+            if p >= 0:
+                W[b] = W[p] @ L[b]
+        J = len(self.parents)
+        skin = W[:J] if self.terms is None else np.concatenate([W[:J], W[2 * J:]])
+        return skin @ np.concatenate([self.rest_world_inv] * (len(skin) // J))

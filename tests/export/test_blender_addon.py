@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from web_tools import layered_tolerance_mm
+from web_tools import LAYERED_SLACK_MM
 
 from vdanim.export.bundles import addon_folder, write_blender_addon
 from vdanim.export.runtime import ExportedCharacter
@@ -66,18 +66,24 @@ def test_the_addon_runtime_is_the_reference_runtime(example):
     for name in ("rigged", "rigged8"):
         ref = ExportedCharacter(_main_file(files[name]))
         run = rt.Runtime(ref.ext, ref.n_morphs)
-        sk = rt.Skeleton(ref.parents, ref.rest_q, ref.rest_t)
+        sk = rt.Skeleton(ref.parents, ref.rest_q, ref.rest_t, ref.ext.get("stretch"))
+        assert sk.n_nodes == 3 * len(ref.joint_nodes)         # the example stretches
         cases = [(d, None) for d in keys + rand] + [(path.viewpoint(float(t)), float(t))
                                                     for t in times]
+        stretched = 0
         for d, t in cases:
             want = ref.state(d, t)
-            morphs, root, quats = run.state(d, t)
+            morphs, root, quats, scales = run.state(d, t)
             np.testing.assert_allclose(morphs, want.morphs, atol=1e-12)
             np.testing.assert_allclose(root, want.root, atol=1e-12)
             np.testing.assert_allclose(quats, want.quats, atol=1e-12)
-            # inverse bind matrices from the rest frames = the file's (float32) ones
-            np.testing.assert_allclose(sk.skin_matrices(root, quats),
-                                       ref.bone_transforms(root, quats), atol=2e-6)
+            np.testing.assert_allclose(scales, want.scales, rtol=1e-12)
+            stretched += bool(np.abs(np.log(scales)).max() > 0.05)
+            # inverse bind matrices from the rest frames = the file's (float32) ones; the
+            # stretch through the SVD's rotation and scale = the reference's A' itself
+            np.testing.assert_allclose(sk.skin_matrices(root, quats, scales),
+                                       ref.bone_transforms(root, quats, scales), atol=2e-6)
+        assert stretched >= 5
 
 
 def test_the_addon_refuses_a_baked_export(example):
@@ -140,14 +146,14 @@ def test_blender_shows_vdanims_blend(example, tmp_path, name):
         np.testing.assert_allclose(got[f"morphs{i}"], st.morphs, atol=1e-6)
         to_runtime.append(np.abs(mesh - ref.mesh(d, case["time"])).max())
         to_vdanim.append(np.linalg.norm(mesh - want, axis=1).max() * 1000.0)
-        assert to_vdanim[-1] <= layered_tolerance_mm(ref, d, case["time"], skin_mm), i
-    # measured (mannequin): 5.6e-7 m from the reference (4 influences; 5.4e-7 with 8), from
+        assert to_vdanim[-1] <= skin_mm + LAYERED_SLACK_MM, (i, to_vdanim[-1])
+    # measured (mannequin): 5.6e-7 m from the reference (4 influences; 6.0e-7 with 8), from
     # Blender's float32 matrices and the float32 camera position
     assert max(to_runtime) < 5e-6, max(to_runtime)
-    # at the key viewpoints the mesh is the key model up to the skin's own error exactly
+    # at the key viewpoints the mesh is the key model up to the skin's own error exactly;
+    # elsewhere the layered blend to the skin's error (checked per view above), where the
+    # stretched back key blends in too
     assert max(to_vdanim[:len(keys)]) <= skin_mm + 0.01, (to_vdanim[:len(keys)], skin_mm)
-    # elsewhere the layered blend, to the skin's error, or where the stretched back key
-    # blends in to web_tools.STRETCH_MM (checked per view above)
 
 
 def test_the_addon_runtime_plays_ik_segments_as_the_reference(ik_shot):
@@ -160,10 +166,11 @@ def test_the_addon_runtime_plays_ik_segments_as_the_reference(ik_shot):
     for t in np.linspace(tl.start, tl.end, 41):
         d = tl.camera.state(float(t)).eye - ref.origin
         want = ref.state(d, float(t))
-        morphs, root, quats = run.state(d, float(t))
+        morphs, root, quats, scales = run.state(d, float(t))
         np.testing.assert_allclose(morphs, want.morphs, atol=1e-12)
         np.testing.assert_allclose(root, want.root, atol=1e-12)
         np.testing.assert_allclose(quats, want.quats, atol=1e-12)
+        np.testing.assert_allclose(scales, want.scales, rtol=1e-12)
         fades += bool(morphs.any())
     assert fades > 0                                 # the key offsets did show somewhere
 
@@ -192,3 +199,44 @@ def test_blender_plays_an_ik_timeline(ik_shot, tmp_path):
     # measured: 4.7e-7 m from the reference; 4.7e-4 mm from vdanim (its skin: 1.2e-4 mm)
     assert max(to_runtime) < 5e-6, max(to_runtime)
     assert max(to_vdanim) <= rigged.details["skin"]["max_mm"] + 0.01, max(to_vdanim)
+
+
+def test_the_addon_runtime_plays_a_stretched_ik_timeline(stretched_ik_shot):
+    """Squash and stretch everywhere (key poses, key deformations, IK tracks, the fade after
+    the transition): the add-on's state and skin matrices are the reference's."""
+    _, _, _, tl, rigged = stretched_ik_shot
+    ref = ExportedCharacter(_main_file(rigged))
+    rt = _addon_runtime()
+    run = rt.Runtime(ref.ext, ref.n_morphs)
+    sk = rt.Skeleton(ref.parents, ref.rest_q, ref.rest_t, ref.ext["stretch"])
+    for t in np.linspace(tl.start, tl.end, 41):
+        d = tl.camera.state(float(t)).eye - ref.origin
+        want = ref.state(d, float(t))
+        morphs, root, quats, scales = run.state(d, float(t))
+        np.testing.assert_allclose(morphs, want.morphs, atol=1e-12)
+        np.testing.assert_allclose(scales, want.scales, rtol=1e-12)
+        np.testing.assert_allclose(sk.skin_matrices(root, quats, scales),
+                                   ref.bone_transforms(root, quats, scales), atol=2e-6)
+
+
+@needs_bpy
+def test_blender_plays_a_stretched_ik_timeline(stretched_ik_shot, tmp_path):
+    """The stretched IK shot in Blender along its path camera: the reference runtime's mesh
+    to float32 (the :stretch/:skin bones' rotations and scales reproduce each bone's stretch)
+    and vdanim's layered timeline to the skin's error."""
+    _, _, _, tl, rigged = stretched_ik_shot
+    ref = ExportedCharacter(_main_file(rigged))
+    fps = 24.0
+    frames = np.arange(0, round(tl.end * fps) + 1, 6)
+    cases = [{"direction": None, "time": float(f / fps)} for f in frames]
+    got = _blender(tmp_path, _main_file(rigged), cases)
+    to_runtime, to_vdanim = [], []
+    for i, case in enumerate(cases):
+        t = case["time"]
+        d = got[f"eye{i}"] - ref.origin
+        mesh = got[f"mesh{i}"]
+        to_runtime.append(np.abs(mesh - ref.mesh(d, t)).max())
+        to_vdanim.append(np.linalg.norm(mesh - tl.frame(t).vertices, axis=1).max() * 1e3)
+    # measured: 5.3e-7 m from the reference; 0.58 mm from vdanim (its skin: 1.38 mm)
+    assert max(to_runtime) < 5e-6, max(to_runtime)
+    assert max(to_vdanim) <= rigged.details["skin"]["max_mm"] + 0.1, max(to_vdanim)

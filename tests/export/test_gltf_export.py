@@ -15,7 +15,6 @@ from jsonschema import Draft202012Validator
 from referencing import Registry, Resource
 from web_tools import validate
 
-from vdanim.animation import PoseTrack
 from vdanim.blending import MeshBlender
 from vdanim.camerapath import orbit
 from vdanim.errors import InputError
@@ -28,7 +27,6 @@ from vdanim.io.gltf import GltfFile, load_gltf
 from vdanim.pose import Pose
 from vdanim.rig import KeyDeformation
 from vdanim.rotations import quat_to_expmap, quat_to_matrix
-from vdanim.timeline import IKSegment, Timeline, ViewDependentSegment
 from vdanim.vdd import ViewDependentModel
 from vdanim.viewsphere import ViewSphere
 
@@ -376,60 +374,6 @@ def test_stretched_keys_in_both_forms(tmp_path):
     assert max(gaps) <= skin_mm + 1e-3, (gaps, skin_mm)
     report = validate([rigged.files[0]])[str(rigged.files[0])]
     assert (report["errors"], report["warnings"]) == (0, 0), report["messages"]
-
-
-@pytest.fixture(scope="module")
-def stretched_ik_shot(tmp_path_factory):
-    """A timeline with IK segments around a view-dependent one, squash and stretch
-    everywhere: every key deformation stretches bones (bone_scales) and moves the lattice
-    (offsets), one key pose has its own scales, the first IK track's poses stretch, and the
-    second IK segment fades stretched keys out."""
-    ch = load_character("mannequin")
-    rig, sk = ch.default_rig, ch.skeleton
-    J = sk.n_joints
-    rng = np.random.default_rng(4)
-
-    def scales(**named):
-        s = np.ones(J)
-        for n, v in named.items():
-            s[sk.index(n)] = v
-        return s
-
-    def pose(shoulder=0.0, elbow=0.0, s=None):
-        p = Pose.rest(sk)
-        p.rotations[sk.index("L_Shoulder")] = [0.0, 0.0, shoulder]
-        p.rotations[sk.index("R_Elbow")] = [elbow, 0.0, 0.0]
-        return p.with_scales(s)
-
-    lat = rig.lattice
-    r = np.linalg.norm(lat.vertices - lat.vertices[100], axis=1)
-    bump = 0.04 * np.exp(-((r / 0.2) ** 2))[:, None] * np.array([1.0, 0.5, 0])
-    limbs = [sk.index(n) for n in ("L_Hip", "R_Knee", "Spine2", "L_Elbow", "R_Shoulder")]
-
-    def bone_scales():
-        s = np.ones(J)
-        s[limbs] = np.exp(rng.normal(scale=0.2, size=len(limbs)))
-        return s
-
-    keys = [KeyDeformation(bump * rng.uniform(0.5, 1.5), bone_scales=bone_scales())
-            for _ in range(5)]
-    dirs = [[1, 0, 0], [0, 0, -1], [-1, 0, 0], [0, 1, 0], [0, -1, 0]]
-    models = {f"k{i}": ViewDependentModel(
-        d, pose(0.5 * i - 1.0, s=scales(L_Knee=0.8, Spine1=1.2) if i == 1 else None), keys[i])
-        for i, d in enumerate(dirs)}
-    later = [ViewDependentModel(d, pose(0.5 * i - 0.7), keys[(i + 1) % 5])
-             for i, d in enumerate(dirs)]
-    segs = [IKSegment(0.0, 1.0, PoseTrack.from_poses(
-                [0.0, 1.0], [pose(s=scales(R_Elbow=1.3)), pose(0.7, 0.4, scales(L_Hip=0.8))])),
-            ViewDependentSegment(1.0, 3.0, [(1.0, list(models.values())), (3.0, later)]),
-            IKSegment(3.0, 4.0, PoseTrack.from_poses([3.5, 4.0], [pose(elbow=-0.5),
-                                                                  pose(-0.3)]))]
-    cam = orbit(sk.rest_positions[0], 4.0, elevation_deg=20, start_azimuth_deg=10, turns=0.8)
-    sphere = ViewSphere(list(models.values()), character=rig)
-    tl = Timeline(rig, segs, cam, mode="layered")
-    rigged = export_rigged(rig, models, sphere, cam, tl,
-                           tmp_path_factory.mktemp("sik") / "stretched_ik.glb", fps=12)
-    return rig, models, sphere, tl, rigged
 
 
 def test_stretched_ik_timeline_follows_the_layered_timeline(stretched_ik_shot):

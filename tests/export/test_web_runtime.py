@@ -61,3 +61,22 @@ def test_three_runtime_rigged_is_the_layered_blend(example, tmp_path):
             # the skin's own error (12.1 mm at worst, a bent finger), where the stretched back
             # key has weight too (its bone scales blended as vdanim's, the stretch nodes set)
             assert gap <= rep.details["skin"]["max_mm"] + LAYERED_SLACK_MM, gap
+
+
+def test_three_runtime_plays_a_stretched_ik_timeline(stretched_ik_shot, tmp_path):
+    """Squash and stretch in every part of a timeline (key poses and deformations, IK
+    tracks, the fade after the transition): three.js with the runtime is the reference
+    runtime to float32, and vdanim's layered timeline to the skin's error."""
+    _, _, _, tl, rigged = stretched_ik_shot
+    ref = ExportedCharacter(rigged.files[0])
+    times = np.linspace(tl.start, tl.end, 33)
+    cases = [{"direction": list(map(float, tl.camera.viewpoint(float(t)))), "time": float(t)}
+             for t in times]
+    verts, info = evaluate(rigged.files[0], cases, tmp_path)
+    gaps = []
+    for case, got in zip(cases, verts, strict=True):
+        d, t = np.asarray(case["direction"]), case["time"]
+        assert np.abs(got - ref.mesh(d, t)).max() < 2e-5
+        gaps.append(np.linalg.norm(got - tl.frame(t).vertices, axis=1).max() * 1e3)
+    # measured: 0.59 mm at worst (the skin's error over the file's poses: 1.38 mm)
+    assert max(gaps) <= rigged.details["skin"]["max_mm"] + 0.1, max(gaps)
