@@ -6,6 +6,11 @@
 - The joints: one node per joint, rest TRS from the skeleton's rest frames; the inverse bind
   matrices are the rest world transforms inverted, so ``jointWorld · inverseBind`` is vdanim's
   ``Skeleton.bone_transforms`` (:mod:`vdanim.skinning`).
+- Squash and stretch (:mod:`vdanim.export.stretch`): every pose carries its bone scales (a
+  key's deformation scales multiplied in); when any pose or IK fade stretches, each joint
+  gets a ``<joint>:stretch`` node and under it a ``<joint>:skin`` node (identities at rest)
+  that hold the bone's stretch, and the vertices follow the ``:skin`` nodes (listed in the
+  skin after the joints), so the skin's matrices are vdanim's stretched bone transforms.
 - The key offsets (:class:`~vdanim.rig.KeyDeformation`) as bind-space morph targets: a key's
   offsets ``o`` (L, 3) are in its bones' frames, which at the rest pose are the world, so its
   target is ``B · o`` (times the radial decay weights); skinning then carries it with the
@@ -13,10 +18,11 @@
 - Animations: each key pose (``pose:<name>``, one keyframe), each IK segment (``ik<i>``: its
   PoseTrack's keys, LINEAR = slerp per joint as vdanim's), and the camera path
   (``camera_path``). The key viewpoints' recovered cameras are camera nodes.
-- ``VDANIM_view_dependent`` (mode "layered"): the key poses as quaternions, which key uses
-  which pose and morph, the spheres, the timeline's segments; the runtime blends the poses
-  (hemisphere quaternion blend, as :class:`vdanim.blending.KeyLayers`) and sets the morph
-  weights for the view of a live camera.
+- ``VDANIM_view_dependent`` (mode "layered"): the key poses as quaternions and bone scales,
+  which key uses which pose and morph, the spheres, the timeline's segments, the stretch
+  terms; the runtime blends the poses (hemisphere quaternion blend, as
+  :class:`vdanim.blending.KeyLayers`; the scales in log space) and sets the morph weights and
+  the stretch nodes for the view of a live camera.
 """
 
 from __future__ import annotations
