@@ -17,7 +17,7 @@ from web_tools import validate
 
 from vdanim.blending import MeshBlender
 from vdanim.camerapath import orbit
-from vdanim.errors import InputError
+from vdanim.errors import AssetError, InputError
 from vdanim.export import EXTENSION, export_baked, export_rigged
 from vdanim.export.project_export import export_project
 from vdanim.export.runtime import ExportedCharacter
@@ -171,14 +171,26 @@ def test_rigged_stretch_is_vdanims_between_keys(example):
     assert scaled >= 10                            # and the stretch was there to see
 
 
-def test_rigged_reloads_as_the_same_character(example):
+def test_rigged_reloads_as_the_same_character(example, tmp_path):
+    """vdanim's glTF loader reads a rigged export back as the character: the stretch nodes'
+    skin joints (the example stretches) are folded into their joints, the weights with
+    them; a broken ``stretch.nodes`` is an error naming it."""
     proj, _, _, _, files = example
-    ch = load_gltf(files["rigged"].files[0])
     ours = proj.character()
-    assert ch.skeleton.names == ours.skeleton.names
-    np.testing.assert_allclose(ch.skeleton.rest_world, ours.skeleton.rest_world, atol=1e-6)
-    np.testing.assert_allclose(ch.vertices, ours.vertices, atol=1e-6)
-    np.testing.assert_array_equal(ch.faces, ours.faces)
+    for rep in (files["rigged"], files["rigged8"]):
+        ch = load_gltf(rep.files[-1])
+        assert ch.skeleton.names == ours.skeleton.names
+        np.testing.assert_allclose(ch.skeleton.rest_world, ours.skeleton.rest_world, atol=1e-6)
+        np.testing.assert_allclose(ch.vertices, ours.vertices, atol=1e-6)
+        np.testing.assert_array_equal(ch.faces, ours.faces)
+        assert ch.skin_joints.max() < ours.skeleton.n_joints
+    src = files["rigged8"].files                           # .bin, .gltf
+    doc = json.loads(src[-1].read_text())
+    doc["extensions"][EXTENSION]["stretch"]["nodes"] = [[1, 2, 3]]
+    (tmp_path / src[0].name).write_bytes(src[0].read_bytes())
+    (tmp_path / src[-1].name).write_text(json.dumps(doc))
+    with pytest.raises(AssetError, match=r"stretch\.nodes must hold one \[stretch, skin\]"):
+        load_gltf(tmp_path / src[-1].name)
 
 
 def _animated_world(doc, anim):
