@@ -61,17 +61,19 @@ def forward_kinematics(
     """
     local = local_transforms(rest_local, root, rotations, scales)
     world = local.copy()
-    for idx in _levels(tuple(int(p) for p in parents))[1:]:
+    for idx in _levels(parents)[1:]:
         world[idx] = world[parents[idx]] @ local[idx]
     return world
 
 
-_LEVEL_CACHE: dict[tuple[int, ...], list[np.ndarray]] = {}
+_LEVEL_CACHE: dict[bytes, list[np.ndarray]] = {}
 
 
-def _levels(parents: tuple[int, ...]) -> list[np.ndarray]:
-    """Joint indices grouped by depth in the tree (cached per parents tuple)."""
-    levels = _LEVEL_CACHE.get(parents)
+def _levels(parents: np.ndarray) -> list[np.ndarray]:
+    """Joint indices grouped by depth in the tree (cached per parents array: its bytes)."""
+    parents = np.asarray(parents, dtype=np.int64)
+    key = parents.tobytes()
+    levels = _LEVEL_CACHE.get(key)
     if levels is None:
         depth = np.zeros(len(parents), dtype=int)
         for i, p in enumerate(parents):
@@ -79,7 +81,7 @@ def _levels(parents: tuple[int, ...]) -> list[np.ndarray]:
         levels = [np.flatnonzero(depth == d) for d in range(int(depth.max()) + 1)]
         if len(_LEVEL_CACHE) > 64:
             _LEVEL_CACHE.clear()
-        _LEVEL_CACHE[parents] = levels
+        _LEVEL_CACHE[key] = levels
     return levels
 
 

@@ -55,6 +55,10 @@ class PositionJacobian:
     moves joint j (i is a proper ancestor of j). scale_dofs: (S,) int64 indices of the
     joints whose bone scales vary (none by default); scale_mask: (n, S) bool, the scale of
     joint k moves joint j (k is j or an ancestor of j).
+
+    The forward kinematics runs over the joints that matter only — ``joints``, ``dofs`` and
+    ``scale_dofs`` and their ancestors (``sub``, sorted, the root first; ``sub_parents`` the
+    parents in that numbering): a hand's fingers cost nothing when no finger is marked.
     """
 
     skeleton: Skeleton
@@ -63,6 +67,11 @@ class PositionJacobian:
     mask: np.ndarray
     scale_dofs: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     scale_mask: np.ndarray = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+    sub: np.ndarray | None = None
+    sub_parents: np.ndarray | None = None
+    #: ``joints``, ``dofs``, ``scale_dofs`` and the dofs' and the scale dofs' parents
+    #: numbered in ``sub`` (set by :meth:`build`)
+    sub_index: tuple[np.ndarray, ...] = ()
 
     @classmethod
     def build(cls, skeleton: Skeleton | Any, joints: Sequence[str | int],
@@ -84,7 +93,16 @@ class PositionJacobian:
                              "of scale_dofs")
         desc = descendants_mask(skel.parents)
         mask = desc[didx][:, jidx].T & (didx[None, :] != jidx[:, None])
-        return cls(skel, jidx, didx, mask, sidx, desc[sidx][:, jidx].T)
+        # the ancestors-or-self of every joint the evaluation reads (the root among them)
+        used = np.concatenate([jidx, didx, sidx, [0]])
+        sub = np.flatnonzero(desc[:, used].any(axis=1))
+        new = np.full(skel.n_joints, -1, dtype=np.int64)
+        new[sub] = np.arange(len(sub))
+        sub_parents = np.where(skel.parents[sub] >= 0, new[np.maximum(skel.parents[sub], 0)],
+                               -1)
+        return cls(skel, jidx, didx, mask, sidx, desc[sidx][:, jidx].T, sub, sub_parents,
+                   (new[jidx], new[didx], new[sidx], sub_parents[new[didx]],
+                    sub_parents[new[sidx]]))
 
     def evaluate(self, root: np.ndarray, rotations: np.ndarray,
                  scales: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -102,20 +120,34 @@ class PositionJacobian:
         ``log s_k`` into a shift of k and its subtree by the bone k − parent(k) itself, so
         ``∂pⱼ/∂log s_k = p_k − p_parent(k)`` when k is j or an ancestor of j, else 0."""
         p, Jr, W = self._evaluate(root, rotations, scales)
-        skel, sidx = self.skeleton, self.scale_dofs
-        bone = W[sidx, :3, 3] - W[skel.parents[sidx], :3, 3]                # (S, 3)
+        _, _, sidx, _, spar = self._numbering()
+        bone = W[sidx, :3, 3] - W[spar, :3, 3]                              # (S, 3)
         Js = self.scale_mask[:, None, :] * bone.T[None, :, :]               # (n, 3, S)
         return p, Jr, Js.reshape(3 * len(self.joints), len(sidx))
 
+    def _numbering(self) -> tuple[np.ndarray, ...]:
+        """(joints, dofs, scale_dofs, the dofs' parents, the scale dofs' parents) numbered
+        in ``sub`` (in the whole skeleton for an instance made without :meth:`build`)."""
+        if self.sub_index:
+            return self.sub_index
+        par = self.skeleton.parents
+        return self.joints, self.dofs, self.scale_dofs, par[self.dofs], par[self.scale_dofs]
+
     def _evaluate(self, root: np.ndarray, rotations: np.ndarray,
                   scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        skel, jidx, didx = self.skeleton, self.joints, self.dofs
-        W = forward_kinematics(skel.parents, skel.rest_local, root, rotations, scales)
+        skel = self.skeleton
+        jidx, didx, _, par, _ = self._numbering()
+        if self.sub is not None:
+            sub = self.sub
+            W = forward_kinematics(self.sub_parents, skel.rest_local[sub], root,
+                                   rotations[sub], None if scales is None else scales[sub])
+        else:
+            W = forward_kinematics(skel.parents, skel.rest_local, root, rotations, scales)
         p = W[jidx, :3, 3]
-        _, Jl = expmap_and_left_jacobian_unchecked(rotations[didx])
-        par = skel.parents[didx]
+        dofs = self.dofs
+        _, Jl = expmap_and_left_jacobian_unchecked(rotations[dofs])
         Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
-        M = Gp @ skel.rest_local[didx, :3, :3] @ Jl                  # (D, 3, 3) G J_l(v)
+        M = Gp @ skel.rest_local[dofs, :3, :3] @ Jl                  # (D, 3, 3) G J_l(v)
         n, D = len(jidx), len(didx)
         Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ SKEW_BASIS).reshape(
             n, D, 3, 3)

@@ -34,6 +34,7 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -132,14 +133,39 @@ class Priors:
     def n_scales(self) -> int:
         return len(self.groups)
 
+    @cached_property
+    def _members(self) -> tuple[np.ndarray, np.ndarray]:
+        """(the joints of every group, concatenated; the group of each)."""
+        # cached per instance (a frozen dataclass keeps a __dict__): the inner loop
+        joints = np.array([j for g in self.groups for j in g], dtype=np.int64)
+        group = np.array([k for k, g in enumerate(self.groups) for _ in g], dtype=np.int64)
+        return joints, group
+
     def scales(self, ls: np.ndarray, n_joints: int) -> np.ndarray | None:
         """(J,) bone scales of the group log-scales ``ls`` (G,), or None without groups."""
         if not self.groups:
             return None
+        joints, group = self._members
         s = np.ones(n_joints)
-        for g, joints in zip(ls, self.groups, strict=True):
-            s[list(joints)] = np.exp(g)
+        s[joints] = np.exp(np.asarray(ls, dtype=np.float64)[group])
         return s
+
+    @cached_property
+    def _jacobians(self) -> dict[str, np.ndarray]:
+        """The prior rows' constant Jacobian blocks (every row is linear in its variables):
+        scale rows (G, G), mirror rows (P, G) with the pair indices a and b, least-movement
+        rows (3D, 3D)."""
+        G, w = len(self.groups), self.sigma_px
+        out = {"scale": w / SCALE_SIGMA * np.eye(G)}
+        if self.pairs:
+            a, b = np.array(self.pairs).T
+            Js = np.zeros((len(a), G))
+            Js[np.arange(len(a)), a] = 1.0
+            Js[np.arange(len(a)), b] = -1.0
+            out.update(pair=w / SYMMETRY_SIGMA * Js, a=a, b=b)
+        if self.pose_start is not None:
+            out["pose"] = w / POSE_SIGMA * np.eye(3 * len(self.pose_start))
+        return out
 
     def rows(self, ls: np.ndarray, vd: np.ndarray, v: np.ndarray | None
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -150,18 +176,16 @@ class Priors:
         blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
         w = self.sigma_px
         if G:
-            blocks.append((w * ls / SCALE_SIGMA, w / SCALE_SIGMA * np.eye(G),
-                           np.zeros((G, 3 * D)), np.zeros((G, 3))))
+            jac = self._jacobians
+            blocks.append((w * ls / SCALE_SIGMA, jac["scale"], np.zeros((G, 3 * D)),
+                           np.zeros((G, 3))))
             if self.pairs:
-                a, b = np.array(self.pairs).T
-                Js = np.zeros((len(a), G))
-                Js[np.arange(len(a)), a] = 1.0
-                Js[np.arange(len(a)), b] = -1.0
-                blocks.append((w * (ls[a] - ls[b]) / SYMMETRY_SIGMA, w / SYMMETRY_SIGMA * Js,
+                a, b = jac["a"], jac["b"]
+                blocks.append((w * (ls[a] - ls[b]) / SYMMETRY_SIGMA, jac["pair"],
                                np.zeros((len(a), 3 * D)), np.zeros((len(a), 3))))
         if self.pose_start is not None and D:
             blocks.append((w * (vd - self.pose_start).ravel() / POSE_SIGMA,
-                           np.zeros((3 * D, G)), w / POSE_SIGMA * np.eye(3 * D),
+                           np.zeros((3 * D, G)), self._jacobians["pose"],
                            np.zeros((3 * D, 3))))
         if self.view is not None and v is not None:
             blocks.append((w * (v - self.view) / self.view_sigma, np.zeros((3, G)),
