@@ -144,6 +144,31 @@ def _solve_rounds(
     return pose, err, rounds, iters
 
 
+#: the chain groups and their solvers of recent calls, by skeleton and chains (pose_to_sketch
+#: runs again and again for one sketch: the joint fit's rounds, a mark dragged in the editor)
+_SOLVERS: dict[tuple[int, tuple[tuple[int, ...], ...]],
+               tuple[Skeleton, bytes, list[list[int]], list[ChainSet]]] = {}
+
+
+def _solvers(skel: Skeleton, idx_chains: list[list[int]]
+             ) -> tuple[list[list[int]], list[ChainSet]]:
+    """The groups of ``idx_chains`` solved together (:func:`chain_groups`) and a ChainSet for
+    each, built once per skeleton and chains (kept for the last 32). A skeleton edited in
+    place (the editor's joint tools) misses: the key holds its bones."""
+    key = (id(skel), tuple(tuple(c) for c in idx_chains))
+    bones = np.asarray(skel.parents).tobytes() + np.asarray(skel.rest_local).tobytes()
+    hit = _SOLVERS.get(key)
+    # the entry holds skel, so its id is not reused while it is there
+    if hit is not None and hit[0] is skel and hit[1] == bones:
+        return hit[2], hit[3]
+    groups = [list(g) for g in chain_groups(skel, idx_chains)] if idx_chains else []
+    solvers = [ChainSet.build(skel, [idx_chains[i] for i in g]) for g in groups]
+    if len(_SOLVERS) >= 32:
+        _SOLVERS.pop(next(iter(_SOLVERS)))
+    _SOLVERS[key] = (skel, bones, groups, solvers)
+    return groups, solvers
+
+
 def _plan(skel: Skeleton, jm: dict[int, np.ndarray], chains: Sequence[Sequence[str | int]] | None,
           rigid: Iterable[str] | None, max_segments: int) -> ChainPlan:
     """The chains pose_to_sketch poses: the decomposition of the marked joints, the rigid
@@ -249,8 +274,7 @@ def pose_to_sketch(
 
     plan = _plan(skel, jm, chains, rigid, max_segments)
     idx_chains = [[skel.index(j) for j in c] for c in plan.chains]
-    groups = chain_groups(skel, idx_chains) if idx_chains else []
-    solvers = [ChainSet.build(skel, [idx_chains[i] for i in g]) for g in groups]
+    groups, solvers = _solvers(skel, idx_chains)
     marks_of = [np.array([jm[idx_chains[i][-1]] for i in g]) for g in groups]
     eff = np.array([c[-1] for c in idx_chains], dtype=np.int64)
     m_eff = np.array([jm[e] for e in eff]).reshape(-1, 2)
