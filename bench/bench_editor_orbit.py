@@ -3,8 +3,8 @@ on the CPU renderer (SwiftShader) at 1280×720"), on the bundled mannequin examp
 ``vdanim edit`` server, Debian's headless Chromium (``/usr/bin/chromium``, Playwright with
 ``executable_path``, ``--use-angle=swiftshader``), the 3D view's canvas at 1280 × 720, its
 view-sphere mode; for four seconds every animation frame turns the orbit by 1.5° and the page
-blends the key meshes for the new direction (``vdanim-three``'s weights and vertex blend),
-recomputes the normals and draws.
+blends the key meshes and their normals for the new direction (``vdanim-three``'s weights
+and vertex blend; the keys' normals are computed once) and draws.
 
 Baseline: the same orbit of the sketch's own mesh (the pose mode: drawing only, no blend), so
 the ratio is what the blend costs. Beside it, the floor: an empty frame cleared and

@@ -33,6 +33,17 @@ export function updatePositions(g: THREE.BufferGeometry, src: ArrayLike<number>,
   g.computeBoundingSphere();
 }
 
+/** Copy `positions` and `normals` (V × 3 each) into the geometry and mark them for upload;
+ * the bounding sphere is left as it is (an orbit frame: set it once to cover every frame). */
+export function setPositionsAndNormals(g: THREE.BufferGeometry, positions: ArrayLike<number>,
+                                       normals: ArrayLike<number>): void {
+  for (const [name, src] of [["position", positions], ["normal", normals]] as const) {
+    const attr = g.getAttribute(name) as THREE.BufferAttribute;
+    (attr.array as Float32Array).set(src as ArrayLike<number>);
+    attr.needsUpdate = true;
+  }
+}
+
 export function matrixFromRows(m: number[][]): THREE.Matrix4 {
   const out = new THREE.Matrix4();
   out.set(m[0][0], m[0][1], m[0][2], m[0][3], m[1][0], m[1][1], m[1][2], m[1][3],

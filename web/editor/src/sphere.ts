@@ -14,14 +14,41 @@ export interface SphereState {
   sketches: string[];
   keys: Float32Array[];
   base: Float32Array | null;
+  /** each key's vertex normals (and the base's), computed once: an orbit frame blends them
+   * with the positions' weights instead of recomputing normals from the blended mesh (that
+   * took 8 ms of a frame on the mannequin, 48k triangles) */
+  keyNormals: Float32Array[];
+  baseNormals: Float32Array | null;
   generation: number;
+}
+
+/**
+ * Area-weighted vertex normals (V × 3, unit; 0 for a vertex of no face) of `positions`
+ * (V × 3) and triangle `faces` (F × 3): each face adds its cross product (twice its area
+ * along its normal) to its three corners — what three.js's `computeVertexNormals` gives.
+ */
+export function vertexNormals(positions: ArrayLike<number>, faces: ArrayLike<number>): Float32Array {
+  const n = new Float32Array(positions.length);
+  const p = positions;
+  for (let f = 0; f < faces.length; f += 3) {
+    const a = 3 * faces[f], b = 3 * faces[f + 1], c = 3 * faces[f + 2];
+    const ux = p[b] - p[a], uy = p[b + 1] - p[a + 1], uz = p[b + 2] - p[a + 2];
+    const vx = p[c] - p[a], vy = p[c + 1] - p[a + 1], vz = p[c + 2] - p[a + 2];
+    const x = uy * vz - uz * vy, y = uz * vx - ux * vz, z = ux * vy - uy * vx;
+    for (const i of [a, b, c]) { n[i] += x; n[i + 1] += y; n[i + 2] += z; }
+  }
+  for (let i = 0; i < n.length; i += 3) {
+    const l = Math.hypot(n[i], n[i + 1], n[i + 2]);
+    if (l > 0) { n[i] /= l; n[i + 1] /= l; n[i + 2] /= l; }
+  }
+  return n;
 }
 
 /**
  * Fetch the project's view sphere and its key meshes (throws the server's message); the
  * server builds them in the background, `progress` hears how far it is.
  */
-export async function loadSphere(generation: number,
+export async function loadSphere(generation: number, faces: ArrayLike<number>,
                                  progress: (b: BuildState) => void = () => {}): Promise<SphereState> {
   const j = await untilBuilt("/api/viewsphere", progress);
   if (!j.data) throw new Error(j.build?.error ?? "the view sphere could not be built");
@@ -29,14 +56,27 @@ export async function loadSphere(generation: number,
   const [K, V] = shapes.keys;
   const all = arrays.keys as Float32Array;
   const keys = Array.from({ length: K }, (_, k) => all.subarray(3 * V * k, 3 * V * (k + 1)));
-  return { sphere: new ViewSphere(j.data), sketches: j.sketches, keys,
-           base: (arrays.base as Float32Array | undefined) ?? null, generation };
+  const base = (arrays.base as Float32Array | undefined) ?? null;
+  return sphereState(new ViewSphere(j.data), j.sketches, keys, base, faces, generation);
 }
 
-/** Blend the key meshes for `direction` (from the character toward the eye) into `out`. */
-export function blendFor(s: SphereState, direction: ArrayLike<number>, out: Float32Array): Weights {
+/** A sphere's state from its key meshes (each V × 3) and the mesh's `faces`. */
+export function sphereState(sphere: ViewSphere, sketches: string[], keys: Float32Array[],
+                            base: Float32Array | null, faces: ArrayLike<number>,
+                            generation: number): SphereState {
+  return { sphere, sketches, keys, base, generation,
+           keyNormals: keys.map((k) => vertexNormals(k, faces)),
+           baseNormals: base && vertexNormals(base, faces) };
+}
+
+/** Blend the key meshes for `direction` (from the character toward the eye) into `out`,
+ * and (`normals`, optional) their normals with the same weights into `normals` — unit
+ * length only up to the blend (the shader normalises them per fragment). */
+export function blendFor(s: SphereState, direction: ArrayLike<number>, out: Float32Array,
+                         normals?: Float32Array): Weights {
   const w = s.sphere.weights(direction);
   blendVertices(s.keys, s.base, w.idx, w.w, w.rest, out);
+  if (normals) blendVertices(s.keyNormals, s.baseNormals, w.idx, w.w, w.rest, normals);
   return w;
 }
 

@@ -19,7 +19,7 @@
 import * as THREE from "three";
 import { ApiError, buildWords, postBinary, postJSON, sketchPath } from "./api";
 import { pickJointByRay } from "./geometry";
-import { makeRenderer, meshGeometry, updatePositions } from "./gl";
+import { makeRenderer, meshGeometry, setPositionsAndNormals, updatePositions } from "./gl";
 import { barycentricHit } from "./sketch";
 import { blendFor, loadSphere, sphereWidget, weightWords, type SphereState } from "./sphere";
 import { store } from "./state";
@@ -50,6 +50,7 @@ export class View3D {
   private sphere: SphereState | null = null;
   private sphereGroup: THREE.Group | null = null;
   private blended: Float32Array | null = null;
+  private blendedNormals: Float32Array | null = null;
   /** the view sphere's weights at the current orbit (view-sphere mode), for the page and tests */
   sphereWeights: { idx: number[]; w: number[]; rest: number } | null = null;
   selectedLatticeVertex = -1;
@@ -198,9 +199,9 @@ export class View3D {
     if (this.mode === "sphere" && this.sphere && this.geometry && this.blended) {
       const d = this.camera.position.clone().sub(this.target).toArray();
       try {
-        const w = blendFor(this.sphere, d, this.blended);
+        const w = blendFor(this.sphere, d, this.blended, this.blendedNormals!);
         this.sphereWeights = w;
-        updatePositions(this.geometry, this.blended, true);
+        setPositionsAndNormals(this.geometry, this.blended, this.blendedNormals!);
         (this.root.querySelector(".hint") as HTMLElement).textContent = `blend: ${weightWords(this.sphere, w)}`;
       } catch (err) { (this.root.querySelector(".hint") as HTMLElement).textContent = (err as Error).message; }
     }
@@ -212,7 +213,7 @@ export class View3D {
     try {
       if (!this.sphere || this.sphere.generation !== gen) {
         store.say("building the view sphere (every sketch's model) …");
-        this.sphere = await loadSphere(gen, (b) => store.say(buildWords(b)));
+        this.sphere = await loadSphere(gen, store.character.faces, (b) => store.say(buildWords(b)));
         store.say(`view sphere: ${this.sphere.sketches.length} key views`);
       }
     } catch (err) {
@@ -221,6 +222,12 @@ export class View3D {
     }
     if (this.mode !== "sphere") return;
     this.blended = new Float32Array(3 * (store.character.vertices.length / 3));
+    this.blendedNormals = new Float32Array(this.blended.length);
+    // one bounding sphere for every blend (a blend stays in the keys' hull): not one per frame
+    const box = new THREE.Box3();
+    for (const k of [...this.sphere.keys, ...(this.sphere.base ? [this.sphere.base] : [])])
+      box.union(new THREE.Box3().setFromArray(k));
+    this.geometry!.boundingSphere = box.getBoundingSphere(new THREE.Sphere());
     if (this.sphereGroup) this.scene.remove(this.sphereGroup);
     const size = this.geometry!.boundingBox!.getSize(new THREE.Vector3()).length();
     this.sphereGroup = sphereWidget(this.sphere, this.target, 0.6 * size);
