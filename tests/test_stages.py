@@ -186,3 +186,28 @@ def test_an_auto_sketch_with_stretch_chooses_among_rotation_cameras(mannequin):
     assert considered(camera_stage(mannequin, s)) <= {"perspective", "weak_perspective"}
     plain = camera_stage(mannequin, s.with_options(stretch=False))
     assert {"affine", "projective"} <= considered(plain)
+
+
+def test_a_mark_behind_the_camera_is_named_not_a_nan(ch, scene):
+    """A hand-set pose that swings a limb behind a close perspective camera: its marks have
+    no pixel; the stage leaves them out of the residuals, names them, and stays JSON-safe
+    (a NaN residual made the project's cache refuse the sketch)."""
+    import json
+
+    sketch, cam, truth = scene
+    sk = ch.skeleton
+    wrist = sk.joint_positions(truth)[sk.index("L_Wrist")]
+    # the camera 8 cm before the left wrist, looking back (−z) through it at the body: the
+    # marks nearer the viewer than the camera are behind it
+    eye = wrist + np.array([0.0, 0.0, 0.08])
+    close = Camera.look_at(eye, eye - np.array([0.0, 0.0, 1.0]), focal_px=800,
+                           image_size=(800, 800))
+    X = sk.joint_positions(truth)
+    seen = close.in_front(X[sk.indices(list(sketch.joint_marks))])
+    assert not seen.all() and seen.any()                 # the set-up: some marks behind
+    p = pose_stage(ch, sketch, close, pose=truth)
+    behind = sorted(n for n, ok in zip(sketch.joint_marks, seen, strict=True) if not ok)
+    assert p.info["behind_camera"] == behind
+    assert set(p.residuals) == set(sketch.joint_marks) - set(behind)
+    assert np.isfinite(p.rms_px) and any("behind the camera" in w for w in p.warnings)
+    json.dumps(p.to_dict(), allow_nan=False)             # what the cache writes

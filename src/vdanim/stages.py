@@ -92,6 +92,11 @@ class StageResult:
     this stage on (the pose stage's refined camera with ``refine_camera``; otherwise the
     camera it was given). detail: the solver's own result object (``CameraFit``,
     ``PoseResult``, ``CameraPoseResult``, ``SketchDeformation``), or None when hand-set.
+
+    A mark whose point the result puts on or behind a perspective camera has no pixel
+    (:meth:`vdanim.camera.Camera.project` gives NaN): it is left out of ``residuals``, named
+    in ``info["behind_camera"]`` and in a warning — an RMS over it would be NaN, and no
+    JSON file can hold one.
     """
 
     stage: str
@@ -101,6 +106,19 @@ class StageResult:
     warnings: tuple[str, ...] = ()
     camera: Camera | None = None
     detail: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        unseen = sorted(n for n, v in self.residuals.items() if not np.isfinite(v))
+        if not unseen:
+            return
+        # frozen: the cleaned fields are set once, here
+        object.__setattr__(self, "residuals", {n: v for n, v in self.residuals.items()
+                                               if n not in unseen})
+        object.__setattr__(self, "info", {**self.info, "behind_camera": unseen})
+        object.__setattr__(self, "warnings", (*self.warnings, (
+            f"the {self.stage} puts {', '.join(unseen)} on or behind the camera: "
+            f"{'they have' if len(unseen) > 1 else 'it has'} no pixel, so no residual — "
+            "drag the joints back into view (or the marks), or recover the camera again")))
 
     @property
     def rms_px(self) -> float:
