@@ -370,7 +370,10 @@ def test_editor_panels_end_to_end(server):
         wx, wy = page.evaluate(f"() => {ed}.view.screenOf('L_Wrist')")
         page.mouse.click(wx, wy)
         page.wait_for_selector("#joints .row[data-joint='L_Clicked']", timeout=120_000)
-        assert "inside the mesh" in page.evaluate(f"() => {ed}.store.status")
+        # the tree shows the joint once the character is reloaded; the page says where it
+        # went after the sketch is refreshed too
+        page.wait_for_function(f"() => {ed}.store.status.includes('inside the mesh')",
+                               timeout=60_000)
         ch = load_project(folder).character().skeleton
         new = ch.names.index("L_Clicked")
         assert ch.parents[new] == ch.names.index("L_Wrist")
