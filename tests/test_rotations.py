@@ -9,6 +9,7 @@ import pytest
 
 from vdanim.errors import InputError
 from vdanim.rotations import (
+    cross3,
     expmap_and_left_jacobian,
     expmap_to_matrix,
     expmap_to_quat,
@@ -303,3 +304,11 @@ def test_blend_rejects_bad_input():
 def test_conversions_reject_bad_input(fn, arg, match):
     with pytest.raises(InputError, match=match):
         fn(arg)
+
+
+def test_cross3_is_the_cross_product():
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        a, b = rng.normal(size=3), rng.normal(size=3)
+        np.testing.assert_allclose(cross3(a, b), np.cross(a, b), rtol=0, atol=1e-15)
+    assert cross3([1, 0, 0], [0, 1, 0]).tolist() == [0.0, 0.0, 1.0]     # x × y = z, lists too

@@ -36,6 +36,7 @@ __all__ = [
     "quat_angle",
     "quat_slerp",
     "quat_blend",
+    "cross3",
 ]
 
 _SMALL = tol.small_angle ** 0.5  # below this |v| the Taylor series are exact to rounding
@@ -372,3 +373,11 @@ def quat_blend(q: np.ndarray, weights: np.ndarray, *, method: str = "hemisphere"
         out = vecs[..., :, -1]
         return np.where(out[..., :1] < 0, -out, out)
     raise InputError(f"unknown quat_blend method {method!r}; use 'hemisphere' or 'eigen'")
+
+
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b (3,) of two 3-vectors, without ``np.cross``'s axis handling (which costs ten
+    times the products for one pair: the camera fits call it in their inner loops)."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])

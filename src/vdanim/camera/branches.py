@@ -17,6 +17,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from vdanim.camera.lm import levenberg_marquardt
+from vdanim.rotations import cross3
 from vdanim.tolerances import tol
 
 __all__ = [
@@ -101,11 +102,11 @@ def look_rotation(forward: np.ndarray, up: np.ndarray) -> np.ndarray:
     (3,)), image up as near ``up`` (3,) as possible; when ``up`` is parallel to ``forward``,
     the world axis least parallel to it is used."""
     f = forward / np.linalg.norm(forward)
-    right = np.cross(f, up)
+    right = cross3(f, up)
     if np.linalg.norm(right) <= 1e-6 * max(np.linalg.norm(up), tol.zero):
-        right = np.cross(f, np.eye(3)[int(np.argmin(np.abs(f)))])
+        right = cross3(f, np.eye(3)[int(np.argmin(np.abs(f)))])
     right /= np.linalg.norm(right)
-    return np.stack([right, np.cross(f, right), f])
+    return np.stack([right, cross3(f, right), f])
 
 
 def _refine(problem: Problem, start: Any, refine: bool, max_iterations: int,

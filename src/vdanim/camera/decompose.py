@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from vdanim.rotations import cross3
+
 __all__ = ["rq", "decompose_projective", "decompose_affine", "compose_affine"]
 
 _FLIP = np.eye(3)[::-1]
@@ -58,7 +60,7 @@ def decompose_affine(P: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]
     ax = np.linalg.norm(r1)
     r1 = r1 / ax
     K = np.array([[ax, skew, 0.0], [0.0, ay, 0.0], [0.0, 0.0, 1.0]])
-    R = np.stack([r1, r2, np.cross(r1, r2)])
+    R = np.stack([r1, r2, cross3(r1, r2)])
     t = np.zeros(3)
     t[:2] = np.linalg.solve(K[:2, :2], P[:2, 3])
     return K, R, t

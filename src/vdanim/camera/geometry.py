@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from vdanim.errors import DegenerateInputError
+from vdanim.rotations import cross3
 from vdanim.tolerances import tol
 
 __all__ = ["project", "depths", "in_front", "center", "forward", "viewpoint", "rays",
@@ -50,7 +51,7 @@ def forward(P: np.ndarray, affine: bool) -> np.ndarray:
     with image x right and y down is the direction the camera looks (ALGORITHMS.md).
     """
     if affine:
-        f = np.cross(P[0, :3], P[1, :3])
+        f = cross3(P[0, :3], P[1, :3])
     else:
         f = np.sign(np.linalg.det(P[:, :3])) * P[2, :3]
     return f / np.linalg.norm(f)

@@ -41,6 +41,7 @@ from vdanim.camera.geometry import rays as _rays
 from vdanim.camera.geometry import viewpoint as _viewpoint
 from vdanim.camera.views import describe_viewpoint
 from vdanim.errors import DegenerateInputError, InputError, as_number, as_points
+from vdanim.rotations import cross3
 from vdanim.tolerances import tol
 
 __all__ = [
@@ -127,7 +128,7 @@ def _check_P(P: np.ndarray, model: str) -> np.ndarray:
         P /= P[2, 3]
         P[2, :3] = 0.0
         m1, m2 = P[0, :3], P[1, :3]
-        if np.linalg.norm(np.cross(m1, m2)) <= tol.rank * max(m1 @ m1, m2 @ m2, tol.zero):
+        if np.linalg.norm(cross3(m1, m2)) <= tol.rank * max(m1 @ m1, m2 @ m2, tol.zero):
             raise DegenerateInputError(
                 f"the first two rows of this {model} camera are parallel: it sees a line"
             )
@@ -367,14 +368,14 @@ def _look_rotation(forward: np.ndarray, up: np.ndarray) -> np.ndarray:
             "the viewing direction is zero (eye == target, or direction (0, 0, 0))"
         )
     f = forward / f_norm
-    right = np.cross(f, up)
+    right = cross3(f, up)
     r_norm = np.linalg.norm(right)
     if not r_norm > tol.rank * max(np.linalg.norm(up), tol.zero):
         raise DegenerateInputError(
             "up is parallel to the viewing direction; pick another up vector"
         )
     right /= r_norm
-    down = np.cross(f, right)
+    down = cross3(f, right)
     return np.stack([right, down, f])
 
 

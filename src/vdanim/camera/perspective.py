@@ -57,6 +57,7 @@ from vdanim.camera.normalize import normalize_points
 from vdanim.camera.projective import dlt
 from vdanim.camera.scaled_orthographic import affine_start, planar_starts, rotation_from_rows
 from vdanim.errors import DegenerateInputError
+from vdanim.rotations import cross3
 from vdanim.tolerances import tol
 
 __all__ = ["resect_perspective", "PerspectiveProblem", "DEPTHS", "MAX_DEPTH", "perspective_dof"]
@@ -87,11 +88,11 @@ def _upright(R: np.ndarray) -> np.ndarray:
     """The nearest rotation (3, 3) whose first row (camera x) is perpendicular to world +Y."""
     r1 = R[0] - (R[0] @ _UP) * _UP
     if np.linalg.norm(r1) <= 1e-9:  # x axis straight up or down: use the forward direction
-        r1 = np.cross(R[2], _UP)
+        r1 = cross3(R[2], _UP)
     r1 /= np.linalg.norm(r1)
     r3 = R[2] - (R[2] @ r1) * r1
     r3 /= np.linalg.norm(r3)
-    return np.stack([r1, np.cross(r3, r1), r3])
+    return np.stack([r1, cross3(r3, r1), r3])
 
 
 class PerspectiveProblem:

@@ -43,6 +43,7 @@ from vdanim.camera.branches import (
 from vdanim.camera.fit import SolverResult
 from vdanim.camera.normalize import denormalize_camera, normalize_points
 from vdanim.errors import DegenerateInputError
+from vdanim.rotations import cross3
 from vdanim.tolerances import tol
 
 __all__ = ["resect_scaled_orthographic", "affine_start", "planar_starts", "rotation_from_rows"]
@@ -54,7 +55,7 @@ State = tuple[np.ndarray, float]  #: (R (3, 3) world→camera, s) in normalised 
 
 def rotation_from_rows(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
     """The rotation (3, 3) with rows ``r1``, ``r2`` (3,) (orthonormal) and r1 × r2."""
-    return np.stack([r1, r2, np.cross(r1, r2)])
+    return np.stack([r1, r2, cross3(r1, r2)])
 
 
 def affine_start(xn: np.ndarray, Xn: np.ndarray) -> State:
