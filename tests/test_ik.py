@@ -140,6 +140,13 @@ def test_position_jacobian_built_once_evaluated_many_times(sk):
         np.testing.assert_allclose(p, sk.joint_positions(pose)[sk.indices(joints)], atol=1e-14)
         np.testing.assert_allclose(J, J_ref, atol=1e-14)
         np.testing.assert_allclose(p, p_ref, atol=1e-14)
+        # positions alone: the same points, with bone scales too (the fits' FK of the
+        # marked joints and their ancestors only, not the whole tree)
+        scales = np.exp(rng.normal(scale=0.2, size=sk.n_joints))
+        np.testing.assert_allclose(pj.positions(pose.root, pose.rotations), p, atol=1e-14)
+        np.testing.assert_allclose(pj.positions(pose.root, pose.rotations, scales),
+                                   sk.joint_positions(pose.with_scales(scales))[
+                                       sk.indices(joints)], atol=1e-14)
     with pytest.raises(InputError, match="joints must be a list"):
         PositionJacobian.build(sk, "L_Wrist", dofs)
     with pytest.raises(InputError, match="no joint named 'Nose'"):

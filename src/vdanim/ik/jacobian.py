@@ -112,6 +112,11 @@ class PositionJacobian:
         them."""
         return self._evaluate(root, rotations, scales)[:2]
 
+    def positions(self, root: np.ndarray, rotations: np.ndarray,
+                  scales: np.ndarray | None = None) -> np.ndarray:
+        """``p (n, 3)`` alone, as :meth:`evaluate` gives it (no Jacobian; the same inputs)."""
+        return self._forward(root, rotations, scales)[self._numbering()[0], :3, 3]
+
     def evaluate_with_scales(self, root: np.ndarray, rotations: np.ndarray,
                              scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray,
                                                                  np.ndarray]:
@@ -133,16 +138,21 @@ class PositionJacobian:
         par = self.skeleton.parents
         return self.joints, self.dofs, self.scale_dofs, par[self.dofs], par[self.scale_dofs]
 
+    def _forward(self, root: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None
+                 ) -> np.ndarray:
+        """World transforms (·, 4, 4) of ``sub`` (of every joint without it)."""
+        skel = self.skeleton
+        if self.sub is None:
+            return forward_kinematics(skel.parents, skel.rest_local, root, rotations, scales)
+        sub = self.sub
+        return forward_kinematics(self.sub_parents, skel.rest_local[sub], root, rotations[sub],
+                                  None if scales is None else scales[sub])
+
     def _evaluate(self, root: np.ndarray, rotations: np.ndarray,
                   scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         skel = self.skeleton
         jidx, didx, _, par, _ = self._numbering()
-        if self.sub is not None:
-            sub = self.sub
-            W = forward_kinematics(self.sub_parents, skel.rest_local[sub], root,
-                                   rotations[sub], None if scales is None else scales[sub])
-        else:
-            W = forward_kinematics(skel.parents, skel.rest_local, root, rotations, scales)
+        W = self._forward(root, rotations, scales)
         p = W[jidx, :3, 3]
         dofs = self.dofs
         _, Jl = expmap_and_left_jacobian_unchecked(rotations[dofs])

@@ -158,7 +158,8 @@ class JointProblem:
     def points(self, pose: Pose) -> np.ndarray:
         """(N, 3) the marks' 3D points, metres: the joints at ``pose``, the others at rest."""
         X = np.zeros((len(self.names), 3))
-        X[self.is_joint] = self.skeleton.joint_positions(pose)[self.joints]
+        # the marked joints alone (their ancestors' forward kinematics, not the whole tree)
+        X[self.is_joint] = self.jacobian.positions(pose.root, pose.rotations, pose.scales)
         X[~self.is_joint] = self.static
         return X
 
