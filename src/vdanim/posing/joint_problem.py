@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from vdanim.camera import Camera
+from vdanim.camera.branches import rotation
 from vdanim.camera.decompose import decompose_projective
 from vdanim.camera.geometry import viewpoint as _viewpoint
 from vdanim.camera.lm import levenberg_marquardt
@@ -49,7 +50,7 @@ from vdanim.errors import InputError
 from vdanim.ik import JointLimits, PositionJacobian
 from vdanim.pose import Pose
 from vdanim.posing.stretch import Priors
-from vdanim.rotations import expmap_to_matrix, reparametrize
+from vdanim.rotations import reparametrize
 from vdanim.skeleton import Skeleton
 
 __all__ = ["JointProblem", "JointLeastSquares", "JOINT_FTOL"]
@@ -386,10 +387,10 @@ def _camera_step(model: str, nc: int, c: CameraState, hc: np.ndarray) -> CameraS
         return c + hc
     if model == "perspective":
         R, t, f, pp = c
-        return (expmap_to_matrix(hc[:3]) @ R, t + hc[3:6],
+        return (rotation(hc[:3]) @ R, t + hc[3:6],
                 f * float(np.exp(hc[6])) if nc == 7 else f, pp)
     R, s, t = c
-    return (expmap_to_matrix(hc[:3]) @ R, s * float(np.exp(hc[5])) if nc == 6 else s,
+    return (rotation(hc[:3]) @ R, s * float(np.exp(hc[5])) if nc == 6 else s,
             t + hc[3:5])
 
 
