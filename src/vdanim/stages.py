@@ -115,10 +115,12 @@ class StageResult:
         object.__setattr__(self, "residuals", {n: v for n, v in self.residuals.items()
                                                if n not in unseen})
         object.__setattr__(self, "info", {**self.info, "behind_camera": unseen})
+        many = len(unseen) > 1
         object.__setattr__(self, "warnings", (*self.warnings, (
-            f"the {self.stage} puts {', '.join(unseen)} on or behind the camera: "
-            f"{'they have' if len(unseen) > 1 else 'it has'} no pixel, so no residual — "
-            "drag the joints back into view (or the marks), or recover the camera again")))
+            f"{', '.join(unseen)} {'are' if many else 'is'} on or behind the camera in the "
+            f"{self.stage} stage's result: {'they have' if many else 'it has'} no pixel, so "
+            "no residual — drag the joints back into view (or the marks), or recover the "
+            "camera again")))
 
     @property
     def rms_px(self) -> float:

@@ -30,6 +30,7 @@ pixel) through IK by hand.
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
@@ -145,9 +146,12 @@ def _solve_rounds(
 
 
 #: the chain groups and their solvers of recent calls, by skeleton and chains (pose_to_sketch
-#: runs again and again for one sketch: the joint fit's rounds, a mark dragged in the editor)
+#: runs again and again for one sketch: the joint fit's rounds, a mark dragged in the editor);
+#: a ChainSet is immutable, so threads may share one (the editor builds a shot in the
+#: background while a request poses); the lock guards the dict
 _SOLVERS: dict[tuple[int, tuple[tuple[int, ...], ...]],
                tuple[Skeleton, bytes, list[list[int]], list[ChainSet]]] = {}
+_SOLVERS_LOCK = threading.Lock()
 
 
 def _solvers(skel: Skeleton, idx_chains: list[list[int]]
@@ -157,15 +161,17 @@ def _solvers(skel: Skeleton, idx_chains: list[list[int]]
     place (the editor's joint tools) misses: the key holds its bones."""
     key = (id(skel), tuple(tuple(c) for c in idx_chains))
     bones = np.asarray(skel.parents).tobytes() + np.asarray(skel.rest_local).tobytes()
-    hit = _SOLVERS.get(key)
+    with _SOLVERS_LOCK:
+        hit = _SOLVERS.get(key)
     # the entry holds skel, so its id is not reused while it is there
     if hit is not None and hit[0] is skel and hit[1] == bones:
         return hit[2], hit[3]
     groups = [list(g) for g in chain_groups(skel, idx_chains)] if idx_chains else []
     solvers = [ChainSet.build(skel, [idx_chains[i] for i in g]) for g in groups]
-    if len(_SOLVERS) >= 32:
-        _SOLVERS.pop(next(iter(_SOLVERS)))
-    _SOLVERS[key] = (skel, bones, groups, solvers)
+    with _SOLVERS_LOCK:
+        if len(_SOLVERS) >= 32:
+            _SOLVERS.pop(next(iter(_SOLVERS)))
+        _SOLVERS[key] = (skel, bones, groups, solvers)
     return groups, solvers
 
 
