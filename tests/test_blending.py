@@ -214,7 +214,7 @@ def test_blend_vertices_errors():
     with pytest.raises(InputError, match="out must be"):
         blend_vertices(meshes, w, out.tolist())
     with pytest.raises(InputError, match="out must be"):
-        blend_vertices(meshes, w, out.astype(np.int64))
+        blend_vertices(meshes, w, np.zeros(out.shape, dtype=np.int64))
     with pytest.raises(InputError, match="overlaps"):
         blend_vertices(meshes, w, meshes[1])
     with pytest.raises(InputError, match="finite"):
