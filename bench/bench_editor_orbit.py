@@ -1,10 +1,11 @@
 """The editor's live orbit of the blended view sphere in the browser (issue 12: "at ≥ 30 fps
 on the CPU renderer (SwiftShader) at 1280×720"), on the bundled mannequin example: a real
 ``vdanim edit`` server, Debian's headless Chromium (``/usr/bin/chromium``, Playwright with
-``executable_path``, ``--use-angle=swiftshader``), the 3D view's canvas at 1280 × 720, its
-view-sphere mode; for four seconds every animation frame turns the orbit by 1.5° and the page
-blends the key meshes and their normals for the new direction (``vdanim-three``'s weights
-and vertex blend; the keys' normals are computed once) and draws.
+``executable_path``, WebGL on SwiftShader, composited in software as Chromium does without a
+GPU, and through SwiftShader as headless Chromium does by default), the 3D view's canvas at
+1280 × 720, its view-sphere mode; for four seconds every animation frame turns the orbit by
+1.5° and the page blends the key meshes and their normals for the new direction
+(``vdanim-three``'s weights and vertex blend; the keys' normals are computed once) and draws.
 
 Baseline: the same orbit of the sketch's own mesh (the pose mode: drawing only, no blend), so
 the ratio is what the blend costs. Beside it, the floor: an empty frame cleared and
@@ -101,6 +102,46 @@ def _serve(folder: Path) -> tuple[subprocess.Popen, str]:
     raise RuntimeError("vdanim edit printed no URL")
 
 
+#: Chromium's WebGL on SwiftShader (ANGLE), composited two ways: "software" — the compositor
+#: on the CPU, as Chromium runs on a machine without a GPU (chrome://gpu: "Compositing:
+#: Software only"), WebGL still on SwiftShader; "SwiftShader" — headless Chromium's default
+#: with --use-angle=swiftshader, which also composites through SwiftShader
+SWIFTSHADER = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"]
+COMPOSITORS = {"software compositing": [*SWIFTSHADER, "--disable-gpu-compositing"],
+               "SwiftShader compositing": SWIFTSHADER}
+
+
+def _measure(p, url: str, args: list[str]) -> tuple[str, float, float, float, int]:
+    """(renderer, blended orbit fps, one-mesh orbit fps, empty frame fps, keys) in a browser
+    launched with ``args``."""
+    browser = p.chromium.launch(executable_path=str(CHROMIUM), args=args)
+    try:
+        page = browser.new_context(viewport={"width": W, "height": H},
+                                   bypass_csp=True).new_page()
+        page.goto(url)
+        page.locator("body[data-ready='1']").wait_for(state="attached", timeout=180_000)
+        page.add_style_tag(content=STAGE_CSS)
+        page.wait_for_function(
+            f"() => {{ const c = document.querySelector('#view3d canvas'); "
+            f"return c.width === {W} && c.height === {H}; }}")
+        renderer = page.evaluate(
+            "() => { const g = document.createElement('canvas').getContext('webgl2');"
+            " const e = g && g.getExtension('WEBGL_debug_renderer_info');"
+            " return e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; }")
+        plain = page.evaluate(ORBIT_JS, SECONDS)
+        page.evaluate("() => { const r = document.querySelector("
+                      "'#view3d input[name=mode3d][value=sphere]'); r.checked = true; "
+                      "r.dispatchEvent(new Event('change')); }")
+        page.wait_for_function("() => window.vdanimEditor.view.sphereWeights !== null",
+                               timeout=180_000)
+        keys = len(page.evaluate("() => window.vdanimEditor.view.sphereWeights.w"))
+        full = page.evaluate(ORBIT_JS, SECONDS)
+        floor = page.evaluate(FLOOR_JS, SECONDS)
+        return renderer, full, plain, floor, keys
+    finally:
+        browser.close()
+
+
 def run() -> list[dict]:
     if not CHROMIUM.is_file():
         return _skip("no /usr/bin/chromium (apt-get install chromium)")
@@ -112,49 +153,29 @@ def run() -> list[dict]:
     from vdanim.editor import static_ready  # local: after src is on the path
     if not static_ready():
         return _skip("the editor's page is not built (make web-build)")
+    rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp) / "mannequin"
         shutil.copytree(EXAMPLE, folder, ignore=shutil.ignore_patterns("cache", "render", "out"))
         proc, url = _serve(folder)
         try:
             with sync_playwright() as p:
-                browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
-                    "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
-                page = browser.new_context(viewport={"width": W, "height": H},
-                                           bypass_csp=True).new_page()
-                page.goto(url)
-                page.locator("body[data-ready='1']").wait_for(state="attached",
-                                                               timeout=180_000)
-                page.add_style_tag(content=STAGE_CSS)
-                page.wait_for_function(
-                    f"() => {{ const c = document.querySelector('#view3d canvas'); "
-                    f"return c.width === {W} && c.height === {H}; }}")
-                renderer = page.evaluate(
-                    "() => { const g = document.createElement('canvas').getContext('webgl2');"
-                    " const e = g && g.getExtension('WEBGL_debug_renderer_info');"
-                    " return e ? g.getParameter(e.UNMASKED_RENDERER_WEBGL) : 'unknown'; }")
-                plain = page.evaluate(ORBIT_JS, SECONDS)
-                page.evaluate("() => { const r = document.querySelector("
-                              "'#view3d input[name=mode3d][value=sphere]'); r.checked = true; "
-                              "r.dispatchEvent(new Event('change')); }")
-                page.wait_for_function("() => window.vdanimEditor.view.sphereWeights !== null",
-                                       timeout=180_000)
-                keys = len(page.evaluate("() => window.vdanimEditor.view.sphereWeights.w"))
-                full = page.evaluate(ORBIT_JS, SECONDS)
-                floor = page.evaluate(FLOOR_JS, SECONDS)
-                browser.close()
+                for how, args in COMPOSITORS.items():
+                    renderer, full, plain, floor, keys = _measure(p, url, args)
+                    load = os.getloadavg()[0]
+                    where = (f"{how}; renderer {renderer}; load average {load:.1f} on "
+                             f"{os.cpu_count()} cores; issue 12 asks >= 30 fps")
+                    rows += [
+                        row(f"editor: orbit of the blended view sphere, {how}, {W}x{H}", full,
+                            "fps", plain, note=f"baseline: the same orbit of one mesh, no "
+                            f"blend; {TRIANGLES} triangles, {keys} keys weighted; {where}"),
+                        row(f"editor: an empty WebGL frame, {how}, {W}x{H}", floor, "fps",
+                            note=f"the floor of any orbit here: the 3D view's scene hidden, "
+                            f"each frame cleared and presented; {where}")]
         finally:
             proc.send_signal(signal.SIGINT)
             try:
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
-    load = os.getloadavg()[0]
-    where = (f"renderer {renderer}; load average {load:.1f} on {os.cpu_count()} cores; "
-             "issue 12 asks >= 30 fps")
-    return [row(f"editor: orbit of the blended view sphere, browser, {W}x{H}", full, "fps",
-                plain, note=f"baseline: the same orbit of one mesh, no blend; {TRIANGLES} "
-                f"triangles, {keys} keys weighted; {where}"),
-            row(f"editor: an empty WebGL frame, browser, {W}x{H}", floor, "fps",
-                note=f"the floor of any orbit here: the 3D view's scene hidden, each frame "
-                f"cleared and presented; {where}")]
+    return rows

@@ -243,3 +243,17 @@ def test_dragging_a_mesh_point_deforms_the_mesh_toward_it(client):
 
 def _sketch_of_disk(c, name: str) -> dict:
     return next(s for s in json.loads(_project_bytes(c))["sketches"] if s["name"] == name)
+
+
+def test_the_character_carries_a_draw_order_for_one_sided_drawing(client):
+    """/api/character's draw order: every face once (draw_index a permutation, each row its
+    face's corners, turned or not), the one-sided rows first — closed parts, each facing
+    outward (a positive signed volume) — the page's picks mapping back to ``faces``."""
+    _, ch = unpack(client.get("/api/character").content)
+    F, V = ch["faces"].astype(int), ch["vertices"].astype(float)
+    D, idx, n = ch["draw_faces"].astype(int), ch["draw_index"].astype(int), int(ch["draw_closed"][0])
+    assert sorted(idx.tolist()) == list(range(len(F))) and 0 < n <= len(F)
+    for row, f in zip(D, F[idx], strict=True):   # its face, as given or turned (b and c swapped)
+        assert list(row) in (list(f), [f[0], f[2], f[1]])
+    a, b, c = V[D[:n, 0]], V[D[:n, 1]], V[D[:n, 2]]
+    assert np.einsum("ij,ij->", a, np.cross(b, c)) > 0           # the closed part faces out

@@ -381,6 +381,26 @@ def test_editor_panels_end_to_end(server):
         assert np.linalg.norm(gap) < 0.05   # the wrist's part, halfway through it
         page.click("#view3d input[name=mode3d][value=pose]")
 
+        # 3c. pick a mesh point by clicking the model (the view draws the mesh in its culling
+        # order; the mark is saved in the mesh's own face numbering): at the left elbow
+        page.click("#view3d input[name=mode3d][value=pick]")
+        before = len(_sketch_of(folder, "front")["point_marks"])
+        ex, ey = page.evaluate(f"() => {ed}.view.screenOf('L_Elbow')")
+        page.mouse.click(ex, ey)
+        page.wait_for_function(f"() => {ed}.store.status.startsWith('added a point mark')",
+                               timeout=60_000)
+        marks = _sketch_of(folder, "front")["point_marks"]
+        assert len(marks) == before + 1
+        pt = marks[-1]["point"]
+        rig = load_project(folder).rig()
+        corners = rig.vertices[rig.faces[pt["face"]]]
+        at = np.asarray(pt["barycentric"]) @ corners
+        sk = rig.skeleton
+        # the surface over the elbow at rest (the sketch poses the arm; the rest elbow is
+        # where the mark's rest point must be, within the arm's radius)
+        assert np.linalg.norm(at - sk.rest_positions[sk.names.index("L_Elbow")]) < 0.08
+        page.click("#view3d input[name=mode3d][value=pose]")
+
         page.screenshot(path=str(ARTEFACTS / "page-panels.png"))
         browser.close()
     assert not problems, f"console errors: {problems}"

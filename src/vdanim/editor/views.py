@@ -26,6 +26,7 @@ from vdanim.pose import Pose
 from vdanim.project import Project
 from vdanim.project.schema import CAMERA_MODELS, SketchSpec, point_to_json
 from vdanim.render.camera_gl import gl_camera
+from vdanim.render.culling import cull_order
 from vdanim.rig import KeyDeformation, Rig
 
 __all__ = ["project_state", "sketch_state", "character_arrays", "mesh_arrays", "camera_json",
@@ -202,10 +203,17 @@ def character_arrays(proj: Project) -> dict[str, np.ndarray]:
     """The arrays the page keeps for the whole session: the rest mesh (``vertices`` (V, 3),
     ``faces`` (F, 3)), its binding in the lattice (``corners`` (V, 4), ``bary`` (V, 4)),
     the rest lattice (``lattice`` (L, 3), ``tets`` (T, 4), ``cell_bones`` (T,)) and the rest
-    joints (``joints`` (J, 3))."""
+    joints (``joints`` (J, 3)); and the 3D view's draw order (:func:`vdanim.render.culling.
+    cull_order`, as vdanim's renderer culls): ``draw_faces`` (F, 3) the faces of closed,
+    consistently wound parts first, each turned to face outward (drawn one-sided), then the
+    rest (two-sided), ``draw_index`` (F,) the face of ``faces`` each row is, ``draw_closed``
+    (1,) how many rows are one-sided. Picks and marks speak of ``faces``' numbering."""
     rig = proj.rig()
     lat = rig.lattice
-    return {"vertices": rig.vertices, "faces": rig.faces, "corners": rig.binding.corners,
+    order = cull_order(rig.faces, rig.vertices)
+    return {"vertices": rig.vertices, "faces": rig.faces,
+            "draw_faces": order.faces, "draw_index": order.index,
+            "draw_closed": np.array([order.n_closed]), "corners": rig.binding.corners,
             "bary": rig.binding.bary, "lattice": lat.vertices, "tets": lat.tets,
             "cell_bones": lat.cell_bones, "nodes": lat.nodes,
             "joints": rig.skeleton.rest_positions}

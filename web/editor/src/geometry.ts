@@ -100,3 +100,16 @@ export function rms(values: readonly number[]): number {
   if (!values.length) return NaN;
   return Math.sqrt(values.reduce((a, v) => a + v * v, 0) / values.length);
 }
+
+/**
+ * A pick on the drawn mesh in the mesh's own numbering: row `row` of `drawFaces` (F × 3) is
+ * face `drawIndex[row]` of `faces`, as given or turned (its second and third corners
+ * swapped), so the barycentric coordinates `bary` (in the row's corner order) swap too.
+ */
+export function faceOfDrawRow(drawFaces: ArrayLike<number>, drawIndex: ArrayLike<number>,
+                              faces: ArrayLike<number>, row: number,
+                              bary: readonly number[]): { face: number; barycentric: number[] } {
+  const face = drawIndex[row];
+  const turned = drawFaces[3 * row + 1] !== faces[3 * face + 1];
+  return { face, barycentric: turned ? [bary[0], bary[2], bary[1]] : [...bary] };
+}

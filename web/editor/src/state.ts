@@ -10,6 +10,10 @@ export type Json = any;
 
 export interface Character {
   vertices: Float32Array; faces: Uint32Array; binding: Binding;
+  /** the 3D view's draw order (`vdanim.render.culling.cull_order`): `drawFaces` the faces of
+   * closed parts first, turned to face outward, drawn one-sided (`drawClosed` of them), then
+   * the rest two-sided; `drawIndex[r]` the face of `faces` row r is */
+  drawFaces: Uint32Array; drawIndex: Uint32Array; drawClosed: number;
   lattice: Float32Array; tets: Uint32Array; cellBones: Uint32Array; nodes: Uint32Array;
   restJoints: Float32Array;
   names: string[]; parents: number[]; artificial: boolean[]; surfacePoints: string[];
@@ -64,6 +68,8 @@ export class Store {
     const p = this.project.character;
     this.character = {
       vertices: arrays.vertices as Float32Array, faces: arrays.faces as Uint32Array,
+      drawFaces: arrays.draw_faces as Uint32Array, drawIndex: arrays.draw_index as Uint32Array,
+      drawClosed: (arrays.draw_closed as Uint32Array)[0],
       binding: { corners: arrays.corners as Uint32Array, bary: arrays.bary as Float32Array },
       lattice: arrays.lattice as Float32Array, tets: arrays.tets as Uint32Array,
       cellBones: arrays.cell_bones as Uint32Array, nodes: arrays.nodes as Uint32Array,

@@ -18,7 +18,7 @@
  */
 import * as THREE from "three";
 import { ApiError, buildWords, postBinary, postJSON, sketchPath } from "./api";
-import { pickJointByRay } from "./geometry";
+import { faceOfDrawRow, pickJointByRay } from "./geometry";
 import { makeRenderer, meshGeometry, setPositionsAndNormals, updatePositions } from "./gl";
 import { barycentricHit } from "./sketch";
 import { blendFor, loadSphere, sphereWidget, weightWords, type SphereState } from "./sphere";
@@ -110,9 +110,15 @@ export class View3D {
   private onCharacter(): void {
     const ch = store.character;
     if (this.mesh) this.scene.remove(this.mesh);
-    this.geometry = meshGeometry(new Float32Array(ch.vertices), ch.faces);
+    // drawn in the culling order: closed parts one-sided (their back faces never show), the
+    // rest two-sided — a third off SwiftShader's draw; picks map back to ch.faces (toFace)
+    this.geometry = meshGeometry(new Float32Array(ch.vertices), ch.drawFaces);
+    this.geometry.addGroup(0, 3 * ch.drawClosed, 0);
+    this.geometry.addGroup(3 * ch.drawClosed, ch.drawFaces.length - 3 * ch.drawClosed, 1);
     this.geometry.computeVertexNormals();
-    this.mesh = new THREE.Mesh(this.geometry, new THREE.MeshLambertMaterial({ color: 0xd9b98c, side: THREE.DoubleSide }));
+    const skin = { color: 0xd9b98c };
+    this.mesh = new THREE.Mesh(this.geometry, [new THREE.MeshLambertMaterial({ ...skin, side: THREE.FrontSide }),
+                                               new THREE.MeshLambertMaterial({ ...skin, side: THREE.DoubleSide })]);
     this.scene.add(this.mesh);
     // frame the character
     this.geometry.computeBoundingBox();
@@ -213,7 +219,7 @@ export class View3D {
     try {
       if (!this.sphere || this.sphere.generation !== gen) {
         store.say("building the view sphere (every sketch's model) …");
-        this.sphere = await loadSphere(gen, store.character.faces, (b) => store.say(buildWords(b)));
+        this.sphere = await loadSphere(gen, store.character.drawFaces, (b) => store.say(buildWords(b)));
         store.say(`view sphere: ${this.sphere.sketches.length} key views`);
       }
     } catch (err) {
@@ -325,7 +331,7 @@ export class View3D {
       }
       if (e.button === 0 && this.mode === "pick" && this.mesh) {
         const hit = rc.intersectObject(this.mesh, false)[0];
-        if (hit) { void this.addPointMark(barycentricHit(this.geometry!, hit)); return; }
+        if (hit) { void this.addPointMark(this.toFace(hit)); return; }
       }
       if (e.button === 0 && this.mode === "lattice") {
         rc.params.Points = { threshold: 0.02 };
@@ -432,6 +438,13 @@ export class View3D {
     }
   }
 
+  /** a hit on the drawn mesh as a face of `character.faces` and its barycentric coordinates */
+  private toFace(hit: THREE.Intersection): { face: number; barycentric: number[] } {
+    const ch = store.character;
+    const b = barycentricHit(this.geometry!, hit);
+    return faceOfDrawRow(ch.drawFaces, ch.drawIndex, ch.faces, b.face, b.barycentric);
+  }
+
   private async addPointMark(p: { face: number; barycentric: number[] }): Promise<void> {
     const sk = store.sketch;
     // where the model puts the point now, through the sketch's camera: the mark starts there
@@ -452,7 +465,7 @@ export class View3D {
 
   private async locateCell(hit: THREE.Intersection): Promise<void> {
     // the cell of the *rest* lattice holding the rest position of the picked mesh point
-    const b = barycentricHit(this.geometry!, hit);
+    const b = this.toFace(hit);
     const ch = store.character;
     const X = [0, 1, 2].map((k) => b.barycentric.reduce((acc, w, i) => acc + w * ch.vertices[3 * ch.faces[3 * b.face + i] + k], 0));
     try {
