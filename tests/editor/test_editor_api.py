@@ -251,7 +251,8 @@ def test_the_character_carries_a_draw_order_for_one_sided_drawing(client):
     outward (a positive signed volume) — the page's picks mapping back to ``faces``."""
     _, ch = unpack(client.get("/api/character").content)
     F, V = ch["faces"].astype(int), ch["vertices"].astype(float)
-    D, idx, n = ch["draw_faces"].astype(int), ch["draw_index"].astype(int), int(ch["draw_closed"][0])
+    D, idx = ch["draw_faces"].astype(int), ch["draw_index"].astype(int)
+    n = int(ch["draw_closed"][0])
     assert sorted(idx.tolist()) == list(range(len(F))) and 0 < n <= len(F)
     for row, f in zip(D, F[idx], strict=True):   # its face, as given or turned (b and c swapped)
         assert list(row) in (list(f), [f[0], f[2], f[1]])
