@@ -77,21 +77,28 @@ def _sketch_of(folder: Path, name: str) -> dict:
     return next(s for s in data["sketches"] if s["name"] == name)
 
 
+def _open(p, url: str, height: int, problems: list[str]):
+    """(browser, page): Debian's Chromium on SwiftShader, the editor opened at ``url`` in a
+    1600 × ``height`` viewport and ready; console errors and page errors go to ``problems``."""
+    browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
+        "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
+    # bypass_csp: page.evaluate needs eval, which the editor's policy (rightly) forbids
+    page = browser.new_context(viewport={"width": 1600, "height": height},
+                               bypass_csp=True).new_page()
+    page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: problems.append(str(e)))
+    page.goto(url)
+    page.locator("body[data-ready='1']").wait_for(state="attached", timeout=120_000)
+    return browser, page
+
+
 def test_editor_end_to_end(server):
     from playwright.sync_api import sync_playwright  # local: an optional, heavy import
     url, folder = server
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
     problems: list[str] = []
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
-            "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
-        # bypass_csp: page.evaluate needs eval, which the editor's policy (rightly) forbids
-        page = browser.new_context(viewport={"width": 1600, "height": 900},
-                                   bypass_csp=True).new_page()
-        page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
-        page.on("pageerror", lambda e: problems.append(str(e)))
-        page.goto(url)
-        page.locator("body[data-ready='1']").wait_for(state="attached", timeout=120_000)
+        browser, page = _open(p, url, 900, problems)
         assert page.url.endswith("/") and "token" not in page.url   # traded for a cookie
         assert page.inner_text(".status").startswith("opened")
 
@@ -237,14 +244,7 @@ def test_editor_panels_end_to_end(server):
     problems: list[str] = []
     ed = "window.vdanimEditor"
     with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=[
-            "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
-        page = browser.new_context(viewport={"width": 1600, "height": 1000},
-                                   bypass_csp=True).new_page()
-        page.on("console", lambda m: problems.append(m.text) if m.type == "error" else None)
-        page.on("pageerror", lambda e: problems.append(str(e)))
-        page.goto(url)
-        page.locator("body[data-ready='1']").wait_for(state="attached", timeout=120_000)
+        browser, page = _open(p, url, 1000, problems)
 
         # 0. the timeline: open it, scrub to a time, play a little
         page.click("#timeline summary")
