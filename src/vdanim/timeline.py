@@ -435,15 +435,19 @@ class Timeline:
             mesh += self._fade_buf
         return mesh
 
-    def frame(self, t: float, out: np.ndarray | None = None) -> Frame:
-        """The camera and the posed, deformed mesh at time t (seconds, in [start, end]; a time
-        outside is an error). out: optional preallocated (V, 3) array of the timeline's dtype."""
+    def _locate(self, t: float) -> tuple[float, int, Any]:
+        """``t`` checked and clamped into [start, end], its segment's index and part."""
         t = _time("t", t)
         if not self.start - _T_SLACK <= t <= self.end + _T_SLACK:
             raise InputError(f"t={t} is outside the timeline [{self.start}, {self.end}]")
         t = min(max(t, self.start), self.end)
         k = self.segment_at(t)
-        part = self._parts[k]
+        return t, k, self._parts[k]
+
+    def frame(self, t: float, out: np.ndarray | None = None) -> Frame:
+        """The camera and the posed, deformed mesh at time t (seconds, in [start, end]; a time
+        outside is an error). out: optional preallocated (V, 3) array of the timeline's dtype."""
+        t, k, part = self._locate(t)
         state = self.camera.state(t)
         d = state.viewpoint
         mesh = self._part_mesh(part, t, d, out)
@@ -453,12 +457,7 @@ class Timeline:
     def blend(self, t: float) -> Blend:
         """Which key models the mesh at time t blends, and with what weights (see
         :class:`Blend`): the weights :meth:`frame` uses, at the camera path's view."""
-        t = _time("t", t)
-        if not self.start - _T_SLACK <= t <= self.end + _T_SLACK:
-            raise InputError(f"t={t} is outside the timeline [{self.start}, {self.end}]")
-        t = min(max(t, self.start), self.end)
-        k = self.segment_at(t)
-        part = self._parts[k]
+        t, k, part = self._locate(t)
         if isinstance(part, _IK):
             return Blend(t, k, "ik", (), ik=1.0, fade=part.fade(t))
         d = self.camera.viewpoint(t)

@@ -92,6 +92,16 @@ def _open(p, url: str, height: int, problems: list[str]):
     return browser, page
 
 
+def _wait_or_shoot(page, condition: str, timeout: int, what: str) -> None:
+    """Wait for the page's ``condition`` (a JS function); failing, keep a screenshot as
+    failed.png and say ``what`` was tried and what the page's status says."""
+    try:
+        page.wait_for_function(condition, timeout=timeout)
+    except Exception:
+        page.screenshot(path=str(ARTEFACTS / "failed.png"))
+        raise AssertionError(f"{what}: the page says {page.inner_text('.status')!r}") from None
+
+
 def test_editor_end_to_end(server):
     from playwright.sync_api import sync_playwright  # local: an optional, heavy import
     url, folder = server
@@ -145,13 +155,8 @@ def test_editor_end_to_end(server):
             page.mouse.move(jx + 8 * k, jy - 6 * k)
             page.wait_for_timeout(60)
         page.mouse.up()
-        try:
-            page.wait_for_function(f"() => {ed}.store.status.startsWith('posed {joint} by IK')",
-                                   timeout=30_000)
-        except Exception:
-            page.screenshot(path=str(ARTEFACTS / "failed.png"))
-            raise AssertionError(f"joint drag: the page says {page.inner_text('.status')!r}; "
-                                 f"{joint} at {(jx, jy)}") from None
+        _wait_or_shoot(page, f"() => {ed}.store.status.startsWith('posed {joint} by IK')",
+                       30_000, f"joint drag: {joint} at {(jx, jy)}")
         assert _sketch_of(folder, name).get("pose") is not None
         page.screenshot(path=str(ARTEFACTS / "page.png"))
         for panel in ("joints", "sketch", "view3d", "camera", "pose"):
@@ -214,24 +219,11 @@ def _flat_marks(folder: Path) -> dict:
     """The body of a /marks request that replaces the front sketch's marks by rigid marks of
     nearly coplanar joints drawn flat from 20° left, 15° above (test_editor_panels'): marks
     that fit this view and its mirror about as well."""
-    from vdanim.camera import Camera  # local: only this helper builds a camera
     sys.path.insert(0, str(Path(__file__).parent))
-    from test_editor_panels import FLAT  # local: the shared list of flat joints
-    proj = load_project(folder)
-    sk = proj.character().skeleton
-    R = sk.rest_positions[[sk.names.index(n) for n in FLAT]]
-    az, el = np.radians(20.0), np.radians(15.0)
-    v = np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
-    flat = R.copy()
-    flat[:, 2] = R[:, 2].mean()
-    cam = Camera.affine_look_at(v, R.mean(0), (0, 1, 0), 250.0, (512, 512),
-                                model="weak_perspective")
-    x = cam.project(flat) + np.random.default_rng(1).normal(0.0, 0.3, (len(FLAT), 2))
-    spec = _sketch_of(folder, "front")
-    return {"put": [{"kind": "rigid", "name": n, "xy": xy.tolist()}
-                    for n, xy in zip(FLAT, x, strict=True)],
-            "delete": [{"kind": "rigid", "name": n} for n in spec["rigid_marks"]]
-            + [{"kind": "joint", "name": n} for n in spec["joint_marks"]]}
+    from test_editor_panels import FLAT, flat_marks  # local: the panels tests' drawing
+    sk = load_project(folder).character().skeleton
+    return flat_marks(sk.rest_positions[[sk.names.index(n) for n in FLAT]],
+                      _sketch_of(folder, "front"))[0]
 
 
 def test_editor_panels_end_to_end(server):
@@ -320,13 +312,9 @@ def test_editor_panels_end_to_end(server):
             page.mouse.move(vx, vy - 5 * s)
             page.wait_for_timeout(40)
         page.mouse.up()
-        try:   # the vertex nearest the ray is picked (the top one or a neighbour in front)
-            page.wait_for_function(f"() => /^lattice vertex \\d+ moved$/.test({ed}.store.status)",
-                                   timeout=120_000)
-        except Exception:
-            page.screenshot(path=str(ARTEFACTS / "failed.png"))
-            raise AssertionError(f"lattice drag: the page says {page.inner_text('.status')!r}; "
-                                 f"vertex {k} at {(vx, vy)}") from None
+        # the vertex nearest the ray is picked (the top one or a neighbour in front)
+        _wait_or_shoot(page, f"() => /^lattice vertex \\d+ moved$/.test({ed}.store.status)",
+                       120_000, f"lattice drag: vertex {k} at {(vx, vy)}")
         picked = int(page.inner_text(".status").split()[2])
         after = page.evaluate(f"() => Array.from({ed}.store.character.lattice)")
         assert before[3 * picked + 1] == pytest.approx(before[3 * k + 1])   # a top vertex

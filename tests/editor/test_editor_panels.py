@@ -33,26 +33,32 @@ def _angle(a, b) -> float:
                                               -1, 1))))
 
 
-def _flat_drawing(c) -> np.ndarray:
-    """Rigid marks of the FLAT joints drawn flat (their depth squashed) through a weak-
-    perspective camera 20° to the character's left and 15° above: the marks fit this view and
-    its mirror (below, to the right) about as well. Returns the true viewpoint."""
-    p = c.get("/api/project").json()["character"]
-    R = np.array(p["rest"])[[p["joints"].index(n) for n in FLAT]]
+def flat_marks(rest: np.ndarray, spec: dict) -> tuple[dict, np.ndarray]:
+    """The FLAT joints (rest positions ``rest`` (len(FLAT), 3)) drawn flat (their depth
+    squashed) through a weak-perspective camera 20° to the character's left and 15° above:
+    marks that fit this view and its mirror (below, to the right) about as well. Returns the
+    body of a /marks request that puts them as rigid marks in place of the sketch ``spec``'s
+    marks, and the true viewpoint (also for the end-to-end test)."""
     az, el = np.radians(20.0), np.radians(15.0)
     v = np.array([np.sin(az) * np.cos(el), np.sin(el), np.cos(az) * np.cos(el)])
-    flat = R.copy()
-    flat[:, 2] = R[:, 2].mean()
-    cam = Camera.affine_look_at(v, R.mean(0), (0, 1, 0), 250.0, (512, 512),
+    flat = np.array(rest, dtype=float)
+    flat[:, 2] = flat[:, 2].mean()
+    cam = Camera.affine_look_at(v, np.mean(rest, axis=0), (0, 1, 0), 250.0, (512, 512),
                                 model="weak_perspective")
     x = cam.project(flat) + np.random.default_rng(1).normal(0.0, 0.3, (len(FLAT), 2))
-    sk = c.get("/api/sketch/front").json()["sketch"]["spec"]
-    delete = [{"kind": "rigid", "name": n} for n in sk["rigid_marks"]] + \
-             [{"kind": "joint", "name": n} for n in sk["joint_marks"]]
-    r = c.post("/api/sketch/front/marks", json={
-        "put": [{"kind": "rigid", "name": n, "xy": xy.tolist()} for n, xy in zip(FLAT, x,
-                                                                                strict=True)],
-        "delete": delete})
+    body = {"put": [{"kind": "rigid", "name": n, "xy": xy.tolist()}
+                    for n, xy in zip(FLAT, x, strict=True)],
+            "delete": [{"kind": "rigid", "name": n} for n in spec["rigid_marks"]]
+            + [{"kind": "joint", "name": n} for n in spec["joint_marks"]]}
+    return body, v
+
+
+def _flat_drawing(c) -> np.ndarray:
+    """The front sketch's marks replaced by :func:`flat_marks`; returns the true viewpoint."""
+    p = c.get("/api/project").json()["character"]
+    R = np.array(p["rest"])[[p["joints"].index(n) for n in FLAT]]
+    body, v = flat_marks(R, c.get("/api/sketch/front").json()["sketch"]["spec"])
+    r = c.post("/api/sketch/front/marks", json=body)
     assert r.status_code == 200, r.text
     return v
 
