@@ -44,6 +44,68 @@ export function setPositionsAndNormals(g: THREE.BufferGeometry, positions: Array
   }
 }
 
+// The character's skin, lit per vertex (Gouraud): the light of three.js's Lambert material
+// under the 3D view's lights (a hemisphere light and a sun; irradiance × albedo / π, then the
+// sRGB transfer curve), computed in the vertex shader, so a fragment only reads its colour.
+// A two-sided material (TWO_SIDED) lights each vertex for both faces and a fragment picks its
+// side. SwiftShader shades every vertex and pixel on the CPU: on the mannequin at 1280 × 720
+// three.js's per-pixel Lambert cost a third of an orbit frame, lighting both sides of every
+// vertex a sixth (bench/bench_editor_orbit.py; docs/editor.md).
+const SKIN_VERT = `
+uniform vec3 albedo; uniform vec3 sky; uniform vec3 ground; uniform vec3 sun; uniform vec3 sunDir;
+varying vec3 vFront;
+#ifdef TWO_SIDED
+varying vec3 vBack;
+#endif
+vec3 srgb(vec3 c) {
+  c = clamp(c, 0.0, 1.0);
+  return mix(1.055 * pow(c, vec3(1.0 / 2.4)) - 0.055, 12.92 * c, step(c, vec3(0.0031308)));
+}
+vec3 shade(vec3 n) {
+  vec3 e = mix(ground, sky, 0.5 * n.y + 0.5) + sun * max(dot(n, sunDir), 0.0);
+  return srgb(albedo * e * 0.3183098862);
+}
+void main() {
+  vec3 n = normalize(mat3(modelMatrix) * normal);
+  vFront = shade(n);
+#ifdef TWO_SIDED
+  vBack = shade(-n);
+#endif
+  gl_Position = projectionMatrix * modelViewMatrix * vec4(position, 1.0);
+}`;
+const SKIN_FRAG = `
+varying vec3 vFront;
+#ifdef TWO_SIDED
+varying vec3 vBack;
+void main() { gl_FragColor = vec4(gl_FrontFacing ? vFront : vBack, 1.0); }
+#else
+void main() { gl_FragColor = vec4(vFront, 1.0); }
+#endif`;
+
+/** The lights the skin is shaded by: a hemisphere light (sky, ground, intensity) and a
+ * directional sun (colour, intensity, position; it shines toward the origin). */
+export interface SkinLights {
+  sky: number; ground: number; hemisphere: number; sun: number; sunIntensity: number;
+  sunPosition: [number, number, number];
+}
+
+/** The skin material (colour `albedo`, sRGB hex) on `side` (FrontSide: closed parts, whose
+ * back faces never show; DoubleSide: open ones), lit per vertex by `lights`. */
+export function skinMaterial(albedo: number, lights: SkinLights, side: THREE.Side): THREE.ShaderMaterial {
+  const c = (hex: number, k = 1) => new THREE.Color(hex).multiplyScalar(k);   // linear
+  return new THREE.ShaderMaterial({
+    uniforms: {
+      albedo: { value: c(albedo) },
+      sky: { value: c(lights.sky, lights.hemisphere) },
+      ground: { value: c(lights.ground, lights.hemisphere) },
+      sun: { value: c(lights.sun, lights.sunIntensity) },
+      sunDir: { value: new THREE.Vector3(...lights.sunPosition).normalize() },
+    },
+    vertexShader: SKIN_VERT, fragmentShader: SKIN_FRAG, side,
+    defines: side === THREE.FrontSide ? {} : { TWO_SIDED: "" },
+  });
+}
+
 export function matrixFromRows(m: number[][]): THREE.Matrix4 {
   const out = new THREE.Matrix4();
   out.set(m[0][0], m[0][1], m[0][2], m[0][3], m[1][0], m[1][1], m[1][2], m[1][3],

@@ -19,12 +19,17 @@
 import * as THREE from "three";
 import { ApiError, buildWords, postBinary, postJSON, sketchPath } from "./api";
 import { faceOfDrawRow, pickJointByRay } from "./geometry";
-import { makeRenderer, meshGeometry, setPositionsAndNormals, updatePositions } from "./gl";
+import { makeRenderer, meshGeometry, setPositionsAndNormals, skinMaterial, updatePositions, type SkinLights } from "./gl";
 import { barycentricHit } from "./sketch";
 import { blendFor, loadSphere, sphereWidget, weightWords, type SphereState } from "./sphere";
 import { store } from "./state";
 
 export type Mode3D = "pose" | "skeleton" | "add" | "pick" | "lattice" | "sphere";
+
+/** the character's colour and the 3D view's lights: a sky/ground hemisphere and a sun */
+const SKIN = 0xd9b98c;
+const LIGHTS: SkinLights = { sky: 0xffffff, ground: 0x667788, hemisphere: 1.6, sun: 0xffffff,
+                             sunIntensity: 1.4, sunPosition: [2, 4, 3] };
 
 export class View3D {
   readonly root: HTMLElement;
@@ -53,6 +58,7 @@ export class View3D {
   private blendedNormals: Float32Array | null = null;
   /** the view sphere's weights at the current orbit (view-sphere mode), for the page and tests */
   sphereWeights: { idx: number[]; w: number[]; rest: number } | null = null;
+  private hintText = ""; private hintAt = -Infinity; private hintTimer = 0;
   selectedLatticeVertex = -1;
   selectedCell = -1;
 
@@ -71,10 +77,6 @@ export class View3D {
     this.canvas = root.querySelector("canvas") as HTMLCanvasElement;
     this.renderer = makeRenderer(this.canvas, false, false);   // redrawn every orbit frame
     this.renderer.setClearColor(0xf4f3ef);
-    this.scene.add(new THREE.HemisphereLight(0xffffff, 0x667788, 1.6));
-    const sun = new THREE.DirectionalLight(0xffffff, 1.4);
-    sun.position.set(2, 4, 3);
-    this.scene.add(sun);
     this.scene.add(this.joints);
     const grid = new THREE.GridHelper(4, 8, 0xbbbbbb, 0xdddddd);
     this.scene.add(grid);
@@ -96,14 +98,14 @@ export class View3D {
     if (this.latticePoints) this.latticePoints.visible = m === "lattice";
     const rest = (x: Mode3D) => x === "skeleton" || x === "add";
     if (rest(was) || rest(m)) this.onMesh();   // rest pose in, sketch's pose out
-    (this.root.querySelector(".hint") as HTMLElement).textContent = {
+    this.setHint({
       pose: "Drag a joint (a dot) to pose it by IK; drag the background to orbit, wheel to dolly.",
       skeleton: "The rest pose: drag a joint to move its rest position (Tools panel: children stay or follow); saved on release.",
       add: "Click the model: a new joint (named in the Tools panel) under the selected one, inside the mesh there; beside the model: on the plane through the parent facing you. Drag to orbit.",
       pick: "Click the model: the point becomes a point mark on the sketch, to drag onto the drawing.",
       lattice: "Click a lattice vertex to select it, or the model to find its cell and bone (Tools panel).",
       sphere: "Orbit (drag the background): the character is blended from the key views for the direction you look from.",
-    }[m];
+    }[m], true);
     this.render();
   }
 
@@ -116,9 +118,8 @@ export class View3D {
     this.geometry.addGroup(0, 3 * ch.drawClosed, 0);
     this.geometry.addGroup(3 * ch.drawClosed, ch.drawFaces.length - 3 * ch.drawClosed, 1);
     this.geometry.computeVertexNormals();
-    const skin = { color: 0xd9b98c };
-    this.mesh = new THREE.Mesh(this.geometry, [new THREE.MeshLambertMaterial({ ...skin, side: THREE.FrontSide }),
-                                               new THREE.MeshLambertMaterial({ ...skin, side: THREE.DoubleSide })]);
+    this.mesh = new THREE.Mesh(this.geometry, [skinMaterial(SKIN, LIGHTS, THREE.FrontSide),
+                                               skinMaterial(SKIN, LIGHTS, THREE.DoubleSide)]);
     this.scene.add(this.mesh);
     // frame the character
     this.geometry.computeBoundingBox();
@@ -200,6 +201,22 @@ export class View3D {
     this.camera.updateMatrixWorld();
   }
 
+  /** The line under the view: `text` now when `now` or when the last change is 200 ms old,
+   * else at that time (the newest text wins). An orbit changes the blend's words every frame,
+   * and each change re-lays out and repaints the page, which the software compositor pays. */
+  private setHint(text: string, now = false): void {
+    this.hintText = text;
+    const t = performance.now();
+    if (now || t - this.hintAt >= 200) {
+      window.clearTimeout(this.hintTimer);
+      this.hintTimer = 0;
+      this.hintAt = t;
+      (this.root.querySelector(".hint") as HTMLElement).textContent = text;
+    } else if (!this.hintTimer) {
+      this.hintTimer = window.setTimeout(() => this.setHint(this.hintText, true), 200 - (t - this.hintAt));
+    }
+  }
+
   render(): void {
     this.place();
     if (this.mode === "sphere" && this.sphere && this.geometry && this.blended) {
@@ -208,8 +225,8 @@ export class View3D {
         const w = blendFor(this.sphere, d, this.blended, this.blendedNormals!);
         this.sphereWeights = w;
         setPositionsAndNormals(this.geometry, this.blended, this.blendedNormals!);
-        (this.root.querySelector(".hint") as HTMLElement).textContent = `blend: ${weightWords(this.sphere, w)}`;
-      } catch (err) { (this.root.querySelector(".hint") as HTMLElement).textContent = (err as Error).message; }
+        this.setHint(`blend: ${weightWords(this.sphere, w)}`);
+      } catch (err) { this.setHint((err as Error).message, true); }
     }
     this.renderer.render(this.scene, this.camera);
   }
