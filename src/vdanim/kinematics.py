@@ -23,7 +23,8 @@ import numpy as np
 from vdanim.rotations import expmap_to_matrix
 from vdanim.tolerances import tol
 
-__all__ = ["forward_kinematics", "local_transforms", "ancestors", "depths", "descendants_mask",
+__all__ = ["forward_kinematics", "local_transforms", "local_transforms_of_matrices",
+           "chain_locals", "ancestors", "depths", "descendants_mask",
            "StretchData", "stretch_data", "stretch_matrices"]
 
 
@@ -31,11 +32,17 @@ def local_transforms(rest_local: np.ndarray, root: np.ndarray, rotations: np.nda
                      scales: np.ndarray | None = None) -> np.ndarray:
     """Posed local transforms (J, 4, 4): ``rest_local[i] @ Rot(rotations[i])`` with the
     translation scaled by ``scales[i]`` (J,) (None: 1), root at ``root``."""
-    J = rest_local.shape[0]
-    rot = np.zeros((J, 4, 4))
-    rot[:, :3, :3] = expmap_to_matrix(rotations)
-    rot[:, 3, 3] = 1.0
-    local = rest_local @ rot
+    return local_transforms_of_matrices(rest_local, root, expmap_to_matrix(rotations), scales)
+
+
+def local_transforms_of_matrices(rest_local: np.ndarray, root: np.ndarray,
+                                 matrices: np.ndarray, scales: np.ndarray | None = None
+                                 ) -> np.ndarray:
+    """:func:`local_transforms` with the joint rotations given as matrices (J, 3, 3) (for a
+    caller that has them already, e.g. with their exp-maps' Jacobians): the rest rotation
+    times the joint's, the rest offset (scaled) kept."""
+    local = rest_local.copy()
+    local[:, :3, :3] = rest_local[:, :3, :3] @ matrices
     if scales is not None:
         local[:, :3, 3] *= np.asarray(scales, dtype=np.float64)[:, None]
     local[0, :3, 3] = root
@@ -59,7 +66,12 @@ def forward_kinematics(
     The per-joint products are batched by depth: one matrix product per tree level, so the
     cost is O(depth) numpy calls, not O(J).
     """
-    local = local_transforms(rest_local, root, rotations, scales)
+    return chain_locals(parents, local_transforms(rest_local, root, rotations, scales))
+
+
+def chain_locals(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """World transforms (J, 4, 4) from local ones (J, 4, 4) over the tree ``parents``:
+    each joint's parent's world transform times its local one, a tree level at a time."""
     world = local.copy()
     for idx in _levels(parents)[1:]:
         world[idx] = world[parents[idx]] @ local[idx]

@@ -6,13 +6,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
 
 from vdanim.errors import InputError
 from vdanim.ik.common import skeleton_of
-from vdanim.kinematics import descendants_mask, forward_kinematics
+from vdanim.kinematics import (chain_locals, descendants_mask, forward_kinematics,
+                               local_transforms_of_matrices)
 from vdanim.pose import Pose, check_pose
 from vdanim.rotations import SKEW_BASIS, expmap_and_left_jacobian_unchecked
 from vdanim.skeleton import Skeleton
@@ -148,16 +150,28 @@ class PositionJacobian:
         return forward_kinematics(self.sub_parents, skel.rest_local[sub], root, rotations[sub],
                                   None if scales is None else scales[sub])
 
+    @cached_property
+    def _rest(self) -> tuple[np.ndarray, np.ndarray]:
+        """(the rest transforms of ``sub`` (or of every joint), the dofs' rest rotations)."""
+        # cached per instance (a frozen dataclass keeps a __dict__): the inner loop
+        skel = self.skeleton
+        rest = skel.rest_local if self.sub is None else skel.rest_local[self.sub]
+        return rest, skel.rest_local[self.dofs, :3, :3]
+
     def _evaluate(self, root: np.ndarray, rotations: np.ndarray,
                   scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        skel = self.skeleton
         jidx, didx, _, par, _ = self._numbering()
-        W = self._forward(root, rotations, scales)
+        rest, rest_dofs = self._rest
+        # one pass of Rodrigues for the forward kinematics and the dofs' left Jacobians
+        if self.sub is not None:
+            rotations = rotations[self.sub]
+            scales = None if scales is None else scales[self.sub]
+        R, Jl = expmap_and_left_jacobian_unchecked(rotations)
+        parents = self.skeleton.parents if self.sub is None else self.sub_parents
+        W = chain_locals(parents, local_transforms_of_matrices(rest, root, R, scales))
         p = W[jidx, :3, 3]
-        dofs = self.dofs
-        _, Jl = expmap_and_left_jacobian_unchecked(rotations[dofs])
         Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
-        M = Gp @ skel.rest_local[dofs, :3, :3] @ Jl                  # (D, 3, 3) G J_l(v)
+        M = Gp @ rest_dofs @ Jl[didx]                                # (D, 3, 3) G J_l(v)
         n, D = len(jidx), len(didx)
         Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ SKEW_BASIS).reshape(
             n, D, 3, 3)

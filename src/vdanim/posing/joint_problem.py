@@ -243,24 +243,51 @@ class JointLeastSquares:
         Xh[:, :3] = X
         P = _camera_matrix(self.model, c)
         h = Xh @ P.T
-        w = h[:, 2]
-        if np.abs(w).min() <= 1e-12 * np.abs(w).max() or (self.model == "perspective"
-                                                          and w.min() <= 0):
-            k = 0 if pb.priors is None else len(self._priors(state)[0])
-            return np.full(2 * n + k, np.inf), np.zeros((2 * n + k, m))
-        u = h[:, :2] / w[:, None]
-        J = np.zeros((n, 2, m))
-        du_dX = _camera_jacobian(self.model, c, P, X, Xh, u, w, J, self.nc)[rows_j]
-        J[rows_j, :, nc:nc + 3 * D] = sU * np.einsum("nik,nkd->nid", du_dX,
-                                                     dp.reshape(-1, 3, 3 * D))
+        if self._affine:                                   # w ≡ 1: P's last row is (0 0 0 1)
+            u, w = h[:, :2], None
+        else:
+            w = h[:, 2]
+            if np.abs(w).min() <= 1e-12 * np.abs(w).max() or (self.model == "perspective"
+                                                              and w.min() <= 0):
+                k = self._n_prior_rows
+                return np.full(2 * n + k, np.inf), np.zeros((2 * n + k, m))
+            u = h[:, :2] / w[:, None]
+        k = self._n_prior_rows
+        out = np.zeros((2 * n + k, m))      # the marks' rows, then the priors'
+        J = out[:2 * n].reshape(n, 2, m)
+        du_dX = _camera_jacobian(self.model, c, P, X, Xh, u, w, J, self.nc)
+        if du_dX.ndim == 3:
+            du_dX = du_dX[rows_j]
+        # ∂ũ/∂X (·, 2, 3) @ ∂X/∂v (n, 3, 3D): one matrix for every mark when affine
+        J[rows_j, :, nc:nc + 3 * D] = sU * (du_dX @ dp.reshape(-1, 3, 3 * D))
         if G:
             dls = (dps @ self._G).reshape(-1, 3, G)
-            J[rows_j, :, nc + 3 * D:] = sU * np.einsum("nik,nkg->nig", du_dX, dls)
-        r, J = (u - self._xn).ravel(), J.reshape(2 * n, m)
+            J[rows_j, :, nc + 3 * D:] = sU * (du_dX @ dls)
+        r = np.empty(2 * n + k)
+        r[:2 * n] = (u - self._xn).ravel()
         if pb.priors is None:
-            return r, J
-        q, Jq = self._priors(state)
-        return np.concatenate([r, q]), np.vstack([J, Jq])
+            return r, out
+        r[2 * n:], out[2 * n:] = self._priors(state)
+        return r, out
+
+    @cached_property
+    def _affine(self) -> bool:
+        return self.model not in ("projective", "perspective")
+
+    @cached_property
+    def _n_prior_rows(self) -> int:
+        return 0 if self.problem.priors is None else len(self._priors(self.start)[0])
+
+    @cached_property
+    def _prior_jacobian(self) -> tuple[np.ndarray, np.ndarray | None]:
+        """(the prior rows' Jacobian (k, nc + 3D + G) normalised, with the viewpoint's
+        columns zero; ∂q/∂v (k, 3) normalised, or None without a view term): constant."""
+        pr, D = self.problem.priors, len(self.problem.dofs)
+        q_ls, q_vd, q_v = pr.jacobians(D, self._origin is not None)
+        Jq = np.zeros((len(q_ls), self.nc + 3 * D + q_ls.shape[1]))
+        Jq[:, self.nc:self.nc + 3 * D] = q_vd
+        Jq[:, self.nc + 3 * D:] = q_ls
+        return self._k * Jq, (self._k * q_v if self._origin is not None else None)
 
     def _viewpoint(self, c: CameraState) -> np.ndarray:
         return _viewpoint(_camera_matrix(self.model, c), self._origin,
@@ -300,17 +327,13 @@ class JointLeastSquares:
                 ) -> tuple[np.ndarray, np.ndarray]:
         """The prior rows (k,) normalised and their Jacobian (k, nc + 3D + G)."""
         c, vd, ls = state
-        pr = self.problem.priors
-        v = dv = None
-        if self._origin is not None:
+        Jq, q_v = self._prior_jacobian
+        v = None
+        if q_v is not None:
             v, dv = self._viewpoint_and_jacobian(c)
-        q, q_ls, q_vd, q_v = pr.rows(ls, vd, v)
-        Jq = np.zeros((len(q), self.nc + q_vd.shape[1] + len(ls)))
-        if dv is not None:
+            Jq = Jq.copy()
             Jq[:, :self.nc] = q_v @ dv
-        Jq[:, self.nc:self.nc + q_vd.shape[1]] = q_vd
-        Jq[:, self.nc + q_vd.shape[1]:] = q_ls
-        return self._k * q, self._k * Jq
+        return self._k * self.problem.priors.values(ls, vd, v), Jq
 
     def step(self, state: tuple[CameraState, np.ndarray, np.ndarray], h: np.ndarray
              ) -> tuple[CameraState, np.ndarray, np.ndarray]:
@@ -398,8 +421,9 @@ def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
                      Xh: np.ndarray, u: np.ndarray, w: np.ndarray, J: np.ndarray,
                      nc: int = 0) -> np.ndarray:
     """Fill the camera's columns of ``J`` (N, 2, nc + 3D) — ∂ũ/∂camera at the normalised
-    points ``X`` (N, 3) (``Xh`` homogeneous), projections ``u`` (N, 2), depths ``w`` (N,) —
-    and return ∂ũ/∂X (N, 2, 3)."""
+    points ``X`` (N, 3) (``Xh`` homogeneous), projections ``u`` (N, 2), depths ``w`` (N,;
+    None for the affine models) — and return ∂ũ/∂X (N, 2, 3), or (2, 3) for the affine
+    models, where it is the same for every point."""
     n = len(X)
     if model == "projective":
         Y = Xh / w[:, None]
@@ -412,7 +436,7 @@ def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
     if model == "affine":
         J[:, 0, 0:4] = Xh
         J[:, 1, 4:8] = Xh
-        return np.broadcast_to(P[:2, :3], (n, 2, 3))
+        return P[:2, :3]
     if model == "perspective":
         R, t, f, pp = c
         Y = X @ R.T
@@ -441,4 +465,4 @@ def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
     if model == "weak_perspective":
         J[:, 0, 5] = s * Yr[:, 0]
         J[:, 1, 5] = s * Yr[:, 1]
-    return np.broadcast_to(P[:2, :3], (n, 2, 3))
+    return P[:2, :3]

@@ -171,25 +171,54 @@ class Priors:
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The prior rows, pixels: ``(q (k,), ∂q/∂ls (k, G), ∂q/∂vd (k, 3D), ∂q/∂v (k, 3))``
         at group log-scales ``ls`` (G,), dof exp-maps ``vd`` (D, 3) and viewpoint ``v`` (3,)
-        (None when there is no view term)."""
-        G, D = len(self.groups), len(vd)
-        blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
+        (None when there is no view term). Every row is linear in its variables: the
+        Jacobians are :meth:`jacobians`' constants."""
+        return (self.values(ls, vd, v), *self.jacobians(len(vd), v is not None))
+
+    def values(self, ls: np.ndarray, vd: np.ndarray, v: np.ndarray | None) -> np.ndarray:
+        """``q (k,)`` of :meth:`rows` alone (the inner loop's: the Jacobians are constant)."""
+        w = self.sigma_px
+        parts = []
+        if self.groups:
+            parts.append(w * ls / SCALE_SIGMA)
+            if self.pairs:
+                a, b = self._jacobians["a"], self._jacobians["b"]
+                parts.append(w * (ls[a] - ls[b]) / SYMMETRY_SIGMA)
+        if self.pose_start is not None and len(vd):
+            parts.append(w * (vd - self.pose_start).ravel() / POSE_SIGMA)
+        if self.view is not None and v is not None:
+            parts.append(w * (v - self.view) / self.view_sigma)
+        return np.concatenate(parts) if parts else np.zeros(0)
+
+    def jacobians(self, n_dofs: int, view: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(∂q/∂ls (k, G), ∂q/∂vd (k, 3D), ∂q/∂v (k, 3))`` of :meth:`rows` for ``n_dofs``
+        dofs, with the view rows when ``view`` (and a hint): constant, built once each."""
+        key = (n_dofs, bool(view))
+        out = self._by_size.get(key)
+        if out is None:
+            out = self._by_size[key] = self._build_jacobians(n_dofs, view)
+        return out
+
+    @cached_property
+    def _by_size(self) -> dict[tuple[int, bool], tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        return {}
+
+    def _build_jacobians(self, D: int, view: bool
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        G = len(self.groups)
+        blocks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         w = self.sigma_px
         if G:
             jac = self._jacobians
-            blocks.append((w * ls / SCALE_SIGMA, jac["scale"], np.zeros((G, 3 * D)),
-                           np.zeros((G, 3))))
+            blocks.append((jac["scale"], np.zeros((G, 3 * D)), np.zeros((G, 3))))
             if self.pairs:
-                a, b = jac["a"], jac["b"]
-                blocks.append((w * (ls[a] - ls[b]) / SYMMETRY_SIGMA, jac["pair"],
-                               np.zeros((len(a), 3 * D)), np.zeros((len(a), 3))))
+                blocks.append((jac["pair"], np.zeros((len(jac["a"]), 3 * D)),
+                               np.zeros((len(jac["a"]), 3))))
         if self.pose_start is not None and D:
-            blocks.append((w * (vd - self.pose_start).ravel() / POSE_SIGMA,
-                           np.zeros((3 * D, G)), self._jacobians["pose"],
-                           np.zeros((3 * D, 3))))
-        if self.view is not None and v is not None:
-            blocks.append((w * (v - self.view) / self.view_sigma, np.zeros((3, G)),
-                           np.zeros((3, 3 * D)), w / self.view_sigma * np.eye(3)))
+            blocks.append((np.zeros((3 * D, G)), self._jacobians["pose"], np.zeros((3 * D, 3))))
+        if self.view is not None and view:
+            blocks.append((np.zeros((3, G)), np.zeros((3, 3 * D)),
+                           w / self.view_sigma * np.eye(3)))
         if not blocks:
-            return np.zeros(0), np.zeros((0, G)), np.zeros((0, 3 * D)), np.zeros((0, 3))
+            return np.zeros((0, G)), np.zeros((0, 3 * D)), np.zeros((0, 3))
         return tuple(np.concatenate(parts) for parts in zip(*blocks, strict=True))  # type: ignore[return-value]
