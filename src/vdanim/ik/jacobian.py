@@ -13,8 +13,12 @@ import numpy as np
 
 from vdanim.errors import InputError
 from vdanim.ik.common import skeleton_of
-from vdanim.kinematics import (chain_locals, descendants_mask, forward_kinematics,
-                               local_transforms_of_matrices)
+from vdanim.kinematics import (
+    chain_locals,
+    descendants_mask,
+    forward_kinematics,
+    local_transforms_of_matrices,
+)
 from vdanim.pose import Pose, check_pose
 from vdanim.rotations import SKEW_BASIS, expmap_and_left_jacobian_unchecked
 from vdanim.skeleton import Skeleton
