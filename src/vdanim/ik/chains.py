@@ -7,6 +7,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -14,6 +15,7 @@ import numpy as np
 from vdanim.errors import InputError, as_int, as_number, as_points
 from vdanim.ik.common import SOLVE_OPTIONS, ChainSpec, check_ik_options, skeleton_of
 from vdanim.ik.dls import dls_step
+from vdanim.ik.jacobian import PositionJacobian
 from vdanim.ik.limits import JointLimits
 from vdanim.kinematics import ancestors
 from vdanim.pose import Pose, check_pose
@@ -244,7 +246,7 @@ class ChainSet:
         G, D = self.n_goals, len(self.dofs)
         base, L4, rest_R = self._prepare(pose)
         # rest rotations of the dofs that are the identity (the mannequin's) cost nothing
-        if np.array_equal(rest_R, np.broadcast_to(np.eye(3), rest_R.shape)):
+        if self._identity_rest:
             rest_R = None
         node_parent = self._node_parent
         N = len(self._nodes)
@@ -298,10 +300,20 @@ class ChainSet:
         return ev(pose.rotations[self.dofs].copy())[4]
 
     def effector_positions(self, pose: Pose) -> np.ndarray:
-        """(G, 3) world positions of the effectors at ``pose`` (FK of the chains only)."""
+        """(G, 3) world positions of the effectors at ``pose`` (the forward kinematics of
+        the effectors' ancestors only)."""
         check_pose(pose, self.skeleton)
-        ev = self._evaluator(pose, np.zeros((self.n_goals, 3)), None, None)
-        return ev(pose.rotations[self.dofs].copy())[0]
+        return self._effector_fk.positions(pose.root, pose.rotations, pose.scales)
+
+    @cached_property
+    def _identity_rest(self) -> bool:
+        """Whether every dof's rest rotation is the identity (bone scales leave them be)."""
+        R = self.skeleton.rest_local[self.dofs, :3, :3]
+        return bool(np.array_equal(R, np.broadcast_to(np.eye(3), R.shape)))
+
+    @cached_property
+    def _effector_fk(self) -> PositionJacobian:
+        return PositionJacobian.build(self.skeleton, self.effectors, [])
 
     # -- the solve -------------------------------------------------------------------------
     def solve(
@@ -381,7 +393,7 @@ class ChainSet:
         it = 0
         stall = 0
         best = None
-        rng = np.random.default_rng(0)
+        rng = None   # the escapes' random nudges (seeded), made when first needed
         for escape in range(3):
             while it < max_iter:
                 if errs.max() <= tol:
@@ -454,6 +466,8 @@ class ChainSet:
             nudge = np.zeros(D, dtype=bool)
             for g in np.flatnonzero(bad):
                 nudge |= np.isin(self.dofs, self.chains[g][:-1])
+            if rng is None:
+                rng = np.random.default_rng(0)
             vd = vd + 0.1 * nudge[:, None] * rng.normal(size=(D, 3))
             if limits is not None:
                 vd = limits.project(self.dofs, vd)

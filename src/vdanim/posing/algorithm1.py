@@ -87,9 +87,11 @@ class PoseResult:
         return float(np.sqrt(np.mean(r * r))) if r.size else 0.0
 
 
-def _residuals(skel: Skeleton, camera: Any, pose: Pose, marks: dict[int, np.ndarray]) -> dict:
+def _residuals(skel: Skeleton, camera: Any, positions: np.ndarray,
+               marks: dict[int, np.ndarray]) -> dict:
+    """{joint name: pixels} of every marked joint, the joints at ``positions`` (J, 3)."""
     idx = np.array(sorted(marks), dtype=np.int64)
-    X = skel.joint_positions(pose)[idx]
+    X = positions[idx]
     x = np.asarray(camera.project(X)).reshape(-1, 2)
     m = np.array([marks[i] for i in idx])
     d = np.linalg.norm(x - m, axis=1)
@@ -111,6 +113,7 @@ def _solve_rounds(
     pixel_tol: float,
     max_rounds: int,
     ik: dict[str, Any],
+    rays: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[Pose, np.ndarray, int, int]:
     """Algorithm 1, steps 3–4, for the chains of ``cs`` (one, or several stacked) whose
     effectors have marks ``m`` (G, 2) and current positions ``X0`` (G, 3).
@@ -119,13 +122,14 @@ def _solve_rounds(
     effector (Eq. 4); IK reaches for it; repeated while the pixel error decreases.
     goal="ray": Eq. 4 re-applied at every IK iteration — the IK error is the distance from
     the effector to its ray, so one solve lands on the ray.
+    rays: the marks' back-projected rays (origins, directions) when the caller has them.
     Returns the pose, the effectors' pixel errors (G,), rounds and IK iterations.
     """
     err = _pixel_error(camera, X0, m)
     X = X0
     rounds = iters = 0
     if goal == "ray" and err.max() > pixel_tol:
-        origins, dirs = camera.ray(m)
+        origins, dirs = camera.ray(m) if rays is None else rays
         res: IKResult = cs.solve(pose, origins, directions=dirs, **ik)
         new_err = _pixel_error(camera, res.positions, m)
         if new_err.max() <= err.max():
@@ -287,16 +291,24 @@ def pose_to_sketch(
     rounds = iters = 0
     prev = np.inf
     now = np.zeros(0)
+    # the camera is fixed here: every group's rays (Eq. 3) back-projected at once
+    rays_of = None
+    if goal == "ray" and groups:
+        o, d = camera.ray(np.concatenate(marks_of))
+        cut = np.cumsum([len(m) for m in marks_of])[:-1]
+        rays_of = list(zip(np.split(o, cut), np.split(d, cut), strict=True))
+    X = None   # the joints at `pose` once a pass has taken them, until the pose changes
     for _ in range(max_passes if groups else 0):
-        for cs, m in zip(solvers, marks_of, strict=True):
-            X0 = skel.joint_positions(pose)[cs.effectors]
+        for k, (cs, m) in enumerate(zip(solvers, marks_of, strict=True)):
+            X0 = cs.effector_positions(pose)
             pose, _, r, n_it = _solve_rounds(
                 cs, camera, pose, m, X0, goal=goal, pixel_tol=pixel_tol,
-                max_rounds=max_rounds, ik=ik)
+                max_rounds=max_rounds, ik=ik, rays=None if rays_of is None else rays_of[k])
             rounds, iters = rounds + r, iters + n_it
         # later groups never move earlier effectors with the decomposition; explicit chains
         # may, and then another pass helps
-        now = _pixel_error(camera, skel.joint_positions(pose)[eff], m_eff)
+        X = skel.joint_positions(pose)
+        now = _pixel_error(camera, X[eff], m_eff)
         if now.max() <= pixel_tol or now.max() > prev * (1 - 1e-2):
             break
         prev = float(now.max())
@@ -314,25 +326,28 @@ def pose_to_sketch(
             cs, camera, pose, m_eff, skel.joint_positions(pose)[eff], goal="nearest",
             pixel_tol=pixel_tol, max_rounds=1, ik=ik)
         rounds, iters = rounds + r, iters + n_it
+        X = None
+    if X is None:
+        X = skel.joint_positions(pose)
     return PoseResult(
-        pose=pose, residuals=_residuals(skel, camera, pose, jm), chains=plan.chains,
+        pose=pose, residuals=_residuals(skel, camera, X, jm), chains=plan.chains,
         fixed=plan.fixed, converged=bool(now.max(initial=0.0) <= pixel_tol), rounds=rounds,
         iterations=iters, unreachable=unreachable_effectors(skel, camera, pose, idx_chains,
-                                                            jm),
+                                                            jm, positions=X),
     )
 
 
 def unreachable_effectors(skel: Skeleton, camera: Any, pose: Pose,
-                          chains: Sequence[Sequence[int]], jm: Mapping[int, np.ndarray]
-                          ) -> tuple[str, ...]:
+                          chains: Sequence[Sequence[int]], jm: Mapping[int, np.ndarray],
+                          positions: np.ndarray | None = None) -> tuple[str, ...]:
     """The names of the effectors whose back-projected ray passes beyond their chain's reach
     from its root (at ``pose``: the distance from the chain root to the ray against the sum of
     the chain's bone lengths, stretched by the pose's scales). chains: chains of joint
     indices, chain root first; jm: {joint index: (2,) pixel mark}, every effector's among
-    them."""
+    them; positions: (J, 3) the joints at ``pose`` when the caller has them."""
     if not chains:
         return ()
-    X = skel.joint_positions(pose)
+    X = skel.joint_positions(pose) if positions is None else positions
     seg = np.linalg.norm(skel.rest_local[:, :3, 3], axis=1) * pose.scale_factors
     eff = [c[-1] for c in chains]
     o, d = camera.ray(np.array([jm[e] for e in eff]))
