@@ -46,10 +46,12 @@ __all__ = ["CameraPoseResult", "fit_camera_and_pose"]
 _VIEW_OPTIONS = frozenset({"view", "view_tolerance_deg", "view_origin"})
 #: the joint refinement's iteration cap with stretch (more parameters, a slower valley)
 STRETCH_ITERATIONS = 100
-#: the stretch refinement's stop: the objective's change below this, relative (its valleys —
-#: a bone's length against its depth — are long and flat; 1e-6 of the objective is far below
-#: the mark noise)
-STRETCH_FTOL = 1e-6
+#: the stretch refinement's stop: the cost's change below this, relative (its valleys — a
+#: bone's length against its depth — are long and flat). 1e-4 of the cost is 5e-5 of the RMS,
+#: a thousandth of the 0.3 px mark noise of bench/bench_stretch.py; against 1e-6 it takes 15 %
+#: fewer evaluations with the bench's figures unchanged within their sketch-to-sketch spread
+#: (viewpoint and limb medians within 0.15°, docs/ik.md)
+STRETCH_FTOL = 1e-4
 
 #: pose_to_sketch options fit_camera_and_pose passes on (the rest are its own)
 _POSE_OPTIONS = frozenset({"simultaneous", "max_segments", "goal", "limits", "pixel_tol",
