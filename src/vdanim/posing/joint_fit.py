@@ -322,8 +322,10 @@ def _stretch(problem: JointProblem, search: _Search, start: Pose, max_iterations
     best = search.best
     history = list(search.history)
     iterations = search.iterations
-    base = sp.objective(best.camera, best.pose)
+    # the residuals do not depend on the priors: the plain problem's are the same
+    r_plain, base = sp.scores(best.camera, best.pose)
     top = _Step(base, best.camera, best.pose, best.stage, best.iterations, best.converged)
+    r_top = r_plain
     # two starts: the plain fit (its camera and pose), then the starting pose with the scales
     # and camera found from there (no bone pointed into depth to begin with: Algorithm 1
     # reached for each ray with the character's own bone lengths). A third — Algorithm 1
@@ -334,29 +336,29 @@ def _stretch(problem: JointProblem, search: _Search, start: Pose, max_iterations
                   else (top.camera, start.with_scales(top.pose.scales)))
         cam_s, p_s, it, conv = sp.refine(cam, p, max_iterations, ftol=STRETCH_FTOL)
         iterations += it
-        history.append(_rms(sp.residuals(cam_s, p_s)))
-        obj = sp.objective(cam_s, p_s)
+        r_s, obj = sp.scores(cam_s, p_s)
+        history.append(_rms(r_s))
         if obj < top.rms:
-            top = _Step(obj, cam_s, p_s, "stretch", it, conv)
+            top, r_top = _Step(obj, cam_s, p_s, "stretch", it, conv), r_s
     if top.stage != "stretch" or not _stretch_pays(
-            problem, sp, best, top, len(groups) - len(pairs)):
+            problem, base, top, r_plain, r_top, len(groups) - len(pairs)):
         return problem, replace(search, iterations=iterations)
     return sp, _Search(top, tuple(history), search.round0, iterations, search.rounds)
 
 
-def _stretch_pays(problem: JointProblem, sp: JointProblem, plain: _Step, st: _Step,
-                  n_free: int) -> bool:
-    """Whether the stretch fit ``st`` is worth its scales against the plain fit ``plain``:
-    Akaike's rule with the mark noise σ of the prior (:data:`MARK_SIGMA` of the marks'
-    spread) — the squared reprojection error must fall by more than 2σ² per free scale
-    (mirror pairs count once), and the stretch fit's objective must be the lower. Sketches
-    in the character's proportions thus keep every scale at 1 (the plain fit), and a drawing
-    whose proportions differ — residuals of several σ no pose removes — gets them."""
-    r0 = problem.residuals(plain.camera, plain.pose)
-    r1 = sp.residuals(st.camera, st.pose)
+def _stretch_pays(problem: JointProblem, plain_objective: float, st: _Step,
+                  r_plain: np.ndarray, r_st: np.ndarray, n_free: int) -> bool:
+    """Whether the stretch fit ``st`` (residuals ``r_st``, px) is worth its scales against
+    the plain fit (residuals ``r_plain``, its objective with the stretch priors
+    ``plain_objective``): Akaike's rule with the mark noise σ of the prior
+    (:data:`MARK_SIGMA` of the marks' spread) — the squared reprojection error must fall by
+    more than 2σ² per free scale (mirror pairs count once), and the stretch fit's objective
+    must be the lower. Sketches in the character's proportions thus keep every scale at 1
+    (the plain fit), and a drawing whose proportions differ — residuals of several σ no pose
+    removes — gets them."""
     sigma = _mark_sigma(problem)
-    return (float(r0 @ r0 - r1 @ r1) > 2.0 * max(n_free, 1) * sigma ** 2
-            and st.rms < sp.objective(plain.camera, plain.pose))
+    return (float(r_plain @ r_plain - r_st @ r_st) > 2.0 * max(n_free, 1) * sigma ** 2
+            and st.rms < plain_objective)
 
 
 def _options_dict(name: str, options: Mapping[str, Any] | None, allowed: frozenset[str],
@@ -478,16 +480,19 @@ def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pos
     Algorithm 1 and the refinement's iterations (counted even when its step is not kept)."""
     p = (pose_to_sketch(character, camera, problem.joint_marks(), start, list(problem.chains),
                         **pose_kw).pose if problem.chains else start)
-    r = problem.residuals(camera, p)
-    history = [_rms(r)]
     # steps compare by the RMS, or with a prior (a view hint) by the objective
-    score = history[-1] if problem.priors is None else problem.objective(camera, p)
+    r, score = problem.scores(camera, p)
+    history = [_rms(r)]
+    if problem.priors is None:
+        score = history[-1]
     step = _Step(score, camera, p, "rigid" if first else "joint")
     it = 0
     if refine and problem.chains:
         cam_j, p_j, it, conv = problem.refine(camera, p, max_iterations)
-        history.append(_rms(problem.residuals(cam_j, p_j)))
-        score = history[-1] if problem.priors is None else problem.objective(cam_j, p_j)
+        r_j, score = problem.scores(cam_j, p_j)
+        history.append(_rms(r_j))
+        if problem.priors is None:
+            score = history[-1]
         if score < step.rms:
             step = _Step(score, cam_j, p_j, "joint", it, conv)
     return history, step, r, it

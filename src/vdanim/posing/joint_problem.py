@@ -148,9 +148,14 @@ class JointProblem:
     def objective(self, camera: Camera, pose: Pose) -> float:
         """√((Σ residuals² + Σ prior rows²) / N), pixels: the RMS with the prior counted
         (the plain RMS without priors)."""
+        return self.scores(camera, pose)[1]
+
+    def scores(self, camera: Camera, pose: Pose) -> tuple[np.ndarray, float]:
+        """``(residuals (N,) px, objective)`` at ``camera`` and ``pose`` (:meth:`residuals`,
+        :meth:`objective`), the residuals computed once for both."""
         r = self.residuals(camera, pose)
         q = self.prior_residuals(camera, pose)
-        return float(np.sqrt((r @ r + q @ q) / max(len(r), 1)))
+        return r, float(np.sqrt((r @ r + q @ q) / max(len(r), 1)))
 
     def joint_marks(self) -> dict[str, np.ndarray]:
         """{joint name: (2,) pixel} of the joint marks the fits use."""
