@@ -2,7 +2,9 @@
 
 The state may live on a manifold (a rotation, a unit-norm camera): the caller gives
 ``fun(state) -> (r, J)`` with residuals ``r`` (m,) and Jacobian ``J`` (m, k) with respect to a
-local step ``h`` (k,), and ``step(state, h) -> state``. Damping follows Madsen, Nielsen &
+local step ``h`` (k,), and ``step(state, h) -> state``. ``J`` may instead be a function of no
+arguments returning it: it is then called only for the states the solver keeps, so a step it
+rejects costs the residuals alone. Damping follows Madsen, Nielsen &
 Tingleff, *Methods for Non-Linear Least Squares Problems* (2004), Alg. 3.16 (the gain-ratio
 update of μ). Written with plain numpy: for 4–12 parameters scipy's wrappers cost more than
 the whole solve.
@@ -50,6 +52,7 @@ def levenberg_marquardt(
     cost = float(r @ r)
     if not np.isfinite(cost):
         return LMResult(state, cost, 0, False)
+    J = J() if callable(J) else J
     A = J.T @ J
     g = J.T @ r
     k = A.shape[0]
@@ -74,7 +77,8 @@ def levenberg_marquardt(
         rho = (cost - cost_new) / predicted
         if np.isfinite(cost_new) and rho > 0:
             decrease = cost - cost_new
-            state, cost, J = new_state, cost_new, J_new
+            state, cost = new_state, cost_new
+            J = J_new() if callable(J_new) else J_new
             A = J.T @ J
             g = J.T @ r_new
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * rho - 1.0) ** 3)

@@ -4,7 +4,7 @@ pose; :func:`position_jacobian` in one call."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any
@@ -130,11 +130,23 @@ class PositionJacobian:
         respect to the log bone scales of ``scale_dofs``: scaling joint k's offset turns
         ``log s_k`` into a shift of k and its subtree by the bone k − parent(k) itself, so
         ``∂pⱼ/∂log s_k = p_k − p_parent(k)`` when k is j or an ancestor of j, else 0."""
-        p, Jr, W = self._evaluate(root, rotations, scales)
+        p, jacobians = self.deferred(root, rotations, scales)
+        return (p, *jacobians())
+
+    def deferred(self, root: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None
+                 ) -> tuple[np.ndarray, Callable[[], tuple[np.ndarray, np.ndarray]]]:
+        """``(p (n, 3), jacobians)``: the positions of :meth:`evaluate_with_scales` now and
+        a function giving its ``(J, Js)`` later from the same forward kinematics — for a
+        solver that needs the Jacobian only of the steps it keeps."""
+        p, W, Jl = self._kinematics(root, rotations, scales)
+        return p, lambda: (self._rotation_jacobian(p, W, Jl), self._scale_jacobian(W))
+
+    def _scale_jacobian(self, W: np.ndarray) -> np.ndarray:
+        """(3n, S) ∂p/∂log s (:meth:`evaluate_with_scales`) from the world transforms W."""
         _, _, sidx, _, spar = self._numbering()
         bone = W[sidx, :3, 3] - W[spar, :3, 3]                              # (S, 3)
         Js = self.scale_mask[:, None, :] * bone.T[None, :, :]               # (n, 3, S)
-        return p, Jr, Js.reshape(3 * len(self.joints), len(sidx))
+        return Js.reshape(3 * len(self.joints), len(sidx))
 
     def _numbering(self) -> tuple[np.ndarray, ...]:
         """(joints, dofs, scale_dofs, the dofs' parents, the scale dofs' parents) numbered
@@ -164,20 +176,30 @@ class PositionJacobian:
 
     def _evaluate(self, root: np.ndarray, rotations: np.ndarray,
                   scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        jidx, didx, _, par, _ = self._numbering()
-        rest, rest_dofs = self._rest
-        # one pass of Rodrigues for the forward kinematics and the dofs' left Jacobians
+        p, W, Jl = self._kinematics(root, rotations, scales)
+        return p, self._rotation_jacobian(p, W, Jl), W
+
+    def _kinematics(self, root: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(p (n, 3), the world transforms W of ``sub``, the left Jacobians J_l of ``sub``'s
+        exp-maps): one pass of Rodrigues for the forward kinematics and the Jacobian."""
+        rest, _ = self._rest
         if self.sub is not None:
             rotations = rotations[self.sub]
             scales = None if scales is None else scales[self.sub]
         R, Jl = expmap_and_left_jacobian_unchecked(rotations)
         parents = self.skeleton.parents if self.sub is None else self.sub_parents
         W = chain_locals(parents, local_transforms_of_matrices(rest, root, R, scales))
-        p = W[jidx, :3, 3]
+        return W[self._numbering()[0], :3, 3], W, Jl
+
+    def _rotation_jacobian(self, p: np.ndarray, W: np.ndarray, Jl: np.ndarray) -> np.ndarray:
+        """(3n, 3D) ∂p/∂v (:meth:`evaluate`) from :meth:`_kinematics`' parts."""
+        jidx, didx, _, par, _ = self._numbering()
+        _, rest_dofs = self._rest
         Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
         M = Gp @ rest_dofs @ Jl[didx]                                # (D, 3, 3) G J_l(v)
         n, D = len(jidx), len(didx)
         Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ SKEW_BASIS).reshape(
             n, D, 3, 3)
         C = (Kr @ M[None]) * self.mask[:, :, None, None]             # (n, D, 3, 3)
-        return p, C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D), W
+        return C.transpose(0, 2, 1, 3).reshape(3 * n, 3 * D)

@@ -30,6 +30,7 @@ central differences over the camera's steps: at most 12 columns of a 3-vector).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -182,8 +183,8 @@ class JointProblem:
         """Levenberg–Marquardt from ``camera`` and ``pose``: the camera, the pose, the
         iterations and whether it met its tolerance ``ftol`` (relative cost change)."""
         lsq = self.least_squares(camera, pose)
-        res = levenberg_marquardt(lsq.fun, lsq.start, lsq.step, max_iterations=max_iterations,
-                                  ftol=ftol)
+        res = levenberg_marquardt(lsq.deferred, lsq.start, lsq.step,
+                                  max_iterations=max_iterations, ftol=ftol)
         cam, p = lsq.finish(res.state)
         return cam, p, res.iterations, res.converged
 
@@ -214,7 +215,6 @@ class JointLeastSquares:
         self.start: tuple[CameraState, np.ndarray, np.ndarray] = (
             c0, self._v0[problem.dofs].copy(), problem.log_scales(pose))
         self._rows_j = np.flatnonzero(problem.is_joint)
-        self._Xh = np.ones((len(problem.names), 4))
         G = problem.n_scales
         self._G = np.zeros((sum(len(g) for g in problem.priors.groups) if G else 0, G))
         if G:  # the group of each scale column of the position Jacobian
@@ -230,22 +230,29 @@ class JointLeastSquares:
     def fun(self, state: tuple[CameraState, np.ndarray, np.ndarray]
             ) -> tuple[np.ndarray, np.ndarray]:
         """Residuals (2N + k,) in normalised pixels and their Jacobian (2N + k, nc + 3D + G)."""
+        r, jacobian = self.deferred(state)
+        return r, jacobian()
+
+    def deferred(self, state: tuple[CameraState, np.ndarray, np.ndarray]
+                 ) -> tuple[np.ndarray, Callable[[], np.ndarray]]:
+        """:meth:`fun` with the Jacobian left for later: the residuals, and a function that
+        gives the Jacobian from the same evaluation (the Levenberg–Marquardt solver asks for
+        it only when it keeps the step)."""
         c, vd, ls = state
         pb, rows_j, sU = self.problem, self._rows_j, self._sU
         n, D, nc, G = len(pb.names), len(pb.dofs), self.nc, len(ls)
         m = nc + 3 * D + G
+        k = self._n_prior_rows
         v = self._v0.copy()
         v[pb.dofs] = vd
-        if G:
-            p, dp, dps = pb.jacobian.evaluate_with_scales(
-                self._root, v, pb.priors.scales(ls, pb.skeleton.n_joints))
-        else:
-            p, dp = pb.jacobian.evaluate(self._root, v)
+        scales = pb.priors.scales(ls, pb.skeleton.n_joints) if G else None
+        p, joint_jacobians = pb.jacobian.deferred(self._root, v, scales)
         X = np.empty((n, 3))
         X[rows_j] = p * sU + self._tU
         X[~pb.is_joint] = self._Xs
-        Xh = self._Xh
+        Xh = np.empty((n, 4))      # this evaluation's own: its Jacobian may come later
         Xh[:, :3] = X
+        Xh[:, 3] = 1.0
         P = _camera_matrix(self.model, c)
         h = Xh @ P.T
         if self._affine:                                   # w ≡ 1: P's last row is (0 0 0 1)
@@ -254,26 +261,30 @@ class JointLeastSquares:
             w = h[:, 2]
             if np.abs(w).min() <= 1e-12 * np.abs(w).max() or (self.model == "perspective"
                                                               and w.min() <= 0):
-                k = self._n_prior_rows
-                return np.full(2 * n + k, np.inf), np.zeros((2 * n + k, m))
+                return np.full(2 * n + k, np.inf), lambda: np.zeros((2 * n + k, m))
             u = h[:, :2] / w[:, None]
-        k = self._n_prior_rows
-        out = np.zeros((2 * n + k, m))      # the marks' rows, then the priors'
-        J = out[:2 * n].reshape(n, 2, m)
-        du_dX = _camera_jacobian(self.model, c, P, X, Xh, u, w, J, self.nc)
-        if du_dX.ndim == 3:
-            du_dX = du_dX[rows_j]
-        # ∂ũ/∂X (·, 2, 3) @ ∂X/∂v (n, 3, 3D): one matrix for every mark when affine
-        J[rows_j, :, nc:nc + 3 * D] = sU * (du_dX @ dp.reshape(-1, 3, 3 * D))
-        if G:
-            dls = (dps @ self._G).reshape(-1, 3, G)
-            J[rows_j, :, nc + 3 * D:] = sU * (du_dX @ dls)
         r = np.empty(2 * n + k)
         r[:2 * n] = (u - self._xn).ravel()
-        if pb.priors is None:
-            return r, out
-        r[2 * n:], out[2 * n:] = self._priors(state)
-        return r, out
+        if pb.priors is not None:
+            r[2 * n:] = self._k * pb.priors.values(ls, vd, self._viewpoint_at(c))
+
+        def jacobian() -> np.ndarray:
+            out = np.zeros((2 * n + k, m))      # the marks' rows, then the priors'
+            J = out[:2 * n].reshape(n, 2, m)
+            du_dX = _camera_jacobian(self.model, c, P, X, Xh, u, w, J, self.nc)
+            if du_dX.ndim == 3:
+                du_dX = du_dX[rows_j]
+            dp, dps = joint_jacobians() if G else (joint_jacobians()[0], None)
+            # ∂ũ/∂X (·, 2, 3) @ ∂X/∂v (n, 3, 3D): one matrix for every mark when affine
+            J[rows_j, :, nc:nc + 3 * D] = sU * (du_dX @ dp.reshape(-1, 3, 3 * D))
+            if G:
+                dls = (dps @ self._G).reshape(-1, 3, G)
+                J[rows_j, :, nc + 3 * D:] = sU * (du_dX @ dls)
+            if pb.priors is not None:
+                out[2 * n:] = self._prior_jacobian_at(c)
+            return out
+
+        return r, jacobian
 
     @cached_property
     def _affine(self) -> bool:
@@ -328,17 +339,24 @@ class JointLeastSquares:
                        for e in eps * np.eye(nc)], axis=1)
         return self._viewpoint(c), dv
 
+    def _viewpoint_at(self, c: CameraState) -> np.ndarray | None:
+        """The viewpoint of camera state ``c`` when the priors have a view term, else None."""
+        return None if self._origin is None else self._viewpoint_and_jacobian(c)[0]
+
+    def _prior_jacobian_at(self, c: CameraState) -> np.ndarray:
+        """The prior rows' Jacobian (k, nc + 3D + G) normalised at camera state ``c``."""
+        Jq, q_v = self._prior_jacobian
+        if q_v is not None:
+            Jq = Jq.copy()
+            Jq[:, :self.nc] = q_v @ self._viewpoint_and_jacobian(c)[1]
+        return Jq
+
     def _priors(self, state: tuple[CameraState, np.ndarray, np.ndarray]
                 ) -> tuple[np.ndarray, np.ndarray]:
         """The prior rows (k,) normalised and their Jacobian (k, nc + 3D + G)."""
         c, vd, ls = state
-        Jq, q_v = self._prior_jacobian
-        v = None
-        if q_v is not None:
-            v, dv = self._viewpoint_and_jacobian(c)
-            Jq = Jq.copy()
-            Jq[:, :self.nc] = q_v @ dv
-        return self._k * self.problem.priors.values(ls, vd, v), Jq
+        return (self._k * self.problem.priors.values(ls, vd, self._viewpoint_at(c)),
+                self._prior_jacobian_at(c))
 
     def step(self, state: tuple[CameraState, np.ndarray, np.ndarray], h: np.ndarray
              ) -> tuple[CameraState, np.ndarray, np.ndarray]:
