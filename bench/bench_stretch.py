@@ -119,6 +119,12 @@ def _case(ch, style: str, model: str, view) -> list[dict]:
     sk = ch.skeleton
     out = {False: [], True: [], "plain": []}
     times = {False: [], True: [], "plain": []}
+    # one untimed fit of each route first: the times are the steady per-sketch cost, not
+    # the process's first calls (imports, the chain solvers' cache, numpy's first dispatch)
+    _, _, marks = sketch(sk, 999, style, model)
+    for st in (False, True, "plain"):
+        (_plain(ch, marks, model, view) if st == "plain" else
+         fit_camera_and_pose(ch, marks, model, RIGID, stretch=st, view=view))
     for seed in range(N_SKETCHES):
         truth, d, marks = sketch(sk, 1000 + seed, style, model)
         for st in (False, True, "plain"):

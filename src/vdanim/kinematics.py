@@ -73,24 +73,28 @@ def chain_locals(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
     """World transforms (J, 4, 4) from local ones (J, 4, 4) over the tree ``parents``:
     each joint's parent's world transform times its local one, a tree level at a time."""
     world = local.copy()
-    for idx in _levels(parents)[1:]:
-        world[idx] = world[parents[idx]] @ local[idx]
+    for idx, par in _levels(parents):
+        world[idx] = world[par] @ local[idx]
     return world
 
 
-_LEVEL_CACHE: dict[bytes, list[np.ndarray]] = {}
+_LEVEL_CACHE: dict[bytes, list[tuple[slice | np.ndarray, np.ndarray]]] = {}
 
 
-def _levels(parents: np.ndarray) -> list[np.ndarray]:
-    """Joint indices grouped by depth in the tree (cached per parents array: its bytes)."""
+def _levels(parents: np.ndarray) -> list[tuple[slice | np.ndarray, np.ndarray]]:
+    """The tree's levels below the root, in depth order: (the level's joints — a slice when
+    they are numbered consecutively, as in a breadth-first numbering, else their indices —,
+    their parents' indices). Cached per parents array (its bytes)."""
     parents = np.asarray(parents, dtype=np.int64)
     key = parents.tobytes()
     levels = _LEVEL_CACHE.get(key)
     if levels is None:
-        depth = np.zeros(len(parents), dtype=int)
-        for i, p in enumerate(parents):
-            depth[i] = 0 if p < 0 else depth[p] + 1
-        levels = [np.flatnonzero(depth == d) for d in range(int(depth.max()) + 1)]
+        depth = depths(parents)
+        levels = []
+        for d in range(1, int(depth.max(initial=0)) + 1):
+            idx = np.flatnonzero(depth == d)
+            run = idx[-1] - idx[0] + 1 == len(idx)
+            levels.append((slice(int(idx[0]), int(idx[-1]) + 1) if run else idx, parents[idx]))
         if len(_LEVEL_CACHE) > 64:
             _LEVEL_CACHE.clear()
         _LEVEL_CACHE[key] = levels

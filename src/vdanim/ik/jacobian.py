@@ -15,6 +15,7 @@ from vdanim.errors import InputError
 from vdanim.ik.common import skeleton_of
 from vdanim.kinematics import (
     chain_locals,
+    depths,
     descendants_mask,
     forward_kinematics,
     local_transforms_of_matrices,
@@ -63,8 +64,9 @@ class PositionJacobian:
     joint k moves joint j (k is j or an ancestor of j).
 
     The forward kinematics runs over the joints that matter only — ``joints``, ``dofs`` and
-    ``scale_dofs`` and their ancestors (``sub``, sorted, the root first; ``sub_parents`` the
-    parents in that numbering): a hand's fingers cost nothing when no finger is marked.
+    ``scale_dofs`` and their ancestors (``sub``, breadth first: by depth, the root first;
+    ``sub_parents`` the parents in that numbering): a hand's fingers cost nothing when no
+    finger is marked.
     """
 
     skeleton: Skeleton
@@ -102,6 +104,9 @@ class PositionJacobian:
         # the ancestors-or-self of every joint the evaluation reads (the root among them)
         used = np.concatenate([jidx, didx, sidx, [0]])
         sub = np.flatnonzero(desc[:, used].any(axis=1))
+        # numbered breadth first (by depth, then index): each level of the forward
+        # kinematics is then a slice of the arrays (kinematics.chain_locals)
+        sub = sub[np.lexsort((sub, depths(skel.parents)[sub]))]
         new = np.full(skel.n_joints, -1, dtype=np.int64)
         new[sub] = np.arange(len(sub))
         sub_parents = np.where(skel.parents[sub] >= 0, new[np.maximum(skel.parents[sub], 0)],
