@@ -56,14 +56,15 @@ def levenberg_marquardt(
     A = J.T @ J
     g = J.T @ r
     k = A.shape[0]
-    eye = np.eye(k)
     mu = tau * max(float(A.diagonal().max()), 1e-300)
     nu = 2.0
     for it in range(1, max_iterations + 1):
         if np.abs(g).max() <= gtol:
             return LMResult(state, cost, it - 1, True)
         try:
-            h = np.linalg.solve(A + mu * eye, -g)
+            M = A.copy()
+            M.flat[::k + 1] += mu        # A + μI
+            h = np.linalg.solve(M, -g)
         except np.linalg.LinAlgError:
             mu *= nu
             nu *= 2.0

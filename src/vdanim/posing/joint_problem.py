@@ -59,6 +59,8 @@ __all__ = ["JointProblem", "JointLeastSquares", "JOINT_FTOL"]
 #: the refinement's stop: the cost change below this, relative
 JOINT_FTOL = 1e-8
 
+_PI_OVER_SQRT3 = np.pi / np.sqrt(3.0)
+
 #: a camera state: projective (12,) and affine (8,) arrays; weak perspective and
 #: orthographic (R (3, 3), s, t (2,))
 CameraState = Any
@@ -366,7 +368,9 @@ class JointLeastSquares:
         nv = self.nc + 3 * len(dofs)
         c = _camera_step(self.model, self.nc, c, h[:self.nc])
         vd = vd + h[self.nc:nv].reshape(len(dofs), 3)
-        if float(np.einsum("ij,ij->i", vd, vd).max(initial=0.0)) > np.pi ** 2:
+        # |v| ≤ √3 max|vᵢ|: the norms only when a component is over π/√3
+        if len(vd) and float(np.abs(vd).max()) > _PI_OVER_SQRT3 and float(
+                np.einsum("ij,ij->i", vd, vd).max()) > np.pi ** 2:
             vd = reparametrize(vd)
         if limits is not None:
             vd = limits.project(dofs, vd)

@@ -177,18 +177,20 @@ class Priors:
 
     def values(self, ls: np.ndarray, vd: np.ndarray, v: np.ndarray | None) -> np.ndarray:
         """``q (k,)`` of :meth:`rows` alone (the inner loop's: the Jacobians are constant)."""
-        w = self.sigma_px
-        parts = []
-        if self.groups:
-            parts.append(w * ls / SCALE_SIGMA)
-            if self.pairs:
+        w, G, P = self.sigma_px, len(self.groups), len(self.pairs)
+        D3 = 3 * len(vd) if self.pose_start is not None else 0
+        view = self.view is not None and v is not None
+        q = np.empty(G + P + D3 + (3 if view else 0))
+        if G:
+            q[:G] = w * ls / SCALE_SIGMA
+            if P:
                 a, b = self._jacobians["a"], self._jacobians["b"]
-                parts.append(w * (ls[a] - ls[b]) / SYMMETRY_SIGMA)
-        if self.pose_start is not None and len(vd):
-            parts.append(w * (vd - self.pose_start).ravel() / POSE_SIGMA)
-        if self.view is not None and v is not None:
-            parts.append(w * (v - self.view) / self.view_sigma)
-        return np.concatenate(parts) if parts else np.zeros(0)
+                q[G:G + P] = w * (ls[a] - ls[b]) / SYMMETRY_SIGMA
+        if D3:
+            q[G + P:G + P + D3] = w * (vd - self.pose_start).ravel() / POSE_SIGMA
+        if view:
+            q[G + P + D3:] = w * (v - self.view) / self.view_sigma
+        return q
 
     def jacobians(self, n_dofs: int, view: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(∂q/∂ls (k, G), ∂q/∂vd (k, 3D), ∂q/∂v (k, 3))`` of :meth:`rows` for ``n_dofs``
