@@ -12,7 +12,6 @@ generic: it is one more residual, differentiated through the problem's viewpoint
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 from typing import Any, Protocol
 
