@@ -219,3 +219,45 @@ def test_joint_refinement_keeps_a_perspective_camera(mannequin):
                                 camera_options={**opts, "focal_px": 1600.0})
     Kf, _, _ = decompose_projective(fixed.camera.P)
     assert fixed.camera.fit.dof == 6 and Kf[0, 0] == pytest.approx(1600.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("model", ["weak_perspective", "perspective"])
+def test_geodesic_acceleration_shortens_the_stretch_refinement(mannequin, model, monkeypatch):
+    """The stretch refinement with the geodesic acceleration against without it, on the
+    exaggerated sketches: the same minima (the objectives within 2 % in all) from far fewer
+    Jacobians (the costly part of an evaluation: an accelerated step asks one residual more,
+    no Jacobian); through a perspective camera, whose valleys curve most, fewer residuals
+    too."""
+    import vdanim.posing.joint_problem as jp
+    solver = jp.levenberg_marquardt
+    sk = mannequin.skeleton
+    totals = {}
+    for geodesic in (False, True):
+        count = {"r": 0, "J": 0}
+
+        def counted(fun, state, step, *, geodesic_flag=geodesic, count=count, **kw):
+            def f(s):
+                count["r"] += 1
+                r, J = fun(s)
+
+                def jac():
+                    count["J"] += 1
+                    return J() if callable(J) else J
+                return r, jac
+            if kw.pop("geodesic", False):           # the stretch refinement's calls
+                return solver(f, state, step, geodesic=geodesic_flag, **kw)
+            return solver(fun, state, step, **kw)
+        monkeypatch.setattr(jp, "levenberg_marquardt", counted)
+        objective = 0.0
+        for seed in SEEDS:
+            _, _, marks = sketch(sk, seed, WIDE_SHORT, model)
+            st = fit_camera_and_pose(mannequin, marks, model, RIGID, view="front",
+                                     stretch=True)
+            assert st.stage == "stretch"
+            objective += st.objective
+        totals[geodesic] = count["r"], count["J"], objective
+    (r0, J0, o0), (r1, J1, o1) = totals[False], totals[True]
+    assert J1 < 0.7 * J0
+    assert o1 == pytest.approx(o0, rel=0.02)
+    if model == "perspective":
+        assert r1 < 0.8 * r0

@@ -39,6 +39,7 @@ def levenberg_marquardt(
     xtol: float = 1e-12,
     gtol: float = 1e-15,
     tau: float = 1e-6,
+    geodesic: bool = False,
 ) -> LMResult:
     """Minimise ‖r(state)‖² from ``state``.
 
@@ -47,6 +48,15 @@ def levenberg_marquardt(
     linear model predicts for the next step, or that an accepted step achieved, is below
     ftol relative. A non-finite residual counts as an infinitely bad step. The small initial
     damping (``tau`` × max diag JᵀJ) suits starts near the optimum, like a DLT.
+
+    ``geodesic``: add the geodesic acceleration of Transtrum & Sethna, *Improvements to the
+    Levenberg–Marquardt algorithm for nonlinear least-squares minimization* (2012, §4): the
+    second directional derivative of r along the step v by one more residual,
+    r_vv ≈ (2/ε)((r(x + εv) − r(x))/ε − J v) with ε = 0.1, the acceleration
+    a = −(JᵀJ + μI)⁻¹ Jᵀ r_vv, and the step v + a/2 — kept only while 2‖a‖ ≤ α‖v‖ (α = 0.75),
+    else v alone (the paper rejects the step there; falling back to v keeps the plain
+    method's progress). It follows curved valleys in fewer iterations, each costing one
+    residual more (no Jacobian: see ``fun`` above).
     """
     r, J = fun(state)
     cost = float(r @ r)
@@ -72,13 +82,15 @@ def levenberg_marquardt(
         predicted = float(h @ (mu * h - g))  # cost decrease the linear model expects
         if np.sqrt(h @ h) <= xtol or predicted <= ftol * cost:
             return LMResult(state, cost, it - 1, True)
+        if geodesic:
+            h = h + 0.5 * _acceleration(fun, step, state, r, J, M, h)
         new_state = step(state, h)
         r_new, J_new = fun(new_state)
         cost_new = float(r_new @ r_new)
         rho = (cost - cost_new) / predicted
         if np.isfinite(cost_new) and rho > 0:
             decrease = cost - cost_new
-            state, cost = new_state, cost_new
+            state, cost, r = new_state, cost_new, r_new
             J = J_new() if callable(J_new) else J_new
             A = J.T @ J
             g = J.T @ r_new
@@ -90,3 +102,25 @@ def levenberg_marquardt(
             mu *= nu
             nu *= 2.0
     return LMResult(state, cost, max_iterations, False)
+
+
+#: Transtrum & Sethna (2012): the finite-difference step of the directional second
+#: derivative (relative to the step) and the largest acceleration kept, 2‖a‖/‖v‖
+_GEODESIC_EPS = 0.1
+_GEODESIC_ALPHA = 0.75
+
+
+def _acceleration(fun: Callable[[Any], tuple[np.ndarray, Any]],
+                  step: Callable[[Any, np.ndarray], Any], state: Any, r: np.ndarray,
+                  J: np.ndarray, M: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The geodesic acceleration a of step ``v`` at ``state`` (residuals ``r``, Jacobian
+    ``J``, damped normal matrix ``M``), or zeros when it is too large or not finite."""
+    eps = _GEODESIC_EPS
+    r2 = fun(step(state, eps * v))[0]
+    rvv = (2.0 / eps) * ((r2 - r) / eps - J @ v)
+    if not np.all(np.isfinite(rvv)):
+        return np.zeros_like(v)
+    a = np.linalg.solve(M, -(J.T @ rvv))
+    if 2.0 * np.sqrt(a @ a) > _GEODESIC_ALPHA * np.sqrt(v @ v):
+        return np.zeros_like(v)
+    return a

@@ -334,7 +334,8 @@ def _stretch(problem: JointProblem, search: _Search, start: Pose, max_iterations
     for k in range(2):
         cam, p = ((best.camera, best.pose) if k == 0
                   else (top.camera, start.with_scales(top.pose.scales)))
-        cam_s, p_s, it, conv = sp.refine(cam, p, max_iterations, ftol=STRETCH_FTOL)
+        cam_s, p_s, it, conv = sp.refine(cam, p, max_iterations, ftol=STRETCH_FTOL,
+                                         geodesic=True)
         iterations += it
         r_s, obj = sp.scores(cam_s, p_s)
         history.append(_rms(r_s))

@@ -181,12 +181,14 @@ class JointProblem:
         return JointLeastSquares(self, camera, pose)
 
     def refine(self, camera: Camera, pose: Pose, max_iterations: int,
-               ftol: float = JOINT_FTOL) -> tuple[Camera, Pose, int, bool]:
+               ftol: float = JOINT_FTOL, geodesic: bool = False
+               ) -> tuple[Camera, Pose, int, bool]:
         """Levenberg–Marquardt from ``camera`` and ``pose``: the camera, the pose, the
-        iterations and whether it met its tolerance ``ftol`` (relative cost change)."""
+        iterations and whether it met its tolerance ``ftol`` (relative cost change);
+        ``geodesic``: with the geodesic acceleration (:func:`levenberg_marquardt`)."""
         lsq = self.least_squares(camera, pose)
         res = levenberg_marquardt(lsq.deferred, lsq.start, lsq.step,
-                                  max_iterations=max_iterations, ftol=ftol)
+                                  max_iterations=max_iterations, ftol=ftol, geodesic=geodesic)
         cam, p = lsq.finish(res.state)
         return cam, p, res.iterations, res.converged
 
