@@ -30,6 +30,7 @@ central differences over the camera's steps: at most 12 columns of a 3-vector).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
@@ -344,8 +345,17 @@ class JointLeastSquares:
         return self._viewpoint(c), dv
 
     def _viewpoint_at(self, c: CameraState) -> np.ndarray | None:
-        """The viewpoint of camera state ``c`` when the priors have a view term, else None."""
-        return None if self._origin is None else self._viewpoint_and_jacobian(c)[0]
+        """The viewpoint of camera state ``c`` when the priors have a view term, else None
+        (the residuals' path: the rotation models' v without its Jacobian)."""
+        if self._origin is None:
+            return None
+        if self.model in ("weak_perspective", "orthographic"):
+            return -c[0][2]
+        if self.model == "perspective":
+            R, t = c[0], c[1]
+            d = -(t @ R) - self._origin               # C − o, C = −Rᵀt
+            return d / math.sqrt(float(d @ d))
+        return self._viewpoint_and_jacobian(c)[0]
 
     def _prior_jacobian_at(self, c: CameraState) -> np.ndarray:
         """The prior rows' Jacobian (k, nc + 3D + G) normalised at camera state ``c``."""
