@@ -29,6 +29,7 @@ from vdanim.camera import Camera, recover
 from vdanim.io import load_character
 from vdanim.pose import Pose
 from vdanim.posing import fit_camera_and_pose, pose_to_sketch
+from vdanim.stages import STRETCH_CAMERA_MODELS
 
 MARKS = ["Pelvis", "L_Hip", "R_Hip", "Spine1", "Spine3", "Neck", "Head", "L_Collar",
          "R_Collar", "L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist",
@@ -106,6 +107,7 @@ def _plain(ch, marks: dict, model: str, view):
     sk = ch.skeleton
     root = sk.rest_positions[0]
     kw = {} if view is None else {"view": view, "view_origin": root}
+    kw.update(_camera_options(model))
     cam = recover(np.array([marks[n] for n in RIGID]), sk.rest_positions[sk.indices(RIGID)],
                   model, **kw)
     joints = {n: marks[n] for n in MARKS if n not in RIGID}
@@ -115,26 +117,48 @@ def _plain(ch, marks: dict, model: str, view):
     return SimpleNamespace(camera=cam, pose=res.pose, rms=rms, bone_scales=np.ones(sk.n_joints))
 
 
-def _case(ch, style: str, model: str, view) -> list[dict]:
+def _camera_options(model: str) -> dict:
+    """As the project's camera stage asks it: "auto" among the rotation models (a stretch
+    sketch's), the other models as they are."""
+    return {"candidates": STRETCH_CAMERA_MODELS} if model == "auto" else {}
+
+
+def _fit(ch, marks: dict, model: str, view, stretch: bool):
+    """``fit_camera_and_pose``; for "auto" the project's route: the camera stage's
+    ``recover`` on the rigid marks (the rotation models), then the fit from that camera."""
+    if model != "auto":
+        return fit_camera_and_pose(ch, marks, model, RIGID, stretch=stretch, view=view)
     sk = ch.skeleton
+    kw = {} if view is None else {"view": view, "view_origin": sk.rest_positions[0]}
+    cam = recover(np.array([marks[n] for n in RIGID]), sk.rest_positions[sk.indices(RIGID)],
+                  model, **kw, **_camera_options(model))
+    return fit_camera_and_pose(ch, marks, None, RIGID, camera=cam, stretch=stretch, view=view)
+
+
+def _case(ch, style: str, model: str, view, fit: str | None = None) -> list[dict]:
+    """One case's rows: sketches drawn through ``model``'s camera, fitted as ``fit`` (default
+    ``model``; "auto" is the project's default, choosing among the rotation models)."""
+    sk = ch.skeleton
+    drawn, model = model, fit or model
     out = {False: [], True: [], "plain": []}
     times = {False: [], True: [], "plain": []}
     # one untimed fit of each route first: the times are the steady per-sketch cost, not
     # the process's first calls (imports, the chain solvers' cache, numpy's first dispatch)
-    _, _, marks = sketch(sk, 999, style, model)
+    _, _, marks = sketch(sk, 999, style, drawn)
     for st in (False, True, "plain"):
         (_plain(ch, marks, model, view) if st == "plain" else
-         fit_camera_and_pose(ch, marks, model, RIGID, stretch=st, view=view))
+         _fit(ch, marks, model, view, st))
     for seed in range(N_SKETCHES):
-        truth, d, marks = sketch(sk, 1000 + seed, style, model)
+        truth, d, marks = sketch(sk, 1000 + seed, style, drawn)
         for st in (False, True, "plain"):
             t0 = time.perf_counter()
             res = (_plain(ch, marks, model, view) if st == "plain" else
-                   fit_camera_and_pose(ch, marks, model, RIGID, stretch=st, view=view))
+                   _fit(ch, marks, model, view, st))
             times[st].append(time.perf_counter() - t0)
             out[st].append(_measure(ch, res, truth, d))
     a0, a1, ap = np.array(out[False]), np.array(out[True]), np.array(out["plain"])
-    label = f"stretch: {style}, {model}, view={view or 'none'}"
+    label = (f"stretch: {style}, {model}" + (f" (drawn {drawn})" if drawn != model else "")
+             + f", view={view or 'none'}")
     note = f"{N_SKETCHES} sketches; baseline: the plain fit (stretch=False)"
     return [
         row(f"{label}, viewpoint median", np.median(a1[:, 0]), "deg", np.median(a0[:, 0]), note),
@@ -166,10 +190,11 @@ def _case(ch, style: str, model: str, view) -> list[dict]:
 def run() -> list[dict]:
     ch = load_character("mannequin")
     rows = []
-    for style, model, view in (("exaggerated", "weak_perspective", "front"),
-                               ("exaggerated", "perspective", "front"),
-                               ("random", "weak_perspective", "front"),
-                               ("exact", "weak_perspective", "front"),
-                               ("exaggerated", "weak_perspective", None)):
-        rows += _case(ch, style, model, view)
+    for style, model, view, fit in (("exaggerated", "weak_perspective", "front", None),
+                                    ("exaggerated", "weak_perspective", "front", "auto"),
+                                    ("exaggerated", "perspective", "front", None),
+                                    ("random", "weak_perspective", "front", None),
+                                    ("exact", "weak_perspective", "front", None),
+                                    ("exaggerated", "weak_perspective", None, None)):
+        rows += _case(ch, style, model, view, fit)
     return rows

@@ -464,3 +464,65 @@ def test_step_bound_iteration_limit_and_tolerance(sk):
     loose = cs.solve(rest, goal, tol=1e-2)
     assert full.converged and loose.converged
     assert loose.iterations < full.iterations and TOL < loose.error <= 1e-2
+
+
+def test_one_bone_in_closed_form_lands_where_the_iterations_do(sk):
+    """A chain of one bone without limits is solved in closed form (the bone turned to its
+    goal): on a line goal it lands on the line at the bone's length, on the depth branch
+    nearer the effector's start; a line beyond reach: toward the line's point nearest the
+    joint; a point goal: pointing at it — each where the damped least squares iterations
+    land (the same chain with an inactive joint limit, which keeps the solver iterative).
+    Only the bone's joint turns, by the least rotation (no twist about the bone)."""
+    cs = ChainSet.build(sk, [["L_Shoulder", "L_Elbow"]])
+    assert cs._one_bone
+    j, e = sk.index("L_Shoulder"), sk.index("L_Elbow")
+    lim = JointLimits.from_dict(sk, {"L_Shoulder": {"max_angle": 3.14}})
+    rng = np.random.default_rng(5)
+    for _ in range(40):
+        start = _random_pose(sk, [j, sk.index("L_Collar")], 0.4, rng)
+        X = sk.joint_positions(start)
+        o, p0 = X[j], X[e]
+        length = np.linalg.norm(p0 - o)
+        d = rng.normal(size=3)
+        d /= np.linalg.norm(d)
+        t = o + rng.uniform(0.2, 1.4) * length * rng.normal(size=3) / np.sqrt(3)
+        res = cs.solve(start, t[None], directions=d[None], tol=1e-9)
+        it = cs.solve(start, t[None], directions=d[None], tol=1e-9, limits=lim)
+        assert res.iterations == 1 and it.iterations > 1
+        np.testing.assert_allclose(res.positions, it.positions, atol=1e-6)
+        P = sk.joint_positions(res.pose)
+        moved = np.flatnonzero(np.any(res.pose.rotations != start.rotations, axis=1))
+        assert set(moved.tolist()) <= {j}
+        np.testing.assert_allclose(P[e], res.positions[0], atol=1e-12)
+        assert np.linalg.norm(P[e] - o) == pytest.approx(length, rel=1e-12)
+        w = t - o
+        foot = t - (w @ d) * d                                   # the line's point nearest o
+        gap = np.linalg.norm(foot - o)
+        if gap <= length:
+            assert res.errors[0] < 1e-9 and res.converged and res.reachable[0]
+            # the nearer of the two branches: on the start's side of the foot
+            assert (P[e] - foot) @ d * ((p0 - foot) @ d) >= -1e-12
+        else:
+            u = (foot - o) / gap
+            np.testing.assert_allclose(P[e], o + length * u, atol=1e-12)
+            assert res.errors[0] == pytest.approx(gap - length, abs=1e-12)
+            assert not res.reachable[0]
+        # the least rotation: the world change of the joint's frame turns about a × b
+        a, b = (p0 - o) / length, (P[e] - o) / length
+        T0, T1 = sk.world_transforms(start)[j], sk.world_transforms(res.pose)[j]
+        dR = T1[:3, :3] @ T0[:3, :3].T
+        axis = np.array([dR[2, 1] - dR[1, 2], dR[0, 2] - dR[2, 0], dR[1, 0] - dR[0, 1]])
+        if np.linalg.norm(axis) > 1e-9:
+            assert abs(axis @ a) < 1e-9 * max(1.0, np.linalg.norm(axis))
+            np.testing.assert_allclose(dR @ a, b, atol=1e-12)
+    # a point goal: the bone points at it (the effector at the bone's length toward it)
+    start = Pose.rest(sk)
+    o = sk.joint_positions(start)[j]
+    goal = o + np.array([0.1, 0.4, 0.2])
+    res = cs.solve(start, goal[None], tol=1e-9)
+    P = sk.joint_positions(res.pose)[e]
+    u = (goal - o) / np.linalg.norm(goal - o)
+    np.testing.assert_allclose((P - o) / np.linalg.norm(P - o), u, atol=1e-12)
+    it = cs.solve(start, goal[None], tol=1e-9, limits=lim)
+    assert it.iterations > 1
+    np.testing.assert_allclose(it.positions, res.positions, atol=1e-7)

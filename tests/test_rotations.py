@@ -11,10 +11,12 @@ from vdanim.errors import InputError
 from vdanim.rotations import (
     cross3,
     expmap_and_left_jacobian,
+    expmap_one,
     expmap_to_matrix,
     expmap_to_quat,
     left_jacobian,
     matrix_to_expmap,
+    matrix_to_expmap_one,
     matrix_to_quat,
     quat_angle,
     quat_blend,
@@ -312,3 +314,21 @@ def test_cross3_is_the_cross_product():
         a, b = rng.normal(size=3), rng.normal(size=3)
         np.testing.assert_allclose(cross3(a, b), np.cross(a, b), rtol=0, atol=1e-15)
     assert cross3([1, 0, 0], [0, 1, 0]).tolist() == [0.0, 0.0, 1.0]     # x × y = z, lists too
+
+
+def test_one_rotation_helpers_agree_with_the_vectorised_ones():
+    """expmap_one / matrix_to_expmap_one (the inner loops' scalar versions) against
+    expmap_to_matrix / matrix_to_expmap: random angles, tiny ones, and half turns (where
+    Shepperd's method switches formula and ±π n are the same rotation)."""
+    n = _axes26()
+    vs = np.concatenate([_random_expmaps(300), 1e-9 * n, (np.pi - 1e-7) * n, np.pi * n,
+                         np.zeros((1, 3))])
+    for v in vs:
+        R = expmap_to_matrix(v)
+        np.testing.assert_allclose(expmap_one(v), R, atol=1e-15)
+        w = matrix_to_expmap_one(R)
+        assert np.linalg.norm(w) <= np.pi + 1e-12
+        np.testing.assert_allclose(expmap_to_matrix(w), R, atol=1e-13)
+        if np.linalg.norm(v) < np.pi - 1e-6:            # not a half turn: the same vector
+            np.testing.assert_allclose(w, matrix_to_expmap(R), atol=1e-12)
+            np.testing.assert_allclose(w, v, atol=1e-12)

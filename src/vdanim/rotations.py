@@ -12,6 +12,8 @@ Every conversion accepts any exponential map, also |v| > π; those that return o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from vdanim.errors import InputError
@@ -37,6 +39,8 @@ __all__ = [
     "quat_slerp",
     "quat_blend",
     "cross3",
+    "expmap_one",
+    "matrix_to_expmap_one",
 ]
 
 _SMALL = tol.small_angle ** 0.5  # below this |v| the Taylor series are exact to rounding
@@ -381,3 +385,49 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
     b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+# -- one rotation at a time, in scalars: the inner loops' (no input checks) -----------------
+
+def expmap_one(w: np.ndarray) -> np.ndarray:
+    """exp([w]×) (3, 3) of one exponential map ``w`` (3,) — Rodrigues, Taylor near 0 — in
+    scalar arithmetic: :func:`expmap_to_matrix` without its input checks and vectorisation,
+    which cost more than a whole solver step for one rotation."""
+    x, y, z = (float(c) for c in w)
+    t2 = x * x + y * y + z * z
+    if t2 < 1e-12:
+        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    else:
+        th = math.sqrt(t2)
+        a, b = math.sin(th) / th, 2.0 * math.sin(0.5 * th) ** 2 / t2
+    # I + a [w]× + b [w]×², with [w]×² = w wᵀ − |w|² I
+    return np.array([[1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
+                     [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
+                     [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)]])
+
+
+def matrix_to_expmap_one(R: np.ndarray) -> np.ndarray:
+    """The exponential map (3,), |v| ≤ π, of one rotation matrix ``R`` (3, 3), in scalars:
+    :func:`matrix_to_expmap` (Shepperd's quaternion, then θ = 2 atan2(|q_xyz|, w)) for one."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R.tolist()
+    tr = r00 + r11 + r22
+    k = max(range(4), key=(tr, r00, r11, r22).__getitem__)
+    if k == 0:
+        q = (1.0 + tr, r21 - r12, r02 - r20, r10 - r01)
+    elif k == 1:
+        q = (r21 - r12, 1.0 + 2.0 * r00 - tr, r01 + r10, r02 + r20)
+    elif k == 2:
+        q = (r02 - r20, r01 + r10, 1.0 + 2.0 * r11 - tr, r12 + r21)
+    else:
+        q = (r10 - r01, r02 + r20, r12 + r21, 1.0 + 2.0 * r22 - tr)
+    w, x, y, z = q
+    if w < 0.0:            # the short way round: w ≥ 0
+        w, x, y, z = -w, -x, -y, -z
+    s = math.sqrt(x * x + y * y + z * z)
+    n = math.sqrt(w * w + s * s)
+    if s < tol.small_angle * n:  # θ/sin(θ/2) → 2 + θ²/12
+        theta = 2.0 * math.atan2(s, w)
+        f = (2.0 + theta * theta / 12.0) / n
+    else:
+        f = 2.0 * math.atan2(s, w) / s
+    return np.array([f * x, f * y, f * z])

@@ -11,14 +11,13 @@ generic: it is one more residual, differentiated through the problem's viewpoint
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
 from vdanim.camera.lm import levenberg_marquardt
-from vdanim.rotations import cross3
+from vdanim.rotations import cross3, expmap_one
 from vdanim.tolerances import tol
 
 __all__ = [
@@ -84,21 +83,8 @@ class ViewTarget:
         return float(np.degrees(np.arccos(np.clip(float(v @ self.direction), -1.0, 1.0))))
 
 
-def rotation(w: np.ndarray) -> np.ndarray:
-    """exp([w]×) (3, 3) for one rotation vector ``w`` (3,) — Rodrigues, Taylor near 0. (A
-    plain-numpy copy of :func:`vdanim.rotations.expmap_to_matrix` without its input checks,
-    which cost more than the whole LM step here.)"""
-    x, y, z = (float(c) for c in w)
-    t2 = x * x + y * y + z * z
-    if t2 < 1e-12:
-        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
-    else:
-        th = math.sqrt(t2)
-        a, b = math.sin(th) / th, 2.0 * math.sin(0.5 * th) ** 2 / t2
-    # I + a [w]× + b [w]×², with [w]×² = w wᵀ − |w|² I
-    return np.array([[1.0 - b * (y * y + z * z), b * x * y - a * z, b * x * z + a * y],
-                     [b * x * y + a * z, 1.0 - b * (x * x + z * z), b * y * z - a * x],
-                     [b * x * z - a * y, b * y * z + a * x, 1.0 - b * (x * x + y * y)]])
+#: exp([w]×) of one rotation vector, in scalars (:func:`vdanim.rotations.expmap_one`)
+rotation = expmap_one
 
 
 def look_rotation(forward: np.ndarray, up: np.ndarray) -> np.ndarray:

@@ -21,8 +21,11 @@ from vdanim.kinematics import ancestors
 from vdanim.pose import Pose, check_pose
 from vdanim.rotations import (
     SKEW_BASIS,
+    cross3,
     expmap_and_left_jacobian_unchecked,
+    expmap_one,
     expmap_to_matrix,
+    matrix_to_expmap_one,
     reparametrize,
 )
 from vdanim.skeleton import Skeleton
@@ -382,6 +385,10 @@ class ChainSet:
         clamp_len = np.maximum(clamp * reach, 10 * tol)
         clamp_min = float(clamp_len.min())
 
+        if limits is None and self._one_bone:
+            return self._point_bone(pose, t, None if proj is None else d[0], proj, tol, reach,
+                                    r_min)
+
         evaluate = self._evaluator(pose, t, proj, sw)
 
         vd = pose.rotations[self.dofs].copy()
@@ -480,6 +487,60 @@ class ChainSet:
         return self._result(Pose._trusted(pose.root.copy(), v, scales), P, O, t, errs, it, tol,
                             proj, reach, r_min)
 
+    @cached_property
+    def _one_bone(self) -> bool:
+        """One chain of one bone: its rotating joint and, as its child, the effector."""
+        return (self.n_goals == 1 and len(self.dofs) == 1 and len(self._nodes) == 2
+                and self._node_parent[int(self._eff_node[0])] == int(self._dof_node[0]))
+
+    def _point_bone(self, pose: Pose, t: np.ndarray, d: np.ndarray | None,
+                    proj: np.ndarray | None, tol: float, reach: np.ndarray,
+                    r_min: np.ndarray) -> IKResult:
+        """:meth:`solve` for one bone without limits, in closed form: where the damped least
+        squares iterations converge. The bone from its joint o (length ℓ) turns to point at
+        the goal — a point goal: at the point; a line goal t + s·d: at the line's point at
+        distance ℓ from o nearest the effector now (|t + s d − o|² = ℓ², the two depth
+        branches of the paper's §4.3.1), or, when the line passes beyond ℓ, at its point
+        nearest o (the error is then the line's distance from the sphere); ``d`` (3,) the
+        line's unit direction (zeros or None: a point goal), ``proj`` its I − d dᵀ. The
+        rotation is the least one in the world (about the axis perpendicular to the old and
+        the new bone: no twist about the bone)."""
+        base, L4, _ = self._prepare(pose)
+        dn, en = int(self._dof_node[0]), int(self._eff_node[0])
+        j = int(self.dofs[0])
+        F = base[dn] @ L4[dn]                   # the joint's frame before its own rotation
+        o, G = F[:3, 3], F[:3, :3]
+        Rv = expmap_one(pose.rotations[j])
+        off = L4[en, :3, 3]                     # the effector's offset in the joint's frame
+        length = float(np.sqrt(off @ off))
+        b = G @ (Rv @ off)                      # the bone now, world
+        goal = t[0]
+        if d is not None and float(d @ d) > 0.5:    # a line goal (``d`` unit; 0: a point)
+            w = goal - o
+            s0 = -float(d @ w)
+            disc = s0 * s0 - (float(w @ w) - length * length)
+            if disc >= 0.0:
+                q = np.sqrt(disc)
+                p1, p2 = goal + (s0 + q) * d, goal + (s0 - q) * d
+                now = o + b
+                goal = p1 if np.sum((p1 - now) ** 2) <= np.sum((p2 - now) ** 2) else p2
+            else:
+                goal = goal + s0 * d
+        u = goal - o
+        nu = float(np.sqrt(u @ u))
+        if nu > _tol.zero and length > _tol.zero:
+            Rv = G.T @ _turn(b / length, u / nu) @ G @ Rv
+        v = pose.rotations.copy()
+        v[j] = matrix_to_expmap_one(Rv)
+        P = (o + G @ (Rv @ off))[None]
+        e = t - P
+        if proj is not None:
+            e = np.einsum("gij,gj->gi", proj, e)
+        errs = np.sqrt(np.einsum("ij,ij->i", e, e))
+        scales = None if pose.scales is None else pose.scales.copy()
+        return self._result(Pose._trusted(pose.root.copy(), v, scales), P, o[None], t, errs, 1,
+                            tol, proj, reach, r_min)
+
     def _kick(self, vd: np.ndarray, P: np.ndarray, O: np.ndarray, M: np.ndarray,
               t: np.ndarray, errs: np.ndarray, tol: float,
               proj: np.ndarray | None, reach: np.ndarray) -> np.ndarray | None:
@@ -541,6 +602,21 @@ class ChainSet:
             targets=t, iterations=int(it), converged=bool(errs.max() <= tol),
             reachable=reachable, reach=reach,
         )
+
+
+def _turn(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The least rotation (3, 3) taking unit vector ``a`` to unit vector ``b``: about a × b by
+    the angle between them (Rodrigues); half a turn about a perpendicular when opposite."""
+    k = cross3(a, b)
+    s2, c = float(k @ k), float(a @ b)
+    if s2 <= 1e-24:
+        if c > 0.0:
+            return np.eye(3)
+        p = cross3(a, np.eye(3)[int(np.argmin(np.abs(a)))])
+        p /= np.linalg.norm(p)
+        return 2.0 * np.outer(p, p) - np.eye(3)
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + K + (K @ K) * ((1.0 - c) / s2)
 
 
 def solve_chain(

@@ -494,7 +494,9 @@ def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pos
         history.append(_rms(r_j))
         if problem.priors is None:
             score = history[-1]
-        if score < step.rms:
+        # kept unless worse: a tie (Algorithm 1 already at the optimum, as when every
+        # chain is one bone on its ray and the camera fits the rigid marks) is the joint fit
+        if score <= step.rms * (1 + 1e-9):
             step = _Step(score, cam_j, p_j, "joint", it, conv)
     return history, step, r, it
 
@@ -529,7 +531,8 @@ def _fit_rounds(problem: JointProblem, character: Any, camera: Camera, start: Po
         iterations += it
         n_rounds = k
         if best is not None:
-            tie = cand.rms <= best.rms * (1 + 1e-3) + 1e-12
+            # within 0.1 %, or both exact: below 1e-9 px two fits differ by rounding alone
+            tie = cand.rms <= best.rms * (1 + 1e-3) + 1e-9
             if not (cand.rms < best.rms * (1 - 1e-3) or (tie and change(cand.pose) <
                                                           change(best.pose))):
                 break
