@@ -29,7 +29,7 @@ from vdanim.pose import Pose, check_pose
 from vdanim.posing._inputs import check_camera, check_points, joint_marks, mark_pixel
 from vdanim.posing.algorithm1 import pose_to_sketch, unreachable_effectors
 from vdanim.posing.chains import decompose_chains, explicit_plan
-from vdanim.posing.joint_problem import JointProblem
+from vdanim.posing.joint_problem import JOINT_FTOL, JointProblem
 from vdanim.posing.rigid_camera import (
     RECOVER_OPTIONS,
     RigidCameraResult,
@@ -276,11 +276,13 @@ def fit_camera_and_pose(
             _mark_sigma(problem), view=view_dir, view_sigma=float(np.radians(view_tol)),
             origin=start.root.copy()))
     # with stretch, round 0 alone (the first camera, Algorithm 1 through it, the joint
-    # refinement): the plain candidate; the stretch refinement fits the camera itself, and
-    # re-posing rounds first would only cost time
+    # refinement to the stretch fit's tolerance): the plain candidate; the stretch
+    # refinement fits the camera itself, and re-posing rounds first would only cost time.
+    # Returned as the result (the scales did not pay), it is refined on (_polish)
     search = _fit_rounds(problem, character, camera, start, pose_kw,
                          rounds=0 if stretch else rounds, refine=refine,
-                         max_iterations=max_iterations)
+                         max_iterations=max_iterations,
+                         ftol=STRETCH_FTOL if stretch else JOINT_FTOL)
     if stretch and refine and problem.chains:
         problem, search = _stretch(problem, search, start,
                                    max(max_iterations, STRETCH_ITERATIONS))
@@ -343,8 +345,25 @@ def _stretch(problem: JointProblem, search: _Search, start: Pose, max_iterations
             top, r_top = _Step(obj, cam_s, p_s, "stretch", it, conv), r_s
     if top.stage != "stretch" or not _stretch_pays(
             problem, base, top, r_plain, r_top, len(groups) - len(pairs)):
-        return problem, replace(search, iterations=iterations)
+        # the plain fit it is: refined to the plain route's tolerance (round 0 stopped at
+        # the stretch fit's, enough to compare against)
+        return problem, _polish(problem, search, iterations, max_iterations)
     return sp, _Search(top, tuple(history), search.round0, iterations, search.rounds)
+
+
+def _polish(problem: JointProblem, search: _Search, iterations: int, max_iterations: int
+            ) -> _Search:
+    """``search`` with its best joint step refined on to :data:`JOINT_FTOL`."""
+    best = search.best
+    if best.stage != "joint":
+        return replace(search, iterations=iterations)
+    cam, p, it, conv = problem.refine(best.camera, best.pose, max_iterations)
+    r, score = problem.scores(cam, p)
+    if problem.priors is None:
+        score = _rms(r)
+    if score <= best.rms * (1 + 1e-9):
+        best = _Step(score, cam, p, "joint", best.iterations + it, conv)
+    return replace(search, best=best, iterations=iterations + it)
 
 
 def _stretch_pays(problem: JointProblem, plain_objective: float, st: _Step,
@@ -474,8 +493,8 @@ class _Search:
 
 
 def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pose,
-               pose_kw: Mapping[str, Any], *, first: bool, refine: bool, max_iterations: int
-               ) -> tuple[list[float], _Step, np.ndarray, int]:
+               pose_kw: Mapping[str, Any], *, first: bool, refine: bool, max_iterations: int,
+               ftol: float = JOINT_FTOL) -> tuple[list[float], _Step, np.ndarray, int]:
     """Algorithm 1 from ``start`` through ``camera``, then (``refine``) the joint refinement
     from there. Returns the RMS after each step, the better step, the residuals (N,) after
     Algorithm 1 and the refinement's iterations (counted even when its step is not kept)."""
@@ -489,7 +508,7 @@ def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pos
     step = _Step(score, camera, p, "rigid" if first else "joint")
     it = 0
     if refine and problem.chains:
-        cam_j, p_j, it, conv = problem.refine(camera, p, max_iterations)
+        cam_j, p_j, it, conv = problem.refine(camera, p, max_iterations, ftol=ftol)
         r_j, score = problem.scores(cam_j, p_j)
         history.append(_rms(r_j))
         if problem.priors is None:
@@ -502,8 +521,8 @@ def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pos
 
 
 def _fit_rounds(problem: JointProblem, character: Any, camera: Camera, start: Pose,
-                pose_kw: Mapping[str, Any], *, rounds: int, refine: bool, max_iterations: int
-                ) -> _Search:
+                pose_kw: Mapping[str, Any], *, rounds: int, refine: bool, max_iterations: int,
+                ftol: float = JOINT_FTOL) -> _Search:
     """Round 0 and up to ``rounds`` re-posing rounds (none without chains or ``refine``),
     each from ``start`` through the best camera so far; a round is kept when it lowers the
     total RMS by > 0.1 %, or ties within 0.1 % with a pose nearer ``start``, and the rounds
@@ -524,7 +543,8 @@ def _fit_rounds(problem: JointProblem, character: Any, camera: Camera, start: Po
     cam = camera
     for k in range(rounds + 1 if refine and problem.chains else 1):
         steps, cand, r, it = _one_round(problem, character, cam, start, pose_kw, first=k == 0,
-                                        refine=refine, max_iterations=max_iterations)
+                                        refine=refine, max_iterations=max_iterations,
+                                        ftol=ftol)
         if k == 0:
             round0 = r
         history += steps
