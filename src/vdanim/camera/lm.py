@@ -6,17 +6,21 @@ local step ``h`` (k,), and ``step(state, h) -> state``. ``J`` may instead be a f
 arguments returning it: it is then called only for the states the solver keeps, so a step it
 rejects costs the residuals alone. Damping follows Madsen, Nielsen &
 Tingleff, *Methods for Non-Linear Least Squares Problems* (2004), Alg. 3.16 (the gain-ratio
-update of μ). Written with plain numpy: for 4–12 parameters scipy's wrappers cost more than
-the whole solve.
+update of μ). Written with plain numpy: for 4–50 parameters scipy's optimiser wrappers cost
+more than the whole solve. The damped normal equations (JᵀJ + μI) h = −Jᵀr, symmetric positive
+definite for μ > 0, are solved by Cholesky (LAPACK's dposv, called directly: numpy's
+``linalg.solve`` costs 3–4 times as much for these sizes, in its checks).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.linalg import lapack
 
 __all__ = ["LMResult", "levenberg_marquardt"]
 
@@ -60,35 +64,33 @@ def levenberg_marquardt(
     """
     r, J = fun(state)
     cost = float(r @ r)
-    if not np.isfinite(cost):
+    if not math.isfinite(cost):
         return LMResult(state, cost, 0, False)
     J = J() if callable(J) else J
     A = J.T @ J
     g = J.T @ r
-    k = A.shape[0]
+    eye = np.eye(A.shape[0])
     mu = tau * max(float(A.diagonal().max()), 1e-300)
     nu = 2.0
     for it in range(1, max_iterations + 1):
-        if np.abs(g).max() <= gtol:
+        if float(np.abs(g).max()) <= gtol:
             return LMResult(state, cost, it - 1, True)
-        try:
-            M = A.copy()
-            M.flat[::k + 1] += mu        # A + μI
-            h = np.linalg.solve(M, -g)
-        except np.linalg.LinAlgError:
+        chol, h, info = _dposv(A + mu * eye, g)           # (A + μI) h = g, then h ← −h
+        if info != 0:                                      # not positive definite: damp more
             mu *= nu
             nu *= 2.0
             continue
+        h = -h
         predicted = float(h @ (mu * h - g))  # cost decrease the linear model expects
-        if np.sqrt(h @ h) <= xtol or predicted <= ftol * cost:
+        if math.sqrt(float(h @ h)) <= xtol or predicted <= ftol * cost:
             return LMResult(state, cost, it - 1, True)
         if geodesic:
-            h = h + 0.5 * _acceleration(fun, step, state, r, J, M, h)
+            h = h + 0.5 * _acceleration(fun, step, state, r, J, chol, h)
         new_state = step(state, h)
         r_new, J_new = fun(new_state)
         cost_new = float(r_new @ r_new)
         rho = (cost - cost_new) / predicted
-        if np.isfinite(cost_new) and rho > 0:
+        if rho > 0 and math.isfinite(cost_new):
             decrease = cost - cost_new
             state, cost, r = new_state, cost_new, r_new
             J = J_new() if callable(J_new) else J_new
@@ -112,15 +114,21 @@ _GEODESIC_ALPHA = 0.75
 
 def _acceleration(fun: Callable[[Any], tuple[np.ndarray, Any]],
                   step: Callable[[Any, np.ndarray], Any], state: Any, r: np.ndarray,
-                  J: np.ndarray, M: np.ndarray, v: np.ndarray) -> np.ndarray:
+                  J: np.ndarray, chol: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The geodesic acceleration a of step ``v`` at ``state`` (residuals ``r``, Jacobian
-    ``J``, damped normal matrix ``M``), or zeros when it is too large or not finite."""
+    ``J``, the damped normal matrix's Cholesky factor ``chol``), or zeros when it is too
+    large or not finite."""
     eps = _GEODESIC_EPS
     r2 = fun(step(state, eps * v))[0]
     rvv = (2.0 / eps) * ((r2 - r) / eps - J @ v)
     if not np.all(np.isfinite(rvv)):
         return np.zeros_like(v)
-    a = np.linalg.solve(M, -(J.T @ rvv))
-    if 2.0 * np.sqrt(a @ a) > _GEODESIC_ALPHA * np.sqrt(v @ v):
+    a, info = _dpotrs(chol, J.T @ rvv)
+    a = -a
+    if info != 0 or 2.0 * math.sqrt(float(a @ a)) > _GEODESIC_ALPHA * math.sqrt(float(v @ v)):
         return np.zeros_like(v)
     return a
+
+
+_dposv = lapack.dposv    # (M, b) → (its Cholesky factor, M⁻¹b, info); M upper-triangle used
+_dpotrs = lapack.dpotrs  # (Cholesky factor, b) → (M⁻¹b, info)
