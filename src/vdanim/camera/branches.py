@@ -190,9 +190,11 @@ def meet_view(problem: Problem, branches: list[Branch], target: ViewTarget, refi
     1. The cheapest of ``branches`` within the tolerance, if any.
     2. Else a search: the free fit refined from a start seen from the hinted direction
        (it finds the local minimum nearest the hint, e.g. the mirror view).
-    3. Else a constrained fit: LM with the view penalty (:func:`_penalised`) from that start
-       and from the best branch; the cheaper result (by the penalised cost). It sits on the
-       tolerance cone, to within :data:`VIEW_SLACK_DEG`.
+    3. Else a constrained fit: LM with the view penalty (:func:`_penalised`) from where
+       that search ended (the free minimum nearest the hint, just outside the cone: a third
+       of the iterations from its start, the same cameras on bench_camera) and from the
+       best branch; the cheaper result (by the penalised cost). It sits on the tolerance
+       cone, to within :data:`VIEW_SLACK_DEG`.
     """
     inside = [b for b in branches if target.angle_deg(b.viewpoint) <= target.tolerance_deg]
     if inside:
@@ -206,7 +208,7 @@ def meet_view(problem: Problem, branches: list[Branch], target: ViewTarget, refi
         return searched, False
     fun = _penalised(problem, target)
     tried = []
-    for s in (start, best.state):
+    for s in (searched.state if np.isfinite(searched.cost) else start, best.state):
         state, it, conv = _refine(problem, s, True, max_iterations, fun)
         r, _ = fun(state)
         tried.append((float(r @ r), _branch(problem, s, state, it, conv)))
