@@ -25,6 +25,7 @@ __all__ = [
     "skew",
     "expmap_to_quat",
     "expmap_to_matrix",
+    "expmap_to_matrix_unchecked",
     "quat_to_matrix",
     "matrix_to_quat",
     "quat_to_expmap",
@@ -148,7 +149,12 @@ def expmap_to_matrix(v: np.ndarray) -> np.ndarray:
     Rodrigues: R = I + (sinθ/θ) [v]× + ((1 − cosθ)/θ²) [v]×², with 1 − cosθ = 2 sin²(θ/2)
     (no cancellation) and Taylor series near 0 — exact to rounding at every angle.
     """
-    v = _checked("v", v, (3,))
+    return expmap_to_matrix_unchecked(_checked("v", v, (3,)))
+
+
+def expmap_to_matrix_unchecked(v: np.ndarray) -> np.ndarray:
+    """:func:`expmap_to_matrix` without the input check: ``v`` (..., 3) float64, finite —
+    for inner loops on arrays their caller has checked."""
     lead = v.shape[:-1]
     v2 = v.reshape(-1, 3)
     t2 = np.einsum("ij,ij->i", v2, v2)

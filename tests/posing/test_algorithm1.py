@@ -357,3 +357,35 @@ def test_rigid_marks_stop_the_chains_and_never_move(mannequin, seed):
         assert loose.max() > torso.max()
     with pytest.raises(InputError, match="rigid must be a list"):
         pose_to_sketch(mannequin, cam0, {n: marks[n] for n in limbs}, rigid="Pelvis")
+
+
+@pytest.mark.parametrize("model", MODELS)
+def test_one_bone_chains_in_closed_form_pose_as_the_iterations_do(mannequin, model):
+    """Every joint marked, so every chain is one bone: pose_to_sketch poses them in one
+    closed-form pass (vdanim.ik.point_bone, the world frames carried from chain to chain).
+    The same sketches posed through the iterations (an inactive joint limit keeps every
+    chain on the damped least squares path) give the same marked joints, to the IK's
+    tolerance, also where a ray passes out of reach (the twist about a bone, which no mark
+    sees, is the least rotation's here, the iterations' path there)."""
+    sk = mannequin.skeleton
+    cam = cameras()[model]
+    wide = {n: {"max_angle": 3.14} for n in POSED}
+    # the limbs' chains as the joint fit poses them: parent first, one bone each
+    limbs = [[a, b] for side in "LR" for a, b in (("Hip", "Knee"), ("Knee", "Ankle"),
+                                                  ("Ankle", "Foot"), ("Shoulder", "Elbow"),
+                                                  ("Elbow", "Wrist"))
+             for a, b in [(f"{side}_{a}", f"{side}_{b}")]]
+    for seed in SEEDS[:6]:
+        _, _, marks = seeded_sketch(mannequin, cam, POSED, 0.3, seed)
+        fast = pose_to_sketch(mannequin, cam, marks, chains=limbs)
+        slow = pose_to_sketch(mannequin, cam, marks, chains=limbs, limits=wide)
+        assert fast.iterations <= len(fast.chains) < slow.iterations
+        # the marked joints to 10 µm: toward an unreachable ray the iterations stop when the
+        # error stops decreasing, a few µm short; the twist about a bone (the hands'
+        # fingers) is free
+        idx = sk.indices(MARKS)
+        np.testing.assert_allclose(sk.joint_positions(fast.pose)[idx],
+                                   sk.joint_positions(slow.pose)[idx], atol=1e-5)
+        assert fast.unreachable == slow.unreachable
+        for n, r in fast.residuals.items():
+            assert r == pytest.approx(slow.residuals[n], abs=1e-3), (seed, n)

@@ -39,7 +39,14 @@ The package: :mod:`~vdanim.ik.chains` (:class:`ChainSet`, the solve), :mod:`~vda
 :mod:`~vdanim.ik.common`.
 """
 
-from vdanim.ik.chains import ChainSet, IKResult, solve_chain, solve_chains, validate_chain
+from vdanim.ik.chains import (
+    ChainSet,
+    IKResult,
+    point_bone,
+    solve_chain,
+    solve_chains,
+    validate_chain,
+)
 from vdanim.ik.common import SOLVE_OPTIONS, check_ik_options, skeleton_of
 from vdanim.ik.jacobian import PositionJacobian, position_jacobian
 from vdanim.ik.limits import JointLimits
@@ -51,6 +58,7 @@ __all__ = [
     "validate_chain",
     "solve_chain",
     "solve_chains",
+    "point_bone",
     "position_jacobian",
     "PositionJacobian",
     "skeleton_of",

@@ -24,14 +24,14 @@ from vdanim.rotations import (
     cross3,
     expmap_and_left_jacobian_unchecked,
     expmap_one,
-    expmap_to_matrix,
+    expmap_to_matrix_unchecked,
     matrix_to_expmap_one,
     reparametrize,
 )
 from vdanim.skeleton import Skeleton
 from vdanim.tolerances import tol as _tol
 
-__all__ = ["IKResult", "ChainSet", "validate_chain", "solve_chain", "solve_chains"]
+__all__ = ["IKResult", "ChainSet", "validate_chain", "solve_chain", "solve_chains", "point_bone"]
 
 _EYE4 = np.eye(4)
 
@@ -223,7 +223,7 @@ class ChainSet:
             RL[:, :3, 3] *= pose.scales[:, None]
         v = pose.rotations
         na = len(self._anc)
-        Rf = expmap_to_matrix(v[self._fixed])
+        Rf = expmap_to_matrix_unchecked(v[self._fixed])   # a checked Pose's
         # world transforms of the fixed ancestors, root first
         A = RL[self._anc]
         A[:, :3, :3] = A[:, :3, :3] @ Rf[:na]
@@ -380,14 +380,13 @@ class ChainSet:
             raise InputError(f"limits are for {limits.n_joints} joints, the skeleton has "
                              f"{skel.n_joints}")
         reach, r_min = self.reach_at(pose)
+        if limits is None and self._one_bone:
+            return self._point_bone(pose, t, None if proj is None else d[0], proj, tol, reach,
+                                    r_min)
         scale = float(max(reach.max(initial=0.0), _tol.zero))
         lam_max = damping * scale
         clamp_len = np.maximum(clamp * reach, 10 * tol)
         clamp_min = float(clamp_len.min())
-
-        if limits is None and self._one_bone:
-            return self._point_bone(pose, t, None if proj is None else d[0], proj, tol, reach,
-                                    r_min)
 
         evaluate = self._evaluator(pose, t, proj, sw)
 
@@ -496,43 +495,20 @@ class ChainSet:
     def _point_bone(self, pose: Pose, t: np.ndarray, d: np.ndarray | None,
                     proj: np.ndarray | None, tol: float, reach: np.ndarray,
                     r_min: np.ndarray) -> IKResult:
-        """:meth:`solve` for one bone without limits, in closed form: where the damped least
-        squares iterations converge. The bone from its joint o (length ℓ) turns to point at
-        the goal — a point goal: at the point; a line goal t + s·d: at the line's point at
-        distance ℓ from o nearest the effector now (|t + s d − o|² = ℓ², the two depth
-        branches of the paper's §4.3.1), or, when the line passes beyond ℓ, at its point
-        nearest o (the error is then the line's distance from the sphere); ``d`` (3,) the
-        line's unit direction (zeros or None: a point goal), ``proj`` its I − d dᵀ. The
-        rotation is the least one in the world (about the axis perpendicular to the old and
-        the new bone: no twist about the bone)."""
+        """:meth:`solve` for one bone without limits, in closed form (:func:`point_bone`):
+        where the damped least squares iterations converge; ``d`` (3,) the line goal's unit
+        direction (zeros or None: a point goal), ``proj`` its I − d dᵀ (a line beyond the
+        bone's length: the error is the line's distance from the sphere)."""
         base, L4, _ = self._prepare(pose)
         dn, en = int(self._dof_node[0]), int(self._eff_node[0])
         j = int(self.dofs[0])
         F = base[dn] @ L4[dn]                   # the joint's frame before its own rotation
         o, G = F[:3, 3], F[:3, :3]
-        Rv = expmap_one(pose.rotations[j])
         off = L4[en, :3, 3]                     # the effector's offset in the joint's frame
-        length = float(np.sqrt(off @ off))
-        b = G @ (Rv @ off)                      # the bone now, world
-        goal = t[0]
-        if d is not None and float(d @ d) > 0.5:    # a line goal (``d`` unit; 0: a point)
-            w = goal - o
-            s0 = -float(d @ w)
-            disc = s0 * s0 - (float(w @ w) - length * length)
-            if disc >= 0.0:
-                q = np.sqrt(disc)
-                p1, p2 = goal + (s0 + q) * d, goal + (s0 - q) * d
-                now = o + b
-                goal = p1 if np.sum((p1 - now) ** 2) <= np.sum((p2 - now) ** 2) else p2
-            else:
-                goal = goal + s0 * d
-        u = goal - o
-        nu = float(np.sqrt(u @ u))
-        if nu > _tol.zero and length > _tol.zero:
-            Rv = G.T @ _turn(b / length, u / nu) @ G @ Rv
+        Rv, P = point_bone(o, G, expmap_one(pose.rotations[j]), off, t[0], d)
         v = pose.rotations.copy()
         v[j] = matrix_to_expmap_one(Rv)
-        P = (o + G @ (Rv @ off))[None]
+        P = P[None]
         e = t - P
         if proj is not None:
             e = np.einsum("gij,gj->gi", proj, e)
@@ -602,6 +578,41 @@ class ChainSet:
             targets=t, iterations=int(it), converged=bool(errs.max() <= tol),
             reachable=reachable, reach=reach,
         )
+
+
+def point_bone(o: np.ndarray, G: np.ndarray, Rv: np.ndarray, off: np.ndarray,
+               goal: np.ndarray, d: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """One bone turned to its goal, in closed form (:meth:`ChainSet.solve` for a chain of
+    one bone without limits; the docs' "one bone, in closed form"): the joint at ``o`` (3,),
+    its parent frame's rotation times its rest rotation ``G`` (3, 3), its own rotation
+    ``Rv`` (3, 3), the effector's offset ``off`` (3,) in its frame; the goal: the point
+    ``goal`` (3,), or with a unit ``d`` (3,) the line goal + s·d (``d`` None or zeros: a
+    point). Returns (the joint's new rotation (3, 3), the effector's new position (3,)).
+
+    A point goal: the bone points at it. A line goal: at its point at the bone's length ℓ
+    from o (|goal + s d − o|² = ℓ²) nearer the effector now — of the two depth branches
+    (paper §4.3.1) the one on the effector's side of the line's foot, where the iterations
+    descend to — or, when the line passes beyond ℓ, at its point nearest o. The rotation is
+    the least one in the world (about the axis perpendicular to the old and the new bone: no
+    twist about the bone)."""
+    length = float(np.sqrt(off @ off))
+    b = G @ (Rv @ off)                      # the bone now, world
+    if d is not None and float(d @ d) > 0.5:
+        w = goal - o
+        s0 = -float(d @ w)
+        disc = s0 * s0 - (float(w @ w) - length * length)
+        if disc >= 0.0:
+            q = np.sqrt(disc)
+            p1, p2 = goal + (s0 + q) * d, goal + (s0 - q) * d
+            now = o + b
+            goal = p1 if np.sum((p1 - now) ** 2) <= np.sum((p2 - now) ** 2) else p2
+        else:
+            goal = goal + s0 * d
+    u = goal - o
+    nu = float(np.sqrt(u @ u))
+    if nu > _tol.zero and length > _tol.zero:
+        Rv = G.T @ _turn(b / length, u / nu) @ G @ Rv
+    return Rv, o + G @ (Rv @ off)
 
 
 def _turn(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -38,16 +38,27 @@ from typing import Any
 import numpy as np
 
 from vdanim.errors import InputError, as_flag, as_int, as_number, as_points
-from vdanim.ik import ChainSet, IKResult, JointLimits, check_ik_options, skeleton_of, validate_chain
+from vdanim.ik import (
+    ChainSet,
+    IKResult,
+    JointLimits,
+    check_ik_options,
+    point_bone,
+    skeleton_of,
+    validate_chain,
+)
+from vdanim.kinematics import ancestors, forward_kinematics
 from vdanim.pose import Pose, check_pose
 from vdanim.posing._inputs import check_camera, joint_marks
 from vdanim.posing.chains import ChainPlan, chain_groups, decompose_chains, explicit_plan
+from vdanim.rotations import expmap_one, matrix_to_expmap_one
 from vdanim.skeleton import Skeleton
 
 __all__ = ["PoseResult", "pose_to_sketch", "pose_chain", "tweak_joint", "unreachable_effectors"]
 
 _GOALS = ("nearest", "ray")
 #: the IK options pose_to_sketch passes on (limits, goals and directions are its own)
+_EYE4 = np.eye(4)
 _POSING_IK_OPTIONS = frozenset({"tol", "max_iter", "damping", "max_step", "clamp"})
 
 
@@ -154,29 +165,102 @@ def _solve_rounds(
 #: a ChainSet is immutable, so threads may share one (the editor builds a shot in the
 #: background while a request poses); the lock guards the dict
 _SOLVERS: dict[tuple[int, tuple[tuple[int, ...], ...]],
-               tuple[Skeleton, bytes, list[list[int]], list[ChainSet]]] = {}
+               tuple[Skeleton, bytes, list[list[int]], list[ChainSet], bool]] = {}
 _SOLVERS_LOCK = threading.Lock()
 
 
 def _solvers(skel: Skeleton, idx_chains: list[list[int]]
-             ) -> tuple[list[list[int]], list[ChainSet]]:
-    """The groups of ``idx_chains`` solved together (:func:`chain_groups`) and a ChainSet for
-    each, built once per skeleton and chains (kept for the last 32). A skeleton edited in
-    place (the editor's joint tools) misses: the key holds its bones."""
+             ) -> tuple[list[list[int]], list[ChainSet], bool]:
+    """The groups of ``idx_chains`` solved together (:func:`chain_groups`), a ChainSet for
+    each, and whether every chain is one bone none of which turns an earlier one's effector
+    (:func:`_pose_bones`), built once per skeleton and chains (kept for the last 32). A
+    skeleton edited in place (the editor's joint tools) misses: the key holds its bones."""
     key = (id(skel), tuple(tuple(c) for c in idx_chains))
     bones = np.asarray(skel.parents).tobytes() + np.asarray(skel.rest_local).tobytes()
     with _SOLVERS_LOCK:
         hit = _SOLVERS.get(key)
     # the entry holds skel, so its id is not reused while it is there
     if hit is not None and hit[0] is skel and hit[1] == bones:
-        return hit[2], hit[3]
+        return hit[2], hit[3], hit[4]
     groups = [list(g) for g in chain_groups(skel, idx_chains)] if idx_chains else []
     solvers = [ChainSet.build(skel, [idx_chains[i] for i in g]) for g in groups]
+    one_bone = _independent_bones(skel, [idx_chains[g[0]] for g in groups]) if all(
+        len(g) == 1 for g in groups) and groups else False
     with _SOLVERS_LOCK:
         if len(_SOLVERS) >= 32:
             _SOLVERS.pop(next(iter(_SOLVERS)))
-        _SOLVERS[key] = (skel, bones, groups, solvers)
-    return groups, solvers
+        _SOLVERS[key] = (skel, bones, groups, solvers, one_bone)
+    return groups, solvers, one_bone
+
+
+def _independent_bones(skel: Skeleton, chains: list[list[int]]) -> bool:
+    """Whether every chain (in solving order) is one bone — its joint and, as the joint's
+    child, the effector — and none turns an effector of a chain before it."""
+    par = skel.parents
+    if any(len(c) != 2 or int(par[c[1]]) != c[0] for c in chains):
+        return False
+    above: set[int] = set()   # the joints that move an earlier effector (its ancestors)
+    for j, e in chains:
+        if j in above:
+            return False
+        above.update(ancestors(par, e))
+    return True
+
+
+def _pose_bones(skel: Skeleton, camera: Any, pose: Pose, chains: list[list[int]],
+                marks: list[np.ndarray], rays: list[tuple[np.ndarray, np.ndarray]],
+                pixel_tol: float) -> tuple[Pose, int]:
+    """Algorithm 1's pass when every chain is one bone (:func:`_independent_bones`): each,
+    in order, turned to its ray in closed form (:func:`vdanim.ik.point_bone`, what
+    :meth:`ChainSet.solve` does for one) and kept unless its pixel error grows, as
+    :func:`_solve_rounds` does — with the world frames kept up to date between chains
+    instead of one forward kinematics per chain. Returns the pose and the chains solved."""
+    par, rest = skel.parents, skel.rest_local
+    sc = pose.scales
+    W = forward_kinematics(par, rest, pose.root, pose.rotations, sc)
+    v = pose.rotations.copy()
+    turned: set[int] = set()
+    fresh: dict[int, np.ndarray] = {}
+
+    def local(k: int, R: np.ndarray | None = None) -> np.ndarray:
+        L = rest[k].copy()
+        L[:3, :3] = rest[k, :3, :3] if R is None else rest[k, :3, :3] @ R
+        if sc is not None:
+            L[:3, 3] *= sc[k]
+        if par[k] < 0:
+            L[:3, 3] = pose.root
+        return L
+
+    def world(k: int) -> np.ndarray:
+        if k < 0:
+            return _EYE4
+        if k in fresh:
+            return fresh[k]
+        a = k
+        while a >= 0 and a not in turned:
+            a = int(par[a])
+        if a < 0:                       # nothing above k turned: the pass's start
+            return W[k]
+        fresh[k] = world(int(par[k])) @ local(k, expmap_one(v[k]))
+        return fresh[k]
+
+    solved = 0
+    for (j, e), m, (ro, rd) in zip(chains, marks, rays, strict=True):
+        F = world(int(par[j])) @ local(j)    # the joint's frame before its own rotation
+        o, G = F[:3, 3], F[:3, :3]
+        Rv = expmap_one(v[j])
+        off = rest[e, :3, 3] * (1.0 if sc is None else sc[e])
+        X0 = o + G @ (Rv @ off)
+        err0 = float(np.linalg.norm(camera.project(X0) - m[0]))
+        if not err0 > pixel_tol:
+            continue
+        R1, X1 = point_bone(o, G, Rv, off, ro[0], rd[0])
+        solved += 1
+        if float(np.linalg.norm(camera.project(X1) - m[0])) <= err0:
+            v[j] = matrix_to_expmap_one(R1)
+            turned.add(j)
+            fresh.clear()
+    return Pose._trusted(pose.root.copy(), v, None if sc is None else sc.copy()), solved
 
 
 def _plan(skel: Skeleton, jm: dict[int, np.ndarray], chains: Sequence[Sequence[str | int]] | None,
@@ -284,7 +368,7 @@ def pose_to_sketch(
 
     plan = _plan(skel, jm, chains, rigid, max_segments)
     idx_chains = [[skel.index(j) for j in c] for c in plan.chains]
-    groups, solvers = _solvers(skel, idx_chains)
+    groups, solvers, bones = _solvers(skel, idx_chains)
     marks_of = [np.array([jm[idx_chains[i][-1]] for i in g]) for g in groups]
     eff = np.array([c[-1] for c in idx_chains], dtype=np.int64)
     m_eff = np.array([jm[e] for e in eff]).reshape(-1, 2)
@@ -298,7 +382,15 @@ def pose_to_sketch(
         cut = np.cumsum([len(m) for m in marks_of])[:-1]
         rays_of = list(zip(np.split(o, cut), np.split(d, cut), strict=True))
     X = None   # the joints at `pose` once a pass has taken them, until the pose changes
-    for _ in range(max_passes if groups else 0):
+    if goal == "ray" and limits is None and bones:
+        # every chain one bone, none turning an earlier one's effector: one pass of the
+        # closed form (a second would change nothing)
+        pose, n = _pose_bones(skel, camera, pose, [idx_chains[g[0]] for g in groups],
+                              marks_of, rays_of, pixel_tol)
+        rounds, iters = n, n
+        X = skel.joint_positions(pose)
+        now = _pixel_error(camera, X[eff], m_eff)
+    for _ in range(max_passes if groups and X is None else 0):
         for k, (cs, m) in enumerate(zip(solvers, marks_of, strict=True)):
             X0 = cs.effector_positions(pose)
             pose, _, r, n_it = _solve_rounds(
