@@ -21,7 +21,11 @@ from vdanim.kinematics import (
     local_transforms_of_matrices,
 )
 from vdanim.pose import Pose, check_pose
-from vdanim.rotations import SKEW_BASIS, expmap_and_left_jacobian_unchecked
+from vdanim.rotations import (
+    SKEW_BASIS,
+    expmap_and_left_jacobian_unchecked,
+    expmap_to_matrix_unchecked,
+)
 from vdanim.skeleton import Skeleton
 
 __all__ = ["position_jacobian", "PositionJacobian"]
@@ -143,8 +147,9 @@ class PositionJacobian:
         """``(p (n, 3), jacobians)``: the positions of :meth:`evaluate_with_scales` now and
         a function giving its ``(J, Js)`` later from the same forward kinematics — for a
         solver that needs the Jacobian only of the steps it keeps."""
-        p, W, Jl = self._kinematics(root, rotations, scales)
-        return p, lambda: (self._rotation_jacobian(p, W, Jl), self._scale_jacobian(W))
+        p, W, rs = self._kinematics(root, rotations, scales)
+        return p, lambda: (self._rotation_jacobian(p, W, self._dof_left_jacobians(rs)),
+                           self._scale_jacobian(W))
 
     def _scale_jacobian(self, W: np.ndarray) -> np.ndarray:
         """(3n, S) ∂p/∂log s (:meth:`evaluate_with_scales`) from the world transforms W."""
@@ -181,28 +186,34 @@ class PositionJacobian:
 
     def _evaluate(self, root: np.ndarray, rotations: np.ndarray,
                   scales: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        p, W, Jl = self._kinematics(root, rotations, scales)
-        return p, self._rotation_jacobian(p, W, Jl), W
+        p, W, rs = self._kinematics(root, rotations, scales)
+        return p, self._rotation_jacobian(p, W, self._dof_left_jacobians(rs)), W
 
     def _kinematics(self, root: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None
                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(p (n, 3), the world transforms W of ``sub``, the left Jacobians J_l of ``sub``'s
-        exp-maps): one pass of Rodrigues for the forward kinematics and the Jacobian."""
+        """(p (n, 3), the world transforms W of ``sub``, ``sub``'s exp-maps): the forward
+        kinematics alone (the left Jacobians of the dofs only when a Jacobian is asked for,
+        :meth:`_dof_left_jacobians`: a solver's rejected steps and probes need positions)."""
         rest, _ = self._rest
         if self.sub is not None:
             rotations = rotations[self.sub]
             scales = None if scales is None else scales[self.sub]
-        R, Jl = expmap_and_left_jacobian_unchecked(rotations)
+        R = expmap_to_matrix_unchecked(rotations)
         parents = self.skeleton.parents if self.sub is None else self.sub_parents
         W = chain_locals(parents, local_transforms_of_matrices(rest, root, R, scales))
-        return W[self._numbering()[0], :3, 3], W, Jl
+        return W[self._numbering()[0], :3, 3], W, rotations
+
+    def _dof_left_jacobians(self, rotations: np.ndarray) -> np.ndarray:
+        """(D, 3, 3) J_l of the dofs' exp-maps, from ``sub``'s exp-maps (:meth:`_kinematics`)."""
+        return expmap_and_left_jacobian_unchecked(rotations[self._numbering()[1]])[1]
 
     def _rotation_jacobian(self, p: np.ndarray, W: np.ndarray, Jl: np.ndarray) -> np.ndarray:
-        """(3n, 3D) ∂p/∂v (:meth:`evaluate`) from :meth:`_kinematics`' parts."""
+        """(3n, 3D) ∂p/∂v (:meth:`evaluate`) from :meth:`_kinematics`' parts and the dofs'
+        left Jacobians ``Jl`` (D, 3, 3)."""
         jidx, didx, _, par, _ = self._numbering()
         _, rest_dofs = self._rest
         Gp = np.where((par >= 0)[:, None, None], W[np.maximum(par, 0), :3, :3], np.eye(3))
-        M = Gp @ rest_dofs @ Jl[didx]                                # (D, 3, 3) G J_l(v)
+        M = Gp @ rest_dofs @ Jl                                      # (D, 3, 3) G J_l(v)
         n, D = len(jidx), len(didx)
         Kr = ((W[didx, :3, 3][None] - p[:, None]).reshape(-1, 3) @ SKEW_BASIS).reshape(
             n, D, 3, 3)

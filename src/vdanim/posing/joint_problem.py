@@ -264,8 +264,9 @@ class JointLeastSquares:
             u, w = h[:, :2], None
         else:
             w = h[:, 2]
-            if np.abs(w).min() <= 1e-12 * np.abs(w).max() or (self.model == "perspective"
-                                                              and w.min() <= 0):
+            # a point at depth 0 (and, for a pinhole, behind it): an infinitely bad step
+            if (w.min() <= 1e-12 * w.max() if self.model == "perspective"
+                    else np.abs(w).min() <= 1e-12 * np.abs(w).max()):
                 return np.full(2 * n + k, np.inf), lambda: np.zeros((2 * n + k, m))
             u = h[:, :2] / w[:, None]
         r = np.empty(2 * n + k)
@@ -425,10 +426,13 @@ def _camera_matrix(model: str, c: CameraState) -> np.ndarray:
     """(3, 4) the normalised camera of state ``c``."""
     if model == "projective":
         return c.reshape(3, 4)
-    if model == "perspective":
+    if model == "perspective":   # K [R | t], K = [[f, 0, cx], [0, f, cy], [0, 0, 1]]
         R, t, f, pp = c
-        K = np.array([[f, 0.0, pp[0]], [0.0, f, pp[1]], [0.0, 0.0, 1.0]])
-        return K @ np.column_stack([R, t])
+        P = np.empty((3, 4))
+        P[:, :3] = R
+        P[:, 3] = t
+        P[:2] = f * P[:2] + pp[:, None] * P[2]
+        return P
     P = np.zeros((3, 4))
     P[2, 3] = 1.0
     if model == "affine":
