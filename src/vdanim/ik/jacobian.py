@@ -17,7 +17,6 @@ from vdanim.kinematics import (
     chain_locals,
     depths,
     descendants_mask,
-    forward_kinematics,
     local_transforms_of_matrices,
 )
 from vdanim.pose import Pose, check_pose
@@ -169,12 +168,7 @@ class PositionJacobian:
     def _forward(self, root: np.ndarray, rotations: np.ndarray, scales: np.ndarray | None
                  ) -> np.ndarray:
         """World transforms (·, 4, 4) of ``sub`` (of every joint without it)."""
-        skel = self.skeleton
-        if self.sub is None:
-            return forward_kinematics(skel.parents, skel.rest_local, root, rotations, scales)
-        sub = self.sub
-        return forward_kinematics(self.sub_parents, skel.rest_local[sub], root, rotations[sub],
-                                  None if scales is None else scales[sub])
+        return self._kinematics(root, rotations, scales)[1]
 
     @cached_property
     def _rest(self) -> tuple[np.ndarray, np.ndarray]:

@@ -329,15 +329,17 @@ class JointLeastSquares:
             dv[:, 0], dv[:, 1] = -R[1], R[0]
             return -R[2], dv
         if self.model == "perspective":
+            # −Rᵀ[t]× = [C]× Rᵀ (C = −Rᵀt): dv = (I − v vᵀ)/‖d‖ · ([C]× Rᵀ | −Rᵀ | 0)
             R, t = c[0], c[1]
-            d = -R.T @ t - self._origin
-            dist = float(np.linalg.norm(d))
+            x, y, z = C = -(t @ R)
+            d = C - self._origin
+            dist = math.sqrt(float(d @ d))
             v = d / dist
-            tx = np.array([[0.0, -t[2], t[1]], [t[2], 0.0, -t[0]], [-t[1], t[0], 0.0]])
+            B = np.empty((3, 6))
+            B[:, :3] = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ R.T
+            B[:, 3:] = -R.T
             dv = np.zeros((3, nc))
-            proj = (np.eye(3) - np.outer(v, v)) / dist
-            dv[:, 0:3] = proj @ (-R.T @ tx)
-            dv[:, 3:6] = proj @ (-R.T)
+            dv[:, :6] = (B - np.outer(v, v @ B)) / dist
             return v, dv
         eps = 1e-6
         dv = np.stack([(self._viewpoint(_camera_step(self.model, nc, c, e))
