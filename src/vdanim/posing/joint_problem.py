@@ -337,7 +337,8 @@ class JointLeastSquares:
             v = d / dist
             B = np.empty((3, 6))
             B[:, :3] = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]) @ R.T
-            B[:, 3:] = -R.T
+            B[:, 3:] = -R.T @ np.array([[t[2], 0.0, t[0]], [0.0, t[2], t[1]],
+                                        [0.0, 0.0, t[2]]])    # δt = (t_z δa, t_z δb, t δlog t_z)
             dv = np.zeros((3, nc))
             dv[:, :6] = (B - np.outer(v, v @ B)) / dist
             return v, dv
@@ -454,9 +455,14 @@ def _camera_step(model: str, nc: int, c: CameraState, hc: np.ndarray) -> CameraS
     if model == "affine":
         return c + hc
     if model == "perspective":
+        # t = t_z (a, b, 1): a, b additive, t_z and f multiplicative — the far limit (both
+        # growing at a fixed ratio, the camera tending to weak perspective) a straight line
+        # in (log t_z, log f), as in vdanim.camera.perspective's step
         R, t, f, pp = c
-        return (rotation(hc[:3]) @ R, t + hc[3:6],
-                f * float(np.exp(hc[6])) if nc == 7 else f, pp)
+        tz = t[2] * math.exp(float(hc[5]))
+        return (rotation(hc[:3]) @ R,
+                tz * np.array([t[0] / t[2] + hc[3], t[1] / t[2] + hc[4], 1.0]),
+                f * math.exp(float(hc[6])) if nc == 7 else f, pp)
     R, s, t = c
     return (rotation(hc[:3]) @ R, s * float(np.exp(hc[5])) if nc == 6 else s,
             t + hc[3:5])
@@ -487,7 +493,7 @@ def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
         Y = X @ R.T
         du = u - pp                                   # f·Xc_xy / z
         # ∂u/∂Xc = [[f/z, 0, −du/z], [0, f/z, −dv/z]]; ∂Xc/∂ω = −[Y]× (step exp([ω]×)·R),
-        # ∂Xc/∂t = I, ∂u/∂log f = du
+        # ∂Xc/∂(a, b, log t_z) below (the step's t = t_z (a, b, 1)), ∂u/∂log f = du
         dXc = np.zeros((n, 2, 3))
         dXc[:, 0, 0] = dXc[:, 1, 1] = f / w
         dXc[:, :, 2] = -du / w[:, None]
@@ -495,7 +501,8 @@ def _camera_jacobian(model: str, c: CameraState, P: np.ndarray, X: np.ndarray,
         skew[:, 0, 1], skew[:, 0, 2], skew[:, 1, 2] = Y[:, 2], -Y[:, 1], Y[:, 0]
         skew[:, 1, 0], skew[:, 2, 0], skew[:, 2, 1] = -Y[:, 2], Y[:, 1], -Y[:, 0]
         J[:, :, 0:3] = np.einsum("nik,nkj->nij", dXc, skew)      # −[Y]× = [[0, Yz, −Yy], …]
-        J[:, :, 3:6] = dXc
+        tx, ty, tz = t                    # ∂Xc/∂(a, b, log t_z) = (t_z e₁, t_z e₂, t)
+        J[:, :, 3:6] = dXc @ np.array([[tz, 0.0, tx], [0.0, tz, ty], [0.0, 0.0, tz]])
         if nc == 7:
             J[:, :, 6] = du
         return np.einsum("nik,kj->nij", dXc, R)
