@@ -252,7 +252,7 @@ def test_refine_camera_fits_camera_and_pose_together(ch):
     joint = build_model(ch, sketch, refine_camera=True)
     res = joint.results["pose"].residuals
     assert set(res) == set(names)
-    err = np.array(list(res.values()))
+    err = np.array([res[n] for n in names])
     assert np.sqrt(np.mean(err**2)) < 2 * sigma and err.max() < 5 * sigma
     # the model's camera is the refined one, and it reprojects its own pose onto the marks
     got = joint.camera.project(sk.joint_positions(joint.pose)[sk.indices(names)])

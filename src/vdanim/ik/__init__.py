@@ -34,19 +34,16 @@ for any pose and targets; :func:`solve_chain` and :func:`solve_chains` do both i
 :class:`PositionJacobian` does the same for the positions of any joints and their Jacobian
 with respect to any dofs (:func:`position_jacobian` in one call).
 
-The package: :mod:`~vdanim.ik.chains` (:class:`ChainSet`, the solve), :mod:`~vdanim.ik.limits`
-(:class:`JointLimits`), :mod:`~vdanim.ik.jacobian` (:class:`PositionJacobian`) and
-:mod:`~vdanim.ik.common`.
+A chain of one bone without limits is solved in closed form instead (:func:`point_bone`: the
+bone turned to its goal by the least rotation), where the iterations would land.
+
+The package: :mod:`~vdanim.ik.chains` (:class:`ChainSet`, the solve), :mod:`~vdanim.ik.bone`
+(:func:`point_bone`), :mod:`~vdanim.ik.limits` (:class:`JointLimits`),
+:mod:`~vdanim.ik.jacobian` (:class:`PositionJacobian`) and :mod:`~vdanim.ik.common`.
 """
 
-from vdanim.ik.chains import (
-    ChainSet,
-    IKResult,
-    point_bone,
-    solve_chain,
-    solve_chains,
-    validate_chain,
-)
+from vdanim.ik.bone import point_bone
+from vdanim.ik.chains import ChainSet, IKResult, solve_chain, solve_chains, validate_chain
 from vdanim.ik.common import SOLVE_OPTIONS, check_ik_options, skeleton_of
 from vdanim.ik.jacobian import PositionJacobian, position_jacobian
 from vdanim.ik.limits import JointLimits

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from vdanim.errors import InputError, as_int, as_number, as_points
-from vdanim.ik.common import SOLVE_OPTIONS, ChainSpec, check_ik_options, skeleton_of
+from vdanim.ik.bone import point_bone
+from vdanim.ik.common import SOLVE_OPTIONS, ChainSpec, IKResult, check_ik_options, skeleton_of
 from vdanim.ik.dls import dls_step
 from vdanim.ik.jacobian import PositionJacobian
 from vdanim.ik.limits import JointLimits
@@ -21,7 +22,6 @@ from vdanim.kinematics import ancestors
 from vdanim.pose import Pose, check_pose
 from vdanim.rotations import (
     SKEW_BASIS,
-    cross3,
     expmap_and_left_jacobian_unchecked,
     expmap_one,
     expmap_to_matrix_unchecked,
@@ -34,40 +34,6 @@ from vdanim.tolerances import tol as _tol
 __all__ = ["IKResult", "ChainSet", "validate_chain", "solve_chain", "solve_chains", "point_bone"]
 
 _EYE4 = np.eye(4)
-
-
-@dataclass(frozen=True, eq=False)
-class IKResult:
-    """What an IK solve returns.
-
-    pose: the solved :class:`~vdanim.pose.Pose` (only the chains' rotating joints changed).
-    errors: (G,) metres, distance of each effector from its goal (from its line, for goals
-        with a direction) at the end.
-    effectors: (G,) int, the effector joint of each goal; positions: (G, 3) their final world
-        positions, metres; targets: (G, 3) the goals.
-    iterations: the number of solver iterations.
-    converged: every error ≤ the tolerance.
-    reachable: (G,) bool — whether each goal lies within its chain's reach, the spherical
-        shell r_min ≤ ‖goal − chain root‖ ≤ Σ segment lengths that ball joints can reach
-        (ignoring joint limits and the other chains). An unreachable goal is reached toward:
-        its error is then the distance from the shell, e.g. distance − reach.
-    reach: (G,) metres, each chain's reach Σ segment lengths.
-    """
-
-    pose: Pose
-    errors: np.ndarray
-    effectors: np.ndarray
-    positions: np.ndarray
-    targets: np.ndarray
-    iterations: int
-    converged: bool
-    reachable: np.ndarray
-    reach: np.ndarray
-
-    @property
-    def error(self) -> float:
-        """The largest goal error, metres."""
-        return float(self.errors.max(initial=0.0))
 
 
 # -- chains --------------------------------------------------------------------------------
@@ -578,56 +544,6 @@ class ChainSet:
             targets=t, iterations=int(it), converged=bool(errs.max() <= tol),
             reachable=reachable, reach=reach,
         )
-
-
-def point_bone(o: np.ndarray, G: np.ndarray, Rv: np.ndarray, off: np.ndarray,
-               goal: np.ndarray, d: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """One bone turned to its goal, in closed form (:meth:`ChainSet.solve` for a chain of
-    one bone without limits; the docs' "one bone, in closed form"): the joint at ``o`` (3,),
-    its parent frame's rotation times its rest rotation ``G`` (3, 3), its own rotation
-    ``Rv`` (3, 3), the effector's offset ``off`` (3,) in its frame; the goal: the point
-    ``goal`` (3,), or with a unit ``d`` (3,) the line goal + s·d (``d`` None or zeros: a
-    point). Returns (the joint's new rotation (3, 3), the effector's new position (3,)).
-
-    A point goal: the bone points at it. A line goal: at its point at the bone's length ℓ
-    from o (|goal + s d − o|² = ℓ²) nearer the effector now — of the two depth branches
-    (paper §4.3.1) the one on the effector's side of the line's foot, where the iterations
-    descend to — or, when the line passes beyond ℓ, at its point nearest o. The rotation is
-    the least one in the world (about the axis perpendicular to the old and the new bone: no
-    twist about the bone)."""
-    length = float(np.sqrt(off @ off))
-    b = G @ (Rv @ off)                      # the bone now, world
-    if d is not None and float(d @ d) > 0.5:
-        w = goal - o
-        s0 = -float(d @ w)
-        disc = s0 * s0 - (float(w @ w) - length * length)
-        if disc >= 0.0:
-            q = np.sqrt(disc)
-            p1, p2 = goal + (s0 + q) * d, goal + (s0 - q) * d
-            now = o + b
-            goal = p1 if np.sum((p1 - now) ** 2) <= np.sum((p2 - now) ** 2) else p2
-        else:
-            goal = goal + s0 * d
-    u = goal - o
-    nu = float(np.sqrt(u @ u))
-    if nu > _tol.zero and length > _tol.zero:
-        Rv = G.T @ _turn(b / length, u / nu) @ G @ Rv
-    return Rv, o + G @ (Rv @ off)
-
-
-def _turn(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """The least rotation (3, 3) taking unit vector ``a`` to unit vector ``b``: about a × b by
-    the angle between them (Rodrigues); half a turn about a perpendicular when opposite."""
-    k = cross3(a, b)
-    s2, c = float(k @ k), float(a @ b)
-    if s2 <= 1e-24:
-        if c > 0.0:
-            return np.eye(3)
-        p = cross3(a, np.eye(3)[int(np.argmin(np.abs(a)))])
-        p /= np.linalg.norm(p)
-        return 2.0 * np.outer(p, p) - np.eye(3)
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + K + (K @ K) * ((1.0 - c) / s2)
 
 
 def solve_chain(
