@@ -5,12 +5,17 @@ arrives; if that is inside a finaliser (``__del__``, a generator being closed, a
 callback), the exception is printed as "ignored" and the work goes on — a long render would
 then finish and replace the file the user meant to keep. :func:`install` records the signal
 as well, and long loops call :func:`check` once per step, so the interrupt takes effect at
-the next step even when the first ``KeyboardInterrupt`` was swallowed.
+the next step even when the first ``KeyboardInterrupt`` was swallowed. Such a swallowed
+interrupt is not printed either (Python would print "Exception ignored in …" and a traceback
+under the user's Ctrl-C): :func:`install` sets a ``sys.unraisablehook`` that drops a
+:class:`KeyboardInterrupt` the recorded signal raised in a finaliser and passes everything
+else to the hook before it.
 """
 
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from types import FrameType
 
@@ -35,10 +40,27 @@ def _handler(signum: int, frame: FrameType | None) -> None:
 
 def install() -> None:
     """Route SIGINT and SIGTERM through the recording handler (main thread only; a no-op
-    elsewhere): both unwind the stack, so temporary files are removed and the old files kept."""
+    elsewhere): both unwind the stack, so temporary files are removed and the old files kept.
+    An interrupt that lands in a finaliser is recorded, not printed (:func:`_unraisable`)."""
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, _handler)
         signal.signal(signal.SIGTERM, _handler)
+        if sys.unraisablehook is not _unraisable:
+            global _previous_hook
+            _previous_hook = sys.unraisablehook
+            sys.unraisablehook = _unraisable
+
+
+_previous_hook = sys.unraisablehook
+
+
+def _unraisable(args: object) -> None:
+    """``sys.unraisablehook``: a KeyboardInterrupt raised in a finaliser after the signal was
+    recorded is the signal's (:func:`check` raises it at the next step): dropped; anything
+    else goes to the hook that was there before."""
+    if isinstance(getattr(args, "exc_value", None), KeyboardInterrupt) and _requested.is_set():
+        return
+    _previous_hook(args)
 
 
 def requested() -> bool:

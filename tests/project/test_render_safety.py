@@ -211,3 +211,35 @@ def test_a_staged_folder_replaces_the_old_one_whole(tmp_path):
     assert sorted(p.name for p in d.iterdir()) == ["0.png", "1.png"]
     assert _temporaries(tmp_path) == []
     assert np.all(np.array([1]))
+
+
+def test_an_interrupt_in_a_finaliser_is_recorded_not_printed(tmp_path):
+    """Ctrl-C landing in a finaliser (an open file's __del__ at the moment of the signal):
+    Python cannot raise it there and would print "Exception ignored in … Traceback"; after
+    vdanim.interrupt.install() it is recorded and not printed — check() raises it at the next
+    step — while an error of another kind in a finaliser is still reported."""
+    script = tmp_path / "fin.py"
+    script.write_text(
+        "import gc, os, signal, sys\n"
+        "from vdanim import interrupt\n"
+        "interrupt.install()\n"
+        "class Slow:\n"
+        "    def __del__(self):\n"
+        "        os.kill(os.getpid(), signal.SIGINT)   # the signal arrives in the finaliser\n"
+        "class Bad:\n"
+        "    def __del__(self):\n"
+        "        raise ValueError('a real error in a finaliser')\n"
+        "Slow(); gc.collect()\n"
+        "print('requested', interrupt.requested(), flush=True)\n"
+        "Bad(); gc.collect()\n"
+        "try:\n"
+        "    interrupt.check()\n"
+        "except KeyboardInterrupt:\n"
+        "    print('raised at the next step', flush=True)\n")
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2] / "src")}
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                       env=env, timeout=60)
+    assert r.returncode == 0, r.stderr
+    assert "requested True" in r.stdout and "raised at the next step" in r.stdout
+    assert "KeyboardInterrupt" not in r.stderr
+    assert "ValueError: a real error in a finaliser" in r.stderr
