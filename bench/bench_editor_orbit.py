@@ -5,11 +5,13 @@ on the CPU renderer (SwiftShader) at 1280×720"), on the bundled mannequin examp
 GPU, and through SwiftShader as headless Chromium does by default), the 3D view's canvas at
 1280 × 720, its view-sphere mode; for four seconds every animation frame turns the orbit by
 1.5° and the page blends the key meshes and their normals for the new direction
-(``vdanim-three``'s weights and vertex blend; the keys' normals are computed once) and draws.
+(``vdanim-three``'s weights and vertex blend; the keys' normals are computed once) and draws —
+while orbiting from the orbit's coarse index (a quarter of the triangles, meshoptimizer's
+simplifier; ``web/editor/src/lod.ts``), whole once the orbit rests.
 
-Baseline: the same orbit of the sketch's own mesh (the pose mode: drawing only, no blend), so
-the ratio is what the blend costs. Beside it, the floor: an empty frame cleared and
-presented. Skipped (no rows, a note on stderr)
+Baseline: the same orbit drawn whole every frame (``view.orbitDetail = false``). Beside it, the
+orbit of the sketch's own mesh (the pose mode: drawing only, no blend) and the floor: an empty
+frame cleared and presented. Skipped (no rows, a note on stderr)
 without chromium, Playwright or the built page.
 """
 
@@ -136,8 +138,11 @@ def _measure(p, url: str, args: list[str]) -> tuple[str, float, float, float, in
                                timeout=180_000)
         keys = len(page.evaluate("() => window.vdanimEditor.view.sphereWeights.w"))
         full = page.evaluate(ORBIT_JS, SECONDS)
+        page.evaluate("() => { window.vdanimEditor.view.orbitDetail = false; }")
+        whole = page.evaluate(ORBIT_JS, SECONDS)
+        page.evaluate("() => { window.vdanimEditor.view.orbitDetail = true; }")
         floor = page.evaluate(FLOOR_JS, SECONDS)
-        return renderer, full, plain, floor, keys
+        return renderer, full, whole, plain, floor, keys
     finally:
         browser.close()
 
@@ -161,14 +166,19 @@ def run() -> list[dict]:
         try:
             with sync_playwright() as p:
                 for how, args in COMPOSITORS.items():
-                    renderer, full, plain, floor, keys = _measure(p, url, args)
+                    renderer, full, whole, plain, floor, keys = _measure(p, url, args)
                     load = os.getloadavg()[0]
                     where = (f"{how}; renderer {renderer}; load average {load:.1f} on "
                              f"{os.cpu_count()} cores; issue 12 asks >= 30 fps")
                     rows += [
                         row(f"editor: orbit of the blended view sphere, {how}, {W}x{H}", full,
-                            "fps", plain, note=f"baseline: the same orbit of one mesh, no "
-                            f"blend; {TRIANGLES} triangles, {keys} keys weighted; {where}"),
+                            "fps", whole, note=f"while orbiting drawn from a quarter of its "
+                            f"{TRIANGLES} triangles (lod.ts), whole once it rests; baseline: "
+                            f"the same orbit drawn whole every frame; {keys} keys weighted; "
+                            f"{where}"),
+                        row(f"editor: orbit of one mesh drawn whole, no blend, {how}, {W}x{H}",
+                            plain, "fps", whole, note=f"the pose mode's orbit; baseline: the "
+                            f"blended orbit drawn whole (what the blend costs); {where}"),
                         row(f"editor: an empty WebGL frame, {how}, {W}x{H}", floor, "fps",
                             note=f"the floor of any orbit here: the 3D view's scene hidden, "
                             f"each frame cleared and presented; {where}")]

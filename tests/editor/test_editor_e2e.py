@@ -181,6 +181,12 @@ def test_editor_end_to_end(server):
         page.evaluate(f"(d) => {ed}.view.lookFrom(d)", between)
         w = page.evaluate(f"() => {ed}.view.sphereWeights")
         assert max(w["w"]) < 1.0 - 1e-3   # between two keys: a blend
+        # an orbit frame draws the coarse mesh (lod.ts); once the orbit rests, the full one,
+        # blended with the same weights
+        assert page.evaluate(f"() => {ed}.view.drawnWhole") is False
+        page.wait_for_function(f"() => {ed}.view.drawnWhole", timeout=10_000)
+        settled = page.evaluate(f"() => {ed}.view.sphereWeights")
+        assert settled["idx"] == w["idx"] and settled["w"] == pytest.approx(w["w"], abs=1e-12)
         shot = ARTEFACTS / "viewsphere.png"
         page.locator("#view3d").screenshot(path=str(shot))
         _not_blank(shot)

@@ -20,6 +20,7 @@ import * as THREE from "three";
 import { ApiError, buildWords, postBinary, postJSON, sketchPath } from "./api";
 import { faceOfDrawRow, pickJointByRay } from "./geometry";
 import { makeRenderer, meshGeometry, setPositionsAndNormals, skinMaterial, updatePositions, type SkinLights } from "./gl";
+import { compact, gather, orbitIndex, SETTLE_MS, type CompactIndex } from "./lod";
 import { barycentricHit } from "./sketch";
 import { blendFor, loadSphere, sphereWidget, weightWords, type SphereState } from "./sphere";
 import { store } from "./state";
@@ -59,6 +60,15 @@ export class View3D {
   /** the view sphere's weights at the current orbit (view-sphere mode), for the page and tests */
   sphereWeights: { idx: number[]; w: number[]; rest: number } | null = null;
   private hintText = ""; private hintAt = -Infinity; private hintTimer = 0;
+  /** the orbit's coarse mesh (lod.ts): its index on its own vertices, and, once the sphere is
+   * loaded, its geometry, mesh, the keys gathered on its vertices and its blend buffers; the
+   * timer that draws the full mesh once the orbit rests */
+  private coarseIndex: CompactIndex | null = null;
+  private coarse: { mesh: THREE.Mesh; geometry: THREE.BufferGeometry; sphere: SphereState;
+                    blended: Float32Array; normals: Float32Array } | null = null;
+  private settleTimer = 0;
+  /** whether the view-sphere orbit draws the coarse mesh while moving (off: every frame whole) */
+  orbitDetail = true;
   selectedLatticeVertex = -1;
   selectedCell = -1;
 
@@ -117,6 +127,8 @@ export class View3D {
     this.geometry = meshGeometry(new Float32Array(ch.vertices), ch.drawFaces);
     this.geometry.addGroup(0, 3 * ch.drawClosed, 0);
     this.geometry.addGroup(3 * ch.drawClosed, ch.drawFaces.length - 3 * ch.drawClosed, 1);
+    this.dropCoarse();
+    this.coarseIndex = null;
     this.geometry.computeVertexNormals();
     this.mesh = new THREE.Mesh(this.geometry, [skinMaterial(SKIN, LIGHTS, THREE.FrontSide),
                                                skinMaterial(SKIN, LIGHTS, THREE.DoubleSide)]);
@@ -220,15 +232,57 @@ export class View3D {
   render(): void {
     this.place();
     if (this.mode === "sphere" && this.sphere && this.geometry && this.blended) {
-      const d = this.camera.position.clone().sub(this.target).toArray();
-      try {
-        const w = blendFor(this.sphere, d, this.blended, this.blendedNormals!);
-        this.sphereWeights = w;
-        setPositionsAndNormals(this.geometry, this.blended, this.blendedNormals!);
-        this.setHint(`blend: ${weightWords(this.sphere, w)}`);
-      } catch (err) { this.setHint((err as Error).message, true); }
+      // an orbit frame: the coarse mesh blended and drawn now, the full one once it rests
+      const c = this.orbitDetail ? this.coarse : null;
+      this.blendSphere(c);
+      if (c) {
+        window.clearTimeout(this.settleTimer);
+        this.settleTimer = window.setTimeout(() => this.settle(), SETTLE_MS);
+      }
     }
     this.renderer.render(this.scene, this.camera);
+  }
+
+  /** Blend the view sphere for the current eye into the coarse mesh (`c`) or the full one,
+   * and show that one. */
+  private blendSphere(c: View3D["coarse"]): void {
+    const d = this.camera.position.clone().sub(this.target).toArray();
+    try {
+      const w = c ? blendFor(c.sphere, d, c.blended, c.normals)
+                  : blendFor(this.sphere!, d, this.blended!, this.blendedNormals!);
+      if (c) setPositionsAndNormals(c.geometry, c.blended, c.normals);
+      else setPositionsAndNormals(this.geometry!, this.blended!, this.blendedNormals!);
+      this.sphereWeights = w;
+      this.setHint(`blend: ${weightWords(this.sphere!, w)}`);
+    } catch (err) { this.setHint((err as Error).message, true); }
+    if (this.mesh) this.mesh.visible = !c;
+    if (this.coarse) this.coarse.mesh.visible = !!c;
+  }
+
+  /** the orbit rested: the full mesh blended for where it stopped and drawn */
+  private settle(): void {
+    this.settleTimer = 0;
+    if (this.mode !== "sphere" || !this.sphere || !this.blended) return;
+    this.place();
+    this.blendSphere(null);
+    this.renderer.render(this.scene, this.camera);
+  }
+
+  /** the coarse mesh removed (a new character or sphere, or the view sphere left) */
+  private dropCoarse(): void {
+    window.clearTimeout(this.settleTimer);
+    this.settleTimer = 0;
+    if (this.coarse) {
+      this.scene.remove(this.coarse.mesh);
+      this.coarse.geometry.dispose();
+      this.coarse = null;
+    }
+    if (this.mesh) this.mesh.visible = true;
+  }
+
+  /** whether the mesh is drawn whole now (not the orbit's coarse mesh; for tests) */
+  get drawnWhole(): boolean {
+    return !this.coarse || !this.coarse.mesh.visible;
   }
 
   private async enterSphere(): Promise<void> {
@@ -244,6 +298,32 @@ export class View3D {
       return;
     }
     if (this.mode !== "sphere") return;
+    const ch = store.character;
+    if (!this.coarseIndex) {
+      // the orbit's coarse index, once per character, on its rest mesh (the blend moves the
+      // vertices, not which of them the triangles join)
+      const draw = await orbitIndex(ch.drawFaces, ch.drawClosed, new Float32Array(ch.vertices));
+      if (this.mode !== "sphere") return;
+      if (draw) this.coarseIndex = compact(draw, ch.vertices.length / 3);
+    }
+    this.dropCoarse();
+    if (this.coarseIndex && this.mesh) {
+      // the keys (and their normals, the full surface's) gathered on the coarse vertices once
+      const ci = this.coarseIndex, s = this.sphere!;
+      const sub: SphereState = { ...s, keys: s.keys.map((k) => gather(k, ci.vertices)),
+        keyNormals: s.keyNormals.map((k) => gather(k, ci.vertices)),
+        base: s.base && gather(s.base, ci.vertices),
+        baseNormals: s.baseNormals && gather(s.baseNormals, ci.vertices) };
+      const geometry = meshGeometry(gather(new Float32Array(ch.vertices), ci.vertices), ci.index);
+      geometry.setAttribute("normal", new THREE.BufferAttribute(new Float32Array(3 * ci.vertices.length), 3));
+      (geometry.getAttribute("normal") as THREE.BufferAttribute).setUsage(THREE.DynamicDrawUsage);
+      for (const g of ci.groups) geometry.addGroup(g.start, g.count, g.materialIndex);
+      const mesh = new THREE.Mesh(geometry, this.mesh.material);
+      mesh.visible = false;
+      this.scene.add(mesh);
+      this.coarse = { mesh, geometry, sphere: sub, blended: new Float32Array(3 * ci.vertices.length),
+                      normals: new Float32Array(3 * ci.vertices.length) };
+    }
     this.blended = new Float32Array(3 * (store.character.vertices.length / 3));
     this.blendedNormals = new Float32Array(this.blended.length);
     // one bounding sphere for every blend (a blend stays in the keys' hull): not one per frame
@@ -251,6 +331,7 @@ export class View3D {
     for (const k of [...this.sphere.keys, ...(this.sphere.base ? [this.sphere.base] : [])])
       box.union(new THREE.Box3().setFromArray(k));
     this.geometry!.boundingSphere = box.getBoundingSphere(new THREE.Sphere());
+    if (this.coarse) this.coarse.geometry.boundingSphere = this.geometry!.boundingSphere.clone();
     if (this.sphereGroup) this.scene.remove(this.sphereGroup);
     const size = this.geometry!.boundingBox!.getSize(new THREE.Vector3()).length();
     this.sphereGroup = sphereWidget(this.sphere, this.target, 0.6 * size);
@@ -261,6 +342,7 @@ export class View3D {
   }
 
   private leaveSphere(): void {
+    this.dropCoarse();
     if (this.sphereGroup) this.scene.remove(this.sphereGroup);
     this.sphereGroup = null;
     this.sphereWeights = null;
