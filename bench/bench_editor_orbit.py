@@ -6,7 +6,7 @@ GPU, and through SwiftShader as headless Chromium does by default), the 3D view'
 1280 × 720, its view-sphere mode; for four seconds every animation frame turns the orbit by
 1.5° and the page blends the key meshes and their normals for the new direction
 (``vdanim-three``'s weights and vertex blend; the keys' normals are computed once) and draws —
-while orbiting from the orbit's coarse index (a quarter of the triangles, meshoptimizer's
+while orbiting from the orbit's coarse mesh (15 % of the triangles, meshoptimizer's
 simplifier; ``web/editor/src/lod.ts``), whole once the orbit rests.
 
 Baseline: the same orbit drawn whole every frame (``view.orbitDetail = false``). Beside it, the
@@ -172,7 +172,7 @@ def run() -> list[dict]:
                              f"{os.cpu_count()} cores; issue 12 asks >= 30 fps")
                     rows += [
                         row(f"editor: orbit of the blended view sphere, {how}, {W}x{H}", full,
-                            "fps", whole, note=f"while orbiting drawn from a quarter of its "
+                            "fps", whole, note=f"while orbiting drawn from 15 % of its "
                             f"{TRIANGLES} triangles (lod.ts), whole once it rests; baseline: "
                             f"the same orbit drawn whole every frame; {keys} keys weighted; "
                             f"{where}"),

@@ -1,10 +1,12 @@
 /**
  * The orbit's level of detail. While the view sphere is orbited the blended character is drawn
- * from a simplified index buffer over the same vertices — a quarter of the triangles, chosen by
+ * from a simplified index buffer over the same vertices — 15 % of the triangles, chosen by
  * meshoptimizer's simplifier (Garland & Heckbert's quadric error metric, collapsing edges onto
- * existing vertices) — and once the orbit rests for {@link SETTLE_MS} it is drawn whole again.
+ * existing vertices; the mannequin's 48 k → 7.3 k) — and once the orbit rests for
+ * {@link SETTLE_MS} it is drawn whole again. 15 %, not a quarter: through SwiftShader's compositor
+ * a quarter gave 28–33 fps, 15 % 30–35, and up close the two look alike.
  * The coarse mesh keeps only the vertices its triangles use ({@link compact}): the keys are
- * gathered there once, so an orbit frame blends, uploads and draws a quarter of the mesh; the
+ * gathered there once, so an orbit frame blends, uploads and draws that much of the mesh; the
  * blend is per vertex, so the coarse and the full drawing show the same blended shape, only
  * the triangles between the vertices differ. SwiftShader's draw of the mannequin's 48 k
  * triangles is what bounds an orbit frame on a machine without a GPU (docs/editor.md).
@@ -14,7 +16,7 @@
 import { MeshoptSimplifier } from "meshoptimizer/simplifier";
 
 /** the share of the triangles drawn while orbiting */
-export const ORBIT_DETAIL = 0.25;
+export const ORBIT_DETAIL = 0.15;
 /** the simplifier's largest error, relative to the mesh's extent */
 export const ORBIT_ERROR = 0.01;
 /** how long after the last orbit frame the full mesh is drawn again, ms */

@@ -1,6 +1,6 @@
 import { describe, expect, it } from "vitest";
 import * as THREE from "three";
-import { orbitIndex } from "../src/lod";
+import { ORBIT_DETAIL, compact, gather, orbitIndex } from "../src/lod";
 
 /** a closed sphere (its triangles first) and an open bowl (a hemisphere) beside it, one
  * vertex array */
@@ -18,7 +18,7 @@ function scene(): { positions: Float32Array; faces: Uint32Array; closed: number;
 }
 
 describe("the orbit's level of detail (meshoptimizer's simplifier)", () => {
-  it("keeps a quarter of each part's triangles, on the part's own vertices", async () => {
+  it("keeps ORBIT_DETAIL of each part's triangles, on the part's own vertices", async () => {
     const { positions, faces, closed, nSphere } = scene();
     const lod = await orbitIndex(faces, closed, positions);
     expect(lod).not.toBeNull();
@@ -30,8 +30,8 @@ describe("the orbit's level of detail (meshoptimizer's simplifier)", () => {
     const parts = [3 * closed, faces.length - 3 * closed];
     groups.forEach((g, k) => {
       expect(g.count % 3).toBe(0);
-      expect(g.count).toBeGreaterThan(0.15 * parts[k]);
-      expect(g.count).toBeLessThanOrEqual(0.26 * parts[k]);
+      expect(g.count).toBeGreaterThan(0.6 * ORBIT_DETAIL * parts[k]);
+      expect(g.count).toBeLessThanOrEqual((ORBIT_DETAIL + 0.01) * parts[k]);
     });
     // the sphere's triangles stay on the sphere's vertices, the bowl's on the bowl's
     for (let i = 0; i < groups[0].count; i++) expect(index[i]).toBeLessThan(nSphere);
@@ -63,5 +63,18 @@ describe("the orbit's level of detail (meshoptimizer's simplifier)", () => {
     expect(box.max.y).toBeGreaterThan(0.97);
     expect(area).toBeGreaterThan(0.95 * 4 * Math.PI);   // the sphere's area, less the facets'
     expect(area).toBeLessThan(4 * Math.PI);
+  });
+});
+
+describe("the coarse mesh on its own vertices", () => {
+  it("renumbers the index onto the vertices it uses, in order, and gathers their rows", () => {
+    const draw = { index: new Uint32Array([4, 9, 2, 2, 9, 7]), groups: [{ start: 0, count: 6, materialIndex: 0 }] };
+    const c = compact(draw, 12);
+    expect(Array.from(c.vertices)).toEqual([2, 4, 7, 9]);
+    expect(Array.from(c.index)).toEqual([1, 3, 0, 0, 3, 2]);
+    for (let k = 0; k < c.index.length; k++) expect(c.vertices[c.index[k]]).toBe(draw.index[k]);
+    const rows = new Float32Array(36).map((_, i) => i);
+    const g = gather(rows, c.vertices);
+    expect(Array.from(g.subarray(3, 6))).toEqual([12, 13, 14]);   // vertex 4's row
   });
 });
