@@ -31,7 +31,7 @@ from vdanim.rotations import (
 from vdanim.skeleton import Skeleton
 from vdanim.tolerances import tol as _tol
 
-__all__ = ["IKResult", "ChainSet", "validate_chain", "solve_chain", "solve_chains", "point_bone"]
+__all__ = ["IKResult", "ChainSet", "validate_chain", "solve_chain", "solve_chains"]
 
 _EYE4 = np.eye(4)
 

@@ -57,8 +57,8 @@ from vdanim.skeleton import Skeleton
 __all__ = ["PoseResult", "pose_to_sketch", "pose_chain", "tweak_joint", "unreachable_effectors"]
 
 _GOALS = ("nearest", "ray")
-#: the IK options pose_to_sketch passes on (limits, goals and directions are its own)
 _EYE4 = np.eye(4)
+#: the IK options pose_to_sketch passes on (limits, goals and directions are its own)
 _POSING_IK_OPTIONS = frozenset({"tol", "max_iter", "damping", "max_step", "clamp"})
 
 
@@ -368,7 +368,7 @@ def pose_to_sketch(
 
     plan = _plan(skel, jm, chains, rigid, max_segments)
     idx_chains = [[skel.index(j) for j in c] for c in plan.chains]
-    groups, solvers, bones = _solvers(skel, idx_chains)
+    groups, solvers, one_bone = _solvers(skel, idx_chains)
     marks_of = [np.array([jm[idx_chains[i][-1]] for i in g]) for g in groups]
     eff = np.array([c[-1] for c in idx_chains], dtype=np.int64)
     m_eff = np.array([jm[e] for e in eff]).reshape(-1, 2)
@@ -382,7 +382,7 @@ def pose_to_sketch(
         cut = np.cumsum([len(m) for m in marks_of])[:-1]
         rays_of = list(zip(np.split(o, cut), np.split(d, cut), strict=True))
     X = None   # the joints at `pose` once a pass has taken them, until the pose changes
-    if goal == "ray" and limits is None and bones:
+    if goal == "ray" and limits is None and one_bone:
         # every chain one bone, none turning an earlier one's effector: one pass of the
         # closed form (a second would change nothing)
         pose, n = _pose_bones(skel, camera, pose, [idx_chains[g[0]] for g in groups],
