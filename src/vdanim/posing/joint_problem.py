@@ -359,7 +359,7 @@ class JointLeastSquares:
             R, t = c[0], c[1]
             d = -(t @ R) - self._origin               # C − o, C = −Rᵀt
             return d / math.sqrt(float(d @ d))
-        return self._viewpoint_and_jacobian(c)[0]
+        return self._viewpoint(c)
 
     def _prior_jacobian_at(self, c: CameraState) -> np.ndarray:
         """The prior rows' Jacobian (k, nc + 3D + G) normalised at camera state ``c``."""
