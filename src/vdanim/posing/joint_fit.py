@@ -272,9 +272,7 @@ def _polish(problem: JointProblem, search: _Search, iterations: int, max_iterati
     if best.stage != "joint":
         return replace(search, iterations=iterations)
     cam, p, it, conv = problem.refine(best.camera, best.pose, max_iterations)
-    r, score = problem.scores(cam, p)
-    if problem.priors is None:
-        score = _rms(r)
+    _, score = _score(problem, cam, p)
     if score <= best.rms * (1 + 1e-9):
         best = _Step(score, cam, p, "joint", best.iterations + it, conv)
     return replace(search, best=best, iterations=iterations + it)
@@ -406,6 +404,13 @@ class _Search:
     rounds: int
 
 
+def _score(problem: JointProblem, camera: Camera, pose: Pose) -> tuple[np.ndarray, float]:
+    """(residuals (N,) px, the score steps compare by): the RMS, or with a prior (a view
+    hint) the objective."""
+    r, objective = problem.scores(camera, pose)
+    return r, (_rms(r) if problem.priors is None else objective)
+
+
 def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pose,
                pose_kw: Mapping[str, Any], *, first: bool, refine: bool, max_iterations: int,
                ftol: float = JOINT_FTOL) -> tuple[list[float], _Step, np.ndarray, int]:
@@ -414,19 +419,14 @@ def _one_round(problem: JointProblem, character: Any, camera: Camera, start: Pos
     Algorithm 1 and the refinement's iterations (counted even when its step is not kept)."""
     p = (pose_to_sketch(character, camera, problem.joint_marks(), start, list(problem.chains),
                         **pose_kw).pose if problem.chains else start)
-    # steps compare by the RMS, or with a prior (a view hint) by the objective
-    r, score = problem.scores(camera, p)
+    r, score = _score(problem, camera, p)
     history = [_rms(r)]
-    if problem.priors is None:
-        score = history[-1]
     step = _Step(score, camera, p, "rigid" if first else "joint")
     it = 0
     if refine and problem.chains:
         cam_j, p_j, it, conv = problem.refine(camera, p, max_iterations, ftol=ftol)
-        r_j, score = problem.scores(cam_j, p_j)
+        r_j, score = _score(problem, cam_j, p_j)
         history.append(_rms(r_j))
-        if problem.priors is None:
-            score = history[-1]
         # kept unless worse: a tie (Algorithm 1 already at the optimum, as when every
         # chain is one bone on its ray and the camera fits the rigid marks) is the joint fit
         if score <= step.rms * (1 + 1e-9):
